@@ -1,0 +1,111 @@
+"""Linear blend skinning for MANO-format hand models, as pure batched functions.
+
+Frames and units: everything is in the hand model's canonical frame, metres. ``global_orient``
+rotates about the *rest* root joint of the shaped hand, exactly as the official MANO does::
+
+    v = R (v0 - j0) + j0 + transl
+
+Shapes: B batch, V vertices, J joints (16 for MANO), S shape coefficients.
+"""
+
+import torch
+from torch import Tensor
+
+from .rotations import axis_angle_to_matrix
+
+
+def blend_shapes(betas: Tensor, shapedirs: Tensor) -> Tensor:
+    """Shape offsets.
+
+    betas: (B, S); shapedirs: (V, 3, S) -> (B, V, 3).
+    """
+    return torch.einsum("bs,vks->bvk", betas, shapedirs)
+
+
+def regress_joints(J_regressor: Tensor, vertices: Tensor) -> Tensor:
+    """Joints as fixed linear combinations of vertices.
+
+    J_regressor: (J, V) dense; vertices: (B, V, 3) -> (B, J, 3).
+    """
+    return torch.einsum("jv,bvk->bjk", J_regressor, vertices)
+
+
+def rigid_transforms(rot_mats: Tensor, joints: Tensor, parents: list[int]) -> tuple[Tensor, Tensor]:
+    """Forward kinematics.
+
+    rot_mats: (B, J, 3, 3) local rotations; joints: (B, J, 3) rest joints; parents: length J with
+    parents[0] == -1 and parents[j] < j.
+
+    Returns (posed_joints (B, J, 3), A (B, J, 4, 4)) where A maps a rest-pose point attached to joint
+    j to its posed position (the rest joint offset already removed).
+    """
+    B, J = joints.shape[:2]
+    rel = joints.clone()
+    rel[:, 1:] = joints[:, 1:] - joints[:, parents[1:]]
+    # Local transforms [R | rel] as (B, J, 3, 4); composed with explicit 3x3 / 3-vector algebra,
+    # which is cheaper than 4x4 matmuls for 16 joints.
+    Rs = [rot_mats[:, 0]]
+    ts = [rel[:, 0]]
+    for j in range(1, J):
+        p = parents[j]
+        Rs.append(Rs[p] @ rot_mats[:, j])
+        ts.append(ts[p] + (Rs[p] @ rel[:, j, :, None])[..., 0])
+    R = torch.stack(Rs, dim=1)  # (B, J, 3, 3)
+    t = torch.stack(ts, dim=1)  # (B, J, 3) posed joint positions
+    # Remove the rest joint: A x = R (x - j_rest) + t.
+    t_rel = t - (R @ joints[..., None])[..., 0]
+    bottom = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=R.dtype, device=R.device).expand(B, J, 1, 4)
+    A = torch.cat([torch.cat([R, t_rel[..., None]], dim=-1), bottom], dim=-2)
+    return t, A
+
+
+def lbs(
+    betas: Tensor,
+    pose: Tensor,
+    v_template: Tensor,
+    shapedirs: Tensor,
+    posedirs: Tensor,
+    J_regressor: Tensor,
+    parents: list[int],
+    weights: Tensor,
+    pose2rot: bool = True,
+) -> tuple[Tensor, Tensor]:
+    """MANO-style skinning.
+
+    betas: (B, S); pose: (B, J*3) axis-angle (or (B, J, 3, 3) matrices with ``pose2rot=False``);
+    v_template: (V, 3); shapedirs: (V, 3, S); posedirs: (P, V*3) with P = (J-1)*9 (rows over the
+    flattened ``R - I`` of the non-root joints); J_regressor: (J, V); weights: (V, J).
+
+    Returns (vertices (B, V, 3), joints (B, J, 3)), both before translation.
+    """
+    B = betas.shape[0]
+    v_shaped = v_template[None] + blend_shapes(betas, shapedirs)
+    J = regress_joints(J_regressor, v_shaped)
+    if pose2rot:
+        rot = axis_angle_to_matrix(pose.reshape(B, -1, 3))
+    else:
+        rot = pose.reshape(B, -1, 3, 3)
+    eye = torch.eye(3, dtype=rot.dtype, device=rot.device)
+    pose_feature = (rot[:, 1:] - eye).reshape(B, -1)
+    v_posed = v_shaped + (pose_feature @ posedirs).reshape(B, -1, 3)
+    joints, A = rigid_transforms(rot, J, parents)
+    T = torch.einsum("vj,bjmn->bvmn", weights, A[:, :, :3, :])  # (B, V, 3, 4)
+    verts = (T[..., :3] @ v_posed[..., None])[..., 0] + T[..., 3]
+    return verts, joints
+
+
+def vertex_normals(vertices: Tensor, faces: Tensor) -> Tensor:
+    """Area-weighted unit vertex normals, differentiable.
+
+    vertices: (B, V, 3); faces: (F, 3) int64 -> (B, V, 3) unit vectors (outward for an
+    outward-oriented mesh). A vertex with no incident area gets a zero vector.
+    """
+    v0 = vertices[:, faces[:, 0]]
+    v1 = vertices[:, faces[:, 1]]
+    v2 = vertices[:, faces[:, 2]]
+    fn = torch.cross(v1 - v0, v2 - v0, dim=-1)  # (B, F, 3), length = 2 * area
+    n = torch.zeros_like(vertices)
+    for k in range(3):
+        n = n.index_add(1, faces[:, k], fn)
+    norm = n.norm(dim=-1, keepdim=True)
+    return n / norm.clamp_min(1e-12)
