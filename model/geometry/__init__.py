@@ -1,0 +1,1 @@
+"""Geometry shared by hand models and evaluation: inside tests, distances."""
