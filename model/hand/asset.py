@@ -112,7 +112,17 @@ def asset_from_arrays(d: dict[str, Any], name: str, source: str = "") -> HandAss
 
     Accepts ``J_regressor`` dense or already densified, ``shapedirs`` (V, 3, S), ``posedirs``
     (V, 3, P) and optional ``hands_components`` / ``hands_mean`` (identity / zeros when absent).
+    Any malformed content raises :class:`HandModelError`.
     """
+    try:
+        return _asset_from_arrays(d, name, source)
+    except HandModelError:
+        raise
+    except (ValueError, TypeError, IndexError, KeyError, AttributeError) as exc:
+        raise HandModelError(f"malformed MANO-format arrays ({type(exc).__name__}: {exc})") from None
+
+
+def _asset_from_arrays(d: dict[str, Any], name: str, source: str = "") -> HandAsset:
     missing = [k for k in _REQUIRED if k not in d]
     if missing:
         raise HandModelError(
@@ -126,9 +136,13 @@ def asset_from_arrays(d: dict[str, Any], name: str, source: str = "") -> HandAss
     if faces.ndim != 2 or faces.shape[1] != 3 or faces.dtype.kind not in "iu":
         raise HandModelError(f"'f' must be (F, 3) integers, got {faces.shape} {faces.dtype}")
     faces = faces.astype(np.int64)
+    if len(faces) == 0:
+        raise HandModelError("'f' has no faces")
     if faces.min() < 0 or faces.max() >= V:
         raise HandModelError(f"'f' indexes vertices outside 0..{V - 1}")
     kin = np.asarray(d["kintree_table"])
+    if kin.dtype.kind not in "iuf" or kin.ndim not in (1, 2):
+        raise HandModelError(f"'kintree_table' must be a (2, 16) integer table, got {kin.shape} {kin.dtype}")
     parents = (kin[0] if kin.ndim == 2 else kin).astype(np.int64)
     J = parents.shape[0]
     if J != 16:

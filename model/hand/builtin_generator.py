@@ -62,10 +62,10 @@ class FingerSpec:
 
 
 FINGER_SPECS = {
-    "index": FingerSpec((26.0, 0.0), 7.0, (9.4, 8.5, 7.6, 6.7)),
+    "index": FingerSpec((28.0, 0.0), 7.0, (9.4, 8.5, 7.6, 6.7)),
     "middle": FingerSpec((7.0, 0.5), 0.5, (9.6, 8.7, 7.8, 6.9)),
-    "ring": FingerSpec((-11.5, 0.0), -6.5, (9.0, 8.2, 7.3, 6.5)),
-    "pinky": FingerSpec((-28.5, -1.0), -14.0, (8.0, 7.2, 6.5, 5.8)),
+    "ring": FingerSpec((-12.5, 0.0), -6.5, (9.0, 8.2, 7.3, 6.5)),
+    "pinky": FingerSpec((-30.5, -1.0), -14.0, (8.0, 7.2, 6.5, 5.8)),
 }
 # Metacarpal base (mm) positions: x = CARPAL_OFFSET_MM, with these y.
 FINGER_BASE_Y = {"index": 16.0, "middle": 5.0, "ring": -6.0, "pinky": -16.0}
@@ -140,8 +140,8 @@ def _polygon_sdf2(q: np.ndarray, poly: np.ndarray) -> np.ndarray:
 
 # Palm outline (mm), inset by the rounding radius; the surface lies PALM_ROUND_MM outside it.
 PALM_POLY = np.array(
-    [[2.0, -24.0], [2.0, 20.0], [38.0, 27.0], [80.0, 27.5], [87.0, 8.0], [83.0, -12.0],
-     [74.0, -28.0], [44.0, -31.0]]
+    [[2.0, -25.0], [2.0, 21.0], [38.0, 29.0], [80.0, 30.0], [87.0, 8.0], [83.0, -13.0],
+     [74.0, -31.0], [44.0, -34.0]]
 )  # fmt: skip
 PALM_ROUND_MM = 8.5
 PALM_HALF_THICK_MM = 5.5  # plus the rounding: about 28 mm thick
@@ -162,6 +162,9 @@ def _wrist(p: np.ndarray) -> np.ndarray:
     x = np.abs(c[:, 0]) - 10.0
     w = np.stack([r, x], 1)
     return np.minimum(w.max(1), 0) + np.linalg.norm(np.maximum(w, 0), axis=1) - 4.0
+
+
+WEB_BLEND_MM = 4.0
 
 
 def finger_parts(J: np.ndarray, tips: dict, radii: dict) -> dict[str, list]:
@@ -185,14 +188,18 @@ def hand_sdf(p: np.ndarray, J: np.ndarray, tips: dict, radii: dict) -> np.ndarra
     # Thenar pad along the thumb metacarpal, fused broadly into the palm.
     _, a, b, ra, rb = parts["thumb"][0]
     body = _smin(body, _capsule(p, a, b, ra, rb), 11.0)
-    for f in FINGERS:
-        segs = parts[f][1:] if f == "thumb" else parts[f]
-        caps = [_capsule(p, a, b, ra, rb) for _, a, b, ra, rb in segs]
+    fingers = None
+    for f in ("index", "middle", "ring", "pinky"):
+        caps = [_capsule(p, a, b, ra, rb) for _, a, b, ra, rb in parts[f]]
         d = caps[0]
         for c in caps[1:]:
             d = _smin(d, c, 2.0)
-        body = _smin(body, d, 5.0 if f != "thumb" else 7.0)
-    return body
+        # Neighbouring fingers blend into each other where they are close: the interdigital webs,
+        # rounded instead of a crease narrower than the mesh.
+        fingers = d if fingers is None else _smin(fingers, d, WEB_BLEND_MM)
+    body = _smin(body, fingers, 5.0)
+    thumb = _smin(*[_capsule(p, a, b, ra, rb) for _, a, b, ra, rb in parts["thumb"][1:]], 2.0)
+    return _smin(body, thumb, 7.0)
 
 
 # ----------------------------------------------------------------------------- meshing
@@ -233,6 +240,26 @@ def _relax(sdf, v: np.ndarray, faces: np.ndarray, iters: int) -> np.ndarray:
         delta = c - v
         delta -= (delta * n).sum(1, keepdims=True) * n
         v = _project(sdf, v + 0.6 * delta, steps=2)
+    return v
+
+
+def _unfold(v: np.ndarray, faces: np.ndarray, max_iters: int = 50) -> np.ndarray:
+    """Smooth away folds: where a face turns against its vertices' normals or two faces meet at a
+    sharp crease (the notch where a finger web ends), move those vertices to their neighbours'
+    centroid until none is left. Moves them off the level set by a fraction of a millimetre."""
+    import trimesh
+
+    nbrs = trimesh.Trimesh(v, faces, process=False).vertex_neighbors
+    for _ in range(max_iters):
+        m = trimesh.Trimesh(v, faces, process=False)
+        vn = m.vertex_normals
+        fold = (m.face_normals[:, None, :] * vn[faces]).sum(-1).min(1) < 0.3
+        sharp = m.face_adjacency[np.degrees(m.face_adjacency_angles) > 100].ravel()
+        bad = np.unique(np.concatenate([faces[fold].ravel(), faces[sharp].ravel()]))
+        if len(bad) == 0:
+            break
+        v = v.copy()
+        v[bad] = 0.3 * v[bad] + 0.7 * np.stack([v[nbrs[i]].mean(0) for i in bad])
     return v
 
 
@@ -388,7 +415,8 @@ def generate(pitch_mm: float = 5.0, relax_iters: int = 12) -> dict[str, np.ndarr
     def sdf(p):
         return hand_sdf(p, J, tips, radii)
 
-    lo = np.array([-30.0, -55.0, -45.0])
+    # An irrational-looking offset keeps grid points off the level set (no zero-length MC edges).
+    lo = np.array([-30.0, -55.0, -45.0]) + 0.37 * np.array([1.0, 0.77, 0.53])
     hi = np.array([200.0, 95.0, 35.0])
     v, faces = _mesh_from_sdf(sdf, lo, hi, pitch_mm)
     mesh = trimesh.Trimesh(v, faces, process=True)
@@ -397,7 +425,7 @@ def generate(pitch_mm: float = 5.0, relax_iters: int = 12) -> dict[str, np.ndarr
     mesh = max(parts, key=lambda m: len(m.vertices))
     if mesh.volume < 0:
         mesh.invert()
-    v = _relax(sdf, np.asarray(mesh.vertices), np.asarray(mesh.faces), relax_iters)
+    v = _unfold(_relax(sdf, np.asarray(mesh.vertices), np.asarray(mesh.faces), relax_iters), np.asarray(mesh.faces))
     mesh = trimesh.Trimesh(v, mesh.faces, process=False)
     faces = np.asarray(mesh.faces, dtype=np.int64)
     W = skinning_weights(v, J, tips, radii, faces)

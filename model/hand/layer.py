@@ -117,9 +117,16 @@ class HandLayer(nn.Module):
         or (B, k) PCA coefficients with ``pca=True``; betas: (B, S') with S' <= S (missing ones are
         zero); transl: (B, 3) metres. Absent inputs are zero; B comes from the first given.
         """
-        given = [t for t in (global_orient, hand_pose, betas, transl) if t is not None]
-        B = given[0].shape[0] if given else 1
         ref = self.v_template
+        # Inputs follow the layer's dtype and device, so a float32 pose works on a float64 layer.
+        global_orient, hand_pose, betas, transl = (
+            None if t is None else torch.as_tensor(t).to(device=ref.device, dtype=ref.dtype)
+            for t in (global_orient, hand_pose, betas, transl)
+        )
+        given = [t for t in (global_orient, hand_pose, betas, transl) if t is not None]
+        B = given[0].shape[0] if given and given[0].ndim > 0 else 1
+        if B == 0:
+            raise InputError("batch size is 0: pass at least one hand", field="global_orient")
         for name, t, width in (("global_orient", global_orient, 3), ("transl", transl, 3)):
             if t is not None and (t.ndim != 2 or t.shape != (B, width)):
                 raise InputError(f"{name} must be ({B}, {width}), got {tuple(t.shape)}", field=name)

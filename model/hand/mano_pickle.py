@@ -61,6 +61,7 @@ _NUMPY_RECONSTRUCT = {
     ("numpy.core.multiarray", "_reconstruct"),
     ("numpy._core.multiarray", "_reconstruct"),
 }
+_NUMPY_FROMBUFFER = {("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer")}
 _NUMPY_SCALAR = {("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar")}
 
 _STANDINS: dict[tuple[str, str], Any] = {
@@ -86,6 +87,8 @@ class _RestrictedUnpickler(pickle.Unpickler):
             return _STANDINS[key]
         if key in _NUMPY_RECONSTRUCT:
             return _ndarray_reconstruct
+        if key in _NUMPY_FROMBUFFER:
+            return _ndarray_frombuffer
         if key in _NUMPY_SCALAR:
             return _numpy_scalar
         if module == "numpy" and name in ("ndarray", "dtype"):
@@ -107,6 +110,15 @@ def _ndarray_reconstruct(subtype: Any, shape: Any, dtype: Any) -> Any:
     if subtype is not np.ndarray:
         raise UnsafePickleError(f"pickle asks for an array of type {subtype!r}; only numpy.ndarray is allowed")
     return _np_reconstruct(subtype, shape, dtype)
+
+
+def _ndarray_frombuffer(buf: Any, dtype: Any, shape: Any, order: str) -> np.ndarray:
+    # How numpy writes arrays in protocol-5 pickles.
+    if not isinstance(dtype, np.dtype) or dtype.hasobject:
+        raise UnsafePickleError("pickle asks for an array of object dtype")
+    if order not in ("C", "F"):
+        raise HandModelError(f"pickled array has unknown memory order {order!r}")
+    return np.frombuffer(buf, dtype=dtype).reshape(shape, order=order).copy()
 
 
 def _latin1_encode(text: Any, encoding: str = "utf-8") -> bytes:
@@ -140,8 +152,15 @@ def _to_array(obj: Any, depth: int = 0) -> Any:
             shape = state.get("preferred_shape")
         except KeyError as exc:
             raise HandModelError(f"a chumpy Select object in the file lacks {exc}") from None
+        if idxs.size and (idxs.min() < 0 or idxs.max() >= a.size):
+            raise HandModelError(f"a chumpy Select object indexes outside its {a.size}-element source")
         out = a.ravel()[idxs]
-        return out.reshape(shape) if shape is not None else out
+        if shape is None:
+            return out
+        try:
+            return out.reshape(shape)
+        except (TypeError, ValueError):
+            raise HandModelError(f"a chumpy Select object cannot reshape {out.size} values to {shape}") from None
     if isinstance(obj, (_SparseCSC, _SparseCSR)):
         return _sparse_to_dense(obj)
     if isinstance(obj, _Recorded):
@@ -163,10 +182,21 @@ def _sparse_to_dense(obj: "_SparseCSC | _SparseCSR") -> np.ndarray:
         rows, cols = (int(shape[0]), int(shape[1]))
     except (KeyError, TypeError, IndexError, ValueError):
         raise HandModelError("a sparse matrix in the file lacks data/indices/indptr/shape") from None
-    dense = np.zeros((rows, cols), dtype=np.float64)
-    major = cols if obj.kind == "csc" else rows
-    if len(indptr) != major + 1 or indptr[-1] != len(data) or len(indices) != len(data):
+    if rows < 0 or cols < 0 or rows * cols > 10**8:
+        raise HandModelError(f"a sparse matrix in the file has an implausible shape ({rows}, {cols})")
+    major, minor = (cols, rows) if obj.kind == "csc" else (rows, cols)
+    if (
+        indptr.ndim != 1
+        or len(indptr) != major + 1
+        or indptr[0] != 0
+        or indptr[-1] != len(data)
+        or len(indices) != len(data)
+        or np.any(np.diff(indptr) < 0)
+    ):
         raise HandModelError("a sparse matrix in the file has inconsistent indptr/indices/data")
+    if len(indices) and (indices.min() < 0 or indices.max() >= minor):
+        raise HandModelError(f"a sparse matrix in the file has indices outside 0..{minor - 1}")
+    dense = np.zeros((rows, cols), dtype=np.float64)
     for k in range(major):
         sl = slice(indptr[k], indptr[k + 1])
         if obj.kind == "csc":

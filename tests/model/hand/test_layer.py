@@ -266,13 +266,6 @@ def test_bad_inputs_raise_input_error(layer64):
     assert isinstance(_bad(layer64, betas=z(1, 11)), ValueError)
 
 
-_DTYPE_BUG = (
-    "inputs in another float dtype than the layer's raise a raw RuntimeError unless torch.cat happens "
-    "to promote them: float32 betas fail in torch.einsum in lbs.blend_shapes (model/hand/lbs.py:22), "
-    "and float32 global_orient+hand_pose give a float32 full_pose (model/hand/layer.py:137) that fails "
-    "at pose_feature @ posedirs (model/hand/lbs.py:90); a float32 hand_pose, global_orient or transl "
-    "alone works. The InputError contract covers dtype, so HandLayer.forward should cast or raise InputError"
-)
 
 
 @pytest.mark.parametrize(
@@ -281,14 +274,13 @@ _DTYPE_BUG = (
         pytest.param(("hand_pose",), id="hand_pose"),
         pytest.param(("global_orient",), id="global_orient"),
         pytest.param(("transl",), id="transl"),
-        pytest.param(("betas",), id="betas", marks=pytest.mark.xfail(strict=True, reason=_DTYPE_BUG)),
+        pytest.param(("betas",), id="betas"),
         pytest.param(
-            ("global_orient", "hand_pose"), id="pose", marks=pytest.mark.xfail(strict=True, reason=_DTYPE_BUG)
+            ("global_orient", "hand_pose"), id="pose"
         ),
         pytest.param(
             ("global_orient", "hand_pose", "betas", "transl"),
             id="all",
-            marks=pytest.mark.xfail(strict=True, reason=_DTYPE_BUG),
         ),
     ],
 )
@@ -306,13 +298,6 @@ def test_float32_inputs_on_float64_layer(layer64, names):
     torch.testing.assert_close(o.vertices, ref.vertices, rtol=0, atol=1e-12)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "an empty batch (B=0) raises a raw RuntimeError from pose.reshape(B, -1, 3) in lbs.lbs "
-        "(model/hand/lbs.py:85: -1 is ambiguous for 0 elements); expected (0, V, 3) outputs or InputError"
-    ),
-)
 def test_empty_batch(layer64):
     try:
         o = layer64(hand_pose=torch.zeros(0, 45, dtype=F64))

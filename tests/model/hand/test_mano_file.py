@@ -312,7 +312,7 @@ def test_codec_other_than_latin1_refused():
 
 
 # ---------------------------------------------------------------------------------------------
-# Malformed content must surface as HandModelError (known bugs, marked xfail)
+# Malformed content must surface as HandModelError
 # ---------------------------------------------------------------------------------------------
 
 
@@ -334,19 +334,7 @@ def _select_with(a, idxs, shape) -> bytes:
         return pickle.dumps({"v_template": s}, protocol=2)
 
 
-_SPARSE_BUG = (
-    "mano_pickle._sparse_to_dense (model/hand/mano_pickle.py:166-175) never checks index ranges or the "
-    "shape: an out-of-range row index raises a raw IndexError from np.add.at (line 173), a negative one "
-    "silently wraps into the last row, and a negative shape raises a raw ValueError from np.zeros (line 166)"
-)
-_SELECT_BUG = (
-    "mano_pickle._to_array's chumpy Select branch (model/hand/mano_pickle.py:143-144) indexes "
-    "a.ravel()[idxs] unchecked: out-of-range idxs raise a raw IndexError, negative ones silently wrap, "
-    "and a preferred_shape of the wrong size raises a raw ValueError from reshape"
-)
 
-
-@pytest.mark.xfail(strict=True, reason=_SPARSE_BUG)
 @pytest.mark.parametrize(
     "state",
     [dict(index0=99), dict(index0=-1), dict(_shape=(-3, 3))],
@@ -357,7 +345,6 @@ def test_corrupt_sparse_is_model_error(state):
         load_mano_pickle(_csc_with(**state))
 
 
-@pytest.mark.xfail(strict=True, reason=_SELECT_BUG)
 @pytest.mark.parametrize(
     "a,idxs,shape",
     [(np.arange(4.0), [0, 7], None), (np.arange(4.0), [0, -1], None), (np.arange(4.0), [0, 1, 2], (2, 2))],
@@ -369,7 +356,7 @@ def test_corrupt_chumpy_select_is_model_error(a, idxs, shape):
 
 
 def test_valid_sparse_and_select_edge_cases_still_load():
-    # Guards for the xfail tests above: the well-formed neighbours of those inputs decode fine.
+    # The well-formed neighbours of those inputs decode fine.
     np.testing.assert_array_equal(load_mano_pickle(_csc_with(index0=0))["J_regressor"], np.eye(3))
     np.testing.assert_array_equal(
         load_mano_pickle(_select_with(np.arange(4.0), [3, 0], None))["v_template"], [3, 0]
@@ -378,15 +365,7 @@ def test_valid_sparse_and_select_edge_cases_still_load():
     np.testing.assert_array_equal(out, [[3, 2], [1, 0]])
 
 
-_ASSET_BUG = (
-    "asset.asset_from_arrays (model/hand/asset.py) lets raw numpy/json errors escape for malformed "
-    "arrays, and load_hand_asset only re-wraps HandModelError: empty 'f' -> ValueError from faces.min() "
-    "(line 129); 0-d 'kintree_table' -> IndexError at parents.shape[0] (line 133); non-numeric "
-    "'kintree_table' -> ValueError from astype (line 132); invalid 'meta_json' -> JSONDecodeError (line 176)"
-)
 
-
-@pytest.mark.xfail(strict=True, reason=_ASSET_BUG)
 @pytest.mark.parametrize(
     "key,value",
     [
@@ -404,14 +383,6 @@ def test_malformed_npz_is_model_error(tmp_path, mano_arrays, key, value):
         load_hand_asset(p)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "compatibility gap: numpy pickles arrays with protocol 5 via numpy._core.numeric._frombuffer, which "
-        "_RestrictedUnpickler.find_class (model/hand/mano_pickle.py:83-103) refuses as unsafe, so a "
-        "chumpy-free MANO re-saved with protocol 5 (Python 3.14's default) is rejected as 'tampered with'"
-    ),
-)
 def test_protocol_5_chumpy_free_pickle_loads(tmp_path, mano_arrays):
     p = tmp_path / "MANO_RIGHT.pkl"
     with open(p, "wb") as f:

@@ -1,0 +1,1 @@
+"""The GrainGrasp service: HTTP/gRPC adapters, job manager and CLI over the ``model`` package."""

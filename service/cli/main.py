@@ -1,0 +1,31 @@
+"""The ``graingrasp`` command line: one entry point, one subcommand module per topic."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from model.errors import GrainGraspError
+
+from . import hand, serve
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="graingrasp", description="GrainGrasp: dexterous grasps for point clouds")
+    sub = ap.add_subparsers(dest="command", required=True)
+    hand.register(sub)
+    serve.register(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GrainGraspError as exc:
+        print(f"graingrasp: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
