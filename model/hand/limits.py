@@ -6,9 +6,10 @@ joint, computed from the rest joints of any MANO-format right hand:
 
 * twist: along the bone (joint -> child joint; the distal joints reuse their middle segment);
 * flexion: ``twist x palmar``, so a positive angle curls the finger towards the palm;
-* abduction: the palmar direction itself (the palm normal, for the thumb turned towards the index).
+* abduction: the palmar direction itself (the palm normal, for the thumb turned towards the index);
+  for the thumb its sign is flipped (:func:`angle_frames`) so positive means away from the index.
 
-The components of ``A_j^T r_j`` (flexion, abduction, twist) are the angles limited below. For
+The components of ``A_j r_j`` (flexion, abduction, twist) are the angles limited below. For
 combined rotations they approximate Euler angles; the limits are soft guides for optimization.
 
 Ranges (degrees) follow commonly tabulated clinical ranges of motion (AAOS 1965; Hume et al., J
@@ -70,6 +71,17 @@ def anatomical_frames(joints: np.ndarray) -> np.ndarray:
             p = p / np.linalg.norm(p)
             f = np.cross(t, p)
             frames[j - 1] = np.stack([f, p, t])
+    return frames
+
+
+def angle_frames(joints: np.ndarray) -> np.ndarray:
+    """(15, 3, 3) the frames in which joint angles and limits are stated: :func:`anatomical_frames`
+    with the thumb's abduction axis negated, so that positive thumb abduction moves the thumb away
+    from the index finger (radial/palmar abduction) as in clinical usage. Orthonormal, so the
+    transpose inverts it."""
+    frames = anatomical_frames(joints).copy()
+    for j in FINGER_JOINTS["thumb"]:
+        frames[j - 1, 1] *= -1
     return frames
 
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from .asset import FINGER_JOINTS, HandAsset
-from .limits import anatomical_frames
+from .limits import angle_frames
 
 
 def pose_from_anatomical(asset: HandAsset, angles_deg: dict[int, tuple[float, float, float]]) -> np.ndarray:
     """angles_deg: {joint (1..15): (flexion, abduction, twist)} -> (45,) axis-angle, radians."""
-    frames = anatomical_frames(asset.rest_joints())
+    frames = angle_frames(asset.rest_joints())
     out = np.zeros((15, 3))
     for j, ang in angles_deg.items():
         out[j - 1] = frames[j - 1].T @ np.deg2rad(np.asarray(ang, dtype=np.float64))
@@ -43,9 +43,10 @@ def finger_flexion_pose(
 
 def fist_pose(asset: HandAsset) -> np.ndarray:
     """A closed fist: MCP 80, PIP 95, DIP 60 degrees; the thumb flexed alongside the index."""
-    return finger_flexion_pose(asset, 80.0, 95.0, 60.0, thumb=(0.0, 10.0, 15.0, 20.0))
+    return finger_flexion_pose(asset, 80.0, 95.0, 60.0, thumb=(0.0, -10.0, 15.0, 20.0))
 
 
 def pregrasp_pose(asset: HandAsset) -> np.ndarray:
-    """The slightly flexed open hand DCoG starts from (GrainGrasp Fig. 3c): MCP 10, PIP 15, DIP 10."""
-    return finger_flexion_pose(asset, 10.0, 15.0, 10.0, thumb=(10.0, 15.0, 10.0, 10.0))
+    """The slightly flexed open hand DCoG starts from (GrainGrasp Fig. 3c): MCP 10, PIP 15, DIP 10,
+    the thumb abducted away from the index and slightly flexed, ready to oppose the fingers."""
+    return finger_flexion_pose(asset, 10.0, 15.0, 10.0, thumb=(15.0, 20.0, 10.0, 10.0))

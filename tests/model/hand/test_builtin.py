@@ -13,6 +13,7 @@ from model.hand.asset import FINGER_JOINTS, FINGERS, MANO_PARENTS, load_hand_ass
 from model.hand.layer import HandLayer
 from model.hand.limits import (
     anatomical_frames,
+    angle_frames,
     clamp_to_limits,
     joint_limits_deg,
     limit_penalty,
@@ -137,7 +138,7 @@ def test_region_json_override(tmp_path, asset):
 
 
 def test_joint_limits_penalty_and_clamp(asset):
-    frames = torch.as_tensor(anatomical_frames(asset.rest_joints()))
+    frames = torch.as_tensor(angle_frames(asset.rest_joints()))
     lim = torch.as_tensor(np.deg2rad(joint_limits_deg()))
     inside = torch.as_tensor(pregrasp_pose(asset))[None]
     assert limit_penalty(inside, frames, lim).item() == 0.0

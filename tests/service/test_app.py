@@ -1,0 +1,54 @@
+"""The HTTP service as a real uvicorn process on a free port."""
+
+import json
+import subprocess
+import time
+import urllib.request
+
+import pytest
+
+from model.hand.asset import load_hand_asset
+from tests.conftest import REPO, graingrasp_cmd
+
+
+def _get(url: str):
+    with urllib.request.urlopen(url, timeout=5) as r:
+        return r.status, json.loads(r.read())
+
+
+@pytest.fixture
+def server(port):
+    proc = subprocess.Popen(
+        graingrasp_cmd() + ["serve", "--port", str(port)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        try:
+            if _get(base + "/readyz")[1]["status"] == "ready":
+                break
+        except OSError:
+            time.sleep(0.2)
+    else:
+        proc.kill()
+        pytest.fail("server did not become ready: " + proc.stdout.read().decode(errors="replace"))
+    yield base
+    proc.terminate()
+    proc.wait(timeout=20)
+
+
+def test_health_and_info(server):
+    assert _get(server + "/healthz") == (200, {"status": "ok"})
+    status, info = _get(server + "/info")
+    asset = load_hand_asset("builtin")
+    assert status == 200
+    assert info["hand_model"] == {"name": "builtin", "hash": asset.hash, "vertices": asset.num_vertices}
+
+
+def test_bad_hand_model_fails_start(port, tmp_path):
+    r = subprocess.run(
+        graingrasp_cmd() + ["serve", "--port", str(port), "--model", str(tmp_path / "nope.pkl")],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode != 0
+    assert "hand model file not found" in (r.stdout + r.stderr)
