@@ -210,8 +210,7 @@ def load_hand_asset(spec: str | os.PathLike[str] | None = BUILTIN_NAME) -> HandA
         path = _builtin_path()
         if not path.is_file():
             raise HandModelError(
-                f"built-in hand asset missing at {path}; regenerate it with "
-                "`python -m model.hand.builtin_generator`"
+                f"built-in hand asset missing at {path}; regenerate it with `python -m model.hand.builtin_generator`"
             )
         with np.load(path, allow_pickle=False) as z:
             return asset_from_arrays(dict(z), BUILTIN_NAME, source=str(path))

@@ -22,7 +22,9 @@ def _add_model_args(p: argparse.ArgumentParser) -> None:
         default=None,
         help="'builtin' or a path to MANO_RIGHT.pkl / .npz (default: $GRAINGRASP_MANO_MODEL or builtin)",
     )
-    p.add_argument("--tip-regions", default=None, help="JSON {finger: [vertex ids]} replacing the automatic tip regions")
+    p.add_argument(
+        "--tip-regions", default=None, help="JSON {finger: [vertex ids]} replacing the automatic tip regions"
+    )
     p.add_argument("--finger-regions", default=None, help="JSON {finger: [vertex ids]} replacing the finger regions")
 
 
@@ -64,7 +66,7 @@ def hand_info(asset: HandAsset, regions: HandRegions, self_pen: bool = False) ->
         "volume_cm3": round(m.volume_cm3, 1),
         "regions": regions.counts(),
         "region_source": regions.source,
-        "tip_vertex_ids": {f: int(i) for f, i in zip(FINGERS, asset.tip_vertex_ids)},
+        "tip_vertex_ids": {f: int(i) for f, i in zip(FINGERS, asset.tip_vertex_ids, strict=True)},
         "joint_limits_deg": {
             str(j): {ax: [float(lim[j - 1, k, 0]), float(lim[j - 1, k, 1])] for k, ax in enumerate(AXES)}
             for j in range(1, 16)

@@ -20,7 +20,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from ..app import create_app
 
-    overrides = {k: v for k, v in (("host", args.host), ("port", args.port), ("mano_model", args.model)) if v is not None}
+    given = (("host", args.host), ("port", args.port), ("mano_model", args.model))
+    overrides = {k: v for k, v in given if v is not None}
     settings = Settings(**overrides)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return 0

@@ -90,7 +90,8 @@ def write_chumpy_pickle(path: Path, arrays: dict) -> Path:
         base.__dict__.update({"x": flat[np.argsort(perm)].copy(), "_dirty_vars": set()})
         sel = fm.Select()
         # Select picks a.ravel()[idxs] and reshapes: rebuilds v_template from a permuted buffer.
-        sel.__dict__.update({"a": base, "idxs": perm.argsort().argsort(), "preferred_shape": arrays["v_template"].shape})
+        shape = arrays["v_template"].shape
+        sel.__dict__.update({"a": base, "idxs": perm.argsort().argsort(), "preferred_shape": shape})
         out = dict(arrays, shapedirs=sd, v_template=sel)
         with open(path, "wb") as f:
             pickle.dump(out, f, protocol=2)

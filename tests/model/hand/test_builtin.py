@@ -85,7 +85,7 @@ def test_skinning_weights_partition_of_unity(asset):
     np.testing.assert_allclose(W.sum(1), 1, atol=1e-9)
     # Every joint moves some vertices, and fingertips follow their distal joint.
     assert np.all(W.max(0) > 0.9)
-    for f, tip in zip(FINGERS, asset.tip_vertex_ids):
+    for f, tip in zip(FINGERS, asset.tip_vertex_ids, strict=True):
         assert W[tip].argmax() == FINGER_JOINTS[f][2]
 
 
@@ -191,7 +191,7 @@ def test_shape_space(asset, layer):
     b = torch.zeros(1, 10, dtype=torch.float64)
     b[0, 1] = 1.0
     long = layer(betas=b)
-    for f, tip in zip(FINGERS, asset.tip_vertex_ids):
+    for f, tip in zip(FINGERS, asset.tip_vertex_ids, strict=True):
         j1 = FINGER_JOINTS[f][0]
         l0 = (base.vertices[0, tip] - base.joints[0, j1]).norm()
         l1 = (long.vertices[0, tip] - long.joints[0, j1]).norm()

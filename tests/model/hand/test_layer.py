@@ -68,9 +68,7 @@ def test_matches_smplx(our_layers, smplx_model, variant, flat, use_pca, k):
     x = _inputs(seed=100 * ["plain", "chumpy", "npz"].index(variant) + 10 * flat + k, B=5, width=k)
     o = ours(**x, pca=use_pca, flat_hand_mean=flat)
     with torch.no_grad():
-        s = ref(
-            betas=x["betas"], global_orient=x["global_orient"], hand_pose=x["hand_pose"], transl=x["transl"]
-        )
+        s = ref(betas=x["betas"], global_orient=x["global_orient"], hand_pose=x["hand_pose"], transl=x["transl"])
     assert s.joints.shape == (5, 16, 3)
     assert o.vertices.shape == (5, 778, 3) and o.joints.shape == (5, 16, 3)
     torch.testing.assert_close(o.vertices, s.vertices, **TOL)
@@ -266,8 +264,6 @@ def test_bad_inputs_raise_input_error(layer64):
     assert isinstance(_bad(layer64, betas=z(1, 11)), ValueError)
 
 
-
-
 @pytest.mark.parametrize(
     "names",
     [
@@ -275,9 +271,7 @@ def test_bad_inputs_raise_input_error(layer64):
         pytest.param(("global_orient",), id="global_orient"),
         pytest.param(("transl",), id="transl"),
         pytest.param(("betas",), id="betas"),
-        pytest.param(
-            ("global_orient", "hand_pose"), id="pose"
-        ),
+        pytest.param(("global_orient", "hand_pose"), id="pose"),
         pytest.param(
             ("global_orient", "hand_pose", "betas", "transl"),
             id="all",

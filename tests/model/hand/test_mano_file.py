@@ -100,9 +100,7 @@ def test_inconsistent_sparse_is_model_error():
 
 
 def test_numpy_scalars_and_bytes_survive():
-    d = load_mano_pickle(
-        pickle.dumps({"s": np.float64(2.5), "i": np.int32(7), "b": b"\x00\xffab"}, protocol=2)
-    )
+    d = load_mano_pickle(pickle.dumps({"s": np.float64(2.5), "i": np.int32(7), "b": b"\x00\xffab"}, protocol=2))
     assert d["s"] == 2.5 and d["i"] == 7 and d["b"] == b"\x00\xffab"
 
 
@@ -155,9 +153,7 @@ def test_extension_is_case_insensitive(tmp_path, mano_arrays):
     assert a.num_vertices == 778
 
 
-@pytest.mark.parametrize(
-    "key", ["v_template", "f", "weights", "kintree_table", "J_regressor", "shapedirs", "posedirs"]
-)
+@pytest.mark.parametrize("key", ["v_template", "f", "weights", "kintree_table", "J_regressor", "shapedirs", "posedirs"])
 def test_pickle_missing_key_names_it(tmp_path, mano_arrays, key):
     d = {k: v for k, v in mano_arrays.items() if k != key}
     p = write_plain_pickle(tmp_path / "MANO_RIGHT.pkl", d)
@@ -334,7 +330,6 @@ def _select_with(a, idxs, shape) -> bytes:
         return pickle.dumps({"v_template": s}, protocol=2)
 
 
-
 @pytest.mark.parametrize(
     "state",
     [dict(index0=99), dict(index0=-1), dict(_shape=(-3, 3))],
@@ -358,12 +353,9 @@ def test_corrupt_chumpy_select_is_model_error(a, idxs, shape):
 def test_valid_sparse_and_select_edge_cases_still_load():
     # The well-formed neighbours of those inputs decode fine.
     np.testing.assert_array_equal(load_mano_pickle(_csc_with(index0=0))["J_regressor"], np.eye(3))
-    np.testing.assert_array_equal(
-        load_mano_pickle(_select_with(np.arange(4.0), [3, 0], None))["v_template"], [3, 0]
-    )
+    np.testing.assert_array_equal(load_mano_pickle(_select_with(np.arange(4.0), [3, 0], None))["v_template"], [3, 0])
     out = load_mano_pickle(_select_with(np.arange(4.0), [3, 2, 1, 0], (2, 2)))["v_template"]
     np.testing.assert_array_equal(out, [[3, 2], [1, 0]])
-
 
 
 @pytest.mark.parametrize(

@@ -76,9 +76,7 @@ def test_root_joint_is_the_fixed_point_of_global_orient(layer64):
     # Joint 0 (wrist) is the rest root joint, and global_orient rotates about it.
     torch.testing.assert_close(out.joints[:, 0], root, rtol=0, atol=1e-12)
     # Default root_joint is the mean-shape one.
-    torch.testing.assert_close(
-        layer64.root_joint()[0], layer64.J_regressor[0] @ layer64.v_template, rtol=0, atol=1e-12
-    )
+    torch.testing.assert_close(layer64.root_joint()[0], layer64.J_regressor[0] @ layer64.v_template, rtol=0, atol=1e-12)
     torch.testing.assert_close(
         layer64.root_joint(betas[:, :4]),
         layer64.root_joint(torch.cat([betas[:, :4], torch.zeros(3, 6, dtype=F64)], -1)),
@@ -201,15 +199,11 @@ def test_matrix_to_axis_angle_inverts_axis_angle_to_matrix(angle):
 
 
 def test_axis_angle_to_matrix_matches_scipy():
-    r = torch.cat(
-        [_axes(10, 14) * torch.linspace(0, math.pi, 10, dtype=F64)[:, None], torch.zeros(1, 3, dtype=F64)]
-    )
+    r = torch.cat([_axes(10, 14) * torch.linspace(0, math.pi, 10, dtype=F64)[:, None], torch.zeros(1, 3, dtype=F64)])
     R = axis_angle_to_matrix(r)
     ref = torch.as_tensor(Rotation.from_rotvec(r.numpy()).as_matrix(), dtype=F64)
     torch.testing.assert_close(R, ref, rtol=0, atol=1e-12)
-    torch.testing.assert_close(
-        R @ R.transpose(-1, -2), torch.eye(3, dtype=F64).expand_as(R), rtol=0, atol=1e-12
-    )
+    torch.testing.assert_close(R @ R.transpose(-1, -2), torch.eye(3, dtype=F64).expand_as(R), rtol=0, atol=1e-12)
     torch.testing.assert_close(torch.linalg.det(R), torch.ones(len(r), dtype=F64), rtol=0, atol=1e-12)
 
 
@@ -244,6 +238,4 @@ def test_batch_shapes_and_skew():
     assert R.shape == (2, 3, 4, 3, 3)
     assert matrix_to_axis_angle(R).shape == (2, 3, 4, 3)
     u = torch.randn(2, 3, 4, 3, dtype=F64)
-    torch.testing.assert_close(
-        (skew(r) @ u[..., None])[..., 0], torch.cross(r, u, dim=-1), rtol=0, atol=1e-12
-    )
+    torch.testing.assert_close((skew(r) @ u[..., None])[..., 0], torch.cross(r, u, dim=-1), rtol=0, atol=1e-12)
