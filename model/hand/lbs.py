@@ -30,6 +30,14 @@ def regress_joints(J_regressor: Tensor, vertices: Tensor) -> Tensor:
     return torch.einsum("jv,bvk->bjk", J_regressor, vertices)
 
 
+def joint_levels(parents: list[int]) -> list[list[int]]:
+    """Joints grouped by depth in the tree (root first); each level's parents lie in the level above."""
+    depth = [0] * len(parents)
+    for j in range(1, len(parents)):
+        depth[j] = depth[parents[j]] + 1
+    return [[j for j in range(len(parents)) if depth[j] == d] for d in range(max(depth) + 1)]
+
+
 def rigid_transforms(rot_mats: Tensor, joints: Tensor, parents: list[int]) -> tuple[Tensor, Tensor]:
     """Forward kinematics.
 
@@ -40,18 +48,27 @@ def rigid_transforms(rot_mats: Tensor, joints: Tensor, parents: list[int]) -> tu
     j to its posed position (the rest joint offset already removed).
     """
     B, J = joints.shape[:2]
-    rel = joints.clone()
-    rel[:, 1:] = joints[:, 1:] - joints[:, parents[1:]]
-    # Local transforms [R | rel] as (B, J, 3, 4); composed with explicit 3x3 / 3-vector algebra,
-    # which is cheaper than 4x4 matmuls for 16 joints.
-    Rs = [rot_mats[:, 0]]
-    ts = [rel[:, 0]]
-    for j in range(1, J):
-        p = parents[j]
-        Rs.append(Rs[p] @ rot_mats[:, j])
-        ts.append(ts[p] + (Rs[p] @ rel[:, j, :, None])[..., 0])
-    R = torch.stack(Rs, dim=1)  # (B, J, 3, 3)
-    t = torch.stack(ts, dim=1)  # (B, J, 3) posed joint positions
+    rel = torch.cat([joints[:, :1], joints[:, 1:] - joints[:, parents[1:]]], dim=1)
+    # One batched step per tree level (4 for MANO) instead of one per joint: the chain is a large
+    # share of DCoG's per-iteration cost.
+    levels = joint_levels(parents)
+    R_prev, t_prev = rot_mats[:, :1], rel[:, :1]
+    Rs, ts, order = [R_prev], [t_prev], [0]
+    where = {0: 0}
+    for lvl in levels[1:]:
+        pidx = [where[parents[j]] for j in lvl]
+        Rp, tp = R_prev[:, pidx], t_prev[:, pidx]
+        R_prev = Rp @ rot_mats[:, lvl]
+        t_prev = tp + (Rp @ rel[:, lvl, :, None])[..., 0]
+        where = {j: k for k, j in enumerate(lvl)}
+        Rs.append(R_prev)
+        ts.append(t_prev)
+        order.extend(lvl)
+    inv = [0] * J
+    for k, j in enumerate(order):
+        inv[j] = k
+    R = torch.cat(Rs, dim=1)[:, inv]  # (B, J, 3, 3)
+    t = torch.cat(ts, dim=1)[:, inv]  # (B, J, 3) posed joint positions
     # Remove the rest joint: A x = R (x - j_rest) + t.
     t_rel = t - (R @ joints[..., None])[..., 0]
     bottom = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=R.dtype, device=R.device).expand(B, J, 1, 4)

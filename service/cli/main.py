@@ -7,13 +7,14 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import hand, serve
+from . import grasp, hand, serve
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="graingrasp", description="GrainGrasp: dexterous grasps for point clouds")
     sub = ap.add_subparsers(dest="command", required=True)
     hand.register(sub)
+    grasp.register(sub)
     serve.register(sub)
     return ap
 

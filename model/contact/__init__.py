@@ -1,0 +1,1 @@
+"""Per-fingertip contact maps: annotation from a posed hand and a geometric proposer."""

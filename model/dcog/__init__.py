@@ -1,0 +1,1 @@
+"""DCoG: Directional Consistency optimization for Grasping (GrainGrasp, Section IV)."""

@@ -1,0 +1,86 @@
+"""DCoG's options as one dataclass, passed in explicitly (never read from the environment)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from ..errors import InputError
+
+FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
+
+
+@dataclass(frozen=True)
+class EnergyWeights:
+    """The paper's λ values (Section IV-A) plus the joint-limit term, which the paper does not have.
+
+    E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
+    Setting a weight to 0 removes that term (the ablations of Table 2).
+    """
+
+    dis: float = 0.5
+    dct: float = 0.8
+    dcf: float = 0.6
+    dc: float = 1.0
+    net: float = 0.6
+    pen: float = 10.0
+    limit: float = 10.0
+
+
+@dataclass(frozen=True)
+class DCoGConfig:
+    """Options of one DCoG run.
+
+    iterations: i_s; directions: initial palm directions optimized as one batch; drop_p: the
+    probability of Drop(·, p); lr: Adam's learning rate for pose (rad), rotation (rad) and
+    translation (m); finger_weights: per-finger factors on E_dis (thumb, index, middle, ring,
+    pinky), 0 removes a finger from E_dis (determinable generation); approach_offset_m: how far
+    beyond the object (along the approach axis) the middle finger region starts; init_strategy:
+    how the initial palm directions are spread (see :mod:`model.dcog.initialization`); pen_threshold:
+    the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
+    random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
+    many iterations, a walk over the mesh in between (1: exact every step); trajectory_every: keep hand vertices every k iterations (0: none).
+    """
+
+    iterations: int = 300
+    directions: int = 6
+    drop_p: float = 0.2
+    lr: float = 0.01
+    weights: EnergyWeights = field(default_factory=EnergyWeights)
+    finger_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 1.0)
+    approach_offset_m: float = 0.015
+    init_strategy: str = "opposition"
+    pen_threshold: float = 0.0
+    pen_refresh: int = 5
+    seed: int = 0
+    trajectory_every: int = 0
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.iterations <= 5000:
+            raise InputError(f"iterations must be in 1..5000, got {self.iterations}", field="iterations")
+        if not 1 <= self.directions <= 64:
+            raise InputError(f"directions must be in 1..64, got {self.directions}", field="directions")
+        if not 0.0 <= self.drop_p < 1.0:
+            raise InputError(f"drop_p must be in [0, 1), got {self.drop_p}", field="drop_p")
+        if not self.lr > 0:
+            raise InputError(f"lr must be positive, got {self.lr}", field="lr")
+        fw = self.finger_weights
+        if len(fw) != 5:
+            raise InputError(
+                f"finger_weights needs 5 values (thumb, index, middle, ring, pinky), got {len(fw)}",
+                field="finger_weights",
+            )
+        if any(not (w >= 0 and w < float("inf")) for w in fw):
+            raise InputError(f"finger_weights must be finite and non-negative, got {list(fw)}", field="finger_weights")
+        if sum(fw) == 0:
+            raise InputError("finger_weights are all zero: at least one finger must pull", field="finger_weights")
+        if self.init_strategy not in ("opposition", "rolls"):
+            raise InputError(
+                f"init_strategy must be 'opposition' or 'rolls', got {self.init_strategy!r}", field="init_strategy"
+            )
+        if self.pen_refresh < 1:
+            raise InputError("pen_refresh must be >= 1", field="pen_refresh")
+        if self.trajectory_every < 0:
+            raise InputError("trajectory_every must be >= 0", field="trajectory_every")
+
+    def with_(self, **changes) -> DCoGConfig:
+        return replace(self, **changes)

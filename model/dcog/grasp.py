@@ -1,0 +1,133 @@
+"""One call from an object cloud (any frame, m/cm/mm) to ranked MANO-format grasps.
+
+Frames and units of the result: ``vertices`` and ``trajectory`` are in the caller's frame and
+units; MANO parameters are metric (the hand model is in metres) in the caller's axes and origin,
+so ``HandLayer(global_orient, hand_pose, betas, transl).vertices / scale`` reproduces
+``vertices`` (scale: metres per caller unit).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from ..contact.proposer import propose_contacts
+from ..hand.layer import HandLayer
+from ..hand.regions import HandRegions
+from ..hand.rigid import rigid_to_mano
+from .config import DCoGConfig
+from .inputs import ObjectFrame, validate_cloud, validate_contact_map
+from .optimizer import NetEnergy, Progress, run_dcog
+
+
+@dataclass
+class ManoParams:
+    """global_orient (3,) axis-angle about the rest root joint; hand_pose (45,) absolute axis-angle
+    (flat-hand convention); betas (10,); transl (3,) metres."""
+
+    global_orient: np.ndarray
+    hand_pose: np.ndarray
+    betas: np.ndarray
+    transl: np.ndarray
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {
+            k: np.asarray(getattr(self, k)).astype(float).tolist()
+            for k in ("global_orient", "hand_pose", "betas", "transl")
+        }
+
+
+@dataclass
+class GraspCandidate:
+    rank: int
+    direction: int
+    mano: ManoParams
+    vertices: np.ndarray  # (V, 3) caller frame and units
+    energies: dict[str, float]
+    penetrating_points: int
+    tip_distance_mm: dict[str, float]
+
+
+@dataclass
+class GraspResult:
+    """candidates[0] is the answer (the lowest E_pen above the threshold)."""
+
+    hand_model: dict[str, str]
+    units: str
+    contact_map: np.ndarray
+    contact_source: str
+    candidates: list[GraspCandidate]
+    timings: dict[str, float]
+    frame: ObjectFrame
+    trajectory: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def best(self) -> GraspCandidate:
+        return self.candidates[0]
+
+
+def generate_grasp(
+    layer: HandLayer,
+    regions: HandRegions,
+    points: np.ndarray,
+    contact_map: np.ndarray | None = None,
+    *,
+    config: DCoGConfig | None = None,
+    units: str = "m",
+    net_energy: NetEnergy | None = None,
+    progress: Progress | None = None,
+) -> GraspResult:
+    """Validate, normalise, optimize and map back.
+
+    points: (N, 3) in ``units``; contact_map: (N,) labels 0..5, or None for the geometric proposer
+    (seeded by ``config.seed``). Raises :class:`~model.errors.InputError` on bad input.
+    """
+    t_start = time.perf_counter()
+    config = config or DCoGConfig()
+    pts, frame = validate_cloud(points, units)
+    if contact_map is None:
+        contact_map, source = propose_contacts(pts, seed=config.seed), "geometric"
+    else:
+        source = "given"
+    labels = validate_contact_map(contact_map, len(pts), config.finger_weights)
+    run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress)
+    dtype, device = layer.v_template.dtype, layer.v_template.device
+    root = layer.root_joint(batch_size=1)
+    candidates = []
+    for rank, c in enumerate(run.candidates):
+        R = torch.as_tensor(c.R, dtype=dtype, device=device)[None]
+        t = torch.as_tensor(c.t + frame.centroid_m, dtype=dtype, device=device)[None]
+        go, tr = rigid_to_mano(R, t, root)
+        mano = ManoParams(
+            global_orient=go[0].cpu().numpy().astype(np.float64),
+            hand_pose=c.hand_pose.astype(np.float64),
+            betas=np.zeros(layer.num_betas),
+            transl=tr[0].cpu().numpy().astype(np.float64),
+        )
+        candidates.append(
+            GraspCandidate(
+                rank=rank,
+                direction=c.direction,
+                mano=mano,
+                vertices=frame.to_caller(c.vertices),
+                energies=c.energies,
+                penetrating_points=c.penetrating_points,
+                tip_distance_mm=c.tip_distance_mm,
+            )  # fmt: skip
+        )
+    total = time.perf_counter() - t_start
+    return GraspResult(
+        hand_model={"name": layer.name, "hash": layer.hash},
+        units=units,
+        contact_map=labels,
+        contact_source=source,
+        candidates=candidates,
+        timings={"total_s": total, "optimize_s": run.optimize_s},
+        frame=frame,
+        trajectory=None if run.trajectory is None else frame.to_caller(run.trajectory),
+        notes=run.notes,
+    )

@@ -1,0 +1,1 @@
+"""Reading user inputs: point clouds and meshes from files or uploaded bytes."""

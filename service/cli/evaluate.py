@@ -1,0 +1,101 @@
+"""``graingrasp evaluate``: the paper's four metrics for one hand mesh posed on one object mesh."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from model.errors import InputError
+from model.evaluation import EvaluationConfig, displacement_spread, evaluate_grasp
+
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="penetration volume and depth, simulation displacement and success of one grasp",
+        description="Evaluate a grasp under the paper's protocol (GraspTTA's metrics; success: volume < 5 cm3 "
+        "and displacement < 2 cm). Both meshes are in one frame, gravity along +y.",
+    )
+    p.add_argument("--object", required=True, help="object mesh file (any format trimesh reads)")
+    p.add_argument("--hand", required=True, help="posed hand mesh file, in the object's frame")
+    p.add_argument("--units", choices=tuple(UNIT_SCALE), default="m", help="units of both files (default m)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--spread", type=int, default=0, metavar="N", help="also rerun the drop N times with the hand jittered by 1 um"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the --spread jitter (default 0)")
+    cache = p.add_mutually_exclusive_group()
+    cache.add_argument("--cache-dir", default=None, help="V-HACD cache (default ~/.cache/graingrasp/vhacd)")
+    cache.add_argument("--no-cache", action="store_true", help="decompose the object afresh and keep nothing")
+    p.set_defaults(func=cmd_evaluate)
+
+
+def load_mesh(path: str, units: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh file as ((V, 3) float64 metres, (F, 3) int64), vertices as stored (no processing)."""
+    import trimesh
+
+    f = Path(path)
+    if not f.is_file():
+        raise InputError(f"--{field}: mesh file not found: {f}", field=field)
+    try:
+        mesh = trimesh.load(f, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise InputError(f"--{field}: cannot read {f} as a mesh ({type(exc).__name__}: {exc})", field=field) from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError(f"--{field}: {f} holds no triangles", field=field)
+    return np.asarray(mesh.vertices, dtype=np.float64) * UNIT_SCALE[units], np.asarray(mesh.faces, dtype=np.int64)
+
+
+def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
+    if args.no_cache:
+        return EvaluationConfig(cache_dir=None)
+    if args.cache_dir:
+        return EvaluationConfig(cache_dir=Path(args.cache_dir))
+    return EvaluationConfig()
+
+
+def evaluate_files(args: argparse.Namespace) -> dict[str, Any]:
+    """The report ``cmd_evaluate`` prints, as a JSON-ready dict."""
+    if args.spread < 0:
+        raise InputError(f"--spread must be >= 0, got {args.spread}", field="spread")
+    ov, of = load_mesh(args.object, args.units, "object")
+    hv, hf = load_mesh(args.hand, args.units, "hand")
+    config = config_from_args(args)
+    m = evaluate_grasp(hv, hf, ov, of, config=config)
+    out: dict[str, Any] = {
+        "volume_cm3": m.volume_cm3,
+        "depth_cm": m.depth_cm,
+        "displacement_cm": m.displacement_cm,
+        "success": m.success,
+        "details": {k: v for k, v in m.as_dict().items() if k not in ("volume_cm3", "depth_cm", "displacement_cm")},
+        "protocol": config.protocol(),
+    }
+    del out["details"]["success"]
+    if args.spread:
+        out["spread"] = asdict(displacement_spread(hv, hf, ov, of, config=config, n=args.spread, seed=args.seed))
+    return out
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    r = evaluate_files(args)
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(f"     volume_cm3: {r['volume_cm3']:.3f}")
+    print(f"       depth_cm: {r['depth_cm']:.3f}")
+    print(f"displacement_cm: {r['displacement_cm']:.3f}")
+    if "spread" in r:
+        s = r["spread"]
+        print(
+            f"         spread: median {s['median_cm']:.3f}, min {s['min_cm']:.3f}, max {s['max_cm']:.3f} cm "
+            f"over {len(s['displacements_cm'])} runs with the hand moved {s['jitter_m'] * 1e6:g} um"
+        )
+    print(f"        success: {r['success']}")
+    return 0
