@@ -36,8 +36,12 @@ def propose_contacts(points: np.ndarray, seed: int = 0, patch_k: int | None = No
     c = pts.mean(0)
     x = pts - c
     _, _, vt = np.linalg.svd(x, full_matrices=False)
-    axes = vt  # rows: principal axes, largest extent first
-    proj = x @ axes.T
+    # SVD signs are arbitrary; fix each axis by the sign of the third moment along it, so that a
+    # rotated cloud gets the rotated map.
+    proj = x @ vt.T
+    signs = np.where((proj**3).sum(0) < 0, -1.0, 1.0)
+    axes = vt * signs[:, None]  # rows: principal axes, largest extent first
+    proj = proj * signs
     extent = np.ptp(proj, axis=0)
     fits = [i for i in range(3) if MIN_OPPOSITION_M <= extent[i] <= MAX_APERTURE_M]
     if fits:

@@ -1,0 +1,113 @@
+"""DCoG end to end on a small real object: frames, MANO output, seeds, finger weights, progress."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from model.contact.proposer import propose_contacts
+from model.dcog.config import DCoGConfig
+from model.dcog.grasp import generate_grasp
+from model.hand.asset import load_hand_asset
+from model.hand.layer import HandLayer
+from model.hand.regions import hand_regions
+
+D = torch.float64
+
+
+@pytest.fixture(scope="module")
+def hand():
+    asset = load_hand_asset("builtin")
+    return HandLayer(asset, dtype=D), hand_regions(asset)
+
+
+@pytest.fixture(scope="module")
+def obj():
+    """An asymmetric object: a 6 x 4.5 x 11 cm box with a handle-like block on one side."""
+    m = trimesh.util.concatenate(
+        [trimesh.creation.box((0.06, 0.045, 0.11)), trimesh.creation.box((0.02, 0.03, 0.04), np.eye(4))]
+    )
+    m.apply_translation([0.0, 0.0, 0.0])
+    pts, _ = trimesh.sample.sample_surface(m, 1500, seed=1)
+    pts = np.asarray(pts)
+    return pts, propose_contacts(pts - pts.mean(0), seed=0)
+
+
+CFG = DCoGConfig(iterations=40, directions=3, seed=7)
+
+
+def test_frames_equivariant(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    r1 = generate_grasp(layer, regions, pts, lab, config=CFG)
+    Q = Rotation.from_euler("xyz", [30, -70, 110], degrees=True).as_matrix()
+    t = np.array([0.4, -1.2, 0.25])
+    r2 = generate_grasp(layer, regions, (pts @ Q.T + t) * 100.0, lab, config=CFG, units="cm")
+    assert r2.best.direction == r1.best.direction
+    moved = (r1.best.vertices @ Q.T + t) * 100.0
+    np.testing.assert_allclose(r2.best.vertices, moved, atol=1e-4)  # cm, i.e. 1 micrometre
+    for c1, c2 in zip(r1.candidates, r2.candidates, strict=True):
+        assert c2.energies["pen"] == pytest.approx(c1.energies["pen"], rel=1e-3, abs=1e-9)
+
+
+def test_mano_output_reproduces_vertices(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    res = generate_grasp(layer, regions, pts * 1000, lab, config=CFG, units="mm")
+    for c in res.candidates:
+        m = c.mano
+        out = layer(
+            global_orient=torch.as_tensor(m.global_orient)[None],
+            hand_pose=torch.as_tensor(m.hand_pose)[None],
+            betas=torch.as_tensor(m.betas)[None],
+            transl=torch.as_tensor(m.transl)[None],
+        )
+        np.testing.assert_allclose(out.vertices[0].numpy() * 1000, c.vertices, atol=1e-6)
+    assert res.hand_model == {"name": "builtin", "hash": layer.hash}
+    assert set(res.timings) == {"total_s", "optimize_s"}
+
+
+def test_seed_reproducible_and_progress(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    seen = []
+    a = generate_grasp(layer, regions, pts, lab, config=CFG, progress=lambda i, n: seen.append((i, n)))
+    b = generate_grasp(layer, regions, pts, lab, config=CFG)
+    c = generate_grasp(layer, regions, pts, lab, config=CFG.with_(seed=8))
+    np.testing.assert_array_equal(a.best.vertices, b.best.vertices)
+    assert not np.allclose(a.best.vertices, c.best.vertices)
+    assert seen == [(i, 40) for i in range(1, 41)]
+
+
+def test_ranked_by_penetration_and_all_candidates_returned(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    res = generate_grasp(layer, regions, pts, lab, config=CFG)
+    assert sorted(c.direction for c in res.candidates) == [0, 1, 2]
+    pens = [c.energies["pen"] for c in res.candidates]
+    positive = [p for p in pens if p > 0]
+    assert pens[: len(positive)] == sorted(positive)
+    assert set(res.best.energies) == {"dis", "dct", "dcf", "net", "pen", "limit"}
+
+
+def test_optimization_pulls_tips_onto_contacts(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    short = generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=1))
+    long = generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=120))
+    d0 = np.mean(list(short.best.tip_distance_mm.values()))
+    d1 = np.mean(list(long.best.tip_distance_mm.values()))
+    assert d1 < 0.5 * d0 and d1 < 15.0
+
+
+def test_zero_finger_weight_frees_that_finger(hand, obj):
+    """Determinable generation: with the pinky's weight 0 its tip is no longer pulled onto its map."""
+    layer, regions = hand
+    pts, lab = obj
+    cfg = CFG.with_(iterations=120, directions=2)
+    full = generate_grasp(layer, regions, pts, lab, config=cfg)
+    free = generate_grasp(layer, regions, pts, lab, config=cfg.with_(finger_weights=(1, 1, 1, 1, 0)))
+    assert free.best.tip_distance_mm["pinky"] > full.best.tip_distance_mm["pinky"]
+    # The maps without pinky contacts are accepted once its weight is 0.
+    generate_grasp(layer, regions, pts, np.where(lab == 5, 0, lab), config=cfg.with_(iterations=2, finger_weights=(1, 1, 1, 1, 0)))
