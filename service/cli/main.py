@@ -7,7 +7,7 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import grasp, hand, serve
+from . import bench, evaluate, grasp, hand, serve
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,6 +15,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     hand.register(sub)
     grasp.register(sub)
+    evaluate.register(sub)
+    bench.register(sub)
     serve.register(sub)
     return ap
 

@@ -1,0 +1,38 @@
+"""The paper's evaluation metrics (GraspTTA's protocol with GrainGrasp's success thresholds).
+
+:func:`evaluate_grasp` gives one grasp's penetration volume, maximum penetration depth,
+simulation displacement and success; :func:`summarize` aggregates them; :func:`displacement_spread`
+shows how chaotic one displacement is. Every protocol parameter is in :class:`EvaluationConfig`.
+"""
+
+from .config import EvaluationConfig, SimulationParams, VhacdParams, default_vhacd_cache_dir
+from .grasp import GraspMetrics, evaluate_grasp
+from .meshes import CleanedMesh, CleaningReport, ClosedHand, clean_object_mesh, prepare_hand_mesh
+from .penetration import PenetrationDepth, PenetrationVolume, penetration_depth, penetration_volume
+from .spread import DisplacementSpread, displacement_spread
+from .summary import MetricMeans, MetricsSummary, summarize
+from .vhacd import ConvexDecompositionError
+
+__all__ = [
+    "CleanedMesh",
+    "CleaningReport",
+    "ClosedHand",
+    "ConvexDecompositionError",
+    "DisplacementSpread",
+    "EvaluationConfig",
+    "GraspMetrics",
+    "MetricMeans",
+    "MetricsSummary",
+    "PenetrationDepth",
+    "PenetrationVolume",
+    "SimulationParams",
+    "VhacdParams",
+    "clean_object_mesh",
+    "default_vhacd_cache_dir",
+    "displacement_spread",
+    "evaluate_grasp",
+    "penetration_depth",
+    "penetration_volume",
+    "prepare_hand_mesh",
+    "summarize",
+]

@@ -1,0 +1,48 @@
+"""Aggregating grasp metrics over a test set, as the paper's tables report them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .grasp import GraspMetrics
+
+
+@dataclass(frozen=True)
+class MetricMeans:
+    """Means over a set of grasps: volume_cm3 (cm³), depth_cm, displacement_cm (cm); count: grasps."""
+
+    volume_cm3: float
+    depth_cm: float
+    displacement_cm: float
+    count: int
+
+
+@dataclass(frozen=True)
+class MetricsSummary:
+    """count: grasps; successes: how many succeeded; success_rate: successes / count (0..1);
+    all: means over every grasp; successful: means over the successful grasps (the paper's
+    convention), None when none succeeded."""
+
+    count: int
+    successes: int
+    success_rate: float
+    all: MetricMeans
+    successful: MetricMeans | None
+
+
+def _means(ms: Sequence[GraspMetrics]) -> MetricMeans:
+    a = np.asarray([(m.volume_cm3, m.depth_cm, m.displacement_cm) for m in ms], dtype=np.float64)
+    return MetricMeans(float(a[:, 0].mean()), float(a[:, 1].mean()), float(a[:, 2].mean()), len(ms))
+
+
+def summarize(metrics: Sequence[GraspMetrics]) -> MetricsSummary:
+    """Success rate and means over all and over successful grasps. Raises InputError when empty."""
+    ms = list(metrics)
+    if not ms:
+        raise InputError("metrics is empty: summarize needs at least one grasp", field="metrics")
+    ok = [m for m in ms if m.success]
+    return MetricsSummary(len(ms), len(ok), len(ok) / len(ms), _means(ms), _means(ok) if ok else None)

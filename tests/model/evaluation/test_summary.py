@@ -1,0 +1,32 @@
+"""summarize: success rate and means over all and over successful grasps."""
+
+import pytest
+
+from model.errors import InputError
+from model.evaluation import GraspMetrics, summarize
+from model.evaluation.meshes import CleaningReport
+
+_CLEAN = CleaningReport(0, 0, 0, 0, 0, 0)
+
+
+def _m(vol, depth, disp, ok):
+    return GraspMetrics(vol, depth, disp, ok, 0, 0, 0, 1, True, _CLEAN)
+
+
+def test_means_over_all_and_successful():
+    ms = [_m(1.0, 0.2, 0.5, True), _m(3.0, 0.4, 1.5, True), _m(8.0, 1.2, 9.0, False), _m(0.0, 0.0, 10.0, False)]
+    s = summarize(ms)
+    assert (s.count, s.successes, s.success_rate) == (4, 2, 0.5)
+    assert s.successful is not None
+    assert (s.successful.volume_cm3, s.successful.depth_cm, s.successful.displacement_cm) == pytest.approx(
+        (2.0, 0.3, 1.0)
+    )
+    assert (s.all.volume_cm3, s.all.depth_cm, s.all.displacement_cm) == pytest.approx((3.0, 0.45, 5.25))
+    assert (s.all.count, s.successful.count) == (4, 2)
+
+
+def test_no_success_and_empty():
+    s = summarize([_m(8.0, 1.0, 9.0, False)])
+    assert s.successful is None and s.success_rate == 0.0 and s.all.volume_cm3 == 8.0
+    with pytest.raises(InputError, match="empty"):
+        summarize([])

@@ -1,0 +1,107 @@
+"""``graingrasp evaluate`` through its own parser (main.py wires it in separately)."""
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.errors import InputError
+from model.hand.asset import load_hand_asset
+from model.hand.layer import HandLayer
+from service.cli import evaluate
+from tests.model.evaluation.conftest import HAND_OFFSET_M
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="graingrasp")
+    sub = ap.add_subparsers(dest="command", required=True)
+    evaluate.register(sub)
+    return ap
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """The rest hand 3 cm above a box (.ply) and pushed 1 cm into another (.obj), in m and mm."""
+    d = tmp_path_factory.mktemp("meshes")
+    asset = load_hand_asset("builtin")
+    # Moved off the voxel-centre lattice (see tests/model/evaluation/conftest.py, HAND_OFFSET_M).
+    pose = {"hand_pose": torch.zeros(1, 45), "transl": torch.tensor([HAND_OFFSET_M])}
+    hv = HandLayer(asset, dtype=torch.float64)(**pose).vertices[0].numpy()
+    zmin = hv[:, 2].min()
+    out = {}
+    for scale, unit in ((1.0, "m"), (1000.0, "mm")):
+        trimesh.Trimesh(hv * scale, asset.faces, process=False).export(d / f"hand_{unit}.ply")
+        for name, gap in (("away", 0.03), ("pushed", -0.01)):
+            box = trimesh.creation.box((0.08, 0.08, 0.04))
+            box.apply_translation((0.06, 0.0, zmin - gap - 0.02))
+            box.apply_scale(scale)
+            box.export(d / f"box_{name}_{unit}.obj")
+    out["dir"] = d
+    return out
+
+
+def _run(capsys, *argv):
+    args = _parser().parse_args(["evaluate", *argv])
+    assert args.func(args) == 0
+    return capsys.readouterr().out
+
+
+def test_json_report(files, tmp_path, capsys):
+    d = files["dir"]
+    out = _run(
+        capsys, "--object", str(d / "box_away_m.obj"), "--hand", str(d / "hand_m.ply"), "--json",
+        "--cache-dir", str(tmp_path),
+    )  # fmt: skip
+    r = json.loads(out)
+    assert r["success"] is False and r["volume_cm3"] == 0 and r["depth_cm"] == 0
+    assert r["displacement_cm"] == pytest.approx(10.684157, abs=1e-5)
+    assert r["protocol"]["vhacd"]["resolution"] == 1000 and r["protocol"]["success_volume_cm3"] == 5.0
+    assert r["details"]["vhacd_cache_hit"] is False and "success" not in r["details"]
+    assert len(list(tmp_path.glob("*.obj"))) == 1
+
+
+def test_units_and_text_output_with_spread(files, tmp_path, capsys):
+    d = files["dir"]
+    common = ["--json", "--cache-dir", str(tmp_path)]
+    m = json.loads(_run(capsys, "--object", str(d / "box_pushed_m.obj"), "--hand", str(d / "hand_m.ply"), *common))
+    mm = json.loads(
+        _run(
+            capsys, "--object", str(d / "box_pushed_mm.obj"), "--hand", str(d / "hand_mm.ply"), "--units", "mm",
+            *common,
+        )
+    )  # fmt: skip
+    assert m["volume_cm3"] > 5 and m["success"] is False
+    for k in ("volume_cm3", "depth_cm"):
+        assert mm[k] == pytest.approx(m[k], abs=1e-6)
+    text = _run(
+        capsys, "--object", str(d / "box_pushed_m.obj"), "--hand", str(d / "hand_m.ply"), "--spread", "2",
+        "--cache-dir", str(tmp_path),
+    )  # fmt: skip
+    lines = dict(line.strip().split(": ", 1) for line in text.strip().splitlines())
+    assert set(lines) == {"volume_cm3", "depth_cm", "displacement_cm", "spread", "success"}
+    assert float(lines["volume_cm3"]) == pytest.approx(m["volume_cm3"], abs=1e-3)
+    assert lines["success"] == "False" and "over 2 runs" in lines["spread"]
+
+
+def test_missing_and_unreadable_files(files, tmp_path):
+    d = files["dir"]
+    args = _parser().parse_args(["evaluate", "--object", str(tmp_path / "nope.obj"), "--hand", str(d / "hand_m.ply")])
+    with pytest.raises(InputError, match="not found") as exc:
+        args.func(args)
+    assert exc.value.field == "object"
+    bad = tmp_path / "bad.ply"
+    bad.write_bytes(b"ply\nformat garbage\n")
+    args = _parser().parse_args(["evaluate", "--object", str(d / "box_away_m.obj"), "--hand", str(bad)])
+    with pytest.raises(InputError) as exc:
+        args.func(args)
+    assert exc.value.field == "hand"
+
+
+def test_loaded_mesh_keeps_the_vertices(files):
+    v, f = evaluate.load_mesh(str(files["dir"] / "hand_mm.ply"), "mm", "hand")
+    asset = load_hand_asset("builtin")
+    assert f.shape == asset.faces.shape and v.shape == (asset.num_vertices, 3)
+    assert np.ptp(v, axis=0).max() < 0.25  # metres after --units mm
