@@ -18,7 +18,6 @@ from torch import Tensor
 
 from ..hand.asset import FINGERS
 from ..hand.layer import HandLayer
-from ..hand.lbs import vertex_normals
 from ..hand.limits import angle_frames, joint_limits_deg, limit_penalty
 from ..hand.poses import pregrasp_pose
 from ..hand.regions import HandRegions
@@ -29,13 +28,6 @@ from .initialization import initial_hands
 from .proximity import ObjectIndex, neighbour_table, refine_nearest
 
 ENERGY_NAMES = ("dis", "dct", "dcf", "net", "pen", "limit")
-#: Skeleton segments as pairs of the 21 keypoints (16 joints, then tips thumb..pinky): the palm as a
-#: fan from the wrist and the line of knuckles, then every phalanx. Used to cull E_pen's queries.
-BONES = [
-    [0, 1], [0, 4], [0, 7], [0, 10], [0, 13], [1, 4], [4, 10], [10, 7],
-    [13, 14], [14, 15], [15, 16], [1, 2], [2, 3], [3, 17], [4, 5], [5, 6], [6, 18],
-    [10, 11], [11, 12], [12, 19], [7, 8], [8, 9], [9, 20],
-]  # fmt: skip
 Progress = Callable[[int, int], None]
 #: Optional classifier term: (hand vertices (B, V, 3), object points (N, 3)) -> -log p (B,).
 NetEnergy = Callable[[Tensor, Tensor], Tensor]
@@ -124,28 +116,26 @@ def run_dcog(
     rot = torch.zeros(B, 3, dtype=dtype, device=device, requires_grad=True)
     shift = torch.zeros(B, 3, dtype=dtype, device=device, requires_grad=True)
     opt = torch.optim.Adam([pose, rot, shift], lr=config.lr)
-    faces = layer.faces
     table = torch.as_tensor(neighbour_table(asset.faces, asset.num_vertices), device=device)
     traj: list[np.ndarray] = []
     pen_state: list = []
 
     def pose_hands(p: Tensor, r: Tensor, s: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Posed vertices (B, V, 3) and unit normals (B, V, 3), and the rigid motion R, T."""
         R = R0 @ axis_angle_to_matrix(r)
         T = T0 + (R0 @ s[..., None])[..., 0]
-        out = layer(hand_pose=p, return_normals=False)
-        v = (out.vertices - pivot) @ R.transpose(1, 2) + T[:, None]
-        kp = (out.keypoints.detach() - pivot) @ R.detach().transpose(1, 2) + T.detach()[:, None]
-        return v, R, T, kp[:, BONES]
+        out = layer(hand_pose=p, normals="skinned")
+        Rt = R.transpose(1, 2)
+        return (out.vertices - pivot) @ Rt + T[:, None], out.normals @ Rt, R, T
 
-    def energies(v: Tensor, p: Tensor, bones: Tensor, drop_p: float, refresh: bool) -> dict[str, Tensor]:
-        n = vertex_normals(v, faces)
+    def energies(v: Tensor, n: Tensor, p: Tensor, drop_p: float, refresh: bool) -> dict[str, Tensor]:
         tips = tip_energies([v[:, i] for i in tip_ids], [n[:, i] for i in tip_ids], obj.contacts, fw, drop_p, gen)
         fv = v[:, finger_ids]
         dcf = finger_energy(fv, n[:, finger_ids], obj.nearest_points(fv), drop_p, gen)
         # Exact candidates and nearest vertices every few steps; in between the nearest vertex is
         # walked over the mesh (the object points near the hand change little from step to step).
         if refresh or not pen_state:
-            pen_state[:] = obj.penetration_candidates(v, bones)
+            pen_state[:] = obj.penetration_candidates(v)
         else:
             pts0, vidx0, valid0 = pen_state
             pen_state[:] = [pts0, refine_nearest(pts0, v, vidx0, table), valid0]
@@ -160,8 +150,8 @@ def run_dcog(
     t0 = time.perf_counter()
     for i in range(1, iters + 1):
         opt.zero_grad(set_to_none=True)
-        v, _, _, bones = pose_hands(pose, rot, shift)
-        e = energies(v, pose, bones, config.drop_p, (i - 1) % config.pen_refresh == 0)
+        v, n, _, _ = pose_hands(pose, rot, shift)
+        e = energies(v, n, pose, config.drop_p, (i - 1) % config.pen_refresh == 0)
         total = (
             i * w.dis * e["dis"]
             + (iters - i + 1) * w.dc * (w.dct * e["dct"] + w.dcf * e["dcf"])
@@ -178,8 +168,8 @@ def run_dcog(
     optimize_s = time.perf_counter() - t0
 
     with torch.no_grad():
-        v, R, T, bones = pose_hands(pose, rot, shift)
-        e = energies(v, pose, bones, 0.0, True)
+        v, n, R, T = pose_hands(pose, rot, shift)
+        e = energies(v, n, pose, 0.0, True)
     ev = {k: e[k].cpu().numpy() for k in ENERGY_NAMES}
     order = _select(ev["pen"], ev["dis"], config.pen_threshold)
     Rn, Tn, piv = R.cpu().numpy(), T.cpu().numpy(), pivot.cpu().numpy()

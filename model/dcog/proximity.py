@@ -1,9 +1,10 @@
 """Object-side structures built once per DCoG run, and the nearest-neighbour queries of each step.
 
 The object cloud does not move during a run, so its KD-tree and its per-class subsets are built
-once. Per iteration: finger-region vertices query the object tree (E_dcf), and for E_pen only
-object points within ``pen_radius_m`` of a hand can be inside it, so each candidate's hand gets a
-KD-tree and the object points query it with that upper bound (most miss at once).
+once. Per iteration: finger-region vertices query the object tree (E_dcf); for E_pen only object
+points near a hand can be inside it, so each candidate's hand gets a KD-tree that the object
+points query with an upper bound (most miss at once), and between these exact refreshes each
+point's nearest vertex is walked over the mesh.
 """
 
 from __future__ import annotations
@@ -15,11 +16,9 @@ import torch
 from scipy.spatial import cKDTree
 from torch import Tensor
 
-#: No object point deeper than this inside a hand is expected: about half the palm's thickness.
-PEN_RADIUS_M = 0.02
-#: Every point inside the hand lies within this distance of its skeleton (palm: between metacarpal
-#: lines and half its thickness; wrist stub: its radius).
-CULL_RADIUS_M = 0.032
+#: Object points further than this from every hand vertex are taken to be outside the hand: finger
+#: radii are under 1 cm, and a point 1.2 cm deep in the palm is a failed grasp anyway.
+PEN_RADIUS_M = 0.012
 
 
 def neighbour_table(faces: np.ndarray, num_vertices: int) -> np.ndarray:
@@ -33,7 +32,7 @@ def neighbour_table(faces: np.ndarray, num_vertices: int) -> np.ndarray:
     return np.asarray([n + [n[0]] * (D - len(n)) for n in nbrs], dtype=np.int64)
 
 
-def refine_nearest(points: Tensor, hands: Tensor, nearest_idx: Tensor, table: Tensor, steps: int = 2) -> Tensor:
+def refine_nearest(points: Tensor, hands: Tensor, nearest_idx: Tensor, table: Tensor, steps: int = 1) -> Tensor:
     """Walk each point's nearest-vertex guess downhill over the hand's one-ring neighbourhoods.
 
     points: (B, M, 3); hands: (B, V, 3); nearest_idx: (B, M); table: (V, D) from
@@ -75,27 +74,19 @@ class ObjectIndex:
         _, idx = self.tree.query(q, k=1, workers=1)
         return self.points[torch.as_tensor(idx, device=self.points.device)].reshape(queries.shape)
 
-    def penetration_candidates(
-        self, hands: Tensor, bones: Tensor, radius: float = PEN_RADIUS_M, cull_m: float = CULL_RADIUS_M
-    ) -> tuple[Tensor, Tensor, Tensor]:
-        """Object points that may be inside each candidate hand, with their nearest hand vertex.
+    def penetration_candidates(self, hands: Tensor, radius: float = PEN_RADIUS_M) -> tuple[Tensor, Tensor, Tensor]:
+        """Object points within ``radius`` of each candidate hand, with their nearest hand vertex.
 
-        hands: (B, V, 3); bones: (B, S, 2, 3) skeleton segments of the same hands. A point further
-        than ``cull_m`` from every bone cannot be inside the hand, so only the others query a
-        KD-tree of that hand's vertices (with upper bound ``radius``). Returns (points (B, M, 3),
-        nearest_idx (B, M), valid (B, M)), padded to the largest count M over B (M >= 1).
+        hands: (B, V, 3). Each hand gets a KD-tree; the object's points query it with an upper
+        bound, so points far from the hand cost little. Returns (points (B, M, 3), nearest_idx
+        (B, M), valid (B, M)), padded to the largest count M over B (M >= 1).
         """
         h = hands.detach().cpu().numpy()
-        near = _near_bones(self.tree, len(self.points_np), bones.detach().cpu().numpy(), cull_m)  # (B, N)
         per = []
         for b in range(h.shape[0]):
-            cand = np.flatnonzero(near[b])
-            if len(cand) == 0:
-                per.append((cand, cand))
-                continue
-            d, idx = cKDTree(h[b]).query(self.points_np[cand], k=1, distance_upper_bound=radius, workers=1)
+            d, idx = cKDTree(h[b]).query(self.points_np, k=1, distance_upper_bound=radius, workers=1)
             hit = np.isfinite(d)
-            per.append((cand[hit], idx[hit]))
+            per.append((np.flatnonzero(hit), idx[hit]))
         M = max(1, max(len(p) for p, _ in per))
         B = h.shape[0]
         pidx = np.zeros((B, M), dtype=np.int64)
@@ -108,21 +99,3 @@ class ObjectIndex:
         dev = self.points.device
         pts = self.points[torch.as_tensor(pidx, device=dev)]
         return pts, torch.as_tensor(vidx, device=dev), torch.as_tensor(valid, device=dev)
-
-
-def _near_bones(tree: cKDTree, num_points: int, bones: np.ndarray, r: float) -> np.ndarray:
-    """(B, N) whether each object point may be within r of a bone. bones: (B, S, 2, 3).
-
-    Each bone is covered by balls around points spaced r/2 along it, of radius r plus the spacing
-    (a superset of the capsule), queried against the object's static tree.
-    """
-    step = 0.5 * r
-    out = np.zeros((bones.shape[0], num_points), dtype=bool)
-    for k in range(bones.shape[0]):
-        a, b = bones[k, :, 0], bones[k, :, 1]
-        n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(int))
-        samples = np.concatenate([a[s] + np.linspace(0, 1, n[s] + 1)[:, None] * (b[s] - a[s]) for s in range(len(a))])
-        hits = tree.query_ball_point(samples, r + 0.5 * step, workers=1)
-        idx = np.fromiter((i for h in hits for i in h), dtype=np.int64)
-        out[k, idx] = True
-    return out

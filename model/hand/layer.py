@@ -14,7 +14,7 @@ from torch import Tensor, nn
 
 from ..errors import InputError
 from .asset import FINGERS, HandAsset
-from .lbs import lbs, vertex_normals
+from .lbs import lbs, skinned_normals, vertex_normals
 
 
 class HandOutput(NamedTuple):
@@ -60,6 +60,9 @@ class HandLayer(nn.Module):
         buf("hands_mean", asset.hands_mean)
         buf("faces", asset.faces, torch.int64)
         buf("tip_vertex_ids", asset.tip_vertex_ids, torch.int64)
+        from .regions import rest_vertex_normals
+
+        buf("rest_normals", rest_vertex_normals(asset.v_template, asset.faces))
         self.parents = [int(p) for p in asset.parents]
         self.num_betas = int(asset.shapedirs.shape[-1])
         self.finger_names = FINGERS
@@ -110,6 +113,7 @@ class HandLayer(nn.Module):
         pca: bool = False,
         flat_hand_mean: bool = True,
         return_normals: bool = True,
+        normals: str = "mesh",
     ) -> HandOutput:
         """Pose the hand.
 
@@ -142,13 +146,17 @@ class HandLayer(nn.Module):
                 raise InputError(f"{name} must be ({B}, n), got {tuple(t.shape)}", field=name)
         aa = self.hand_pose_to_axis_angle(hand_pose, pca=pca, flat_hand_mean=flat_hand_mean)
         full_pose = torch.cat([global_orient, aa], dim=-1)
-        verts, joints = lbs(
+        if normals not in ("mesh", "skinned"):
+            raise InputError(f"normals must be 'mesh' or 'skinned', got {normals!r}", field="normals")
+        verts, joints, T = lbs(
             self._pad_betas(betas), full_pose, self.v_template, self.shapedirs, self.posedirs,
-            self.J_regressor, self.parents, self.lbs_weights,
+            self.J_regressor, self.parents, self.lbs_weights, return_transforms=True,
         )  # fmt: skip
         if transl is not None:
             verts = verts + transl[:, None]
             joints = joints + transl[:, None]
         keypoints = torch.cat([joints, verts[:, self.tip_vertex_ids]], dim=1)
-        normals = vertex_normals(verts, self.faces) if return_normals else None
-        return HandOutput(verts, joints, keypoints, normals, full_pose)
+        n = None
+        if return_normals:
+            n = vertex_normals(verts, self.faces) if normals == "mesh" else skinned_normals(T, self.rest_normals)
+        return HandOutput(verts, joints, keypoints, n, full_pose)

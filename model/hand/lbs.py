@@ -86,14 +86,16 @@ def lbs(
     parents: list[int],
     weights: Tensor,
     pose2rot: bool = True,
-) -> tuple[Tensor, Tensor]:
+    return_transforms: bool = False,
+) -> tuple[Tensor, ...]:
     """MANO-style skinning.
 
     betas: (B, S); pose: (B, J*3) axis-angle (or (B, J, 3, 3) matrices with ``pose2rot=False``);
     v_template: (V, 3); shapedirs: (V, 3, S); posedirs: (P, V*3) with P = (J-1)*9 (rows over the
     flattened ``R - I`` of the non-root joints); J_regressor: (J, V); weights: (V, J).
 
-    Returns (vertices (B, V, 3), joints (B, J, 3)), both before translation.
+    Returns (vertices (B, V, 3), joints (B, J, 3)), both before translation, and with
+    ``return_transforms`` the per-vertex blended transforms (B, V, 3, 4) as well.
     """
     B = betas.shape[0]
     v_shaped = v_template[None] + blend_shapes(betas, shapedirs)
@@ -107,7 +109,10 @@ def lbs(
     v_posed = v_shaped + (pose_feature @ posedirs).reshape(B, -1, 3)
     joints, A = rigid_transforms(rot, J, parents)
     T = torch.einsum("vj,bjmn->bvmn", weights, A[:, :, :3, :])  # (B, V, 3, 4)
-    verts = (T[..., :3] @ v_posed[..., None])[..., 0] + T[..., 3]
+    # Broadcast multiply-sum, not a matmul: B*V 3x3 products are too small for bmm to pay off.
+    verts = (T[..., :3] * v_posed[..., None, :]).sum(-1) + T[..., 3]
+    if return_transforms:
+        return verts, joints, T
     return verts, joints
 
 
@@ -126,3 +131,14 @@ def vertex_normals(vertices: Tensor, faces: Tensor) -> Tensor:
         n = n.index_add(1, faces[:, k], fn)
     norm = n.norm(dim=-1, keepdim=True)
     return n / norm.clamp_min(1e-12)
+
+
+def skinned_normals(transforms: Tensor, rest_normals: Tensor) -> Tensor:
+    """Rest normals carried by the blended skinning rotations, renormalised.
+
+    transforms: (B, V, 3, 4) from :func:`lbs`; rest_normals: (V, 3) -> (B, V, 3) unit vectors. Exact
+    on rigidly moving parts, an approximation in blend zones and under pose correctives; several
+    times cheaper than :func:`vertex_normals` with its gradient.
+    """
+    n = (transforms[..., :3] * rest_normals[:, None, :]).sum(-1)
+    return n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
