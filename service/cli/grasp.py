@@ -92,11 +92,21 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     asset = cached_hand_asset(args.model or settings.mano_model)
     layer = HandLayer(asset).to(settings.device)
     regions = hand_regions(asset)
-    with tqdm(total=config.iterations, desc="DCoG", unit="it", leave=False) as bar:
+    bars: list = []
+
+    def progress(i: int, n: int) -> None:
+        # Opened on the first step, so that input errors print alone.
+        if not bars:
+            bars.append(tqdm(total=n, desc="DCoG", unit="it", leave=False))
+        bars[0].update(1)
+
+    try:
         result = generate_grasp(
-            layer, regions, points, labels, config=config, units=args.units,
-            progress=lambda i, n: bar.update(1),
-        )  # fmt: skip
+            layer, regions, points, labels, config=config, units=args.units, progress=progress
+        )
+    finally:
+        for b in bars:
+            b.close()
     out = result_to_json(result, time.perf_counter() - t0)
     Path(args.out).write_text(json.dumps(out, indent=1))
     if args.hand_obj:
