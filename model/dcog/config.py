@@ -38,7 +38,8 @@ class DCoGConfig:
     how the initial palm directions are spread (see :mod:`model.dcog.initialization`); pen_threshold:
     the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
-    many iterations, a walk over the mesh in between (1: exact every step); trajectory_every: keep hand vertices every k iterations (0: none).
+    many iterations, a walk over the mesh in between (1: exact every step); trajectory_every:
+    keep hand vertices every k iterations (0: none).
     """
 
     iterations: int = 300

@@ -74,6 +74,19 @@ class GraspRecord:
         return d
 
 
+def benchmark_objects(ids: Sequence[str], limit: int) -> list[str]:
+    """A deterministic, varied subset of the test split: every named object and primitive first
+    (fewer, more varied shapes), then random blobs evenly spaced through the rest."""
+    named = [i for i in ids if not i.startswith("pb/random_")]
+    blobs = [i for i in ids if i.startswith("pb/random_")]
+    if limit <= len(named):
+        step = len(named) / limit
+        return [named[int(k * step)] for k in range(limit)]
+    rest = limit - len(named)
+    step = len(blobs) / rest if rest else 1
+    return named + [blobs[int(k * step)] for k in range(min(rest, len(blobs)))]
+
+
 def variant_config(base: DCoGConfig, name: str) -> DCoGConfig:
     w = asdict(base.weights)
     w.update(VARIANTS[name])
@@ -114,9 +127,15 @@ def _run_object(args: tuple[str, BenchmarkConfig]) -> list[GraspRecord]:
         m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         out.append(
             GraspRecord(
-                object_id=object_id, variant=name, metrics=_metrics_dict(m), optimize_s=res.timings["optimize_s"],
-                total_s=total, chosen_direction=res.best.direction, tip_distance_mm=res.best.tip_distance_mm,
-                energies=res.best.energies, hand_vertices=res.best.vertices.astype(np.float32),
+                object_id=object_id,
+                variant=name,
+                metrics=_metrics_dict(m),
+                optimize_s=res.timings["optimize_s"],
+                total_s=total,
+                chosen_direction=res.best.direction,
+                tip_distance_mm=res.best.tip_distance_mm,
+                energies=res.best.energies,
+                hand_vertices=res.best.vertices.astype(np.float32),
             )  # fmt: skip
         )
     return out
@@ -124,7 +143,9 @@ def _run_object(args: tuple[str, BenchmarkConfig]) -> list[GraspRecord]:
 
 def _metrics_dict(m: GraspMetrics) -> dict:
     d = m.as_dict()
-    d["object_cleaning"] = asdict(m.object_cleaning) if not isinstance(d["object_cleaning"], dict) else d["object_cleaning"]
+    d["object_cleaning"] = (
+        asdict(m.object_cleaning) if not isinstance(d["object_cleaning"], dict) else d["object_cleaning"]
+    )
     return d
 
 
@@ -196,8 +217,9 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_objects: int
         f"({cfg.evaluation.simulation.steps} steps of 1/240 s, gravity +y), V-HACD resolution "
         f"{cfg.evaluation.vhacd.resolution}; success = volume < {cfg.evaluation.success_volume_cm3} cm³ and "
         f"displacement < {cfg.evaluation.success_displacement_cm} cm.",
-        "" if classifier else "E_net has weight 0 in every row: no grasp classifier is loaded yet, so "
-        "'w/o E_net' equals 'complete'.",
+        ""
+        if classifier
+        else "E_net has weight 0 in every row: no grasp classifier is loaded yet, so 'w/o E_net' equals 'complete'.",
         "",
         "Means over successful grasps (the paper's convention) | and over all grasps:",
         "",
@@ -227,7 +249,10 @@ def plot_summary(records: Sequence[GraspRecord], path: Path) -> None:
     axes[0].barh(names, rates, color="tab:blue")
     axes[0].set_xlabel("success rate (%)")
     axes[0].invert_yaxis()
-    for ax, key, unit in ((axes[1], "volume_cm3", "penetration volume (cm³)"), (axes[2], "displacement_cm", "displacement (cm)")):
+    for ax, key, unit in (
+        (axes[1], "volume_cm3", "penetration volume (cm³)"),
+        (axes[2], "displacement_cm", "displacement (cm)"),
+    ):
         data = [[r.metrics[key] for r in records if r.variant == n] for n in names]
         ax.boxplot(data, vert=False, tick_labels=names)
         ax.set_xlabel(unit)
@@ -266,14 +291,22 @@ def render_grasps(records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir:
     return written
 
 
-def write_outputs(records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir: Path, n_objects: int, elapsed_s: float) -> dict:
+def write_outputs(
+    records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir: Path, n_objects: int, elapsed_s: float
+) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     table = summarize_records(records)
     payload = {
         "config": {
-            "limit": cfg.limit, "variants": list(cfg.variants), "points": cfg.points, "seed": cfg.seed,
-            "workers": cfg.workers, "threads": cfg.threads, "hand_model": cfg.hand_model,
-            "dcog": asdict(cfg.dcog), "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),
+            "limit": cfg.limit,
+            "variants": list(cfg.variants),
+            "points": cfg.points,
+            "seed": cfg.seed,
+            "workers": cfg.workers,
+            "threads": cfg.threads,
+            "hand_model": cfg.hand_model,
+            "dcog": asdict(cfg.dcog),
+            "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),
         },  # fmt: skip
         "objects": n_objects,
         "elapsed_s": elapsed_s,

@@ -12,7 +12,6 @@ touched, so processes (and sequential calls in one process) never share simulati
 from __future__ import annotations
 
 import os
-
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager

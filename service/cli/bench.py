@@ -11,7 +11,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="benchmarks")
     bsub = p.add_subparsers(dest="bench_command", required=True)
     g = bsub.add_parser("grasp", help="DCoG on the held-out objects: Table 1 and the Table 2 ablation")
-    g.add_argument("--limit", type=int, default=20, help="how many held-out objects")
+    g.add_argument("--limit", type=int, default=40, help="how many held-out objects (named and primitives first)")
     g.add_argument("--out", required=True, help="output directory")
     g.add_argument("--variants", default=None, help="comma-separated subset of the variants (default: all)")
     g.add_argument("--iterations", type=int, default=300)
@@ -28,7 +28,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from model.dcog.config import DCoGConfig
-    from model.evaluation.benchmark import VARIANTS, BenchmarkConfig, run_benchmark, write_outputs
+    from model.evaluation.benchmark import VARIANTS, BenchmarkConfig, benchmark_objects, run_benchmark, write_outputs
     from model.objects import object_ids
 
     variants = tuple(VARIANTS) if args.variants is None else tuple(v.strip() for v in args.variants.split(","))
@@ -41,17 +41,18 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         threads=threads, hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed),
     )  # fmt: skip
-    ids = object_ids("test")[: args.limit]
+    ids = benchmark_objects(object_ids("test"), args.limit)
     t0 = time.perf_counter()
     with tqdm(total=len(ids), desc="objects", unit="obj") as bar:
         records = run_benchmark(ids, cfg, progress=lambda k, n: bar.update(1))
     table = write_outputs(records, cfg, Path(args.out), len(ids), time.perf_counter() - t0)
+    nan = float("nan")
     for name, row in table.items():
         ok = row["successful"] or {}
         print(
-            f"{name:>18}: success {row['success_rate'] * 100:5.1f} %  volume {ok.get('volume_cm3', float('nan')):.2f} cm3"
-            f"  depth {ok.get('depth_cm', float('nan')):.2f} cm  displacement {ok.get('displacement_cm', float('nan')):.2f} cm"
-            f"  median {row['median_total_s']:.2f} s/object"
+            f"{name:>18}: success {row['success_rate'] * 100:5.1f} %"
+            f"  volume {ok.get('volume_cm3', nan):.2f} cm3  depth {ok.get('depth_cm', nan):.2f} cm"
+            f"  displacement {ok.get('displacement_cm', nan):.2f} cm  median {row['median_total_s']:.2f} s/object"
         )
     print(f"wrote {args.out}/report.md")
     return 0

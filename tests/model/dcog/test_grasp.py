@@ -110,4 +110,6 @@ def test_zero_finger_weight_frees_that_finger(hand, obj):
     free = generate_grasp(layer, regions, pts, lab, config=cfg.with_(finger_weights=(1, 1, 1, 1, 0)))
     assert free.best.tip_distance_mm["pinky"] > full.best.tip_distance_mm["pinky"]
     # The maps without pinky contacts are accepted once its weight is 0.
-    generate_grasp(layer, regions, pts, np.where(lab == 5, 0, lab), config=cfg.with_(iterations=2, finger_weights=(1, 1, 1, 1, 0)))
+    generate_grasp(
+        layer, regions, pts, np.where(lab == 5, 0, lab), config=cfg.with_(iterations=2, finger_weights=(1, 1, 1, 1, 0))
+    )
