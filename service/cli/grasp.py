@@ -101,9 +101,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         bars[0].update(1)
 
     try:
-        result = generate_grasp(
-            layer, regions, points, labels, config=config, units=args.units, progress=progress
-        )
+        result = generate_grasp(layer, regions, points, labels, config=config, units=args.units, progress=progress)
     finally:
         for b in bars:
             b.close()
