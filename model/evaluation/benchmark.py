@@ -254,7 +254,7 @@ def plot_summary(records: Sequence[GraspRecord], path: Path) -> None:
         (axes[2], "displacement_cm", "displacement (cm)"),
     ):
         data = [[r.metrics[key] for r in records if r.variant == n] for n in names]
-        ax.boxplot(data, vert=False, tick_labels=names)
+        ax.boxplot(data, orientation="horizontal", tick_labels=names)
         ax.set_xlabel(unit)
         ax.invert_yaxis()
     axes[1].axvline(5.0, color="r", ls="--", lw=1)
