@@ -27,3 +27,7 @@ class HandModelError(GrainGraspError):
 
 class UnsafePickleError(HandModelError):
     """A pickle asked for a global outside the allow-list; nothing in it was executed."""
+
+
+class ConvexDecompositionError(GrainGraspError):
+    """V-HACD failed or produced no hull for a mesh (the evaluation's simulation needs one)."""

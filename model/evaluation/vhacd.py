@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GrainGraspError
+from ..errors import ConvexDecompositionError
 from .config import VhacdParams
 
 #: Bumped when the cached file's meaning changes (e.g. what the mesh is centred on).
@@ -38,10 +38,6 @@ import pybullet
 a = json.loads(sys.argv[1])
 pybullet.vhacd(a["src"], a["dst"], a["log"], **a["params"])
 """
-
-
-class ConvexDecompositionError(GrainGraspError):
-    """V-HACD failed or produced no hull for a mesh."""
 
 
 @dataclass(frozen=True)
