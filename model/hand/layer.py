@@ -15,6 +15,7 @@ from torch import Tensor, nn
 from ..errors import InputError
 from .asset import FINGERS, HandAsset
 from .lbs import lbs, skinned_normals, vertex_normals
+from .regions import rest_vertex_normals
 
 
 class HandOutput(NamedTuple):
@@ -60,8 +61,6 @@ class HandLayer(nn.Module):
         buf("hands_mean", asset.hands_mean)
         buf("faces", asset.faces, torch.int64)
         buf("tip_vertex_ids", asset.tip_vertex_ids, torch.int64)
-        from .regions import rest_vertex_normals
-
         buf("rest_normals", rest_vertex_normals(asset.v_template, asset.faces))
         self.parents = [int(p) for p in asset.parents]
         self.num_betas = int(asset.shapedirs.shape[-1])
