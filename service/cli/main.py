@@ -7,7 +7,7 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import bench, evaluate, grasp, hand, serve
+from . import bench, data, evaluate, grasp, hand, serve
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,6 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     grasp.register(sub)
     evaluate.register(sub)
     bench.register(sub)
+    data.register(sub)
     serve.register(sub)
     return ap
 

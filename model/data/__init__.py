@@ -1,0 +1,1 @@
+"""Training data: the synthetic grasp engine (and, later, the ObMan loader)."""

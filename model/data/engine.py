@@ -1,0 +1,199 @@
+"""The synthetic grasp data engine: DCoG grasps on training objects, kept when they pass the
+evaluation protocol, annotated into per-fingertip contact maps (GrainGrasp Section III-A).
+
+Every attempt is a pure function of (object id, attempt index, base seed): the object is scaled
+and posed at random, 3,000 surface points are sampled, the geometric proposer makes a contact map,
+DCoG grasps, the protocol judges the grasp, and a kept grasp's map is re-annotated from the hand
+itself. One ``.npz`` per kept grasp and one JSON line per attempt go into the output folder, so a
+run can stop at any time and resume where it was; a data card sums it up. Only training-split
+objects are used.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..dcog.config import DCoGConfig
+from ..evaluation.config import EvaluationConfig
+
+LOG_NAME = "attempts.jsonl"
+CARD_NAME = "data_card.json"
+#: A fingertip further than this from the object claims no points: fingers off the object leave no labels.
+ANNOTATION_MAX_DISTANCE_M = 0.01
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """attempts_per_object: grasps tried per object; points: samples per cloud; seed: base seed of
+    every random choice; dcog / evaluation: the optimizer and the protocol; workers, threads:
+    processes and torch threads per process (keep workers × threads <= cores)."""
+
+    attempts_per_object: int = 4
+    points: int = 3000
+    seed: int = 0
+    dcog: DCoGConfig = field(default_factory=DCoGConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    workers: int = 1
+    threads: int = 2
+    hand_model: str = "builtin"
+
+
+def attempt_key(object_id: str, k: int) -> str:
+    return f"{object_id}#{k}"
+
+
+def attempt_seed(base: int, object_id: str, k: int) -> int:
+    """A 31-bit seed from the attempt's identity (stable across runs and machines)."""
+    import hashlib
+
+    h = hashlib.sha256(f"{base}:{object_id}:{k}".encode()).digest()
+    return int.from_bytes(h[:4], "little") & 0x7FFFFFFF
+
+
+_STATE: dict = {}
+
+
+def _init_worker(hand_model: str, threads: int) -> None:
+    import torch
+
+    from ..hand.asset import load_hand_asset
+    from ..hand.layer import HandLayer
+    from ..hand.regions import hand_regions
+
+    torch.set_num_threads(threads)
+    asset = load_hand_asset(hand_model)
+    _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset))
+
+
+def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dict:
+    """One attempt; writes ``grasps/<key>.npz`` when the grasp succeeds; returns its log record."""
+    from ..contact.annotate import annotate_contacts
+    from ..contact.proposer import propose_contacts
+    from ..dcog.grasp import generate_grasp
+    from ..evaluation.grasp import evaluate_grasp
+    from ..objects import load_object, random_pose, random_scale, sample_surface
+
+    t0 = time.perf_counter()
+    seed = attempt_seed(cfg.seed, object_id, k)
+    rng = np.random.default_rng(seed)
+    mesh = load_object(object_id).copy()
+    scale = random_scale(rng)
+    pose = random_pose(rng)
+    mesh.apply_scale(scale)
+    mesh.apply_transform(np.vstack([np.c_[pose.rotation, pose.translation], [0, 0, 0, 1]]))
+    pts = sample_surface(mesh, cfg.points, rng).points.astype(np.float64)
+    proposal = propose_contacts(pts - pts.mean(0), seed=seed)
+    res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
+    best = res.best
+    m = evaluate_grasp(best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
+    record = {
+        "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
+        "success": m.success, "volume_cm3": m.volume_cm3, "depth_cm": m.depth_cm,
+        "displacement_cm": m.displacement_cm, "seconds": 0.0,
+    }  # fmt: skip
+    if m.success:
+        labels = annotate_contacts(pts, best.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
+        record["label_counts"] = np.bincount(labels, minlength=6).tolist()
+        grasp_dir = out_dir / "grasps"
+        grasp_dir.mkdir(parents=True, exist_ok=True)
+        path = grasp_dir / (record["key"].replace("/", "_").replace("#", "_") + ".npz")
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(
+            tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
+            global_orient=best.mano.global_orient, hand_pose=best.mano.hand_pose, betas=best.mano.betas,
+            transl=best.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
+            object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)),
+        )  # fmt: skip
+        tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
+        record["file"] = str(path.relative_to(out_dir))
+    record["seconds"] = time.perf_counter() - t0
+    return record
+
+
+def _run_job(args: tuple[str, int, EngineConfig, str]) -> dict:
+    object_id, k, cfg, out = args
+    return run_attempt(object_id, k, cfg, Path(out))
+
+
+def done_keys(out_dir: Path) -> set[str]:
+    log = out_dir / LOG_NAME
+    if not log.exists():
+        return set()
+    keys = set()
+    for line in log.read_text().splitlines():
+        try:
+            keys.add(json.loads(line)["key"])
+        except (json.JSONDecodeError, KeyError):
+            continue  # a line cut short by a killed run: the attempt runs again
+    return keys
+
+
+def make_data(
+    object_ids: Sequence[str], cfg: EngineConfig, out_dir: Path, progress: Callable[[int, int], None] | None = None
+) -> dict:
+    """Run every attempt not yet in the log, appending to it; then write and return the data card."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    done = done_keys(out_dir)
+    jobs = [
+        (oid, k, cfg, str(out_dir))
+        for oid in object_ids
+        for k in range(cfg.attempts_per_object)
+        if attempt_key(oid, k) not in done
+    ]
+    t0 = time.perf_counter()
+    with open(out_dir / LOG_NAME, "a") as log:
+
+        def record(r: dict, i: int) -> None:
+            log.write(json.dumps(r) + "\n")
+            log.flush()
+            if progress:
+                progress(i, len(jobs))
+
+        if cfg.workers <= 1:
+            _init_worker(cfg.hand_model, cfg.threads)
+            for i, job in enumerate(jobs, start=1):
+                record(_run_job(job), i)
+        else:
+            import multiprocessing as mp
+
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=(cfg.hand_model, cfg.threads)) as pool:
+                for i, r in enumerate(pool.imap_unordered(_run_job, jobs), start=1):
+                    record(r, i)
+    return write_card(out_dir, cfg, time.perf_counter() - t0)
+
+
+def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict:
+    """The data card: objects, attempts, kept grasps, class balance and time, from the log."""
+    recs = [json.loads(line) for line in (out_dir / LOG_NAME).read_text().splitlines() if line.strip()]
+    kept = [r for r in recs if r["success"]]
+    counts = np.sum([r["label_counts"] for r in kept], axis=0).tolist() if kept else [0] * 6
+    total = max(1, sum(counts))
+    card = {
+        "objects": len({r["object_id"] for r in recs}),
+        "objects_with_kept_grasps": len({r["object_id"] for r in kept}),
+        "attempts": len(recs),
+        "kept": len(kept),
+        "keep_rate": len(kept) / max(1, len(recs)),
+        "class_balance": {
+            name: counts[c] / total for c, name in enumerate(("none", "thumb", "index", "middle", "ring", "pinky"))
+        },
+        "seconds_total": float(sum(r["seconds"] for r in recs)),
+        "seconds_last_session": session_s,
+        "config": {
+            "attempts_per_object": cfg.attempts_per_object,
+            "points": cfg.points,
+            "seed": cfg.seed,
+            "dcog": asdict(cfg.dcog),
+            "hand_model": cfg.hand_model,
+            "annotation": {"k_per_3000": 50, "max_distance_m": ANNOTATION_MAX_DISTANCE_M},
+        },  # fmt: skip
+    }
+    (out_dir / CARD_NAME).write_text(json.dumps(card, indent=1))
+    return card

@@ -1,0 +1,51 @@
+"""``graingrasp data make``: synthetic training grasps on the training split (resumable)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("data", help="training data")
+    dsub = p.add_subparsers(dest="data_command", required=True)
+    m = dsub.add_parser("make", help="DCoG grasps on training objects, kept when they pass the protocol")
+    m.add_argument("--out", required=True, help="output directory (resumes if it holds a previous run)")
+    m.add_argument("--objects", type=int, default=200, help="how many training objects (in split order)")
+    m.add_argument("--attempts-per-object", type=int, default=4)
+    m.add_argument("--iterations", type=int, default=300)
+    m.add_argument("--directions", type=int, default=6)
+    m.add_argument("--points", type=int, default=3000)
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--workers", type=int, default=2)
+    m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: 2 / workers)")
+    m.add_argument("--model", default="builtin")
+    m.set_defaults(func=cmd_make)
+
+
+def cmd_make(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from model.data.engine import EngineConfig, make_data
+    from model.dcog.config import DCoGConfig
+    from model.objects import object_ids
+
+    cfg = EngineConfig(
+        attempts_per_object=args.attempts_per_object, points=args.points, seed=args.seed, workers=args.workers,
+        threads=args.threads or max(1, 2 // max(1, args.workers)), hand_model=args.model,
+        dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
+    )  # fmt: skip
+    ids = object_ids("train")[: args.objects]
+    bars: list = []
+
+    def progress(i: int, n: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=n, desc="attempts", unit="grasp"))
+        bars[0].update(1)
+
+    card = make_data(ids, cfg, Path(args.out), progress=progress)
+    for b in bars:
+        b.close()
+    print(json.dumps({k: card[k] for k in ("objects", "attempts", "kept", "keep_rate", "class_balance")}, indent=1))
+    return 0
