@@ -1,0 +1,37 @@
+"""CVAE inference cost on this machine: median milliseconds per 3,000-point cloud.
+
+python bench/cvae_speed.py [--threads 2] [--samples 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from model.cvae.network import ContactCVAE
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--samples", type=int, default=1)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    net = ContactCVAE().eval()
+    xyz = torch.randn(3000, 3) * 0.05
+    for _ in range(3):
+        net.sample(xyz, args.samples)
+    ts = []
+    for _ in range(30):
+        t = time.perf_counter()
+        net.sample(xyz, args.samples)
+        ts.append(time.perf_counter() - t)
+    n_params = sum(p.numel() for p in net.parameters())
+    print(f"{n_params} parameters; median {np.median(ts) * 1e3:.1f} ms per cloud for {args.samples} sample(s)")
+
+
+if __name__ == "__main__":
+    main()

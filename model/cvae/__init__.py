@@ -1,0 +1,1 @@
+"""The per-fingertip contact-map CVAE (GrainGrasp Section III-B)."""
