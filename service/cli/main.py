@@ -7,7 +7,7 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import bench, data, evaluate, grasp, hand, serve
+from . import bench, data, evaluate, grasp, hand, serve, train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.register(sub)
     bench.register(sub)
     data.register(sub)
+    train.register(sub)
     serve.register(sub)
     return ap
 

@@ -1,0 +1,155 @@
+"""Training the contact-map CVAE on the data engine's grasps, with checkpoints and resumption.
+
+``out_dir`` receives ``checkpoint.pt`` (model, optimizer, epoch: resumes), ``metrics.jsonl`` (one
+line per epoch: losses, per-class Dice/IoU of prior samples and of reconstructions on the
+validation objects) and ``cvae.pt`` (the best weights by mean contact-class Dice of prior samples,
+with their config).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from ..errors import InputError
+from .dataset import ContactMapDataset, grasp_files, split_by_object
+from .losses import class_weights, cvae_loss
+from .metrics import CLASS_NAMES, per_class_scores
+from .network import ContactCVAE, CVAEConfig
+
+WEIGHTS_FORMAT = "graingrasp-cvae-1"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    data_dir: str
+    out_dir: str
+    epochs: int = 40
+    batch_size: int = 16
+    lr: float = 5e-4
+    seed: int = 0
+    val_fraction: float = 0.1
+    threads: int = 2
+    network: CVAEConfig = field(default_factory=CVAEConfig)
+
+
+def save_weights(path: Path, model: ContactCVAE, extra: dict | None = None) -> None:
+    tmp = path.with_suffix(".tmp")
+    # Plain Python values only, so the file loads with torch.load(weights_only=True).
+    extra = json.loads(json.dumps(extra or {}, default=float))
+    torch.save({"format": WEIGHTS_FORMAT, "config": asdict(model.cfg), "state_dict": model.state_dict(), **extra}, tmp)
+    tmp.replace(path)
+
+
+def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
+    """A trained CVAE from ``cvae.pt``; clear errors for missing, truncated or foreign files."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"CVAE weights not found: {p}", "weights")
+    try:
+        blob = torch.load(p, map_location=device, weights_only=True)
+    except Exception as exc:
+        raise InputError(f"{p.name} is not a readable weights file ({type(exc).__name__}: {exc})", "weights") from None
+    if not isinstance(blob, dict) or blob.get("format") != WEIGHTS_FORMAT:
+        raise InputError(f"{p.name} is not a GrainGrasp CVAE weights file (format {WEIGHTS_FORMAT})", "weights")
+    cfg = blob["config"]
+    model = ContactCVAE(CVAEConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}))
+    try:
+        model.load_state_dict(blob["state_dict"])
+    except RuntimeError as exc:
+        raise InputError(
+            f"{p.name} does not match the CVAE architecture: {str(exc).splitlines()[0]}", "weights"
+        ) from None
+    return model.to(device).eval()
+
+
+def _evaluate(model: ContactCVAE, loader: DataLoader, weights: torch.Tensor, seed: int) -> dict:
+    model.eval()
+    g = torch.Generator().manual_seed(seed)
+    losses, prior, recon, truth = [], [], [], []
+    with torch.no_grad():
+        for xyz, lab in loader:
+            out = model(xyz, lab, g)
+            losses.append(cvae_loss(out.logits, lab, out.mu, out.logvar, weights).total.item())
+            recon.append(out.logits.argmax(1).numpy())
+            prior.append(np.stack([model.sample(x, 1, g)[0].numpy() for x in xyz]))
+            truth.append(lab.numpy())
+    t = np.concatenate(truth)
+    s_prior = per_class_scores(np.concatenate(prior), t)
+    s_recon = per_class_scores(np.concatenate(recon), t)
+    contact = CLASS_NAMES[1:]
+    return {
+        "val_loss": float(np.mean(losses)),
+        "prior": s_prior,
+        "reconstruction": s_recon,
+        "prior_mean_contact_dice": float(np.nanmean([s_prior[c]["dice"] for c in contact])),
+        "recon_mean_contact_dice": float(np.nanmean([s_recon[c]["dice"] for c in contact])),
+    }
+
+
+def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
+    """Train (or resume) and return the last epoch's metrics."""
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    train_files, val_files = split_by_object(grasp_files(cfg.data_dir), cfg.val_fraction)
+    if not train_files or not val_files:
+        raise InputError(
+            f"need grasps of several objects for a train/validation split, got {len(train_files)}/{len(val_files)}",
+            "data",
+        )
+    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed)
+    val_set = ContactMapDataset(val_files)
+    all_labels = torch.cat([train_set[i][1] for i in range(len(train_set))])
+    weights = class_weights(all_labels)
+    model = ContactCVAE(cfg.network)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    start, best = 0, -1.0
+    ckpt = out / "checkpoint.pt"
+    if ckpt.exists():
+        state = torch.load(ckpt, weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        start, best = state["epoch"], state["best"]
+    g = torch.Generator().manual_seed(cfg.seed)
+    val_loader = DataLoader(val_set, batch_size=cfg.batch_size)
+    metrics: dict = {}
+    for epoch in range(start, cfg.epochs):
+        t0 = time.perf_counter()
+        model.train()
+        train_set.epoch = epoch
+        loader = DataLoader(
+            train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=len(train_set) > cfg.batch_size
+        )
+        terms = []
+        for xyz, lab in loader:
+            o = model(xyz, lab, g)
+            loss = cvae_loss(o.logits, lab, o.mu, o.logvar, weights)
+            opt.zero_grad(set_to_none=True)
+            loss.total.backward()
+            opt.step()
+            terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
+        tm = np.mean(terms, axis=0)
+        metrics = {"epoch": epoch + 1, "train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]),
+                   "kl": float(tm[3])}  # fmt: skip
+        metrics.update(_evaluate(model, val_loader, weights, cfg.seed))
+        metrics["seconds"] = time.perf_counter() - t0
+        with open(out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(metrics) + "\n")
+        if metrics["prior_mean_contact_dice"] > best:
+            best = metrics["prior_mean_contact_dice"]
+            save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
+        tmp = ckpt.with_suffix(".tmp")
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
+        tmp.replace(ckpt)
+        if progress:
+            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
+    return metrics

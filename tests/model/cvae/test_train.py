@@ -1,0 +1,74 @@
+"""A two-epoch CVAE training smoke run on a tiny dataset written by the test, plus resume and weights."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from model.cvae.metrics import per_class_scores
+from model.cvae.network import CVAEConfig
+from model.cvae.train import TrainConfig, load_weights, train_cvae
+from model.errors import InputError
+
+SMALL = CVAEConfig(
+    point_dims=(16, 32), global_dim=32, emb_dim=4, encoder_dims=(32, 32), latent=8, decoder_dims=(32, 16)
+)
+
+
+def _write_grasps(d, n_objects=6, per_object=2, n=256):
+    (d / "grasps").mkdir(parents=True)
+    rng = np.random.default_rng(0)
+    for o in range(n_objects):
+        for k in range(per_object):
+            pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.04
+            lab = np.zeros(n, np.uint8)
+            for c in range(1, 6):  # each finger gets the points furthest along its own direction
+                axis = np.array([np.cos(c), np.sin(c), 0.3 * c])
+                lab[np.argsort(-(pts @ axis))[:15]] = c
+            np.savez(d / "grasps" / f"obj{o}_{k}.npz", points=pts, labels=lab, object_id=np.array(f"obj{o}"))
+
+
+def test_two_epochs_then_resume(tmp_path):
+    _write_grasps(tmp_path / "data")
+    cfg = TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=2, batch_size=4,
+                      threads=1, network=SMALL, val_fraction=0.3)  # fmt: skip
+    m = train_cvae(cfg)
+    assert m["epoch"] == 2 and np.isfinite(m["train_loss"])
+    lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(x)["epoch"] for x in lines] == [1, 2]
+    assert set(json.loads(lines[-1])["prior"]) == {"none", "thumb", "index", "middle", "ring", "pinky"}
+    net = load_weights(tmp_path / "run" / "cvae.pt")
+    assert net.sample(torch.zeros(100, 3) + torch.randn(100, 3) * 0.04, 2).shape == (2, 100)
+    # Resume: asking for 3 epochs runs only the third.
+    train_cvae(TrainConfig(**{**cfg.__dict__, "epochs": 3}))
+    lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(x)["epoch"] for x in lines] == [1, 2, 3]
+
+
+def test_weights_errors(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_weights(tmp_path / "none.pt")
+    (tmp_path / "trunc.pt").write_bytes(b"PK\x03\x04garbage")
+    with pytest.raises(InputError, match="not a readable"):
+        load_weights(tmp_path / "trunc.pt")
+    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    with pytest.raises(InputError, match="not a GrainGrasp CVAE"):
+        load_weights(tmp_path / "other.pt")
+    from model.cvae.network import ContactCVAE
+    from model.cvae.train import save_weights
+
+    net = ContactCVAE(SMALL)
+    save_weights(tmp_path / "ok.pt", net)
+    blob = torch.load(tmp_path / "ok.pt", weights_only=True)
+    blob["state_dict"].pop(next(iter(blob["state_dict"])))
+    torch.save(blob, tmp_path / "arch.pt")
+    with pytest.raises(InputError, match="does not match"):
+        load_weights(tmp_path / "arch.pt")
+
+
+def test_per_class_scores():
+    s = per_class_scores(np.array([0, 1, 1, 2]), np.array([0, 1, 2, 2]))
+    assert s["none"] == {"dice": 1.0, "iou": 1.0}
+    assert s["thumb"]["dice"] == pytest.approx(2 / 3) and s["thumb"]["iou"] == pytest.approx(0.5)
+    assert np.isnan(s["pinky"]["dice"])
