@@ -1,0 +1,1 @@
+"""The grasp-success classifier behind E_net (GrainGrasp Section IV-A)."""

@@ -1,0 +1,38 @@
+"""The grasp classifier: shapes, the hand/object embedding, and E_net's gradient into the hand."""
+
+import torch
+import torch.nn.functional as F
+
+from model.classifier.network import ClassifierConfig, GraspClassifier, net_energy
+
+SMALL = ClassifierConfig(point_dims=(16, 32), head_dims=(16,))
+
+
+def test_shapes_and_shared_object():
+    torch.manual_seed(0)
+    net = GraspClassifier(SMALL)
+    hand, obj = torch.randn(3, 50, 3), torch.randn(80, 3)
+    assert net(hand, obj).shape == (3,)
+    assert torch.allclose(net(hand, obj), net(hand, obj.expand(3, -1, -1)))
+
+
+def test_embedding_tells_hand_from_object():
+    torch.manual_seed(0)
+    net = GraspClassifier(SMALL)
+    a, b = torch.randn(1, 40, 3), torch.randn(1, 40, 3)
+    assert not torch.allclose(net(a, b[0]), net(b, a[0]))
+
+
+def test_net_energy_is_minus_log_p_and_moves_the_hand():
+    torch.manual_seed(0)
+    net = GraspClassifier(SMALL)
+    v = torch.randn(2, 100, 3, requires_grad=True)
+    o = torch.randn(200, 3)
+    hi, oi = torch.arange(0, 100, 2), torch.arange(0, 200, 4)
+    e = net_energy(net, hi, oi)(v, o)
+    p = torch.sigmoid(net(v[:, hi], o[oi]))
+    assert torch.allclose(e, -torch.log(p), atol=1e-6)
+    e.sum().backward()
+    assert v.grad[:, hi].abs().sum() > 0 and v.grad[:, 1::2].abs().sum() == 0
+    assert not any(q.requires_grad for q in net.parameters())
+    assert torch.allclose(F.softplus(torch.tensor(0.0)), torch.log(torch.tensor(2.0)))
