@@ -4,7 +4,8 @@ evaluation protocol, annotated into per-fingertip contact maps (GrainGrasp Secti
 Every attempt is a pure function of (object id, attempt index, base seed): the object is scaled
 and posed at random, 3,000 surface points are sampled, the geometric proposer makes a contact map,
 DCoG grasps, the protocol judges the grasp, and a kept grasp's map is re-annotated from the hand
-itself. One ``.npz`` per kept grasp and one JSON line per attempt go into the output folder, so a
+itself. One ``.npz`` per grasp (``grasps/`` when kept, ``negatives/`` when it failed: the
+classifier's negatives) and one JSON line per attempt go into the output folder, so a
 run can stop at any time and resume where it was; a data card sums it up. Only training-split
 objects are used.
 """
@@ -97,21 +98,23 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
         "success": m.success, "volume_cm3": m.volume_cm3, "depth_cm": m.depth_cm,
         "displacement_cm": m.displacement_cm, "seconds": 0.0,
     }  # fmt: skip
+    # Kept grasps train the CVAE; failed ones are kept too, as the classifier's negatives.
+    labels = annotate_contacts(pts, best.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
     if m.success:
-        labels = annotate_contacts(pts, best.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
         record["label_counts"] = np.bincount(labels, minlength=6).tolist()
-        grasp_dir = out_dir / "grasps"
-        grasp_dir.mkdir(parents=True, exist_ok=True)
-        path = grasp_dir / (record["key"].replace("/", "_").replace("#", "_") + ".npz")
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez_compressed(
-            tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
-            global_orient=best.mano.global_orient, hand_pose=best.mano.hand_pose, betas=best.mano.betas,
-            transl=best.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
-            object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)),
-        )  # fmt: skip
-        tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
-        record["file"] = str(path.relative_to(out_dir))
+    grasp_dir = out_dir / ("grasps" if m.success else "negatives")
+    grasp_dir.mkdir(parents=True, exist_ok=True)
+    path = grasp_dir / (record["key"].replace("/", "_").replace("#", "_") + ".npz")
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(
+        tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
+        global_orient=best.mano.global_orient, hand_pose=best.mano.hand_pose, betas=best.mano.betas,
+        transl=best.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
+        object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)),
+        success=np.array(m.success), volume_cm3=m.volume_cm3, displacement_cm=m.displacement_cm,
+    )  # fmt: skip
+    tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
+    record["file"] = str(path.relative_to(out_dir))
     record["seconds"] = time.perf_counter() - t0
     return record
 

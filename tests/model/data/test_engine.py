@@ -29,7 +29,9 @@ def test_make_data_resumes_and_writes_card(tmp_path):
             z = np.load(tmp_path / r["file"])
             assert z["points"].shape == (1000, 3) and z["labels"].shape == (1000,)
             assert z["labels"].max() <= 5 and (z["labels"] > 0).any()
-            assert z["hand_pose"].shape == (45,) and str(z["object_id"]) == ids[0]
+            assert z["hand_pose"].shape == (45,) and str(z["object_id"]) == ids[0] and bool(z["success"])
+        else:
+            assert not bool(np.load(tmp_path / r["file"])["success"])
     # A second run finds everything done and runs nothing.
     before = (tmp_path / LOG_NAME).read_text()
     make_data(ids, cfg, tmp_path)
