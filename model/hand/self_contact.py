@@ -29,16 +29,20 @@ class SelfPenetration:
     mean_depth_m: float
 
 
-def _rings(faces: np.ndarray, num_vertices: int, seed: int, k: int) -> np.ndarray:
+def _adjacency(faces: np.ndarray, num_vertices: int):
     import scipy.sparse as sp
 
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     A = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(num_vertices, num_vertices)).tocsr()
-    A = A + A.T
-    mask = np.zeros(num_vertices, dtype=bool)
+    return A + A.T
+
+
+def _rings(adjacency, seed: int, k: int) -> np.ndarray:
+    """(V,) bool: the seed vertex and its k-ring neighbourhood."""
+    mask = np.zeros(adjacency.shape[0], dtype=bool)
     mask[seed] = True
     for _ in range(k):
-        mask = mask | (A @ mask.astype(np.float64) > 0)
+        mask = mask | (adjacency @ mask.astype(np.float64) > 0)
     return mask
 
 
@@ -48,8 +52,9 @@ def self_penetration(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarra
     w = winding_numbers(vertices + NUDGE_M * normals, vertices, faces)
     inside = np.flatnonzero(w > 0.5)
     depths = []
+    adjacency = _adjacency(faces, V) if len(inside) else None
     for i in inside:
-        near = _rings(faces, V, i, rings)
+        near = _rings(adjacency, i, rings)
         far_faces = faces[~near[faces].any(1)]
         depths.append(float(point_mesh_distance(vertices[i : i + 1], vertices, far_faces)[0]))
     d = np.asarray(depths) if depths else np.zeros(1)
