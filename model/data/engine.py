@@ -72,51 +72,75 @@ def _init_worker(hand_model: str, threads: int) -> None:
     _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset))
 
 
+def _round(a: np.ndarray, digits: int = 6) -> list[float]:
+    return [round(float(x), digits) for x in np.ravel(a)]
+
+
 def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dict:
-    """One attempt; writes ``grasps/<key>.npz`` when the grasp succeeds; returns its log record."""
+    """One attempt: one posed object, one DCoG run, every candidate judged by the protocol.
+
+    Each of DCoG's candidates (one per initial palm direction) is a separate grasp: it is evaluated,
+    annotated and written to ``grasps/`` when it succeeds or ``negatives/`` when it fails. The log
+    record keeps, per candidate, its MANO parameters and metrics, so the log alone regenerates the
+    data (:mod:`model.data.compact`). Returns the record.
+    """
     from ..contact.annotate import annotate_contacts
     from ..contact.proposer import propose_contacts
     from ..dcog.grasp import generate_grasp
     from ..evaluation.grasp import evaluate_grasp
-    from ..objects import load_object, random_pose, random_scale, sample_surface
 
     t0 = time.perf_counter()
     seed = attempt_seed(cfg.seed, object_id, k)
+    mesh, pts, pose, scale = posed_object(object_id, seed, cfg.points)
+    proposal = propose_contacts(pts - pts.mean(0), seed=seed)
+    res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
+    record: dict = {
+        "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
+        "candidates": [], "seconds": 0.0,
+    }  # fmt: skip
+    for cand in res.candidates:
+        m = evaluate_grasp(cand.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
+        labels = annotate_contacts(pts, cand.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
+        c = {
+            "rank": cand.rank, "direction": cand.direction, "success": m.success, "volume_cm3": m.volume_cm3,
+            "depth_cm": m.depth_cm, "displacement_cm": m.displacement_cm,
+            "label_counts": np.bincount(labels, minlength=6).tolist(),
+            "mano": {name: _round(v) for name, v in cand.mano.to_dict().items()},
+        }  # fmt: skip
+        grasp_dir = out_dir / ("grasps" if m.success else "negatives")
+        grasp_dir.mkdir(parents=True, exist_ok=True)
+        path = grasp_dir / f"{record['key'].replace('/', '_').replace('#', '_')}_r{cand.rank}.npz"
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(
+            tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
+            global_orient=cand.mano.global_orient, hand_pose=cand.mano.hand_pose, betas=cand.mano.betas,
+            transl=cand.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
+            object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)), rank=cand.rank,
+            success=np.array(m.success), volume_cm3=m.volume_cm3, displacement_cm=m.displacement_cm,
+        )  # fmt: skip
+        tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
+        c["file"] = str(path.relative_to(out_dir))
+        record["candidates"].append(c)
+    record["hand_model"] = res.hand_model
+    record["seconds"] = time.perf_counter() - t0
+    return record
+
+
+def posed_object(object_id: str, seed: int, points: int):
+    """The attempt's object: scaled and posed at random, and its surface cloud, all from ``seed``.
+
+    Returns (mesh (trimesh, metres, posed), points (N, 3) float64 metres, pose, scale).
+    """
+    from ..objects import load_object, random_pose, random_scale, sample_surface
+
     rng = np.random.default_rng(seed)
     mesh = load_object(object_id).copy()
     scale = random_scale(rng)
     pose = random_pose(rng)
     mesh.apply_scale(scale)
     mesh.apply_transform(np.vstack([np.c_[pose.rotation, pose.translation], [0, 0, 0, 1]]))
-    pts = sample_surface(mesh, cfg.points, rng).points.astype(np.float64)
-    proposal = propose_contacts(pts - pts.mean(0), seed=seed)
-    res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
-    best = res.best
-    m = evaluate_grasp(best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
-    record = {
-        "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
-        "success": m.success, "volume_cm3": m.volume_cm3, "depth_cm": m.depth_cm,
-        "displacement_cm": m.displacement_cm, "seconds": 0.0,
-    }  # fmt: skip
-    # Kept grasps train the CVAE; failed ones are kept too, as the classifier's negatives.
-    labels = annotate_contacts(pts, best.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
-    if m.success:
-        record["label_counts"] = np.bincount(labels, minlength=6).tolist()
-    grasp_dir = out_dir / ("grasps" if m.success else "negatives")
-    grasp_dir.mkdir(parents=True, exist_ok=True)
-    path = grasp_dir / (record["key"].replace("/", "_").replace("#", "_") + ".npz")
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(
-        tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
-        global_orient=best.mano.global_orient, hand_pose=best.mano.hand_pose, betas=best.mano.betas,
-        transl=best.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
-        object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)),
-        success=np.array(m.success), volume_cm3=m.volume_cm3, displacement_cm=m.displacement_cm,
-    )  # fmt: skip
-    tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
-    record["file"] = str(path.relative_to(out_dir))
-    record["seconds"] = time.perf_counter() - t0
-    return record
+    pts = sample_surface(mesh, points, rng).points.astype(np.float64)
+    return mesh, pts, pose, scale
 
 
 def _run_job(args: tuple[str, int, EngineConfig, str]) -> dict:
@@ -125,16 +149,8 @@ def _run_job(args: tuple[str, int, EngineConfig, str]) -> dict:
 
 
 def done_keys(out_dir: Path) -> set[str]:
-    log = out_dir / LOG_NAME
-    if not log.exists():
-        return set()
-    keys = set()
-    for line in log.read_text().splitlines():
-        try:
-            keys.add(json.loads(line)["key"])
-        except (json.JSONDecodeError, KeyError):
-            continue  # a line cut short by a killed run: the attempt runs again
-    return keys
+    """Attempts already logged; a line cut short by a killed run does not count, so it runs again."""
+    return {r["key"] for r in read_log(out_dir) if "key" in r}
 
 
 def make_data(
@@ -145,8 +161,8 @@ def make_data(
     done = done_keys(out_dir)
     jobs = [
         (oid, k, cfg, str(out_dir))
+        for k in range(cfg.attempts_per_object)  # attempt-major: a run cut short still covers every object
         for oid in object_ids
-        for k in range(cfg.attempts_per_object)
         if attempt_key(oid, k) not in done
     ]
     t0 = time.perf_counter()
@@ -172,20 +188,44 @@ def make_data(
     return write_card(out_dir, cfg, time.perf_counter() - t0)
 
 
+def read_log(out_dir: Path) -> list[dict]:
+    """The attempt records of a run (lines cut short by a killed run are skipped)."""
+    log = out_dir / LOG_NAME
+    recs = []
+    for line in log.read_text().splitlines() if log.exists() else []:
+        try:
+            recs.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return recs
+
+
 def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict:
-    """The data card: objects, attempts, kept grasps, class balance and time, from the log."""
-    recs = [json.loads(line) for line in (out_dir / LOG_NAME).read_text().splitlines() if line.strip()]
-    kept = [r for r in recs if r["success"]]
-    counts = np.sum([r["label_counts"] for r in kept], axis=0).tolist() if kept else [0] * 6
+    """The data card: objects, attempts, grasps judged and kept, class balance and time, from the log."""
+    recs = read_log(out_dir)
+    cands = [c for r in recs for c in r["candidates"]]
+    kept = [c for c in cands if c["success"]]
+    counts = np.sum([c["label_counts"] for c in kept], axis=0).tolist() if kept else [0] * 6
     total = max(1, sum(counts))
+    fingers = ("thumb", "index", "middle", "ring", "pinky")
     card = {
         "objects": len({r["object_id"] for r in recs}),
-        "objects_with_kept_grasps": len({r["object_id"] for r in kept}),
+        "objects_with_kept_grasps": len({r["object_id"] for r in recs if any(c["success"] for c in r["candidates"])}),
         "attempts": len(recs),
+        "grasps_judged": len(cands),
         "kept": len(kept),
-        "keep_rate": len(kept) / max(1, len(recs)),
+        "keep_rate": len(kept) / max(1, len(cands)),
         "class_balance": {
-            name: counts[c] / total for c, name in enumerate(("none", "thumb", "index", "middle", "ring", "pinky"))
+            name: counts[c] / total for c, name in enumerate(("none", *fingers))
+        },
+        # How often each fingertip claims points in a kept grasp (a grasp may use 2-5 fingers).
+        "finger_in_contact": {
+            name: float(np.mean([c["label_counts"][i + 1] > 0 for c in kept])) if kept else 0.0
+            for i, name in enumerate(fingers)
+        },
+        "kept_means": {
+            key: float(np.mean([c[key] for c in kept])) if kept else None
+            for key in ("volume_cm3", "depth_cm", "displacement_cm")
         },
         "seconds_total": float(sum(r["seconds"] for r in recs)),
         "seconds_last_session": session_s,
@@ -194,6 +234,7 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
             "points": cfg.points,
             "seed": cfg.seed,
             "dcog": asdict(cfg.dcog),
+            "evaluation": cfg.evaluation.protocol(),
             "hand_model": cfg.hand_model,
             "annotation": {"k_per_3000": 50, "max_distance_m": ANNOTATION_MAX_DISTANCE_M},
         },  # fmt: skip

@@ -22,16 +22,20 @@ def test_make_data_resumes_and_writes_card(tmp_path):
     card = make_data(ids, cfg, tmp_path)
     recs = [json.loads(line) for line in (tmp_path / LOG_NAME).read_text().splitlines()]
     assert [r["attempt"] for r in recs] == [0, 1]
-    assert card["attempts"] == 2 and card["objects"] == 1 and card["kept"] == sum(r["success"] for r in recs)
+    cands = [c for r in recs for c in r["candidates"]]
+    assert [c["rank"] for c in recs[0]["candidates"]] == [0, 1]  # every DCoG candidate is judged
+    assert card["attempts"] == 2 and card["objects"] == 1 and card["grasps_judged"] == 4
+    assert card["kept"] == sum(c["success"] for c in cands)
     assert abs(sum(card["class_balance"].values()) - 1) < 1e-9 or card["kept"] == 0
-    for r in recs:
-        if r["success"]:
-            z = np.load(tmp_path / r["file"])
-            assert z["points"].shape == (1000, 3) and z["labels"].shape == (1000,)
-            assert z["labels"].max() <= 5 and (z["labels"] > 0).any()
-            assert z["hand_pose"].shape == (45,) and str(z["object_id"]) == ids[0] and bool(z["success"])
-        else:
-            assert not bool(np.load(tmp_path / r["file"])["success"])
+    for c in cands:
+        z = np.load(tmp_path / c["file"])
+        assert bool(z["success"]) == c["success"] and (c["file"].startswith("grasps/") == c["success"])
+        assert z["points"].shape == (1000, 3) and z["labels"].shape == (1000,) and z["labels"].max() <= 5
+        assert np.bincount(z["labels"], minlength=6).tolist() == c["label_counts"]
+        assert z["hand_pose"].shape == (45,) and str(z["object_id"]) == ids[0] and int(z["rank"]) == c["rank"]
+        np.testing.assert_allclose(z["hand_pose"], c["mano"]["hand_pose"], atol=1e-6)
+        if c["success"]:
+            assert (z["labels"] > 0).any()
     # A second run finds everything done and runs nothing.
     before = (tmp_path / LOG_NAME).read_text()
     make_data(ids, cfg, tmp_path)
@@ -40,3 +44,23 @@ def test_make_data_resumes_and_writes_card(tmp_path):
     # A line cut short by a killed run is ignored, so that attempt runs again.
     (tmp_path / LOG_NAME).write_text(before.splitlines()[0] + "\n" + '{"key": "prim/bo')
     assert done_keys(tmp_path) == {f"{ids[0]}#0"}
+
+
+def test_compact_log_regenerates_the_grasp_files(tmp_path):
+    from model.data.compact import expand_log, pack_run, read_compact
+
+    ids = [i for i in object_ids("train") if i.startswith("prim/cyl")][:1]
+    cfg = EngineConfig(attempts_per_object=1, points=800, dcog=DCoGConfig(iterations=30, directions=2), threads=1)
+    run = tmp_path / "run"
+    make_data(ids, cfg, run)
+    packed = pack_run(run, tmp_path / "packed")
+    recs = read_compact(packed)
+    assert len(recs) == 1 and (tmp_path / "packed" / "data_card.json").is_file()
+    assert expand_log(recs, tmp_path / "again", points=800) == 2
+    for c in recs[0]["candidates"]:
+        a, b = np.load(run / c["file"]), np.load(tmp_path / "again" / c["file"])
+        np.testing.assert_array_equal(a["points"], b["points"])
+        # The hand replays from 6-decimal MANO parameters: labels may differ at a tie, not more.
+        assert np.mean(a["labels"] != b["labels"]) < 0.01
+        assert bool(a["success"]) == bool(b["success"]) and str(a["object_id"]) == str(b["object_id"])
+    assert expand_log(recs, tmp_path / "again", points=800) == 0  # present files are kept
