@@ -57,10 +57,14 @@ def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
         blob = torch.load(p, map_location=device, weights_only=True)
     except Exception as exc:
         raise InputError(f"{p.name} is not a readable weights file ({type(exc).__name__}: {exc})", "weights") from None
+    from .compat import from_graingrasp, is_graingrasp_checkpoint
+
+    if is_graingrasp_checkpoint(blob):
+        return from_graingrasp(blob).to(device).eval()
     if not isinstance(blob, dict) or blob.get("format") != WEIGHTS_FORMAT:
         raise InputError(f"{p.name} is not a GrainGrasp CVAE weights file (format {WEIGHTS_FORMAT})", "weights")
     cfg = blob["config"]
-    model = ContactCVAE(CVAEConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}))
+    model = ContactCVAE(CVAEConfig.from_dict(cfg))
     try:
         model.load_state_dict(blob["state_dict"])
     except RuntimeError as exc:

@@ -215,9 +215,7 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
         "grasps_judged": len(cands),
         "kept": len(kept),
         "keep_rate": len(kept) / max(1, len(cands)),
-        "class_balance": {
-            name: counts[c] / total for c, name in enumerate(("none", *fingers))
-        },
+        "class_balance": {name: counts[c] / total for c, name in enumerate(("none", *fingers))},
         # How often each fingertip claims points in a kept grasp (a grasp may use 2-5 fingers).
         "finger_in_contact": {
             name: float(np.mean([c["label_counts"][i + 1] > 0 for c in kept])) if kept else 0.0

@@ -8,7 +8,7 @@ from model.cvae.losses import class_weights, cvae_loss, dice_loss, kl_loss
 from model.cvae.network import ContactCVAE, CVAEConfig
 
 SMALL = CVAEConfig(
-    point_dims=(16, 32), global_dim=32, emb_dim=4, encoder_dims=(32, 32), latent=8, decoder_dims=(32, 16)
+    point_dims=(16, 32), global_dims=(32,), emb_dim=4, encoder_dims=(32, 32), latent=8, decoder_dims=(32, 16)
 )
 
 

@@ -12,7 +12,7 @@ from model.cvae.train import TrainConfig, load_weights, train_cvae
 from model.errors import InputError
 
 SMALL = CVAEConfig(
-    point_dims=(16, 32), global_dim=32, emb_dim=4, encoder_dims=(32, 32), latent=8, decoder_dims=(32, 16)
+    point_dims=(16, 32), global_dims=(32,), emb_dim=4, encoder_dims=(32, 32), latent=8, decoder_dims=(32, 16)
 )
 
 
