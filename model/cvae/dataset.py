@@ -8,48 +8,13 @@ out of training.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from ..errors import InputError
-
-
-def grasp_files(data_dir: str | Path) -> list[Path]:
-    files = sorted(Path(data_dir).glob("grasps/*.npz"))
-    if not files:
-        raise InputError(f"no grasps found under {data_dir}/grasps (run `graingrasp data make` first)", "data")
-    return files
-
-
-def object_of(path: Path) -> str:
-    with np.load(path, allow_pickle=False) as z:
-        return str(z["object_id"])
-
-
-def split_by_object(files: list[Path], val_fraction: float = 0.1) -> tuple[list[Path], list[Path]]:
-    """Deterministic split: an object's grasps all go to validation or all to training."""
-    train, val = [], []
-    for f in files:
-        h = int.from_bytes(hashlib.sha256(object_of(f).encode()).digest()[:4], "little") / 2**32
-        (val if h < val_fraction else train).append(f)
-    return train, val
-
-
-def _rotation(rng: np.random.Generator) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+from ..objects import random_rotation
 
 
 class ContactMapDataset(Dataset):
@@ -71,5 +36,5 @@ class ContactMapDataset(Dataset):
         pts = pts - pts.mean(0)
         if self.augment:
             rng = np.random.default_rng([self.seed, self.epoch, i])
-            pts = (pts @ _rotation(rng).T).astype(np.float32)
+            pts = (pts @ random_rotation(rng).T).astype(np.float32)
         return torch.from_numpy(pts), torch.from_numpy(lab)

@@ -18,8 +18,9 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
+from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
-from .dataset import ContactMapDataset, grasp_files, split_by_object
+from .dataset import ContactMapDataset
 from .losses import class_weights, cvae_loss
 from .metrics import CLASS_NAMES, per_class_scores
 from .network import ContactCVAE, CVAEConfig
