@@ -20,6 +20,7 @@ from torch.utils.data import DataLoader
 
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
+from ..io.weights import check_format, load_state, read_blob, save_blob
 from .dataset import ContactMapDataset
 from .losses import class_weights, cvae_loss
 from .metrics import CLASS_NAMES, per_class_scores
@@ -42,36 +43,23 @@ class TrainConfig:
 
 
 def save_weights(path: Path, model: ContactCVAE, extra: dict | None = None) -> None:
-    tmp = path.with_suffix(".tmp")
-    # Plain Python values only, so the file loads with torch.load(weights_only=True).
-    extra = json.loads(json.dumps(extra or {}, default=float))
-    torch.save({"format": WEIGHTS_FORMAT, "config": asdict(model.cfg), "state_dict": model.state_dict(), **extra}, tmp)
-    tmp.replace(path)
+    save_blob(path, WEIGHTS_FORMAT, asdict(model.cfg), model.state_dict(), extra)
 
 
 def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
-    """A trained CVAE from ``cvae.pt``; clear errors for missing, truncated or foreign files."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"CVAE weights not found: {p}", "weights")
-    try:
-        blob = torch.load(p, map_location=device, weights_only=True)
-    except Exception as exc:
-        raise InputError(f"{p.name} is not a readable weights file ({type(exc).__name__}: {exc})", "weights") from None
+    """A trained CVAE from ``cvae.pt`` (or a GrainGrasp PointCVAE checkpoint, :mod:`.compat`);
+    clear errors for missing, truncated or foreign files."""
     from .compat import from_graingrasp, is_graingrasp_checkpoint
 
+    blob = read_blob(path, "CVAE", device)
     if is_graingrasp_checkpoint(blob):
         return from_graingrasp(blob).to(device).eval()
-    if not isinstance(blob, dict) or blob.get("format") != WEIGHTS_FORMAT:
-        raise InputError(f"{p.name} is not a GrainGrasp CVAE weights file (format {WEIGHTS_FORMAT})", "weights")
-    cfg = blob["config"]
-    model = ContactCVAE(CVAEConfig.from_dict(cfg))
+    check_format(blob, WEIGHTS_FORMAT, path, "CVAE")
     try:
-        model.load_state_dict(blob["state_dict"])
-    except RuntimeError as exc:
-        raise InputError(
-            f"{p.name} does not match the CVAE architecture: {str(exc).splitlines()[0]}", "weights"
-        ) from None
+        model = ContactCVAE(CVAEConfig.from_dict(blob["config"]))
+    except TypeError as exc:
+        raise InputError(f"{Path(path).name} has an unknown CVAE config: {exc}", "weights") from None
+    load_state(model, blob["state_dict"], path, "CVAE")
     return model.to(device).eval()
 
 

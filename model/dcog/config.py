@@ -38,8 +38,10 @@ class DCoGConfig:
     how the initial palm directions are spread (see :mod:`model.dcog.initialization`); pen_threshold:
     the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
-    many iterations, a walk over the mesh in between (1: exact every step); trajectory_every:
-    keep hand vertices every k iterations (0: none).
+    many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
+    classifier) runs every this many iterations, its weight multiplied by it so the mean pull stays
+    (chosen by ``bench/classifier_cost.py``); trajectory_every: keep hand vertices every k
+    iterations (0: none).
     """
 
     iterations: int = 300
@@ -52,6 +54,7 @@ class DCoGConfig:
     init_strategy: str = "opposition"
     pen_threshold: float = 0.0
     pen_refresh: int = 5
+    net_every: int = 1
     seed: int = 0
     trajectory_every: int = 0
 
@@ -80,6 +83,8 @@ class DCoGConfig:
             )
         if self.pen_refresh < 1:
             raise InputError("pen_refresh must be >= 1", field="pen_refresh")
+        if self.net_every < 1:
+            raise InputError("net_every must be >= 1", field="net_every")
         if self.trajectory_every < 0:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
 

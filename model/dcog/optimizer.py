@@ -128,7 +128,7 @@ def run_dcog(
         Rt = R.transpose(1, 2)
         return (out.vertices - pivot) @ Rt + T[:, None], out.normals @ Rt, R, T
 
-    def energies(v: Tensor, n: Tensor, p: Tensor, drop_p: float, refresh: bool) -> dict[str, Tensor]:
+    def energies(v: Tensor, n: Tensor, p: Tensor, drop_p: float, refresh: bool, net: bool = True) -> dict[str, Tensor]:
         tips = tip_energies([v[:, i] for i in tip_ids], [n[:, i] for i in tip_ids], obj.contacts, fw, drop_p, gen)
         fv = v[:, finger_ids]
         dcf = finger_energy(fv, n[:, finger_ids], obj.nearest_points(fv), drop_p, gen)
@@ -142,7 +142,8 @@ def run_dcog(
         pts, vidx, valid = pen_state
         pen, inside = penetration_energy(pts, v, n, vidx, valid)
         e = {"dis": tips.dis, "dct": tips.dct, "dcf": dcf, "pen": pen, "limit": limit_penalty(p, frames, limits)}
-        e["net"] = net_energy(v, obj.points) if (net_energy is not None and w.net > 0) else torch.zeros_like(pen)
+        use_net = net and net_energy is not None and w.net > 0
+        e["net"] = net_energy(v, obj.points) if use_net else torch.zeros_like(pen)
         e["_inside"] = inside
         e["_tip_sq"] = tips.tip_sq_dist
         return e
@@ -151,11 +152,12 @@ def run_dcog(
     for i in range(1, iters + 1):
         opt.zero_grad(set_to_none=True)
         v, n, _, _ = pose_hands(pose, rot, shift)
-        e = energies(v, n, pose, config.drop_p, (i - 1) % config.pen_refresh == 0)
+        net_now = (i - 1) % config.net_every == 0
+        e = energies(v, n, pose, config.drop_p, (i - 1) % config.pen_refresh == 0, net_now)
         total = (
             i * w.dis * e["dis"]
             + (iters - i + 1) * w.dc * (w.dct * e["dct"] + w.dcf * e["dcf"])
-            + w.net * e["net"]
+            + w.net * config.net_every * e["net"]
             + w.pen * e["pen"]
             + w.limit * e["limit"]
         ).sum()

@@ -1,4 +1,4 @@
-"""``graingrasp train cvae``: train the contact-map CVAE on the data engine's grasps (resumable)."""
+"""``graingrasp train cvae|classifier``: train the learned parts on a data-engine run (resumable)."""
 
 from __future__ import annotations
 
@@ -18,24 +18,63 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--threads", type=int, default=2)
     c.set_defaults(func=cmd_cvae)
+    k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
+    k.add_argument("--data", required=True, help="a `graingrasp data make` output directory (grasps/ and negatives/)")
+    k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
+    k.add_argument("--epochs", type=int, default=20)
+    k.add_argument("--batch-size", type=int, default=32)
+    k.add_argument("--lr", type=float, default=1e-3)
+    k.add_argument("--hand-points", type=int, default=256)
+    k.add_argument("--object-points", type=int, default=512)
+    k.add_argument("--width", type=int, default=None, help="widths of the point MLP as w, 2w, 4w (default 64)")
+    k.add_argument("--seed", type=int, default=0)
+    k.add_argument("--threads", type=int, default=2)
+    k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
+    k.set_defaults(func=cmd_classifier)
+
+
+def _epoch_bar(total: int):
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc="epochs", unit="epoch")
+
+    def progress(e: int, n: int, loss: float) -> None:
+        bar.n = e
+        bar.set_postfix(loss=f"{loss:.3f}")
+        bar.refresh()
+
+    return bar, progress
+
+
+def cmd_classifier(args: argparse.Namespace) -> int:
+    from model.classifier.network import ClassifierConfig
+    from model.classifier.train import TrainConfig, train_classifier
+
+    net = ClassifierConfig() if args.width is None else ClassifierConfig(
+        point_dims=(args.width, 2 * args.width, 4 * args.width), head_dims=(2 * args.width, args.width)
+    )  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=args.data, out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+        hand_points=args.hand_points, object_points=args.object_points, seed=args.seed, threads=args.threads,
+        hand_model=args.model, network=net,
+    )  # fmt: skip
+    bar, progress = _epoch_bar(args.epochs)
+    with bar:
+        m = train_classifier(cfg, progress)
+    keys = ("epoch", "train_loss", "val_loss", "val_accuracy", "val_auc", "val_accuracy_by_kind")
+    print(json.dumps({k: m.get(k) for k in keys}, indent=1))
+    return 0
 
 
 def cmd_cvae(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from model.cvae.train import TrainConfig, train_cvae
 
     cfg = TrainConfig(
         data_dir=args.data, out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         seed=args.seed, threads=args.threads,
     )  # fmt: skip
-    with tqdm(total=args.epochs, desc="epochs", unit="epoch") as bar:
-
-        def progress(e: int, n: int, loss: float) -> None:
-            bar.n = e
-            bar.set_postfix(loss=f"{loss:.3f}")
-            bar.refresh()
-
+    bar, progress = _epoch_bar(args.epochs)
+    with bar:
         m = train_cvae(cfg, progress)
     keys = ("epoch", "train_loss", "val_loss", "prior_mean_contact_dice", "recon_mean_contact_dice")
     print(json.dumps({k: m.get(k) for k in keys}, indent=1))

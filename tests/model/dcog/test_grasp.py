@@ -113,3 +113,21 @@ def test_zero_finger_weight_frees_that_finger(hand, obj):
     generate_grasp(
         layer, regions, pts, np.where(lab == 5, 0, lab), config=cfg.with_(iterations=2, finger_weights=(1, 1, 1, 1, 0))
     )
+
+
+def test_net_energy_every_k_iterations_with_its_weight_scaled(hand, obj):
+    layer, regions = hand
+    pts, lab = obj
+    calls = []
+
+    def net(v, o):
+        calls.append(v.shape)
+        return (v[:, :, 2].mean(dim=1) + 1.0) ** 2  # a pull along z, differentiable
+
+    generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=3), net_energy=net)
+    assert len(calls) == 3 + 1  # iterations 1, 4, 7 and the final scoring
+    calls.clear()
+    generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9), net_energy=net)
+    assert len(calls) == 9 + 1
+    with pytest.raises(Exception, match="net_every"):
+        DCoGConfig(net_every=0)

@@ -1,0 +1,116 @@
+"""Training examples for the grasp classifier, from a data-engine run.
+
+Positives are the kept grasps (``grasps/``: they passed the evaluation protocol). Negatives are the
+grasps DCoG made that failed it (``negatives/``) and, per positive, perturbed copies that are
+failures by construction: the hand moved 2-4 cm in a random direction, turned 20-45 degrees about
+the object's centroid, or its fingers opened half-way to the flat hand. Hands are posed once,
+at construction, with the hand layer; each example then is (hand points (H, 3), object points
+(O, 3), label) in metres, centred at the object cloud's centroid, rotated at random for training.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+from tqdm import tqdm
+
+from ..hand.layer import HandLayer
+from ..objects import random_rotation
+
+PERTURBATIONS = ("shift", "turn", "open")
+
+
+@dataclass(frozen=True)
+class Example:
+    """hand: (H, 3) float32; points: (N, 3) float32, both centred at the cloud's centroid; label 1
+    for success; kind: 'kept', 'failed' or a perturbation name; object_id."""
+
+    hand: np.ndarray
+    points: np.ndarray
+    label: int
+    kind: str
+    object_id: str
+
+
+def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
+    a = axis / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def _unit(rng: np.random.Generator) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def build_examples(
+    files: list[Path], layer: HandLayer, hand_ids: np.ndarray, perturbed_per_positive: int = 2, seed: int = 0,
+    progress: bool = False,
+) -> list[Example]:  # fmt: skip
+    """Pose every grasp file's hand and make the perturbed negatives. files: grasp ``.npz`` paths
+    (kept or failed, told apart by their ``success``)."""
+    rng = np.random.default_rng(seed)
+    out: list[Example] = []
+    for f in tqdm(files, desc="posing hands", unit="grasp", disable=not progress):
+        with np.load(f, allow_pickle=False) as z:
+            pts = z["points"].astype(np.float64)
+            mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
+            ok, oid = bool(z["success"]), str(z["object_id"])
+        c = pts.mean(0)
+        poses = [mano["hand_pose"]]
+        kinds = ["kept" if ok else "failed"]
+        picks = rng.choice(len(PERTURBATIONS), size=perturbed_per_positive) if ok else []
+        for p in picks:
+            kinds.append(PERTURBATIONS[p])
+            poses.append(mano["hand_pose"] * rng.uniform(0.4, 0.6) if PERTURBATIONS[p] == "open" else poses[0])
+        n = len(poses)
+        with torch.no_grad():
+            v = (
+                layer(
+                    global_orient=torch.from_numpy(np.repeat(mano["global_orient"][None], n, 0)),
+                    hand_pose=torch.from_numpy(np.stack(poses)),
+                    betas=torch.from_numpy(np.repeat(mano["betas"][None], n, 0)),
+                    transl=torch.from_numpy(np.repeat(mano["transl"][None], n, 0)),
+                    return_normals=False,
+                )
+                .vertices.double()
+                .numpy()[:, hand_ids]
+            )
+        for h, kind in zip(v, kinds, strict=True):
+            h = h - c
+            if kind == "shift":
+                h = h + _unit(rng) * rng.uniform(0.02, 0.04)
+            elif kind == "turn":
+                h = h @ _rot(_unit(rng), np.deg2rad(rng.uniform(20, 45))).T
+            label = int(kind == "kept")
+            out.append(Example(h.astype(np.float32), (pts - c).astype(np.float32), label, kind, oid))
+    return out
+
+
+class GraspDataset(Dataset):
+    """examples -> (hand (H, 3), object (O, 3), label float32); augment: a random rotation of the
+    whole grasp and a fresh random subset of O object points per epoch."""
+
+    def __init__(self, examples: list[Example], object_points: int, augment: bool = False, seed: int = 0):
+        self.examples = examples
+        self.object_points = object_points
+        self.augment = augment
+        self.seed = seed
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.examples)
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        e = self.examples[i]
+        rng = np.random.default_rng([self.seed, self.epoch if self.augment else 0, i])
+        ids = rng.choice(len(e.points), size=min(self.object_points, len(e.points)), replace=False)
+        hand, obj = e.hand, e.points[ids]
+        if self.augment:
+            R = random_rotation(rng).astype(np.float32)
+            hand, obj = hand @ R.T, obj @ R.T
+        return torch.from_numpy(np.ascontiguousarray(hand)), torch.from_numpy(obj), torch.tensor(float(e.label))

@@ -1,0 +1,36 @@
+"""What the grasp classifier sees: a fixed subset of hand vertices and a subset of object points,
+both in metres in a frame centred at the object cloud's centroid (DCoG's internal frame)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def farthest_point_ids(points: np.ndarray, n: int, start: int = 0) -> np.ndarray:
+    """(n,) int64 ids of a farthest-point subsample of ``points`` (M, 3), deterministic from ``start``."""
+    pts = np.asarray(points, dtype=np.float64)
+    if not 0 < n <= len(pts):
+        raise InputError(f"cannot take {n} of {len(pts)} points", "n")
+    ids = np.empty(n, dtype=np.int64)
+    ids[0] = start
+    d = np.linalg.norm(pts - pts[start], axis=1)
+    for i in range(1, n):
+        ids[i] = int(np.argmax(d))
+        d = np.minimum(d, np.linalg.norm(pts - pts[ids[i]], axis=1))
+    return ids
+
+
+def hand_point_ids(rest_vertices: np.ndarray, n: int) -> np.ndarray:
+    """The hand vertices the classifier reads: a farthest-point subsample of the rest hand, so the
+    same ids serve every pose. rest_vertices: (V, 3) -> (n,) int64."""
+    return farthest_point_ids(rest_vertices, n)
+
+
+def object_point_ids(num_points: int, n: int, seed: int = 0) -> np.ndarray:
+    """A random subset of n of the cloud's points (all of them when the cloud is smaller), sorted."""
+    rng = np.random.default_rng(seed)
+    if num_points <= n:
+        return np.arange(num_points)
+    return np.sort(rng.choice(num_points, size=n, replace=False))

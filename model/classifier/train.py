@@ -1,0 +1,194 @@
+"""Training the grasp classifier on a data-engine run, with checkpoints and resumption.
+
+``out_dir`` receives ``checkpoint.pt`` (resumes), ``metrics.jsonl`` (one line per epoch: losses,
+accuracy, ROC AUC, and per-kind accuracy on the validation objects) and ``classifier.pt`` (the
+best weights by validation AUC, with the hand vertex ids and the object point count the network
+was trained on and the hand model they belong to).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import DataLoader
+
+from ..data.splits import grasp_files, split_by_object
+from ..errors import InputError
+from ..hand.asset import load_hand_asset
+from ..hand.layer import HandLayer
+from ..io.weights import check_format, load_state, read_blob, save_blob
+from .dataset import GraspDataset, build_examples
+from .inputs import hand_point_ids, object_point_ids
+from .network import ClassifierConfig, GraspClassifier, net_energy
+
+WEIGHTS_FORMAT = "graingrasp-classifier-1"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """hand_points / object_points: how many of each the network reads (chosen by
+    ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp."""
+
+    data_dir: str
+    out_dir: str
+    epochs: int = 20
+    batch_size: int = 32
+    lr: float = 1e-3
+    seed: int = 0
+    val_fraction: float = 0.1
+    threads: int = 2
+    hand_points: int = 256
+    object_points: int = 512
+    perturbed_per_positive: int = 2
+    hand_model: str = "builtin"
+    network: ClassifierConfig = field(default_factory=ClassifierConfig)
+
+
+@dataclass
+class TrainedClassifier:
+    """A loaded classifier with what it reads: hand vertex ids (H,) and an object point count, for
+    the hand model named by ``hand_model`` (``{"name", "hash"}``)."""
+
+    model: GraspClassifier
+    hand_ids: np.ndarray
+    object_points: int
+    hand_model: dict
+
+    def energy(self, num_points: int, seed: int = 0):
+        """E_net for DCoG over a cloud of ``num_points`` points (its subset fixed by ``seed``)."""
+        device = next(self.model.parameters()).device
+        obj_ids = torch.as_tensor(object_point_ids(num_points, self.object_points, seed), device=device)
+        return net_energy(self.model, torch.as_tensor(self.hand_ids, device=device), obj_ids)
+
+
+def save_weights(path: Path, model: GraspClassifier, hand_ids: np.ndarray, object_points: int, hand_model: dict,
+                 extra: dict | None = None) -> None:  # fmt: skip
+    meta = {"hand_ids": hand_ids.tolist(), "object_points": object_points, "hand_model": hand_model, **(extra or {})}
+    save_blob(path, WEIGHTS_FORMAT, asdict(model.cfg), model.state_dict(), meta)
+
+
+def load_weights(path: str | Path, device: str = "cpu") -> TrainedClassifier:
+    blob = read_blob(path, "classifier", device)
+    check_format(blob, WEIGHTS_FORMAT, path, "classifier")
+    try:
+        cfg = ClassifierConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["config"].items()})
+        hand_ids = np.asarray(blob["hand_ids"], dtype=np.int64)
+        object_points, hand_model = int(blob["object_points"]), dict(blob["hand_model"])
+    except (TypeError, KeyError) as exc:
+        raise InputError(f"{Path(path).name} lacks classifier metadata ({exc})", "weights") from None
+    model = GraspClassifier(cfg)
+    load_state(model, blob["state_dict"], path, "classifier")
+    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model)
+
+
+def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the ROC curve (the Mann-Whitney statistic, ties counted half); NaN with one class."""
+    s, y = np.asarray(scores, dtype=np.float64), np.asarray(labels).astype(bool)
+    pos, neg = s[y], s[~y]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
+    ranks = np.empty(len(order))
+    allv = np.concatenate([pos, neg])[order]
+    # Average ranks over ties.
+    i = 0
+    while i < len(allv):
+        j = i
+        while j + 1 < len(allv) and allv[j + 1] == allv[i]:
+            j += 1
+        ranks[order[i : j + 1]] = (i + j) / 2 + 1
+        i = j + 1
+    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> dict:
+    model.eval()
+    logits, labels = [], []
+    with torch.no_grad():
+        for hand, obj, y in loader:
+            logits.append(model(hand, obj).numpy())
+            labels.append(y.numpy())
+    z, y = np.concatenate(logits), np.concatenate(labels)
+    pred = z > 0
+    loss = float(F.binary_cross_entropy_with_logits(torch.from_numpy(z), torch.from_numpy(y)).item())
+    k = np.asarray(kinds)
+    return {
+        "val_loss": loss,
+        "val_accuracy": float(np.mean(pred == y.astype(bool))),
+        "val_auc": roc_auc(z, y),
+        "val_accuracy_by_kind": {
+            kind: float(np.mean(pred[k == kind] == y[k == kind].astype(bool))) for kind in sorted(set(kinds))
+        },  # fmt: skip
+        "val_count_by_kind": {kind: int(np.sum(k == kind)) for kind in sorted(set(kinds))},
+    }
+
+
+def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
+    """Train (or resume) and return the last epoch's metrics."""
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = grasp_files(cfg.data_dir) + grasp_files(cfg.data_dir, "negatives")
+    train_files, val_files = split_by_object(files, cfg.val_fraction)
+    if not train_files or not val_files:
+        raise InputError(f"need grasps of several objects, got {len(train_files)}/{len(val_files)}", "data")
+    asset = load_hand_asset(cfg.hand_model)
+    layer = HandLayer(asset)
+    hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
+    train_ex = build_examples(train_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed, progress=True)
+    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1)
+    if len({e.label for e in train_ex}) < 2:
+        raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
+    train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
+    val_set = GraspDataset(val_ex, cfg.object_points, seed=cfg.seed)
+    n_pos = sum(e.label for e in train_ex)
+    pos_weight = torch.tensor((len(train_ex) - n_pos) / max(1, n_pos))
+    model = GraspClassifier(cfg.network)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    start, best = 0, -1.0
+    ckpt = out / "checkpoint.pt"
+    if ckpt.exists():
+        state = torch.load(ckpt, weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        start, best = state["epoch"], state["best"]
+    g = torch.Generator().manual_seed(cfg.seed)
+    val_loader = DataLoader(val_set, batch_size=64)
+    hand_model = {"name": asset.name, "hash": asset.hash}
+    metrics: dict = {}
+    for epoch in range(start, cfg.epochs):
+        t0 = time.perf_counter()
+        model.train()
+        train_set.epoch = epoch
+        loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
+        losses = []
+        for hand, obj, y in loader:
+            loss = F.binary_cross_entropy_with_logits(model(hand, obj), y, pos_weight=pos_weight)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+        metrics = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), "train_examples": len(train_ex),
+                   "val_examples": len(val_ex)}  # fmt: skip
+        metrics.update(_evaluate(model, val_loader, [e.kind for e in val_ex]))
+        metrics["seconds"] = time.perf_counter() - t0
+        with open(out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(metrics) + "\n")
+        if metrics["val_auc"] > best:
+            best = metrics["val_auc"]
+            save_weights(out / "classifier.pt", model, hand_ids, cfg.object_points, hand_model,
+                         {"epoch": epoch + 1, "val": metrics})  # fmt: skip
+        tmp = ckpt.with_suffix(".tmp")
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
+        tmp.replace(ckpt)
+        if progress:
+            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
+    return metrics

@@ -1,0 +1,139 @@
+"""Classifier data (kept, failed and perturbed grasps), a two-epoch training run, weights and E_net."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from model.classifier.dataset import build_examples
+from model.classifier.inputs import farthest_point_ids, hand_point_ids, object_point_ids
+from model.classifier.network import ClassifierConfig
+from model.classifier.train import TrainConfig, load_weights, roc_auc, train_classifier
+from model.errors import InputError
+from model.hand.asset import load_hand_asset
+from model.hand.layer import HandLayer
+
+SMALL = ClassifierConfig(point_dims=(16, 32), head_dims=(16,))
+
+
+@pytest.fixture(scope="module")
+def hand():
+    asset = load_hand_asset("builtin")
+    return asset, HandLayer(asset)
+
+
+def _write(d, n_objects=6, n=300):
+    """Kept grasps hold the hand 2 cm off a small sphere; failed ones 12 cm off (a real difference)."""
+    rng = np.random.default_rng(0)
+    for sub in ("grasps", "negatives"):
+        (d / sub).mkdir(parents=True, exist_ok=True)
+    for o in range(n_objects):
+        for k, ok in enumerate([True, True, False]):
+            pts = rng.normal(size=(n, 3))
+            pts = 0.03 * pts / np.linalg.norm(pts, axis=1, keepdims=True)
+            sub = "grasps" if ok else "negatives"
+            np.savez(
+                d / sub / f"o{o}_{k}.npz", points=pts.astype(np.float32), global_orient=np.zeros(3, np.float32),
+                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32), betas=np.zeros(10, np.float32),
+                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32), object_id=np.array(f"obj{o}"),
+                success=np.array(ok),
+            )  # fmt: skip
+
+
+def test_point_subsets(hand):
+    asset, _ = hand
+    ids = hand_point_ids(asset.v_template, 64)
+    assert len(set(ids.tolist())) == 64 and np.array_equal(ids, hand_point_ids(asset.v_template, 64))
+    # Farthest-point sampling spreads: its minimum spacing beats a random subset's.
+    v = asset.v_template
+
+    def spacing(i):
+        p = v[i]
+        d = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(len(i))
+        return d.min()
+
+    assert spacing(ids) > spacing(np.random.default_rng(0).choice(len(v), 64, replace=False))
+    assert np.array_equal(object_point_ids(100, 512), np.arange(100))
+    o = object_point_ids(3000, 512, seed=3)
+    assert len(np.unique(o)) == 512 and np.array_equal(o, object_point_ids(3000, 512, seed=3))
+    with pytest.raises(InputError):
+        farthest_point_ids(v, 0)
+
+
+def test_roc_auc_matches_definition():
+    assert roc_auc(np.array([3, 2, 1, 0]), np.array([1, 1, 0, 0])) == 1.0
+    assert roc_auc(np.array([0, 1, 2, 3]), np.array([1, 1, 0, 0])) == 0.0
+    assert roc_auc(np.array([1, 1, 1, 1]), np.array([1, 0, 1, 0])) == 0.5
+    rng = np.random.default_rng(0)
+    s, y = rng.normal(size=200), rng.integers(0, 2, 200)
+    brute = np.mean([(a > b) + 0.5 * (a == b) for a in s[y == 1] for b in s[y == 0]])
+    assert abs(roc_auc(s, y) - brute) < 1e-12
+    assert np.isnan(roc_auc(s, np.ones(200)))
+
+
+def test_examples_kinds_and_perturbations(tmp_path, hand):
+    asset, layer = hand
+    _write(tmp_path, n_objects=2)
+    files = sorted((tmp_path / "grasps").glob("*.npz")) + sorted((tmp_path / "negatives").glob("*.npz"))
+    ids = hand_point_ids(asset.v_template, 32)
+    ex = build_examples(files, layer, ids, perturbed_per_positive=2, seed=0)
+    kept = [e for e in ex if e.kind == "kept"]
+    assert len(kept) == 4 and sum(e.kind == "failed" for e in ex) == 2 and len(ex) == 4 * 3 + 2
+    assert all(e.label == (e.kind == "kept") for e in ex) and all(e.hand.shape == (32, 3) for e in ex)
+    # Perturbed copies follow their kept grasp; a shift moves every point by the same 2-4 cm.
+    for i, e in enumerate(ex):
+        if e.kind == "shift":
+            src = next(x for x in reversed(ex[:i]) if x.kind == "kept")
+            d = e.hand - src.hand
+            assert np.allclose(d, d[0], atol=1e-5) and 0.02 <= np.linalg.norm(d[0]) <= 0.04
+        if e.kind == "turn":
+            src = next(x for x in reversed(ex[:i]) if x.kind == "kept")
+            assert np.allclose(np.linalg.norm(e.hand, axis=1), np.linalg.norm(src.hand, axis=1), atol=1e-5)
+    # The frame is the cloud's centroid.
+    assert np.allclose(ex[0].points.mean(0), 0, atol=1e-6)
+
+
+def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
+    asset, _ = hand
+    data, out = tmp_path / "data", tmp_path / "run"
+    _write(data, n_objects=12)
+    cfg = TrainConfig(data_dir=str(data), out_dir=str(out), epochs=2, batch_size=8, hand_points=48,
+                      object_points=64, threads=1, network=SMALL, val_fraction=0.3)  # fmt: skip
+    m = train_classifier(cfg)
+    lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [x["epoch"] for x in lines] == [1, 2] and m["epoch"] == 2
+    assert 0 <= m["val_accuracy"] <= 1 and set(m["val_accuracy_by_kind"]) <= {"kept", "failed", "shift", "turn", "open"}
+    # Resume: a third epoch continues the log instead of starting over.
+    train_classifier(TrainConfig(**{**cfg.__dict__, "epochs": 3}))
+    assert [json.loads(x)["epoch"] for x in (out / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
+    t = load_weights(out / "classifier.pt")
+    assert len(t.hand_ids) == 48 and t.object_points == 64 and t.hand_model["hash"] == asset.hash
+    energy = t.energy(num_points=300, seed=0)
+    v = torch.from_numpy(asset.v_template[None].repeat(2, 0)).float().requires_grad_(True)
+    e = energy(v, torch.randn(300, 3) * 0.03)
+    assert e.shape == (2,) and (e > 0).all()
+    e.sum().backward()
+    assert v.grad[:, t.hand_ids].abs().sum() > 0
+
+
+def test_weights_errors(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_weights(tmp_path / "none.pt")
+    (tmp_path / "cut.pt").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(InputError, match="not a readable weights file"):
+        load_weights(tmp_path / "cut.pt")
+    torch.save({"format": "graingrasp-cvae-1", "config": {}, "state_dict": {}}, tmp_path / "cvae.pt")
+    with pytest.raises(InputError, match="not a GrainGrasp classifier weights file"):
+        load_weights(tmp_path / "cvae.pt")
+
+
+def test_one_class_data_is_refused(tmp_path):
+    data = tmp_path / "d"
+    _write(data, n_objects=8)
+    for f in (data / "negatives").glob("*.npz"):
+        f.unlink()
+    cfg = TrainConfig(data_dir=str(data), out_dir=str(tmp_path / "r"), epochs=1, perturbed_per_positive=0,
+                      network=SMALL, threads=1, val_fraction=0.3)  # fmt: skip
+    with pytest.raises(InputError, match="only one class"):
+        train_classifier(cfg)
