@@ -21,31 +21,68 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--workers", type=int, default=1, help="processes (each runs whole objects)")
     g.add_argument("--threads", type=int, default=None, help="torch threads per process (default: 2 / workers)")
     g.add_argument("--model", default="builtin", help="hand model")
+    g.add_argument(
+        "--heldout", default=None,
+        help="a `graingrasp data make --split test` run: cases are its posed objects with kept grasps, "
+        "whose maps feed 'only opt.' (default: catalogue poses, no 'only opt.')",
+    )  # fmt: skip
+    g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
+    g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
+    g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
+    g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
 
 
 def cmd_bench_grasp(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from model.benchmark import (
+        VARIANTS,
+        BenchmarkConfig,
+        benchmark_objects,
+        cases_from_heldout,
+        run_benchmark,
+        write_outputs,
+    )  # fmt: skip
+    from model.data.engine import read_log
     from model.dcog.config import DCoGConfig
-    from model.evaluation.benchmark import VARIANTS, BenchmarkConfig, benchmark_objects, run_benchmark, write_outputs
     from model.objects import object_ids
 
-    variants = tuple(VARIANTS) if args.variants is None else tuple(v.strip() for v in args.variants.split(","))
-    unknown = [v for v in variants if v not in VARIANTS]
-    if unknown:
-        raise SystemExit(f"unknown variants {unknown}; choose from {list(VARIANTS)}")
+    def weights(spec: str) -> str | None:
+        return None if spec == "none" else spec
+
+    cvae = weights(args.cvae)
+    if args.variants is not None:
+        variants = tuple(v.strip() for v in args.variants.split(","))
+    else:
+        variants = tuple(
+            v for v, var in VARIANTS.items()
+            if (args.heldout or var.source != "heldout") and (cvae or var.source != "cvae")
+        )  # fmt: skip
     threads = args.threads or max(1, 2 // max(1, args.workers))
+    dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
+    if args.net_every:
+        dcog = dcog.with_(net_every=args.net_every)
     cfg = BenchmarkConfig(
         limit=args.limit, variants=variants, points=args.points, seed=args.seed, workers=args.workers,
-        threads=threads, hand_model=args.model,
-        dcog=DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed),
+        threads=threads, hand_model=args.model, dcog=dcog, cvae_weights=cvae,
+        classifier_weights=weights(args.classifier), pictures=args.pictures,
     )  # fmt: skip
-    ids = benchmark_objects(object_ids("test"), args.limit)
+    notes: list[str] = []
+    if args.heldout:
+        all_cases = cases_from_heldout(args.heldout)
+        cases = all_cases[: args.limit]
+        n_attempts = len(read_log(Path(args.heldout)))
+        notes.append(
+            f"Cases: {len(all_cases)} of {n_attempts} held-out attempts (test-split objects scaled and posed at random "
+            f"by the data engine) had a grasp that passed the protocol; the first {len(cases)} are used."
+        )
+    else:
+        cases = benchmark_objects(object_ids("test"), args.limit)
     t0 = time.perf_counter()
-    with tqdm(total=len(ids), desc="objects", unit="obj") as bar:
-        records = run_benchmark(ids, cfg, progress=lambda k, n: bar.update(1))
-    table = write_outputs(records, cfg, Path(args.out), len(ids), time.perf_counter() - t0)
+    with tqdm(total=len(cases), desc="cases", unit="case") as bar:
+        records = run_benchmark(cases, cfg, progress=lambda k, n: bar.update(1))
+    table = write_outputs(records, cfg, Path(args.out), len(cases), time.perf_counter() - t0, notes)
     nan = float("nan")
     for name, row in table.items():
         ok = row["successful"] or {}

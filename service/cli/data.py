@@ -12,7 +12,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     dsub = p.add_subparsers(dest="data_command", required=True)
     m = dsub.add_parser("make", help="DCoG grasps on training objects, kept when they pass the protocol")
     m.add_argument("--out", required=True, help="output directory (resumes if it holds a previous run)")
-    m.add_argument("--objects", type=int, default=200, help="how many training objects (in split order)")
+    m.add_argument("--objects", type=int, default=200, help="how many objects of the split")
+    m.add_argument(
+        "--split", choices=["train", "test"], default="train",
+        help="train: training data (split order); test: held-out grasps for the benchmark's 'only opt.' "
+        "(the benchmark's object order)",
+    )  # fmt: skip
     m.add_argument("--attempts-per-object", type=int, default=4)
     m.add_argument("--iterations", type=int, default=300)
     m.add_argument("--directions", type=int, default=6)
@@ -36,7 +41,12 @@ def cmd_make(args: argparse.Namespace) -> int:
         threads=args.threads or max(1, 2 // max(1, args.workers)), hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
     )  # fmt: skip
-    ids = object_ids("train")[: args.objects]
+    if args.split == "train":
+        ids = object_ids("train")[: args.objects]
+    else:
+        from model.benchmark import benchmark_objects
+
+        ids = benchmark_objects(object_ids("test"), args.objects)
     bars: list = []
 
     def progress(i: int, n: int) -> None:

@@ -1,0 +1,457 @@
+"""The DCoG benchmark: grasps on the held-out objects, judged by the paper's protocol.
+
+One command (``graingrasp bench grasp``) runs every variant on held-out cases and writes
+``results.json`` (every grasp), ``report.md`` (the paper's Table 1 columns and the Table 2
+ablation), ``summary.png`` and pictures of a few grasps.
+
+A case is a test-split object and how it is presented: in its catalogue pose and size (``seed``
+None), or scaled and posed at random exactly as the data engine does (``seed`` given); then it may
+carry the contact map annotated from a held-out grasp that passed the protocol (a data-engine run
+on the test split), the paper's "only opt." input. Variants pick the map source (the CVAE, that
+held-out map, or the geometric proposer) and switch energy terms off, as the paper's ablation
+does, plus the joint-limit term that we add. Per case, 3,000 surface points are sampled (seeded),
+each source makes one map (seeded), a finger the map leaves out gets weight 0, DCoG runs, and the
+chosen hand is evaluated against the mesh with gravity along +y of the object's frame.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .dcog.config import DCoGConfig, EnergyWeights
+from .errors import InputError
+from .evaluation.config import EvaluationConfig
+from .evaluation.grasp import GraspMetrics
+from .evaluation.summary import summarize
+
+MAP_SOURCES = ("cvae", "heldout", "geometric")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """source: where the contact map comes from; weights: EnergyWeights changes."""
+
+    source: str
+    weights: dict[str, float] = field(default_factory=dict)
+
+
+#: The paper's Table 1 rows ("complete", "only opt.") and Table 2 ablation, plus our baselines.
+VARIANTS: dict[str, Variant] = {
+    "complete": Variant("cvae"),
+    "only opt.": Variant("heldout"),
+    "geometric maps": Variant("geometric"),
+    "w/o E_dct": Variant("cvae", {"dct": 0.0}),
+    "w/o E_dcf": Variant("cvae", {"dcf": 0.0}),
+    "w/o E_dc": Variant("cvae", {"dc": 0.0}),
+    "w/o E_net": Variant("cvae", {"net": 0.0}),
+    "w/o joint limits": Variant("cvae", {"limit": 0.0}),
+}
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """limit: how many cases; variants: names from VARIANTS; points: samples per object; seed:
+    sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads);
+    pictures: how many grasps of the first variant to draw; cvae_weights / classifier_weights:
+    'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
+    classifier: E_net off in every row)."""
+
+    limit: int = 20
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    dcog: DCoGConfig = field(default_factory=DCoGConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    points: int = 3000
+    seed: int = 0
+    workers: int = 1
+    threads: int = 2
+    pictures: int = 6
+    hand_model: str = "builtin"
+    cvae_weights: str | None = "shipped"
+    classifier_weights: str | None = "shipped"
+
+    def __post_init__(self) -> None:
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown:
+            raise InputError(f"unknown variants {unknown}; choose from {list(VARIANTS)}", "variants")
+        if self.cvae_weights is None and any(VARIANTS[v].source == "cvae" for v in self.variants):
+            raise InputError("variants with CVAE maps need cvae_weights", "cvae_weights")
+
+
+@dataclass
+class BenchmarkCase:
+    """object_id; seed: None for the catalogue pose and size, else the data engine's attempt seed;
+    heldout_labels: (N,) the map of a held-out grasp on exactly this cloud, or None."""
+
+    object_id: str
+    seed: int | None = None
+    heldout_labels: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def key(self) -> str:
+        return self.object_id if self.seed is None else f"{self.object_id}@{self.seed}"
+
+
+@dataclass
+class GraspRecord:
+    object_id: str
+    case: str
+    seed: int | None
+    variant: str
+    map_source: str
+    finger_weights: list[float]
+    used_net: bool
+    metrics: dict
+    optimize_s: float
+    total_s: float
+    chosen_direction: int
+    tip_distance_mm: dict[str, float]
+    energies: dict[str, float]
+    #: (V, 3) metres, the chosen hand; kept for pictures, not written to JSON.
+    hand_vertices: np.ndarray | None = field(default=None, repr=False)
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d.pop("hand_vertices")
+        return d
+
+
+def benchmark_objects(ids: Sequence[str], limit: int) -> list[str]:
+    """A deterministic, varied subset of the test split: every named object and primitive first
+    (fewer, more varied shapes), then random blobs evenly spaced through the rest."""
+    named = [i for i in ids if not i.startswith("pb/random_")]
+    blobs = [i for i in ids if i.startswith("pb/random_")]
+    if limit <= len(named):
+        step = len(named) / limit
+        return [named[int(k * step)] for k in range(limit)]
+    rest = limit - len(named)
+    step = len(blobs) / rest if rest else 1
+    return named + [blobs[int(k * step)] for k in range(min(rest, len(blobs)))]
+
+
+def cases_from_heldout(run_dir: str | Path, limit: int | None = None) -> list[BenchmarkCase]:
+    """Cases from a data-engine run on the test split: per attempt with a kept grasp, the posed
+    object and the map of its best-ranked kept grasp. Attempts without one are left out (the
+    report says how many)."""
+    from .data.engine import read_log
+
+    run = Path(run_dir)
+    recs = read_log(run)
+    if not recs:
+        raise InputError(f"{run} holds no data-engine attempts (run `graingrasp data make --split test`)", "heldout")
+    cases = []
+    for r in recs:
+        kept = [c for c in r["candidates"] if c["success"]]
+        if not kept:
+            continue
+        with np.load(run / min(kept, key=lambda c: c["rank"])["file"], allow_pickle=False) as z:
+            labels = z["labels"].astype(np.int64)
+        cases.append(BenchmarkCase(r["object_id"], int(r["seed"]), labels))
+    return cases[:limit] if limit is not None else cases
+
+
+def variant_config(base: DCoGConfig, name: str) -> DCoGConfig:
+    w = asdict(base.weights)
+    w.update(VARIANTS[name].weights)
+    return replace(base, weights=EnergyWeights(**w))
+
+
+_STATE: dict = {}
+
+
+def _weights_path(spec: str | None, part: str) -> str | None:
+    if spec is None:
+        return None
+    if spec == "shipped":
+        from .weights import shipped_weights
+
+        return str(shipped_weights(part))
+    return spec
+
+
+def _init_worker(cfg: BenchmarkConfig) -> None:
+    import torch
+
+    from .classifier.train import load_weights as load_classifier
+    from .cvae.train import load_weights as load_cvae
+    from .hand.asset import load_hand_asset
+    from .pipeline import GraspPipeline
+
+    torch.set_num_threads(cfg.threads)
+    cvae = _weights_path(cfg.cvae_weights, "cvae")
+    clf = _weights_path(cfg.classifier_weights, "classifier")
+    asset = load_hand_asset(cfg.hand_model)
+    pipe = GraspPipeline(asset, load_cvae(cvae) if cvae else None, load_classifier(clf) if clf else None)
+    _STATE.update(asset=asset, pipeline=pipe)
+
+
+def _case_cloud(case: BenchmarkCase, cfg: BenchmarkConfig):
+    from .data.engine import posed_object
+    from .io.cloud import sample_mesh
+    from .objects import load_object
+
+    if case.seed is None:
+        mesh = load_object(case.object_id)
+        return mesh, sample_mesh(mesh, cfg.points, cfg.seed)
+    mesh, pts, _, _ = posed_object(case.object_id, case.seed, cfg.points)
+    return mesh, pts
+
+
+def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
+    from .contact.proposer import propose_contacts
+    from .evaluation.grasp import evaluate_grasp
+    from .pipeline import weights_for_map
+
+    case, cfg = args
+    pipe = _STATE["pipeline"]
+    mesh, pts = _case_cloud(case, cfg)
+    maps: dict[str, np.ndarray] = {}
+    out = []
+    for name in cfg.variants:
+        source = VARIANTS[name].source
+        if source not in maps:
+            if source == "cvae":
+                maps[source] = pipe.contact_maps(pts, seed=cfg.seed).labels[0]
+            elif source == "geometric":
+                maps[source] = propose_contacts(pts - pts.mean(0), seed=cfg.seed)
+            else:
+                if case.heldout_labels is None or len(case.heldout_labels) != len(pts):
+                    raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
+                maps[source] = case.heldout_labels
+        labels = maps[source]
+        dcfg = variant_config(cfg.dcog, name)
+        fw, _ = weights_for_map(labels, dcfg.finger_weights)
+        if sum(fw) == 0:
+            continue  # a map touching no finger gives nothing to grasp toward: a failure (see summarize_records)
+        dcfg = dcfg.with_(finger_weights=fw)
+        t0 = time.perf_counter()
+        res = pipe.grasp(pts, config=dcfg, contact_map=labels)
+        total = time.perf_counter() - t0
+        m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
+        out.append(
+            GraspRecord(
+                object_id=case.object_id,
+                case=case.key,
+                seed=case.seed,
+                variant=name,
+                map_source=source,
+                finger_weights=list(fw),
+                used_net=pipe.classifier is not None and dcfg.weights.net > 0,
+                metrics=_metrics_dict(m),
+                optimize_s=res.timings["optimize_s"],
+                total_s=total,
+                chosen_direction=res.best.direction,
+                tip_distance_mm=res.best.tip_distance_mm,
+                energies=res.best.energies,
+                hand_vertices=res.best.vertices.astype(np.float32),
+            )  # fmt: skip
+        )
+    return out
+
+
+def _metrics_dict(m: GraspMetrics) -> dict:
+    d = m.as_dict()
+    d["object_cleaning"] = (
+        asdict(m.object_cleaning) if not isinstance(d["object_cleaning"], dict) else d["object_cleaning"]
+    )
+    return d
+
+
+def run_benchmark(
+    cases: Sequence[BenchmarkCase | str], cfg: BenchmarkConfig, progress: Callable[[int, int], None] | None = None
+) -> list[GraspRecord]:
+    """Run every variant on every case (an object id means its catalogue pose); records in case order."""
+    jobs = [(c if isinstance(c, BenchmarkCase) else BenchmarkCase(c), cfg) for c in cases]
+    if any(VARIANTS[v].source == "heldout" for v in cfg.variants):
+        lacking = [c.key for c, _ in jobs if c.heldout_labels is None]
+        if lacking:
+            raise InputError(f"'only opt.' needs held-out maps; these cases have none: {lacking[:5]}", "heldout")
+    records: list[GraspRecord] = []
+    if cfg.workers <= 1:
+        _init_worker(cfg)
+        for k, job in enumerate(jobs, start=1):
+            records.extend(_run_case(job))
+            if progress:
+                progress(k, len(jobs))
+        return records
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=(cfg,)) as pool:
+        for k, recs in enumerate(pool.imap(_run_case, jobs), start=1):
+            records.extend(recs)
+            if progress:
+                progress(k, len(jobs))
+    return records
+
+
+def _metrics_objects(records: Sequence[GraspRecord]) -> list[GraspMetrics]:
+    from .evaluation.meshes import CleaningReport
+
+    out = []
+    for r in records:
+        d = dict(r.metrics)
+        d["object_cleaning"] = CleaningReport(**d["object_cleaning"])
+        out.append(GraspMetrics(**d))
+    return out
+
+
+def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None) -> dict[str, dict]:
+    """Per variant: success rate over all ``n_cases`` (a case without a usable map is a failure),
+    means over successful and over all grasps, seconds per case."""
+    table = {}
+    for name in dict.fromkeys(r.variant for r in records):
+        rs = [r for r in records if r.variant == name]
+        s = summarize(_metrics_objects(rs))
+        n = max(n_cases or 0, len(rs))
+        table[name] = {
+            "cases": n,
+            "grasps": s.count,
+            "no_map": n - s.count,
+            "success_rate": sum(r.metrics["success"] for r in rs) / n,
+            "map_source": rs[0].map_source,
+            "used_net": bool(rs[0].used_net),
+            "successful": None if s.successful is None else asdict(s.successful),
+            "all": asdict(s.all),
+            "median_optimize_s": float(np.median([r.optimize_s for r in rs])),
+            "median_total_s": float(np.median([r.total_s for r in rs])),
+        }
+    return table
+
+
+def _fmt(x: float | None, nd: int = 2) -> str:
+    return "-" if x is None else f"{x:.{nd}f}"
+
+
+_SOURCE_WORDS = {
+    "cvae": "CVAE sample",
+    "heldout": "annotated from a held-out grasp",
+    "geometric": "geometric proposer",
+}
+
+
+def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, notes: Sequence[str] = ()) -> str:
+    d = cfg.dcog
+    net = any(row["used_net"] for row in table.values())
+    lines = [
+        "# DCoG benchmark",
+        "",
+        f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
+        f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
+        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
+        f"classifier `{cfg.classifier_weights}` (E_net every {d.net_every} iteration(s)).",
+        f"Protocol: surface voxels at {cfg.evaluation.voxel_pitch_m * 100:.1f} cm, pybullet drop "
+        f"({cfg.evaluation.simulation.steps} steps of 1/240 s, gravity +y), V-HACD resolution "
+        f"{cfg.evaluation.vhacd.resolution}; success = volume < {cfg.evaluation.success_volume_cm3} cm³ and "
+        f"displacement < {cfg.evaluation.success_displacement_cm} cm. Success rates count every case; a map "
+        "that gives no finger any point counts as a failure (column 'no map').",
+        "" if net else "E_net is off in every row: no grasp classifier was loaded, so 'w/o E_net' equals 'complete'.",
+        *notes,
+        "",
+        "Means over successful grasps (the paper's convention) | and over all grasps:",
+        "",
+        "| variant | map | success % | volume cm³ | depth cm | displacement cm | volume (all) | depth (all) "
+        "| displacement (all) | no map | median s/case |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, row in table.items():
+        ok, al = row["successful"] or {}, row["all"]
+        lines.append(
+            f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {row['success_rate'] * 100:.1f} "
+            f"| {_fmt(ok.get('volume_cm3'))} | {_fmt(ok.get('depth_cm'))} "
+            f"| {_fmt(ok.get('displacement_cm'))} | {_fmt(al['volume_cm3'])} | {_fmt(al['depth_cm'])} "
+            f"| {_fmt(al['displacement_cm'])} | {row['no_map']} | {row['median_total_s']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_summary(records: Sequence[GraspRecord], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(r.variant for r in records))
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    rates = [np.mean([r.metrics["success"] for r in records if r.variant == n]) * 100 for n in names]
+    axes[0].barh(names, rates, color="tab:blue")
+    axes[0].set_xlabel("success rate (%)")
+    axes[0].invert_yaxis()
+    for ax, key, unit in (
+        (axes[1], "volume_cm3", "penetration volume (cm³)"),
+        (axes[2], "displacement_cm", "displacement (cm)"),
+    ):
+        data = [[r.metrics[key] for r in records if r.variant == n] for n in names]
+        ax.boxplot(data, orientation="horizontal", tick_labels=names)
+        ax.set_xlabel(unit)
+        ax.invert_yaxis()
+    axes[1].axvline(5.0, color="r", ls="--", lw=1)
+    axes[2].axvline(2.0, color="r", ls="--", lw=1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def render_grasps(records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir: Path) -> list[Path]:
+    from .hand.asset import load_hand_asset
+    from .hand.render import SKIN, render_mesh
+
+    faces = load_hand_asset(cfg.hand_model).faces
+    written = []
+    first = cfg.variants[0]
+    for r in [r for r in records if r.variant == first][: cfg.pictures]:
+        if r.hand_vertices is None:
+            continue
+        hv = r.hand_vertices.astype(np.float64)
+        mesh, _ = _case_cloud(BenchmarkCase(r.object_id, r.seed), replace(cfg, points=10))
+        V = np.concatenate([hv, mesh.vertices])
+        F = np.concatenate([faces, mesh.faces + len(hv)])
+        col = np.concatenate([np.tile(SKIN, (len(hv), 1)), np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))])
+        m = r.metrics
+        title = (
+            f"{r.object_id}: {'success' if m['success'] else 'failure'}, volume {m['volume_cm3']:.2f} cm³, "
+            f"depth {m['depth_cm']:.2f} cm, displacement {m['displacement_cm']:.2f} cm"
+        )
+        name = "grasp_" + r.case.replace("/", "_").replace("@", "_") + ".png"
+        written.append(
+            render_mesh(out_dir / name, V, F, col, views=((25, -60, "view 1"), (25, 120, "view 2")), title=title)
+        )
+    return written
+
+
+def write_outputs(
+    records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir: Path, n_cases: int, elapsed_s: float,
+    notes: Sequence[str] = (),
+) -> dict:  # fmt: skip
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table = summarize_records(records, n_cases)
+    payload = {
+        "config": {
+            "limit": cfg.limit,
+            "variants": list(cfg.variants),
+            "points": cfg.points,
+            "seed": cfg.seed,
+            "workers": cfg.workers,
+            "threads": cfg.threads,
+            "hand_model": cfg.hand_model,
+            "cvae_weights": cfg.cvae_weights,
+            "classifier_weights": cfg.classifier_weights,
+            "dcog": asdict(cfg.dcog),
+            "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),
+        },  # fmt: skip
+        "cases": n_cases,
+        "notes": list(notes),
+        "elapsed_s": elapsed_s,
+        "table": table,
+        "records": [r.to_json() for r in records],
+    }
+    (out_dir / "results.json").write_text(json.dumps(payload, indent=1, default=float))
+    (out_dir / "report.md").write_text(report_markdown(table, cfg, n_cases, notes))
+    plot_summary(records, out_dir / "summary.png")
+    render_grasps(records, cfg, out_dir)
+    return table
