@@ -18,10 +18,14 @@ from ..objects import random_rotation
 
 
 class ContactMapDataset(Dataset):
-    """files: grasp .npz paths; augment: random rotations (training); seed: augmentation seed."""
+    """files: grasp .npz paths; augment: random rotations (training); seed: augmentation seed;
+    points: a random subset of this many points per example and epoch (None: all). Training on
+    1,024 of the 3,000 points costs a quarter of the time and the per-point network does not
+    depend on the count; validation uses every point."""
 
-    def __init__(self, files: list[Path], augment: bool = False, seed: int = 0):
+    def __init__(self, files: list[Path], augment: bool = False, seed: int = 0, points: int | None = None):
         self.files = list(files)
+        self.points = points
         self.augment = augment
         self.seed = seed
         self.epoch = 0
@@ -34,7 +38,10 @@ class ContactMapDataset(Dataset):
             pts = z["points"].astype(np.float32)
             lab = z["labels"].astype(np.int64)
         pts = pts - pts.mean(0)
+        rng = np.random.default_rng([self.seed, self.epoch, i])
+        if self.points is not None and self.points < len(pts):
+            keep = rng.choice(len(pts), size=self.points, replace=False)
+            pts, lab = pts[keep], lab[keep]
         if self.augment:
-            rng = np.random.default_rng([self.seed, self.epoch, i])
             pts = (pts @ random_rotation(rng).T).astype(np.float32)
         return torch.from_numpy(pts), torch.from_numpy(lab)

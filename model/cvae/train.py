@@ -39,6 +39,7 @@ class TrainConfig:
     seed: int = 0
     val_fraction: float = 0.1
     threads: int = 2
+    train_points: int | None = 1024
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -99,7 +100,7 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             f"need grasps of several objects for a train/validation split, got {len(train_files)}/{len(val_files)}",
             "data",
         )
-    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed)
+    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed, points=cfg.train_points)
     val_set = ContactMapDataset(val_files)
     all_labels = torch.cat([train_set[i][1] for i in range(len(train_set))])
     weights = class_weights(all_labels)

@@ -64,6 +64,8 @@ class GraspResult:
     frame: ObjectFrame
     trajectory: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
+    #: The per-finger weights DCoG ran with (thumb .. pinky).
+    finger_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0)
 
     @property
     def best(self) -> GraspCandidate:
@@ -130,4 +132,5 @@ def generate_grasp(
         frame=frame,
         trajectory=None if run.trajectory is None else frame.to_caller(run.trajectory),
         notes=run.notes,
+        finger_weights=tuple(config.finger_weights),
     )

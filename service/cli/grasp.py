@@ -17,7 +17,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("input", help="mesh (.obj .ply .stl .glb, sampled to --points) or .npy (N, 3) cloud")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--contact-map", help=".npy of N labels (0 none, 1 thumb .. 5 pinky): optimization only")
-    src.add_argument("--proposer", choices=["geometric"], help="contact maps from the geometric proposer (default)")
+    src.add_argument(
+        "--maps", choices=["cvae", "geometric"], default="cvae",
+        help="where the contact map comes from: the CVAE (default; shipped weights) or the geometric proposer",
+    )  # fmt: skip
+    p.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
+    p.add_argument("--classifier", default="shipped", help="classifier weights for E_net: 'shipped', a path, or 'none'")
     p.add_argument("--finger-weights", default="1,1,1,1,1", help="T,I,M,R,P weights on E_dis (0 drops a finger)")
     p.add_argument("--directions", type=int, default=6)
     p.add_argument("--iterations", type=int, default=300)
@@ -63,17 +68,19 @@ def result_to_json(result, elapsed_s: float | None = None) -> dict:
             for c in result.candidates
         ],
         "timings": dict(result.timings, **({"wall_s": elapsed_s} if elapsed_s is not None else {})),
+        "notes": list(result.notes),
     }
 
 
 def cmd_grasp(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from model.classifier.train import load_weights as load_classifier
+    from model.cvae.train import load_weights as load_cvae
     from model.dcog.config import DCoGConfig
-    from model.dcog.grasp import generate_grasp
-    from model.hand.layer import HandLayer
-    from model.hand.regions import hand_regions
     from model.io.cloud import load_cloud_file, load_labels
+    from model.pipeline import GraspPipeline
+    from model.weights import shipped_weights
 
     from ..hand_models import cached_hand_asset
 
@@ -90,8 +97,13 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         finger_weights=parse_finger_weights(args.finger_weights),
     )
     asset = cached_hand_asset(args.model or settings.mano_model)
-    layer = HandLayer(asset).to(settings.device)
-    regions = hand_regions(asset)
+
+    def path(spec: str, part: str):
+        return shipped_weights(part) if spec == "shipped" else spec
+
+    cvae = load_cvae(path(args.cvae, "cvae"), settings.device) if args.maps == "cvae" and labels is None else None
+    clf = None if args.classifier == "none" else load_classifier(path(args.classifier, "classifier"), settings.device)
+    pipe = GraspPipeline(asset, cvae, clf, device=settings.device)
     bars: list = []
 
     def progress(i: int, n: int) -> None:
@@ -101,7 +113,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         bars[0].update(1)
 
     try:
-        result = generate_grasp(layer, regions, points, labels, config=config, units=args.units, progress=progress)
+        result = pipe.grasp(points, args.units, config, contact_map=labels, source=args.maps, progress=progress)
     finally:
         for b in bars:
             b.close()
@@ -114,6 +126,8 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     b = result.best
     print(
         f"wrote {args.out}: {len(result.candidates)} candidates, chosen direction {b.direction}, "
-        f"E_pen {b.energies['pen']:.3g}, optimize {result.timings['optimize_s']:.1f} s"
+        f"E_pen {b.energies['pen']:.3g}, optimize {result.timings['optimize_s']:.1f} s, map {result.contact_source}"
     )
+    for note in result.notes:
+        print(f"note: {note}")
     return 0

@@ -17,6 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--lr", type=float, default=5e-4)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--threads", type=int, default=2)
+    c.add_argument("--train-points", type=int, default=1024, help="points per training example (0: all)")
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument("--data", required=True, help="a `graingrasp data make` output directory (grasps/ and negatives/)")
@@ -71,7 +72,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
 
     cfg = TrainConfig(
         data_dir=args.data, out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-        seed=args.seed, threads=args.threads,
+        seed=args.seed, threads=args.threads, train_points=args.train_points or None,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

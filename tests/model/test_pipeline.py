@@ -1,0 +1,95 @@
+"""The pipeline: CVAE maps (seeded, several z), the geometric fallback, which fingers a map
+enables, E_net only for the hand the classifier was trained on, and grasps from predicted maps."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.classifier.network import ClassifierConfig, GraspClassifier
+from model.classifier.train import TrainedClassifier
+from model.cvae.network import ContactCVAE, CVAEConfig
+from model.dcog.config import DCoGConfig
+from model.errors import InputError
+from model.hand.asset import load_hand_asset
+from model.pipeline import GraspPipeline, fingers_present, weights_for_map
+
+SMALL = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
+
+
+@pytest.fixture(scope="module")
+def asset():
+    return load_hand_asset("builtin")
+
+
+@pytest.fixture(scope="module")
+def cloud():
+    pts, _ = trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 800, seed=0)
+    return np.asarray(pts) + [0.3, -0.1, 0.2]
+
+
+def _cvae(seed=0):
+    torch.manual_seed(seed)
+    net = ContactCVAE(SMALL)
+    # Sharpen an untrained network (nearly one class everywhere) so that z and position matter.
+    with torch.no_grad():
+        net.decoder[0].weight[:, : SMALL.latent].mul_(20)
+        net.head.weight.mul_(30)
+    return net
+
+
+def test_weights_for_map_drops_absent_fingers():
+    lab = np.array([0, 1, 1, 3, 0, 5])
+    assert fingers_present(lab) == (True, False, True, False, True)
+    w, notes = weights_for_map(lab, (1.0, 1.0, 2.0, 1.0, 0.0))
+    assert w == (1.0, 0.0, 2.0, 0.0, 0.0) and "index, ring" in notes[0]
+    assert weights_for_map(lab, (1.0, 0.0, 1.0, 0.0, 1.0))[1] == []
+
+
+def test_contact_maps_seeded_diverse_and_frame_free(asset, cloud):
+    pipe = GraspPipeline(asset, _cvae())
+    a = pipe.contact_maps(cloud, n_samples=4, seed=3)
+    b = pipe.contact_maps(cloud, n_samples=4, seed=3)
+    assert a.source == "cvae" and a.labels.shape == (4, 800) and a.labels.dtype == np.int64
+    np.testing.assert_array_equal(a.labels, b.labels)
+    assert len({row.tobytes() for row in a.labels}) > 1  # different z, different maps
+    # Units and position cross the boundary: the same cloud in cm, shifted, gives the same maps.
+    c = pipe.contact_maps(cloud * 100.0, units="cm", n_samples=4, seed=3)
+    assert np.mean(c.labels == a.labels) > 0.99
+    geo = pipe.contact_maps(cloud, n_samples=2, source="geometric")
+    assert geo.source == "geometric" and geo.labels.shape == (2, 800)
+    with pytest.raises(InputError, match="n_samples"):
+        pipe.contact_maps(cloud, n_samples=0)
+    with pytest.raises(InputError, match="map source"):
+        pipe.contact_maps(cloud, source="oracle")
+    fallback = GraspPipeline(asset).contact_maps(cloud)
+    assert fallback.source == "geometric" and "no CVAE" in fallback.notes[0]
+
+
+def test_classifier_only_for_its_hand(asset):
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
+    ok = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    assert GraspPipeline(asset, classifier=ok).classifier is ok
+    other = TrainedClassifier(net, np.arange(0, 700, 7), 128, {"name": "mano", "hash": "0123456789abcdef"})
+    pipe = GraspPipeline(asset, classifier=other)
+    assert pipe.classifier is None and "E_net is off" in pipe.notes[0]
+
+
+def test_grasp_from_a_predicted_map(asset, cloud):
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    pipe = GraspPipeline(asset, _cvae(), clf)
+    cfg = DCoGConfig(iterations=8, directions=2, seed=5)
+    res = pipe.grasp(cloud, config=cfg)
+    assert res.contact_source == "cvae" and res.contact_map.shape == (800,)
+    np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(cloud, seed=5).labels[0])
+    present = fingers_present(res.contact_map)
+    assert (np.abs(res.best.vertices.mean(0) - cloud.mean(0)) < 0.2).all()
+    assert all(("no points to" in n) for n in res.notes) or all(present)
+    assert res.best.energies["net"] > 0  # the classifier ran
+    assert res.finger_weights == tuple(1.0 if p else 0.0 for p in present)
+    with pytest.raises(InputError, match="finger weight is non-zero"):
+        pipe.grasp(cloud, config=cfg, contact_map=np.zeros(800, dtype=int) + 1)  # a given map is checked
+    given = pipe.grasp(cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map,
+                       use_net=False)  # fmt: skip
+    assert given.contact_source == "given" and given.best.energies["net"] == 0
