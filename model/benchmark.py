@@ -190,7 +190,7 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
     _STATE.update(asset=asset, pipeline=pipe)
 
 
-def _case_cloud(case: BenchmarkCase, cfg: BenchmarkConfig):
+def case_object(case: BenchmarkCase, cfg: BenchmarkConfig):
     from .data.engine import posed_object
     from .io.cloud import sample_mesh
     from .objects import load_object
@@ -209,7 +209,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
 
     case, cfg = args
     pipe = _STATE["pipeline"]
-    mesh, pts = _case_cloud(case, cfg)
+    mesh, pts = case_object(case, cfg)
     maps: dict[str, np.ndarray] = {}
     out = []
     for name in cfg.variants:
@@ -408,7 +408,7 @@ def render_grasps(records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir:
         if r.hand_vertices is None:
             continue
         hv = r.hand_vertices.astype(np.float64)
-        mesh, _ = _case_cloud(BenchmarkCase(r.object_id, r.seed), replace(cfg, points=10))
+        mesh, _ = case_object(BenchmarkCase(r.object_id, r.seed), replace(cfg, points=10))
         V = np.concatenate([hv, mesh.vertices])
         F = np.concatenate([faces, mesh.faces + len(hv)])
         col = np.concatenate([np.tile(SKIN, (len(hv), 1)), np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))])

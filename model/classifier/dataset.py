@@ -18,6 +18,7 @@ import torch
 from torch.utils.data import Dataset
 from tqdm import tqdm
 
+from ..errors import InputError
 from ..hand.layer import HandLayer
 from ..objects import random_rotation
 
@@ -57,6 +58,12 @@ def build_examples(
     out: list[Example] = []
     for f in tqdm(files, desc="posing hands", unit="grasp", disable=not progress):
         with np.load(f, allow_pickle=False) as z:
+            if "hand_pose" not in z.files:
+                raise InputError(
+                    f"{f.name} holds no MANO parameters (ObMan examples carry only maps): the classifier trains on "
+                    "`graingrasp data make` runs",
+                    "data",
+                )
             pts = z["points"].astype(np.float64)
             mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
             ok, oid = bool(z["success"]), str(z["object_id"])

@@ -1,8 +1,8 @@
 """Training the contact-map CVAE on the data engine's grasps, with checkpoints and resumption.
 
 ``out_dir`` receives ``checkpoint.pt`` (model, optimizer, epoch: resumes), ``metrics.jsonl`` (one
-line per epoch: losses, per-class Dice/IoU of prior samples and of reconstructions on the
-validation objects) and ``cvae.pt`` (the best weights by mean contact-class Dice of prior samples,
+line per epoch: losses, per-class Dice/IoU on the validation objects, see
+:mod:`model.cvae.evaluate`) and ``cvae.pt`` (the best weights by mean contact-class Dice of prior samples,
 with their config).
 """
 
@@ -22,8 +22,8 @@ from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..io.weights import check_format, load_state, read_blob, save_blob
 from .dataset import ContactMapDataset
+from .evaluate import score_maps
 from .losses import class_weights, cvae_loss
-from .metrics import CLASS_NAMES, per_class_scores
 from .network import ContactCVAE, CVAEConfig
 
 WEIGHTS_FORMAT = "graingrasp-cvae-1"
@@ -40,6 +40,7 @@ class TrainConfig:
     val_fraction: float = 0.1
     threads: int = 2
     train_points: int | None = 1024
+    val_samples: int = 4
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -62,30 +63,6 @@ def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
         raise InputError(f"{Path(path).name} has an unknown CVAE config: {exc}", "weights") from None
     load_state(model, blob["state_dict"], path, "CVAE")
     return model.to(device).eval()
-
-
-def _evaluate(model: ContactCVAE, loader: DataLoader, weights: torch.Tensor, seed: int) -> dict:
-    model.eval()
-    g = torch.Generator().manual_seed(seed)
-    losses, prior, recon, truth = [], [], [], []
-    with torch.no_grad():
-        for xyz, lab in loader:
-            out = model(xyz, lab, g)
-            losses.append(cvae_loss(out.logits, lab, out.mu, out.logvar, weights).total.item())
-            recon.append(out.logits.argmax(1).numpy())
-            prior.append(np.stack([model.sample(x, 1, g)[0].numpy() for x in xyz]))
-            truth.append(lab.numpy())
-    t = np.concatenate(truth)
-    s_prior = per_class_scores(np.concatenate(prior), t)
-    s_recon = per_class_scores(np.concatenate(recon), t)
-    contact = CLASS_NAMES[1:]
-    return {
-        "val_loss": float(np.mean(losses)),
-        "prior": s_prior,
-        "reconstruction": s_recon,
-        "prior_mean_contact_dice": float(np.nanmean([s_prior[c]["dice"] for c in contact])),
-        "recon_mean_contact_dice": float(np.nanmean([s_recon[c]["dice"] for c in contact])),
-    }
 
 
 def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
@@ -134,7 +111,7 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
         tm = np.mean(terms, axis=0)
         metrics = {"epoch": epoch + 1, "train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]),
                    "kl": float(tm[3])}  # fmt: skip
-        metrics.update(_evaluate(model, val_loader, weights, cfg.seed))
+        metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")

@@ -31,6 +31,47 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
+    m = bsub.add_parser("maps", help="CVAE contact maps against annotated maps of held-out grasps: Dice and IoU")
+    m.add_argument("--data", required=True, help="a data run: a test-split run, or a training run (see --which)")
+    m.add_argument(
+        "--which", choices=["all", "validation"], default="all",
+        help="all grasps (a test-split run) or only the validation objects of a training run",
+    )  # fmt: skip
+    m.add_argument("--weights", default="shipped", help="CVAE weights: 'shipped' or a path")
+    m.add_argument("--samples", type=int, default=4, help="prior samples per grasp for best-of-n")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--threads", type=int, default=2)
+    m.add_argument("--out", required=True, help="JSON path of the scores")
+    m.set_defaults(func=cmd_bench_maps)
+
+
+def cmd_bench_maps(args: argparse.Namespace) -> int:
+    import json
+
+    import torch
+
+    from model.cvae.evaluate import CONTACT, score_map_files
+    from model.cvae.train import TrainConfig, load_weights
+    from model.data.splits import grasp_files, split_by_object
+    from model.weights import shipped_weights
+
+    torch.set_num_threads(args.threads)
+    model = load_weights(shipped_weights("cvae") if args.weights == "shipped" else args.weights)
+    files = grasp_files(args.data)
+    if args.which == "validation":
+        files = split_by_object(files, TrainConfig.val_fraction)[1]
+    scores = score_map_files(model, files, args.samples, args.seed)
+    scores.update(data=str(args.data), which=args.which, weights=str(args.weights))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(scores, indent=1))
+    n = args.samples
+    print(f"{scores['grasps']} grasps; Dice / IoU per class")
+    print(f"{'class':>8} | {'prior':>13} | {'best of ' + str(n):>13} | {'reconstruction':>14}")
+    for c in ("none", *CONTACT):
+        row = [scores[k][c] for k in ("prior", f"best_of_{n}", "reconstruction")]
+        print(f"{c:>8} | " + " | ".join(f"{r['dice']:.3f} / {r['iou']:.3f}" for r in row))
+    print(f"wrote {args.out}")
+    return 0
 
 
 def cmd_bench_grasp(args: argparse.Namespace) -> int:

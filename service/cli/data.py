@@ -27,6 +27,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: 2 / workers)")
     m.add_argument("--model", default="builtin")
     m.set_defaults(func=cmd_make)
+    o = dsub.add_parser("obman", help="CVAE training examples from ObMan + ShapeNetCore (for users who have them)")
+    o.add_argument("--obman", required=True, help="ObMan root (holds train/ val/ test/)")
+    o.add_argument("--shapenet", required=True, help="ShapeNetCore.v2 root (holds <class_id>/<sample_id>/models/)")
+    o.add_argument("--split", choices=["train", "val", "test"], default="train")
+    o.add_argument("--out", required=True, help="output directory (grasps/*.npz; resumes)")
+    o.add_argument("--model", required=True, help="the official MANO_RIGHT.pkl (ObMan hands are MANO's 778 vertices)")
+    o.add_argument("--limit", type=int, default=None)
+    o.add_argument("--points", type=int, default=3000)
+    o.add_argument("--seed", type=int, default=0)
+    o.set_defaults(func=cmd_obman)
+
+
+def cmd_obman(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from model.data.obman import write_obman_examples
+    from model.errors import InputError
+    from model.hand.asset import load_hand_asset
+    from model.hand.regions import hand_regions
+
+    asset = load_hand_asset(args.model)
+    if asset.num_vertices != 778:
+        raise InputError(
+            f"ObMan hands are MANO meshes of 778 vertices; the hand model {args.model!r} has {asset.num_vertices} "
+            "(pass the official MANO_RIGHT.pkl)",
+            "model",
+        )
+    bars: list = []
+
+    def progress(i: int, n: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=n, desc="ObMan samples", unit="sample"))
+        bars[0].update(1)
+
+    report = write_obman_examples(
+        args.obman, args.shapenet, args.split, args.out, hand_regions(asset).tips, limit=args.limit,
+        points=args.points, seed=args.seed, progress=progress,
+    )  # fmt: skip
+    for b in bars:
+        b.close()
+    print(json.dumps({k: v for k, v in report.items() if k != "files"}, indent=1))
+    return 0
 
 
 def cmd_make(args: argparse.Namespace) -> int:
