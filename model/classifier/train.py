@@ -136,6 +136,7 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
     files = grasp_files(cfg.data_dir) + grasp_files(cfg.data_dir, "negatives")
     train_files, val_files = split_by_object(files, cfg.val_fraction)
     if not train_files or not val_files:

@@ -71,6 +71,7 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
     train_files, val_files = split_by_object(grasp_files(cfg.data_dir), cfg.val_fraction)
     if not train_files or not val_files:
         raise InputError(

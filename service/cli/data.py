@@ -27,6 +27,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: 2 / workers)")
     m.add_argument("--model", default="builtin")
     m.set_defaults(func=cmd_make)
+    k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
+    k.add_argument("run", help="a `graingrasp data make` output directory")
+    k.add_argument("--dest", required=True, help="where attempts.jsonl.gz and data_card.json go")
+    k.set_defaults(func=cmd_pack)
+    e = dsub.add_parser("expand", help="regenerate a run's grasp files from its compact log")
+    e.add_argument("log", help="attempts.jsonl.gz (from `graingrasp data pack`)")
+    e.add_argument("--out", required=True, help="output directory (grasps/, negatives/, attempts.jsonl)")
+    e.add_argument("--points", type=int, default=3000, help="cloud size of the run (its data card's config)")
+    e.set_defaults(func=cmd_expand)
     o = dsub.add_parser("obman", help="CVAE training examples from ObMan + ShapeNetCore (for users who have them)")
     o.add_argument("--obman", required=True, help="ObMan root (holds train/ val/ test/)")
     o.add_argument("--shapenet", required=True, help="ShapeNetCore.v2 root (holds <class_id>/<sample_id>/models/)")
@@ -37,6 +46,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--points", type=int, default=3000)
     o.add_argument("--seed", type=int, default=0)
     o.set_defaults(func=cmd_obman)
+
+
+def cmd_pack(args: argparse.Namespace) -> int:
+    from model.data.compact import pack_run
+
+    print(f"wrote {pack_run(args.run, args.dest)}")
+    return 0
+
+
+def cmd_expand(args: argparse.Namespace) -> int:
+    import shutil
+
+    from tqdm import tqdm
+
+    from model.data.compact import expand_log, read_compact
+    from model.data.engine import CARD_NAME, LOG_NAME
+
+    recs = read_compact(args.log)
+    out = Path(args.out)
+    with tqdm(total=len(recs), desc="attempts", unit="attempt") as bar:
+        n = expand_log(recs, out, points=args.points, progress=lambda i, k: bar.update(1))
+    (out / LOG_NAME).write_text("".join(json.dumps(r) + "\n" for r in recs))
+    card = Path(args.log).with_name(CARD_NAME)
+    if card.is_file():
+        shutil.copyfile(card, out / CARD_NAME)
+    print(f"wrote {n} grasp files under {out}")
+    return 0
 
 
 def cmd_obman(args: argparse.Namespace) -> int:

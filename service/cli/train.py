@@ -32,6 +32,59 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--threads", type=int, default=2)
     k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
     k.set_defaults(func=cmd_classifier)
+    pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
+    pub.add_argument("--data", required=True, help="the data run both were trained on")
+    pub.add_argument("--compact", default=None, help="where the data run's compact log is committed (for the card)")
+    pub.add_argument("--cvae-run", required=True)
+    pub.add_argument("--classifier-run", required=True)
+    pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
+    pub.set_defaults(func=cmd_publish)
+
+
+def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) -> list[str]:
+    """The command lines that remake the data, both trainings and the card, from the runs' own configs."""
+    c = data["config"]
+    make = (
+        f"graingrasp data make --out DATA --objects 860 --attempts-per-object {c['attempts_per_object']} "
+        f"--points {c['points']} --seed {c['seed']} --iterations {c['dcog']['iterations']} "
+        f"--directions {c['dcog']['directions']} --workers 2"
+    )
+    lines = []
+    if compact:
+        lines += [
+            f"# exactly these {data['attempts']} attempts, from the committed log:",
+            f"graingrasp data expand {compact} --out DATA --points {c['points']}",
+            f"# or afresh (attempt-major order; the run stopped after {data['attempts']} attempts):",
+        ]
+    lines += [
+        make,
+        f"graingrasp train cvae --data DATA --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
+        f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}",
+        f"graingrasp train classifier --data DATA --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
+        f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
+        f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}",
+        "graingrasp train publish --data DATA --cvae-run runs/cvae --classifier-run runs/classifier"
+        + (f" --compact {compact}" if compact else ""),
+    ]
+    return lines
+
+
+def cmd_publish(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from model.weights import WEIGHTS_DIR
+    from model.weights.card import publish, read_json
+
+    data, cvae_run, clf_run = Path(args.data), Path(args.cvae_run), Path(args.classifier_run)
+    cmds = reproduce_commands(
+        read_json(data / "data_card.json"),
+        read_json(cvae_run / "config.json"),
+        read_json(clf_run / "config.json"),
+        args.compact,
+    )
+    card = publish(data, cvae_run, clf_run, cmds, Path(args.dest) if args.dest else WEIGHTS_DIR)
+    print(f"wrote {card}")
+    return 0
 
 
 def _epoch_bar(total: int):

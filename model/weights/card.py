@@ -1,0 +1,148 @@
+"""The model card of the shipped weights, written from the runs that produced them.
+
+Everything in it is read from files the commands wrote: the data card of the data-engine run,
+each training run's ``config.json`` and ``metrics.jsonl``, and the weights' own metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import torch
+
+from ..errors import InputError
+from . import SHIPPED, WEIGHTS_DIR
+
+CLASSES = ("none", "thumb", "index", "middle", "ring", "pinky")
+
+
+def read_json(path: Path) -> dict:
+    if not path.is_file():
+        raise InputError(f"{path} is missing: is this a finished run directory?", "run")
+    return json.loads(path.read_text())
+
+
+def _metrics(run: Path) -> list[dict]:
+    p = run / "metrics.jsonl"
+    if not p.is_file():
+        raise InputError(f"{p} is missing: is this a finished run directory?", "run")
+    return [json.loads(x) for x in p.read_text().splitlines() if x.strip()]
+
+
+def _params(path: Path) -> int:
+    blob = torch.load(path, map_location="cpu", weights_only=True)
+    return int(sum(v.numel() for k, v in blob["state_dict"].items() if not k.endswith("num_batches_tracked")))
+
+
+def _score_table(val: dict, n: int) -> list[str]:
+    keys = [("prior", "prior sample"), (f"best_of_{n}", f"best of {n} samples"), ("reconstruction", "reconstruction")]
+    lines = ["| class | " + " | ".join(f"{label} Dice / IoU" for _, label in keys) + " |",
+             "|---|" + "---|" * len(keys)]  # fmt: skip
+    for c in CLASSES:
+        cells = [f"{val[k][c]['dice']:.3f} / {val[k][c]['iou']:.3f}" for k, _ in keys]
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str]) -> str:
+    data = read_json(data_dir / "data_card.json")
+    ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
+    cm, km = _metrics(cvae_run), _metrics(classifier_run)
+    cbest = max(cm, key=lambda m: m["prior_mean_contact_dice"])
+    kbest = max(km, key=lambda m: m["val_auc"])
+    n = ccfg.get("val_samples", 4)
+    bal = data["class_balance"]
+    lines = [
+        "# Model card: the shipped CVAE and grasp classifier",
+        "",
+        "Both networks were trained by this project's own commands on synthetic grasps that this project's own",
+        "pipeline made; no ObMan, ShapeNet or MANO data went into them. The hand is the built-in open hand.",
+        "",
+        "## Files",
+        "",
+        f"- `cvae.pt`: the per-fingertip contact-map CVAE (`model.cvae.network.ContactCVAE`), "
+        f"{_params(cvae_run / 'cvae.pt'):,} parameters, config `{json.dumps(ccfg['network'])}`.",
+        f"- `classifier.pt`: the grasp classifier behind E_net (`model.classifier.network.GraspClassifier`), "
+        f"{_params(classifier_run / 'classifier.pt'):,} parameters, config `{json.dumps(kcfg['network'])}`; it reads "
+        f"{kcfg['hand_points']} fixed vertices of the hand model `{kcfg['hand_model']}` and {kcfg['object_points']} "
+        "object points, so it serves that hand only (the service turns E_net off for another).",
+        "",
+        "## Data",
+        "",
+        "`graingrasp data make` on the training split of the object catalogue (pybullet_data objects and trimesh",
+        "primitives, scaled to graspable sizes and posed at random); DCoG grasps from the geometric contact proposer,",
+        "each of a run's candidates judged by the evaluation protocol (success: penetration volume < 5 cm³ and",
+        "simulation displacement < 2 cm) and annotated into per-fingertip maps (K = 50 per 3,000 points, tips",
+        "within 1 cm).",
+        "",
+        f"- objects: {data['objects']} ({data['objects_with_kept_grasps']} with a kept grasp); attempts: "
+        f"{data['attempts']}; grasps judged: {data['grasps_judged']}; kept: {data['kept']} "
+        f"({data['keep_rate'] * 100:.1f} %)",
+        "- class balance of the kept maps: " + ", ".join(f"{k} {v * 100:.2f} %" for k, v in bal.items()),
+        "- fingers in contact per kept grasp: "
+        + ", ".join(f"{k} {v * 100:.0f} %" for k, v in data["finger_in_contact"].items()),
+        f"- kept grasps' means: volume {data['kept_means']['volume_cm3']:.2f} cm³, depth "
+        f"{data['kept_means']['depth_cm']:.2f} cm, displacement {data['kept_means']['displacement_cm']:.2f} cm",
+        f"- time: {data['seconds_total'] / 3600:.1f} worker-hours",
+        "",
+        "Validation objects (10 % of the training objects, chosen by a hash of the object id) never enter",
+        "training; the test split is held out from both.",
+        "",
+        "## CVAE",
+        "",
+        f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
+        f"{ccfg['epochs']} epochs, {ccfg['train_points']} random points of each cloud per step, random rotations; "
+        f"seed {ccfg['seed']}. Best epoch by the mean contact-class Dice of prior samples: {cbest['epoch']} "
+        f"(training took {sum(m['seconds'] for m in cm) / 60:.0f} min).",
+        "",
+        f"Per-class scores on the {cbest['grasps']} grasps of the validation objects (all 3,000 points):",
+        "",
+        *_score_table(cbest, n),
+        "",
+        f"Mean contact-class Dice: prior {cbest['prior_mean_contact_dice']:.3f}, best of {n} "
+        f"{cbest[f'best_of_{n}_mean_contact_dice']:.3f}, reconstruction {cbest['recon_mean_contact_dice']:.3f}.",
+        "",
+        "## Classifier",
+        "",
+        f"Positives: kept grasps; negatives: failed grasps and {kcfg['perturbed_per_positive']} perturbed copies per "
+        "kept grasp (moved 2-4 cm, turned 20-45 degrees about the object's centroid, or fingers opened half-way);",
+        f"binary cross-entropy with the positive class re-weighted; Adam lr {kcfg['lr']}, batch {kcfg['batch_size']}, "
+        f"{kcfg['epochs']} epochs, random rotations; seed {kcfg['seed']}. Best epoch by validation ROC AUC: "
+        f"{kbest['epoch']} (training took {sum(m['seconds'] for m in km) / 60:.0f} min).",
+        "",
+        f"Validation ({kbest['val_examples']} examples): accuracy {kbest['val_accuracy'] * 100:.1f} %, ROC AUC "
+        f"{kbest['val_auc']:.3f}; accuracy by kind: "
+        + ", ".join(
+            f"{k} {v * 100:.1f} % (n={kbest['val_count_by_kind'][k]})" for k, v in kbest["val_accuracy_by_kind"].items()
+        ),
+        "",
+        "## Reproduce",
+        "",
+        "```",
+        *commands,
+        "```",
+        "",
+        "## Limits",
+        "",
+        "- The grasps are DCoG's own, on simple catalogue shapes with the built-in hand: the CVAE learns where this",
+        "  optimizer's successful grasps touch, not where people touch. Users with ObMan can retrain on it",
+        "  (`graingrasp data obman`, docs/obman.md).",
+        "- A grasp is one of several good ones, so a prior sample's Dice against one annotated grasp is low by nature;",
+        "  best-of-n and the grasp benchmark (bench/results/) are the fairer readings.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def publish(
+    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], dest: Path = WEIGHTS_DIR
+) -> Path:
+    """Copy the best weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there."""
+    card = model_card(data_dir, cvae_run, classifier_run, commands)
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(cvae_run / "cvae.pt", dest / SHIPPED["cvae"])
+    shutil.copyfile(classifier_run / "classifier.pt", dest / SHIPPED["classifier"])
+    (dest / "MODEL_CARD.md").write_text(card)
+    return dest / "MODEL_CARD.md"

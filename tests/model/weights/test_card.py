@@ -1,0 +1,87 @@
+"""From a data run to shipped weights: train both parts briefly, publish, read the card, load."""
+
+import json
+
+import numpy as np
+import pytest
+
+from model.classifier.network import ClassifierConfig
+from model.classifier.train import TrainConfig as ClfConfig
+from model.classifier.train import load_weights as load_classifier
+from model.classifier.train import train_classifier
+from model.cvae.network import CVAEConfig
+from model.cvae.train import TrainConfig as CvaeConfig
+from model.cvae.train import load_weights as load_cvae
+from model.cvae.train import train_cvae
+from model.data.engine import LOG_NAME, EngineConfig, write_card
+from model.errors import InputError
+from model.weights import shipped_weights
+from model.weights.card import publish
+from service.cli.train import reproduce_commands
+
+
+def _data_run(d, n_objects=10, n=200):
+    """Grasp files and an engine log that lists them (kept ones hold labels near the 'hand')."""
+    rng = np.random.default_rng(0)
+    recs = []
+    for o in range(n_objects):
+        cands = []
+        for k, ok in enumerate([True, False]):
+            pts = rng.normal(size=(n, 3)) * 0.03
+            lab = np.zeros(n, np.uint8)
+            if ok:
+                for c in range(1, 6):
+                    lab[np.argsort(-(pts @ np.array([np.cos(c), np.sin(c), 0.2])))[:8]] = c
+            sub = "grasps" if ok else "negatives"
+            (d / sub).mkdir(parents=True, exist_ok=True)
+            name = f"{sub}/o{o}_{k}.npz"
+            np.savez(d / name, points=pts.astype(np.float32), labels=lab, global_orient=np.zeros(3, np.float32),
+                     hand_pose=np.zeros(45, np.float32), betas=np.zeros(10, np.float32),
+                     transl=np.array([0, 0, 0.03 if ok else 0.15], np.float32), object_id=np.array(f"obj{o}"),
+                     success=np.array(ok))  # fmt: skip
+            cands.append({"rank": k, "success": ok, "volume_cm3": 1.0, "depth_cm": 0.1, "displacement_cm": 0.5,
+                          "label_counts": np.bincount(lab, minlength=6).tolist(), "file": name})  # fmt: skip
+        recs.append({"key": f"obj{o}#0", "object_id": f"obj{o}", "candidates": cands, "seconds": 1.0})
+    (d / LOG_NAME).write_text("".join(json.dumps(r) + "\n" for r in recs))
+    write_card(d, EngineConfig(points=n))
+
+
+def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
+    data, cv, kl, dest = tmp_path / "data", tmp_path / "cvae", tmp_path / "clf", tmp_path / "weights"
+    _data_run(data)
+    ccfg = CvaeConfig(data_dir=str(data), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
+                      train_points=100, val_samples=2,
+                      network=CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,),
+                                         latent=4, decoder_dims=(16,)))  # fmt: skip
+    train_cvae(ccfg)
+    kcfg = ClfConfig(
+        data_dir=str(data),
+        out_dir=str(kl),
+        epochs=1,
+        batch_size=8,
+        threads=1,
+        val_fraction=0.3,
+        hand_points=32,
+        object_points=64,
+        network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
+    )
+    train_classifier(kcfg)
+    cmds = reproduce_commands(json.loads((data / "data_card.json").read_text()),
+                              json.loads((cv / "config.json").read_text()), json.loads((kl / "config.json").read_text()),
+                              "data/synthetic/attempts.jsonl.gz")  # fmt: skip
+    card_path = publish(data, cv, kl, cmds, dest)
+    card = card_path.read_text()
+    val = json.loads((cv / "metrics.jsonl").read_text().splitlines()[0])
+    assert f"{val['prior']['thumb']['dice']:.3f} / {val['prior']['thumb']['iou']:.3f}" in card
+    assert "kept: 10 (50.0 %)" in card and "graingrasp data expand data/synthetic/attempts.jsonl.gz" in card
+    assert "graingrasp train cvae --data DATA --out runs/cvae --epochs 1 --batch-size 4" in card
+    assert "--hand-points 32 --object-points 64 --width 8" in card
+    assert load_cvae(dest / "cvae.pt").cfg.latent == 4
+    assert len(load_classifier(dest / "classifier.pt").hand_ids) == 32
+    with pytest.raises(InputError, match="config.json is missing"):
+        publish(data, tmp_path / "nope", kl, cmds, dest)
+
+
+def test_shipped_weights_lookup():
+    with pytest.raises(InputError, match="unknown learned part"):
+        shipped_weights("vae")
