@@ -66,8 +66,10 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
         network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
     )
     train_classifier(kcfg)
-    cmds = reproduce_commands(json.loads((data / "data_card.json").read_text()),
-                              json.loads((cv / "config.json").read_text()), json.loads((kl / "config.json").read_text()),
+    def read(p):
+        return json.loads(p.read_text())
+
+    cmds = reproduce_commands(read(data / "data_card.json"), read(cv / "config.json"), read(kl / "config.json"),
                               "data/synthetic/attempts.jsonl.gz")  # fmt: skip
     card_path = publish(data, cv, kl, cmds, dest)
     card = card_path.read_text()
