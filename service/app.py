@@ -18,9 +18,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         from .hand_models import cached_hand_asset
+        from .learned import load_pipeline
 
-        # Load once at start-up so a bad GRAINGRASP_MANO_MODEL fails the start, not a request.
+        # Load once at start-up so a bad hand model or weights file fails the start, not a request.
         app.state.hand = cached_hand_asset(settings.mano_model)
+        app.state.pipeline, app.state.weights = load_pipeline(settings, app.state.hand)
         yield
 
     app = FastAPI(title="GrainGrasp", version=model.__version__, lifespan=lifespan)

@@ -14,5 +14,9 @@ class Settings(BaseSettings):
     mano_model: str = Field(default="builtin", description="hand model: 'builtin' or a MANO_RIGHT.pkl path")
     #: torch device for the models, e.g. "cpu" or "cuda" / "cuda:0".
     device: str = "cpu"
+    #: CVAE weights: "shipped" (inside the package), a path, or "none" (geometric contact maps).
+    cvae_weights: str = "shipped"
+    #: Grasp-classifier weights behind E_net: "shipped", a path, or "none" (E_net off).
+    classifier_weights: str = "shipped"
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)

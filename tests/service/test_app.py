@@ -1,5 +1,6 @@
 """The HTTP service as a real uvicorn process on a free port."""
 
+import hashlib
 import json
 import subprocess
 import time
@@ -8,6 +9,7 @@ import urllib.request
 import pytest
 
 from model.hand.asset import load_hand_asset
+from model.weights import shipped_weights
 from tests.conftest import REPO, graingrasp_cmd
 
 
@@ -43,6 +45,12 @@ def test_health_and_info(server):
     asset = load_hand_asset("builtin")
     assert status == 200
     assert info["hand_model"] == {"name": "builtin", "hash": asset.hash, "vertices": asset.num_vertices}
+    # The shipped weights, loaded once at start-up, named by content hash.
+    parts = {w["part"]: w for w in info["weights"]}
+    assert set(parts) == {"cvae", "classifier"} and info["contact_maps"] == "cvae" and info["e_net"] is True
+    for part, w in parts.items():
+        digest = hashlib.sha256(shipped_weights(part).read_bytes()).hexdigest()[:16]
+        assert w["source"] == "shipped" and w["sha256"] == digest and w["parameters"] > 1000
 
 
 def test_bad_hand_model_fails_start(port, tmp_path):
@@ -52,3 +60,16 @@ def test_bad_hand_model_fails_start(port, tmp_path):
     )  # fmt: skip
     assert r.returncode != 0
     assert "hand model file not found" in (r.stdout + r.stderr)
+
+
+@pytest.mark.parametrize("content,message", [(None, "CVAE weights not found"),
+                                             (b"PK\x03\x04 cut", "not a readable weights file")])  # fmt: skip
+def test_bad_weights_fail_start(port, tmp_path, content, message):
+    path = tmp_path / "cvae.pt"
+    if content is not None:
+        path.write_bytes(content)
+    r = subprocess.run(
+        graingrasp_cmd() + ["serve", "--port", str(port), "--cvae", str(path)],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode != 0 and message in (r.stdout + r.stderr)

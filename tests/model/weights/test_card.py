@@ -66,6 +66,7 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
         network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
     )
     train_classifier(kcfg)
+
     def read(p):
         return json.loads(p.read_text())
 
