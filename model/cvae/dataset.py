@@ -20,7 +20,7 @@ from ..objects import random_rotation
 class ContactMapDataset(Dataset):
     """files: grasp .npz paths; augment: random rotations (training); seed: augmentation seed;
     points: a random subset of this many points per example and epoch (None: all). Training on
-    1,024 of the 3,000 points costs a quarter of the time and the per-point network does not
+    512 of the 3,000 points costs a tenth of the time and the per-point network does not
     depend on the count; validation uses every point."""
 
     def __init__(self, files: list[Path], augment: bool = False, seed: int = 0, points: int | None = None):

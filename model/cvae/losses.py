@@ -20,10 +20,15 @@ class LossTerms(NamedTuple):
     kl: Tensor
 
 
-def class_weights(labels: Tensor, smoothing: float = 1.0) -> Tensor:
-    """(6,) inverse-frequency weights from a batch or a dataset's labels, normalised to mean 1."""
+def class_weights(labels: Tensor, smoothing: float = 1.0, power: float = 0.7) -> Tensor:
+    """(6,) weights from a batch or a dataset's labels: inverse frequency to ``power``, mean 1.
+
+    Plain inverse frequency (power 1) weighs 'none' (about 85 % of points) some 30 times below a
+    finger, and the network then labels nearly every point a finger; 0.7 puts it about 10 times
+    below, as GrainGrasp's released weights (0.05 against 0.4-0.6) do.
+    """
     counts = torch.bincount(labels.reshape(-1), minlength=NUM_CLASSES).to(torch.float32) + smoothing
-    w = counts.sum() / counts
+    w = (counts.sum() / counts) ** power
     return w / w.mean()
 
 

@@ -39,7 +39,7 @@ class TrainConfig:
     seed: int = 0
     val_fraction: float = 0.1
     threads: int = 2
-    train_points: int | None = 1024
+    train_points: int | None = 512
     val_samples: int = 4
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
@@ -84,12 +84,17 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
     weights = class_weights(all_labels)
     model = ContactCVAE(cfg.network)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    # Halve the rate at 30, 60, 80 and 90 % of the epochs (GrainGrasp's released schedule).
+    sched = torch.optim.lr_scheduler.MultiStepLR(
+        opt, milestones=[max(1, round(cfg.epochs * x)) for x in (0.3, 0.6, 0.8, 0.9)], gamma=0.5
+    )
     start, best = 0, -1.0
     ckpt = out / "checkpoint.pt"
     if ckpt.exists():
         state = torch.load(ckpt, weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
         start, best = state["epoch"], state["best"]
     g = torch.Generator().manual_seed(cfg.seed)
     val_loader = DataLoader(val_set, batch_size=cfg.batch_size)
@@ -109,8 +114,9 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             loss.total.backward()
             opt.step()
             terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
+        sched.step()
         tm = np.mean(terms, axis=0)
-        metrics = {"epoch": epoch + 1, "train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]),
+        metrics = {"epoch": epoch + 1, "lr": sched.get_last_lr()[0], "train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]),
                    "kl": float(tm[3])}  # fmt: skip
         metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
         metrics["seconds"] = time.perf_counter() - t0
@@ -120,7 +126,8 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             best = metrics["prior_mean_contact_dice"]
             save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
         tmp = ckpt.with_suffix(".tmp")
-        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                    "epoch": epoch + 1, "best": best}, tmp)  # fmt: skip
         tmp.replace(ckpt)
         if progress:
             progress(epoch + 1, cfg.epochs, metrics["train_loss"])

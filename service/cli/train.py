@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--lr", type=float, default=5e-4)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--threads", type=int, default=2)
-    c.add_argument("--train-points", type=int, default=1024, help="points per training example (0: all)")
+    c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument("--data", required=True, help="a `graingrasp data make` output directory (grasps/ and negatives/)")

@@ -56,6 +56,8 @@ def test_total_loss_weights_and_class_weights():
     lab = torch.tensor([[0, 0, 0, 0, 1, 2]])
     w = class_weights(lab)
     assert w[0] < w[1] and w.mean().item() == pytest.approx(1.0)
+    # Inverse frequency to the power 0.7 (counts smoothed by 1): none 5, thumb 2, ring 1.
+    assert (w[1] / w[0]).item() == pytest.approx((5 / 2) ** 0.7) and (w[4] / w[1]).item() == pytest.approx(2**0.7)
     logits = torch.randn(1, 6, 6)
     t = cvae_loss(logits, lab, torch.zeros(1, 4), torch.zeros(1, 4), w)
     assert t.cross.item() == pytest.approx(F.cross_entropy(logits, lab, weight=w).item())
