@@ -116,8 +116,8 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
         sched.step()
         tm = np.mean(terms, axis=0)
-        metrics = {"epoch": epoch + 1, "lr": sched.get_last_lr()[0], "train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]),
-                   "kl": float(tm[3])}  # fmt: skip
+        metrics = {"epoch": epoch + 1, "lr": sched.get_last_lr()[0], "train_loss": float(tm[0]),
+                   "cross": float(tm[1]), "dice": float(tm[2]), "kl": float(tm[3])}  # fmt: skip
         metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
