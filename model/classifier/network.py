@@ -3,7 +3,11 @@
 The two point sets go through one shared per-point MLP; a learned embedding of the point's type
 (hand or object) is added after the first layer so that the network can tell them apart; the
 max-pooled feature gives one logit. Inputs are in metres, in a frame centred at the object's
-centroid. Sized for use inside DCoG's loop on CPU: its width and the number of points are chosen by
+centroid. Besides its position, each point carries its distance to the nearest point of the other
+set: a plain PointNet sees the two sets only through the max-pool and, trained on a few thousand
+grasps, does not learn contact from positions alone (it stayed at chance); with the distance it
+does. Positions enter in units of 10 cm and distances in cm, clipped at 3 cm, so that both are of
+order one. Sized for use inside DCoG's loop on CPU: its width and the number of points are chosen by
 benchmark (``bench/``), not guessed.
 """
 
@@ -16,13 +20,20 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+POSITION_SCALE_M = 0.1
+DISTANCE_SCALE_M = 0.01
+#: Beyond 3 cm a point is simply "far": the exact figure says nothing about contact.
+DISTANCE_CLIP_M = 0.03
+
 
 @dataclass(frozen=True)
 class ClassifierConfig:
-    """point_dims: the shared per-point MLP; head_dims: the MLP after max-pooling."""
+    """point_dims: the shared per-point MLP; head_dims: the MLP after max-pooling; cross_distance:
+    give each point its distance to the other set (see the module docstring)."""
 
     point_dims: tuple[int, ...] = (64, 128, 256)
     head_dims: tuple[int, ...] = (128, 64)
+    cross_distance: bool = True
 
 
 class GraspClassifier(nn.Module):
@@ -30,7 +41,7 @@ class GraspClassifier(nn.Module):
         super().__init__()
         self.cfg = cfg = cfg or ClassifierConfig()
         dims = cfg.point_dims
-        self.first = nn.Conv1d(3, dims[0], 1)
+        self.first = nn.Conv1d(4 if cfg.cross_distance else 3, dims[0], 1)
         self.kind = nn.Embedding(2, dims[0])  # 0 hand, 1 object
         layers: list[nn.Module] = []
         for a, b in zip(dims[:-1], dims[1:], strict=True):
@@ -48,7 +59,13 @@ class GraspClassifier(nn.Module):
         """hand: (B, H, 3); obj: (B, O, 3) or (O, 3) shared -> logits (B,) of success."""
         if obj.dim() == 2:
             obj = obj.expand(hand.shape[0], -1, -1)
-        x = torch.cat([hand, obj], dim=1).transpose(1, 2)  # (B, 3, H+O)
+        x = torch.cat([hand, obj], dim=1) / POSITION_SCALE_M  # (B, H+O, 3)
+        if self.cfg.cross_distance:
+            d = torch.cdist(hand, obj)  # (B, H, O)
+            near = torch.cat([d.min(dim=2).values, d.min(dim=1).values], dim=1).clamp(max=DISTANCE_CLIP_M)
+            near = near / DISTANCE_SCALE_M
+            x = torch.cat([x, near[..., None]], dim=2)
+        x = x.transpose(1, 2)
         kinds = torch.cat(
             [torch.zeros(hand.shape[1], dtype=torch.long), torch.ones(obj.shape[1], dtype=torch.long)]
         ).to(x.device)

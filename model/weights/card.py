@@ -107,7 +107,8 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
         "## Classifier",
         "",
         f"Positives: kept grasps; negatives: failed grasps and {kcfg['perturbed_per_positive']} perturbed copies per "
-        "kept grasp (moved 2-4 cm, turned 20-45 degrees about the object's centroid, or fingers opened half-way);",
+        "kept grasp (moved 2-4 cm in a random direction, or fingers opened half-way); each point also carries its",
+        "distance to the other set;",
         f"binary cross-entropy with the positive class re-weighted; Adam lr {kcfg['lr']}, batch {kcfg['batch_size']}, "
         f"{kcfg['epochs']} epochs, random rotations; seed {kcfg['seed']}. Best epoch by validation ROC AUC: "
         f"{kbest['epoch']} (training took {sum(m['seconds'] for m in km) / 60:.0f} min).",

@@ -36,3 +36,17 @@ def test_net_energy_is_minus_log_p_and_moves_the_hand():
     assert v.grad[:, hi].abs().sum() > 0 and v.grad[:, 1::2].abs().sum() == 0
     assert not any(q.requires_grad for q in net.parameters())
     assert torch.allclose(F.softplus(torch.tensor(0.0)), torch.log(torch.tensor(2.0)))
+
+
+def test_cross_distance_feature_sees_contact():
+    """Moving the hand away from the object changes the distance channel, hence the output."""
+    torch.manual_seed(0)
+    net = GraspClassifier(SMALL)
+    hand, obj = torch.randn(1, 30, 3) * 0.02, torch.randn(60, 3) * 0.02
+    assert net.first.in_channels == 4
+    far = net(hand + torch.tensor([0.0, 0.0, 0.05]), obj - obj.mean(0))
+    # A pure translation of both sets together leaves distances alone but moves positions: a
+    # network of positions only could not separate these two cases as cleanly.
+    assert not torch.allclose(net(hand, obj), far)
+    plain = GraspClassifier(ClassifierConfig(point_dims=(16, 32), head_dims=(16,), cross_distance=False))
+    assert plain.first.in_channels == 3

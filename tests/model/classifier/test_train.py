@@ -87,9 +87,9 @@ def test_examples_kinds_and_perturbations(tmp_path, hand):
             src = next(x for x in reversed(ex[:i]) if x.kind == "kept")
             d = e.hand - src.hand
             assert np.allclose(d, d[0], atol=1e-5) and 0.02 <= np.linalg.norm(d[0]) <= 0.04
-        if e.kind == "turn":
+        if e.kind == "open":
             src = next(x for x in reversed(ex[:i]) if x.kind == "kept")
-            assert np.allclose(np.linalg.norm(e.hand, axis=1), np.linalg.norm(src.hand, axis=1), atol=1e-5)
+            assert not np.allclose(e.hand, src.hand)  # the fingers moved
     # The frame is the cloud's centroid.
     assert np.allclose(ex[0].points.mean(0), 0, atol=1e-6)
 
@@ -103,7 +103,7 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     m = train_classifier(cfg)
     lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [x["epoch"] for x in lines] == [1, 2] and m["epoch"] == 2
-    assert 0 <= m["val_accuracy"] <= 1 and set(m["val_accuracy_by_kind"]) <= {"kept", "failed", "shift", "turn", "open"}
+    assert 0 <= m["val_accuracy"] <= 1 and set(m["val_accuracy_by_kind"]) <= {"kept", "failed", "shift", "open"}
     # Resume: a third epoch continues the log instead of starting over.
     train_classifier(TrainConfig(**{**cfg.__dict__, "epochs": 3}))
     assert [json.loads(x)["epoch"] for x in (out / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
