@@ -31,8 +31,8 @@ class ClassifierConfig:
     """point_dims: the shared per-point MLP; head_dims: the MLP after max-pooling; cross_distance:
     give each point its distance to the other set (see the module docstring)."""
 
-    point_dims: tuple[int, ...] = (64, 128, 256)
-    head_dims: tuple[int, ...] = (128, 64)
+    point_dims: tuple[int, ...] = (32, 64, 128)
+    head_dims: tuple[int, ...] = (64, 32)
     cross_distance: bool = True
 
 

@@ -40,7 +40,7 @@ class DCoGConfig:
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
     many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
     classifier) runs every this many iterations, its weight multiplied by it so the mean pull stays
-    (chosen by ``bench/classifier_cost.py``); trajectory_every: keep hand vertices every k
+    (2: chosen by ``bench/classifier_cost.py``, see docs/learned-parts.md); trajectory_every: keep hand vertices every k
     iterations (0: none).
     """
 
@@ -54,7 +54,7 @@ class DCoGConfig:
     init_strategy: str = "opposition"
     pen_threshold: float = 0.0
     pen_refresh: int = 5
-    net_every: int = 1
+    net_every: int = 2
     seed: int = 0
     trajectory_every: int = 0
 

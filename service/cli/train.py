@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--lr", type=float, default=1e-3)
     k.add_argument("--hand-points", type=int, default=256)
     k.add_argument("--object-points", type=int, default=512)
-    k.add_argument("--width", type=int, default=None, help="widths of the point MLP as w, 2w, 4w (default 64)")
+    k.add_argument("--width", type=int, default=32, help="point MLP widths w, 2w, 4w (bench/classifier_cost.py)")
     k.add_argument("--seed", type=int, default=0)
     k.add_argument("--threads", type=int, default=2)
     k.add_argument("--model", default="builtin", help="hand model the grasps were made with")

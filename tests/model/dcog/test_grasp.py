@@ -127,7 +127,7 @@ def test_net_energy_every_k_iterations_with_its_weight_scaled(hand, obj):
     generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=3), net_energy=net)
     assert len(calls) == 3 + 1  # iterations 1, 4, 7 and the final scoring
     calls.clear()
-    generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9), net_energy=net)
+    generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=1), net_energy=net)
     assert len(calls) == 9 + 1
     with pytest.raises(Exception, match="net_every"):
         DCoGConfig(net_every=0)
