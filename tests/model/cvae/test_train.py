@@ -72,3 +72,27 @@ def test_per_class_scores():
     assert s["none"] == {"dice": 1.0, "iou": 1.0}
     assert s["thumb"]["dice"] == pytest.approx(2 / 3) and s["thumb"]["iou"] == pytest.approx(0.5)
     assert np.isnan(s["pinky"]["dice"])
+
+
+def test_two_epochs_on_a_tiny_engine_generated_dataset(tmp_path):
+    """The real chain: data engine grasps on training objects, then two epochs, then sampling."""
+    from model.data.engine import EngineConfig, make_data
+    from model.data.splits import is_validation_object
+    from model.dcog.config import DCoGConfig
+    from model.objects import object_ids
+
+    boxes = [i for i in object_ids("train") if i.startswith("prim/box")]
+    train_objs = [i for i in boxes if not is_validation_object(i, 0.5)][:2]
+    val_objs = [i for i in boxes if is_validation_object(i, 0.5)][:1]
+    cfg = EngineConfig(attempts_per_object=1, points=600, dcog=DCoGConfig(iterations=60, directions=3), threads=2)
+    card = make_data(train_objs + val_objs, cfg, tmp_path / "data")
+    assert card["kept"] >= 2
+    run = tmp_path / "run"
+    train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(run), epochs=2, batch_size=4, threads=2,
+                           val_fraction=0.5, train_points=200, val_samples=2, network=SMALL))  # fmt: skip
+    lines = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [m["epoch"] for m in lines] == [1, 2] and all(np.isfinite(m["train_loss"]) for m in lines)
+    model = load_weights(run / "cvae.pt")
+    z = np.load(sorted((tmp_path / "data" / "grasps").glob("*.npz"))[0])
+    maps = model.sample(torch.from_numpy(z["points"] - z["points"].mean(0)), 3, torch.Generator().manual_seed(0))
+    assert maps.shape == (3, 600) and maps.max() <= 5
