@@ -24,7 +24,9 @@ def test_grasp_mesh_writes_result_and_obj(tmp_path):
     asset = load_hand_asset("builtin")
     assert res["hand_model"] == {"name": "builtin", "hash": asset.hash}
     assert res["units"] == "mm" and res["mano_units"] == "m"
-    assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "geometric"
+    # The default map is a CVAE sample (shipped weights); DCoG ran with the fingers it touches.
+    assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "cvae"
+    assert isinstance(res["notes"], list)
     assert len(res["candidates"]) == 2 and res["candidates"][0]["mano"] == res["mano"]
     assert {"total_s", "optimize_s"} <= set(res["timings"])
     assert len(res["mano"]["hand_pose"]) == 45 and len(res["mano"]["betas"]) == 10
@@ -36,6 +38,18 @@ def test_grasp_mesh_writes_result_and_obj(tmp_path):
     np.testing.assert_allclose(np.asarray(hand.vertices), v, atol=1e-3)
     # The hand is near the object (inside its 20 cm neighbourhood), not somewhere else.
     assert np.linalg.norm(v.mean(0) - mesh.centroid) < 200
+
+
+def test_grasp_with_geometric_maps_and_no_classifier(tmp_path):
+    pts, _ = trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 1000, seed=0)
+    np.save(tmp_path / "cloud.npy", np.asarray(pts, dtype=np.float32))
+    out = tmp_path / "r.json"
+    r = run_cli("grasp", str(tmp_path / "cloud.npy"), "--maps", "geometric", "--classifier", "none", *FAST,
+                "--out", str(out))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    res = json.loads(out.read_text())
+    assert res["contact_map"]["source"] == "geometric" and res["candidates"][0]["energies"]["net"] == 0
+    assert any("E_net is off" in n for n in res["notes"])
 
 
 def test_grasp_npy_with_contact_map_and_weights(tmp_path):
