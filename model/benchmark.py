@@ -28,7 +28,7 @@ from .dcog.config import DCoGConfig, EnergyWeights
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
-from .evaluation.summary import summarize
+from .evaluation.summary import summarize, wilson_interval
 
 MAP_SOURCES = ("cvae", "heldout", "geometric")
 
@@ -314,6 +314,7 @@ def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None
             "grasps": s.count,
             "no_map": n - s.count,
             "success_rate": sum(r.metrics["success"] for r in rs) / n,
+            "success_ci95": wilson_interval(sum(r.metrics["success"] for r in rs), n),
             "map_source": rs[0].map_source,
             "used_net": bool(rs[0].used_net),
             "successful": None if s.successful is None else asdict(s.successful),
@@ -355,7 +356,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         "",
         "Means over successful grasps (the paper's convention) | and over all grasps:",
         "",
-        "| variant | map | success % | volume cm³ | depth cm | displacement cm | volume (all) | depth (all) "
+        "| variant | map | success % (95 % CI) | volume cm³ | depth cm | displacement cm | volume (all) | depth (all) "
         "| displacement (all) | no map | median s/case |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -363,6 +364,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         ok, al = row["successful"] or {}, row["all"]
         lines.append(
             f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {row['success_rate'] * 100:.1f} "
+            f"({row['success_ci95'][0] * 100:.0f}-{row['success_ci95'][1] * 100:.0f}) "
             f"| {_fmt(ok.get('volume_cm3'))} | {_fmt(ok.get('depth_cm'))} "
             f"| {_fmt(ok.get('displacement_cm'))} | {_fmt(al['volume_cm3'])} | {_fmt(al['depth_cm'])} "
             f"| {_fmt(al['displacement_cm'])} | {row['no_map']} | {row['median_total_s']:.2f} |"

@@ -46,3 +46,15 @@ def summarize(metrics: Sequence[GraspMetrics]) -> MetricsSummary:
         raise InputError("metrics is empty: summarize needs at least one grasp", field="metrics")
     ok = [m for m in ms if m.success]
     return MetricsSummary(len(ms), len(ok), len(ok) / len(ms), _means(ms), _means(ok) if ok else None)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for z = 1.96): with tens of grasps a rate
+    is uncertain by ten points or more, which a comparison between rows must not forget."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))

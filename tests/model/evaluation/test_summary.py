@@ -30,3 +30,12 @@ def test_no_success_and_empty():
     assert s.successful is None and s.success_rate == 0.0 and s.all.volume_cm3 == 8.0
     with pytest.raises(InputError, match="empty"):
         summarize([])
+
+
+def test_wilson_interval():
+    from model.evaluation.summary import wilson_interval
+
+    lo, hi = wilson_interval(31, 40)  # 77.5 %
+    assert 0.62 < lo < 0.63 and 0.87 < hi < 0.89
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    assert wilson_interval(0, 0) == (0.0, 1.0)
