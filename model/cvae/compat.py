@@ -109,6 +109,7 @@ def config_from_graingrasp(sd: dict) -> CVAEConfig:
         latent=_shape(sd, "cvae.encoder.linear_means.weight")[0],
         decoder_dims=tuple(_shape(sd, f"cvae.decoder.MLP.L{i}.weight")[0] for i in dec[:-1]),
         decoder_norm=False,
+        canonical=False,
     )
 
 

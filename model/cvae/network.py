@@ -39,6 +39,7 @@ class CVAEConfig:
     latent: int = 64
     decoder_dims: tuple[int, ...] = (256, 128, 64)
     decoder_norm: bool = True
+    canonical: bool = True
 
     @classmethod
     def graingrasp(cls, emb_dim: int = 64, latent: int = 1024) -> CVAEConfig:
@@ -46,6 +47,7 @@ class CVAEConfig:
         return cls(
             point_dims=(64,), global_dims=(128, 512), global_relu=False, input_transform=True, emb_dim=emb_dim,
             encoder_dims=(512, 256), latent=latent, decoder_dims=(512, 256, 128, 64), decoder_norm=False,
+            canonical=False,
         )  # fmt: skip
 
     @classmethod
@@ -66,6 +68,24 @@ def _mlp(dims: list[int], last_act: bool = True, norm: bool = True, last_norm: b
         if not last or last_act:
             layers.append(nn.ReLU(inplace=True))
     return nn.Sequential(*layers)
+
+
+def canonical_rotation(xyz: Tensor) -> Tensor:
+    """(B, N, 3) clouds -> (B, 3, 3) rotations whose rows are the principal axes (largest extent
+    first), each signed by the third moment along it and the last flipped if needed so that the
+    frame stays right-handed (a reflection would turn a right hand's map into a left hand's).
+
+    Why: a PointNet sees coordinates, and our few thousand grasps cannot teach it every orientation
+    of every object; in the principal frame an object's pose no longer matters (its shape does).
+    Without this the CVAE reached a mean contact Dice of 0.06-0.10 after 20 epochs.
+    """
+    x = xyz - xyz.mean(dim=1, keepdim=True)
+    _, _, vh = torch.linalg.svd(x.detach(), full_matrices=False)
+    proj = x.detach() @ vh.transpose(1, 2)
+    sign = torch.where((proj**3).sum(dim=1) < 0, -1.0, 1.0).to(x.dtype)
+    r = vh * sign[..., None]
+    flip = torch.where(torch.linalg.det(r) < 0, -1.0, 1.0).to(x.dtype)
+    return torch.cat([r[:, :2], r[:, 2:] * flip[:, None, None]], dim=1)
 
 
 class InputTransform(nn.Module):
@@ -97,12 +117,15 @@ class PointFeatures(nn.Module):
 
     def __init__(self, cfg: CVAEConfig):
         super().__init__()
+        self.canonical = cfg.canonical
         self.transform = InputTransform() if cfg.input_transform else None
         self.local = _mlp([3, *cfg.point_dims])
         self.glob = _mlp([cfg.point_dims[-1], *cfg.global_dims], last_act=cfg.global_relu, last_norm=True)
         self.out_dim = cfg.point_dims[-1] + cfg.global_dims[-1]
 
     def forward(self, xyz: Tensor) -> Tensor:
+        if self.canonical:
+            xyz = (xyz - xyz.mean(dim=1, keepdim=True)) @ canonical_rotation(xyz).transpose(1, 2)
         if self.transform is not None:
             xyz = self.transform(xyz)
         f = self.local(xyz.transpose(1, 2))

@@ -80,3 +80,23 @@ def test_a_few_steps_fit_a_fixed_map():
         loss.backward()
         opt.step()
     assert loss.item() < 0.5 * first
+
+
+def test_canonical_frame_makes_maps_independent_of_the_pose():
+    from model.cvae.network import canonical_rotation
+    from model.objects import random_rotation
+
+    torch.manual_seed(0)
+    x = torch.randn(1, 400, 3) * torch.tensor([0.05, 0.03, 0.01])
+    x = x + torch.tensor([3.0, 2.0, 8.0]) * x**2  # skewed along every axis: third moments fix the signs
+    R = canonical_rotation(x)[0]
+    assert torch.allclose(R @ R.T, torch.eye(3), atol=1e-5) and torch.linalg.det(R) > 0
+    net = ContactCVAE(SMALL).eval()
+    for seed in range(3):
+        Q = torch.tensor(random_rotation(seed), dtype=torch.float32)
+        a = net.sample(x[0], 2, torch.Generator().manual_seed(5))
+        b = net.sample(x[0] @ Q.T + 0.2, 2, torch.Generator().manual_seed(5))
+        assert torch.equal(a, b)
+    plain = ContactCVAE(CVAEConfig(**{**SMALL.__dict__, "canonical": False})).eval()
+    Q = torch.tensor(random_rotation(0), dtype=torch.float32)
+    assert not torch.allclose(plain.features(x), plain.features(x @ Q.T))
