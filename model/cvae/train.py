@@ -2,8 +2,8 @@
 
 ``out_dir`` receives ``checkpoint.pt`` (model, optimizer, epoch: resumes), ``metrics.jsonl`` (one
 line per epoch: losses, per-class Dice/IoU on the validation objects, see
-:mod:`model.cvae.evaluate`) and ``cvae.pt`` (the best weights by mean contact-class Dice of prior samples,
-with their config).
+:mod:`model.cvae.evaluate`) and ``cvae.pt`` (the best weights by the mean contact-class Dice of
+the best of ``val_samples`` prior samples, with their config).
 """
 
 from __future__ import annotations
@@ -122,8 +122,11 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")
-        if metrics["prior_mean_contact_dice"] > best:
-            best = metrics["prior_mean_contact_dice"]
+        # Best of n, not one prior sample: a network that ignores z scores well on one sample and
+        # gives one map per object; best of n rewards maps that cover the grasps' modes.
+        score = metrics[f"best_of_{cfg.val_samples}_mean_contact_dice"]
+        if score > best:
+            best = score
             save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
         tmp = ckpt.with_suffix(".tmp")
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),

@@ -36,6 +36,11 @@ def _params(path: Path) -> int:
     return int(sum(v.numel() for k, v in blob["state_dict"].items() if not k.endswith("num_batches_tracked")))
 
 
+def _kept_epoch(weights: Path, metrics: list[dict]) -> dict:
+    epoch = torch.load(weights, map_location="cpu", weights_only=True).get("epoch")
+    return next((m for m in metrics if m["epoch"] == epoch), metrics[-1])
+
+
 def _score_table(val: dict, n: int) -> list[str]:
     keys = [("prior", "prior sample"), (f"best_of_{n}", f"best of {n} samples"), ("reconstruction", "reconstruction")]
     lines = ["| class | " + " | ".join(f"{label} Dice / IoU" for _, label in keys) + " |",
@@ -50,9 +55,10 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
     data = read_json(data_dir / "data_card.json")
     ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
     cm, km = _metrics(cvae_run), _metrics(classifier_run)
-    cbest = max(cm, key=lambda m: m["prior_mean_contact_dice"])
-    kbest = max(km, key=lambda m: m["val_auc"])
     n = ccfg.get("val_samples", 4)
+    # The epochs the runs kept (the weights files carry their epoch); the last line if absent.
+    cbest = _kept_epoch(cvae_run / "cvae.pt", cm)
+    kbest = _kept_epoch(classifier_run / "classifier.pt", km)
     bal = data["class_balance"]
     lines = [
         "# Model card: the shipped CVAE and grasp classifier",
@@ -94,7 +100,8 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
         "",
         f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
         f"{ccfg['epochs']} epochs, {ccfg['train_points']} random points of each cloud per step, random rotations; "
-        f"seed {ccfg['seed']}. Best epoch by the mean contact-class Dice of prior samples: {cbest['epoch']} "
+        f"seed {ccfg['seed']}. Kept: epoch {cbest['epoch']}, the best by the mean contact-class Dice of the best of "
+        f"{n} prior samples "
         f"(training took {sum(m['seconds'] for m in cm) / 60:.0f} min).",
         "",
         f"Per-class scores on the {cbest['grasps']} grasps of the validation objects (all 3,000 points):",
@@ -110,7 +117,7 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
         "kept grasp (moved 2-4 cm in a random direction, or fingers opened half-way); each point also carries its",
         "distance to the other set;",
         f"binary cross-entropy with the positive class re-weighted; Adam lr {kcfg['lr']}, batch {kcfg['batch_size']}, "
-        f"{kcfg['epochs']} epochs, random rotations; seed {kcfg['seed']}. Best epoch by validation ROC AUC: "
+        f"{kcfg['epochs']} epochs, random rotations; seed {kcfg['seed']}. Kept: the best epoch by validation ROC AUC, "
         f"{kbest['epoch']} (training took {sum(m['seconds'] for m in km) / 60:.0f} min).",
         "",
         f"Validation ({kbest['val_examples']} examples): accuracy {kbest['val_accuracy'] * 100:.1f} %, ROC AUC "
