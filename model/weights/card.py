@@ -51,7 +51,9 @@ def _score_table(val: dict, n: int) -> list[str]:
     return lines
 
 
-def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str]) -> str:
+def model_card(
+    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], notes: list[str] | None = None
+) -> str:
     data = read_json(data_dir / "data_card.json")
     ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
     cm, km = _metrics(cvae_run), _metrics(classifier_run)
@@ -126,6 +128,7 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
             f"{k} {v * 100:.1f} % (n={kbest['val_count_by_kind'][k]})" for k, v in kbest["val_accuracy_by_kind"].items()
         ),
         "",
+        *(["## Notes on these runs", "", *[f"- {n}" for n in notes], ""] if notes else []),
         "## Reproduce",
         "",
         "```",
@@ -145,10 +148,11 @@ def model_card(data_dir: Path, cvae_run: Path, classifier_run: Path, commands: l
 
 
 def publish(
-    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], dest: Path = WEIGHTS_DIR
-) -> Path:
+    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], dest: Path = WEIGHTS_DIR,
+    notes: list[str] | None = None,
+) -> Path:  # fmt: skip
     """Copy the best weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there."""
-    card = model_card(data_dir, cvae_run, classifier_run, commands)
+    card = model_card(data_dir, cvae_run, classifier_run, commands, notes)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(cvae_run / "cvae.pt", dest / SHIPPED["cvae"])
     shutil.copyfile(classifier_run / "classifier.pt", dest / SHIPPED["classifier"])

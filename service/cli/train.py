@@ -38,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     pub.add_argument("--cvae-run", required=True)
     pub.add_argument("--classifier-run", required=True)
     pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
+    pub.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
     pub.set_defaults(func=cmd_publish)
 
 
@@ -82,7 +83,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
         read_json(clf_run / "config.json"),
         args.compact,
     )
-    card = publish(data, cvae_run, clf_run, cmds, Path(args.dest) if args.dest else WEIGHTS_DIR)
+    card = publish(data, cvae_run, clf_run, cmds, Path(args.dest) if args.dest else WEIGHTS_DIR, args.note)
     print(f"wrote {card}")
     return 0
 
