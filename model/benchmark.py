@@ -164,16 +164,6 @@ def variant_config(base: DCoGConfig, name: str) -> DCoGConfig:
 _STATE: dict = {}
 
 
-def _weights_path(spec: str | None, part: str) -> str | None:
-    if spec is None:
-        return None
-    if spec == "shipped":
-        from .weights import shipped_weights
-
-        return str(shipped_weights(part))
-    return spec
-
-
 def _init_worker(cfg: BenchmarkConfig) -> None:
     import torch
 
@@ -181,10 +171,11 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
     from .cvae.train import load_weights as load_cvae
     from .hand.asset import load_hand_asset
     from .pipeline import GraspPipeline
+    from .weights import resolve_weights
 
     torch.set_num_threads(cfg.threads)
-    cvae = _weights_path(cfg.cvae_weights, "cvae")
-    clf = _weights_path(cfg.classifier_weights, "classifier")
+    cvae = resolve_weights(cfg.cvae_weights, "cvae")
+    clf = resolve_weights(cfg.classifier_weights, "classifier")
     asset = load_hand_asset(cfg.hand_model)
     pipe = GraspPipeline(asset, load_cvae(cvae) if cvae else None, load_classifier(clf) if clf else None)
     _STATE.update(asset=asset, pipeline=pipe)

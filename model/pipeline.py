@@ -15,10 +15,8 @@ import numpy as np
 import torch
 
 from .classifier.train import TrainedClassifier
-from .classifier.train import load_weights as load_classifier
 from .contact.proposer import propose_contacts
 from .cvae.network import ContactCVAE
-from .cvae.train import load_weights as load_cvae
 from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import validate_cloud
@@ -26,7 +24,6 @@ from .errors import InputError
 from .hand.asset import FINGERS, HandAsset
 from .hand.layer import HandLayer
 from .hand.regions import hand_regions
-from .weights import shipped_weights
 
 MAP_SOURCES = ("cvae", "geometric")
 MAX_MAP_SAMPLES = 32
@@ -85,13 +82,6 @@ class GraspPipeline:
             self.classifier = None
         if self.classifier is not None:
             self.classifier.model.to(device)
-
-    @classmethod
-    def shipped(cls, asset: HandAsset, device: str = "cpu", use_classifier: bool = True) -> GraspPipeline:
-        """The pipeline with the weights that ship inside the package."""
-        cvae = load_cvae(shipped_weights("cvae"), device)
-        clf = load_classifier(shipped_weights("classifier"), device) if use_classifier else None
-        return cls(asset, cvae, clf, device)
 
     def contact_maps(
         self, points: np.ndarray, units: str = "m", n_samples: int = 1, seed: int = 0, source: str = "cvae"

@@ -10,7 +10,7 @@ from model.classifier.train import load_weights as load_classifier
 from model.cvae.train import load_weights as load_cvae
 from model.hand.asset import HandAsset
 from model.pipeline import GraspPipeline
-from model.weights import shipped_weights
+from model.weights import resolve_weights
 
 from .settings import Settings
 
@@ -26,12 +26,6 @@ class WeightsInfo:
     parameters: int
 
 
-def _resolve(spec: str, part: str) -> Path | None:
-    if spec == "none":
-        return None
-    return shipped_weights(part) if spec == "shipped" else Path(spec)
-
-
 def _info(part: str, spec: str, path: Path, module) -> WeightsInfo:
     digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     return WeightsInfo(part, spec, path.name, digest, sum(p.numel() for p in module.parameters()))
@@ -41,11 +35,11 @@ def load_pipeline(settings: Settings, asset: HandAsset) -> tuple[GraspPipeline, 
     """The pipeline the service runs; raises the loaders' InputError for a bad weights file."""
     info = []
     cvae = clf = None
-    cp = _resolve(settings.cvae_weights, "cvae")
+    cp = resolve_weights(settings.cvae_weights, "cvae")
     if cp is not None:
         cvae = load_cvae(cp, settings.device)
         info.append(_info("cvae", settings.cvae_weights, cp, cvae))
-    kp = _resolve(settings.classifier_weights, "classifier")
+    kp = resolve_weights(settings.classifier_weights, "classifier")
     if kp is not None:
         clf = load_classifier(kp, settings.device)
         info.append(_info("classifier", settings.classifier_weights, kp, clf.model))

@@ -11,6 +11,13 @@ WEIGHTS_DIR = Path(__file__).parent
 SHIPPED = {"cvae": "cvae.pt", "classifier": "classifier.pt"}
 
 
+def resolve_weights(spec: str | None, part: str) -> Path | None:
+    """A weights setting as users give it: 'shipped' (this package's), a path, or 'none' / None (no weights)."""
+    if spec is None or spec == "none":
+        return None
+    return shipped_weights(part) if spec == "shipped" else Path(spec)
+
+
 def shipped_weights(part: str) -> Path:
     """Path of a shipped weights file ('cvae' or 'classifier'); InputError when this install lacks it."""
     if part not in SHIPPED:

@@ -53,10 +53,10 @@ def cmd_bench_maps(args: argparse.Namespace) -> int:
     from model.cvae.evaluate import CONTACT, score_map_files
     from model.cvae.train import TrainConfig, load_weights
     from model.data.splits import grasp_files, split_by_object
-    from model.weights import shipped_weights
+    from model.weights import resolve_weights
 
     torch.set_num_threads(args.threads)
-    model = load_weights(shipped_weights("cvae") if args.weights == "shipped" else args.weights)
+    model = load_weights(resolve_weights(args.weights, "cvae"))
     files = grasp_files(args.data)
     if args.which == "validation":
         files = split_by_object(files, TrainConfig.val_fraction)[1]

@@ -80,7 +80,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     from model.dcog.config import DCoGConfig
     from model.io.cloud import load_cloud_file, load_labels
     from model.pipeline import GraspPipeline
-    from model.weights import shipped_weights
+    from model.weights import resolve_weights
 
     from ..hand_models import cached_hand_asset
 
@@ -97,12 +97,10 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         finger_weights=parse_finger_weights(args.finger_weights),
     )
     asset = cached_hand_asset(args.model or settings.mano_model)
-
-    def path(spec: str, part: str):
-        return shipped_weights(part) if spec == "shipped" else spec
-
-    cvae = load_cvae(path(args.cvae, "cvae"), settings.device) if args.maps == "cvae" and labels is None else None
-    clf = None if args.classifier == "none" else load_classifier(path(args.classifier, "classifier"), settings.device)
+    cvae_path = resolve_weights(args.cvae, "cvae") if args.maps == "cvae" and labels is None else None
+    cvae = None if cvae_path is None else load_cvae(cvae_path, settings.device)
+    clf_path = resolve_weights(args.classifier, "classifier")
+    clf = None if clf_path is None else load_classifier(clf_path, settings.device)
     pipe = GraspPipeline(asset, cvae, clf, device=settings.device)
     bars: list = []
 
