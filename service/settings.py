@@ -1,15 +1,30 @@
 """The one settings object of the service, read from environment variables (prefix GRAINGRASP_)
-and CLI flags at start-up, then passed explicitly to everything that needs it."""
+and CLI flags at start-up, then passed explicitly to everything that needs it.
+
+Every field's default is the documented default (docs/service.md lists them all).
+"""
 
 from __future__ import annotations
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+import os
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from typing_extensions import Annotated
+
+from model.dcog.inputs import MAX_POINTS, MIN_POINTS
+
+
+def _default_store() -> str:
+    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return str(Path(base) / "graingrasp" / "jobs.sqlite3")
 
 
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="GRAINGRASP_", extra="ignore")
 
+    # --- models ---
     #: "builtin" (the open hand shipped with the package) or a path to MANO_RIGHT.pkl / .npz.
     mano_model: str = Field(default="builtin", description="hand model: 'builtin' or a MANO_RIGHT.pkl path")
     #: torch device for the models, e.g. "cpu" or "cuda" / "cuda:0".
@@ -18,5 +33,59 @@ class Settings(BaseSettings):
     cvae_weights: str = "shipped"
     #: Grasp-classifier weights behind E_net: "shipped", a path, or "none" (E_net off).
     classifier_weights: str = "shipped"
+
+    # --- network ---
     host: str = "127.0.0.1"
-    port: int = Field(default=8000, ge=1, le=65535)
+    port: int = Field(default=8000, ge=0, le=65535)
+    #: gRPC port; 0 turns the gRPC server off.
+    grpc_port: int = Field(default=50051, ge=0, le=65535)
+
+    # --- workers and jobs ---
+    #: Worker processes running DCoG. Default: one per core.
+    workers: int = Field(default_factory=lambda: max(1, os.cpu_count() or 1), ge=1, le=64)
+    #: torch threads per worker; 0 means cores // workers (at least 1), so workers x threads <= cores.
+    threads_per_worker: int = Field(default=0, ge=0, le=64)
+    #: Jobs waiting for a worker beyond which POST /grasp answers 429.
+    queue_depth: int = Field(default=32, ge=1, le=100_000)
+    #: Wall-clock limit of one job (all its samples) once a worker has started it.
+    job_timeout_s: float = Field(default=600.0, gt=0)
+    #: How long finished jobs (and their results) are kept.
+    result_ttl_s: float = Field(default=24 * 3600.0, gt=0)
+    #: The SQLite file holding accepted jobs and results; ":memory:" keeps nothing across restarts.
+    job_store: str = Field(default_factory=_default_store)
+    #: How many times a job is started in all when its worker dies under it (2: retried once).
+    max_attempts: int = Field(default=2, ge=1, le=10)
+
+    # --- limits on requests ---
+    max_body_bytes: int = Field(default=64 * 1024 * 1024, ge=1024)
+    min_points: int = Field(default=MIN_POINTS, ge=MIN_POINTS)
+    max_points: int = Field(default=50_000, ge=MIN_POINTS, le=MAX_POINTS)
+    #: Points sampled from an uploaded mesh.
+    mesh_samples: int = Field(default=3000, ge=MIN_POINTS)
+    max_mesh_faces: int = Field(default=500_000, ge=1)
+    max_iterations: int = Field(default=2000, ge=1, le=5000)
+    max_directions: int = Field(default=32, ge=1, le=64)
+    max_samples: int = Field(default=16, ge=1, le=32)
+    #: Longest ?wait= a request may block for.
+    max_wait_s: float = Field(default=600.0, ge=0)
+
+    # --- access ---
+    #: API keys (sent in the X-API-Key header); empty turns authentication off. From the
+    #: environment: comma-separated.
+    api_keys: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    #: Log lines as JSON objects (True) or plain text.
+    json_logs: bool = True
+
+    @model_validator(mode="before")
+    @classmethod
+    def _split_keys(cls, data):
+        if isinstance(data, dict) and isinstance(data.get("api_keys"), str):
+            data = dict(data, api_keys=[k.strip() for k in data["api_keys"].split(",") if k.strip()])
+        return data
+
+    @property
+    def torch_threads(self) -> int:
+        """Threads for each worker's torch: the setting, or the cores shared out among workers."""
+        if self.threads_per_worker:
+            return self.threads_per_worker
+        return max(1, (os.cpu_count() or 1) // self.workers)

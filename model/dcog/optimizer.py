@@ -65,7 +65,7 @@ class DCoGRun:
     notes: list[str] = field(default_factory=list)
 
 
-def _select(pen: np.ndarray, dis: np.ndarray, threshold: float) -> np.ndarray:
+def rank_candidates(pen: np.ndarray, dis: np.ndarray, threshold: float) -> np.ndarray:
     """Rank candidates: the lowest E_pen above the threshold first (paper Fig. 2); candidates at or
     below it (no contact at all) after them, closest contacts (E_dis) first."""
     above = pen > threshold
@@ -173,7 +173,7 @@ def run_dcog(
         v, n, R, T = pose_hands(pose, rot, shift)
         e = energies(v, n, pose, 0.0, True)
     ev = {k: e[k].cpu().numpy() for k in ENERGY_NAMES}
-    order = _select(ev["pen"], ev["dis"], config.pen_threshold)
+    order = rank_candidates(ev["pen"], ev["dis"], config.pen_threshold)
     Rn, Tn, piv = R.cpu().numpy(), T.cpu().numpy(), pivot.cpu().numpy()
     vn, pn = v.cpu().numpy(), pose.detach().cpu().numpy()
     inside = e["_inside"].cpu().numpy()

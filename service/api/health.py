@@ -1,13 +1,15 @@
-"""Liveness, readiness and what the service is running."""
+"""Liveness, readiness, metrics and what the service is running."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
+from prometheus_client import CONTENT_TYPE_LATEST
 from pydantic import BaseModel
 
 import model
 
-router = APIRouter()
+router = APIRouter(tags=["service"])
 
 
 class HandModelPublic(BaseModel):
@@ -31,26 +33,51 @@ class InfoPublic(BaseModel):
     contact_maps: str
     e_net: bool
     notes: list[str]
+    workers: int
+    threads_per_worker: int
+    limits: dict[str, int | float]
+    api_keys: bool
 
 
-@router.get("/healthz")
+LIMIT_FIELDS = ("max_body_bytes", "min_points", "max_points", "mesh_samples", "max_mesh_faces", "max_iterations",
+                "max_directions", "max_samples", "queue_depth", "job_timeout_s", "result_ttl_s", "max_wait_s",
+                "max_attempts")  # fmt: skip
+
+
+@router.get("/healthz", summary="Liveness: the process answers")
 def healthz() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.get("/readyz")
-def readyz(request: Request) -> dict[str, str]:
-    return {"status": "ready" if getattr(request.app.state, "pipeline", None) is not None else "loading"}
+@router.get("/readyz", summary="Readiness: models loaded and workers up")
+def readyz(request: Request):
+    rt = getattr(request.app.state, "runtime", None)
+    if rt is None or not rt.manager.ready:
+        alive = 0 if rt is None else rt.manager.pool.alive
+        return JSONResponse({"status": "not ready", "workers_alive": alive}, status_code=503,
+                            headers={"Retry-After": "5"})  # fmt: skip
+    return {"status": "ready", "workers_alive": rt.manager.pool.alive}
 
 
-@router.get("/info", response_model=InfoPublic)
+@router.get("/metrics", summary="Prometheus metrics", response_class=Response)
+def metrics(request: Request) -> Response:
+    rt = request.app.state.runtime
+    return Response(rt.metrics.render(rt.manager), media_type=CONTENT_TYPE_LATEST)
+
+
+@router.get("/info", response_model=InfoPublic, summary="Version, hand model, weights and limits")
 def info(request: Request) -> InfoPublic:
-    hand, pipe = request.app.state.hand, request.app.state.pipeline
+    rt = request.app.state.runtime
+    hand, pipe, s = rt.hand, rt.pipeline, rt.settings
     return InfoPublic(
         version=model.__version__,
         hand_model=HandModelPublic(name=hand.name, hash=hand.hash, vertices=hand.num_vertices),
-        weights=[WeightsPublic(**vars(w)) for w in request.app.state.weights],
+        weights=[WeightsPublic(**vars(w)) for w in rt.weights],
         contact_maps="cvae" if pipe.cvae is not None else "geometric",
         e_net=pipe.classifier is not None,
         notes=list(pipe.notes),
+        workers=s.workers,
+        threads_per_worker=s.torch_threads,
+        limits={k: getattr(s, k) for k in LIMIT_FIELDS},
+        api_keys=bool(s.api_keys),
     )

@@ -1,0 +1,146 @@
+"""Reading request bodies: JSON (points or base64 float32) or multipart uploads (a .npy cloud or
+a mesh, sampled to a cloud with trimesh, plus options as form fields).
+
+Multipart fields: ``file`` (required: ``.npy`` or ``.obj .ply .stl .glb``, told apart by the file
+name's suffix), optionally ``contact_map`` (a ``.npy`` file or a JSON list), and any option of the
+JSON body either one field each (``units=mm``, ``n_samples=2``, ``finger_weights={"pinky": 0}``)
+or all together as ``options`` (a JSON object).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from pathlib import PurePath
+
+import numpy as np
+from fastapi import Request
+from pydantic import BaseModel
+from starlette.datastructures import UploadFile
+
+from model.errors import InputError
+from model.io.cloud import MESH_SUFFIXES, load_labels, load_mesh, load_npy, sample_mesh
+
+from ..errors import UnsupportedMediaType
+from ..settings import Settings
+
+JSON_TYPES = ("application/json", "")
+UPLOAD_SUFFIXES = (".npy", *MESH_SUFFIXES)
+
+
+def _content_type(request: Request) -> str:
+    return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+async def read_json(request: Request) -> object:
+    raw = await request.body()
+    if not raw.strip():
+        raise InputError("the request body is empty; send a JSON object", "body")
+    try:
+        return json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"the body is not valid JSON ({exc})", "body") from None
+
+
+async def read_body(request: Request, json_model: type[BaseModel], upload_model: type[BaseModel],
+                    settings: Settings):  # fmt: skip
+    """(model instance, points or None, contact map or None). Points come back only for uploads."""
+    ctype = _content_type(request)
+    if ctype in JSON_TYPES:
+        data = await read_json(request)
+        if not isinstance(data, dict):
+            raise InputError(f"the body must be a JSON object, got {type(data).__name__}", "body")
+        return json_model.model_validate(data), None, None
+    if ctype == "multipart/form-data":
+        return await _read_upload(request, upload_model, settings)
+    raise UnsupportedMediaType(
+        f"unsupported content type {ctype!r}: send application/json or multipart/form-data", "content-type"
+    )
+
+
+async def _read_upload(request: Request, model: type[BaseModel], settings: Settings):
+    form = await request.form(max_files=2, max_fields=32, max_part_size=settings.max_body_bytes)
+    options: dict = {}
+    upload, cmap_part = None, None
+    for key, value in form.multi_items():
+        if key == "file":
+            if upload is not None:
+                raise InputError("send one file", "file")
+            upload = value
+        elif key == "contact_map":
+            cmap_part = value
+        elif key == "options":
+            if isinstance(value, UploadFile):
+                value = (await value.read()).decode("utf-8", "replace")
+            try:
+                extra = json.loads(value)
+            except json.JSONDecodeError as exc:
+                raise InputError(f"the options field is not valid JSON ({exc})", "options") from None
+            if not isinstance(extra, dict):
+                raise InputError("the options field must be a JSON object", "options")
+            options.update(extra)
+        elif isinstance(value, UploadFile):
+            raise InputError(f"unexpected file field {key!r}; the cloud or mesh goes in 'file'", key)
+        else:
+            options[key] = _form_value(value)
+    if not isinstance(upload, UploadFile):
+        raise InputError("a multipart request needs the cloud or mesh as the 'file' field", "file")
+    opts = model.model_validate(options)
+    data = await upload.read()
+    suffix = PurePath(upload.filename or "").suffix.lower()
+    if suffix not in UPLOAD_SUFFIXES:
+        raise InputError(
+            f"file {upload.filename!r}: name it with one of {', '.join(UPLOAD_SUFFIXES)} so its type is known", "file"
+        )
+    seed = int(getattr(opts, "seed", 0))
+    points = await asyncio.to_thread(_cloud_from_upload, data, suffix, settings, seed)
+    labels = None
+    if cmap_part is not None:
+        labels = await _labels_from_part(cmap_part)
+    return opts, points, labels
+
+
+def _form_value(text: str):
+    """A form field is JSON if it parses as JSON, else the text itself (so units=mm works)."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+async def _labels_from_part(part) -> np.ndarray:
+    if isinstance(part, UploadFile):
+        return load_labels(await part.read())
+    try:
+        values = json.loads(part)
+    except json.JSONDecodeError:
+        raise InputError("contact_map must be a .npy file or a JSON list of labels", "contact_map") from None
+    if not isinstance(values, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        raise InputError("contact_map must be a JSON list of integer labels 0..5", "contact_map")
+    return np.asarray(values, dtype=np.int64)
+
+
+def _cloud_from_upload(data: bytes, suffix: str, settings: Settings, seed: int) -> np.ndarray:
+    if not data:
+        raise InputError("the uploaded file is empty", "file")
+    if suffix == ".npy":
+        return load_npy(data, field="file")
+    mesh = load_mesh(data, suffix, field="file")
+    if len(mesh.faces) > settings.max_mesh_faces:
+        raise InputError(f"the mesh has {len(mesh.faces)} faces; this service takes at most "
+                         f"{settings.max_mesh_faces}", "file")  # fmt: skip
+    return sample_mesh(mesh, settings.mesh_samples, seed)
+
+
+def upload_schema(options_model: type[BaseModel]) -> dict:
+    """The multipart form as OpenAPI describes it."""
+    return {
+        "type": "object",
+        "required": ["file"],
+        "properties": {
+            "file": {"type": "string", "format": "binary",
+                     "description": f"the cloud (.npy, N x 3) or a mesh ({' '.join(MESH_SUFFIXES)})"},
+            "contact_map": {"type": "string", "format": "binary", "description": "optional .npy of N labels"},
+            "options": {"type": "string", "description": f"JSON object with fields of {options_model.__name__}"},
+        },
+    }  # fmt: skip

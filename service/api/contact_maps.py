@@ -1,0 +1,31 @@
+"""POST /contact_maps: per-fingertip contact maps for a cloud, synchronously."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends, Request
+
+from .bodies import read_body, upload_schema
+from .schemas import FINGER_NAMES, ContactMapsOptions, ContactMapsRequest, ContactMapsResponse
+from .security import require_key
+
+router = APIRouter(tags=["contact maps"])
+
+
+@router.post(
+    "/contact_maps",
+    response_model=ContactMapsResponse,
+    summary="Contact maps from the CVAE, one per sample of z",
+    openapi_extra={"requestBody": {"required": True, "content": {
+        "application/json": {"schema": {"$ref": "#/components/schemas/ContactMapsRequest"}},
+        "multipart/form-data": {"schema": upload_schema(ContactMapsOptions)},
+    }}},  # fmt: skip
+)
+async def contact_maps(request: Request, owner: str | None = Depends(require_key)) -> ContactMapsResponse:
+    rt = request.app.state.runtime
+    body, points, _ = await read_body(request, ContactMapsRequest, ContactMapsOptions, rt.settings)
+    pts = body.cloud() if points is None else points
+    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed)
+    return ContactMapsResponse(
+        labels=maps.labels.astype(int).tolist(), fingers=list(FINGER_NAMES), source=maps.source, seed=maps.seed,
+        notes=maps.notes, hand_model={"name": rt.hand.name, "hash": rt.hand.hash},
+    )  # fmt: skip

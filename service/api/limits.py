@@ -1,0 +1,50 @@
+"""A cap on request bodies (neither FastAPI nor uvicorn has one): 413 before reading a body whose
+Content-Length is over it, and 413 as soon as a streamed body passes it."""
+
+from __future__ import annotations
+
+import json
+
+from ..errors import PayloadTooLarge
+
+
+class BodyLimit:
+    """Pure ASGI middleware. limit: bytes."""
+
+    def __init__(self, app, limit: int):
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        for name, value in scope.get("headers", ()):
+            if name == b"content-length":
+                try:
+                    declared = int(value)
+                except ValueError:
+                    declared = 0
+                if declared > self.limit:
+                    return await self._refuse(scope, send)
+        seen = 0
+
+        async def counted():
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > self.limit:
+                    # Raised inside the endpoint's body read; the problem handler answers 413.
+                    raise PayloadTooLarge(self.limit)
+            return msg
+
+        await self.app(scope, counted, send)
+
+    async def _refuse(self, scope, send):
+        body = json.dumps({
+            "type": "/problems/payload-too-large", "title": "Request body too large", "status": 413,
+            "detail": f"the request body exceeds {self.limit} bytes", "instance": scope.get("path", ""),
+        }).encode()  # fmt: skip
+        await send({"type": "http.response.start", "status": 413, "headers": [
+            (b"content-type", b"application/problem+json"), (b"content-length", str(len(body)).encode()),
+            (b"connection", b"close")]})  # fmt: skip
+        await send({"type": "http.response.body", "body": body})

@@ -1,0 +1,230 @@
+"""Request and response bodies of the HTTP API (pydantic v2). Unknown fields are refused.
+
+Units and frames: ``points`` are in the request's ``units`` and any frame; returned vertices,
+keypoints and trajectories come back in the same frame and units; MANO parameters are metric
+(``mano_units`` "m") in the caller's axes and origin.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from model.dcog.config import FINGER_ORDER
+from model.errors import InputError
+
+from ..jobs.manager import JobView
+from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from
+
+FINGER_NAMES = ("none", *FINGER_ORDER)
+Units = Literal["m", "cm", "mm"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Cloud(_Strict):
+    """A cloud as JSON numbers (``points``) or as base64 of little-endian float32 x, y, z triples
+    (``points_b64``): exactly one of them."""
+
+    points: list[tuple[float, float, float]] | None = Field(
+        default=None, description="(N, 3) in `units`", examples=[[[0.01, 0.0, 0.02], [0.0, 0.03, 0.0]]]
+    )
+    points_b64: str | None = Field(default=None, description="base64 of N*3 little-endian float32 values")
+
+    @model_validator(mode="after")
+    def _one_cloud(self):
+        if (self.points is None) == (self.points_b64 is None):
+            raise ValueError("give exactly one of points and points_b64")
+        return self
+
+    def cloud(self) -> np.ndarray:
+        """(N, 3) float64 in ``units``."""
+        if self.points is not None:
+            return np.asarray(self.points, dtype=np.float64).reshape(-1, 3)
+        return decode_b64_points(self.points_b64)
+
+
+def decode_b64_points(text: str) -> np.ndarray:
+    try:
+        raw = base64.b64decode(text, validate=True)
+    except (binascii.Error, ValueError):
+        raise InputError("points_b64 is not valid base64", "points_b64") from None
+    if len(raw) % 12:
+        raise InputError(f"points_b64 holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)",
+                         "points_b64")  # fmt: skip
+    return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64)
+
+
+class ContactMapsOptions(_Strict):
+    """What a contact-map request asks besides its cloud (an upload's form fields)."""
+
+    units: Units = "m"
+    n_samples: int = Field(default=1, ge=1, le=32, description="CVAE draws of z, one map each")
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+
+
+class ContactMapsRequest(ContactMapsOptions, _Cloud):
+    pass
+
+
+class ContactMapsResponse(BaseModel):
+    labels: list[list[int]] = Field(description="(n_samples, N): 0 none, 1 thumb, 2 index, 3 middle, 4 ring, 5 pinky")
+    fingers: list[str] = Field(default=list(FINGER_NAMES), description="label -> name")
+    source: str = Field(description="'cvae', or 'geometric' when the service runs without a CVAE")
+    seed: int
+    notes: list[str]
+    hand_model: dict[str, str]
+
+
+class FingerWeights(_Strict):
+    """Factors on each fingertip's pull (E_dis); 0 drops the finger. Missing fingers are 1."""
+
+    thumb: float = Field(default=1.0, ge=0, le=100)
+    index: float = Field(default=1.0, ge=0, le=100)
+    middle: float = Field(default=1.0, ge=0, le=100)
+    ring: float = Field(default=1.0, ge=0, le=100)
+    pinky: float = Field(default=1.0, ge=0, le=100)
+
+
+class ReturnFields(_Strict):
+    vertices: bool = Field(default=False, description="the chosen hand's vertices (V, 3), caller units")
+    faces: bool = Field(default=False, description="the hand's triangles (F, 3)")
+    joints: bool = Field(default=False, description="21 keypoints (16 MANO joints, 5 tips), caller units")
+    trajectory: bool = Field(default=False, description="the chosen hand's vertices every 10 iterations")
+
+
+class GraspOptions(_Strict):
+    """What a grasp request asks besides its cloud (an upload's form fields)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+    units: Units = "m"
+    contact_map: list[int] | None = Field(
+        default=None, description="N labels 0..5 supplied by the caller: optimization only (no CVAE)"
+    )
+    n_samples: int = Field(default=1, ge=1, le=32, description="contact maps drawn from the CVAE, each optimized")
+    finger_weights: FingerWeights = Field(default_factory=FingerWeights)
+    directions: int = Field(default=6, ge=1, le=64, description="initial palm directions")
+    iterations: int = Field(default=300, ge=1, le=5000)
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    return_: ReturnFields = Field(default_factory=ReturnFields, alias="return")
+
+    def spec(self, points: np.ndarray, contact_map: np.ndarray | None = None) -> GraspSpec:
+        """The job for ``points`` (N, 3) in ``units``; an uploaded ``contact_map`` wins over the field."""
+        if contact_map is None and self.contact_map is not None:
+            contact_map = np.asarray(self.contact_map, dtype=np.int64)
+        return GraspSpec(
+            points=points,
+            units=self.units,
+            contact_map=contact_map,
+            n_samples=self.n_samples,
+            finger_weights=finger_weights_from(self.finger_weights.model_dump()),
+            directions=self.directions,
+            iterations=self.iterations,
+            seed=self.seed,
+            returns=ReturnOptions(**self.return_.model_dump()),
+        )
+
+
+class GraspRequest(GraspOptions, _Cloud):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+
+# --- responses ---
+class Mano(BaseModel):
+    global_orient: list[float] = Field(description="(3,) axis-angle about the rest root joint")
+    hand_pose: list[float] = Field(description="(45,) axis-angle, 15 joints in MANO order, flat-hand convention")
+    betas: list[float] = Field(description="(10,) shape")
+    transl: list[float] = Field(description="(3,) metres")
+
+
+class Candidate(BaseModel):
+    rank: int
+    sample: int = Field(description="which contact map sample it was optimized onto")
+    direction: int = Field(description="which initial palm direction it started from")
+    mano: Mano
+    energies: dict[str, float]
+    classifier_probability: float | None = Field(description="p(good grasp) from the classifier, if loaded")
+    penetrating_points: int
+    tip_distance_mm: dict[str, float]
+
+
+class ContactMapUsed(BaseModel):
+    labels: list[int]
+    source: str = Field(description="'cvae', 'geometric' or 'given'")
+    sample: int
+
+
+class GraspResultOut(BaseModel):
+    hand_model: dict[str, str]
+    units: str
+    mano_units: str
+    mano: Mano
+    chosen: dict[str, int]
+    candidates: list[Candidate]
+    contact_map: ContactMapUsed
+    contact_maps: list[list[int]] | None = Field(default=None, description="every sample's map (n_samples > 1)")
+    finger_weights: dict[str, float]
+    timings: dict[str, float]
+    notes: list[str]
+    vertices: list[list[float]] | None = None
+    faces: list[list[int]] | None = None
+    joints: list[list[float]] | None = None
+    trajectory: list[list[list[float]]] | None = None
+
+
+class Progress(BaseModel):
+    done: int
+    total: int
+    fraction: float
+
+
+class JobError(BaseModel):
+    type: str
+    detail: str
+    field: str | None = None
+
+
+class JobOut(BaseModel):
+    id: str
+    kind: str
+    state: Literal["queued", "running", "succeeded", "failed", "cancelled"]
+    created_at: float = Field(description="Unix seconds")
+    started_at: float | None
+    finished_at: float | None
+    attempts: int = Field(description="times a worker started it (a dead worker's job is started once more)")
+    progress: Progress | None
+    cancel_requested: bool
+    error: JobError | None
+    result: GraspResultOut | None
+    links: dict[str, str]
+
+
+def job_out(view: JobView, faces: np.ndarray) -> dict:
+    """The public form of a job: the result trimmed to what the request asked for."""
+    result = None
+    if view.result is not None:
+        result = dict(view.result)
+        r = view.returns
+        for name, wanted in (("vertices", r.vertices), ("joints", r.joints), ("trajectory", r.trajectory)):
+            if not wanted:
+                result[name] = None
+        result["faces"] = faces.astype(int).tolist() if r.faces else None
+    prog = None
+    if view.progress is not None:
+        d, t = view.progress
+        prog = {"done": d, "total": t, "fraction": d / t if t else 0.0}
+    links = {"self": f"/jobs/{view.id}"}
+    if view.state == "succeeded":
+        links.update({f"hand_{x}": f"/jobs/{view.id}/hand.{x}" for x in ("obj", "ply", "glb")})
+    return {
+        "id": view.id, "kind": view.kind, "state": view.state, "created_at": view.created,
+        "started_at": view.started, "finished_at": view.finished, "attempts": view.attempts, "progress": prog,
+        "cancel_requested": view.cancel_requested, "error": view.error, "result": result, "links": links,
+    }  # fmt: skip

@@ -1,0 +1,35 @@
+"""Optional API keys: off when the settings list none; otherwise every route that does work needs
+the X-API-Key header to equal one of them."""
+
+from __future__ import annotations
+
+import hmac
+
+from fastapi import Request, Security
+from fastapi.security import APIKeyHeader
+
+from ..errors import Unauthorized
+
+HEADER = "X-API-Key"
+_scheme = APIKeyHeader(name=HEADER, auto_error=False, description="needed when the service has API keys set")
+
+
+def key_matches(given: str | None, keys: list[str]) -> bool:
+    """Constant time in the key's content: every configured key is compared, none short-circuits."""
+    if given is None:
+        return False
+    g = given.encode()
+    ok = False
+    for k in keys:
+        ok |= hmac.compare_digest(g, k.encode())
+    return ok
+
+
+def require_key(request: Request, key: str | None = Security(_scheme)) -> str | None:
+    """The key's owner id for the job store (its first 8 characters), or None when keys are off."""
+    keys = request.app.state.settings.api_keys
+    if not keys:
+        return None
+    if not key_matches(key, keys):
+        raise Unauthorized(f"send a valid API key in the {HEADER} header" if key is None else "the API key is wrong")
+    return key[:8]

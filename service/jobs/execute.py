@@ -1,0 +1,123 @@
+"""Running one grasp job on a loaded pipeline: the code a worker process executes, whatever the
+backend. The result is a JSON-ready dict (the stored form; adapters decide what to send).
+
+Frames and units of the result: vertices, keypoints and trajectory in the caller's frame and
+units; MANO parameters metric (``mano_units`` "m") in the caller's axes and origin.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from model.dcog.config import FINGER_ORDER
+from model.dcog.grasp import GraspCandidate
+from model.dcog.optimizer import rank_candidates
+from model.pipeline import GraspPipeline
+
+from .spec import GraspSpec
+
+
+class JobCancelled(Exception):
+    """Raised inside the optimizer's progress callback when the job was cancelled or timed out."""
+
+    def __init__(self, reason: str = "cancelled"):
+        super().__init__(reason)
+        self.reason = reason
+
+
+#: progress(done, total) where done counts DCoG iterations over all samples.
+ProgressFn = Callable[[int, int], None]
+
+
+def _candidate(c: GraspCandidate, sample: int, net_on: bool) -> dict:
+    e = c.energies
+    return {
+        "sample": sample,
+        "direction": c.direction,
+        "mano": c.mano.to_dict(),
+        "energies": {k: float(v) for k, v in e.items()},
+        # E_net is -log p(grasp is good); without a classifier there is no probability.
+        "classifier_probability": math.exp(-e["net"]) if net_on else None,
+        "penetrating_points": c.penetrating_points,
+        "tip_distance_mm": c.tip_distance_mm,
+    }
+
+
+def run_grasp_job(
+    pipeline: GraspPipeline,
+    spec: GraspSpec,
+    progress: ProgressFn | None = None,
+) -> dict:
+    """Optimize a hand onto each contact map (the given one, or ``n_samples`` CVAE draws) and rank
+    every candidate of every sample together by DCoG's rule (lowest E_pen above the threshold)."""
+    t0 = time.perf_counter()
+    config = spec.config()
+    total = spec.n_samples * spec.iterations
+    runs = []
+    for s in range(spec.n_samples):
+        # One seed per sample: sample s draws z with seed+s and runs DCoG with it.
+        cfg = config.with_(seed=spec.seed + s)
+
+        def step(i: int, n: int, s=s) -> None:
+            if progress is not None:
+                progress(s * spec.iterations + i, total)
+
+        runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step))
+    net_on = pipeline.classifier is not None
+    pooled = [(s, c) for s, r in enumerate(runs) for c in r.candidates]
+    pen = np.array([c.energies["pen"] for _, c in pooled])
+    dis = np.array([c.energies["dis"] for _, c in pooled])
+    order = rank_candidates(pen, dis, config.pen_threshold)
+    candidates = []
+    for rank, b in enumerate(order):
+        s, c = pooled[b]
+        candidates.append(dict(_candidate(c, s, net_on), rank=rank))
+    best_sample, best = pooled[order[0]]
+    run = runs[best_sample]
+    keypoints = _keypoints(pipeline, best, run.frame.scale)
+    notes: list[str] = []
+    for s, r in enumerate(runs):
+        notes += [f"sample {s}: {n}" if spec.n_samples > 1 else n for n in r.notes]
+    return {
+        "hand_model": dict(run.hand_model),
+        "units": spec.units,
+        "mano_units": "m",
+        "mano": best.mano.to_dict(),
+        "chosen": {"sample": best_sample, "direction": best.direction},
+        "candidates": candidates,
+        "contact_map": {
+            "labels": run.contact_map.astype(int).tolist(),
+            "source": run.contact_source,
+            "sample": best_sample,
+        },
+        "contact_maps": [r.contact_map.astype(int).tolist() for r in runs] if spec.n_samples > 1 else None,
+        "finger_weights": dict(zip(FINGER_ORDER, run.finger_weights, strict=True)),
+        "timings": {
+            "total_s": time.perf_counter() - t0,
+            "optimize_s": sum(r.timings["optimize_s"] for r in runs),
+        },
+        "notes": notes,
+        "vertices": np.asarray(best.vertices, dtype=np.float64).tolist(),
+        "joints": keypoints.tolist(),
+        "trajectory": None if run.trajectory is None else np.asarray(run.trajectory, dtype=np.float32).tolist(),
+    }
+
+
+def _keypoints(pipeline: GraspPipeline, c: GraspCandidate, scale: float) -> np.ndarray:
+    """(21, 3) caller units: the 16 MANO joints then the 5 fingertips of the chosen hand."""
+    m = c.mano
+    layer = pipeline.layer
+    with torch.no_grad():
+        out = layer(
+            global_orient=torch.as_tensor(m.global_orient)[None],
+            hand_pose=torch.as_tensor(m.hand_pose)[None],
+            betas=torch.as_tensor(m.betas)[None],
+            transl=torch.as_tensor(m.transl)[None],
+            return_normals=False,
+        )
+    return out.keypoints[0].cpu().numpy().astype(np.float64) / scale

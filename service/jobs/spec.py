@@ -1,0 +1,140 @@
+"""What a grasp job is, independent of the protocol that brought it (HTTP or gRPC).
+
+A :class:`GraspSpec` is built by an adapter from its request, checked completely by
+:func:`check_grasp` before the job is accepted (so bad input never reaches a worker), stored in
+the job store and handed to a worker. Points are in the caller's frame and ``units``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from model.dcog.config import FINGER_ORDER, DCoGConfig
+from model.dcog.inputs import validate_cloud, validate_contact_map
+from model.errors import InputError
+
+from ..settings import Settings
+
+#: Hand vertices are kept every this many iterations when a trajectory is asked for.
+TRAJECTORY_EVERY = 10
+
+
+@dataclass(frozen=True)
+class ReturnOptions:
+    """What a result carries beyond MANO parameters: the chosen hand's vertices (V, 3), the hand's
+    faces (F, 3), its 21 keypoints (16 joints then 5 fingertips), and its trajectory (T, V, 3)."""
+
+    vertices: bool = False
+    faces: bool = False
+    joints: bool = False
+    trajectory: bool = False
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """points: (N, 3) float64, caller frame and ``units``; contact_map: (N,) int64 labels 0..5
+    (optimization only) or None (maps drawn from the CVAE, ``n_samples`` of them, each optimized);
+    finger_weights: thumb..pinky factors on E_dis."""
+
+    points: np.ndarray
+    units: str = "m"
+    contact_map: np.ndarray | None = None
+    n_samples: int = 1
+    finger_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 1.0)
+    directions: int = 6
+    iterations: int = 300
+    seed: int = 0
+    returns: ReturnOptions = field(default_factory=ReturnOptions)
+
+    def config(self) -> DCoGConfig:
+        """DCoG's options; raises InputError for out-of-range values."""
+        return DCoGConfig(
+            iterations=self.iterations,
+            directions=self.directions,
+            seed=self.seed,
+            finger_weights=tuple(float(w) for w in self.finger_weights),
+            trajectory_every=TRAJECTORY_EVERY if self.returns.trajectory else 0,
+        )
+
+    # --- the stored form: options as JSON, arrays as .npy bytes ---
+    def options_json(self) -> str:
+        opts = {k: getattr(self, k) for k in ("units", "n_samples", "directions", "iterations", "seed")}
+        opts["finger_weights"] = list(self.finger_weights)
+        opts["returns"] = asdict(self.returns)
+        return json.dumps(opts)
+
+    def arrays(self) -> tuple[bytes, bytes | None]:
+        return _npy(self.points.astype(np.float64)), None if self.contact_map is None else _npy(self.contact_map)
+
+    @staticmethod
+    def returns_from(options: str) -> ReturnOptions:
+        return ReturnOptions(**json.loads(options)["returns"])
+
+    @classmethod
+    def from_stored(cls, options: str, points: bytes, contact_map: bytes | None) -> GraspSpec:
+        o = json.loads(options)
+        return cls(
+            points=np.load(io.BytesIO(points), allow_pickle=False),
+            contact_map=None if contact_map is None else np.load(io.BytesIO(contact_map), allow_pickle=False),
+            units=o["units"],
+            n_samples=o["n_samples"],
+            finger_weights=tuple(o["finger_weights"]),
+            directions=o["directions"],
+            iterations=o["iterations"],
+            seed=o["seed"],
+            returns=ReturnOptions(**o["returns"]),
+        )
+
+
+def _npy(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
+    return buf.getvalue()
+
+
+def check_points(points: np.ndarray, units: str, settings: Settings) -> np.ndarray:
+    """The service's point limits, then the model's checks (finite, non-degenerate).
+
+    Returns the points as (N, 3) float64 in the caller's units."""
+    p = np.asarray(points)
+    if p.ndim != 2 or p.shape[-1] != 3:
+        raise InputError(f"points must have shape (N, 3), got {p.shape}", "points")
+    if not settings.min_points <= len(p) <= settings.max_points:
+        raise InputError(
+            f"points has {len(p)} rows; this service takes {settings.min_points}..{settings.max_points}", "points"
+        )
+    validate_cloud(p, units)
+    return p.astype(np.float64)
+
+
+def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
+    """Everything a worker would reject, checked up front; returns the spec with normalised arrays."""
+    pts = check_points(spec.points, spec.units, settings)
+    for name, limit in (("iterations", settings.max_iterations), ("directions", settings.max_directions),
+                        ("n_samples", settings.max_samples)):  # fmt: skip
+        value = getattr(spec, name)
+        if not 1 <= value <= limit:
+            raise InputError(f"{name} must be in 1..{limit} on this service, got {value}", name)
+    config = spec.config()
+    labels = None
+    if spec.contact_map is not None:
+        if spec.n_samples != 1:
+            raise InputError("n_samples draws maps from the CVAE: with a given contact_map it must be 1", "n_samples")
+        labels = validate_contact_map(spec.contact_map, len(pts), config.finger_weights)
+    return GraspSpec(
+        points=pts, units=spec.units, contact_map=labels, n_samples=spec.n_samples,
+        finger_weights=config.finger_weights, directions=spec.directions, iterations=spec.iterations,
+        seed=spec.seed, returns=spec.returns,
+    )  # fmt: skip
+
+
+def finger_weights_from(mapping: dict[str, float]) -> tuple[float, float, float, float, float]:
+    """{thumb, index, middle, ring, pinky} (missing ones 1.0) -> a tuple in FINGER_ORDER."""
+    unknown = set(mapping) - set(FINGER_ORDER)
+    if unknown:
+        raise InputError(f"unknown finger(s) {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}", "finger_weights")
+    return tuple(float(mapping.get(f, 1.0)) for f in FINGER_ORDER)  # type: ignore[return-value]

@@ -1,0 +1,93 @@
+"""The worker process of the local pool: loads the models once, then runs jobs sent over its pipe.
+
+Messages from the parent: ("run", job_id, (options, points, contact_map)), ("cancel", job_id,
+reason), ("stop",). To the parent: ("ready", pid), ("fatal", message), ("progress", job_id,
+done, total), ("done", job_id, result), ("failed", job_id, error), ("cancelled", job_id, reason).
+A running job reads cancellations between optimizer iterations, so cancelling costs at most one
+iteration.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import time
+import traceback
+
+from model.errors import GrainGraspError
+
+from .execute import JobCancelled, run_grasp_job
+from .spec import GraspSpec
+
+PROGRESS_EVERY_S = 0.2
+log = logging.getLogger("graingrasp.worker")
+
+
+def error_body(exc: BaseException) -> dict:
+    """The stored form of a job's error: type, one-line detail and the offending field if known."""
+    if isinstance(exc, GrainGraspError):
+        return {"type": type(exc).__name__, "detail": str(exc), "field": getattr(exc, "field", None)}
+    return {"type": "InternalError", "detail": f"{type(exc).__name__}: {exc}", "field": None}
+
+
+def worker_main(conn, settings_dict: dict) -> None:
+    """Entry point of a spawned worker (never forked: torch thread pools do not survive fork)."""
+    # Ctrl-C goes to the whole process group; the parent decides what happens to workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import torch
+
+        from ..hand_models import cached_hand_asset
+        from ..learned import load_pipeline
+        from ..settings import Settings
+
+        settings = Settings(**settings_dict)
+        # Before any torch op: workers x threads <= cores (oversubscription was measured ~20x slower).
+        torch.set_num_threads(settings.torch_threads)
+        torch.set_num_interop_threads(1)
+        pipeline, _ = load_pipeline(settings, cached_hand_asset(settings.mano_model))
+    except Exception as exc:  # a bad weights file or hand model: the parent reports it and stops
+        conn.send(("fatal", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", os.getpid()))
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return  # the parent is gone
+        if msg[0] == "stop":
+            return
+        if msg[0] != "run":
+            continue  # a late cancel for a job that already ended
+        _, job_id, stored = msg
+        _run(conn, pipeline, job_id, stored)
+
+
+def _run(conn, pipeline, job_id: str, stored: tuple) -> None:
+    last = [0.0]
+
+    def progress(done: int, total: int) -> None:
+        while conn.poll():
+            m = conn.recv()
+            if m[0] == "cancel" and m[1] == job_id:
+                raise JobCancelled(m[2])
+            if m[0] == "stop":
+                raise JobCancelled("shutdown")
+        t = time.monotonic()
+        if t - last[0] >= PROGRESS_EVERY_S or done == total:
+            last[0] = t
+            conn.send(("progress", job_id, done, total))
+
+    try:
+        spec = GraspSpec.from_stored(*stored)
+        result = run_grasp_job(pipeline, spec, progress)
+    except JobCancelled as c:
+        conn.send(("cancelled", job_id, c.reason))
+        return
+    except Exception as exc:
+        if not isinstance(exc, GrainGraspError):
+            log.error("job %s raised\n%s", job_id, traceback.format_exc())
+        conn.send(("failed", job_id, error_body(exc)))
+        return
+    conn.send(("done", job_id, result))

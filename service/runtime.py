@@ -1,0 +1,56 @@
+"""What one service process holds while it runs: settings, the hand and learned parts (for
+/contact_maps and /info), the job manager with its workers, and metrics. Both the HTTP app and
+the gRPC server are given the same Runtime."""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.hand.asset import HandAsset
+from model.pipeline import ContactMaps, GraspPipeline
+
+from .jobs.manager import JobManager
+from .jobs.spec import check_points
+from .learned import WeightsInfo, load_pipeline
+from .metrics import ServiceMetrics
+from .settings import Settings
+
+
+@dataclass
+class Runtime:
+    settings: Settings
+    hand: HandAsset
+    pipeline: GraspPipeline
+    weights: list[WeightsInfo]
+    manager: JobManager
+    metrics: ServiceMetrics
+    _maps_lock: asyncio.Lock = field(default_factory=asyncio.Lock)
+
+    @classmethod
+    def load(cls, settings: Settings) -> Runtime:
+        """Load the models in this process (raises for a bad hand or weights file); workers not started."""
+        from .hand_models import cached_hand_asset
+
+        hand = cached_hand_asset(settings.mano_model)
+        pipeline, weights = load_pipeline(settings, hand)
+        metrics = ServiceMetrics()
+        return cls(settings, hand, pipeline, weights, JobManager(settings, metrics=metrics), metrics)
+
+    async def start(self) -> None:
+        await self.manager.start()
+
+    async def stop(self) -> None:
+        await self.manager.stop()
+
+    async def contact_maps(self, points: np.ndarray, units: str, n_samples: int, seed: int) -> ContactMaps:
+        """CVAE samples in this process (milliseconds), one request at a time, off the event loop."""
+        from model.errors import InputError
+
+        pts = check_points(points, units, self.settings)
+        if not 1 <= n_samples <= self.settings.max_samples:
+            raise InputError(f"n_samples must be in 1..{self.settings.max_samples}, got {n_samples}", "n_samples")
+        async with self._maps_lock:
+            return await asyncio.to_thread(self.pipeline.contact_maps, pts, units, n_samples, seed)
