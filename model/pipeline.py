@@ -27,6 +27,8 @@ from .hand.regions import hand_regions
 
 MAP_SOURCES = ("cvae", "geometric")
 MAX_MAP_SAMPLES = 32
+#: Seed step between redraws of one map (a prime above any sample count).
+REDRAW_STRIDE = 10007
 
 
 @dataclass
@@ -102,6 +104,23 @@ class GraspPipeline:
         labels = self.cvae.sample(xyz, n_samples, generator=g).cpu().numpy()
         return ContactMaps(labels.astype(np.int64), "cvae", seed)
 
+    def _usable_map(self, points, units: str, config: DCoGConfig, source: str, redraws: int):
+        """(labels, source, finger weights, notes) of the first draw that some weighted finger touches."""
+        for k in range(redraws + 1):
+            maps = self.contact_maps(points, units, 1, config.seed + k * REDRAW_STRIDE, source)
+            labels = maps.labels[0]
+            weights, dropped = weights_for_map(labels, config.finger_weights)
+            if sum(weights) > 0:
+                notes = maps.notes + dropped
+                if k:
+                    notes.append(f"{k} contact map draw(s) touched no weighted finger; this one is from seed "
+                                 f"{config.seed + k * REDRAW_STRIDE}")
+                return labels, maps.source, weights, notes
+        raise InputError(
+            f"{redraws + 1} predicted contact map(s) touched no finger that has a non-zero weight; try another seed",
+            "contact_map",
+        )
+
     def grasp(
         self,
         points: np.ndarray,
@@ -111,22 +130,18 @@ class GraspPipeline:
         source: str = "cvae",
         use_net: bool = True,
         progress=None,
+        redraws: int = 0,
     ) -> GraspResult:
         """One grasp: the given map, or one sampled from ``source`` with ``config.seed``; E_net when a
-        classifier for this hand is loaded and ``use_net``."""
+        classifier for this hand is loaded and ``use_net``. A sampled map that touches no finger with
+        a non-zero weight is drawn again up to ``redraws`` times (z from seed + k * REDRAW_STRIDE, so the
+        draws of one sample never reuse another sample's seed)."""
         config = config or DCoGConfig()
         notes = list(self.notes)
         if contact_map is None:
-            maps = self.contact_maps(points, units, 1, config.seed, source)
-            labels, map_source = maps.labels[0], maps.source
-            weights, dropped = weights_for_map(labels, config.finger_weights)
-            if sum(weights) == 0:
-                raise InputError(
-                    "the predicted contact map touches no finger that has a non-zero weight; try another seed",
-                    "contact_map",
-                )
+            labels, map_source, weights, map_notes = self._usable_map(points, units, config, source, redraws)
             config = config.with_(finger_weights=weights)
-            notes += maps.notes + dropped
+            notes += map_notes
         else:
             labels, map_source = contact_map, "given"
         net = None

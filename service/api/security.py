@@ -3,26 +3,14 @@ the X-API-Key header to equal one of them."""
 
 from __future__ import annotations
 
-import hmac
-
 from fastapi import Request, Security
 from fastapi.security import APIKeyHeader
 
+from ..auth import key_matches, owner_of
 from ..errors import Unauthorized
 
 HEADER = "X-API-Key"
 _scheme = APIKeyHeader(name=HEADER, auto_error=False, description="needed when the service has API keys set")
-
-
-def key_matches(given: str | None, keys: list[str]) -> bool:
-    """Constant time in the key's content: every configured key is compared, none short-circuits."""
-    if given is None:
-        return False
-    g = given.encode()
-    ok = False
-    for k in keys:
-        ok |= hmac.compare_digest(g, k.encode())
-    return ok
 
 
 def require_key(request: Request, key: str | None = Security(_scheme)) -> str | None:
@@ -32,4 +20,4 @@ def require_key(request: Request, key: str | None = Security(_scheme)) -> str | 
         return None
     if not key_matches(key, keys):
         raise Unauthorized(f"send a valid API key in the {HEADER} header" if key is None else "the API key is wrong")
-    return key[:8]
+    return owner_of(key)

@@ -52,9 +52,11 @@ def run_grasp_job(
     pipeline: GraspPipeline,
     spec: GraspSpec,
     progress: ProgressFn | None = None,
+    redraws: int = 0,
 ) -> dict:
     """Optimize a hand onto each contact map (the given one, or ``n_samples`` CVAE draws) and rank
-    every candidate of every sample together by DCoG's rule (lowest E_pen above the threshold)."""
+    every candidate of every sample together by DCoG's rule (lowest E_pen above the threshold).
+    redraws: how often a sampled map that touches no weighted finger is drawn again."""
     t0 = time.perf_counter()
     config = spec.config()
     total = spec.n_samples * spec.iterations
@@ -67,7 +69,8 @@ def run_grasp_job(
             if progress is not None:
                 progress(s * spec.iterations + i, total)
 
-        runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step))
+        runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step,
+                                   redraws=redraws))
     net_on = pipeline.classifier is not None
     pooled = [(s, c) for s, r in enumerate(runs) for c in r.candidates]
     pen = np.array([c.energies["pen"] for _, c in pooled])

@@ -61,10 +61,10 @@ def worker_main(conn, settings_dict: dict) -> None:
         if msg[0] != "run":
             continue  # a late cancel for a job that already ended
         _, job_id, stored = msg
-        _run(conn, pipeline, job_id, stored)
+        _run(conn, pipeline, job_id, stored, settings.map_redraws)
 
 
-def _run(conn, pipeline, job_id: str, stored: tuple) -> None:
+def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> None:
     last = [0.0]
 
     def progress(done: int, total: int) -> None:
@@ -81,7 +81,7 @@ def _run(conn, pipeline, job_id: str, stored: tuple) -> None:
 
     try:
         spec = GraspSpec.from_stored(*stored)
-        result = run_grasp_job(pipeline, spec, progress)
+        result = run_grasp_job(pipeline, spec, progress, redraws)
     except JobCancelled as c:
         conn.send(("cancelled", job_id, c.reason))
         return

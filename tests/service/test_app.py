@@ -3,7 +3,6 @@
 import hashlib
 import json
 import subprocess
-import time
 import urllib.request
 
 import pytest
@@ -19,24 +18,8 @@ def _get(url: str):
 
 
 @pytest.fixture
-def server(port):
-    proc = subprocess.Popen(
-        graingrasp_cmd() + ["serve", "--port", str(port)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
-    )
-    base = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 60
-    while time.time() < deadline:
-        try:
-            if _get(base + "/readyz")[1]["status"] == "ready":
-                break
-        except OSError:
-            time.sleep(0.2)
-    else:
-        proc.kill()
-        pytest.fail("server did not become ready: " + proc.stdout.read().decode(errors="replace"))
-    yield base
-    proc.terminate()
-    proc.wait(timeout=20)
+def server(start_service):
+    return start_service(grpc=False).base
 
 
 def test_health_and_info(server):
@@ -55,7 +38,7 @@ def test_health_and_info(server):
 
 def test_bad_hand_model_fails_start(port, tmp_path):
     r = subprocess.run(
-        graingrasp_cmd() + ["serve", "--port", str(port), "--model", str(tmp_path / "nope.pkl")],
+        graingrasp_cmd() + ["serve", "--port", str(port), "--grpc-port", "0", "--job-store", ":memory:", "--model", str(tmp_path / "nope.pkl")],
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode != 0
@@ -69,7 +52,7 @@ def test_bad_weights_fail_start(port, tmp_path, content, message):
     if content is not None:
         path.write_bytes(content)
     r = subprocess.run(
-        graingrasp_cmd() + ["serve", "--port", str(port), "--cvae", str(path)],
+        graingrasp_cmd() + ["serve", "--port", str(port), "--grpc-port", "0", "--job-store", ":memory:", "--cvae", str(path)],
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode != 0 and message in (r.stdout + r.stderr)

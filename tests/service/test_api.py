@@ -1,0 +1,199 @@
+"""The HTTP API end to end against a real `graingrasp serve` (uvicorn, one worker, free ports)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import time
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.hand.asset import load_hand_asset
+from model.hand.layer import HandLayer
+from tests.service.conftest import ServiceProcess, http_json
+
+SMALL = {"iterations": 30, "directions": 2}
+
+
+@pytest.fixture(scope="module")
+def svc(tmp_path_factory):
+    s = ServiceProcess(tmp_path_factory.mktemp("api"), grpc=False)
+    s.start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand_asset("builtin")
+
+
+def multipart(fields: dict[str, str], files: dict[str, tuple[str, bytes]]) -> tuple[bytes, dict]:
+    """A multipart/form-data body built by hand, as curl -F sends it."""
+    boundary = "graingrasp-test-boundary"
+    out = io.BytesIO()
+    for k, v in fields.items():
+        out.write(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode())
+    for k, (name, data) in files.items():
+        out.write(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"; filename="{name}"\r\n'
+                  "Content-Type: application/octet-stream\r\n\r\n".encode())  # fmt: skip
+        out.write(data + b"\r\n")
+    out.write(f"--{boundary}--\r\n".encode())
+    return out.getvalue(), {"Content-Type": f"multipart/form-data; boundary={boundary}"}
+
+
+def npy_bytes(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a)
+    return buf.getvalue()
+
+
+def test_contact_maps_json_b64_and_upload_agree(svc, box_cloud, hand):
+    st, _, a = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "n_samples": 3, "seed": 7})
+    assert st == 200
+    labels = np.array(a["labels"])
+    assert labels.shape == (3, 500) and labels.min() >= 0 and labels.max() <= 5
+    assert a["fingers"] == ["none", "thumb", "index", "middle", "ring", "pinky"]
+    assert a["source"] == "cvae" and a["seed"] == 7 and a["hand_model"] == {"name": "builtin", "hash": hand.hash}
+    # Samples of z differ, and fingers do touch the object.
+    assert (labels > 0).sum() > 0 and not np.array_equal(labels[0], labels[1])
+    st, _, again = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "n_samples": 3,
+                                                                 "seed": 7})  # fmt: skip
+    assert again["labels"] == a["labels"]  # a seed reproduces its maps
+    b64 = base64.b64encode(box_cloud.astype("<f4").tobytes()).decode()
+    st, _, b = http_json("POST", svc.url("/contact_maps"), {"points_b64": b64, "n_samples": 3, "seed": 7})
+    assert st == 200 and (np.array(b["labels"]) == labels).mean() > 0.99  # float32 rounding only
+    body, headers = multipart({"n_samples": "3", "seed": "7"}, {"file": ("cloud.npy", npy_bytes(box_cloud))})
+    st, _, c = http_json("POST", svc.url("/contact_maps"), body, headers)
+    assert st == 200 and c["labels"] == a["labels"]
+
+
+def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_cloud, hand):
+    req = {"points": box_cloud.tolist(), **SMALL, "seed": 3, "return": {"vertices": True, "faces": True,
+                                                                         "joints": True}}  # fmt: skip
+    st, headers, job = http_json("POST", svc.url("/grasp?wait=120"), req)
+    assert st == 200, job
+    assert job["state"] == "succeeded" and headers["Location"] == f"/jobs/{job['id']}" and job["attempts"] == 1
+    r = job["result"]
+    assert r["hand_model"] == {"name": "builtin", "hash": hand.hash} and r["units"] == "m"
+    m = r["mano"]
+    assert [len(m[k]) for k in ("global_orient", "hand_pose", "betas", "transl")] == [3, 45, 10, 3]
+    # Ranked: DCoG's rule puts the lowest E_pen above the threshold first.
+    ranks = [c["rank"] for c in r["candidates"]]
+    assert ranks == list(range(len(ranks))) and len(ranks) == 2 and r["candidates"][0]["mano"] == m
+    pens = [c["energies"]["pen"] for c in r["candidates"] if c["energies"]["pen"] > 0]
+    assert pens == sorted(pens)
+    p = r["candidates"][0]["classifier_probability"]
+    assert 0.0 < p < 1.0
+    verts = np.array(r["vertices"])
+    assert verts.shape == (hand.num_vertices, 3) and np.array(r["faces"]).shape == hand.faces.shape
+    assert np.array(r["joints"]).shape == (21, 3)
+    layer = HandLayer(hand, dtype=torch.float64)
+    out = layer(**{k: torch.tensor([m[k]], dtype=torch.float64) for k in m}, return_normals=False)
+    np.testing.assert_allclose(out.vertices[0].numpy(), verts, atol=1e-6)
+    assert r["contact_map"]["source"] == "cvae" and len(r["contact_map"]["labels"]) == 500
+    assert set(r["timings"]) >= {"total_s", "optimize_s", "queued_s"}
+
+    # The hand mesh in three formats, each the same vertices.
+    for fmt in ("obj", "ply", "glb"):
+        st, hdr, data = http_json("GET", svc.url(f"/jobs/{job['id']}/hand.{fmt}"))
+        assert st == 200 and isinstance(data, bytes | dict)
+        raw = data if isinstance(data, bytes) else None
+        mesh = trimesh.load(io.BytesIO(raw), file_type=fmt, force="mesh", process=False)
+        assert len(mesh.faces) == len(hand.faces)
+        np.testing.assert_allclose(np.sort(mesh.vertices[:, 0]), np.sort(verts[:, 0]), atol=1e-5)
+
+
+def test_grasp_poll_reports_progress_and_trims_the_result(svc, box_cloud):
+    st, headers, job = http_json("POST", svc.url("/grasp"), {"points": box_cloud.tolist(), "iterations": 150,
+                                                             "directions": 2})  # fmt: skip
+    assert st == 202 and job["state"] in ("queued", "running") and job["result"] is None
+    fractions = []
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        st, _, job = http_json("GET", svc.url(headers["Location"]))
+        if job["progress"]:
+            fractions.append(job["progress"]["fraction"])
+        if job["state"] == "succeeded":
+            break
+        time.sleep(0.1)
+    assert job["state"] == "succeeded"
+    assert fractions and fractions == sorted(fractions) and 0 < fractions[0] <= 1
+    r = job["result"]
+    # Not asked for: no vertices, faces, joints or trajectory in the answer.
+    assert r["vertices"] is None and r["faces"] is None and r["joints"] is None and r["trajectory"] is None
+
+
+def test_mesh_upload_in_millimetres(svc, box_stl):
+    body, headers = multipart({"units": "mm", "iterations": "30", "directions": "2", "return": '{"vertices": true}'},
+                              {"file": ("box.stl", box_stl)})  # fmt: skip
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), body, headers)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    verts = np.array(r["vertices"])
+    assert r["units"] == "mm" and r["mano_units"] == "m"
+    # The hand is about 18 cm long: in millimetres its extent is over 100.
+    assert 100 < np.ptp(verts, axis=0).max() < 250
+    # MANO translation stays metric whatever the input units.
+    assert np.abs(r["mano"]["transl"]).max() < 1.0
+
+
+def test_given_contact_map_is_used_as_it_is(svc, box_cloud):
+    st, _, maps = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "seed": 1})
+    labels = maps["labels"][0]
+    present = {f: float(any(x == c for x in labels)) for c, f in enumerate(maps["fingers"]) if c}
+    req = {"points": box_cloud.tolist(), "contact_map": labels, "finger_weights": present, **SMALL}
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), req)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    assert r["contact_map"] == {"labels": labels, "source": "given", "sample": 0}
+    assert r["finger_weights"] == present
+
+
+def test_samples_and_finger_weights(svc, box_cloud):
+    req = {"points": box_cloud.tolist(), "n_samples": 2, "finger_weights": {"pinky": 0}, **SMALL}
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), req)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    assert sorted({c["sample"] for c in r["candidates"]}) == [0, 1] and len(r["candidates"]) == 4
+    assert len(r["contact_maps"]) == 2 and r["contact_map"]["sample"] == r["chosen"]["sample"]
+    assert r["finger_weights"]["pinky"] == 0.0
+    assert r["contact_map"]["labels"] == r["contact_maps"][r["chosen"]["sample"]]
+
+
+def test_metrics_and_info(svc):
+    st, _, info = http_json("GET", svc.url("/info"))
+    assert st == 200 and info["workers"] == 1 and info["threads_per_worker"] == 1 and info["api_keys"] is False
+    assert info["limits"]["max_points"] == 50_000 and info["limits"]["queue_depth"] == 32
+    st, _, text = http_json("GET", svc.url("/metrics"))
+    text = text.decode() if isinstance(text, bytes) else str(text)
+    assert 'graingrasp_http_requests_total{method="POST",route="/grasp",status="200"}' in text
+    assert "graingrasp_workers_alive 1.0" in text and "graingrasp_worker_restarts 0.0" in text
+    assert 'graingrasp_jobs{state="succeeded"}' in text
+
+
+def test_docs_and_openapi(svc):
+    st, _, schema = http_json("GET", svc.url("/openapi.json"))
+    assert st == 200
+    body = schema["paths"]["/grasp"]["post"]["requestBody"]["content"]
+    assert set(body) == {"application/json", "multipart/form-data"}
+    assert "points_b64" in schema["components"]["schemas"]["GraspRequest"]["properties"]
+    st, _, html = http_json("GET", svc.url("/docs"))
+    assert st == 200 and b"swagger" in html.lower()
+
+
+def test_api_keys(start_service, box_cloud):
+    s = start_service(grpc=False, env={"GRAINGRASP_API_KEYS": "alpha-key-1, beta-key-2"})
+    body = {"points": box_cloud.tolist()}
+    st, h, p = http_json("POST", s.url("/contact_maps"), body)
+    assert st == 401 and p["type"] == "/problems/unauthorized" and "X-API-Key" in h["WWW-Authenticate"]
+    st, _, p = http_json("POST", s.url("/contact_maps"), body, {"X-API-Key": "alpha-key-X"})
+    assert st == 401 and p["detail"] == "the API key is wrong"
+    st, _, _ = http_json("POST", s.url("/contact_maps"), body, {"X-API-Key": "beta-key-2"})
+    assert st == 200
+    st, _, _ = http_json("GET", s.url("/jobs/0123456789abcdef"))
+    assert st == 401
+    assert http_json("GET", s.url("/healthz"))[0] == 200 and http_json("GET", s.url("/info"))[2]["api_keys"] is True
