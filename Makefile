@@ -3,7 +3,7 @@ PY ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup serve test lint clean
+.PHONY: setup serve test lint proto clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -25,6 +25,10 @@ test: setup
 
 lint: setup
 	$(BIN)/ruff check model service tests
+
+# Regenerate service/grpc/*_pb2*.py from service/grpc/graingrasp.proto (commit the result).
+proto: setup
+	$(BIN)/python -m service.grpc.generate
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -26,7 +26,8 @@ if _version_not_supported:
 
 
 class GraspServiceStub:
-    """Missing associated documentation comment in .proto file."""
+    """Contact maps and DCoG grasps for object point clouds; grasps run as jobs on the service's workers.
+    """
 
     def __init__(self, channel):
         """Constructor.
@@ -67,7 +68,8 @@ class GraspServiceStub:
 
 
 class GraspServiceServicer:
-    """Missing associated documentation comment in .proto file."""
+    """Contact maps and DCoG grasps for object point clouds; grasps run as jobs on the service's workers.
+    """
 
     def ContactMaps(self, request, context):
         """Contact maps from the CVAE, one per sample of z, computed at once (milliseconds).
@@ -156,7 +158,8 @@ def add_GraspServiceServicer_to_server(servicer, server):
 
  # This class is part of an EXPERIMENTAL API.
 class GraspService:
-    """Missing associated documentation comment in .proto file."""
+    """Contact maps and DCoG grasps for object point clouds; grasps run as jobs on the service's workers.
+    """
 
     @staticmethod
     def ContactMaps(request,

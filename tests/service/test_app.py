@@ -11,6 +11,8 @@ from model.hand.asset import load_hand_asset
 from model.weights import shipped_weights
 from tests.conftest import REPO, graingrasp_cmd
 
+NO_STATE = ["serve", "--grpc-port", "0", "--job-store", ":memory:"]
+
 
 def _get(url: str):
     with urllib.request.urlopen(url, timeout=5) as r:
@@ -38,7 +40,7 @@ def test_health_and_info(server):
 
 def test_bad_hand_model_fails_start(port, tmp_path):
     r = subprocess.run(
-        graingrasp_cmd() + ["serve", "--port", str(port), "--grpc-port", "0", "--job-store", ":memory:", "--model", str(tmp_path / "nope.pkl")],
+        graingrasp_cmd() + NO_STATE + ["--port", str(port), "--model", str(tmp_path / "nope.pkl")],
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode != 0
@@ -52,7 +54,7 @@ def test_bad_weights_fail_start(port, tmp_path, content, message):
     if content is not None:
         path.write_bytes(content)
     r = subprocess.run(
-        graingrasp_cmd() + ["serve", "--port", str(port), "--grpc-port", "0", "--job-store", ":memory:", "--cvae", str(path)],
+        graingrasp_cmd() + NO_STATE + ["--port", str(port), "--cvae", str(path)],
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode != 0 and message in (r.stdout + r.stderr)

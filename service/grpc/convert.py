@@ -1,0 +1,199 @@
+"""Messages of ``graingrasp.v1`` to the service's objects and back.
+
+Inbound, a request becomes what the HTTP API builds from its body: an (N, 3) float64 cloud in the
+request's units and a :class:`~service.jobs.spec.GraspSpec` (checked afterwards by the same
+:func:`~service.jobs.spec.check_grasp`). Unset ``optional`` fields take the HTTP API's defaults.
+Outbound, a :class:`~service.jobs.manager.JobView` becomes a ``Job`` whose result is trimmed to what
+the request asked for, as :func:`service.api.schemas.job_out` does.
+
+Errors the conversion finds are :class:`~model.errors.InputError` naming the proto field
+(``cloud.file``, ``finger_weights.thumb``, ...).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from model.dcog.config import FINGER_ORDER
+from model.errors import InputError
+from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
+from model.pipeline import ContactMaps
+
+from ..jobs.manager import JobView
+from ..jobs.spec import GraspSpec, ReturnOptions
+from ..settings import Settings
+from . import graingrasp_pb2 as pb
+
+#: Label -> finger name, as ContactMapsResponse.fingers lists them.
+FINGER_NAMES = ("none", *FINGER_ORDER)
+#: The HTTP API's bounds on what the settings do not limit.
+MAX_SEED = 2**31 - 1
+MAX_FINGER_WEIGHT = 100.0
+FILE_FORMATS = ("npy", *(s[1:] for s in MESH_SUFFIXES))
+
+_STATE = {name: pb.Job.State.Value(f"STATE_{name.upper()}") for name in
+          ("queued", "running", "succeeded", "failed", "cancelled")}  # fmt: skip
+
+
+# ---------------------------------------------------------------- requests
+def _opt(msg, name: str, default):
+    """A proto3 ``optional`` field's value, or the HTTP default when the caller left it unset."""
+    return getattr(msg, name) if msg.HasField(name) else default
+
+
+def seed_of(msg) -> int:
+    seed = _opt(msg, "seed", 0)
+    if not 0 <= seed <= MAX_SEED:
+        raise InputError(f"seed must be in 0..{MAX_SEED}, got {seed}", "seed")
+    return int(seed)
+
+
+def cloud_points(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.ndarray, str]:
+    """(points (N, 3) float64 in ``units``, units). A mesh is sampled to ``settings.mesh_samples``
+    points with ``seed``, so this can take a while on a large mesh: call it off the event loop."""
+    units = cloud.units or "m"
+    source = cloud.WhichOneof("source")
+    if source is None:
+        raise InputError("the request has no cloud: set cloud.points, cloud.f32le or cloud.file", "cloud")
+    if source == "points":
+        xyz = cloud.points.xyz
+        if len(xyz) % 3:
+            raise InputError(f"cloud.points.xyz holds {len(xyz)} values, not a multiple of 3", "cloud.points.xyz")
+        return np.asarray(xyz, dtype=np.float64).reshape(-1, 3), units
+    if source == "f32le":
+        raw = cloud.f32le
+        if len(raw) % 12:
+            raise InputError(f"cloud.f32le holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)",
+                             "cloud.f32le")  # fmt: skip
+        return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64), units
+    return _file_points(cloud.file, settings, seed), units
+
+
+def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
+    fmt = f.format.lower().lstrip(".")
+    if fmt not in FILE_FORMATS:
+        raise InputError(f"cloud.file.format must be one of {', '.join(FILE_FORMATS)}, got {f.format!r}",
+                         "cloud.file.format")  # fmt: skip
+    if not f.data:
+        raise InputError("cloud.file.data is empty", "cloud.file")
+    if fmt == "npy":
+        return load_npy(f.data, field="cloud.file")
+    mesh = load_mesh(f.data, "." + fmt, field="cloud.file")
+    if len(mesh.faces) > settings.max_mesh_faces:
+        raise InputError(f"the mesh has {len(mesh.faces)} faces; this service takes at most "
+                         f"{settings.max_mesh_faces}", "cloud.file")  # fmt: skip
+    return sample_mesh(mesh, settings.mesh_samples, seed)
+
+
+def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[np.ndarray, str, int, int]:
+    """(points (N, 3), units, n_samples, seed) for :meth:`Runtime.contact_maps`, which checks them."""
+    seed = seed_of(req)
+    points, units = cloud_points(req.cloud, settings, seed)
+    return points, units, _opt(req, "n_samples", 1), seed
+
+
+def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, float]:
+    """thumb..pinky; unset fingers 1.0. All zero is left to DCoGConfig, which says so."""
+    out = []
+    for name in FINGER_ORDER:
+        w = _opt(fw, name, 1.0)
+        if not 0.0 <= w <= MAX_FINGER_WEIGHT:  # also false for NaN
+            raise InputError(f"finger_weights.{name} must be in 0..{MAX_FINGER_WEIGHT:g}, got {w}",
+                             f"finger_weights.{name}")  # fmt: skip
+        out.append(float(w))
+    return tuple(out)  # type: ignore[return-value]
+
+
+def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
+    """The job a GraspRequest asks for, unchecked (check_grasp does that). Blocking for a mesh."""
+    seed = seed_of(req)
+    points, units = cloud_points(req.cloud, settings, seed)
+    cmap = np.asarray(req.contact_map, dtype=np.int64) if len(req.contact_map) else None
+    r = req.returns
+    return GraspSpec(
+        points=points, units=units, contact_map=cmap, n_samples=_opt(req, "n_samples", 1),
+        finger_weights=finger_weights(req.finger_weights), directions=_opt(req, "directions", 6),
+        iterations=_opt(req, "iterations", 300), seed=seed,
+        returns=ReturnOptions(vertices=r.vertices, faces=r.faces, joints=r.joints, trajectory=r.trajectory),
+    )  # fmt: skip
+
+
+def wait_of(req: pb.GraspRequest, settings: Settings) -> float:
+    """Seconds Grasp waits for its job: ``wait_s``, or the service's longest when unset."""
+    wait = _opt(req, "wait_s", settings.max_wait_s)
+    if not (math.isfinite(wait) and 0 <= wait <= settings.max_wait_s):
+        raise InputError(f"wait_s must be in 0..{settings.max_wait_s:g} s on this service, got {wait:g}", "wait_s")
+    return float(wait)
+
+
+# ---------------------------------------------------------------- responses
+def contact_maps_message(maps: ContactMaps, hand_name: str, hand_hash: str) -> pb.ContactMapsResponse:
+    return pb.ContactMapsResponse(
+        maps=[pb.LabelMap(labels=row.tolist()) for row in np.asarray(maps.labels, dtype=np.int64)],
+        fingers=FINGER_NAMES, source=maps.source, seed=int(maps.seed), notes=list(maps.notes),
+        hand_model=pb.HandModel(name=hand_name, hash=hand_hash),
+    )  # fmt: skip
+
+
+def job_message(view: JobView, faces: np.ndarray) -> pb.Job:
+    """The job as a message; ``faces`` (F, 3) of the service's hand, sent when the job asked for them."""
+    job = pb.Job(
+        id=view.id, kind=view.kind, state=_STATE[view.state], created_at=view.created, attempts=view.attempts,
+        cancel_requested=view.cancel_requested,
+    )  # fmt: skip
+    if view.started is not None:
+        job.started_at = view.started
+    if view.finished is not None:
+        job.finished_at = view.finished
+    if view.progress is not None:
+        done, total = view.progress
+        job.progress.CopyFrom(pb.Progress(done=done, total=total, fraction=done / total if total else 0.0))
+    if view.error is not None:
+        e = view.error
+        job.error.CopyFrom(pb.JobError(type=e["type"], detail=e["detail"], field=e.get("field")))
+    if view.result is not None:
+        job.result.CopyFrom(_result_message(view.result, view.returns, faces))
+    return job
+
+
+def _mano(d: dict) -> pb.Mano:
+    return pb.Mano(global_orient=d["global_orient"], hand_pose=d["hand_pose"], betas=d["betas"], transl=d["transl"])
+
+
+def _candidate(c: dict) -> pb.Candidate:
+    msg = pb.Candidate(
+        rank=c["rank"], sample=c["sample"], direction=c["direction"], mano=_mano(c["mano"]),
+        energies=pb.Energies(**c["energies"]), penetrating_points=c["penetrating_points"],
+        tip_distance_mm=pb.PerFinger(**c["tip_distance_mm"]),
+    )  # fmt: skip
+    if c["classifier_probability"] is not None:
+        msg.classifier_probability = c["classifier_probability"]
+    return msg
+
+
+def _flat(values, dtype) -> list:
+    return np.asarray(values, dtype=dtype).ravel().tolist()
+
+
+def _result_message(r: dict, returns: ReturnOptions, faces: np.ndarray) -> pb.GraspResult:
+    """The stored result dict (service.jobs.execute) as a message, with only the asked-for arrays."""
+    cmap = r["contact_map"]
+    msg = pb.GraspResult(
+        hand_model=pb.HandModel(**r["hand_model"]), units=r["units"], mano_units=r["mano_units"],
+        mano=_mano(r["mano"]), chosen=pb.Chosen(**r["chosen"]), candidates=[_candidate(c) for c in r["candidates"]],
+        contact_map=pb.ContactMapUsed(labels=cmap["labels"], source=cmap["source"], sample=cmap["sample"]),
+        contact_maps=[pb.LabelMap(labels=m) for m in r["contact_maps"] or ()],
+        finger_weights=pb.PerFinger(**r["finger_weights"]), timings=r["timings"], notes=r["notes"],
+    )  # fmt: skip
+    if returns.vertices:
+        msg.vertices.extend(_flat(r["vertices"], np.float64))
+    if returns.joints:
+        msg.joints.extend(_flat(r["joints"], np.float64))
+    if returns.faces:
+        msg.faces.extend(_flat(faces, np.int64))
+    if returns.trajectory and r["trajectory"] is not None:
+        t = np.asarray(r["trajectory"], dtype=np.float32)
+        msg.trajectory.CopyFrom(pb.Trajectory(steps=t.shape[0], vertices=t.shape[1], xyz=t.ravel().tolist()))
+    return msg

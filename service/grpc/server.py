@@ -1,0 +1,214 @@
+"""The gRPC server: ``graingrasp.v1.GraspService`` over the process's :class:`~service.runtime.Runtime`
+(the HTTP API's job manager, hand and limits), plus standard health checking and reflection.
+
+It runs on the event loop of ``graingrasp serve`` beside uvicorn, so servicer methods may touch the
+job manager directly (it is single-threaded by design); only cloud decoding and mesh sampling go
+to a thread.
+
+Every GraspService method goes through :func:`_rpc`, the one place that checks the API key, maps
+our exceptions to status codes and counts the call in ``graingrasp_grpc_requests``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import functools
+import inspect
+import logging
+
+import grpc
+from grpc_health.v1 import health, health_pb2, health_pb2_grpc
+from grpc_reflection.v1alpha import reflection
+
+from model.errors import GrainGraspError, InputError
+
+from ..auth import key_matches, owner_of
+from ..errors import JobNotDone, JobNotFound, NotReady, PayloadTooLarge, QueueFull, Unauthorized
+from ..jobs.spec import check_grasp
+from ..runtime import Runtime
+from . import convert
+from . import graingrasp_pb2 as pb
+from . import graingrasp_pb2_grpc as pb_grpc
+
+log = logging.getLogger("graingrasp.grpc")
+
+SERVICE_NAME = pb.DESCRIPTOR.services_by_name["GraspService"].full_name
+#: Metadata key of the API key (gRPC metadata keys are lower case).
+KEY_METADATA = "x-api-key"
+#: Initial metadata of Grasp: the accepted job's id, before the wait.
+JOB_ID_METADATA = "job-id"
+
+Code = grpc.StatusCode
+#: exception type -> status code; the first match in order wins (subclasses before their bases).
+_MAPPING: list[tuple[type[Exception], grpc.StatusCode]] = [
+    (InputError, Code.INVALID_ARGUMENT),
+    (JobNotFound, Code.NOT_FOUND),
+    (JobNotDone, Code.FAILED_PRECONDITION),
+    (QueueFull, Code.RESOURCE_EXHAUSTED),
+    (NotReady, Code.UNAVAILABLE),
+    (Unauthorized, Code.UNAUTHENTICATED),
+    (PayloadTooLarge, Code.RESOURCE_EXHAUSTED),
+    (GrainGraspError, Code.INVALID_ARGUMENT),
+]
+
+
+def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, str], ...]]:
+    """(code, details, trailing metadata) for an exception a method raised."""
+    code = next((c for cls, c in _MAPPING if isinstance(exc, cls)), None)
+    if code is None:
+        # A bug, not the caller's fault: log it whole, tell the caller little.
+        log.error("unhandled error in a gRPC call", exc_info=exc)
+        return Code.INTERNAL, f"{type(exc).__name__}; see the service log", ()
+    trailing: list[tuple[str, str]] = []
+    details = str(exc)
+    field = getattr(exc, "field", None)
+    if field:
+        details = f"{field}: {details}"
+        trailing.append(("field", field))
+    if isinstance(exc, QueueFull):
+        trailing.append(("retry-after", str(exc.retry_after_s)))
+    elif isinstance(exc, NotReady):
+        trailing.append(("retry-after", "5"))
+    return code, details, tuple(trailing)
+
+
+def _rpc(method):
+    """Wrap a servicer method ``(self, request, context, owner)`` (a coroutine, or an async generator
+    for a server stream) into the ``(self, request, context)`` gRPC calls, with the key check, the
+    error mapping and the call count around it. ``owner`` is the key's owner id, or None."""
+    name = method.__name__
+
+    if inspect.isasyncgenfunction(method):
+
+        @functools.wraps(method)
+        async def stream(self, request, context):
+            code, failure = Code.OK, None
+            try:
+                owner = self._owner(context)
+                async for message in method(self, request, context, owner):
+                    yield message
+            except (asyncio.CancelledError, GeneratorExit):
+                # The client went away (or the server is stopping): nothing to answer.
+                code = Code.CANCELLED
+                raise
+            except Exception as exc:
+                failure = status_of(exc)
+                code = failure[0]
+            finally:
+                self._count(name, code)
+            if failure is not None:
+                await context.abort(*failure)
+
+        return stream
+
+    @functools.wraps(method)
+    async def unary(self, request, context):
+        code, failure = Code.OK, None
+        try:
+            return await method(self, request, context, self._owner(context))
+        except asyncio.CancelledError:
+            code = Code.CANCELLED
+            raise
+        except Exception as exc:
+            failure = status_of(exc)
+            code = failure[0]
+        finally:
+            self._count(name, code)
+        await context.abort(*failure)
+
+    return unary
+
+
+class GraspServicer(pb_grpc.GraspServiceServicer):
+    def __init__(self, runtime: Runtime):
+        self.rt = runtime
+        self.settings = runtime.settings
+
+    # --- what _rpc uses ---
+    def _owner(self, context) -> str | None:
+        keys = self.settings.api_keys
+        if not keys:
+            return None
+        given = next((v for k, v in context.invocation_metadata() or () if k == KEY_METADATA), None)
+        if not key_matches(given, keys):
+            raise Unauthorized(f"send a valid API key as {KEY_METADATA} metadata" if given is None
+                               else "the API key is wrong")  # fmt: skip
+        return owner_of(given)
+
+    def _count(self, method: str, code: grpc.StatusCode) -> None:
+        self.rt.metrics.grpc_requests.labels(method, code.name).inc()
+
+    def _job(self, view) -> pb.Job:
+        return convert.job_message(view, self.rt.hand.faces)
+
+    def _checked_spec(self, request: pb.GraspRequest):
+        """Blocking (mesh sampling, the cloud's SVD): run in a thread."""
+        return check_grasp(convert.grasp_spec(request, self.settings), self.settings)
+
+    # --- the methods ---
+    @_rpc
+    async def ContactMaps(self, request, context, owner):
+        points, units, n_samples, seed = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
+        maps = await self.rt.contact_maps(points, units, n_samples, seed)
+        return convert.contact_maps_message(maps, self.rt.hand.name, self.rt.hand.hash)
+
+    @_rpc
+    async def Grasp(self, request, context, owner):
+        wait = convert.wait_of(request, self.settings)
+        spec = await asyncio.to_thread(self._checked_spec, request)
+        view = self.rt.manager.submit(spec, owner)
+        # Sent before the wait: a caller whose deadline passes first still learns which job is its.
+        await context.send_initial_metadata(((JOB_ID_METADATA, view.id),))
+        return self._job(await self.rt.manager.wait(view.id, wait))
+
+    @_rpc
+    async def SubmitGrasp(self, request, context, owner):
+        if request.HasField("wait_s"):
+            raise InputError("SubmitGrasp answers at once; wait_s is for Grasp", "wait_s")
+        spec = await asyncio.to_thread(self._checked_spec, request)
+        return self._job(self.rt.manager.submit(spec, owner))
+
+    @_rpc
+    async def GetJob(self, request, context, owner):
+        return self._job(self.rt.manager.get(request.id))
+
+    @_rpc
+    async def CancelJob(self, request, context, owner):
+        return self._job(self.rt.manager.cancel(request.id))
+
+    @_rpc
+    async def WatchJob(self, request, context, owner):
+        view = None
+        # aclosing: a client that cancels mid-stream must not leave a watcher behind in the manager.
+        async with contextlib.aclosing(self.rt.manager.watch(request.id)) as views:
+            async for view in views:
+                yield self._job(view)
+        if not view.done:
+            # JobManager.watch can end without yielding the ended job when it ends while the first
+            # view is being sent; the store has it by then.
+            view = self.rt.manager.get(request.id)
+            yield self._job(view)
+
+
+async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
+    """Serve GraspService, health and reflection on ``host:port`` (insecure); returns the started server.
+
+    Messages up to the settings' ``max_body_bytes`` are taken (larger ones fail with
+    RESOURCE_EXHAUSTED, as HTTP answers 413). Raises RuntimeError when the port cannot be bound."""
+    server = grpc.aio.server(options=[("grpc.max_receive_message_length", runtime.settings.max_body_bytes)])
+    pb_grpc.add_GraspServiceServicer_to_server(GraspServicer(runtime), server)
+    health_servicer = health.aio.HealthServicer()
+    health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)
+    reflection.enable_server_reflection((SERVICE_NAME, health.SERVICE_NAME, reflection.SERVICE_NAME), server)
+    address = f"[{host}]:{port}" if ":" in host and not host.startswith("[") else f"{host}:{port}"
+    try:
+        bound = server.add_insecure_port(address)
+    except RuntimeError as exc:
+        raise RuntimeError(f"could not listen for gRPC on {address}: {exc}") from None
+    if not bound:
+        raise RuntimeError(f"could not listen for gRPC on {address}")
+    await server.start()
+    for service in ("", SERVICE_NAME):
+        await health_servicer.set(service, health_pb2.HealthCheckResponse.SERVING)
+    return server
