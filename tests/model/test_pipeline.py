@@ -93,3 +93,25 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     given = pipe.grasp(cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map,
                        use_net=False)  # fmt: skip
     assert given.contact_source == "given" and given.best.energies["net"] == 0
+
+
+def test_unusable_draws_are_drawn_again(asset):
+    """The shipped CVAE leaves some draws on a small box without any finger: with redraws the
+    pipeline takes the next draw that has one, and says so."""
+    from model.cvae.train import load_weights
+    from model.pipeline import REDRAW_STRIDE
+    from model.weights import shipped_weights
+
+    pipe = GraspPipeline(asset, load_weights(shipped_weights("cvae")))
+    pts, _ = trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.08)), 500, seed=0)
+    pts = np.asarray(pts)
+    empty = [s for s in range(32) if not any(fingers_present(pipe.contact_maps(pts, seed=s).labels[0]))]
+    assert empty, "no draw without fingers among 32 seeds"
+    cfg = DCoGConfig(iterations=4, directions=1, seed=empty[0])
+    with pytest.raises(InputError, match="1 predicted contact map"):
+        pipe.grasp(pts, config=cfg)
+    res = pipe.grasp(pts, config=cfg, redraws=7)
+    k = next(k for k in range(1, 8) if any(fingers_present(
+        pipe.contact_maps(pts, seed=empty[0] + k * REDRAW_STRIDE).labels[0])))  # fmt: skip
+    np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(pts, seed=empty[0] + k * REDRAW_STRIDE).labels[0])
+    assert any(f"this one is from seed {empty[0] + k * REDRAW_STRIDE}" in n for n in res.notes)

@@ -1,0 +1,59 @@
+"""A job's spec is checked completely before acceptance, with the service's own limits."""
+
+import numpy as np
+import pytest
+
+from model.errors import InputError
+from service.jobs.spec import GraspSpec, check_grasp, finger_weights_from
+from service.settings import Settings
+
+
+@pytest.fixture
+def cloud(box_cloud):
+    return box_cloud
+
+
+def _err(spec, settings=None) -> InputError:
+    with pytest.raises(InputError) as e:
+        check_grasp(spec, settings or Settings(job_store=":memory:"))
+    return e.value
+
+
+def test_check_normalises_and_keeps_options(cloud):
+    spec = check_grasp(GraspSpec(points=cloud.astype(np.float32) * 100, units="cm", iterations=50, seed=4),
+                       Settings(job_store=":memory:"))  # fmt: skip
+    assert spec.points.dtype == np.float64 and spec.units == "cm" and spec.iterations == 50 and spec.seed == 4
+    back = GraspSpec.from_stored(spec.options_json(), *spec.arrays())
+    assert np.array_equal(back.points, spec.points) and back.config() == spec.config()
+
+
+def test_limits_come_from_the_settings(cloud):
+    small = Settings(job_store=":memory:", max_points=100, max_iterations=40, max_samples=2, max_directions=6)
+    assert _err(GraspSpec(points=cloud), small).field == "points"
+    ok = cloud[:100]
+    assert _err(GraspSpec(points=ok, iterations=41), small).field == "iterations"
+    assert _err(GraspSpec(points=ok, iterations=40, n_samples=3), small).field == "n_samples"
+    assert _err(GraspSpec(points=ok, iterations=40, directions=7), small).field == "directions"
+    assert check_grasp(GraspSpec(points=ok, iterations=40, n_samples=2, directions=6), small).iterations == 40
+
+
+def test_contact_map_checks(cloud):
+    n = len(cloud)
+    assert _err(GraspSpec(points=cloud, contact_map=np.zeros(n - 1, int))).field == "contact_map"
+    lab = np.arange(n) % 6
+    assert _err(GraspSpec(points=cloud, contact_map=lab, n_samples=2)).field == "n_samples"
+    no_pinky = np.where(lab == 5, 0, lab)
+    assert "pinky" in str(_err(GraspSpec(points=cloud, contact_map=no_pinky)))
+    fw = finger_weights_from({"pinky": 0})
+    assert check_grasp(GraspSpec(points=cloud, contact_map=no_pinky, finger_weights=fw),
+                       Settings(job_store=":memory:")).finger_weights == (1, 1, 1, 1, 0)  # fmt: skip
+    with pytest.raises(InputError, match="unknown finger"):
+        finger_weights_from({"toe": 1})
+
+
+def test_bad_values(cloud):
+    bad = cloud.copy()
+    bad[3, 1] = np.nan
+    assert "NaN" in str(_err(GraspSpec(points=bad)))
+    assert _err(GraspSpec(points=cloud, finger_weights=(0, 0, 0, 0, 0))).field == "finger_weights"
+    assert _err(GraspSpec(points=cloud, units="inch")).field == "units"
