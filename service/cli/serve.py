@@ -63,7 +63,7 @@ async def serve(settings: Settings) -> int:
             grpc_server = await start_grpc(runtime, settings.host, settings.grpc_port)
             log.info("gRPC listening", extra={"address": f"{settings.host}:{settings.grpc_port}"})
         config = uvicorn.Config(create_app(runtime=runtime), host=settings.host, port=settings.port,
-                                log_config=None, access_log=False)  # fmt: skip
+                                log_config=None)  # fmt: skip
         # uvicorn handles SIGINT/SIGTERM: serve() returns, then gRPC and the workers stop.
         await uvicorn.Server(config).serve()
     finally:
