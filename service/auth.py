@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 
 
@@ -17,5 +18,5 @@ def key_matches(given: str | None, keys: list[str]) -> bool:
 
 
 def owner_of(key: str) -> str:
-    """What the job store keeps of a key: its first 8 characters, never the whole key."""
-    return key[:8]
+    """What the job store keeps of a key (a digest, never the key): jobs are visible to it alone."""
+    return hashlib.sha256(key.encode()).hexdigest()[:16]

@@ -14,7 +14,7 @@ _scheme = APIKeyHeader(name=HEADER, auto_error=False, description="needed when t
 
 
 def require_key(request: Request, key: str | None = Security(_scheme)) -> str | None:
-    """The key's owner id for the job store (its first 8 characters), or None when keys are off."""
+    """The key's owner id for the job store (a digest of the key), or None when keys are off."""
     keys = request.app.state.settings.api_keys
     if not keys:
         return None

@@ -125,19 +125,19 @@ class JobManager:
         self._pump()
         return self.get(job.id)
 
-    def get(self, job_id: str) -> JobView:
+    def get(self, job_id: str, owner: str | None = None) -> JobView:
+        """The job now. With ``owner`` (API keys on), another key's job is not found either."""
         live = self._live.get(job_id)
-        if live is not None:
-            return self._view(live.stored, live)
-        stored = self.store.get(job_id)
-        if stored is None:
+        stored = live.stored if live is not None else self.store.get(job_id)
+        if stored is None or (owner is not None and stored.owner is not None and stored.owner != owner):
             raise JobNotFound(job_id, self.settings.result_ttl_s)
-        return self._view(stored, None)
+        return self._view(stored, live)
 
-    def cancel(self, job_id: str) -> JobView:
+    def cancel(self, job_id: str, owner: str | None = None) -> JobView:
         """Cancel a queued job at once, or ask its worker to stop a running one (the state becomes
         'cancelled' when it has; a job that finishes first keeps its result). Finished jobs are left
         as they are."""
+        self.get(job_id, owner)
         live = self._live.get(job_id)
         if live is None or live.stored.state in TERMINAL:
             return self.get(job_id)
@@ -151,9 +151,9 @@ class JobManager:
             self._changed(live)
         return self.get(job_id)
 
-    async def wait(self, job_id: str, timeout: float) -> JobView:
+    async def wait(self, job_id: str, timeout: float, owner: str | None = None) -> JobView:
         """The job once it has ended, or as it is after ``timeout`` seconds."""
-        view = self.get(job_id)
+        view = self.get(job_id, owner)
         if view.done or timeout <= 0:
             return view
         try:
@@ -165,9 +165,9 @@ class JobManager:
             pass
         return self.get(job_id)
 
-    async def watch(self, job_id: str) -> AsyncIterator[JobView]:
+    async def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]:
         """Yield the job now and on every change (progress included) until it has ended."""
-        view = self.get(job_id)
+        view = self.get(job_id, owner)
         yield view
         live = self._live.get(job_id)
         if view.done or live is None:

@@ -194,6 +194,14 @@ def test_api_keys(start_service, box_cloud):
     assert st == 401 and p["detail"] == "the API key is wrong"
     st, _, _ = http_json("POST", s.url("/contact_maps"), body, {"X-API-Key": "beta-key-2"})
     assert st == 200
+    # A job belongs to the key that submitted it: another key does not see it.
+    st, _, j = http_json("POST", s.url("/grasp?wait=60"), {**body, "iterations": 10, "directions": 1},
+                         {"X-API-Key": "beta-key-2"})  # fmt: skip
+    assert st == 200 and j["state"] == "succeeded"
+    assert http_json("GET", s.url(f"/jobs/{j['id']}"), headers={"X-API-Key": "beta-key-2"})[0] == 200
+    assert http_json("GET", s.url(f"/jobs/{j['id']}"), headers={"X-API-Key": "alpha-key-1"})[0] == 404
+    assert http_json("DELETE", s.url(f"/jobs/{j['id']}"), headers={"X-API-Key": "alpha-key-1"})[0] == 404
+    assert http_json("GET", s.url(f"/jobs/{j['id']}/hand.obj"), headers={"X-API-Key": "alpha-key-1"})[0] == 404
     st, _, _ = http_json("GET", s.url("/jobs/0123456789abcdef"))
     assert st == 401
     assert http_json("GET", s.url("/healthz"))[0] == 200 and http_json("GET", s.url("/info"))[2]["api_keys"] is True

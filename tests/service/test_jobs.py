@@ -3,6 +3,7 @@ workers killed mid-job, the service killed or restarted with jobs in flight, exp
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -104,7 +105,11 @@ def test_killed_worker_job_is_started_again_and_the_next_job_runs(start_service,
     assert replacement != victim
     assert metric(s, "graingrasp_worker_restarts") == 1
     assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
-    assert f"died with signal {signal.SIGKILL.value}" in s.log() and j in s.log()
+    # Structured logs: one JSON object a line, the job id a field of its own.
+    records = [json.loads(x) for x in s.log().splitlines() if x.startswith("{")]
+    mine = [r["msg"] for r in records if r.get("job_id") == j]
+    assert mine[:2] == ["job accepted", "job started"] and mine[-1] == "job succeeded"
+    assert any(f"died with signal {signal.SIGKILL.value}" in m and "starting it again" in m for m in mine)
 
 
 def test_a_job_that_kills_its_worker_twice_fails_with_the_reason(start_service, box_cloud):
