@@ -46,3 +46,7 @@ class PayloadTooLarge(ServiceError):
 
 class UnsupportedMediaType(InputError):
     """A body in a content type the route does not read."""
+
+
+class StartupError(ServiceError):
+    """The service can't start as configured (a port taken, say)."""

@@ -68,6 +68,7 @@ async def serve(settings: Settings) -> int:
         await uvicorn.Server(config).serve()
     finally:
         if grpc_server is not None:
+            grpc_server.graingrasp_health_task.cancel()
             await grpc_server.stop(grace=2.0)
         await runtime.stop()
     return 0

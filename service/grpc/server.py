@@ -24,7 +24,7 @@ from grpc_reflection.v1alpha import reflection
 from model.errors import GrainGraspError, InputError
 
 from ..auth import key_matches, owner_of
-from ..errors import JobNotDone, JobNotFound, NotReady, PayloadTooLarge, QueueFull, Unauthorized
+from ..errors import JobNotDone, JobNotFound, NotReady, PayloadTooLarge, QueueFull, StartupError, Unauthorized
 from ..jobs.spec import check_grasp
 from ..runtime import Runtime
 from . import convert
@@ -76,7 +76,8 @@ def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, st
 def _rpc(method):
     """Wrap a servicer method ``(self, request, context, owner)`` (a coroutine, or an async generator
     for a server stream) into the ``(self, request, context)`` gRPC calls, with the key check, the
-    error mapping and the call count around it. ``owner`` is the key's owner id, or None."""
+    error mapping and the call count around it. ``owner`` is the key's owner id, or None. Methods
+    raise our exceptions and never call ``context.abort`` themselves: the status is decided here."""
     name = method.__name__
 
     if inspect.isasyncgenfunction(method):
@@ -86,8 +87,10 @@ def _rpc(method):
             code, failure = Code.OK, None
             try:
                 owner = self._owner(context)
-                async for message in method(self, request, context, owner):
-                    yield message
+                # aclosing: closed here, not by the garbage collector, when the call is cancelled.
+                async with contextlib.aclosing(method(self, request, context, owner)) as messages:
+                    async for message in messages:
+                        yield message
             except (asyncio.CancelledError, GeneratorExit):
                 # The client went away (or the server is stopping): nothing to answer.
                 code = Code.CANCELLED
@@ -160,7 +163,7 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
         view = self.rt.manager.submit(spec, owner)
         # Sent before the wait: a caller whose deadline passes first still learns which job is its.
         await context.send_initial_metadata(((JOB_ID_METADATA, view.id),))
-        return self._job(await self.rt.manager.wait(view.id, wait))
+        return self._job(await self.rt.manager.wait(view.id, wait, owner))
 
     @_rpc
     async def SubmitGrasp(self, request, context, owner):
@@ -171,31 +174,26 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
 
     @_rpc
     async def GetJob(self, request, context, owner):
-        return self._job(self.rt.manager.get(request.id))
+        return self._job(self.rt.manager.get(request.id, owner))
 
     @_rpc
     async def CancelJob(self, request, context, owner):
-        return self._job(self.rt.manager.cancel(request.id))
+        return self._job(self.rt.manager.cancel(request.id, owner))
 
     @_rpc
     async def WatchJob(self, request, context, owner):
         view = None
-        # aclosing: a client that cancels mid-stream must not leave a watcher behind in the manager.
-        async with contextlib.aclosing(self.rt.manager.watch(request.id)) as views:
+        # aclosing: a client that cancels mid-stream leaves no watcher behind in the manager.
+        async with contextlib.aclosing(self.rt.manager.watch(request.id, owner)) as views:
             async for view in views:
                 yield self._job(view)
-        if not view.done:
-            # JobManager.watch can end without yielding the ended job when it ends while the first
-            # view is being sent; the store has it by then.
-            view = self.rt.manager.get(request.id)
-            yield self._job(view)
 
 
 async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
     """Serve GraspService, health and reflection on ``host:port`` (insecure); returns the started server.
 
     Messages up to the settings' ``max_body_bytes`` are taken (larger ones fail with
-    RESOURCE_EXHAUSTED, as HTTP answers 413). Raises RuntimeError when the port cannot be bound."""
+    RESOURCE_EXHAUSTED, as HTTP answers 413). Raises StartupError when the port cannot be bound."""
     server = grpc.aio.server(options=[("grpc.max_receive_message_length", runtime.settings.max_body_bytes)])
     pb_grpc.add_GraspServiceServicer_to_server(GraspServicer(runtime), server)
     health_servicer = health.aio.HealthServicer()
@@ -205,10 +203,23 @@ async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
     try:
         bound = server.add_insecure_port(address)
     except RuntimeError as exc:
-        raise RuntimeError(f"could not listen for gRPC on {address}: {exc}") from None
+        raise StartupError(f"could not listen for gRPC on {address}: {exc}") from None
     if not bound:
-        raise RuntimeError(f"could not listen for gRPC on {address}")
+        raise StartupError(f"could not listen for gRPC on {address} (is the port taken?)")
     await server.start()
-    for service in ("", SERVICE_NAME):
-        await health_servicer.set(service, health_pb2.HealthCheckResponse.SERVING)
+    # Kept on the server so the task lives as long as it does.
+    server.graingrasp_health_task = asyncio.create_task(_follow_readiness(health_servicer, runtime))
     return server
+
+
+async def _follow_readiness(servicer, runtime: Runtime, period_s: float = 1.0) -> None:
+    """Health says SERVING while the job manager is ready (a worker is up), NOT_SERVING otherwise."""
+    last = None
+    while True:
+        status = (health_pb2.HealthCheckResponse.SERVING if runtime.manager.ready
+                  else health_pb2.HealthCheckResponse.NOT_SERVING)  # fmt: skip
+        if status != last:
+            for service in ("", SERVICE_NAME):
+                await servicer.set(service, status)
+            last = status
+        await asyncio.sleep(period_s)

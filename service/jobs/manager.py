@@ -10,6 +10,7 @@ reason. Everything runs on the event loop's thread, so no locks.
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import math
 import secrets
@@ -166,23 +167,24 @@ class JobManager:
         return self.get(job_id)
 
     async def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]:
-        """Yield the job now and on every change (progress included) until it has ended."""
+        """Yield the job now and on every change (progress included) until it has ended; the last
+        view yielded is always the ended job."""
         view = self.get(job_id, owner)
-        yield view
         live = self._live.get(job_id)
-        if view.done or live is None:
+        if live is None:  # ended (only the store has it)
+            yield view
             return
         q: asyncio.Queue = asyncio.Queue()
+        # Registered before the first yield, so an end while the caller handles that view is seen.
         live.watchers.append(q)
         try:
-            while True:
+            yield view
+            while not view.done:
                 await q.get()
                 while not q.empty():
                     q.get_nowait()
                 view = self.get(job_id)
                 yield view
-                if view.done:
-                    return
         finally:
             if q in live.watchers:
                 live.watchers.remove(q)
@@ -279,11 +281,16 @@ class JobManager:
 
     def _view(self, job: StoredJob, live: _Live | None) -> JobView:
         returns = live.returns if live is not None else GraspSpec.returns_from(job.options)
+        progress = None if live is None else live.progress
+        if job.state == "succeeded":
+            opts = json.loads(job.options)
+            total = opts["n_samples"] * opts["iterations"]
+            progress = (total, total)
         return JobView(
             id=job.id, kind=job.kind, state=job.state, created=job.created, started=job.started,
-            finished=job.finished, attempts=job.attempts, progress=None if live is None else live.progress,
-            cancel_requested=False if live is None else live.cancel_requested, returns=returns,
-            result=job.result, error=job.error,
+            finished=job.finished, attempts=job.attempts, progress=progress,
+            cancel_requested=job.state == "cancelled" or (live is not None and live.cancel_requested),
+            returns=returns, result=job.result, error=job.error,
         )  # fmt: skip
 
     async def _sweep_forever(self) -> None:
