@@ -121,7 +121,11 @@ def main() -> int:
     ap.add_argument("--iterations", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="bench/results/service")
+    ap.add_argument("--report-only", action="store_true", help="rewrite report.md and the plot from results.json")
     args = ap.parse_args()
+    if args.report_only:
+        _report(json.loads((Path(args.out) / "results.json").read_text()), Path(args.out))
+        return 0
     from tqdm import tqdm
 
     from model.data.engine import posed_object
@@ -225,8 +229,10 @@ def _report(r: dict, out: Path) -> None:
         f"- Direct `run_grasp_job` (the worker's work, 1 thread): median {d['median']:.2f} s per grasp; "
         f"before/after drift median {100 * d['drift_median']:.1f} %.",
         f"- Service overhead over direct: median **{100 * r['overhead']['median']:+.1f} %** "
-        f"({r['overhead']['median_s']:+.3f} s); time outside the worker's job (HTTP, validation, store, "
-        f"pipes) median {r['overhead']['outside_worker_median_s']:.3f} s.",
+        f"({r['overhead']['median_s']:+.3f} s), to compare with the drift above. Measured inside one "
+        f"service call, the time outside the worker's job (HTTP, validation, store, pipes) is median "
+        f"{r['overhead']['outside_worker_median_s']:.3f} s, "
+        f"{100 * r['overhead']['outside_worker_median_s'] / g['p50']:.2f} % of the p50 latency.",
         f"- Throughput, all jobs queued at once: 1 worker {t['1_worker']['grasps_per_min']:.2f} grasps/min, "
         f"2 workers {t['2_workers']['grasps_per_min']:.2f} grasps/min (x{t['scaling']:.2f}).",
         "",

@@ -49,8 +49,11 @@ class Runtime:
         """CVAE samples in this process (milliseconds), one request at a time, off the event loop."""
         from model.errors import InputError
 
-        pts = check_points(points, units, self.settings)
         if not 1 <= n_samples <= self.settings.max_samples:
             raise InputError(f"n_samples must be in 1..{self.settings.max_samples}, got {n_samples}", "n_samples")
+
+        def run() -> ContactMaps:
+            return self.pipeline.contact_maps(check_points(points, units, self.settings), units, n_samples, seed)
+
         async with self._maps_lock:
-            return await asyncio.to_thread(self.pipeline.contact_maps, pts, units, n_samples, seed)
+            return await asyncio.to_thread(run)

@@ -32,8 +32,7 @@ def _content_type(request: Request) -> str:
     return request.headers.get("content-type", "").split(";")[0].strip().lower()
 
 
-async def read_json(request: Request) -> object:
-    raw = await request.body()
+def parse_json(raw: bytes) -> object:
     if not raw.strip():
         raise InputError("the request body is empty; send a JSON object", "body")
     try:
@@ -42,15 +41,21 @@ async def read_json(request: Request) -> object:
         raise InputError(f"the body is not valid JSON ({exc})", "body") from None
 
 
+def _validated(raw: bytes, model: type[BaseModel]) -> BaseModel:
+    data = parse_json(raw)
+    if not isinstance(data, dict):
+        raise InputError(f"the body must be a JSON object, got {type(data).__name__}", "body")
+    return model.model_validate(data)
+
+
 async def read_body(request: Request, json_model: type[BaseModel], upload_model: type[BaseModel],
                     settings: Settings):  # fmt: skip
     """(model instance, points or None, contact map or None). Points come back only for uploads."""
     ctype = _content_type(request)
     if ctype in JSON_TYPES:
-        data = await read_json(request)
-        if not isinstance(data, dict):
-            raise InputError(f"the body must be a JSON object, got {type(data).__name__}", "body")
-        return json_model.model_validate(data), None, None
+        raw = await request.body()
+        # Parsing 50,000 points takes tens of ms: off the event loop, which serves everyone.
+        return await asyncio.to_thread(_validated, raw, json_model), None, None
     if ctype == "multipart/form-data":
         return await _read_upload(request, upload_model, settings)
     raise UnsupportedMediaType(

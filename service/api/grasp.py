@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
@@ -32,6 +33,11 @@ def _job_response(request: Request, view, status: int) -> JSONResponse:
     return JSONResponse(body, status_code=status, headers={"Location": f"/jobs/{view.id}"})
 
 
+def _checked(body: GraspOptions, points, labels, settings):
+    """The job, checked whole (decoding, the cloud's checks): blocking, run in a thread."""
+    return check_grasp(body.spec(body.cloud() if points is None else points, labels), settings)
+
+
 @router.post(
     "/grasp",
     status_code=202,
@@ -53,8 +59,7 @@ async def grasp(
     rt = request.app.state.runtime
     wait = _wait_limit(request, wait)
     body, points, labels = await read_body(request, GraspRequest, GraspOptions, rt.settings)
-    spec = body.spec(body.cloud() if points is None else points, labels)
-    spec = check_grasp(spec, rt.settings)
+    spec = await asyncio.to_thread(_checked, body, points, labels, rt.settings)
     view = rt.manager.submit(spec, owner)
     if wait > 0:
         view = await rt.manager.wait(view.id, wait)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import logging
+import signal
 
 from ..settings import Settings
 
@@ -44,11 +46,32 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return asyncio.run(serve(settings))
 
 
+def _server_class():
+    import uvicorn
+
+    class Server(uvicorn.Server):
+        """uvicorn re-raises a captured SIGTERM once serve() returns, which would kill this process
+        before gRPC and the workers are stopped; here the signal only asks uvicorn to exit."""
+
+        @contextlib.contextmanager
+        def capture_signals(self):
+            original = {sig: signal.signal(sig, self.handle_exit) for sig in (signal.SIGINT, signal.SIGTERM)}
+            try:
+                yield
+            finally:
+                for sig, handler in original.items():
+                    signal.signal(sig, handler)
+
+    return Server
+
+
 async def serve(settings: Settings) -> int:
     import torch
     import uvicorn
 
     from ..app import create_app
+
+    _Server = _server_class()
     from ..runtime import Runtime
 
     # The API process only samples contact maps; the cores belong to the workers.
@@ -62,10 +85,11 @@ async def serve(settings: Settings) -> int:
 
             grpc_server = await start_grpc(runtime, settings.host, settings.grpc_port)
             log.info("gRPC listening", extra={"address": f"{settings.host}:{settings.grpc_port}"})
+        # Long-polling ?wait= requests must not hold a shutdown for minutes.
         config = uvicorn.Config(create_app(runtime=runtime), host=settings.host, port=settings.port,
-                                log_config=None)  # fmt: skip
-        # uvicorn handles SIGINT/SIGTERM: serve() returns, then gRPC and the workers stop.
-        await uvicorn.Server(config).serve()
+                                log_config=None, timeout_graceful_shutdown=5)  # fmt: skip
+        # On SIGINT/SIGTERM serve() returns, then gRPC and the workers stop, then we exit 0.
+        await _Server(config).serve()
     finally:
         if grpc_server is not None:
             grpc_server.graingrasp_health_task.cancel()

@@ -61,10 +61,12 @@ def worker_main(conn, settings_dict: dict) -> None:
         if msg[0] != "run":
             continue  # a late cancel for a job that already ended
         _, job_id, stored = msg
-        _run(conn, pipeline, job_id, stored, settings.map_redraws)
+        if _run(conn, pipeline, job_id, stored, settings.map_redraws) == "shutdown":
+            return
 
 
-def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> None:
+def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> str:
+    """Run one job and report how it ended: 'done', 'failed', 'cancelled' or 'shutdown'."""
     last = [0.0]
 
     def progress(done: int, total: int) -> None:
@@ -83,11 +85,14 @@ def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> None:
         spec = GraspSpec.from_stored(*stored)
         result = run_grasp_job(pipeline, spec, progress, redraws)
     except JobCancelled as c:
+        if c.reason == "shutdown":
+            return "shutdown"  # the parent is stopping and reads nothing more
         conn.send(("cancelled", job_id, c.reason))
-        return
+        return "cancelled"
     except Exception as exc:
         if not isinstance(exc, GrainGraspError):
             log.error("job %s raised\n%s", job_id, traceback.format_exc())
         conn.send(("failed", job_id, error_body(exc)))
-        return
+        return "failed"
     conn.send(("done", job_id, result))
+    return "done"

@@ -160,3 +160,27 @@ def test_results_expire(start_service, box_cloud):
             break
         time.sleep(0.25)
     assert st == 404 and p["type"] == "/problems/job-not-found" and "kept 2 s" in p["detail"]
+
+
+def test_a_job_over_the_time_limit_fails_and_its_worker_stays(start_service, box_cloud):
+    s = start_service(grpc=False, env={"GRAINGRASP_JOB_TIMEOUT_S": "2"})
+    pids = s.worker_pids()
+    j = submit(s, box_cloud, **LONG)
+    done = job(s, j, wait=30)
+    assert done["state"] == "failed" and done["attempts"] == 1
+    assert done["error"]["type"] == "JobTimeout" and "limit of 2 s" in done["error"]["detail"]
+    # Stopped between iterations, not killed: the same worker runs the next job.
+    assert s.worker_pids() == pids
+    assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+
+
+def test_graceful_stop_is_quick_with_a_job_running(start_service, box_cloud):
+    s = start_service(grpc=False)
+    j = submit(s, box_cloud, **LONG)
+    until(s, j, running_with_progress)
+    t0 = time.time()
+    s.stop()
+    # The worker leaves at its next iteration instead of being killed after a grace period.
+    assert time.time() - t0 < 3 and s.proc.returncode == 0
+    state = sqlite3.connect(s.store).execute("SELECT state FROM jobs WHERE id=?", (j,)).fetchone()[0]
+    assert state == "running"  # to run again on the next start
