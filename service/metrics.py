@@ -36,13 +36,12 @@ class ServiceMetrics:
         if state == "succeeded" and seconds is not None:
             self.job_seconds.observe(seconds)
 
-    def render(self, manager) -> bytes:
-        """The exposition text, with the gauges read from the manager now."""
-        if manager is not None:
-            self.queue_depth.set(manager.queue_depth())
-            self.jobs_running.set(manager.running())
-            for state, n in manager.counts().items():
-                self.jobs_by_state.labels(state).set(n)
-            self.worker_restarts.set(manager.pool.restarts)
-            self.workers_alive.set(manager.pool.alive)
+    def render(self, stats) -> bytes:
+        """The exposition text, with the gauges set from the backend's ``BackendStats`` now."""
+        self.queue_depth.set(stats.queue_depth)
+        self.jobs_running.set(stats.running)
+        for state, n in stats.jobs.items():
+            self.jobs_by_state.labels(state).set(n)
+        self.worker_restarts.set(stats.worker_restarts)
+        self.workers_alive.set(stats.workers_alive)
         return generate_latest(self.registry)

@@ -12,7 +12,7 @@ import numpy as np
 from model.hand.asset import HandAsset
 from model.pipeline import ContactMaps, GraspPipeline
 
-from .jobs.manager import JobManager
+from .jobs.backend import JobBackend, make_backend
 from .jobs.spec import check_points
 from .learned import WeightsInfo, load_pipeline
 from .metrics import ServiceMetrics
@@ -25,7 +25,7 @@ class Runtime:
     hand: HandAsset
     pipeline: GraspPipeline
     weights: list[WeightsInfo]
-    manager: JobManager
+    manager: JobBackend
     metrics: ServiceMetrics
     _maps_lock: asyncio.Lock = field(default_factory=asyncio.Lock)
 
@@ -37,7 +37,7 @@ class Runtime:
         hand = cached_hand_asset(settings.mano_model)
         pipeline, weights = load_pipeline(settings, hand)
         metrics = ServiceMetrics()
-        return cls(settings, hand, pipeline, weights, JobManager(settings, metrics=metrics), metrics)
+        return cls(settings, hand, pipeline, weights, make_backend(settings, metrics), metrics)
 
     async def start(self) -> None:
         await self.manager.start()

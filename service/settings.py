@@ -59,6 +59,13 @@ class Settings(BaseSettings):
     #: primitives about a quarter of the shipped CVAE's draws touch no finger).
     map_redraws: int = Field(default=7, ge=0, le=64)
 
+    #: Celery's broker (and result backend), e.g. redis://host:6379/0; empty: the local pool.
+    broker_url: str = ""
+    #: Prefix of the job records and heartbeats in Redis (one per deployment sharing a Redis).
+    redis_prefix: str = "graingrasp"
+    #: A Celery worker process is replaced after this many jobs (memory stays bounded).
+    worker_max_jobs: int = Field(default=200, ge=1)
+
     # --- limits on requests ---
     max_body_bytes: int = Field(default=64 * 1024 * 1024, ge=1024)
     min_points: int = Field(default=MIN_POINTS, ge=MIN_POINTS)

@@ -60,7 +60,7 @@ async def grasp(
     wait = _wait_limit(request, wait)
     body, points, labels = await read_body(request, GraspRequest, GraspOptions, rt.settings)
     spec = await asyncio.to_thread(_checked, body, points, labels, rt.settings)
-    view = rt.manager.submit(spec, owner)
+    view = await rt.manager.submit(spec, owner)
     if wait > 0:
         view = await rt.manager.wait(view.id, wait)
     return _job_response(request, view, 200 if view.done else 202)
@@ -75,7 +75,7 @@ async def get_job(
 ):
     rt = request.app.state.runtime
     wait = _wait_limit(request, wait)
-    view = await rt.manager.wait(job_id, wait, owner) if wait > 0 else rt.manager.get(job_id, owner)
+    view = await rt.manager.wait(job_id, wait, owner) if wait > 0 else await rt.manager.get(job_id, owner)
     return _job_response(request, view, 200)
 
 
@@ -83,7 +83,7 @@ async def get_job(
 async def cancel_job(request: Request, job_id: str, owner: str | None = Depends(require_key)):
     """A queued job is cancelled at once; a running one stops at its next iteration (its state turns
     'cancelled' then; `cancel_requested` is true meanwhile). A finished job is left as it is."""
-    view = request.app.state.runtime.manager.cancel(job_id, owner)
+    view = await request.app.state.runtime.manager.cancel(job_id, owner)
     return _job_response(request, view, 200)
 
 
@@ -97,7 +97,7 @@ async def hand_mesh(request: Request, job_id: str, fmt: Literal["obj", "ply", "g
     import trimesh
 
     rt = request.app.state.runtime
-    view = rt.manager.get(job_id, owner)
+    view = await rt.manager.get(job_id, owner)
     if view.state != "succeeded":
         raise JobNotDone(job_id, view.state)
     mesh = trimesh.Trimesh(view.result["vertices"], rt.hand.faces, process=False)

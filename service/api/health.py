@@ -49,20 +49,21 @@ def healthz() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.get("/readyz", summary="Readiness: models loaded and workers up")
-def readyz(request: Request):
+@router.get("/readyz", summary="Readiness: models loaded, workers up (and the broker reachable)")
+async def readyz(request: Request):
     rt = getattr(request.app.state, "runtime", None)
-    if rt is None or not rt.manager.ready:
-        alive = 0 if rt is None else rt.manager.pool.alive
+    ready = rt is not None and await rt.manager.is_ready()
+    alive = 0 if rt is None else (await rt.manager.stats()).workers_alive
+    if not ready:
         return JSONResponse({"status": "not ready", "workers_alive": alive}, status_code=503,
                             headers={"Retry-After": "5"})  # fmt: skip
-    return {"status": "ready", "workers_alive": rt.manager.pool.alive}
+    return {"status": "ready", "workers_alive": alive}
 
 
 @router.get("/metrics", summary="Prometheus metrics", response_class=Response)
-def metrics(request: Request) -> Response:
+async def metrics(request: Request) -> Response:
     rt = request.app.state.runtime
-    return Response(rt.metrics.render(rt.manager), media_type=CONTENT_TYPE_LATEST)
+    return Response(rt.metrics.render(await rt.manager.stats()), media_type=CONTENT_TYPE_LATEST)
 
 
 @router.get("/info", response_model=InfoPublic, summary="Version, hand model, weights and limits")

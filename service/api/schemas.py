@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from model.dcog.config import FINGER_ORDER
 from model.errors import InputError
 
-from ..jobs.manager import JobView
+from ..jobs.backend import JobView
 from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from
 
 FINGER_NAMES = ("none", *FINGER_ORDER)

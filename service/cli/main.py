@@ -7,7 +7,7 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import bench, data, evaluate, grasp, hand, serve, train
+from . import bench, data, evaluate, grasp, hand, serve, train, worker
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     data.register(sub)
     train.register(sub)
     serve.register(sub)
+    worker.register(sub)
     return ap
 
 

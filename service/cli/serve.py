@@ -22,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=None, help="torch threads per worker (default cores // workers)")
     p.add_argument("--queue-depth", type=int, default=None, help="queued jobs beyond which /grasp answers 429")
     p.add_argument("--job-store", default=None, help="SQLite file of accepted jobs (':memory:' keeps none)")
+    p.add_argument("--broker", default=None, help="run jobs on Celery workers via this Redis URL instead of local ones")
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
     p.add_argument("--cvae", default=None, help="CVAE weights: 'shipped' (default), a path, or 'none'")
     p.add_argument("--classifier", default=None, help="classifier weights: 'shipped' (default), a path, or 'none'")
@@ -33,6 +34,7 @@ def settings_from(args: argparse.Namespace) -> Settings:
     given = (
         ("host", args.host), ("port", args.port), ("grpc_port", args.grpc_port), ("workers", args.workers),
         ("threads_per_worker", args.threads), ("queue_depth", args.queue_depth), ("job_store", args.job_store),
+        ("broker_url", args.broker),
         ("mano_model", args.model), ("cvae_weights", args.cvae), ("classifier_weights", args.classifier),
     )  # fmt: skip
     return Settings(**{k: v for k, v in given if v is not None})

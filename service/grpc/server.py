@@ -160,7 +160,7 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
     async def Grasp(self, request, context, owner):
         wait = convert.wait_of(request, self.settings)
         spec = await asyncio.to_thread(self._checked_spec, request)
-        view = self.rt.manager.submit(spec, owner)
+        view = await self.rt.manager.submit(spec, owner)
         # Sent before the wait: a caller whose deadline passes first still learns which job is its.
         await context.send_initial_metadata(((JOB_ID_METADATA, view.id),))
         return self._job(await self.rt.manager.wait(view.id, wait, owner))
@@ -170,15 +170,15 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
         if request.HasField("wait_s"):
             raise InputError("SubmitGrasp answers at once; wait_s is for Grasp", "wait_s")
         spec = await asyncio.to_thread(self._checked_spec, request)
-        return self._job(self.rt.manager.submit(spec, owner))
+        return self._job(await self.rt.manager.submit(spec, owner))
 
     @_rpc
     async def GetJob(self, request, context, owner):
-        return self._job(self.rt.manager.get(request.id, owner))
+        return self._job(await self.rt.manager.get(request.id, owner))
 
     @_rpc
     async def CancelJob(self, request, context, owner):
-        return self._job(self.rt.manager.cancel(request.id, owner))
+        return self._job(await self.rt.manager.cancel(request.id, owner))
 
     @_rpc
     async def WatchJob(self, request, context, owner):
@@ -216,7 +216,7 @@ async def _follow_readiness(servicer, runtime: Runtime, period_s: float = 1.0) -
     """Health says SERVING while the job manager is ready (a worker is up), NOT_SERVING otherwise."""
     last = None
     while True:
-        status = (health_pb2.HealthCheckResponse.SERVING if runtime.manager.ready
+        status = (health_pb2.HealthCheckResponse.SERVING if await runtime.manager.is_ready()
                   else health_pb2.HealthCheckResponse.NOT_SERVING)  # fmt: skip
         if status != last:
             for service in ("", SERVICE_NAME):

@@ -38,10 +38,13 @@ def http_json(method: str, url: str, body=None, headers: dict | None = None, tim
 class ServiceProcess:
     """One `graingrasp serve` subprocess. ``store`` is its SQLite job store, kept across restarts."""
 
-    def __init__(self, tmp: Path, workers: int = 1, grpc: bool = True, env: dict | None = None, **flags):
+    def __init__(self, tmp: Path, workers: int = 1, grpc: bool = True, env: dict | None = None,
+                 wait_path: str = "/readyz", **flags):
         self.tmp = tmp
         self.store = str(tmp / "jobs.sqlite3")
         self.workers, self.grpc, self.flags = workers, grpc, flags
+        #: What start() waits for: /readyz (workers up), or /healthz where none can be yet.
+        self.wait_path = wait_path
         self.env = dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {}))
         self.proc: subprocess.Popen | None = None
         self.starts = 0
@@ -63,7 +66,7 @@ class ServiceProcess:
             if self.proc.poll() is not None:
                 pytest.fail(f"service exited with {self.proc.returncode}:\n{self.log()}")
             try:
-                if http_json("GET", self.url("/readyz"), timeout=2)[0] == 200:
+                if http_json("GET", self.url(self.wait_path), timeout=2)[0] == 200:
                     return self
             except OSError:
                 pass

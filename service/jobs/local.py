@@ -1,4 +1,4 @@
-"""The job manager: the one protocol-neutral core under the HTTP and gRPC servers.
+"""The local job backend (the embedded default): one machine, worker processes of our own.
 
 It accepts grasp jobs (after :func:`~service.jobs.spec.check_grasp`), persists them in the
 :class:`JobStore` before answering, keeps a bounded FIFO queue, hands jobs to the worker pool,
@@ -21,34 +21,12 @@ from dataclasses import dataclass, field
 
 from ..errors import JobNotFound, NotReady, QueueFull
 from ..settings import Settings
+from .backend import BackendStats, JobView
 from .pool import WorkerPool
 from .spec import GraspSpec, ReturnOptions
 from .store import TERMINAL, JobStore, StoredJob
 
 log = logging.getLogger("graingrasp.jobs")
-
-
-@dataclass(frozen=True)
-class JobView:
-    """A snapshot of one job. Times are Unix seconds; progress counts DCoG iterations over all
-    samples; result and error are the stored dicts (see :mod:`service.jobs.execute`)."""
-
-    id: str
-    kind: str
-    state: str
-    created: float
-    started: float | None
-    finished: float | None
-    attempts: int
-    progress: tuple[int, int] | None
-    cancel_requested: bool
-    returns: ReturnOptions
-    result: dict | None = None
-    error: dict | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.state in TERMINAL
 
 
 @dataclass
@@ -62,7 +40,7 @@ class _Live:
     watchers: list[asyncio.Queue] = field(default_factory=list)
 
 
-class JobManager:
+class LocalJobManager:
     def __init__(self, settings: Settings, store: JobStore | None = None, metrics=None):
         self.settings = settings
         self.store = store or JobStore(settings.job_store)
@@ -106,7 +84,7 @@ class JobManager:
         return self._ready and self.pool.alive > 0
 
     # --- operations ---
-    def submit(self, spec: GraspSpec, owner: str | None = None) -> JobView:
+    async def submit(self, spec: GraspSpec, owner: str | None = None) -> JobView:
         """Accept a checked spec: persisted before this returns. QueueFull beyond the queue depth."""
         if not self._ready:
             raise NotReady("the service is starting or stopping; retry shortly")
@@ -124,24 +102,27 @@ class JobManager:
         self._queue.append(job.id)
         log.info("job accepted", extra={"job_id": job.id, "points": len(spec.points), "samples": spec.n_samples})
         self._pump()
-        return self.get(job.id)
+        return self._get(job.id)
 
-    def get(self, job_id: str, owner: str | None = None) -> JobView:
+    async def get(self, job_id: str, owner: str | None = None) -> JobView:
         """The job now. With ``owner`` (API keys on), another key's job is not found either."""
+        return self._get(job_id, owner)
+
+    def _get(self, job_id: str, owner: str | None = None) -> JobView:
         live = self._live.get(job_id)
         stored = live.stored if live is not None else self.store.get(job_id)
         if stored is None or (owner is not None and stored.owner is not None and stored.owner != owner):
             raise JobNotFound(job_id, self.settings.result_ttl_s)
         return self._view(stored, live)
 
-    def cancel(self, job_id: str, owner: str | None = None) -> JobView:
+    async def cancel(self, job_id: str, owner: str | None = None) -> JobView:
         """Cancel a queued job at once, or ask its worker to stop a running one (the state becomes
         'cancelled' when it has; a job that finishes first keeps its result). Finished jobs are left
         as they are."""
-        self.get(job_id, owner)
+        self._get(job_id, owner)
         live = self._live.get(job_id)
         if live is None or live.stored.state in TERMINAL:
-            return self.get(job_id)
+            return self._get(job_id)
         live.cancel_requested = True
         if live.stored.state == "queued":
             self._queue.remove(job_id)
@@ -150,11 +131,11 @@ class JobManager:
         else:
             self.pool.cancel(job_id)
             self._changed(live)
-        return self.get(job_id)
+        return self._get(job_id)
 
     async def wait(self, job_id: str, timeout: float, owner: str | None = None) -> JobView:
         """The job once it has ended, or as it is after ``timeout`` seconds."""
-        view = self.get(job_id, owner)
+        view = self._get(job_id, owner)
         if view.done or timeout <= 0:
             return view
         try:
@@ -164,12 +145,12 @@ class JobManager:
                         break
         except TimeoutError:
             pass
-        return self.get(job_id)
+        return self._get(job_id)
 
     async def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]:
         """Yield the job now and on every change (progress included) until it has ended; the last
         view yielded is always the ended job."""
-        view = self.get(job_id, owner)
+        view = self._get(job_id, owner)
         live = self._live.get(job_id)
         if live is None:  # ended (only the store has it)
             yield view
@@ -183,21 +164,24 @@ class JobManager:
                 await q.get()
                 while not q.empty():
                     q.get_nowait()
-                view = self.get(job_id)
+                view = self._get(job_id)
                 yield view
         finally:
             if q in live.watchers:
                 live.watchers.remove(q)
 
     # --- figures ---
-    def queue_depth(self) -> int:
-        return len(self._queue)
+    async def stats(self) -> BackendStats:
+        return BackendStats(
+            queue_depth=len(self._queue),
+            running=sum(1 for v in self._live.values() if v.stored.state == "running"),
+            jobs=self.store.counts(),
+            workers_alive=self.pool.alive,
+            worker_restarts=self.pool.restarts,
+        )
 
-    def running(self) -> int:
-        return sum(1 for v in self._live.values() if v.stored.state == "running")
-
-    def counts(self) -> dict[str, int]:
-        return self.store.counts()
+    async def is_ready(self) -> bool:
+        return self.ready
 
     def retry_after_s(self) -> int:
         """Seconds until a queue slot is likely free: recent job time x jobs ahead / workers."""

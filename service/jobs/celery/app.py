@@ -1,0 +1,196 @@
+"""The Celery application: its configuration, the grasp task, and what each worker process loads.
+
+Worker processes are forked by Celery's prefork pool from a parent that has imported torch but
+run no torch op (torch thread pools don't survive a fork); each loads the models once, after the
+fork, in ``worker_process_init``, with its share of torch threads.
+
+The task's message carries only the job id: the request (cloud, options) is in the job's Redis
+record, which the task claims atomically (see :mod:`.records`). A job is acknowledged after it
+ran (acks_late) and re-queued when its process dies (reject_on_worker_lost); the claim counts
+attempts, so a job that kills its worker is failed after ``max_attempts`` instead of looping.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import socket
+import threading
+import time
+
+from celery import Celery, signals
+from celery.exceptions import SoftTimeLimitExceeded
+
+from ...settings import Settings
+from ..spec import GraspSpec
+from .records import CLAIM, FINISH, HEARTBEAT_TTL_S, Keys, decode
+
+log = logging.getLogger("graingrasp.celery")
+
+TASK_NAME = "graingrasp.grasp"
+QUEUE = "graingrasp"
+#: How long after the soft limit (JobTimeout) the hard limit kills a process that did not stop.
+HARD_LIMIT_GRACE_S = 30.0
+PROGRESS_EVERY_S = 0.25
+
+
+def celery_app(settings: Settings) -> Celery:
+    """The app for both sides: the API publishes with it, ``graingrasp worker`` runs it."""
+    app = Celery("graingrasp", broker=settings.broker_url, backend=settings.broker_url, set_as_current=False)
+    hard = settings.job_timeout_s + HARD_LIMIT_GRACE_S
+    # Unacknowledged messages come back after the visibility timeout: it must outlast any job.
+    transport = {"visibility_timeout": int(hard + 300)}
+    app.conf.update(
+        task_default_queue=QUEUE,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        task_track_started=True,
+        task_soft_time_limit=settings.job_timeout_s,
+        task_time_limit=hard,
+        worker_prefetch_multiplier=1,
+        worker_max_tasks_per_child=settings.worker_max_jobs,
+        # Loading torch and the models takes seconds; the default 4 s would kill slow starts.
+        worker_proc_alive_timeout=120,
+        worker_hijack_root_logger=False,
+        broker_transport_options=transport,
+        result_backend_transport_options=transport,
+        result_expires=int(settings.result_ttl_s),
+        broker_connection_retry_on_startup=True,
+        task_serializer="json",
+        accept_content=["json"],
+    )
+    _register(app, settings)
+    return app
+
+
+class _WorkerState:
+    """What one worker process holds: its settings, Redis, keys and the loaded pipeline."""
+
+    settings: Settings | None = None
+    redis = None
+    keys: Keys | None = None
+    pipeline = None
+    scripts: dict = {}
+
+
+_state = _WorkerState()
+
+
+def _register(app: Celery, settings: Settings) -> None:
+    @app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True)
+    def grasp(self, job_id: str) -> dict:
+        return run_task(self, job_id)
+
+    @signals.worker_process_init.connect(weak=False)
+    def _init(**_):
+        load_worker(settings)
+
+    @signals.worker_process_shutdown.connect(weak=False)
+    def _shutdown(**_):
+        if _state.redis is not None:
+            _state.redis.delete(_state.keys.worker(socket.gethostname(), os.getpid()))
+
+
+def load_worker(settings: Settings) -> None:
+    """In a freshly forked worker process: torch threads, the models, Redis, the heartbeat."""
+    import redis
+    import torch
+
+    from ...hand_models import cached_hand_asset
+    from ...learned import load_pipeline
+
+    torch.set_num_threads(settings.torch_threads)
+    _state.settings = settings
+    _state.redis = redis.Redis.from_url(settings.broker_url)
+    _state.keys = Keys(settings.redis_prefix)
+    _state.scripts = {n: _state.redis.register_script(s) for n, s in (("claim", CLAIM), ("finish", FINISH))}
+    _state.pipeline, _ = load_pipeline(settings, cached_hand_asset(settings.mano_model))
+    key = _state.keys.worker(socket.gethostname(), os.getpid())
+
+    def beat():
+        while True:
+            try:
+                _state.redis.set(key, "1", ex=HEARTBEAT_TTL_S)
+            except Exception as exc:  # Redis away for a moment: the next beat tries again
+                log.warning("heartbeat failed: %s", exc)
+            time.sleep(HEARTBEAT_TTL_S / 3)
+
+    threading.Thread(target=beat, name="graingrasp-heartbeat", daemon=True).start()
+    log.info("worker process ready", extra={"worker_pid": os.getpid(), "threads": settings.torch_threads})
+
+
+def _finish(job_id: str, state: str, field: str, value: dict) -> bool:
+    k, s = _state.keys, _state.settings
+    done = _state.scripts["finish"](
+        keys=[k.job(job_id), k.queued, k.running, k.finished],
+        args=[job_id, state, time.time(), s.result_ttl_s, field, json.dumps(value)],
+    )
+    if done:
+        log.info("job %s", state, extra={"job_id": job_id, **({"error": value["detail"]} if field == "error" else {})})
+    return bool(done)
+
+
+def run_task(task, job_id: str) -> dict:
+    """Claim the job, run it, record how it ended. Returns a small summary for Celery's backend."""
+    from ..execute import JobCancelled, run_grasp_job
+    from ..worker import error_body
+
+    k, s, r = _state.keys, _state.settings, _state.redis
+    verdict, attempts = _state.scripts["claim"](
+        keys=[k.job(job_id), k.queued, k.running, k.redeliveries],
+        args=[job_id, time.time(), s.max_attempts, s.job_timeout_s + HARD_LIMIT_GRACE_S,
+              f"{socket.gethostname()}:{os.getpid()}"],
+    )
+    verdict = verdict.decode() if isinstance(verdict, bytes) else verdict
+    if verdict == "skip":
+        return {"state": "skipped"}
+    if verdict == "exhausted":
+        detail = f"its worker process died while running it (started {attempts} time(s))"
+        _finish(job_id, "failed", "error", {"type": "WorkerLost", "detail": detail, "field": None})
+        return {"state": "failed"}
+    if verdict == "overdue":
+        _finish(job_id, "failed", "error", _timeout(s.job_timeout_s))
+        return {"state": "failed"}
+    if attempts > 1:
+        log.warning("job re-delivered after its worker died; attempt %d of %d", attempts, s.max_attempts,
+                    extra={"job_id": job_id})  # fmt: skip
+    log.info("job started", extra={"job_id": job_id, "attempt": attempts})
+    rec = decode(r.hgetall(k.job(job_id)))
+    last = [0.0]
+
+    def progress(done: int, total: int) -> None:
+        t = time.monotonic()
+        if t - last[0] < PROGRESS_EVERY_S and done != total:
+            return
+        last[0] = t
+        pipe = r.pipeline()
+        pipe.hset(k.job(job_id), mapping={"progress_done": done, "progress_total": total})
+        pipe.hget(k.job(job_id), "cancel")
+        _, cancel = pipe.execute()
+        if cancel:
+            raise JobCancelled("cancelled")
+        task.update_state(state="PROGRESS", meta={"current": done, "total": total})
+
+    try:
+        spec = GraspSpec.from_stored(rec["options"], rec["points"], rec.get("contact_map"))
+        result = run_grasp_job(_state.pipeline, spec, progress, s.map_redraws)
+    except JobCancelled as c:
+        _finish(job_id, "cancelled", "error", {"type": "Cancelled", "detail": c.reason, "field": None})
+        return {"state": "cancelled"}
+    except SoftTimeLimitExceeded:
+        _finish(job_id, "failed", "error", _timeout(s.job_timeout_s))
+        return {"state": "failed"}
+    except Exception as exc:
+        if not hasattr(exc, "field"):
+            log.exception("job raised", extra={"job_id": job_id})
+        _finish(job_id, "failed", "error", error_body(exc))
+        return {"state": "failed"}
+    started = rec.get("started") or time.time()
+    result.setdefault("timings", {})["queued_s"] = started - rec["created"]
+    _finish(job_id, "succeeded", "result", result)
+    return {"state": "succeeded"}
+
+
+def _timeout(limit: float) -> dict:
+    return {"type": "JobTimeout", "detail": f"the job ran longer than the limit of {limit:g} s", "field": None}

@@ -1,0 +1,194 @@
+"""The Celery job backend, API side: jobs recorded in Redis and run by ``graingrasp worker``s.
+
+The API holds no job state of its own: any number of replicas behind a load balancer see the
+same jobs. Accepting a job writes its record (under the queue bound, atomically) and then
+publishes a Celery message carrying its id; a record whose message did not go out (the broker
+refused it, or the replica died in between) is published again by a sweep that every replica
+runs, and a worker that gets a job twice runs it once (the claim in :mod:`.records`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import secrets
+import time
+from collections.abc import AsyncIterator
+
+from ...errors import JobNotFound, NotReady, QueueFull, StartupError
+from ...settings import Settings
+from ..backend import BackendStats, JobView
+from ..spec import GraspSpec
+from ..store import STATES, TERMINAL
+from .app import TASK_NAME, celery_app
+from .records import ACCEPT, CANCEL, FIELDS, Keys, decode
+
+log = logging.getLogger("graingrasp.jobs")
+
+POLL_S = 0.2
+#: A record still unpublished after this long is published again.
+REPUBLISH_AFTER_S = 15.0
+
+
+class CeleryJobManager:
+    def __init__(self, settings: Settings, metrics=None):
+        self.settings = settings
+        self.metrics = metrics
+        self.keys = Keys(settings.redis_prefix)
+        self.app = celery_app(settings)
+        self._redis = None
+        self._sweeper: asyncio.Task | None = None
+
+    # --- life cycle ---
+    async def start(self) -> None:
+        import redis.asyncio as aioredis
+
+        self._redis = aioredis.Redis.from_url(self.settings.broker_url)
+        try:
+            await self._redis.ping()
+        except Exception as exc:
+            raise StartupError(f"the broker {self.settings.broker_url} is not reachable ({exc})") from None
+        self._accept = self._redis.register_script(ACCEPT)
+        self._cancel = self._redis.register_script(CANCEL)
+        self._sweeper = asyncio.create_task(self._sweep_forever())
+
+    async def stop(self) -> None:
+        if self._sweeper is not None:
+            self._sweeper.cancel()
+        if self._redis is not None:
+            await self._redis.aclose()
+
+    async def is_ready(self) -> bool:
+        try:
+            await self._redis.ping()
+        except Exception:
+            return False
+        return (await self._workers_alive()) > 0
+
+    # --- operations ---
+    async def submit(self, spec: GraspSpec, owner: str | None = None) -> JobView:
+        job_id = secrets.token_hex(8)
+        points, cmap = spec.arrays()
+        now = time.time()
+        fields = {"kind": "grasp", "state": "queued", "options": spec.options_json(), "points": points,
+                  "owner": owner or "", "created": now, "attempts": 0, "published": "0"}  # fmt: skip
+        if cmap is not None:
+            fields["contact_map"] = cmap
+        flat = [x for kv in fields.items() for x in kv]
+        try:
+            ok = await self._accept(keys=[self.keys.job(job_id), self.keys.queued],
+                                    args=[self.settings.queue_depth, now, job_id, *flat])  # fmt: skip
+        except Exception as exc:
+            raise NotReady(f"the broker is not reachable ({type(exc).__name__}); retry shortly") from None
+        if not ok:
+            if self.metrics:
+                self.metrics.rejected.inc()
+            raise QueueFull(self.settings.queue_depth, await self.retry_after_s())
+        log.info("job accepted", extra={"job_id": job_id, "points": len(spec.points), "samples": spec.n_samples})
+        await self._publish(job_id)
+        return await self.get(job_id)
+
+    async def get(self, job_id: str, owner: str | None = None) -> JobView:
+        raw = await self._redis.hmget(self.keys.job(job_id), *FIELDS, "result")
+        rec = decode({k: v for k, v in zip((*FIELDS, "result"), raw, strict=True) if v is not None})
+        if "state" not in rec or (owner is not None and rec.get("owner") not in ("", None, owner)):
+            raise JobNotFound(job_id, self.settings.result_ttl_s)
+        return _view(job_id, rec)
+
+    async def cancel(self, job_id: str, owner: str | None = None) -> JobView:
+        await self.get(job_id, owner)
+        err = json.dumps({"type": "Cancelled", "detail": "cancelled while queued", "field": None})
+        outcome = await self._cancel(keys=[self.keys.job(job_id), self.keys.queued, self.keys.finished],
+                                     args=[job_id, time.time(), self.settings.result_ttl_s, err])  # fmt: skip
+        if outcome in (b"cancelled", "cancelled"):
+            # Workers drop a revoked message unseen; the claim would skip it anyway.
+            await asyncio.to_thread(self.app.control.revoke, job_id)
+            log.info("job cancelled", extra={"job_id": job_id})
+        return await self.get(job_id)
+
+    async def wait(self, job_id: str, timeout: float, owner: str | None = None) -> JobView:
+        view = await self.get(job_id, owner)
+        deadline = time.monotonic() + timeout
+        while not view.done and time.monotonic() < deadline:
+            await asyncio.sleep(min(POLL_S, max(0.0, deadline - time.monotonic())))
+            view = await self.get(job_id)
+        return view
+
+    async def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]:
+        """The job now and whenever it changed at the last poll, ending with the ended job."""
+        view = await self.get(job_id, owner)
+        yield view
+        while not view.done:
+            await asyncio.sleep(POLL_S)
+            new = await self.get(job_id)
+            if new != view:
+                view = new
+                yield view
+
+    # --- figures ---
+    async def stats(self) -> BackendStats:
+        k = self.keys
+        pipe = self._redis.pipeline()
+        pipe.zcard(k.queued)
+        pipe.scard(k.running)
+        pipe.get(k.redeliveries)
+        for s in TERMINAL:
+            pipe.get(k.finished + s)
+        queued, running, redeliveries, *ended = await pipe.execute()
+        jobs = {"queued": int(queued), "running": int(running)}
+        jobs.update({s: int(n or 0) for s, n in zip(TERMINAL, ended, strict=True)})
+        return BackendStats(queue_depth=int(queued), running=int(running), jobs={s: jobs[s] for s in STATES},
+                            workers_alive=await self._workers_alive(),
+                            worker_restarts=int(redeliveries or 0))  # fmt: skip
+
+    async def retry_after_s(self) -> int:
+        """About one job time per worker for the first slot to free up (no history shared here)."""
+        workers = max(1, await self._workers_alive())
+        return int(min(3600, max(1, math.ceil(15.0 * self.settings.queue_depth / workers / 4))))
+
+    # --- internals ---
+    async def _workers_alive(self) -> int:
+        n = 0
+        async for _ in self._redis.scan_iter(match=self.keys.worker_pattern, count=200):
+            n += 1
+        return n
+
+    async def _publish(self, job_id: str) -> None:
+        try:
+            await asyncio.to_thread(self.app.send_task, TASK_NAME, args=[job_id], task_id=job_id)
+        except Exception as exc:
+            # The record stands; the sweep publishes it again once the broker answers.
+            log.warning("could not publish job (%s); the sweep will retry", exc, extra={"job_id": job_id})
+            return
+        await self._redis.hset(self.keys.job(job_id), "published", "1")
+
+    async def _sweep_forever(self) -> None:
+        while True:
+            await asyncio.sleep(REPUBLISH_AFTER_S / 3)
+            try:
+                cutoff = time.time() - REPUBLISH_AFTER_S
+                for raw in await self._redis.zrangebyscore(self.keys.queued, 0, cutoff):
+                    job_id = raw.decode()
+                    if await self._redis.hget(self.keys.job(job_id), "published") == b"0":
+                        log.info("publishing a job again", extra={"job_id": job_id})
+                        await self._publish(job_id)
+            except Exception as exc:  # the broker is away: try again next round
+                log.warning("republish sweep failed: %s", exc)
+
+
+def _view(job_id: str, rec: dict) -> JobView:
+    opts = json.loads(rec["options"])
+    returns = GraspSpec.returns_from(rec["options"])
+    state = rec["state"]
+    total = rec.get("progress_total") or 0
+    progress = (rec.get("progress_done", 0), total) if state == "running" and total else None
+    if state == "succeeded":
+        progress = (opts["n_samples"] * opts["iterations"],) * 2
+    return JobView(
+        id=job_id, kind=rec.get("kind", "grasp"), state=state, created=rec["created"], started=rec.get("started"),
+        finished=rec.get("finished"), attempts=rec.get("attempts", 0), progress=progress,
+        cancel_requested=rec.get("cancel") == "1", returns=returns, result=rec.get("result"),
+        error=rec.get("error"),
+    )  # fmt: skip

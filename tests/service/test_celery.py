@@ -1,0 +1,230 @@
+"""The Celery backend against real processes: a Redis server of the test's own (AOF on), a
+`graingrasp worker` with 2 processes, and `graingrasp serve` pointed at the same broker."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import redis
+
+from tests.conftest import REPO, free_port, graingrasp_cmd
+from tests.service.conftest import http_json
+from tests.service.test_jobs import LONG, SHORT, job, running_with_progress, submit, until
+
+pytestmark = pytest.mark.skipif(subprocess.run(["which", "redis-server"], capture_output=True).returncode != 0,
+                                reason="needs redis-server")  # fmt: skip
+
+
+class RedisServer:
+    """redis-server on a free port with an append-only file in ``tmp``: survives its restarts."""
+
+    def __init__(self, tmp: Path):
+        self.tmp, self.port = tmp, free_port()
+        self.proc = None
+
+    @property
+    def url(self) -> str:
+        return f"redis://127.0.0.1:{self.port}/0"
+
+    def start(self) -> RedisServer:
+        self.proc = subprocess.Popen(
+            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.tmp),
+             "--appendonly", "yes", "--appendfsync", "always", "--save", ""],
+            stdout=open(self.tmp / "redis.log", "ab"), stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        client = redis.Redis(port=self.port)
+        for _ in range(100):
+            try:
+                client.ping()
+                return self
+            except redis.ConnectionError:
+                time.sleep(0.05)
+        raise RuntimeError("redis-server did not start")
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(10)
+
+    def client(self) -> redis.Redis:
+        return redis.Redis(port=self.port)
+
+
+class CeleryWorker:
+    """`graingrasp worker --concurrency N` in its own process group."""
+
+    def __init__(self, tmp: Path, broker: str, concurrency: int = 2, env: dict | None = None):
+        self.tmp, self.broker, self.concurrency = tmp, broker, concurrency
+        self.env = dict(os.environ, GRAINGRASP_BROKER_URL=broker, **(env or {}))
+        self.proc = None
+        self.starts = 0
+
+    def start(self, timeout: float = 90) -> CeleryWorker:
+        log = open(self.tmp / f"worker-{self.starts}.log", "wb")
+        self.starts += 1
+        self.proc = subprocess.Popen(
+            graingrasp_cmd() + ["worker", "--concurrency", str(self.concurrency), "--threads", "1"],
+            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True,
+        )  # fmt: skip
+        client = redis.Redis.from_url(self.broker)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if len(list(client.scan_iter(match="graingrasp:worker:*"))) >= self.concurrency:
+                return self
+            assert self.proc.poll() is None, (self.tmp / f"worker-{self.starts - 1}.log").read_text()
+            time.sleep(0.2)
+        raise RuntimeError("worker processes did not come up")
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        # Their heartbeats expire on their own; drop them so the next start counts afresh.
+        client = redis.Redis.from_url(self.broker)
+        for k in client.scan_iter(match="graingrasp:worker:*"):
+            client.delete(k)
+
+    def log(self) -> str:
+        return "".join(p.read_text(errors="replace") for p in sorted(self.tmp.glob("worker-*.log")))
+
+
+@pytest.fixture
+def stack(tmp_path, start_service):
+    """(redis, worker, start_api): a Redis, a 2-process worker, and a factory of API replicas."""
+    r = RedisServer(tmp_path).start()
+    w = CeleryWorker(tmp_path, r.url).start()
+
+    def api(**kw):
+        env = dict(kw.pop("env", {}), GRAINGRASP_BROKER_URL=r.url)
+        return start_service(grpc=kw.pop("grpc", False), env=env, **kw)
+
+    yield r, w, api
+    w.stop()
+    r.stop()
+
+
+def test_grasp_end_to_end_through_celery_on_two_processes(stack, box_cloud):
+    r, w, api = stack
+    s = api()
+    st, _, info = http_json("GET", s.url("/readyz"))
+    assert st == 200 and info["workers_alive"] == 2
+    ids = [submit(s, box_cloud, **SHORT, seed=i) for i in range(2)]
+    # Both run at once, one per process.
+    until(s, ids[1], lambda j: j["state"] == "running")
+    assert job(s, ids[0])["state"] == "running"
+    workers = {r.client().hget(f"graingrasp:job:{i}", "worker") for i in ids}
+    assert len(workers) == 2
+    for i in ids:
+        done = job(s, i, wait=120)
+        assert done["state"] == "succeeded" and done["attempts"] == 1, done
+        res = done["result"]
+        assert len(res["mano"]["hand_pose"]) == 45 and res["hand_model"]["name"] == "builtin"
+        assert done["progress"]["fraction"] == 1.0 and res["timings"]["queued_s"] >= 0
+    # The record keeps no cloud once the job ended, and expires.
+    key = f"graingrasp:job:{ids[0]}"
+    assert not r.client().hexists(key, "points") and 0 < r.client().ttl(key) <= 86400
+    # The hand export and /metrics work the same as with the local pool.
+    assert http_json("GET", s.url(f"/jobs/{ids[0]}/hand.obj"))[0] == 200
+    text = http_json("GET", s.url("/metrics"))[2].decode()
+    assert 'graingrasp_jobs{state="succeeded"} 2.0' in text and "graingrasp_workers_alive 2.0" in text
+
+
+def test_killed_worker_process_job_is_redelivered_and_completes(stack, box_cloud):
+    r, w, api = stack
+    s = api()
+    j = submit(s, box_cloud, **SHORT)
+    until(s, j, running_with_progress)
+    host_pid = r.client().hget(f"graingrasp:job:{j}", "worker").decode()
+    os.kill(int(host_pid.rsplit(":", 1)[1]), signal.SIGKILL)
+    done = job(s, j, wait=120)
+    assert done["state"] == "succeeded" and done["attempts"] == 2, done
+    assert r.client().hget(f"graingrasp:job:{j}", "worker").decode() != host_pid
+    assert int(r.client().get("graingrasp:redeliveries")) == 1
+    # The pool replaced the process; the next job runs.
+    assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+
+
+def test_a_job_that_kills_its_worker_every_time_is_failed_not_looped(stack, box_cloud):
+    r, w, api = stack
+    s = api()
+    j = submit(s, box_cloud, **LONG)
+    for attempt in (1, 2):
+        until(s, j, lambda x, a=attempt: running_with_progress(x) and x["attempts"] == a)
+        pid = int(r.client().hget(f"graingrasp:job:{j}", "worker").decode().rsplit(":", 1)[1])
+        os.kill(pid, signal.SIGKILL)
+    done = job(s, j, wait=60)
+    assert done["state"] == "failed" and done["error"]["type"] == "WorkerLost", done
+    assert "started 2 time(s)" in done["error"]["detail"]
+
+
+def test_redis_and_api_restarts_lose_no_accepted_job(stack, box_cloud):
+    r, w, api = stack
+    w.stop()  # nothing runs: the jobs wait in the broker
+    s = api(wait_path="/healthz")
+    ids = [submit(s, box_cloud, **SHORT, seed=i) for i in range(3)]
+    assert all(job(s, i)["state"] == "queued" for i in ids)
+    s.stop()
+    r.stop()
+    r.start()  # from its append-only file
+    w.start()
+    s.start()  # a fresh API process: it holds nothing of its own
+    for i in ids:
+        done = job(s, i, wait=120)
+        assert done["state"] == "succeeded", done
+
+
+def test_two_api_replicas_see_the_same_jobs(stack, box_cloud):
+    r, w, api = stack
+    a, b = api(), api()
+    j = submit(a, box_cloud, **SHORT)
+    assert job(b, j, wait=120)["state"] == "succeeded"
+    assert job(a, j)["result"] == job(b, j)["result"]
+
+
+def test_cancel_queued_and_running(stack, box_cloud):
+    r, w, api = stack
+    s = api()
+    running = [submit(s, box_cloud, **LONG, seed=i) for i in range(2)]
+    for i in running:
+        until(s, i, running_with_progress)
+    queued = submit(s, box_cloud, **SHORT)
+    assert job(s, queued)["state"] == "queued"
+    st, _, v = http_json("DELETE", s.url(f"/jobs/{queued}"))
+    assert st == 200 and v["state"] == "cancelled" and v["error"]["detail"] == "cancelled while queued"
+    for i in running:
+        st, _, v = http_json("DELETE", s.url(f"/jobs/{i}"))
+        assert st == 200 and v["cancel_requested"] is True
+    for i in running:
+        v = job(s, i, wait=30)
+        assert v["state"] == "cancelled" and v["attempts"] == 1
+    # Cancelling stopped the jobs, not the processes; a revoked queued job never ran.
+    assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+    assert r.client().hget(f"graingrasp:job:{queued}", "attempts") == b"0"
+
+
+def test_bad_input_and_full_queue_behave_as_with_the_local_pool(stack, box_cloud):
+    r, w, api = stack
+    w.stop()
+    s = api(queue_depth=1, wait_path="/healthz")
+    st, _, p = http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist()[:10]})
+    assert st == 422 and p["field"] == "points"
+    st, _, p = http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist(), "finger_weights": {
+        f: 0 for f in ("thumb", "index", "middle", "ring", "pinky")}})  # fmt: skip
+    assert st == 422 and p["field"] == "finger_weights"
+    assert http_json("GET", s.url("/jobs/feedfacefeedface"))[0] == 404
+    first = submit(s, box_cloud, **SHORT)
+    st, h, p = http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist(), **SHORT})
+    assert st == 429 and int(h["Retry-After"]) >= 1 and p["type"] == "/problems/queue-full"
+    # No worker is up: the API says it is not ready, and the accepted job waits for one.
+    assert http_json("GET", s.url("/readyz"))[0] == 503
+    w.start()
+    assert job(s, first, wait=120)["state"] == "succeeded"
