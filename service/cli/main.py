@@ -7,7 +7,7 @@ import sys
 
 from model.errors import GrainGraspError
 
-from . import bench, data, evaluate, grasp, hand, serve, train, worker
+from . import bench, data, evaluate, grasp, hand, health, serve, train, worker
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.register(sub)
     serve.register(sub)
     worker.register(sub)
+    health.register(sub)
     return ap
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from model.errors import InputError
 
@@ -31,6 +32,9 @@ def cmd_worker(args: argparse.Namespace) -> int:
         raise InputError("graingrasp worker needs a broker: --broker redis://HOST:6379/0 or $GRAINGRASP_BROKER_URL",
                          "broker")  # fmt: skip
     configure_logging(settings.json_logs)
+    # SIGTERM (docker stop, systemd) as Celery's cold shutdown with its soft timeout: jobs still
+    # running after it go back to the queue, instead of a warm shutdown waiting up to a job timeout.
+    os.environ.setdefault("REMAP_SIGTERM", "SIGQUIT")
     app = celery_app(settings)
     app.worker_main([
         "worker", f"--concurrency={settings.workers}", "--pool=prefork", f"--loglevel={args.loglevel}",

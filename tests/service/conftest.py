@@ -11,9 +11,7 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-import numpy as np
 import pytest
-import trimesh
 
 from tests.conftest import REPO, free_port, graingrasp_cmd
 
@@ -140,17 +138,3 @@ def shared_service(tmp_path_factory):
     s.start()
     yield s
     s.stop()
-
-
-@pytest.fixture(scope="session")
-def box_cloud() -> np.ndarray:
-    """(500, 3) float64 metres: the surface of a 6 x 5 x 8 cm box, a graspable real object."""
-    mesh = trimesh.creation.box((0.06, 0.05, 0.08))
-    pts, _ = trimesh.sample.sample_surface(mesh, 500, seed=0)
-    return np.asarray(pts, dtype=np.float64)
-
-
-@pytest.fixture(scope="session")
-def box_stl() -> bytes:
-    """The same box as an STL file, in millimetres."""
-    return trimesh.creation.box((60.0, 50.0, 80.0)).export(file_type="stl")

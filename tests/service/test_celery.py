@@ -84,7 +84,7 @@ class CeleryWorker:
         if self.proc and self.proc.poll() is None:
             os.killpg(self.proc.pid, signal.SIGTERM)
             try:
-                self.proc.wait(20)
+                self.proc.wait(45)  # the soft shutdown gives running jobs 20 s
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(5)
@@ -228,3 +228,19 @@ def test_bad_input_and_full_queue_behave_as_with_the_local_pool(stack, box_cloud
     assert http_json("GET", s.url("/readyz"))[0] == 503
     w.start()
     assert job(s, first, wait=120)["state"] == "succeeded"
+
+
+def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
+    """SIGTERM is a cold shutdown with a soft timeout: a job that can't finish in it is handed back
+    to the queue and finished by the next worker."""
+    r, w, api = stack
+    s = api()
+    j = submit(s, box_cloud, iterations=1500, directions=6)
+    until(s, j, running_with_progress)
+    t0 = time.time()
+    w.stop()
+    assert time.time() - t0 < 40
+    assert job(s, j)["state"] == "running"  # not failed, not lost
+    w.start()
+    done = job(s, j, wait=180)
+    assert done["state"] == "succeeded" and done["attempts"] == 2, done

@@ -33,6 +33,8 @@ QUEUE = "graingrasp"
 #: How long after the soft limit (JobTimeout) the hard limit kills a process that did not stop.
 HARD_LIMIT_GRACE_S = 30.0
 PROGRESS_EVERY_S = 0.25
+#: Below the 30 s a container orchestrator usually waits between SIGTERM and SIGKILL.
+SOFT_SHUTDOWN_S = 20.0
 
 
 def celery_app(settings: Settings) -> Celery:
@@ -50,6 +52,9 @@ def celery_app(settings: Settings) -> Celery:
         task_time_limit=hard,
         worker_prefetch_multiplier=1,
         worker_max_tasks_per_child=settings.worker_max_jobs,
+        # On a cold shutdown (SIGQUIT; SIGTERM too under `graingrasp worker`) running jobs get this
+        # long to finish, then are stopped and their messages go back to the queue.
+        worker_soft_shutdown_timeout=SOFT_SHUTDOWN_S,
         # Loading torch and the models takes seconds; the default 4 s would kill slow starts.
         worker_proc_alive_timeout=120,
         worker_hijack_root_logger=False,
