@@ -54,14 +54,16 @@ def _free_port() -> int:
 
 
 class Service:
-    def __init__(self, workers: int, store: Path):
+    """``graingrasp serve`` on a free port; ``env`` adds settings (a broker URL, say)."""
+
+    def __init__(self, workers: int, store: Path, env: dict | None = None):
         self.port = _free_port()
         exe = Path(sys.executable).parent / "graingrasp"
         cmd = [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(workers),
                "--threads", "1", "--job-store", str(store), "--queue-depth", "1000"]  # fmt: skip
         self.log = open(store.with_suffix(".log"), "wb")
         self.proc = subprocess.Popen(cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT,
-                                     env=dict(os.environ, GRAINGRASP_JSON_LOGS="true"))  # fmt: skip
+                                     env=dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {})))  # fmt: skip
         self.base = f"http://127.0.0.1:{self.port}"
         deadline = time.time() + 120
         while time.time() < deadline:

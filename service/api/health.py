@@ -9,6 +9,8 @@ from pydantic import BaseModel
 
 import model
 
+from ..errors import NotReady
+
 router = APIRouter(tags=["service"])
 
 
@@ -53,7 +55,10 @@ def healthz() -> dict[str, str]:
 async def readyz(request: Request):
     rt = getattr(request.app.state, "runtime", None)
     ready = rt is not None and await rt.manager.is_ready()
-    alive = 0 if rt is None else (await rt.manager.stats()).workers_alive
+    try:
+        alive = 0 if rt is None else (await rt.manager.stats()).workers_alive
+    except NotReady:  # the broker is away
+        alive = 0
     if not ready:
         return JSONResponse({"status": "not ready", "workers_alive": alive}, status_code=503,
                             headers={"Retry-After": "5"})  # fmt: skip

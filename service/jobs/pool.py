@@ -19,7 +19,7 @@ from typing import Protocol
 
 from ..errors import NotReady
 from ..settings import Settings
-from .worker import worker_main
+from .worker import timeout_error, worker_main
 
 log = logging.getLogger("graingrasp.pool")
 
@@ -225,7 +225,7 @@ class WorkerPool:
             self.events.on_failed(job_id, msg[2])
         elif kind == "cancelled":
             if reason == "timeout":
-                self.events.on_failed(job_id, _timeout_error(self.settings.job_timeout_s))
+                self.events.on_failed(job_id, timeout_error(self.settings.job_timeout_s))
             else:
                 self.events.on_cancelled(job_id, msg[2])
         self.events.on_idle()
@@ -253,7 +253,7 @@ class WorkerPool:
         self.restarts += 1
         if job_id is not None:
             if reason == "timeout":
-                self.events.on_failed(job_id, _timeout_error(self.settings.job_timeout_s))
+                self.events.on_failed(job_id, timeout_error(self.settings.job_timeout_s))
             elif reason == "cancelled":
                 self.events.on_cancelled(job_id, "cancelled (its worker was stopped)")
             else:
@@ -264,6 +264,3 @@ class WorkerPool:
         if not self._stopping and slot not in self._workers:
             self._spawn(slot)
 
-
-def _timeout_error(limit: float) -> dict:
-    return {"type": "JobTimeout", "detail": f"the job ran longer than the limit of {limit:g} s", "field": None}

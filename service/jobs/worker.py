@@ -31,6 +31,11 @@ def error_body(exc: BaseException) -> dict:
     return {"type": "InternalError", "detail": f"{type(exc).__name__}: {exc}", "field": None}
 
 
+def timeout_error(limit_s: float) -> dict:
+    """The stored error of a job stopped for running past the job time limit."""
+    return {"type": "JobTimeout", "detail": f"the job ran longer than the limit of {limit_s:g} s", "field": None}
+
+
 def worker_main(conn, settings_dict: dict) -> None:
     """Entry point of a spawned worker (never forked: torch thread pools do not survive fork)."""
     # Ctrl-C goes to the whole process group; the parent decides what happens to workers.

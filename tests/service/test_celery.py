@@ -172,8 +172,13 @@ def test_redis_and_api_restarts_lose_no_accepted_job(stack, box_cloud):
     s = api(wait_path="/healthz")
     ids = [submit(s, box_cloud, **SHORT, seed=i) for i in range(3)]
     assert all(job(s, i)["state"] == "queued" for i in ids)
-    s.stop()
     r.stop()
+    # Without Redis the API says it can't serve (503), it does not fail (500).
+    st, h, p = http_json("GET", s.url(f"/jobs/{ids[0]}"))
+    assert st == 503 and p["type"] == "/problems/not-ready" and h["Retry-After"]
+    assert http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist()})[0] == 503
+    assert http_json("GET", s.url("/readyz"))[0] == 503
+    s.stop()
     r.start()  # from its append-only file
     w.start()
     s.start()  # a fresh API process: it holds nothing of its own
@@ -244,3 +249,18 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
     w.start()
     done = job(s, j, wait=180)
     assert done["state"] == "succeeded" and done["attempts"] == 2, done
+
+
+def test_a_job_over_the_time_limit_fails_with_the_reason(stack, box_cloud, tmp_path):
+    r, w, api = stack
+    w.stop()
+    strict = CeleryWorker(tmp_path, r.url, concurrency=1, env={"GRAINGRASP_JOB_TIMEOUT_S": "3"}).start()
+    try:
+        s = api()
+        done = job(s, submit(s, box_cloud, **LONG), wait=60)
+        assert done["state"] == "failed" and done["error"]["type"] == "JobTimeout", done
+        assert "limit of 3 s" in done["error"]["detail"] and done["attempts"] == 1
+        # The soft limit stopped the job, not the process: the next one runs on it.
+        assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+    finally:
+        strict.stop()

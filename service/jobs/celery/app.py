@@ -139,7 +139,7 @@ def _finish(job_id: str, state: str, field: str, value: dict) -> bool:
 def run_task(task, job_id: str) -> dict:
     """Claim the job, run it, record how it ended. Returns a small summary for Celery's backend."""
     from ..execute import JobCancelled, run_grasp_job
-    from ..worker import error_body
+    from ..worker import error_body, timeout_error
 
     k, s, r = _state.keys, _state.settings, _state.redis
     verdict, attempts = _state.scripts["claim"](
@@ -155,7 +155,7 @@ def run_task(task, job_id: str) -> dict:
         _finish(job_id, "failed", "error", {"type": "WorkerLost", "detail": detail, "field": None})
         return {"state": "failed"}
     if verdict == "overdue":
-        _finish(job_id, "failed", "error", _timeout(s.job_timeout_s))
+        _finish(job_id, "failed", "error", timeout_error(s.job_timeout_s))
         return {"state": "failed"}
     if attempts > 1:
         log.warning("job re-delivered after its worker died; attempt %d of %d", attempts, s.max_attempts,
@@ -184,7 +184,7 @@ def run_task(task, job_id: str) -> dict:
         _finish(job_id, "cancelled", "error", {"type": "Cancelled", "detail": c.reason, "field": None})
         return {"state": "cancelled"}
     except SoftTimeLimitExceeded:
-        _finish(job_id, "failed", "error", _timeout(s.job_timeout_s))
+        _finish(job_id, "failed", "error", timeout_error(s.job_timeout_s))
         return {"state": "failed"}
     except Exception as exc:
         if not hasattr(exc, "field"):
@@ -196,6 +196,3 @@ def run_task(task, job_id: str) -> dict:
     _finish(job_id, "succeeded", "result", result)
     return {"state": "succeeded"}
 
-
-def _timeout(limit: float) -> dict:
-    return {"type": "JobTimeout", "detail": f"the job ran longer than the limit of {limit:g} s", "field": None}

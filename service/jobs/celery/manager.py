@@ -27,9 +27,29 @@ from .records import ACCEPT, CANCEL, FIELDS, Keys, decode
 
 log = logging.getLogger("graingrasp.jobs")
 
-POLL_S = 0.2
+POLL_S = 0.1
 #: A record still unpublished after this long is published again.
 REPUBLISH_AFTER_S = 15.0
+
+
+def _broker_down(exc: Exception) -> NotReady:
+    return NotReady(f"the broker is not reachable ({type(exc).__name__}); retry shortly")
+
+
+def _needs_broker(method):
+    """Redis unreachable is the service's trouble, not the caller's: 503 (NotReady), never 500."""
+    import functools
+
+    from redis.exceptions import RedisError
+
+    @functools.wraps(method)
+    async def wrapped(*args, **kwargs):
+        try:
+            return await method(*args, **kwargs)
+        except (RedisError, OSError) as exc:
+            raise _broker_down(exc) from None
+
+    return wrapped
 
 
 class CeleryJobManager:
@@ -63,9 +83,9 @@ class CeleryJobManager:
     async def is_ready(self) -> bool:
         try:
             await self._redis.ping()
+            return (await self._workers_alive()) > 0
         except Exception:
             return False
-        return (await self._workers_alive()) > 0
 
     # --- operations ---
     async def submit(self, spec: GraspSpec, owner: str | None = None) -> JobView:
@@ -81,7 +101,7 @@ class CeleryJobManager:
             ok = await self._accept(keys=[self.keys.job(job_id), self.keys.queued],
                                     args=[self.settings.queue_depth, now, job_id, *flat])  # fmt: skip
         except Exception as exc:
-            raise NotReady(f"the broker is not reachable ({type(exc).__name__}); retry shortly") from None
+            raise _broker_down(exc) from None
         if not ok:
             if self.metrics:
                 self.metrics.rejected.inc()
@@ -90,6 +110,7 @@ class CeleryJobManager:
         await self._publish(job_id)
         return await self.get(job_id)
 
+    @_needs_broker
     async def get(self, job_id: str, owner: str | None = None) -> JobView:
         raw = await self._redis.hmget(self.keys.job(job_id), *FIELDS, "result")
         rec = decode({k: v for k, v in zip((*FIELDS, "result"), raw, strict=True) if v is not None})
@@ -97,6 +118,7 @@ class CeleryJobManager:
             raise JobNotFound(job_id, self.settings.result_ttl_s)
         return _view(job_id, rec)
 
+    @_needs_broker
     async def cancel(self, job_id: str, owner: str | None = None) -> JobView:
         await self.get(job_id, owner)
         err = json.dumps({"type": "Cancelled", "detail": "cancelled while queued", "field": None})
@@ -108,6 +130,7 @@ class CeleryJobManager:
             log.info("job cancelled", extra={"job_id": job_id})
         return await self.get(job_id)
 
+    @_needs_broker
     async def wait(self, job_id: str, timeout: float, owner: str | None = None) -> JobView:
         view = await self.get(job_id, owner)
         deadline = time.monotonic() + timeout
@@ -117,7 +140,8 @@ class CeleryJobManager:
         return view
 
     async def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]:
-        """The job now and whenever it changed at the last poll, ending with the ended job."""
+        """The job now and whenever it changed at the last poll, ending with the ended job (get()
+        turns a lost broker into NotReady)."""
         view = await self.get(job_id, owner)
         yield view
         while not view.done:
@@ -128,6 +152,7 @@ class CeleryJobManager:
                 yield view
 
     # --- figures ---
+    @_needs_broker
     async def stats(self) -> BackendStats:
         k = self.keys
         pipe = self._redis.pipeline()
