@@ -9,10 +9,12 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-$(VENV)/.installed: pyproject.toml | $(BIN)/python
+$(VENV)/.installed: pyproject.toml clients/python/pyproject.toml | $(BIN)/python
 	# torch first, pinned, so that pip takes the CPU build on local disk.
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[test]'
+	# The client SDK is a package of its own (no torch); the CLI's --server mode and its tests use it.
+	$(BIN)/pip install --quiet -e clients/python
 	touch $@
 
 setup: $(VENV)/.installed
@@ -24,7 +26,7 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 lint: setup
-	$(BIN)/ruff check model service tests
+	$(BIN)/ruff check model service clients tests
 
 # Regenerate service/grpc/*_pb2*.py from service/grpc/graingrasp.proto (commit the result).
 proto: setup

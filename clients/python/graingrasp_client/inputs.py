@@ -1,0 +1,57 @@
+"""Turning what a caller has into a request body: arrays as base64 float32 JSON, files and
+meshes as multipart uploads (the server samples meshes to a cloud with its seed)."""
+
+from __future__ import annotations
+
+import base64
+import json
+from pathlib import Path
+
+import numpy as np
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb")
+FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
+
+
+def options_body(units: str = "m", contact_map=None, n_samples: int | None = None, finger_weights=None,
+                 directions: int | None = None, iterations: int | None = None, seed: int | None = None,
+                 vertices: bool = True, faces: bool = True, joints: bool = False,
+                 trajectory: bool = False) -> dict:  # fmt: skip
+    """The grasp options as the service's JSON fields (None: the server's default)."""
+    body: dict = {"units": units, "return": {"vertices": vertices, "faces": faces, "joints": joints,
+                                             "trajectory": trajectory}}  # fmt: skip
+    for k, v in (("n_samples", n_samples), ("directions", directions), ("iterations", iterations), ("seed", seed)):
+        if v is not None:
+            body[k] = int(v)
+    if finger_weights is not None:
+        if not isinstance(finger_weights, dict):
+            vals = list(finger_weights)
+            if len(vals) != 5:
+                raise ValueError(f"finger_weights needs 5 values (thumb..pinky) or a dict, got {len(vals)}")
+            finger_weights = dict(zip(FINGER_ORDER, vals))  # noqa: B905 (length checked; 3.9 has no strict=)
+        body["finger_weights"] = {k: float(v) for k, v in finger_weights.items()}
+    if contact_map is not None:
+        body["contact_map"] = np.asarray(contact_map).astype(int).tolist()
+    return body
+
+
+def request_parts(cloud, options: dict) -> dict:
+    """httpx keyword arguments: ``json=`` for arrays, ``files=`` + ``data=`` for files and meshes."""
+    if isinstance(cloud, (str, Path)):
+        p = Path(cloud)
+        if not p.is_file():
+            raise FileNotFoundError(f"no such file: {p}")
+        if p.suffix.lower() not in (".npy", *MESH_SUFFIXES):
+            raise ValueError(f"{p.name}: expected .npy or one of {', '.join(MESH_SUFFIXES)}")
+        return _upload(p.name, p.read_bytes(), options)
+    if hasattr(cloud, "faces") and hasattr(cloud, "export"):  # a trimesh.Trimesh, without importing trimesh
+        return _upload("mesh.ply", cloud.export(file_type="ply"), options)
+    pts = np.asarray(cloud, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"a cloud must be (N, 3), got {pts.shape}")
+    return {"json": dict(options, points_b64=base64.b64encode(pts.astype("<f4").tobytes()).decode())}
+
+
+def _upload(name: str, data: bytes, options: dict) -> dict:
+    return {"files": {"file": (name, data, "application/octet-stream")},
+            "data": {k: json.dumps(v) if not isinstance(v, str) else v for k, v in options.items()}}  # fmt: skip
