@@ -50,3 +50,7 @@ class UnsupportedMediaType(InputError):
 
 class StartupError(ServiceError):
     """The service can't start as configured (a port taken, say)."""
+
+
+class RemoteError(ServiceError):
+    """A call to a remote GrainGrasp service failed (the CLI's --server mode)."""

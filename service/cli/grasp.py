@@ -1,14 +1,19 @@
-"""``graingrasp grasp``: DCoG in this process on a mesh or a cloud, writing result.json."""
+"""``graingrasp grasp`` and ``graingrasp contact-maps``: in this process, or on a service with
+``--server URL`` (through the Python client). The output file is the same either way: the
+service's result JSON (MANO parameters, hand model, contact map, ranked candidates, timings,
+notes, the chosen hand's vertices and keypoints)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
 from model.errors import InputError
 
+from ..errors import RemoteError
 from ..settings import Settings
 
 
@@ -24,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     p.add_argument("--classifier", default="shipped", help="classifier weights for E_net: 'shipped', a path, or 'none'")
     p.add_argument("--finger-weights", default="1,1,1,1,1", help="T,I,M,R,P weights on E_dis (0 drops a finger)")
+    p.add_argument("--n-samples", type=int, default=1, help="contact maps drawn from the CVAE, each optimized")
     p.add_argument("--directions", type=int, default=6)
     p.add_argument("--iterations", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
@@ -32,7 +38,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
     p.add_argument("--out", required=True, help="result JSON path")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
+    _remote_flags(p)
     p.set_defaults(func=cmd_grasp)
+
+    m = sub.add_parser("contact-maps", help="per-fingertip contact maps of an object mesh or .npy cloud")
+    m.add_argument("input", help="mesh (.obj .ply .stl .glb, sampled to --points) or .npy (N, 3) cloud")
+    m.add_argument("--n-samples", type=int, default=1, help="CVAE draws of z, one map each")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--units", choices=["m", "cm", "mm"], default="m")
+    m.add_argument("--points", type=int, default=3000, help="surface samples taken from a mesh")
+    m.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
+    m.add_argument("--out", required=True, help="JSON path: labels (n_samples, N), fingers, source, seed, notes")
+    _remote_flags(m)
+    m.set_defaults(func=cmd_contact_maps)
+
+
+def _remote_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--server", default=None, help="run on a GrainGrasp service at this URL instead of in-process")
+    p.add_argument("--api-key", default=os.environ.get("GRAINGRASP_API_KEY"),
+                   help="API key for --server (default $GRAINGRASP_API_KEY)")  # fmt: skip
+    p.add_argument("--timeout", type=float, default=None, help="seconds to wait for the server's job")
 
 
 def parse_finger_weights(text: str) -> tuple[float, float, float, float, float]:
@@ -47,85 +72,153 @@ def parse_finger_weights(text: str) -> tuple[float, float, float, float, float]:
     return vals  # type: ignore[return-value]
 
 
-def result_to_json(result, elapsed_s: float | None = None) -> dict:
-    """The JSON form of a GraspResult (shared with the service's responses)."""
-    best = result.best
-    return {
-        "hand_model": result.hand_model,
-        "units": result.units,
-        "mano": best.mano.to_dict(),
-        "mano_units": "m",
-        "contact_map": {"labels": result.contact_map.astype(int).tolist(), "source": result.contact_source},
-        "candidates": [
-            {
-                "rank": c.rank,
-                "direction": c.direction,
-                "mano": c.mano.to_dict(),
-                "energies": c.energies,
-                "penetrating_points": c.penetrating_points,
-                "tip_distance_mm": c.tip_distance_mm,
-            }
-            for c in result.candidates
-        ],
-        "timings": dict(result.timings, **({"wall_s": elapsed_s} if elapsed_s is not None else {})),
-        "notes": list(result.notes),
-    }
+def _bar(desc: str):
+    """A tqdm bar fed with fractions, opened on the first report so input errors print alone."""
+    from tqdm import tqdm
+
+    bars: list = []
+
+    def update(fraction: float) -> None:
+        if not bars:
+            bars.append(tqdm(total=100, desc=desc, unit="%", leave=False))
+        bars[0].n = round(100 * fraction)
+        bars[0].refresh()
+
+    def close() -> None:
+        for b in bars:
+            b.close()
+
+    return update, close
 
 
 def cmd_grasp(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from model.io.cloud import load_labels
+
+    t0 = time.perf_counter()
+    fw = parse_finger_weights(args.finger_weights)
+    labels = load_labels(Path(args.contact_map).read_bytes()) if args.contact_map else None
+    if labels is not None and args.n_samples != 1:
+        raise InputError("--n-samples draws maps from the CVAE: leave it out with --contact-map", "n_samples")
+    update, close = _bar("DCoG")
+    try:
+        if args.server:
+            result, obj = _grasp_remote(args, fw, labels, update)
+        else:
+            result, obj = _grasp_local(args, fw, labels, update)
+    finally:
+        close()
+    result.setdefault("timings", {})["wall_s"] = time.perf_counter() - t0
+    Path(args.out).write_text(json.dumps(result, indent=1))
+    if args.hand_obj:
+        Path(args.hand_obj).write_bytes(obj())
+    c = result["candidates"][0]
+    print(
+        f"wrote {args.out}: {len(result['candidates'])} candidates, chosen direction {c['direction']}, "
+        f"E_pen {c['energies']['pen']:.3g}, optimize {result['timings']['optimize_s']:.1f} s, "
+        f"map {result['contact_map']['source']}" + (f", job {result['job_id']} on {args.server}" if args.server else "")
+    )
+    for note in result["notes"]:
+        print(f"note: {note}")
+    return 0
+
+
+def _grasp_local(args, fw, labels, update):
+    import trimesh
 
     from model.classifier.train import load_weights as load_classifier
     from model.cvae.train import load_weights as load_cvae
-    from model.dcog.config import DCoGConfig
-    from model.io.cloud import load_cloud_file, load_labels
+    from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
     from model.weights import resolve_weights
 
     from ..hand_models import cached_hand_asset
+    from ..jobs.execute import run_grasp_job
+    from ..jobs.spec import GraspSpec, ReturnOptions
 
-    t0 = time.perf_counter()
     settings = Settings()
     points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
-    labels = None
-    if args.contact_map:
-        labels = load_labels(Path(args.contact_map).read_bytes())
-    config = DCoGConfig(
-        iterations=args.iterations,
-        directions=args.directions,
-        seed=args.seed,
-        finger_weights=parse_finger_weights(args.finger_weights),
-    )
+    spec = GraspSpec(points=points, units=args.units, contact_map=labels, n_samples=args.n_samples, finger_weights=fw,
+                     directions=args.directions, iterations=args.iterations, seed=args.seed,
+                     returns=ReturnOptions(vertices=True, joints=True))  # fmt: skip
+    spec.config()  # option errors before any model loads
     asset = cached_hand_asset(args.model or settings.mano_model)
     cvae_path = resolve_weights(args.cvae, "cvae") if args.maps == "cvae" and labels is None else None
     cvae = None if cvae_path is None else load_cvae(cvae_path, settings.device)
     clf_path = resolve_weights(args.classifier, "classifier")
     clf = None if clf_path is None else load_classifier(clf_path, settings.device)
     pipe = GraspPipeline(asset, cvae, clf, device=settings.device)
-    bars: list = []
+    result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), settings.map_redraws, source=args.maps)
 
-    def progress(i: int, n: int) -> None:
-        # Opened on the first step, so that input errors print alone.
-        if not bars:
-            bars.append(tqdm(total=n, desc="DCoG", unit="it", leave=False))
-        bars[0].update(1)
+    def obj() -> bytes:
+        return trimesh.Trimesh(result["vertices"], asset.faces, process=False).export(file_type="obj").encode()
+
+    return result, obj
+
+
+def _client(args):
+    try:
+        from graingrasp_client import GraspClient
+    except ImportError:
+        raise RemoteError("--server needs the client package: pip install clients/python") from None
+    return GraspClient(args.server, api_key=args.api_key)
+
+
+def _remote(call):
+    """Run a client call; its errors become one-line RemoteErrors."""
+    import httpx
+    from graingrasp_client import GraspClientError
 
     try:
-        result = pipe.grasp(points, args.units, config, contact_map=labels, source=args.maps, progress=progress)
-    finally:
-        for b in bars:
-            b.close()
-    out = result_to_json(result, time.perf_counter() - t0)
-    Path(args.out).write_text(json.dumps(out, indent=1))
-    if args.hand_obj:
-        import trimesh
+        return call()
+    except GraspClientError as exc:
+        raise RemoteError(str(exc)) from None
+    except httpx.HTTPError as exc:
+        raise RemoteError(f"could not talk to the server ({type(exc).__name__}: {exc})") from None
 
-        trimesh.Trimesh(result.best.vertices, asset.faces, process=False).export(args.hand_obj)
-    b = result.best
-    print(
-        f"wrote {args.out}: {len(result.candidates)} candidates, chosen direction {b.direction}, "
-        f"E_pen {b.energies['pen']:.3g}, optimize {result.timings['optimize_s']:.1f} s, map {result.contact_source}"
-    )
-    for note in result.notes:
-        print(f"note: {note}")
+
+def _grasp_remote(args, fw, labels, update):
+    if args.maps != "cvae" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
+        raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
+    gc = _client(args)
+    with gc:
+        res = _remote(lambda: gc.grasp(
+            Path(args.input), units=args.units, contact_map=labels, n_samples=args.n_samples,
+            finger_weights=list(fw), directions=args.directions, iterations=args.iterations, seed=args.seed,
+            vertices=True, faces=False, joints=True, timeout=args.timeout, progress=lambda f, job: update(f),
+        ))  # fmt: skip
+        mesh = _remote(lambda: gc.hand_mesh(res.job_id, "obj")) if args.hand_obj else b""
+    result = {k: v for k, v in res.to_dict().items() if not (k == "faces" and v is None)}
+    return result, lambda: mesh
+
+
+def cmd_contact_maps(args: argparse.Namespace) -> int:
+    if args.server:
+        gc = _client(args)
+        with gc:
+            maps = _remote(lambda: gc.contact_maps(Path(args.input), n_samples=args.n_samples, seed=args.seed,
+                                                   units=args.units))  # fmt: skip
+        out = {"labels": maps.labels.tolist(), "fingers": list(maps.fingers), "source": maps.source, "seed": maps.seed,
+               "notes": maps.notes, "hand_model": maps.hand_model}  # fmt: skip
+    else:
+        from model.cvae.train import load_weights as load_cvae
+        from model.hand.asset import FINGERS
+        from model.io.cloud import load_cloud_file
+        from model.pipeline import GraspPipeline
+        from model.weights import resolve_weights
+
+        from ..hand_models import cached_hand_asset
+
+        settings = Settings()
+        points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
+        asset = cached_hand_asset(settings.mano_model)
+        path = resolve_weights(args.cvae, "cvae")
+        pipe = GraspPipeline(asset, None if path is None else load_cvae(path, settings.device), device=settings.device)
+        maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed)
+        hand = {"name": asset.name, "hash": asset.hash}
+        out = {"labels": maps.labels.astype(int).tolist(), "fingers": ["none", *FINGERS], "source": maps.source,
+               "seed": maps.seed, "notes": maps.notes, "hand_model": hand}  # fmt: skip
+    Path(args.out).write_text(json.dumps(out))
+    counts = [sum(1 for x in row if x) for row in out["labels"]]
+    print(f"wrote {args.out}: {len(out['labels'])} map(s) of {len(out['labels'][0])} points, "
+          f"{min(counts)}..{max(counts)} in contact, source {out['source']}")  # fmt: skip
     return 0

@@ -93,3 +93,35 @@ def test_grasp_bad_inputs_are_one_line_errors(tmp_path):
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and words in lines[0], (args, r.stderr)
     assert not (tmp_path / "x.json").exists()
+
+
+def test_server_mode_writes_the_same_file(tmp_path, start_service):
+    """--server runs the job on a service through the client; the output has the same fields, the
+    same contact map (same weights, same seed, the mesh sampled the same way) and a hand OBJ."""
+    s = start_service(grpc=False)
+    src = tmp_path / "box.stl"
+    trimesh.creation.box((60.0, 45.0, 110.0)).export(src)
+    common = [str(src), *FAST, "--units", "mm", "--seed", "4"]
+    local, remote = tmp_path / "local.json", tmp_path / "remote.json"
+    assert run_cli("grasp", *common, "--out", str(local)).returncode == 0
+    r = run_cli("grasp", *common, "--server", s.base, "--out", str(remote), "--hand-obj", str(tmp_path / "h.obj"))
+    assert r.returncode == 0, r.stderr
+    a, b = json.loads(local.read_text()), json.loads(remote.read_text())
+    assert set(b) - set(a) == {"job_id"} and set(a) - set(b) == set()
+    assert a["contact_map"] == b["contact_map"] and a["hand_model"] == b["hand_model"]
+    assert len(b["mano"]["hand_pose"]) == 45 and f"job {b['job_id']} on {s.base}" in r.stdout
+    hand = trimesh.load(tmp_path / "h.obj", process=False)
+    np.testing.assert_allclose(np.asarray(hand.vertices), np.asarray(b["vertices"]), atol=1e-3)
+    # contact-maps, both ways.
+    for extra in ([], ["--server", s.base]):
+        out = tmp_path / f"maps{len(extra)}.json"
+        r = run_cli("contact-maps", str(src), "--units", "mm", "--n-samples", "2", "--seed", "4", "--out", str(out),
+                    *extra)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    m0, m2 = json.loads((tmp_path / "maps0.json").read_text()), json.loads((tmp_path / "maps2.json").read_text())
+    assert m0["labels"] == m2["labels"] and m0["fingers"][1] == "thumb" and len(m0["labels"]) == 2
+    # A server's refusal is a one-line error too.
+    r = run_cli("grasp", str(src), "--server", s.base, "--iterations", "0", "--out", str(tmp_path / "x.json"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "iterations" in r.stderr
+    r = run_cli("grasp", str(src), "--server", "http://127.0.0.1:9", "--out", str(tmp_path / "x.json"))
+    assert r.returncode == 2 and "could not talk to the server" in r.stderr
