@@ -7,6 +7,9 @@ import json
 
 from ..errors import PayloadTooLarge
 
+#: Most of a refused body read before answering; bigger ones are cut off.
+DRAIN_LIMIT = 256 * 1024 * 1024
+
 
 class BodyLimit:
     """Pure ASGI middleware. limit: bytes."""
@@ -24,7 +27,7 @@ class BodyLimit:
                 except ValueError:
                     declared = 0
                 if declared > self.limit:
-                    return await self._refuse(scope, send)
+                    return await self._refuse(scope, receive, send)
         seen = 0
 
         async def counted():
@@ -39,7 +42,16 @@ class BodyLimit:
 
         await self.app(scope, counted, send)
 
-    async def _refuse(self, scope, send):
+    async def _refuse(self, scope, receive, send):
+        # Read (and drop) what the client is sending before answering: a client still writing
+        # when the connection closes sees a broken pipe instead of the 413 (urllib does).
+        drained, more = 0, True
+        while more and drained < DRAIN_LIMIT:
+            msg = await receive()
+            if msg["type"] != "http.request":
+                break
+            drained += len(msg.get("body", b""))
+            more = msg.get("more_body", False)
         body = json.dumps({
             "type": "/problems/payload-too-large", "title": "Request body too large", "status": 413,
             "detail": f"the request body exceeds {self.limit} bytes", "instance": scope.get("path", ""),
