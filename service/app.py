@@ -11,7 +11,7 @@ from fastapi.openapi.utils import get_openapi
 
 import model
 
-from .api import contact_maps, grasp, health, problems
+from .api import contact_maps, grasp, health, problems, viewer
 from .api.limits import BodyLimit
 from .api.schemas import ContactMapsRequest, GraspRequest
 from .runtime import Runtime
@@ -46,7 +46,7 @@ def create_app(settings: Settings | None = None, runtime: Runtime | None = None)
     )
     app.state.settings = settings
     problems.install(app)
-    for r in (health.router, contact_maps.router, grasp.router):
+    for r in (health.router, contact_maps.router, grasp.router, viewer.router):
         app.include_router(r)
     app.add_middleware(RequestMetrics)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
