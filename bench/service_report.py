@@ -1,0 +1,298 @@
+"""The service report: load at 1x and 4x worker capacity, then a soak with faults.
+
+    python bench/service_report.py [--workers 2] [--load-s 90] [--soak-min 5] [--out bench/results/service_report]
+
+Load: a bounded async client of our own (httpx) keeps C clients busy, each posting
+`/grasp?wait` for a short job (3,000 points, 6 directions x 100 iterations) and, on 429, waiting
+the Retry-After; C = workers (1x) and 4 x workers (4x), with a small queue bound (2 x workers) so
+the bound is exercised. Figures: completed grasps per minute, p50/p95/p99 latency, the 429 rate,
+and the resident memory of the API and each worker sampled every second.
+
+Soak: clients submit jobs (and cancel some) for --soak-min minutes while a worker is SIGKILLed
+every 40 s and the API is restarted once (SIGTERM) halfway; afterwards every accepted job must
+have ended succeeded, failed with a reason, or cancelled: none lost or stuck.
+
+Writes results.json, report.md and report.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from service_latency import REPO, _free_port, _get  # noqa: E402
+
+JOB = {"iterations": 100, "directions": 6}
+
+
+class Server:
+    """`graingrasp serve` whose job store outlives restarts."""
+
+    def __init__(self, tmp: Path, workers: int, queue_depth: int):
+        self.tmp, self.workers, self.queue_depth = tmp, workers, queue_depth
+        self.store = tmp / "jobs.sqlite3"
+        self.port = _free_port()
+        self.proc = None
+        self.starts = 0
+
+    @property
+    def base(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        exe = Path(sys.executable).parent / "graingrasp"
+        log = open(self.tmp / f"api-{self.starts}.log", "wb")
+        self.starts += 1
+        self.proc = subprocess.Popen(
+            [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(self.workers),
+             "--threads", "1", "--job-store", str(self.store), "--queue-depth", str(self.queue_depth)],
+            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+        )  # fmt: skip
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            try:
+                if _get(self.base + "/readyz", 2)["status"] == "ready":
+                    return
+            except OSError:
+                time.sleep(0.2)
+        raise RuntimeError("service did not start")
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(60)
+
+    def worker_pids(self) -> list[int]:
+        out = subprocess.run(["pgrep", "-P", str(self.proc.pid)], capture_output=True, text=True).stdout.split()
+        return [int(p) for p in out if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()]
+
+
+def rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+async def sample_memory(server: Server, into: list, stop: asyncio.Event, t0: float) -> None:
+    while not stop.is_set():
+        api = rss_mb(server.proc.pid)
+        workers = [rss_mb(p) for p in server.worker_pids()]
+        into.append({"t": time.monotonic() - t0, "api_mb": api, "workers_mb": [w for w in workers if w]})
+        await asyncio.sleep(1.0)
+
+
+async def load_level(server: Server, clouds, clients: int, seconds: float) -> dict:
+    import httpx
+
+    latencies, rejected, done, errors, mem = [], 0, 0, 0, []
+    stop = asyncio.Event()
+    t0 = time.monotonic()
+
+    async def client(k: int):
+        nonlocal rejected, done, errors
+        async with httpx.AsyncClient(base_url=server.base, timeout=120) as http:
+            i = k
+            while time.monotonic() - t0 < seconds:
+                body = {"points": clouds[i % len(clouds)], **JOB, "seed": i}
+                i += clients
+                t = time.monotonic()
+                r = await http.post("/grasp", params={"wait": 60}, json=body)
+                if r.status_code == 429:
+                    rejected += 1
+                    await asyncio.sleep(float(r.headers.get("retry-after", "1")) * random.uniform(0.5, 1.0))
+                    continue
+                if r.status_code == 200 and r.json()["state"] == "succeeded":
+                    done += 1
+                    latencies.append(time.monotonic() - t)
+                else:
+                    errors += 1
+
+    sampler = asyncio.create_task(sample_memory(server, mem, stop, t0))
+    await asyncio.gather(*(client(k) for k in range(clients)))
+    wall = time.monotonic() - t0
+    stop.set()
+    await sampler
+    lat = np.asarray(latencies)
+    requests = done + rejected + errors
+    return {
+        "clients": clients, "wall_s": wall, "succeeded": done, "rejected_429": rejected, "other": errors,
+        "grasps_per_min": 60 * done / wall, "rate_429": rejected / requests if requests else 0.0,
+        "latency_s": {q: float(np.percentile(lat, p)) for q, p in (("p50", 50), ("p95", 95), ("p99", 99))}
+        if len(lat) else {}, "memory": mem,
+    }  # fmt: skip
+
+
+async def soak(server: Server, clouds, minutes: float, workers: int) -> dict:
+    import httpx
+
+    accepted: set[str] = set()
+    cancelled_asked: set[str] = set()
+    kills, restarts = 0, 0
+    t0 = time.monotonic()
+    end = t0 + 60 * minutes
+    api_up = asyncio.Event()
+    api_up.set()
+
+    async def client(k: int):
+        i = k
+        async with httpx.AsyncClient(timeout=30) as http:
+            while time.monotonic() < end:
+                await api_up.wait()
+                try:
+                    r = await http.post(server.base + "/grasp", json={"points": clouds[i % len(clouds)], **JOB,
+                                                                       "seed": i})  # fmt: skip
+                except httpx.HTTPError:
+                    await asyncio.sleep(0.5)
+                    continue
+                i += 10
+                if r.status_code == 202:
+                    jid = r.json()["id"]
+                    accepted.add(jid)
+                    if random.random() < 0.1:
+                        await asyncio.sleep(random.uniform(0, 2))
+                        try:
+                            await http.delete(f"{server.base}/jobs/{jid}")
+                            cancelled_asked.add(jid)
+                        except httpx.HTTPError:
+                            pass
+                await asyncio.sleep(float(r.headers.get("retry-after", "1")) if r.status_code == 429 else 1.0)
+
+    async def faults():
+        nonlocal kills, restarts
+        restarted = False
+        while time.monotonic() < end:
+            await asyncio.sleep(40)
+            if not restarted and time.monotonic() > t0 + 30 * minutes:
+                api_up.clear()
+                await asyncio.to_thread(server.stop)
+                await asyncio.to_thread(server.start)
+                restarts += 1
+                restarted = True
+                api_up.set()
+                continue
+            pids = server.worker_pids()
+            if pids:
+                os.kill(random.choice(pids), signal.SIGKILL)
+                kills += 1
+
+    await asyncio.gather(faults(), *(client(k) for k in range(2 * workers)))
+    # Everything accepted must end: wait for the queue to drain, then count.
+    states: dict[str, str] = {}
+    async with httpx.AsyncClient(base_url=server.base, timeout=120) as http:
+        for jid in accepted:
+            r = await http.get(f"/jobs/{jid}", params={"wait": 120})
+            states[jid] = r.json()["state"] if r.status_code == 200 else f"http {r.status_code}"
+    counts: dict[str, int] = {}
+    for s in states.values():
+        counts[s] = counts.get(s, 0) + 1
+    lost = sum(n for s, n in counts.items() if s not in ("succeeded", "failed", "cancelled"))
+    return {"minutes": minutes, "accepted": len(accepted), "cancel_requested": len(cancelled_asked),
+            "worker_kills": kills, "api_restarts": restarts, "by_state": counts, "lost_or_stuck": lost}  # fmt: skip
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--load-s", type=float, default=90)
+    ap.add_argument("--soak-min", type=float, default=5)
+    ap.add_argument("--out", default="bench/results/service_report")
+    args = ap.parse_args()
+    from model.data.engine import posed_object
+    from model.objects.split import object_ids
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    clouds = [posed_object(o, 2000 + i, 3000)[1].tolist() for i, o in enumerate(object_ids("test")[:6])]
+    res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count()}
+    with tempfile.TemporaryDirectory() as tmp:
+        server = Server(Path(tmp), args.workers, 2 * args.workers)
+        server.start()
+        try:
+            for x in (1, 4):
+                print(f"load {x}x ({x * args.workers} clients, {args.load_s:g} s)...", flush=True)
+                res[f"load_{x}x"] = asyncio.run(load_level(server, clouds, x * args.workers, args.load_s))
+            print(f"soak {args.soak_min:g} min with faults...", flush=True)
+            res["soak"] = asyncio.run(soak(server, clouds, args.soak_min, args.workers))
+        finally:
+            server.stop()
+    (out / "results.json").write_text(json.dumps(res, indent=1))
+    _report(res, out)
+    print((out / "report.md").read_text())
+    return 0
+
+
+def _report(r: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    for x, colour in ((1, "#47a"), (4, "#a64")):
+        mem = r[f"load_{x}x"]["memory"]
+        t = [m["t"] for m in mem]
+        ax[0].plot(t, [m["api_mb"] for m in mem], color=colour, label=f"API, {x}x")
+        ax[0].plot(t, [sum(m["workers_mb"]) for m in mem], color=colour, ls="--", label=f"workers (sum), {x}x")
+    ax[0].set_xlabel("s")
+    ax[0].set_ylabel("resident MB")
+    ax[0].set_title("memory under load")
+    ax[0].legend(fontsize=8)
+    levels = [r["load_1x"], r["load_4x"]]
+    names = ["1x", "4x"]
+    for q, off in (("p50", -0.25), ("p95", 0), ("p99", 0.25)):
+        ax[1].bar(np.arange(2) + off, [lv["latency_s"].get(q, 0) for lv in levels], 0.25, label=q)
+    ax[1].set_xticks(range(2), names)
+    ax[1].set_ylabel("s")
+    ax[1].set_title("/grasp?wait latency of completed jobs")
+    ax[1].legend()
+    fig.tight_layout()
+    fig.savefig(out / "report.png", dpi=110)
+
+    def mem_range(lv, key):
+        vals = [m[key] if key == "api_mb" else sum(m["workers_mb"]) for m in lv["memory"] if m[key]]
+        return f"{min(vals):.0f}-{max(vals):.0f}" if vals else "-"
+
+    s = r["soak"]
+    lines = [
+        "# Service report: load and soak",
+        "",
+        f"{r['workers']} workers x 1 thread, {r['cpu']} cores, queue bound {r['queue_depth']}; jobs of 3,000 points, "
+        f"{r['job']['directions']} directions x {r['job']['iterations']} iterations. "
+        "Written by `python bench/service_report.py`.",
+        "",
+        "| load | clients | grasps/min | p50 s | p95 s | p99 s | 429 rate | API MB | workers MB (sum) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, lv in zip(names, levels, strict=True):
+        lat = lv["latency_s"]
+        lines.append(f"| {name} | {lv['clients']} | {lv['grasps_per_min']:.1f} | {lat.get('p50', 0):.2f} | "
+                     f"{lat.get('p95', 0):.2f} | {lat.get('p99', 0):.2f} | {100 * lv['rate_429']:.0f} % | "
+                     f"{mem_range(lv, 'api_mb')} | {mem_range(lv, 'workers_mb')} |")  # fmt: skip
+    lines += [
+        "",
+        f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s): "
+        f"**{s['accepted']} accepted**, by final state {s['by_state']}, **lost or stuck: {s['lost_or_stuck']}** "
+        f"({s['cancel_requested']} cancellations asked).",
+        "",
+        "![report](report.png)",
+    ]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
