@@ -23,6 +23,7 @@ from model.io.cloud import MESH_SUFFIXES, load_labels, load_mesh, load_npy, samp
 
 from ..errors import UnsupportedMediaType
 from ..settings import Settings
+from .schemas import labels_array
 
 JSON_TYPES = ("application/json", "")
 UPLOAD_SUFFIXES = (".npy", *MESH_SUFFIXES)
@@ -122,7 +123,7 @@ async def _labels_from_part(part) -> np.ndarray:
         raise InputError("contact_map must be a .npy file or a JSON list of labels", "contact_map") from None
     if not isinstance(values, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
         raise InputError("contact_map must be a JSON list of integer labels 0..5", "contact_map")
-    return np.asarray(values, dtype=np.int64)
+    return labels_array(values)
 
 
 def _cloud_from_upload(data: bytes, suffix: str, settings: Settings, seed: int) -> np.ndarray:

@@ -61,6 +61,14 @@ def decode_b64_points(text: str) -> np.ndarray:
     return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64)
 
 
+def labels_array(values: list[int]) -> np.ndarray:
+    """(N,) int64; integers beyond int64 (JSON allows any) are refused like any bad label."""
+    try:
+        return np.asarray(values, dtype=np.int64)
+    except OverflowError:
+        raise InputError("contact_map labels must be integers 0..5", "contact_map") from None
+
+
 class ContactMapsOptions(_Strict):
     """What a contact-map request asks besides its cloud (an upload's form fields)."""
 
@@ -118,7 +126,7 @@ class GraspOptions(_Strict):
     def spec(self, points: np.ndarray, contact_map: np.ndarray | None = None) -> GraspSpec:
         """The job for ``points`` (N, 3) in ``units``; an uploaded ``contact_map`` wins over the field."""
         if contact_map is None and self.contact_map is not None:
-            contact_map = np.asarray(self.contact_map, dtype=np.int64)
+            contact_map = labels_array(self.contact_map)
         return GraspSpec(
             points=points,
             units=self.units,

@@ -70,6 +70,9 @@ JSON_CASES = [
      "finger_weights.thumb"),
     ("contact-map-wrong-length", "/grasp", lambda c: {"points": c, "contact_map": [1, 2, 3]}, 422, "contact_map"),
     ("contact-map-bad-label", "/grasp", lambda c: {"points": c, "contact_map": [7] * len(c)}, 422, "contact_map"),
+    # Found by the fuzzer: JSON integers beyond int64 were a 500 (OverflowError).
+    ("contact-map-huge-integer", "/grasp", lambda c: {"points": c, "contact_map": [10**30] * len(c)}, 422,
+     "contact_map"),
     ("contact-map-missing-finger", "/grasp", lambda c: {"points": c, "contact_map": _labels_without(5, len(c))}, 422,
      "contact_map"),
     ("contact-map-with-samples", "/grasp", lambda c: {"points": c, "contact_map": _labels_without(-1, len(c)),
