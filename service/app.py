@@ -49,7 +49,13 @@ def create_app(settings: Settings | None = None, runtime: Runtime | None = None)
     for r in (health.router, contact_maps.router, grasp.router, viewer.router):
         app.include_router(r)
     app.add_middleware(RequestMetrics)
-    app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    app.add_middleware(BodyLimit, limit=settings.max_body_bytes, timeout_s=settings.body_timeout_s)
+    if settings.cors_origins:
+        # Closed unless origins are named: a browser page elsewhere can't drive this service.
+        from fastapi.middleware.cors import CORSMiddleware
+
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST", "DELETE"],
+                           allow_headers=["Content-Type", "X-API-Key"], expose_headers=["Location", "Retry-After"])
     _document_bodies(app)
     return app
 

@@ -25,8 +25,9 @@ class JobNotDone(ServiceError):
 
 
 class QueueFull(ServiceError):
-    def __init__(self, depth: int, retry_after_s: int):
-        super().__init__(f"the job queue is full ({depth} jobs waiting); retry in about {retry_after_s} s")
+    def __init__(self, depth: int, retry_after_s: int, per_key: bool = False):
+        what = f"this API key has {depth} jobs waiting" if per_key else f"the job queue is full ({depth} jobs waiting)"
+        super().__init__(f"{what}; retry in about {retry_after_s} s")
         self.retry_after_s = retry_after_s
 
 
@@ -54,3 +55,8 @@ class StartupError(ServiceError):
 
 class RemoteError(ServiceError):
     """A call to a remote GrainGrasp service failed (the CLI's --server mode)."""
+
+
+class RequestTimeout(ServiceError):
+    def __init__(self, seconds: float):
+        super().__init__(f"the request body did not arrive within {seconds:g} s")

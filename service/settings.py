@@ -79,18 +79,26 @@ class Settings(BaseSettings):
     #: Longest ?wait= a request may block for.
     max_wait_s: float = Field(default=600.0, ge=0)
 
+    #: A request body that does not arrive within this long (a stalled or slow-drip client) gets 408.
+    body_timeout_s: float = Field(default=30.0, gt=0)
+    #: Jobs one API key may have waiting at once (0: no per-key bound; the queue bound still holds).
+    max_queued_per_key: int = Field(default=0, ge=0)
+
     # --- access ---
     #: API keys (sent in the X-API-Key header); empty turns authentication off. From the
     #: environment: comma-separated.
     api_keys: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    #: Origins allowed to call the API from a browser (CORS); empty: closed, same-origin only.
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
     #: Log lines as JSON objects (True) or plain text.
     json_logs: bool = True
 
     @model_validator(mode="before")
     @classmethod
     def _split_keys(cls, data):
-        if isinstance(data, dict) and isinstance(data.get("api_keys"), str):
-            data = dict(data, api_keys=[k.strip() for k in data["api_keys"].split(",") if k.strip()])
+        for name in ("api_keys", "cors_origins"):
+            if isinstance(data, dict) and isinstance(data.get(name), str):
+                data = dict(data, **{name: [k.strip() for k in data[name].split(",") if k.strip()]})
         return data
 
     @property

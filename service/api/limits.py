@@ -3,19 +3,21 @@ Content-Length is over it, and 413 as soon as a streamed body passes it."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 
-from ..errors import PayloadTooLarge
+from ..errors import PayloadTooLarge, RequestTimeout
 
 #: Most of a refused body read before answering; bigger ones are cut off.
 DRAIN_LIMIT = 256 * 1024 * 1024
 
 
 class BodyLimit:
-    """Pure ASGI middleware. limit: bytes."""
+    """Pure ASGI middleware. limit: bytes; timeout_s: the longest wait for the next part of a body
+    (a client that stalls or drips holds a connection, not the service: 408)."""
 
-    def __init__(self, app, limit: int):
-        self.app, self.limit = app, limit
+    def __init__(self, app, limit: int, timeout_s: float = 30.0):
+        self.app, self.limit, self.timeout_s = app, limit, timeout_s
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
@@ -32,7 +34,10 @@ class BodyLimit:
 
         async def counted():
             nonlocal seen
-            msg = await receive()
+            try:
+                msg = await asyncio.wait_for(receive(), self.timeout_s)
+            except TimeoutError:
+                raise RequestTimeout(self.timeout_s) from None
             if msg["type"] == "http.request":
                 seen += len(msg.get("body", b""))
                 if seen > self.limit:

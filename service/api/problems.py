@@ -16,7 +16,16 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from model.errors import GrainGraspError, InputError
 
-from ..errors import JobNotDone, JobNotFound, NotReady, PayloadTooLarge, QueueFull, Unauthorized, UnsupportedMediaType
+from ..errors import (
+    JobNotDone,
+    JobNotFound,
+    NotReady,
+    PayloadTooLarge,
+    QueueFull,
+    RequestTimeout,
+    Unauthorized,
+    UnsupportedMediaType,
+)
 
 log = logging.getLogger("graingrasp.api")
 MEDIA_TYPE = "application/problem+json"
@@ -31,6 +40,7 @@ _MAPPING: list[tuple[type[Exception], int, str, str]] = [
     (NotReady, 503, "not-ready", "Service not ready"),
     (Unauthorized, 401, "unauthorized", "Missing or wrong API key"),
     (PayloadTooLarge, 413, "payload-too-large", "Request body too large"),
+    (RequestTimeout, 408, "request-timeout", "Request body too slow"),
     (GrainGraspError, 400, "bad-request", "Bad request"),
 ]
 

@@ -92,6 +92,13 @@ class LocalJobManager:
             if self.metrics:
                 self.metrics.rejected.inc()
             raise QueueFull(self.settings.queue_depth, self.retry_after_s())
+        per_key = self.settings.max_queued_per_key
+        if owner is not None and per_key and sum(
+            1 for j in self._queue if self._live[j].stored.owner == owner
+        ) >= per_key:  # fmt: skip
+            if self.metrics:
+                self.metrics.rejected.inc()
+            raise QueueFull(per_key, self.retry_after_s(), per_key=True)
         points, cmap = spec.arrays()
         job = StoredJob(
             id=secrets.token_hex(8), kind="grasp", state="queued", options=spec.options_json(), points=points,

@@ -187,3 +187,21 @@ def test_a_failed_job_has_no_hand_and_the_service_is_unharmed(svc, cloud):
     assert not [x for x in text.splitlines() if x.startswith("graingrasp_http_requests_total") and 'status="5' in x]
     st, _, j = http_json("POST", svc.url("/grasp?wait=60"), {"points": cloud, "iterations": 20, "directions": 1})
     assert st == 200 and j["state"] == "succeeded"
+
+
+def test_slow_client_gets_408_and_cors_is_closed(start_service):
+    import socket
+
+    s = start_service(grpc=False, env={"GRAINGRASP_BODY_TIMEOUT_S": "1"})
+    with socket.create_connection(("127.0.0.1", s.port), timeout=10) as sock:
+        sock.sendall(b"POST /grasp HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                     b"Content-Length: 1000\r\n\r\n{\"points\": [")  # fmt: skip
+        reply = sock.recv(4096).decode()  # the rest never comes
+    assert reply.startswith("HTTP/1.1 408") and "/problems/request-timeout" in reply
+    st, h, _ = http_json("OPTIONS", s.url("/grasp"), headers={"Origin": "https://elsewhere.example",
+                                                               "Access-Control-Request-Method": "POST"})
+    assert "access-control-allow-origin" not in {k.lower() for k in h.keys()}
+    s2 = start_service(grpc=False, env={"GRAINGRASP_CORS_ORIGINS": "https://lab.example"})
+    st, h, _ = http_json("OPTIONS", s2.url("/grasp"), headers={"Origin": "https://lab.example",
+                                                                "Access-Control-Request-Method": "POST"})
+    assert st == 200 and h["Access-Control-Allow-Origin"] == "https://lab.example"

@@ -184,3 +184,23 @@ def test_graceful_stop_is_quick_with_a_job_running(start_service, box_cloud):
     assert time.time() - t0 < 3 and s.proc.returncode == 0
     state = sqlite3.connect(s.store).execute("SELECT state FROM jobs WHERE id=?", (j,)).fetchone()[0]
     assert state == "running"  # to run again on the next start
+
+
+def test_per_key_queue_bound(start_service, box_cloud):
+    s = start_service(grpc=False, env={"GRAINGRASP_API_KEYS": "key-a,key-b", "GRAINGRASP_MAX_QUEUED_PER_KEY": "1"})
+    a, b = {"X-API-Key": "key-a"}, {"X-API-Key": "key-b"}
+    body = {"points": box_cloud.tolist(), **LONG}
+    ids = []
+    for _ in range(2):  # one runs, one waits
+        st, _, j = http_json("POST", s.url("/grasp"), body, a)
+        assert st == 202
+        ids.append(j["id"])
+        until_ok = time.time() + 30
+        while http_json("GET", s.url(f"/jobs/{ids[0]}"), headers=a)[2]["state"] != "running" and time.time() < until_ok:
+            time.sleep(0.05)
+    st, h, p = http_json("POST", s.url("/grasp"), body, a)
+    assert st == 429 and "this API key has 1 jobs waiting" in p["detail"] and int(h["Retry-After"]) >= 1
+    st, _, j = http_json("POST", s.url("/grasp"), body, b)  # another key still gets in
+    assert st == 202
+    for jid, hdr in ((ids[1], a), (j["id"], b), (ids[0], a)):
+        http_json("DELETE", s.url(f"/jobs/{jid}"), headers=hdr)

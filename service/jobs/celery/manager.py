@@ -98,13 +98,16 @@ class CeleryJobManager:
             fields["contact_map"] = cmap
         flat = [x for kv in fields.items() for x in kv]
         try:
-            ok = await self._accept(keys=[self.keys.job(job_id), self.keys.queued],
-                                    args=[self.settings.queue_depth, now, job_id, *flat])  # fmt: skip
+            ok = await self._accept(keys=[self.keys.job(job_id), self.keys.queued, f"{self.keys.queued}:{owner or ''}"],
+                                    args=[self.settings.queue_depth, now, job_id,
+                                          self.settings.max_queued_per_key if owner else 0, *flat])  # fmt: skip
         except Exception as exc:
             raise _broker_down(exc) from None
-        if not ok:
+        if ok != 1:
             if self.metrics:
                 self.metrics.rejected.inc()
+            if ok == -1:
+                raise QueueFull(self.settings.max_queued_per_key, await self.retry_after_s(), per_key=True)
             raise QueueFull(self.settings.queue_depth, await self.retry_after_s())
         log.info("job accepted", extra={"job_id": job_id, "points": len(spec.points), "samples": spec.n_samples})
         await self._publish(job_id)

@@ -6,7 +6,8 @@ Keys (``p`` is the prefix, default ``graingrasp``):
   progress_total, worker (host:pid of the process running it), cancel ("1" when asked),
   published ("1" once the Celery message went out), result / error (JSON). It expires
   ``result_ttl_s`` after the job ended.
-- ``p:queued``: sorted set of queued job ids by creation time (the queue bound counts it).
+- ``p:queued``: sorted set of queued job ids by creation time (the queue bound counts it);
+  ``p:queued:{owner}`` the same for one API key's jobs (the per-key bound counts it).
 - ``p:running``: set of running job ids.
 - ``p:finished:{state}``: counters of jobs that ended in each state.
 - ``p:redeliveries``: how often a job was started again because its worker died.
@@ -24,11 +25,15 @@ FIELDS = ("kind", "state", "options", "owner", "created", "started", "finished",
           "progress_total", "cancel", "error")  # fmt: skip
 HEARTBEAT_TTL_S = 15
 
-#: KEYS: job, queued. ARGV: depth, created, id, then field/value pairs. 1 accepted, 0 queue full.
+#: KEYS: job, queued, the owner's queued set. ARGV: depth, created, id, per-key depth (0: none),
+#: then field/value pairs. 1 accepted, 0 queue full, -1 the key's share full.
 ACCEPT = """
 if redis.call('ZCARD', KEYS[2]) >= tonumber(ARGV[1]) then return 0 end
-redis.call('HSET', KEYS[1], unpack(ARGV, 4))
+local per_key = tonumber(ARGV[4])
+if per_key > 0 and redis.call('ZCARD', KEYS[3]) >= per_key then return -1 end
+redis.call('HSET', KEYS[1], unpack(ARGV, 5))
 redis.call('ZADD', KEYS[2], ARGV[2], ARGV[3])
+redis.call('ZADD', KEYS[3], ARGV[2], ARGV[3])
 return 1
 """
 
@@ -49,6 +54,7 @@ attempts = attempts + 1
 redis.call('HSET', KEYS[1], 'state', 'running', 'started', ARGV[2], 'attempts', attempts,
            'progress_done', 0, 'progress_total', 0, 'worker', ARGV[5])
 redis.call('ZREM', KEYS[2], ARGV[1])
+redis.call('ZREM', KEYS[2] .. ':' .. (redis.call('HGET', KEYS[1], 'owner') or ''), ARGV[1])
 redis.call('SADD', KEYS[3], ARGV[1])
 return {'run', attempts}
 """
@@ -61,6 +67,7 @@ if state ~= 'queued' and state ~= 'running' then return 0 end
 redis.call('HSET', KEYS[1], 'state', ARGV[2], 'finished', ARGV[3], ARGV[5], ARGV[6])
 redis.call('HDEL', KEYS[1], 'points', 'contact_map')
 redis.call('ZREM', KEYS[2], ARGV[1])
+redis.call('ZREM', KEYS[2] .. ':' .. (redis.call('HGET', KEYS[1], 'owner') or ''), ARGV[1])
 redis.call('SREM', KEYS[3], ARGV[1])
 redis.call('INCR', KEYS[4] .. ARGV[2])
 redis.call('EXPIRE', KEYS[1], math.floor(tonumber(ARGV[4])))
@@ -75,6 +82,7 @@ if state == 'queued' then
   redis.call('HSET', KEYS[1], 'state', 'cancelled', 'finished', ARGV[2], 'cancel', '1', 'error', ARGV[4])
   redis.call('HDEL', KEYS[1], 'points', 'contact_map')
   redis.call('ZREM', KEYS[2], ARGV[1])
+  redis.call('ZREM', KEYS[2] .. ':' .. (redis.call('HGET', KEYS[1], 'owner') or ''), ARGV[1])
   redis.call('INCR', KEYS[3] .. 'cancelled')
   redis.call('EXPIRE', KEYS[1], math.floor(tonumber(ARGV[3])))
   return 'cancelled'
