@@ -54,17 +54,24 @@ def _free_port() -> int:
 
 
 class Service:
-    """``graingrasp serve`` on a free port; ``env`` adds settings (a broker URL, say)."""
+    """``graingrasp serve`` on a free port, started at once; ``env`` adds settings (a broker URL,
+    say). ``stop()`` then ``start()`` restarts it on the same port and job store."""
 
-    def __init__(self, workers: int, store: Path, env: dict | None = None):
+    def __init__(self, workers: int, store: Path, env: dict | None = None, queue_depth: int = 1000):
         self.port = _free_port()
-        exe = Path(sys.executable).parent / "graingrasp"
-        cmd = [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(workers),
-               "--threads", "1", "--job-store", str(store), "--queue-depth", "1000"]  # fmt: skip
-        self.log = open(store.with_suffix(".log"), "wb")
-        self.proc = subprocess.Popen(cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT,
-                                     env=dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {})))  # fmt: skip
         self.base = f"http://127.0.0.1:{self.port}"
+        self.store, self.starts = store, 0
+        exe = Path(sys.executable).parent / "graingrasp"
+        self.cmd = [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(workers),
+                    "--threads", "1", "--job-store", str(store), "--queue-depth", str(queue_depth)]  # fmt: skip
+        self.env = dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {}))
+        self.start()
+
+    def start(self) -> None:
+        self.log = open(self.store.with_suffix(f".{self.starts}.log"), "wb")
+        self.starts += 1
+        self.proc = subprocess.Popen(self.cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT, env=self.env,
+                                     start_new_session=True)  # fmt: skip
         deadline = time.time() + 120
         while time.time() < deadline:
             try:
@@ -74,10 +81,15 @@ class Service:
                 time.sleep(0.2)
         raise RuntimeError("service did not start")
 
-    def stop(self):
+    def stop(self) -> None:
         self.proc.terminate()
-        self.proc.wait(30)
+        self.proc.wait(60)
         self.log.close()
+
+    def worker_pids(self) -> list[int]:
+        """The spawned worker processes (children running multiprocessing's spawn main)."""
+        out = subprocess.run(["pgrep", "-P", str(self.proc.pid)], capture_output=True, text=True).stdout.split()
+        return [int(p) for p in out if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()]
 
 
 def _pcts(xs) -> dict:

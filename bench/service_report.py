@@ -23,7 +23,6 @@ import json
 import os
 import random
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,50 +31,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from service_latency import REPO, _free_port, _get  # noqa: E402
+from service_latency import Service  # noqa: E402
 
 JOB = {"iterations": 100, "directions": 6}
-
-
-class Server:
-    """`graingrasp serve` whose job store outlives restarts."""
-
-    def __init__(self, tmp: Path, workers: int, queue_depth: int):
-        self.tmp, self.workers, self.queue_depth = tmp, workers, queue_depth
-        self.store = tmp / "jobs.sqlite3"
-        self.port = _free_port()
-        self.proc = None
-        self.starts = 0
-
-    @property
-    def base(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    def start(self) -> None:
-        exe = Path(sys.executable).parent / "graingrasp"
-        log = open(self.tmp / f"api-{self.starts}.log", "wb")
-        self.starts += 1
-        self.proc = subprocess.Popen(
-            [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(self.workers),
-             "--threads", "1", "--job-store", str(self.store), "--queue-depth", str(self.queue_depth)],
-            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-        )  # fmt: skip
-        deadline = time.time() + 120
-        while time.time() < deadline:
-            try:
-                if _get(self.base + "/readyz", 2)["status"] == "ready":
-                    return
-            except OSError:
-                time.sleep(0.2)
-        raise RuntimeError("service did not start")
-
-    def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        self.proc.wait(60)
-
-    def worker_pids(self) -> list[int]:
-        out = subprocess.run(["pgrep", "-P", str(self.proc.pid)], capture_output=True, text=True).stdout.split()
-        return [int(p) for p in out if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()]
 
 
 def rss_mb(pid: int) -> float | None:
@@ -88,7 +46,7 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
-async def sample_memory(server: Server, into: list, stop: asyncio.Event, t0: float) -> None:
+async def sample_memory(server: Service, into: list, stop: asyncio.Event, t0: float) -> None:
     while not stop.is_set():
         api = rss_mb(server.proc.pid)
         workers = [rss_mb(p) for p in server.worker_pids()]
@@ -96,7 +54,7 @@ async def sample_memory(server: Server, into: list, stop: asyncio.Event, t0: flo
         await asyncio.sleep(1.0)
 
 
-async def load_level(server: Server, clouds, clients: int, seconds: float) -> dict:
+async def load_level(server: Service, clouds, clients: int, seconds: float) -> dict:
     import httpx
 
     latencies, rejected, done, errors, mem = [], 0, 0, 0, []
@@ -137,7 +95,7 @@ async def load_level(server: Server, clouds, clients: int, seconds: float) -> di
     }  # fmt: skip
 
 
-async def soak(server: Server, clouds, minutes: float, workers: int) -> dict:
+async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
     import httpx
 
     accepted: set[str] = set()
@@ -220,8 +178,7 @@ def main() -> int:
     clouds = [posed_object(o, 2000 + i, 3000)[1].tolist() for i, o in enumerate(object_ids("test")[:6])]
     res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count()}
     with tempfile.TemporaryDirectory() as tmp:
-        server = Server(Path(tmp), args.workers, 2 * args.workers)
-        server.start()
+        server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
         try:
             for x in (1, 4):
                 print(f"load {x}x ({x * args.workers} clients, {args.load_s:g} s)...", flush=True)

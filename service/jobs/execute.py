@@ -61,7 +61,7 @@ def run_grasp_job(
     maps come from without a given one ('cvae', or 'geometric' for the geometric proposer)."""
     t0 = time.perf_counter()
     config = spec.config()
-    total = spec.n_samples * spec.iterations
+    total = spec.total_iterations
     runs = []
     for s in range(spec.n_samples):
         # One seed per sample: sample s draws z with seed+s and runs DCoG with it.

@@ -10,7 +10,6 @@ reason. Everything runs on the event loop's thread, so no locks.
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import math
 import secrets
@@ -274,9 +273,7 @@ class LocalJobManager:
         returns = live.returns if live is not None else GraspSpec.returns_from(job.options)
         progress = None if live is None else live.progress
         if job.state == "succeeded":
-            opts = json.loads(job.options)
-            total = opts["n_samples"] * opts["iterations"]
-            progress = (total, total)
+            progress = (GraspSpec.total_iterations_from(job.options),) * 2
         return JobView(
             id=job.id, kind=job.kind, state=job.state, created=job.created, started=job.started,
             finished=job.finished, attempts=job.attempts, progress=progress,

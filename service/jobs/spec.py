@@ -70,9 +70,19 @@ class GraspSpec:
     def arrays(self) -> tuple[bytes, bytes | None]:
         return _npy(self.points.astype(np.float64)), None if self.contact_map is None else _npy(self.contact_map)
 
+    @property
+    def total_iterations(self) -> int:
+        """The job's work as progress counts it: DCoG iterations over all samples."""
+        return self.n_samples * self.iterations
+
     @staticmethod
     def returns_from(options: str) -> ReturnOptions:
         return ReturnOptions(**json.loads(options)["returns"])
+
+    @staticmethod
+    def total_iterations_from(options: str) -> int:
+        o = json.loads(options)
+        return o["n_samples"] * o["iterations"]
 
     @classmethod
     def from_stored(cls, options: str, points: bytes, contact_map: bytes | None) -> GraspSpec:

@@ -92,10 +92,8 @@ class JobStore:
              job_id),
         )  # fmt: skip
 
-    def get(self, job_id: str, with_result: bool = True) -> StoredJob | None:
-        cols = "*" if with_result else "id, kind, state, options, points, contact_map, owner, created, started, " \
-            "finished, attempts, NULL, error"  # fmt: skip
-        row = self._db.execute(f"SELECT {cols} FROM jobs WHERE id=?", (job_id,)).fetchone()
+    def get(self, job_id: str) -> StoredJob | None:
+        row = self._db.execute("SELECT * FROM jobs WHERE id=?", (job_id,)).fetchone()
         return None if row is None else _row(row)
 
     def unfinished(self) -> list[StoredJob]:

@@ -66,11 +66,45 @@ def _finished(job: Job) -> GraspResult:
 
 
 class _Base:
+    """What the two clients share: when to retry, and how a wait for a job is split into polls."""
+
     def __init__(self, url: str, api_key: str | None, timeout: float, retry: RetryPolicy | None):
         self.url = url.rstrip("/")
         self.retry = retry or RetryPolicy()
         self._headers = {"X-API-Key": api_key} if api_key else {}
         self._timeout = timeout
+
+    def _retry_pause(self, attempt: int, response: httpx.Response | None) -> float | None:
+        """The pause before the next try, or None when this answer stands (``response`` None: the
+        connection could not be opened; the last attempt re-raises that)."""
+        if attempt == self.retry.attempts - 1:
+            return None
+        if response is None:
+            return self.retry.pause(attempt, None)
+        if response.status_code in RETRY_STATUSES:
+            return self.retry.pause(attempt, _retry_after(response))
+        return None
+
+    @staticmethod
+    def _deadline(timeout: float | None) -> float | None:
+        return None if timeout is None else time.monotonic() + timeout
+
+    def _poll(self, deadline: float | None, progress: Progress | None) -> tuple[float, float]:
+        """(seconds left, ?wait= for the next GET): a long poll, or none when reporting progress."""
+        left = LONG_POLL_S if deadline is None else max(0.0, deadline - time.monotonic())
+        return left, 0.0 if progress is not None else min(LONG_POLL_S, left)
+
+    @staticmethod
+    def _polled(job: Job, job_id: str, deadline: float | None, timeout: float | None,
+                progress: Progress | None) -> GraspResult | None:  # fmt: skip
+        """The result once the job ended (or its error raised), else None to poll again."""
+        if progress is not None and job.progress is not None:
+            progress(job.progress, job)
+        if job.done:
+            return _finished(job)
+        if deadline is not None and time.monotonic() >= deadline:
+            raise GraspTimeout(job_id, timeout)
+        return None
 
 
 class GraspClient(_Base):
@@ -93,18 +127,17 @@ class GraspClient(_Base):
 
     def _send(self, method: str, path: str, **kw) -> httpx.Response:
         for attempt in range(self.retry.attempts):
-            last = attempt == self.retry.attempts - 1
             try:
                 r = self._http.request(method, path, **kw)
             except httpx.ConnectError:
-                if last:
+                pause = self._retry_pause(attempt, None)
+                if pause is None:
                     raise
-                time.sleep(self.retry.pause(attempt, None))
-                continue
-            if r.status_code in RETRY_STATUSES and not last:
-                time.sleep(self.retry.pause(attempt, _retry_after(r)))
-                continue
-            return _check(r)
+            else:
+                pause = self._retry_pause(attempt, r)
+                if pause is None:
+                    return _check(r)
+            time.sleep(pause)
         raise AssertionError("unreachable")
 
     # --- the service ---
@@ -136,18 +169,14 @@ class GraspClient(_Base):
                poll_s: float = 0.5) -> GraspResult:  # fmt: skip
         """Wait for the job and return its grasp; JobFailed / JobCancelled / GraspTimeout otherwise.
         With ``progress`` it polls every ``poll_s`` to report; without, it long-polls."""
-        deadline = None if timeout is None else time.monotonic() + timeout
+        deadline = self._deadline(timeout)
         while True:
-            left = LONG_POLL_S if deadline is None else max(0.0, deadline - time.monotonic())
-            wait = 0.0 if progress is not None else min(LONG_POLL_S, left)
+            left, wait = self._poll(deadline, progress)
             job = Job.from_json(self._send("GET", f"/jobs/{job_id}", params={"wait": wait},
                                            timeout=self._timeout + wait).json())  # fmt: skip
-            if progress is not None and job.progress is not None:
-                progress(job.progress, job)
-            if job.done:
-                return _finished(job)
-            if deadline is not None and time.monotonic() >= deadline:
-                raise GraspTimeout(job_id, timeout)
+            result = self._polled(job, job_id, deadline, timeout, progress)
+            if result is not None:
+                return result
             if progress is not None:
                 time.sleep(min(poll_s, left))
 
@@ -180,18 +209,17 @@ class AsyncGraspClient(_Base):
 
     async def _send(self, method: str, path: str, **kw) -> httpx.Response:
         for attempt in range(self.retry.attempts):
-            last = attempt == self.retry.attempts - 1
             try:
                 r = await self._http.request(method, path, **kw)
             except httpx.ConnectError:
-                if last:
+                pause = self._retry_pause(attempt, None)
+                if pause is None:
                     raise
-                await asyncio.sleep(self.retry.pause(attempt, None))
-                continue
-            if r.status_code in RETRY_STATUSES and not last:
-                await asyncio.sleep(self.retry.pause(attempt, _retry_after(r)))
-                continue
-            return _check(r)
+            else:
+                pause = self._retry_pause(attempt, r)
+                if pause is None:
+                    return _check(r)
+            await asyncio.sleep(pause)
         raise AssertionError("unreachable")
 
     async def info(self) -> dict:
@@ -213,18 +241,13 @@ class AsyncGraspClient(_Base):
 
     async def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
                      poll_s: float = 0.5) -> GraspResult:  # fmt: skip
-        deadline = None if timeout is None else time.monotonic() + timeout
+        deadline = self._deadline(timeout)
         while True:
-            left = LONG_POLL_S if deadline is None else max(0.0, deadline - time.monotonic())
-            wait = 0.0 if progress is not None else min(LONG_POLL_S, left)
+            left, wait = self._poll(deadline, progress)
             r = await self._send("GET", f"/jobs/{job_id}", params={"wait": wait}, timeout=self._timeout + wait)
-            job = Job.from_json(r.json())
-            if progress is not None and job.progress is not None:
-                progress(job.progress, job)
-            if job.done:
-                return _finished(job)
-            if deadline is not None and time.monotonic() >= deadline:
-                raise GraspTimeout(job_id, timeout)
+            result = self._polled(Job.from_json(r.json()), job_id, deadline, timeout, progress)
+            if result is not None:
+                return result
             if progress is not None:
                 await asyncio.sleep(min(poll_s, left))
 

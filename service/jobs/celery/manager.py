@@ -10,12 +10,15 @@ runs, and a worker that gets a job twice runs it once (the claim in :mod:`.recor
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import logging
 import math
 import secrets
 import time
 from collections.abc import AsyncIterator
+
+from redis.exceptions import RedisError
 
 from ...errors import JobNotFound, NotReady, QueueFull, StartupError
 from ...settings import Settings
@@ -38,9 +41,6 @@ def _broker_down(exc: Exception) -> NotReady:
 
 def _needs_broker(method):
     """Redis unreachable is the service's trouble, not the caller's: 503 (NotReady), never 500."""
-    import functools
-
-    from redis.exceptions import RedisError
 
     @functools.wraps(method)
     async def wrapped(*args, **kwargs):
@@ -207,13 +207,12 @@ class CeleryJobManager:
 
 
 def _view(job_id: str, rec: dict) -> JobView:
-    opts = json.loads(rec["options"])
     returns = GraspSpec.returns_from(rec["options"])
     state = rec["state"]
     total = rec.get("progress_total") or 0
     progress = (rec.get("progress_done", 0), total) if state == "running" and total else None
     if state == "succeeded":
-        progress = (opts["n_samples"] * opts["iterations"],) * 2
+        progress = (GraspSpec.total_iterations_from(rec["options"]),) * 2
     return JobView(
         id=job_id, kind=rec.get("kind", "grasp"), state=state, created=rec["created"], started=rec.get("started"),
         finished=rec.get("finished"), attempts=rec.get("attempts", 0), progress=progress,
