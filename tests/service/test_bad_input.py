@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -189,6 +190,24 @@ def test_a_failed_job_has_no_hand_and_the_service_is_unharmed(svc, cloud):
     assert st == 200 and j["state"] == "succeeded"
 
 
+def _read_response(sock) -> str:
+    """One whole HTTP response: the head and a body may arrive in separate segments."""
+    data = b""
+    while b"\r\n\r\n" not in data:
+        chunk = sock.recv(4096)
+        if not chunk:
+            break
+        data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    m = re.search(rb"(?im)^content-length:\s*(\d+)", head)
+    while m and len(body) < int(m.group(1)):
+        chunk = sock.recv(4096)
+        if not chunk:
+            break
+        body += chunk
+    return (head + b"\r\n\r\n" + body).decode()
+
+
 def test_slow_client_gets_408_and_cors_is_closed(start_service):
     import socket
 
@@ -196,7 +215,7 @@ def test_slow_client_gets_408_and_cors_is_closed(start_service):
     with socket.create_connection(("127.0.0.1", s.port), timeout=10) as sock:
         sock.sendall(b"POST /grasp HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                      b"Content-Length: 1000\r\n\r\n{\"points\": [")  # fmt: skip
-        reply = sock.recv(4096).decode()  # the rest never comes
+        reply = _read_response(sock)  # the rest of the body never comes
     assert reply.startswith("HTTP/1.1 408") and "/problems/request-timeout" in reply
     st, h, _ = http_json("OPTIONS", s.url("/grasp"), headers={"Origin": "https://elsewhere.example",
                                                                "Access-Control-Request-Method": "POST"})
