@@ -89,7 +89,14 @@ class Service:
     def worker_pids(self) -> list[int]:
         """The spawned worker processes (children running multiprocessing's spawn main)."""
         out = subprocess.run(["pgrep", "-P", str(self.proc.pid)], capture_output=True, text=True).stdout.split()
-        return [int(p) for p in out if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()]
+        pids = []
+        for p in out:
+            try:
+                if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes():
+                    pids.append(int(p))
+            except OSError:  # it ended between pgrep and the read (the soak kills workers)
+                pass
+        return pids
 
 
 def _pcts(xs) -> dict:

@@ -1,6 +1,7 @@
 """The service report: load at 1x and 4x worker capacity, then a soak with faults.
 
-    python bench/service_report.py [--workers 2] [--load-s 90] [--soak-min 5] [--out bench/results/service_report]
+    python bench/service_report.py [--workers 2] [--load-s 90] [--soak-min 5] [--only load|soak]
+                                   [--out bench/results/service_report]
 
 Load: a bounded async client of our own (httpx) keeps C clients busy, each posting
 `/grasp?wait` for a short job (3,000 points, 6 directions x 100 iterations) and, on 429, waiting
@@ -10,7 +11,10 @@ and the resident memory of the API and each worker sampled every second.
 
 Soak: clients submit jobs (and cancel some) for --soak-min minutes while a worker is SIGKILLed
 every 40 s and the API is restarted once (SIGTERM) halfway; afterwards every accepted job must
-have ended succeeded, failed with a reason, or cancelled: none lost or stuck.
+have ended succeeded, failed with a reason, or cancelled: none lost or stuck. Memory is sampled
+through the soak too (the API's pid changes at the restart).
+
+`--only` runs one part and keeps the other's figures from an earlier results.json in --out.
 
 Writes results.json, report.md and report.png.
 """
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import random
@@ -46,11 +51,15 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
+async def sample_memory_once(server: Service, into: list, t0: float) -> None:
+    api = rss_mb(server.proc.pid)
+    workers = [rss_mb(p) for p in server.worker_pids()]
+    into.append({"t": time.monotonic() - t0, "api_mb": api, "workers_mb": [w for w in workers if w]})
+
+
 async def sample_memory(server: Service, into: list, stop: asyncio.Event, t0: float) -> None:
     while not stop.is_set():
-        api = rss_mb(server.proc.pid)
-        workers = [rss_mb(p) for p in server.worker_pids()]
-        into.append({"t": time.monotonic() - t0, "api_mb": api, "workers_mb": [w for w in workers if w]})
+        await sample_memory_once(server, into, t0)
         await asyncio.sleep(1.0)
 
 
@@ -105,6 +114,10 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
     end = t0 + 60 * minutes
     api_up = asyncio.Event()
     api_up.set()
+    mem: list = []
+    stop_mem = asyncio.Event()
+    kill_times: list[float] = []
+    restart_times: list[float] = []
 
     async def client(k: int):
         i = k
@@ -136,6 +149,7 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
         while time.monotonic() < end:
             await asyncio.sleep(40)
             if not restarted and time.monotonic() > t0 + 30 * minutes:
+                restart_times.append((time.monotonic() - t0) / 60)
                 api_up.clear()
                 await asyncio.to_thread(server.stop)
                 await asyncio.to_thread(server.start)
@@ -145,22 +159,40 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
                 continue
             pids = server.worker_pids()
             if pids:
-                os.kill(random.choice(pids), signal.SIGKILL)
-                kills += 1
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(random.choice(pids), signal.SIGKILL)
+                    kills += 1
+                    kill_times.append((time.monotonic() - t0) / 60)
 
+    async def memory():
+        # Its own loop so the restart (which swaps server.proc) never leaves it reading a dead pid for long.
+        while not stop_mem.is_set():
+            if api_up.is_set():
+                await sample_memory_once(server, mem, t0)
+            await asyncio.sleep(5.0)
+
+    sampler = asyncio.create_task(memory())
     await asyncio.gather(faults(), *(client(k) for k in range(2 * workers)))
     # Everything accepted must end: wait for the queue to drain, then count.
     states: dict[str, str] = {}
+    reasons: dict[str, int] = {}
     async with httpx.AsyncClient(base_url=server.base, timeout=120) as http:
         for jid in accepted:
             r = await http.get(f"/jobs/{jid}", params={"wait": 120})
             states[jid] = r.json()["state"] if r.status_code == 200 else f"http {r.status_code}"
+            if states[jid] in ("failed", "cancelled"):
+                kind = (r.json().get("error") or {}).get("type", "none given")
+                reasons[f"{states[jid]}: {kind}"] = reasons.get(f"{states[jid]}: {kind}", 0) + 1
+    stop_mem.set()
+    await sampler
     counts: dict[str, int] = {}
     for s in states.values():
         counts[s] = counts.get(s, 0) + 1
     lost = sum(n for s, n in counts.items() if s not in ("succeeded", "failed", "cancelled"))
     return {"minutes": minutes, "accepted": len(accepted), "cancel_requested": len(cancelled_asked),
-            "worker_kills": kills, "api_restarts": restarts, "by_state": counts, "lost_or_stuck": lost}  # fmt: skip
+            "worker_kills": kills, "api_restarts": restarts, "by_state": counts, "reasons": reasons,
+            "lost_or_stuck": lost, "memory": mem, "kill_times_min": kill_times,
+            "restart_times_min": restart_times}  # fmt: skip
 
 
 def main() -> int:
@@ -169,6 +201,7 @@ def main() -> int:
     ap.add_argument("--load-s", type=float, default=90)
     ap.add_argument("--soak-min", type=float, default=5)
     ap.add_argument("--out", default="bench/results/service_report")
+    ap.add_argument("--only", choices=("load", "soak"), help="run one part; the other's figures are kept from --out")
     args = ap.parse_args()
     from model.data.engine import posed_object
     from model.objects.split import object_ids
@@ -177,14 +210,21 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     clouds = [posed_object(o, 2000 + i, 3000)[1].tolist() for i, o in enumerate(object_ids("test")[:6])]
     res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count()}
+    if args.only:
+        earlier = json.loads((out / "results.json").read_text())
+        if earlier["workers"] != args.workers:
+            ap.error(f"--only {args.only}: the results in {out} are for {earlier['workers']} workers")
+        res = earlier | res
     with tempfile.TemporaryDirectory() as tmp:
         server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
         try:
-            for x in (1, 4):
-                print(f"load {x}x ({x * args.workers} clients, {args.load_s:g} s)...", flush=True)
-                res[f"load_{x}x"] = asyncio.run(load_level(server, clouds, x * args.workers, args.load_s))
-            print(f"soak {args.soak_min:g} min with faults...", flush=True)
-            res["soak"] = asyncio.run(soak(server, clouds, args.soak_min, args.workers))
+            if args.only != "soak":
+                for x in (1, 4):
+                    print(f"load {x}x ({x * args.workers} clients, {args.load_s:g} s)...", flush=True)
+                    res[f"load_{x}x"] = asyncio.run(load_level(server, clouds, x * args.workers, args.load_s))
+            if args.only != "load":
+                print(f"soak {args.soak_min:g} min with faults...", flush=True)
+                res["soak"] = asyncio.run(soak(server, clouds, args.soak_min, args.workers))
         finally:
             server.stop()
     (out / "results.json").write_text(json.dumps(res, indent=1))
@@ -199,7 +239,7 @@ def _report(r: dict, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    fig, ax = plt.subplots(1, 3, figsize=(17, 4))
     for x, colour in ((1, "#47a"), (4, "#a64")):
         mem = r[f"load_{x}x"]["memory"]
         t = [m["t"] for m in mem]
@@ -217,6 +257,19 @@ def _report(r: dict, out: Path) -> None:
     ax[1].set_ylabel("s")
     ax[1].set_title("/grasp?wait latency of completed jobs")
     ax[1].legend()
+    s = r["soak"]
+    if s.get("memory"):
+        t = [m["t"] / 60 for m in s["memory"]]
+        ax[2].plot(t, [m["api_mb"] for m in s["memory"]], color="#47a", label="API")
+        ax[2].plot(t, [sum(m["workers_mb"]) for m in s["memory"]], color="#a64", label="workers (sum)")
+        for k in s.get("kill_times_min", []):
+            ax[2].axvline(k, color="#bbb", lw=0.6)
+        for k in s.get("restart_times_min", []):
+            ax[2].axvline(k, color="k", lw=1.2, ls=":")
+        ax[2].set_xlabel("min (grey: worker SIGKILL, dotted: API restart)")
+        ax[2].set_ylabel("resident MB")
+        ax[2].set_title(f"memory through the {s['minutes']:g}-min soak")
+        ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "report.png", dpi=110)
 
@@ -224,7 +277,6 @@ def _report(r: dict, out: Path) -> None:
         vals = [m[key] if key == "api_mb" else sum(m["workers_mb"]) for m in lv["memory"] if m[key]]
         return f"{min(vals):.0f}-{max(vals):.0f}" if vals else "-"
 
-    s = r["soak"]
     lines = [
         "# Service report: load and soak",
         "",
@@ -244,11 +296,27 @@ def _report(r: dict, out: Path) -> None:
         "",
         f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s): "
         f"**{s['accepted']} accepted**, by final state {s['by_state']}, **lost or stuck: {s['lost_or_stuck']}** "
-        f"({s['cancel_requested']} cancellations asked).",
+        f"({s['cancel_requested']} cancellations asked; failed and cancelled by reason: {s.get('reasons', {})}).",
         "",
         "![report](report.png)",
     ]
+    if s.get("memory"):
+        lines[-2:-2] = [_soak_memory_line(s), ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _soak_memory_line(s: dict) -> str:
+    """Median resident memory over the soak's first and last tenth: flat memory shows as equal figures."""
+    mem = [m for m in s["memory"] if m["api_mb"]]
+    k = max(1, len(mem) // 10)
+
+    def med(part, key):
+        return float(np.median([m[key] if key == "api_mb" else sum(m["workers_mb"]) for m in part]))
+
+    return (f"Memory through the soak ({len(mem)} samples, every 5 s): API {med(mem[:k], 'api_mb'):.0f} MB in the "
+            f"first tenth, {med(mem[-k:], 'api_mb'):.0f} MB in the last (max {max(m['api_mb'] for m in mem):.0f}); "
+            f"workers (sum) {med(mem[:k], 'workers_mb'):.0f} MB, then {med(mem[-k:], 'workers_mb'):.0f} MB "
+            f"(max {max(sum(m['workers_mb']) for m in mem):.0f}).")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import inspect
 import logging
 
 import grpc
+from google.protobuf.message import DecodeError
 from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection
 
@@ -73,6 +74,30 @@ def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, st
     return code, details, tuple(trailing)
 
 
+class Undecodable:
+    """What a method receives instead of a request whose bytes are not a valid message, so the
+    caller gets INVALID_ARGUMENT through :func:`_rpc` (grpc itself would answer UNKNOWN and log a
+    traceback as if the service had a bug)."""
+
+    def __init__(self, message_type: str, reason: str):
+        self.message_type, self.reason = message_type, reason
+
+    def error(self) -> InputError:
+        return InputError(f"the request's bytes are not a valid {self.message_type} message ({self.reason})", "request")
+
+
+def _lenient(parse):
+    name = parse.__self__.DESCRIPTOR.full_name
+
+    def deserialize(data: bytes):
+        try:
+            return parse(data)
+        except DecodeError as exc:
+            return Undecodable(name, str(exc).rsplit(": ", 1)[-1])
+
+    return deserialize
+
+
 def _rpc(method):
     """Wrap a servicer method ``(self, request, context, owner)`` (a coroutine, or an async generator
     for a server stream) into the ``(self, request, context)`` gRPC calls, with the key check, the
@@ -87,6 +112,8 @@ def _rpc(method):
             code, failure = Code.OK, None
             try:
                 owner = self._owner(context)
+                if isinstance(request, Undecodable):
+                    raise request.error()
                 # aclosing: closed here, not by the garbage collector, when the call is cancelled.
                 async with contextlib.aclosing(method(self, request, context, owner)) as messages:
                     async for message in messages:
@@ -109,7 +136,10 @@ def _rpc(method):
     async def unary(self, request, context):
         code, failure = Code.OK, None
         try:
-            return await method(self, request, context, self._owner(context))
+            owner = self._owner(context)
+            if isinstance(request, Undecodable):
+                raise request.error()
+            return await method(self, request, context, owner)
         except asyncio.CancelledError:
             code = Code.CANCELLED
             raise
@@ -195,7 +225,7 @@ async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
     Messages up to the settings' ``max_body_bytes`` are taken (larger ones fail with
     RESOURCE_EXHAUSTED, as HTTP answers 413). Raises StartupError when the port cannot be bound."""
     server = grpc.aio.server(options=[("grpc.max_receive_message_length", runtime.settings.max_body_bytes)])
-    pb_grpc.add_GraspServiceServicer_to_server(GraspServicer(runtime), server)
+    _add_servicer(GraspServicer(runtime), server)
     health_servicer = health.aio.HealthServicer()
     health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)
     reflection.enable_server_reflection((SERVICE_NAME, health.SERVICE_NAME, reflection.SERVICE_NAME), server)
@@ -210,6 +240,26 @@ async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
     # Kept on the server so the task lives as long as it does.
     server.graingrasp_health_task = asyncio.create_task(_follow_readiness(health_servicer, runtime))
     return server
+
+
+class _Handlers:
+    """Stands in for a server to catch the method table the generated code registers."""
+
+    def add_generic_rpc_handlers(self, handlers) -> None:
+        pass
+
+    def add_registered_method_handlers(self, service: str, handlers: dict) -> None:
+        self.table = handlers
+
+
+def _add_servicer(servicer: GraspServicer, server: grpc.aio.Server) -> None:
+    """The generated registration, with request deserializers that never raise (see Undecodable)."""
+    caught = _Handlers()
+    pb_grpc.add_GraspServiceServicer_to_server(servicer, caught)
+    table = {name: h._replace(request_deserializer=_lenient(h.request_deserializer))
+             for name, h in caught.table.items()}  # fmt: skip
+    server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(SERVICE_NAME, table),))
+    server.add_registered_method_handlers(SERVICE_NAME, table)
 
 
 async def _follow_readiness(servicer, runtime: Runtime, period_s: float = 1.0) -> None:
