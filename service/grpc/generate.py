@@ -16,11 +16,17 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 PROTO = Path("service/grpc/graingrasp.proto")
 #: What protoc writes, relative to its output root.
-GENERATED = tuple(PROTO.with_name(PROTO.stem + s) for s in ("_pb2.py", "_pb2.pyi", "_pb2_grpc.py"))
+PROTOC_WRITES = tuple(PROTO.with_name(PROTO.stem + s) for s in ("_pb2.py", "_pb2.pyi", "_pb2_grpc.py"))
+#: The client SDK's copies of the messages (it may not import service/): byte-identical, so both
+#: register the same descriptor and can live in one process.
+CLIENT_COPIES = {Path("clients/python/graingrasp_client/graingrasp_pb2.py"): PROTOC_WRITES[0],
+                 Path("clients/python/graingrasp_client/graingrasp_pb2.pyi"): PROTOC_WRITES[1]}  # fmt: skip
+GENERATED = PROTOC_WRITES + tuple(CLIENT_COPIES)
 
 
 def generate(out_root: Path = REPO) -> list[Path]:
-    """Write the messages (+ type stubs) and the service stubs under ``out_root``/service/grpc/.
+    """Write the messages (+ type stubs) and the service stubs under ``out_root``/service/grpc/, and
+    the client's copies of the messages under ``out_root``/clients/python/graingrasp_client/.
 
     Returns the paths written; raises RuntimeError with protoc's exit status if it fails."""
     from grpc_tools import protoc
@@ -38,6 +44,9 @@ def generate(out_root: Path = REPO) -> list[Path]:
     status = protoc.main(args)
     if status != 0:
         raise RuntimeError(f"protoc failed with status {status} on {PROTO}")
+    for copy, original in CLIENT_COPIES.items():
+        (out_root / copy).parent.mkdir(parents=True, exist_ok=True)
+        (out_root / copy).write_bytes((out_root / original).read_bytes())
     return [out_root / p for p in GENERATED]
 
 

@@ -54,6 +54,10 @@ _MAPPING: list[tuple[type[Exception], grpc.StatusCode]] = [
 ]
 
 
+#: Fields that the checks shared with HTTP name by their JSON names, as the proto names them.
+_PROTO_FIELDS = {"points": "cloud", "points_b64": "cloud", "units": "cloud.units", "wait": "wait_s"}
+
+
 def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, str], ...]]:
     """(code, details, trailing metadata) for an exception a method raised."""
     code = next((c for cls, c in _MAPPING if isinstance(exc, cls)), None)
@@ -64,6 +68,7 @@ def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, st
     trailing: list[tuple[str, str]] = []
     details = str(exc)
     field = getattr(exc, "field", None)
+    field = _PROTO_FIELDS.get(field, field)
     if field:
         details = f"{field}: {details}"
         trailing.append(("field", field))

@@ -177,8 +177,10 @@ def test_api_key(start_service, box_cloud):
 
 
 def test_the_client_package_needs_no_torch_and_no_server_code():
-    deps = tomllib.loads((CLIENT / "pyproject.toml").read_text())["project"]["dependencies"]
-    assert sorted(d.split(">")[0] for d in deps) == ["httpx", "numpy"]
+    project = tomllib.loads((CLIENT / "pyproject.toml").read_text())["project"]
+    assert sorted(d.split(">")[0] for d in project["dependencies"]) == ["httpx", "numpy"]
+    # transport="grpc" is an extra: grpcio and protobuf, still no torch.
+    assert sorted(d.split(">")[0] for d in project["optional-dependencies"]["grpc"]) == ["grpcio", "protobuf"]
     for f in (CLIENT / "graingrasp_client").glob("*.py"):
         for node in ast.walk(ast.parse(f.read_text())):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else (

@@ -225,8 +225,8 @@ def _nan(points: np.ndarray) -> np.ndarray:
 
 
 BAD_GRASPS = {
-    "too few points": (lambda p: _bad(p[:10]), "points", "10 rows"),
-    "NaN": (lambda p: _bad(_nan(p)), "points", "NaN"),
+    "too few points": (lambda p: _bad(p[:10]), "cloud", "10 rows"),
+    "NaN": (lambda p: _bad(_nan(p)), "cloud", "NaN"),
     "all fingers zero": (lambda p: _bad(p, finger_weights=pb.FingerWeights(thumb=0, index=0, middle=0, ring=0,
                                                                           pinky=0)), "finger_weights", "all zero"),
     "finger weight too big": (lambda p: _bad(p, finger_weights=pb.FingerWeights(ring=101)), "finger_weights.ring",
@@ -240,7 +240,7 @@ BAD_GRASPS = {
     "xyz not triples": (lambda p: pb.GraspRequest(cloud=pb.Cloud(points=pb.Points(xyz=[0.0] * 301))),
                         "cloud.points.xyz", "301 values"),
     "f32le not triples": (lambda p: pb.GraspRequest(cloud=pb.Cloud(f32le=b"\x00" * 13)), "cloud.f32le", "13 bytes"),
-    "bad units": (lambda p: pb.GraspRequest(cloud=cloud(p, units="inch")), "units", "inch"),
+    "bad units": (lambda p: pb.GraspRequest(cloud=cloud(p, units="inch")), "cloud.units", "inch"),
     "iterations 0": (lambda p: _bad(p, iterations=0), "iterations", "1..2000"),
     "too many directions": (lambda p: grasp_request(p, directions=33), "directions", "1..32"),
     "negative seed": (lambda p: _bad(p, seed=-1), "seed", "-1"),
@@ -264,7 +264,8 @@ def test_submit_refuses_a_wait_and_contact_maps_checks_its_input(stub, box_cloud
     assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and err.details() == "n_samples: n_samples must be in " \
         "1..16, got 17"  # fmt: skip
     err = rpc_error(stub.ContactMaps, pb.ContactMapsRequest(cloud=cloud(box_cloud[:3])))
-    assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == "points"
+    # The checks shared with HTTP say "points"; gRPC names the proto's field.
+    assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == "cloud"
 
 
 def test_unknown_job_is_not_found(stub):

@@ -1,4 +1,5 @@
-"""Python client of the GrainGrasp service (HTTP). Needs httpx and numpy, never torch."""
+"""Python client of the GrainGrasp service, over HTTP or (``transport="grpc"``, the grpc extra)
+gRPC. Needs httpx and numpy, never torch."""
 
 from .client import AsyncGraspClient, GraspClient, RetryPolicy
 from .errors import (

@@ -74,15 +74,16 @@ class _Base:
         self._headers = {"X-API-Key": api_key} if api_key else {}
         self._timeout = timeout
 
-    def _retry_pause(self, attempt: int, response: httpx.Response | None) -> float | None:
-        """The pause before the next try, or None when this answer stands (``response`` None: the
-        connection could not be opened; the last attempt re-raises that)."""
+    def _retry_pause(self, attempt: int, status: int | None, retry_after: float | None = None) -> float | None:
+        """The pause before the next try, or None when this answer stands. ``status`` is the HTTP
+        status (or its gRPC equivalent); None: the connection could not be opened (the last attempt
+        re-raises that)."""
         if attempt == self.retry.attempts - 1:
             return None
-        if response is None:
+        if status is None:
             return self.retry.pause(attempt, None)
-        if response.status_code in RETRY_STATUSES:
-            return self.retry.pause(attempt, _retry_after(response))
+        if status in RETRY_STATUSES:
+            return self.retry.pause(attempt, retry_after)
         return None
 
     @staticmethod
@@ -107,14 +108,33 @@ class _Base:
         return None
 
 
+def _transport_kind(transport) -> str:
+    if transport in ("http", "grpc"):
+        return transport
+    if transport is None or isinstance(transport, (httpx.BaseTransport, httpx.AsyncBaseTransport)):
+        return "http"
+    raise ValueError(f"transport must be 'http', 'grpc' or an httpx transport, got {transport!r}")
+
+
 class GraspClient(_Base):
-    """url: the service; api_key: sent as X-API-Key; timeout: seconds per HTTP request (a job's
-    wait is split into long polls below it); transport: an httpx transport (tests, proxies)."""
+    """url: the service (``http://host:8000``; with ``transport="grpc"`` its gRPC ``host:50051``);
+    api_key: sent as X-API-Key; timeout: seconds per request (a job's wait is split into long polls
+    below it); transport: "http" (the default), "grpc" (needs the grpc extra), or an httpx
+    transport (tests, proxies). Both transports return the same results and raise the same errors."""
+
+    def __new__(cls, *args, transport="http", **kwargs):
+        if cls is GraspClient and _transport_kind(transport) == "grpc":
+            from .grpc_client import GrpcGraspClient
+
+            cls = GrpcGraspClient
+        return super().__new__(cls)
 
     def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None, transport: httpx.BaseTransport | None = None):  # fmt: skip
+                 retry: RetryPolicy | None = None, transport: httpx.BaseTransport | str | None = "http"):  # fmt: skip
         super().__init__(url, api_key, timeout, retry)
-        self._http = httpx.Client(base_url=self.url, headers=self._headers, timeout=timeout, transport=transport)
+        _transport_kind(transport)
+        self._http = httpx.Client(base_url=self.url, headers=self._headers, timeout=timeout,
+                                  transport=None if isinstance(transport, str) else transport)  # fmt: skip
 
     def close(self) -> None:
         self._http.close()
@@ -134,7 +154,7 @@ class GraspClient(_Base):
                 if pause is None:
                     raise
             else:
-                pause = self._retry_pause(attempt, r)
+                pause = self._retry_pause(attempt, r.status_code, _retry_after(r))
                 if pause is None:
                     return _check(r)
             time.sleep(pause)
@@ -190,13 +210,22 @@ class GraspClient(_Base):
 
 
 class AsyncGraspClient(_Base):
-    """GraspClient's methods as coroutines."""
+    """GraspClient's methods as coroutines (``transport="grpc"`` too)."""
+
+    def __new__(cls, *args, transport="http", **kwargs):
+        if cls is AsyncGraspClient and _transport_kind(transport) == "grpc":
+            from .grpc_client import AsyncGrpcGraspClient
+
+            cls = AsyncGrpcGraspClient
+        return super().__new__(cls)
 
     def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None, transport: httpx.AsyncBaseTransport | None = None):  # fmt: skip
+                 retry: RetryPolicy | None = None,
+                 transport: httpx.AsyncBaseTransport | str | None = "http"):  # fmt: skip
         super().__init__(url, api_key, timeout, retry)
+        _transport_kind(transport)
         self._http = httpx.AsyncClient(base_url=self.url, headers=self._headers, timeout=timeout,
-                                       transport=transport)  # fmt: skip
+                                       transport=None if isinstance(transport, str) else transport)  # fmt: skip
 
     async def aclose(self) -> None:
         await self._http.aclose()
@@ -216,7 +245,7 @@ class AsyncGraspClient(_Base):
                 if pause is None:
                     raise
             else:
-                pause = self._retry_pause(attempt, r)
+                pause = self._retry_pause(attempt, r.status_code, _retry_after(r))
                 if pause is None:
                     return _check(r)
             await asyncio.sleep(pause)

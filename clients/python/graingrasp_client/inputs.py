@@ -35,21 +35,30 @@ def options_body(units: str = "m", contact_map=None, n_samples: int | None = Non
     return body
 
 
-def request_parts(cloud, options: dict) -> dict:
-    """httpx keyword arguments: ``json=`` for arrays, ``files=`` + ``data=`` for files and meshes."""
+def cloud_source(cloud) -> tuple[str, object]:
+    """("points", (N, 3) float64) for an array, or ("file", (name, bytes)) for a .npy or mesh path or
+    a trimesh.Trimesh (uploaded as PLY): what either transport sends."""
     if isinstance(cloud, (str, Path)):
         p = Path(cloud)
         if not p.is_file():
             raise FileNotFoundError(f"no such file: {p}")
         if p.suffix.lower() not in (".npy", *MESH_SUFFIXES):
             raise ValueError(f"{p.name}: expected .npy or one of {', '.join(MESH_SUFFIXES)}")
-        return _upload(p.name, p.read_bytes(), options)
+        return "file", (p.name, p.read_bytes())
     if hasattr(cloud, "faces") and hasattr(cloud, "export"):  # a trimesh.Trimesh, without importing trimesh
-        return _upload("mesh.ply", cloud.export(file_type="ply"), options)
+        return "file", ("mesh.ply", cloud.export(file_type="ply"))
     pts = np.asarray(cloud, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"a cloud must be (N, 3), got {pts.shape}")
-    return {"json": dict(options, points_b64=base64.b64encode(pts.astype("<f4").tobytes()).decode())}
+    return "points", pts
+
+
+def request_parts(cloud, options: dict) -> dict:
+    """httpx keyword arguments: ``json=`` for arrays, ``files=`` + ``data=`` for files and meshes."""
+    kind, value = cloud_source(cloud)
+    if kind == "file":
+        return _upload(*value, options)
+    return {"json": dict(options, points_b64=base64.b64encode(value.astype("<f4").tobytes()).decode())}
 
 
 def _upload(name: str, data: bytes, options: dict) -> dict:

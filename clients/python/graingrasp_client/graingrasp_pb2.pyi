@@ -1,0 +1,319 @@
+from google.protobuf.internal import containers as _containers
+from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class Points(_message.Message):
+    __slots__ = ("xyz",)
+    XYZ_FIELD_NUMBER: _ClassVar[int]
+    xyz: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, xyz: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class MeshFile(_message.Message):
+    __slots__ = ("data", "format")
+    DATA_FIELD_NUMBER: _ClassVar[int]
+    FORMAT_FIELD_NUMBER: _ClassVar[int]
+    data: bytes
+    format: str
+    def __init__(self, data: _Optional[bytes] = ..., format: _Optional[str] = ...) -> None: ...
+
+class Cloud(_message.Message):
+    __slots__ = ("points", "f32le", "file", "units")
+    POINTS_FIELD_NUMBER: _ClassVar[int]
+    F32LE_FIELD_NUMBER: _ClassVar[int]
+    FILE_FIELD_NUMBER: _ClassVar[int]
+    UNITS_FIELD_NUMBER: _ClassVar[int]
+    points: Points
+    f32le: bytes
+    file: MeshFile
+    units: str
+    def __init__(self, points: _Optional[_Union[Points, _Mapping]] = ..., f32le: _Optional[bytes] = ..., file: _Optional[_Union[MeshFile, _Mapping]] = ..., units: _Optional[str] = ...) -> None: ...
+
+class ContactMapsRequest(_message.Message):
+    __slots__ = ("cloud", "n_samples", "seed")
+    CLOUD_FIELD_NUMBER: _ClassVar[int]
+    N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    cloud: Cloud
+    n_samples: int
+    seed: int
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., n_samples: _Optional[int] = ..., seed: _Optional[int] = ...) -> None: ...
+
+class LabelMap(_message.Message):
+    __slots__ = ("labels",)
+    LABELS_FIELD_NUMBER: _ClassVar[int]
+    labels: _containers.RepeatedScalarFieldContainer[int]
+    def __init__(self, labels: _Optional[_Iterable[int]] = ...) -> None: ...
+
+class HandModel(_message.Message):
+    __slots__ = ("name", "hash")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    HASH_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    hash: str
+    def __init__(self, name: _Optional[str] = ..., hash: _Optional[str] = ...) -> None: ...
+
+class ContactMapsResponse(_message.Message):
+    __slots__ = ("maps", "fingers", "source", "seed", "notes", "hand_model")
+    MAPS_FIELD_NUMBER: _ClassVar[int]
+    FINGERS_FIELD_NUMBER: _ClassVar[int]
+    SOURCE_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    NOTES_FIELD_NUMBER: _ClassVar[int]
+    HAND_MODEL_FIELD_NUMBER: _ClassVar[int]
+    maps: _containers.RepeatedCompositeFieldContainer[LabelMap]
+    fingers: _containers.RepeatedScalarFieldContainer[str]
+    source: str
+    seed: int
+    notes: _containers.RepeatedScalarFieldContainer[str]
+    hand_model: HandModel
+    def __init__(self, maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., fingers: _Optional[_Iterable[str]] = ..., source: _Optional[str] = ..., seed: _Optional[int] = ..., notes: _Optional[_Iterable[str]] = ..., hand_model: _Optional[_Union[HandModel, _Mapping]] = ...) -> None: ...
+
+class FingerWeights(_message.Message):
+    __slots__ = ("thumb", "index", "middle", "ring", "pinky")
+    THUMB_FIELD_NUMBER: _ClassVar[int]
+    INDEX_FIELD_NUMBER: _ClassVar[int]
+    MIDDLE_FIELD_NUMBER: _ClassVar[int]
+    RING_FIELD_NUMBER: _ClassVar[int]
+    PINKY_FIELD_NUMBER: _ClassVar[int]
+    thumb: float
+    index: float
+    middle: float
+    ring: float
+    pinky: float
+    def __init__(self, thumb: _Optional[float] = ..., index: _Optional[float] = ..., middle: _Optional[float] = ..., ring: _Optional[float] = ..., pinky: _Optional[float] = ...) -> None: ...
+
+class ReturnFields(_message.Message):
+    __slots__ = ("vertices", "faces", "joints", "trajectory")
+    VERTICES_FIELD_NUMBER: _ClassVar[int]
+    FACES_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
+    vertices: bool
+    faces: bool
+    joints: bool
+    trajectory: bool
+    def __init__(self, vertices: _Optional[bool] = ..., faces: _Optional[bool] = ..., joints: _Optional[bool] = ..., trajectory: _Optional[bool] = ...) -> None: ...
+
+class GraspRequest(_message.Message):
+    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s")
+    CLOUD_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_MAP_FIELD_NUMBER: _ClassVar[int]
+    N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    FINGER_WEIGHTS_FIELD_NUMBER: _ClassVar[int]
+    DIRECTIONS_FIELD_NUMBER: _ClassVar[int]
+    ITERATIONS_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    RETURNS_FIELD_NUMBER: _ClassVar[int]
+    WAIT_S_FIELD_NUMBER: _ClassVar[int]
+    cloud: Cloud
+    contact_map: _containers.RepeatedScalarFieldContainer[int]
+    n_samples: int
+    finger_weights: FingerWeights
+    directions: int
+    iterations: int
+    seed: int
+    returns: ReturnFields
+    wait_s: float
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ...) -> None: ...
+
+class JobRef(_message.Message):
+    __slots__ = ("id",)
+    ID_FIELD_NUMBER: _ClassVar[int]
+    id: str
+    def __init__(self, id: _Optional[str] = ...) -> None: ...
+
+class Job(_message.Message):
+    __slots__ = ("id", "kind", "state", "created_at", "started_at", "finished_at", "attempts", "progress", "cancel_requested", "error", "result")
+    class State(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+        __slots__ = ()
+        STATE_UNSPECIFIED: _ClassVar[Job.State]
+        STATE_QUEUED: _ClassVar[Job.State]
+        STATE_RUNNING: _ClassVar[Job.State]
+        STATE_SUCCEEDED: _ClassVar[Job.State]
+        STATE_FAILED: _ClassVar[Job.State]
+        STATE_CANCELLED: _ClassVar[Job.State]
+    STATE_UNSPECIFIED: Job.State
+    STATE_QUEUED: Job.State
+    STATE_RUNNING: Job.State
+    STATE_SUCCEEDED: Job.State
+    STATE_FAILED: Job.State
+    STATE_CANCELLED: Job.State
+    ID_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
+    STATE_FIELD_NUMBER: _ClassVar[int]
+    CREATED_AT_FIELD_NUMBER: _ClassVar[int]
+    STARTED_AT_FIELD_NUMBER: _ClassVar[int]
+    FINISHED_AT_FIELD_NUMBER: _ClassVar[int]
+    ATTEMPTS_FIELD_NUMBER: _ClassVar[int]
+    PROGRESS_FIELD_NUMBER: _ClassVar[int]
+    CANCEL_REQUESTED_FIELD_NUMBER: _ClassVar[int]
+    ERROR_FIELD_NUMBER: _ClassVar[int]
+    RESULT_FIELD_NUMBER: _ClassVar[int]
+    id: str
+    kind: str
+    state: Job.State
+    created_at: float
+    started_at: float
+    finished_at: float
+    attempts: int
+    progress: Progress
+    cancel_requested: bool
+    error: JobError
+    result: GraspResult
+    def __init__(self, id: _Optional[str] = ..., kind: _Optional[str] = ..., state: _Optional[_Union[Job.State, str]] = ..., created_at: _Optional[float] = ..., started_at: _Optional[float] = ..., finished_at: _Optional[float] = ..., attempts: _Optional[int] = ..., progress: _Optional[_Union[Progress, _Mapping]] = ..., cancel_requested: _Optional[bool] = ..., error: _Optional[_Union[JobError, _Mapping]] = ..., result: _Optional[_Union[GraspResult, _Mapping]] = ...) -> None: ...
+
+class Progress(_message.Message):
+    __slots__ = ("done", "total", "fraction")
+    DONE_FIELD_NUMBER: _ClassVar[int]
+    TOTAL_FIELD_NUMBER: _ClassVar[int]
+    FRACTION_FIELD_NUMBER: _ClassVar[int]
+    done: int
+    total: int
+    fraction: float
+    def __init__(self, done: _Optional[int] = ..., total: _Optional[int] = ..., fraction: _Optional[float] = ...) -> None: ...
+
+class JobError(_message.Message):
+    __slots__ = ("type", "detail", "field")
+    TYPE_FIELD_NUMBER: _ClassVar[int]
+    DETAIL_FIELD_NUMBER: _ClassVar[int]
+    FIELD_FIELD_NUMBER: _ClassVar[int]
+    type: str
+    detail: str
+    field: str
+    def __init__(self, type: _Optional[str] = ..., detail: _Optional[str] = ..., field: _Optional[str] = ...) -> None: ...
+
+class Mano(_message.Message):
+    __slots__ = ("global_orient", "hand_pose", "betas", "transl")
+    GLOBAL_ORIENT_FIELD_NUMBER: _ClassVar[int]
+    HAND_POSE_FIELD_NUMBER: _ClassVar[int]
+    BETAS_FIELD_NUMBER: _ClassVar[int]
+    TRANSL_FIELD_NUMBER: _ClassVar[int]
+    global_orient: _containers.RepeatedScalarFieldContainer[float]
+    hand_pose: _containers.RepeatedScalarFieldContainer[float]
+    betas: _containers.RepeatedScalarFieldContainer[float]
+    transl: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, global_orient: _Optional[_Iterable[float]] = ..., hand_pose: _Optional[_Iterable[float]] = ..., betas: _Optional[_Iterable[float]] = ..., transl: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Energies(_message.Message):
+    __slots__ = ("dis", "dct", "dcf", "net", "pen", "limit")
+    DIS_FIELD_NUMBER: _ClassVar[int]
+    DCT_FIELD_NUMBER: _ClassVar[int]
+    DCF_FIELD_NUMBER: _ClassVar[int]
+    NET_FIELD_NUMBER: _ClassVar[int]
+    PEN_FIELD_NUMBER: _ClassVar[int]
+    LIMIT_FIELD_NUMBER: _ClassVar[int]
+    dis: float
+    dct: float
+    dcf: float
+    net: float
+    pen: float
+    limit: float
+    def __init__(self, dis: _Optional[float] = ..., dct: _Optional[float] = ..., dcf: _Optional[float] = ..., net: _Optional[float] = ..., pen: _Optional[float] = ..., limit: _Optional[float] = ...) -> None: ...
+
+class PerFinger(_message.Message):
+    __slots__ = ("thumb", "index", "middle", "ring", "pinky")
+    THUMB_FIELD_NUMBER: _ClassVar[int]
+    INDEX_FIELD_NUMBER: _ClassVar[int]
+    MIDDLE_FIELD_NUMBER: _ClassVar[int]
+    RING_FIELD_NUMBER: _ClassVar[int]
+    PINKY_FIELD_NUMBER: _ClassVar[int]
+    thumb: float
+    index: float
+    middle: float
+    ring: float
+    pinky: float
+    def __init__(self, thumb: _Optional[float] = ..., index: _Optional[float] = ..., middle: _Optional[float] = ..., ring: _Optional[float] = ..., pinky: _Optional[float] = ...) -> None: ...
+
+class Candidate(_message.Message):
+    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm")
+    RANK_FIELD_NUMBER: _ClassVar[int]
+    SAMPLE_FIELD_NUMBER: _ClassVar[int]
+    DIRECTION_FIELD_NUMBER: _ClassVar[int]
+    MANO_FIELD_NUMBER: _ClassVar[int]
+    ENERGIES_FIELD_NUMBER: _ClassVar[int]
+    CLASSIFIER_PROBABILITY_FIELD_NUMBER: _ClassVar[int]
+    PENETRATING_POINTS_FIELD_NUMBER: _ClassVar[int]
+    TIP_DISTANCE_MM_FIELD_NUMBER: _ClassVar[int]
+    rank: int
+    sample: int
+    direction: int
+    mano: Mano
+    energies: Energies
+    classifier_probability: float
+    penetrating_points: int
+    tip_distance_mm: PerFinger
+    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ...) -> None: ...
+
+class Chosen(_message.Message):
+    __slots__ = ("sample", "direction")
+    SAMPLE_FIELD_NUMBER: _ClassVar[int]
+    DIRECTION_FIELD_NUMBER: _ClassVar[int]
+    sample: int
+    direction: int
+    def __init__(self, sample: _Optional[int] = ..., direction: _Optional[int] = ...) -> None: ...
+
+class ContactMapUsed(_message.Message):
+    __slots__ = ("labels", "source", "sample")
+    LABELS_FIELD_NUMBER: _ClassVar[int]
+    SOURCE_FIELD_NUMBER: _ClassVar[int]
+    SAMPLE_FIELD_NUMBER: _ClassVar[int]
+    labels: _containers.RepeatedScalarFieldContainer[int]
+    source: str
+    sample: int
+    def __init__(self, labels: _Optional[_Iterable[int]] = ..., source: _Optional[str] = ..., sample: _Optional[int] = ...) -> None: ...
+
+class Trajectory(_message.Message):
+    __slots__ = ("steps", "vertices", "xyz")
+    STEPS_FIELD_NUMBER: _ClassVar[int]
+    VERTICES_FIELD_NUMBER: _ClassVar[int]
+    XYZ_FIELD_NUMBER: _ClassVar[int]
+    steps: int
+    vertices: int
+    xyz: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, steps: _Optional[int] = ..., vertices: _Optional[int] = ..., xyz: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class GraspResult(_message.Message):
+    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory")
+    class TimingsEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    HAND_MODEL_FIELD_NUMBER: _ClassVar[int]
+    UNITS_FIELD_NUMBER: _ClassVar[int]
+    MANO_UNITS_FIELD_NUMBER: _ClassVar[int]
+    MANO_FIELD_NUMBER: _ClassVar[int]
+    CHOSEN_FIELD_NUMBER: _ClassVar[int]
+    CANDIDATES_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_MAP_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_MAPS_FIELD_NUMBER: _ClassVar[int]
+    FINGER_WEIGHTS_FIELD_NUMBER: _ClassVar[int]
+    TIMINGS_FIELD_NUMBER: _ClassVar[int]
+    NOTES_FIELD_NUMBER: _ClassVar[int]
+    VERTICES_FIELD_NUMBER: _ClassVar[int]
+    FACES_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
+    hand_model: HandModel
+    units: str
+    mano_units: str
+    mano: Mano
+    chosen: Chosen
+    candidates: _containers.RepeatedCompositeFieldContainer[Candidate]
+    contact_map: ContactMapUsed
+    contact_maps: _containers.RepeatedCompositeFieldContainer[LabelMap]
+    finger_weights: PerFinger
+    timings: _containers.ScalarMap[str, float]
+    notes: _containers.RepeatedScalarFieldContainer[str]
+    vertices: _containers.RepeatedScalarFieldContainer[float]
+    faces: _containers.RepeatedScalarFieldContainer[int]
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    trajectory: Trajectory
+    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ...) -> None: ...

@@ -1,0 +1,177 @@
+"""The gRPC transport: ``GraspClient(target, transport="grpc")`` speaks ``graingrasp.v1.GraspService``.
+
+Needs the ``grpc`` extra (``pip install 'graingrasp-client[grpc]'``: grpcio and protobuf). The
+messages come from ``graingrasp_pb2``, a byte-identical copy of the service's generated module
+(``make proto`` writes both). Calls go through the channel's generic methods, so no generated
+service stubs are needed.
+
+Answers are turned into the JSON the HTTP API returns, so both transports give the same
+:class:`~graingrasp_client.results.GraspResult`, and errors become the same typed exceptions
+(INVALID_ARGUMENT is an :class:`InvalidInput` naming the proto field, and so on).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import GraspClientError, problem_error
+from .inputs import MESH_SUFFIXES, cloud_source
+
+try:
+    import grpc
+    from google.protobuf.message import DecodeError  # noqa: F401 (a protobuf install that works)
+
+    from . import graingrasp_pb2 as pb
+except ImportError as exc:  # pragma: no cover - exercised where the extra is missing
+    raise GraspClientError(
+        f"transport='grpc' needs the grpc extra: pip install 'graingrasp-client[grpc]' ({exc})"
+    ) from None
+
+SERVICE = "/graingrasp.v1.GraspService/"
+KEY_METADATA = "x-api-key"
+#: (response type, streams?) of each method.
+METHODS = {
+    "ContactMaps": (pb.ContactMapsResponse, False), "SubmitGrasp": (pb.Job, False), "GetJob": (pb.Job, False),
+    "CancelJob": (pb.Job, False), "WatchJob": (pb.Job, True),
+}  # fmt: skip
+#: A status code -> the HTTP status whose typed error it becomes.
+HTTP_STATUS = {
+    grpc.StatusCode.INVALID_ARGUMENT: 422, grpc.StatusCode.NOT_FOUND: 404, grpc.StatusCode.FAILED_PRECONDITION: 409,
+    grpc.StatusCode.UNAUTHENTICATED: 401, grpc.StatusCode.UNAVAILABLE: 503,
+}  # fmt: skip
+STATES = {pb.Job.State.Value(f"STATE_{s.upper()}"): s for s in ("queued", "running", "succeeded", "failed",
+                                                                 "cancelled")}  # fmt: skip
+FINGERS = ("thumb", "index", "middle", "ring", "pinky")
+
+
+def target_of(url: str) -> str:
+    """``host:port`` from ``host:port`` or ``grpc://host:port``."""
+    return url.split("://", 1)[1].rstrip("/") if "://" in url else url.rstrip("/")
+
+
+def metadata(api_key: str | None) -> tuple[tuple[str, str], ...]:
+    return ((KEY_METADATA, api_key),) if api_key else ()
+
+
+# ---------------------------------------------------------------- requests
+def cloud_message(cloud, units: str) -> pb.Cloud:
+    """A cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh as a ``Cloud``."""
+    kind, value = cloud_source(cloud)
+    if kind == "points":
+        return pb.Cloud(f32le=value.astype("<f4").tobytes(), units=units)
+    name, data = value
+    suffix = "." + name.rsplit(".", 1)[-1].lower()
+    if suffix not in (".npy", *MESH_SUFFIXES):
+        raise ValueError(f"{name}: expected .npy or one of {', '.join(MESH_SUFFIXES)}")
+    return pb.Cloud(file=pb.MeshFile(data=data, format=suffix[1:]), units=units)
+
+
+def contact_maps_request(cloud, units: str, n_samples: int, seed: int) -> pb.ContactMapsRequest:
+    return pb.ContactMapsRequest(cloud=cloud_message(cloud, units), n_samples=n_samples, seed=seed)
+
+
+def grasp_request(cloud, body: dict) -> pb.GraspRequest:
+    """The request for ``options_body(...)``'s fields (the same options as over HTTP)."""
+    req = pb.GraspRequest(cloud=cloud_message(cloud, body.get("units", "m")))
+    for name in ("n_samples", "directions", "iterations", "seed"):
+        if name in body:
+            setattr(req, name, body[name])
+    if "contact_map" in body:
+        req.contact_map.extend(body["contact_map"])
+    if "finger_weights" in body:
+        unknown = set(body["finger_weights"]) - set(FINGERS)
+        if unknown:
+            raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGERS)}")
+        req.finger_weights.CopyFrom(pb.FingerWeights(**body["finger_weights"]))
+    req.returns.CopyFrom(pb.ReturnFields(**body.get("return", {})))
+    return req
+
+
+# ---------------------------------------------------------------- answers, as the HTTP API's JSON
+def contact_maps_json(r: pb.ContactMapsResponse) -> dict:
+    return {"labels": [list(m.labels) for m in r.maps], "fingers": list(r.fingers), "source": r.source,
+            "seed": r.seed, "notes": list(r.notes), "hand_model": {"name": r.hand_model.name,
+                                                                    "hash": r.hand_model.hash}}  # fmt: skip
+
+
+def _mano(m: pb.Mano) -> dict:
+    return {"global_orient": list(m.global_orient), "hand_pose": list(m.hand_pose), "betas": list(m.betas),
+            "transl": list(m.transl)}  # fmt: skip
+
+
+def _fingers(p: pb.PerFinger) -> dict:
+    return {f: getattr(p, f) for f in FINGERS}
+
+
+def _candidate(c: pb.Candidate) -> dict:
+    e = c.energies
+    return {
+        "rank": c.rank, "sample": c.sample, "direction": c.direction, "mano": _mano(c.mano),
+        "energies": {k: getattr(e, k) for k in ("dis", "dct", "dcf", "net", "pen", "limit")},
+        "classifier_probability": c.classifier_probability if c.HasField("classifier_probability") else None,
+        "penetrating_points": c.penetrating_points, "tip_distance_mm": _fingers(c.tip_distance_mm),
+    }  # fmt: skip
+
+
+def result_json(r: pb.GraspResult) -> dict:
+    def rows(values, width: int, dtype):
+        return np.asarray(values, dtype=dtype).reshape(-1, width).tolist() if len(values) else None
+
+    t = r.trajectory
+    return {
+        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash}, "units": r.units,
+        "mano_units": r.mano_units, "mano": _mano(r.mano),
+        "chosen": {"sample": r.chosen.sample, "direction": r.chosen.direction},
+        "candidates": [_candidate(c) for c in r.candidates],
+        "contact_map": {"labels": list(r.contact_map.labels), "source": r.contact_map.source,
+                        "sample": r.contact_map.sample},
+        "contact_maps": [list(m.labels) for m in r.contact_maps] or None,
+        "finger_weights": _fingers(r.finger_weights), "timings": dict(r.timings), "notes": list(r.notes),
+        "vertices": rows(r.vertices, 3, np.float64), "faces": rows(r.faces, 3, np.int64),
+        "joints": rows(r.joints, 3, np.float64),
+        "trajectory": np.asarray(t.xyz, dtype=np.float32).reshape(t.steps, t.vertices, 3).tolist()
+        if r.HasField("trajectory") else None,
+    }  # fmt: skip
+
+
+def job_json(j: pb.Job) -> dict:
+    p, e = j.progress, j.error
+    return {
+        "id": j.id, "kind": j.kind, "state": STATES.get(j.state, "unknown"), "created_at": j.created_at,
+        "started_at": j.started_at if j.HasField("started_at") else None,
+        "finished_at": j.finished_at if j.HasField("finished_at") else None, "attempts": j.attempts,
+        "progress": {"done": p.done, "total": p.total, "fraction": p.fraction} if j.HasField("progress") else None,
+        "cancel_requested": j.cancel_requested,
+        "error": {"type": e.type, "detail": e.detail, "field": e.field if e.HasField("field") else None}
+        if j.HasField("error") else None,
+        "result": result_json(j.result) if j.HasField("result") else None,
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------- errors
+def retry_after(exc: grpc.RpcError) -> float | None:
+    """The server's hint (trailing ``retry-after``) when the queue is full or it is not ready."""
+    try:
+        return float(dict(exc.trailing_metadata() or ())["retry-after"])
+    except (KeyError, ValueError, TypeError):
+        return None
+
+
+def http_status(exc: grpc.RpcError) -> int | None:
+    """The HTTP status of the equivalent answer; None when no connection could be made."""
+    code = exc.code()
+    if code == grpc.StatusCode.RESOURCE_EXHAUSTED:
+        # The queue is full (with a retry-after) or the message was too large.
+        return 429 if retry_after(exc) is not None else 413
+    if code == grpc.StatusCode.UNAVAILABLE and not exc.trailing_metadata():
+        return None
+    return HTTP_STATUS.get(code, 500)
+
+
+def error_of(exc: grpc.RpcError):
+    """The typed error for a failed call, carrying the status's details as problem details."""
+    code, details = exc.code(), exc.details() or ""
+    field = dict(exc.trailing_metadata() or ()).get("field")
+    detail = details[len(field) + 2 :] if field and details.startswith(f"{field}: ") else details
+    problem = {"title": code.name, "detail": detail or code.name, "field": field, "grpc_code": code.name}
+    return problem_error(http_status(exc) or 503, problem, retry_after(exc))

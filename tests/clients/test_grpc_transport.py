@@ -1,0 +1,181 @@
+"""The SDK's gRPC transport against a real server (HTTP and gRPC on): the same grasp as over HTTP,
+every input kind, typed errors, retries on RESOURCE_EXHAUSTED, progress from the watch stream,
+cancellation, API keys, readiness, and the async client."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import time
+
+import numpy as np
+import pytest
+import trimesh
+from graingrasp_client import (
+    AsyncGraspClient,
+    GraspClient,
+    GraspClientError,
+    GraspTimeout,
+    InvalidInput,
+    JobCancelled,
+    NotFound,
+    QueueFull,
+    RetryPolicy,
+    Unauthorized,
+    Unavailable,
+)
+from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
+
+from tests.service.conftest import ServiceProcess, http_json
+
+SMALL = {"iterations": 30, "directions": 2}
+LONG = {"iterations": 2000, "directions": 6}
+QUICK = RetryPolicy(attempts=3, backoff_s=0.05, max_backoff_s=0.2)
+
+
+@pytest.fixture(scope="module")
+def svc(tmp_path_factory):
+    s = ServiceProcess(tmp_path_factory.mktemp("sdk_grpc"))
+    s.start()
+    yield s
+    s.stop()
+
+
+def grpc_calls(svc, method: str, code: str) -> float:
+    text = http_json("GET", svc.url("/metrics"))[2].decode()
+    want = f'graingrasp_grpc_requests_total{{code="{code}",method="{method}"}}'
+    return next((float(x.split()[-1]) for x in text.splitlines() if x.startswith(want)), 0.0)
+
+
+def test_transport_picks_the_class_and_refuses_unknown_ones(svc):
+    with GraspClient(svc.grpc_target, transport="grpc") as gc:
+        assert isinstance(gc, GrpcGraspClient) and gc.target == svc.grpc_target
+    with GraspClient(f"grpc://{svc.grpc_target}/", transport="grpc") as gc:
+        assert gc.target == svc.grpc_target
+    assert isinstance(AsyncGraspClient(svc.grpc_target, transport="grpc"), AsyncGrpcGraspClient)
+    with pytest.raises(ValueError, match="transport must be"):
+        GraspClient(svc.base, transport="carrier pigeon")
+
+
+def test_the_same_grasp_and_maps_over_both_transports(svc, box_cloud, tmp_path):
+    opts = dict(seed=4, joints=True, trajectory=True, finger_weights={"pinky": 0.0}, **SMALL)
+    with GraspClient(svc.base) as http, GraspClient(svc.grpc_target, transport="grpc") as rpc:
+        a, b = http.grasp(box_cloud, **opts), rpc.grasp(box_cloud, **opts)
+        assert a.job_id != b.job_id
+        for name in ("global_orient", "hand_pose", "betas", "transl", "vertices", "joints"):
+            np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-9, err_msg=name)
+        np.testing.assert_array_equal(b.faces, a.faces)
+        np.testing.assert_array_equal(b.contact_map, a.contact_map)
+        assert b.trajectory.shape == a.trajectory.shape and b.trajectory.dtype == np.float32
+        assert b.hand_model == a.hand_model and b.units == a.units == "m" and b.contact_source == a.contact_source
+        assert b.finger_weights == a.finger_weights and b.finger_weights["pinky"] == 0.0
+        assert [(c.rank, c.sample, c.direction) for c in b.candidates] == [(c.rank, c.sample, c.direction)
+                                                                            for c in a.candidates]  # fmt: skip
+        assert b.candidates[0].energies == pytest.approx(a.candidates[0].energies)
+        assert b.candidates[0].classifier_probability == pytest.approx(a.candidates[0].classifier_probability)
+        assert set(b.timings) >= {"total_s", "optimize_s"} and b.notes == a.notes
+        # A result over gRPC writes the same OBJ.
+        np.testing.assert_allclose(trimesh.load(b.save_obj(tmp_path / "b.obj"), process=False).vertices, a.vertices,
+                                   atol=1e-5)  # fmt: skip
+        ma, mb = http.contact_maps(box_cloud, n_samples=2, seed=9), rpc.contact_maps(box_cloud, n_samples=2, seed=9)
+        np.testing.assert_array_equal(mb.labels, ma.labels)
+        assert mb.labels.shape == (2, 500) and mb.fingers == ma.fingers and mb.seed == 9
+
+
+def test_mesh_trimesh_and_npy_inputs(svc, box_stl, box_cloud, tmp_path):
+    (tmp_path / "box.stl").write_bytes(box_stl)
+    np.save(tmp_path / "cloud.npy", box_cloud)
+    with GraspClient(svc.grpc_target, transport="grpc") as gc:
+        r1 = gc.grasp(tmp_path / "box.stl", units="mm", **SMALL)
+        assert r1.units == "mm" and 100 < np.ptp(r1.vertices, axis=0).max() < 250
+        r2 = gc.grasp(trimesh.creation.box((0.06, 0.05, 0.08)), **SMALL)
+        assert r2.units == "m" and 0.1 < np.ptp(r2.vertices, axis=0).max() < 0.25
+        maps = gc.contact_maps(tmp_path / "cloud.npy", seed=5)
+        assert (maps.labels == gc.contact_maps(box_cloud, seed=5).labels).mean() > 0.99
+
+
+def test_progress_from_the_stream_cancel_and_timeout(svc, box_cloud):
+    seen = []
+    with GraspClient(svc.grpc_target, transport="grpc") as gc:
+        gc.grasp(box_cloud, iterations=200, directions=2, progress=lambda f, job: seen.append(f))
+        assert len(seen) > 2 and seen == sorted(seen) and seen[-1] == 1.0
+        job = gc.submit(box_cloud, **LONG)
+        assert job.state in ("queued", "running")
+        with pytest.raises(GraspTimeout) as e:
+            gc.result(job.id, timeout=1.0)
+        assert e.value.job_id == job.id and gc.job(job.id).state in ("queued", "running")  # still there
+        gc.cancel(job.id)
+        with pytest.raises(JobCancelled):
+            gc.result(job.id, timeout=60)
+
+
+def test_typed_errors_name_the_proto_field(svc, box_cloud):
+    with GraspClient(svc.grpc_target, transport="grpc") as gc:
+        with pytest.raises(InvalidInput) as e:
+            gc.grasp(box_cloud[:10])
+        assert e.value.status == 422 and e.value.field == "cloud" and "64" in e.value.detail
+        assert e.value.problem["grpc_code"] == "INVALID_ARGUMENT" and not e.value.detail.startswith("cloud:")
+        with pytest.raises(InvalidInput) as e:
+            gc.grasp(box_cloud, finger_weights={"ring": 101})
+        assert e.value.field == "finger_weights.ring"
+        with pytest.raises(InvalidInput) as e:
+            gc.submit(box_cloud, iterations=0)
+        assert e.value.field == "iterations"
+        with pytest.raises(NotFound):
+            gc.job("0123456789abcdef")
+        with pytest.raises(ValueError, match="unknown fingers"):
+            gc.submit(box_cloud, finger_weights={"toe": 1.0})
+        with pytest.raises(GraspClientError, match="no gRPC method"):
+            gc.info()
+        with pytest.raises(GraspClientError, match="no gRPC method"):
+            gc.hand_mesh("whatever")
+
+
+def test_retries_on_a_full_queue_then_gives_up(start_service, box_cloud):
+    s = start_service(queue_depth=1)
+    with GraspClient(s.grpc_target, transport="grpc", retry=QUICK) as gc:
+        running = gc.submit(box_cloud, **LONG)
+        while gc.job(running.id).state != "running":
+            time.sleep(0.05)
+        queued = gc.submit(box_cloud, **LONG)
+        with pytest.raises(QueueFull) as e:
+            gc.submit(box_cloud, **SMALL)
+        assert e.value.retry_after >= 1 and grpc_calls(s, "SubmitGrasp", "RESOURCE_EXHAUSTED") == 3
+        gc.cancel(queued.id)
+        gc.cancel(running.id)
+
+
+def test_api_key_readiness_and_an_absent_server(start_service, box_cloud):
+    s = start_service(env={"GRAINGRASP_API_KEYS": "sdk-key"})
+    with GraspClient(s.grpc_target, transport="grpc") as gc:
+        assert gc.ready()  # health needs no key
+        with pytest.raises(Unauthorized):
+            gc.contact_maps(box_cloud)
+    with GraspClient(s.grpc_target, transport="grpc", api_key="sdk-key") as gc:
+        assert gc.contact_maps(box_cloud).labels.shape == (1, 500)
+    with socket.socket() as sock:  # a port nothing listens on
+        sock.bind(("127.0.0.1", 0))
+        closed = f"127.0.0.1:{sock.getsockname()[1]}"
+    with GraspClient(closed, transport="grpc", retry=QUICK, timeout=5) as gc:
+        assert not gc.ready()
+        with pytest.raises(Unavailable):
+            gc.contact_maps(box_cloud)
+
+
+def test_async_client_over_grpc(svc, box_cloud):
+    async def go():
+        async with AsyncGraspClient(svc.grpc_target, transport="grpc") as gc:
+            assert await gc.ready()
+            results = await asyncio.gather(*(gc.grasp(box_cloud, seed=i, **SMALL) for i in range(2)))
+            maps = await gc.contact_maps(box_cloud, n_samples=3)
+            with pytest.raises(InvalidInput):
+                await gc.submit(box_cloud, iterations=0)
+            job = await gc.submit(box_cloud, **LONG)
+            await gc.cancel(job.id)
+            with pytest.raises(JobCancelled):
+                await gc.result(job.id, timeout=60)
+            return results, maps
+
+    results, maps = asyncio.run(go())
+    assert [r.hand_pose.shape for r in results] == [(45,), (45,)] and results[0].job_id != results[1].job_id
+    assert maps.labels.shape == (3, 500)
