@@ -31,13 +31,14 @@ EXAMPLE_SEED = 0
 #: A year: the file only changes when the plotly wheel does, and its URL is the page's.
 PLOTLY_CACHE = "public, max-age=31536000"
 
-#: name -> (catalogue object id, description). Three are held out from all training; the duck is
-#: there for a curved, non-convex shape (the mug was left out: the shipped CVAE gives it no thumb).
+#: name -> (catalogue object id, description), all from the held-out test split. The block shape is
+#: there for a non-convex object (the mug was left out: the shipped CVAE gives it no thumb).
 EXAMPLES: dict[str, tuple[str, str]] = {
     "box": ("prim/box_090x054x036mm", "a 9 x 5.4 x 3.6 cm box (held-out test split)"),
     "cylinder": ("prim/cylinder_d053_h150mm", "a cylinder 5.3 cm across, 15 cm tall (held-out test split)"),
     "oval-puck": ("pb/toy_cylinder", "pybullet_data's oval puck, 5.8 x 7.7 x 11.5 cm (held-out test split)"),
-    "duck": ("pb/duck", "pybullet_data's rubber duck, 8.3 cm long (training split)"),
+    "block-shape": ("pb/random_044", "pybullet_data's random_urdfs/044, a non-convex 9.3 cm block shape "
+                    "(held-out test split)"),
 }
 
 

@@ -70,6 +70,13 @@ def test_plotly_js_is_the_wheels_file_with_a_long_cache(svc):
     assert "max-age=31536000" in h["Cache-Control"]
 
 
+def test_every_example_is_held_out_from_training():
+    from model.objects.split import object_ids
+
+    held_out = set(object_ids("test"))
+    assert [name for name, (oid, _) in EXAMPLES.items() if oid not in held_out] == []
+
+
 def test_examples_are_deterministic_upright_clouds_in_metres(svc):
     st, _, listing = http_json("GET", svc.url("/viewer/examples"))
     assert st == 200 and [e["name"] for e in listing] == list(EXAMPLES)
