@@ -33,6 +33,14 @@ MAX_SEED = 2**31 - 1
 MAX_FINGER_WEIGHT = 100.0
 FILE_FORMATS = ("npy", *(s[1:] for s in MESH_SUFFIXES))
 
+#: Fields that the checks shared with HTTP name by their JSON names, as the proto names them.
+PROTO_FIELDS = {"points": "cloud", "points_b64": "cloud", "units": "cloud.units", "wait": "wait_s"}
+
+
+def proto_field(name: str | None) -> str | None:
+    return PROTO_FIELDS.get(name, name) if name else name
+
+
 _STATE = {name: pb.Job.State.Value(f"STATE_{name.upper()}") for name in
           ("queued", "running", "succeeded", "failed", "cancelled")}  # fmt: skip
 
@@ -152,7 +160,7 @@ def job_message(view: JobView, faces: np.ndarray) -> pb.Job:
         job.progress.CopyFrom(pb.Progress(done=done, total=total, fraction=done / total if total else 0.0))
     if view.error is not None:
         e = view.error
-        job.error.CopyFrom(pb.JobError(type=e["type"], detail=e["detail"], field=e.get("field")))
+        job.error.CopyFrom(pb.JobError(type=e["type"], detail=e["detail"], field=proto_field(e.get("field"))))
     if view.result is not None:
         job.result.CopyFrom(_result_message(view.result, view.returns, faces))
     return job

@@ -40,6 +40,9 @@ KEY_METADATA = "x-api-key"
 #: Initial metadata of Grasp: the accepted job's id, before the wait.
 JOB_ID_METADATA = "job-id"
 
+#: The shortest ping interval a client may use (the SDK pings every 60 s).
+KEEPALIVE_MIN_INTERVAL_MS = 20_000
+
 Code = grpc.StatusCode
 #: exception type -> status code; the first match in order wins (subclasses before their bases).
 _MAPPING: list[tuple[type[Exception], grpc.StatusCode]] = [
@@ -54,10 +57,6 @@ _MAPPING: list[tuple[type[Exception], grpc.StatusCode]] = [
 ]
 
 
-#: Fields that the checks shared with HTTP name by their JSON names, as the proto names them.
-_PROTO_FIELDS = {"points": "cloud", "points_b64": "cloud", "units": "cloud.units", "wait": "wait_s"}
-
-
 def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, str], ...]]:
     """(code, details, trailing metadata) for an exception a method raised."""
     code = next((c for cls, c in _MAPPING if isinstance(exc, cls)), None)
@@ -68,7 +67,7 @@ def status_of(exc: Exception) -> tuple[grpc.StatusCode, str, tuple[tuple[str, st
     trailing: list[tuple[str, str]] = []
     details = str(exc)
     field = getattr(exc, "field", None)
-    field = _PROTO_FIELDS.get(field, field)
+    field = convert.proto_field(field)
     if field:
         details = f"{field}: {details}"
         trailing.append(("field", field))
@@ -229,7 +228,13 @@ async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
 
     Messages up to the settings' ``max_body_bytes`` are taken (larger ones fail with
     RESOURCE_EXHAUSTED, as HTTP answers 413). Raises StartupError when the port cannot be bound."""
-    server = grpc.aio.server(options=[("grpc.max_receive_message_length", runtime.settings.max_body_bytes)])
+    server = grpc.aio.server(options=[
+        ("grpc.max_receive_message_length", runtime.settings.max_body_bytes),
+        # Clients keep long WatchJob streams alive with pings (the SDK every 60 s); without this the
+        # server would answer pings on a quiet stream with GOAWAY "too_many_pings".
+        ("grpc.http2.min_recv_ping_interval_without_data_ms", KEEPALIVE_MIN_INTERVAL_MS),
+        ("grpc.keepalive_permit_without_calls", 1),
+    ])  # fmt: skip
     _add_servicer(GraspServicer(runtime), server)
     health_servicer = health.aio.HealthServicer()
     health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)

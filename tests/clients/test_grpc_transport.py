@@ -8,11 +8,13 @@ import asyncio
 import socket
 import time
 
+import grpc
 import numpy as np
 import pytest
 import trimesh
 from graingrasp_client import (
     AsyncGraspClient,
+    CallTimeout,
     GraspClient,
     GraspClientError,
     GraspTimeout,
@@ -24,6 +26,7 @@ from graingrasp_client import (
     Unauthorized,
     Unavailable,
 )
+from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
 
 from tests.service.conftest import ServiceProcess, http_json
@@ -52,9 +55,47 @@ def test_transport_picks_the_class_and_refuses_unknown_ones(svc):
         assert isinstance(gc, GrpcGraspClient) and gc.target == svc.grpc_target
     with GraspClient(f"grpc://{svc.grpc_target}/", transport="grpc") as gc:
         assert gc.target == svc.grpc_target
+    with GraspClient(svc.grpc_target, None, 30.0, None, "grpc") as gc:  # positionally too
+        assert isinstance(gc, GrpcGraspClient) and gc.ready()
     assert isinstance(AsyncGraspClient(svc.grpc_target, transport="grpc"), AsyncGrpcGraspClient)
     with pytest.raises(ValueError, match="transport must be"):
         GraspClient(svc.base, transport="carrier pigeon")
+
+    class Mine(GraspClient):
+        pass
+
+    with pytest.raises(TypeError, match="subclass GrpcGraspClient"):
+        Mine(svc.grpc_target, transport="grpc")
+
+
+class _Failed(grpc.RpcError):
+    """A call's failure as grpc reports it."""
+
+    def __init__(self, code, trailing=()):
+        self._code, self._trailing = code, trailing
+
+    def code(self):
+        return self._code
+
+    def details(self):
+        return "made up"
+
+    def trailing_metadata(self):
+        return self._trailing
+
+
+def test_a_submit_is_retried_only_when_the_server_says_no_job_was_made():
+    bare = _Failed(grpc.StatusCode.UNAVAILABLE)  # may have reached the server before it went away
+    hinted = _Failed(grpc.StatusCode.UNAVAILABLE, (("retry-after", "5"),))  # the server is not ready
+    full = _Failed(grpc.StatusCode.RESOURCE_EXHAUSTED, (("retry-after", "3"),))
+    too_big = _Failed(grpc.StatusCode.RESOURCE_EXHAUSTED)
+    assert not gt.may_retry("SubmitGrasp", bare) and gt.may_retry("GetJob", bare) and gt.may_retry("WatchJob", bare)
+    assert gt.may_retry("SubmitGrasp", hinted) and gt.may_retry("SubmitGrasp", full)
+    assert not gt.may_retry("SubmitGrasp", too_big) and not gt.may_retry("GetJob", _Failed(grpc.StatusCode.NOT_FOUND))
+    assert isinstance(gt.error_of(bare), Unavailable) and isinstance(gt.error_of(full), QueueFull)
+    assert gt.error_of(too_big).status == 413 and isinstance(gt.error_of(too_big), InvalidInput)
+    assert isinstance(gt.error_of(_Failed(grpc.StatusCode.DEADLINE_EXCEEDED)), CallTimeout)
+    assert "another version" in str(gt.error_of(_Failed(grpc.StatusCode.UNIMPLEMENTED)))
 
 
 def test_the_same_grasp_and_maps_over_both_transports(svc, box_cloud, tmp_path):
@@ -62,24 +103,32 @@ def test_the_same_grasp_and_maps_over_both_transports(svc, box_cloud, tmp_path):
     with GraspClient(svc.base) as http, GraspClient(svc.grpc_target, transport="grpc") as rpc:
         a, b = http.grasp(box_cloud, **opts), rpc.grasp(box_cloud, **opts)
         assert a.job_id != b.job_id
-        for name in ("global_orient", "hand_pose", "betas", "transl", "vertices", "joints"):
-            np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-9, err_msg=name)
-        np.testing.assert_array_equal(b.faces, a.faces)
-        np.testing.assert_array_equal(b.contact_map, a.contact_map)
+        # The whole result, field by field, but for how long it took.
+        ra, rb = dict(a.raw), dict(b.raw)
+        assert set(ra.pop("timings")) == set(rb.pop("timings")) >= {"total_s", "optimize_s"}
+        assert rb.keys() == ra.keys()
+        for key in ra:
+            assert _same(rb[key], ra[key]), key
         assert b.trajectory.shape == a.trajectory.shape and b.trajectory.dtype == np.float32
-        assert b.hand_model == a.hand_model and b.units == a.units == "m" and b.contact_source == a.contact_source
-        assert b.finger_weights == a.finger_weights and b.finger_weights["pinky"] == 0.0
-        assert [(c.rank, c.sample, c.direction) for c in b.candidates] == [(c.rank, c.sample, c.direction)
-                                                                            for c in a.candidates]  # fmt: skip
-        assert b.candidates[0].energies == pytest.approx(a.candidates[0].energies)
-        assert b.candidates[0].classifier_probability == pytest.approx(a.candidates[0].classifier_probability)
-        assert set(b.timings) >= {"total_s", "optimize_s"} and b.notes == a.notes
+        assert b.finger_weights["pinky"] == 0.0 and b.hand_model["name"] == "builtin"
+        np.testing.assert_array_equal(b.faces, a.faces)
         # A result over gRPC writes the same OBJ.
         np.testing.assert_allclose(trimesh.load(b.save_obj(tmp_path / "b.obj"), process=False).vertices, a.vertices,
                                    atol=1e-5)  # fmt: skip
         ma, mb = http.contact_maps(box_cloud, n_samples=2, seed=9), rpc.contact_maps(box_cloud, n_samples=2, seed=9)
         np.testing.assert_array_equal(mb.labels, ma.labels)
         assert mb.labels.shape == (2, 500) and mb.fingers == ma.fingers and mb.seed == 9
+
+
+def _same(x, y) -> bool:
+    """Equal JSON values, floats to 1e-9 (float32 trajectories to their precision)."""
+    if isinstance(x, dict) and isinstance(y, dict):
+        return x.keys() == y.keys() and all(_same(x[k], y[k]) for k in x)
+    if isinstance(x, list) and isinstance(y, list):
+        return len(x) == len(y) and all(_same(u, v) for u, v in zip(x, y, strict=True))
+    if isinstance(x, float) or isinstance(y, float):
+        return x == pytest.approx(y, rel=1e-6, abs=1e-9)
+    return x == y
 
 
 def test_mesh_trimesh_and_npy_inputs(svc, box_stl, box_cloud, tmp_path):
@@ -107,6 +156,10 @@ def test_progress_from_the_stream_cancel_and_timeout(svc, box_cloud):
         gc.cancel(job.id)
         with pytest.raises(JobCancelled):
             gc.result(job.id, timeout=60)
+        # No time left: a job that has ended still gives its result.
+        done = gc.submit(box_cloud, **SMALL)
+        gc.result(done.id, timeout=60)
+        assert gc.result(done.id, timeout=0).job_id == done.id
 
 
 def test_typed_errors_name_the_proto_field(svc, box_cloud):
@@ -125,6 +178,8 @@ def test_typed_errors_name_the_proto_field(svc, box_cloud):
             gc.job("0123456789abcdef")
         with pytest.raises(ValueError, match="unknown fingers"):
             gc.submit(box_cloud, finger_weights={"toe": 1.0})
+        with pytest.raises(ValueError, match="^n_samples: "):
+            gc.submit(box_cloud, n_samples=2**40)
         with pytest.raises(GraspClientError, match="no gRPC method"):
             gc.info()
         with pytest.raises(GraspClientError, match="no gRPC method"):
@@ -135,7 +190,9 @@ def test_retries_on_a_full_queue_then_gives_up(start_service, box_cloud):
     s = start_service(queue_depth=1)
     with GraspClient(s.grpc_target, transport="grpc", retry=QUICK) as gc:
         running = gc.submit(box_cloud, **LONG)
+        deadline = time.monotonic() + 60
         while gc.job(running.id).state != "running":
+            assert time.monotonic() < deadline, "the job never started"
             time.sleep(0.05)
         queued = gc.submit(box_cloud, **LONG)
         with pytest.raises(QueueFull) as e:
@@ -179,3 +236,14 @@ def test_async_client_over_grpc(svc, box_cloud):
     results, maps = asyncio.run(go())
     assert [r.hand_pose.shape for r in results] == [(45,), (45,)] and results[0].job_id != results[1].job_id
     assert maps.labels.shape == (3, 500)
+
+
+def test_an_async_client_made_outside_a_loop_serves_several(svc, box_cloud):
+    gc = AsyncGraspClient(svc.grpc_target, transport="grpc")  # no event loop runs here yet
+
+    async def once():
+        return (await gc.contact_maps(box_cloud, seed=3)).labels
+
+    first, second = asyncio.run(once()), asyncio.run(once())  # two loops, one client
+    np.testing.assert_array_equal(first, second)
+    asyncio.run(gc.aclose())

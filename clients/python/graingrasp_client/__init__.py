@@ -3,6 +3,7 @@ gRPC. Needs httpx and numpy, never torch."""
 
 from .client import AsyncGraspClient, GraspClient, RetryPolicy
 from .errors import (
+    CallTimeout,
     Conflict,
     GraspClientError,
     GraspTimeout,
@@ -20,7 +21,7 @@ from .results import Candidate, ContactMaps, GraspResult, Job
 
 __version__ = "0.1.0"
 __all__ = [
-    "AsyncGraspClient", "Candidate", "Conflict", "ContactMaps", "GraspClient", "GraspClientError", "GraspResult",
-    "GraspTimeout", "InvalidInput", "Job", "JobCancelled", "JobFailed", "NotFound", "ProblemError", "QueueFull",
-    "RetryPolicy", "ServerError", "Unauthorized", "Unavailable",
+    "AsyncGraspClient", "CallTimeout", "Candidate", "Conflict", "ContactMaps", "GraspClient", "GraspClientError",
+    "GraspResult", "GraspTimeout", "InvalidInput", "Job", "JobCancelled", "JobFailed", "NotFound", "ProblemError",
+    "QueueFull", "RetryPolicy", "ServerError", "Unauthorized", "Unavailable",
 ]  # fmt: skip

@@ -116,17 +116,28 @@ def _transport_kind(transport) -> str:
     raise ValueError(f"transport must be 'http', 'grpc' or an httpx transport, got {transport!r}")
 
 
+def _grpc_class(cls: type, base: type, grpc_class: type) -> type:
+    """The class to make for transport="grpc": the gRPC client, or ``cls`` when it already is one."""
+    if issubclass(cls, grpc_class):
+        return cls
+    if cls is base:
+        return grpc_class
+    raise TypeError(f"{cls.__name__} subclasses {base.__name__}, which is HTTP; for gRPC subclass "
+                    f"{grpc_class.__name__}")  # fmt: skip
+
+
 class GraspClient(_Base):
     """url: the service (``http://host:8000``; with ``transport="grpc"`` its gRPC ``host:50051``);
     api_key: sent as X-API-Key; timeout: seconds per request (a job's wait is split into long polls
     below it); transport: "http" (the default), "grpc" (needs the grpc extra), or an httpx
     transport (tests, proxies). Both transports return the same results and raise the same errors."""
 
-    def __new__(cls, *args, transport="http", **kwargs):
-        if cls is GraspClient and _transport_kind(transport) == "grpc":
+    def __new__(cls, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
+                retry: RetryPolicy | None = None, transport: httpx.BaseTransport | str | None = "http"):  # fmt: skip
+        if _transport_kind(transport) == "grpc":
             from .grpc_client import GrpcGraspClient
 
-            cls = GrpcGraspClient
+            cls = _grpc_class(cls, GraspClient, GrpcGraspClient)
         return super().__new__(cls)
 
     def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
@@ -212,11 +223,13 @@ class GraspClient(_Base):
 class AsyncGraspClient(_Base):
     """GraspClient's methods as coroutines (``transport="grpc"`` too)."""
 
-    def __new__(cls, *args, transport="http", **kwargs):
-        if cls is AsyncGraspClient and _transport_kind(transport) == "grpc":
+    def __new__(cls, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
+                retry: RetryPolicy | None = None,
+                transport: httpx.AsyncBaseTransport | str | None = "http"):  # fmt: skip
+        if _transport_kind(transport) == "grpc":
             from .grpc_client import AsyncGrpcGraspClient
 
-            cls = AsyncGrpcGraspClient
+            cls = _grpc_class(cls, AsyncGraspClient, AsyncGrpcGraspClient)
         return super().__new__(cls)
 
     def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
@@ -253,6 +266,12 @@ class AsyncGraspClient(_Base):
 
     async def info(self) -> dict:
         return (await self._send("GET", "/info")).json()
+
+    async def ready(self) -> bool:
+        try:
+            return (await self._http.get("/readyz")).status_code == 200
+        except httpx.HTTPError:
+            return False
 
     async def contact_maps(self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m") -> ContactMaps:
         parts = request_parts(cloud, {"units": units, "n_samples": n_samples, "seed": seed})

@@ -50,6 +50,11 @@ class Unavailable(ProblemError):
     """503: the service is starting, stopping or has lost its broker (after the retries)."""
 
 
+class CallTimeout(ProblemError, TimeoutError):
+    """504 / DEADLINE_EXCEEDED: one call took longer than the client's ``timeout``. After a submit the
+    job may or may not exist on the server."""
+
+
 class ServerError(ProblemError):
     """5xx other than 503: a bug on the server; its log has the details."""
 
@@ -78,7 +83,7 @@ class GraspTimeout(GraspClientError, TimeoutError):
 
 
 _BY_STATUS = {401: Unauthorized, 404: NotFound, 409: Conflict, 413: InvalidInput, 415: InvalidInput,
-              422: InvalidInput, 503: Unavailable}  # fmt: skip
+              422: InvalidInput, 503: Unavailable, 504: CallTimeout}  # fmt: skip
 
 
 def problem_error(status: int, body, retry_after: float | None = None) -> ProblemError:

@@ -19,8 +19,13 @@ from .results import ContactMaps, GraspResult, Job
 
 grpc = gt.grpc
 pb = gt.pb
-#: Results with vertices and trajectories can pass grpc's 4 MiB default.
-CHANNEL_OPTIONS = (("grpc.max_receive_message_length", 256 * 2**20), ("grpc.max_send_message_length", 256 * 2**20))
+#: Results with vertices and trajectories can pass grpc's 4 MiB default. Keepalive pings find a
+#: server that went away silently while a watch without a deadline waits (the service accepts
+#: pings every 20 s or more).
+CHANNEL_OPTIONS = (
+    ("grpc.max_receive_message_length", 256 * 2**20), ("grpc.max_send_message_length", 256 * 2**20),
+    ("grpc.keepalive_time_ms", 60_000), ("grpc.keepalive_timeout_ms", 20_000),
+)  # fmt: skip
 HEALTH_CHECK = "/grpc.health.v1.Health/Check"
 #: A serialized grpc.health.v1.HealthCheckResponse{status: SERVING}.
 SERVING = b"\x08\x01"
@@ -31,22 +36,39 @@ def _no_route(name: str) -> GraspClientError:
 
 
 class _Grpc:
-    """What the two gRPC clients share: the channel's method objects and the answers' parsing."""
+    """What the two gRPC clients share: the channel's method objects, when to call again, and the
+    watch's bookkeeping."""
 
-    def _open(self, url: str, api_key: str | None, channel) -> None:
+    _channel = None
+
+    def _open(self, url: str, api_key: str | None) -> None:
         self.target = gt.target_of(url)
         self._metadata = gt.metadata(api_key)
-        self._channel = channel
         self._http = None
 
+    def _make_channel(self):
+        raise NotImplementedError
+
+    def _ensure_channel(self) -> None:
+        if self._channel is None:
+            self._channel = self._make_channel()
+
     def _method(self, name: str, request):
+        self._ensure_channel()
         response_type, streams = gt.METHODS[name]
         make = self._channel.unary_stream if streams else self._channel.unary_unary
         return make(gt.SERVICE + name, request_serializer=type(request).SerializeToString,
                     response_deserializer=response_type.FromString)  # fmt: skip
 
     def _health(self):
+        self._ensure_channel()
         return self._channel.unary_unary(HEALTH_CHECK)
+
+    def _pause(self, attempt: int, method: str, exc: grpc.RpcError) -> float | None:
+        """The pause before sending ``method`` again, or None when its failure stands."""
+        if not gt.may_retry(method, exc):
+            return None
+        return self._retry_pause(attempt, gt.http_status(exc), gt.retry_after(exc))
 
     @staticmethod
     def _seen(message, progress: Progress | None) -> GraspResult | None:
@@ -57,11 +79,16 @@ class _Grpc:
         return _finished(job) if job.done else None
 
     @staticmethod
-    def _watch_failure(exc: grpc.RpcError, job_id: str, timeout: float | None):
-        """The error to raise for a broken watch, or None to open it again."""
-        if exc.code() == grpc.StatusCode.DEADLINE_EXCEEDED and timeout is not None:
-            return GraspTimeout(job_id, timeout)
-        return None if gt.http_status(exc) in (None, 503) else gt.error_of(exc)
+    def _left(deadline: float | None) -> float | None:
+        return None if deadline is None else deadline - time.monotonic()
+
+
+def _watch_broke(exc: grpc.RpcError, job_id: str, timeout: float | None):
+    """The error to raise for a watch that broke off, or None to open it again (the server went
+    away or is not ready: the job goes on there)."""
+    if exc.code() == grpc.StatusCode.DEADLINE_EXCEEDED and timeout is not None:
+        return GraspTimeout(job_id, timeout)
+    return None if gt.may_retry("WatchJob", exc) else gt.error_of(exc)
 
 
 class GrpcGraspClient(_Grpc, GraspClient):
@@ -70,10 +97,14 @@ class GrpcGraspClient(_Grpc, GraspClient):
     def __init__(self, url: str = "127.0.0.1:50051", api_key: str | None = None, timeout: float = 60.0,
                  retry: RetryPolicy | None = None, transport: str = "grpc"):  # fmt: skip
         _Base.__init__(self, url, api_key, timeout, retry)
-        self._open(url, api_key, grpc.insecure_channel(gt.target_of(url), options=CHANNEL_OPTIONS))
+        self._open(url, api_key)
+
+    def _make_channel(self):
+        return grpc.insecure_channel(self.target, options=CHANNEL_OPTIONS)
 
     def close(self) -> None:
-        self._channel.close()
+        if self._channel is not None:
+            self._channel.close()
 
     def _call(self, name: str, request):
         call = self._method(name, request)
@@ -81,7 +112,7 @@ class GrpcGraspClient(_Grpc, GraspClient):
             try:
                 return call(request, timeout=self._timeout, metadata=self._metadata)
             except grpc.RpcError as exc:
-                pause = self._retry_pause(attempt, gt.http_status(exc), gt.retry_after(exc))
+                pause = self._pause(attempt, name, exc)
                 if pause is None:
                     raise gt.error_of(exc) from None
             time.sleep(pause)
@@ -112,38 +143,67 @@ class GrpcGraspClient(_Grpc, GraspClient):
     def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
                poll_s: float = 0.5) -> GraspResult:  # fmt: skip
         """Wait for the job (following its WatchJob stream) and return its grasp; JobFailed /
-        JobCancelled / GraspTimeout otherwise. ``poll_s`` is unused: the stream reports every change."""
+        JobCancelled / GraspTimeout otherwise. ``poll_s`` is unused: the stream reports every change.
+        A watch that breaks off is opened again; the retry policy's attempts count breaks in a row."""
         deadline = self._deadline(timeout)
         ref = pb.JobRef(id=job_id)
         watch = self._method("WatchJob", ref)
-        for attempt in range(self.retry.attempts):
-            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+        breaks = 0
+        while True:
+            left = self._left(deadline)
+            if left is not None and left <= 0:
+                # Out of time: the job may still have ended meanwhile.
+                result = self._seen(self._call("GetJob", ref), progress)
+                if result is None:
+                    raise GraspTimeout(job_id, timeout)
+                return result
             try:
                 for message in watch(ref, timeout=left, metadata=self._metadata):
+                    breaks = 0
                     result = self._seen(message, progress)
                     if result is not None:
                         return result
+                # The stream ended before the job did (the server is stopping): open it again.
+                if breaks == self.retry.attempts - 1:
+                    raise GraspClientError(f"the watch of job {job_id} kept ending early; the job is still on "
+                                           "the server")  # fmt: skip
             except grpc.RpcError as exc:
-                failure = self._watch_failure(exc, job_id, timeout)
-                if failure is not None or attempt == self.retry.attempts - 1:
-                    raise failure or gt.error_of(exc) from None
-                time.sleep(self.retry.pause(attempt, gt.retry_after(exc)))
-        raise GraspClientError(f"the watch of job {job_id} kept breaking off; it is still on the server")
+                failure = _watch_broke(exc, job_id, timeout)
+                if failure is not None:
+                    raise failure from None
+                if breaks == self.retry.attempts - 1:
+                    raise gt.error_of(exc) from None
+            time.sleep(self.retry.pause(breaks, None))
+            breaks += 1
 
     def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")
 
 
 class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
-    """AsyncGraspClient over gRPC (grpc.aio)."""
+    """AsyncGraspClient over gRPC (grpc.aio). Its channel is made on the first call, inside the event
+    loop that uses it (an aio channel belongs to the loop it was made in)."""
 
     def __init__(self, url: str = "127.0.0.1:50051", api_key: str | None = None, timeout: float = 60.0,
                  retry: RetryPolicy | None = None, transport: str = "grpc"):  # fmt: skip
         _Base.__init__(self, url, api_key, timeout, retry)
-        self._open(url, api_key, grpc.aio.insecure_channel(gt.target_of(url), options=CHANNEL_OPTIONS))
+        self._open(url, api_key)
+
+    _loop = None
+
+    def _make_channel(self):
+        return grpc.aio.insecure_channel(self.target, options=CHANNEL_OPTIONS)
+
+    def _ensure_channel(self) -> None:
+        # A new event loop (a second asyncio.run) needs a new channel; the old one died with its loop.
+        loop = asyncio.get_running_loop()
+        if self._channel is None or self._loop is not loop:
+            self._channel, self._loop = self._make_channel(), loop
 
     async def aclose(self) -> None:
-        await self._channel.close()
+        if self._channel is not None:
+            await self._channel.close()
+            self._channel = None
 
     async def _call(self, name: str, request):
         call = self._method(name, request)
@@ -151,7 +211,7 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
             try:
                 return await call(request, timeout=self._timeout, metadata=self._metadata)
             except grpc.RpcError as exc:
-                pause = self._retry_pause(attempt, gt.http_status(exc), gt.retry_after(exc))
+                pause = self._pause(attempt, name, exc)
                 if pause is None:
                     raise gt.error_of(exc) from None
             await asyncio.sleep(pause)
@@ -185,19 +245,32 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
         deadline = self._deadline(timeout)
         ref = pb.JobRef(id=job_id)
         watch = self._method("WatchJob", ref)
-        for attempt in range(self.retry.attempts):
-            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+        breaks = 0
+        while True:
+            left = self._left(deadline)
+            if left is not None and left <= 0:
+                result = self._seen(await self._call("GetJob", ref), progress)
+                if result is None:
+                    raise GraspTimeout(job_id, timeout)
+                return result
             try:
                 async for message in watch(ref, timeout=left, metadata=self._metadata):
+                    breaks = 0
                     result = self._seen(message, progress)
                     if result is not None:
                         return result
+                # The stream ended before the job did (the server is stopping): open it again.
+                if breaks == self.retry.attempts - 1:
+                    raise GraspClientError(f"the watch of job {job_id} kept ending early; the job is still on "
+                                           "the server")  # fmt: skip
             except grpc.RpcError as exc:
-                failure = self._watch_failure(exc, job_id, timeout)
-                if failure is not None or attempt == self.retry.attempts - 1:
-                    raise failure or gt.error_of(exc) from None
-                await asyncio.sleep(self.retry.pause(attempt, gt.retry_after(exc)))
-        raise GraspClientError(f"the watch of job {job_id} kept breaking off; it is still on the server")
+                failure = _watch_broke(exc, job_id, timeout)
+                if failure is not None:
+                    raise failure from None
+                if breaks == self.retry.attempts - 1:
+                    raise gt.error_of(exc) from None
+            await asyncio.sleep(self.retry.pause(breaks, None))
+            breaks += 1
 
     async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")

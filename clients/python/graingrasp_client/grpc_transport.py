@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import GraspClientError, problem_error
+from .errors import GraspClientError, ProblemError, problem_error
 from .inputs import MESH_SUFFIXES, cloud_source
 
 try:
@@ -34,11 +34,15 @@ METHODS = {
     "ContactMaps": (pb.ContactMapsResponse, False), "SubmitGrasp": (pb.Job, False), "GetJob": (pb.Job, False),
     "CancelJob": (pb.Job, False), "WatchJob": (pb.Job, True),
 }  # fmt: skip
-#: A status code -> the HTTP status whose typed error it becomes.
+#: A status code -> the HTTP status whose typed error it becomes. CANCELLED comes from a server that
+#: is stopping (the client never cancels a call itself), so it is as unavailable as a 503.
 HTTP_STATUS = {
     grpc.StatusCode.INVALID_ARGUMENT: 422, grpc.StatusCode.NOT_FOUND: 404, grpc.StatusCode.FAILED_PRECONDITION: 409,
-    grpc.StatusCode.UNAUTHENTICATED: 401, grpc.StatusCode.UNAVAILABLE: 503,
+    grpc.StatusCode.UNAUTHENTICATED: 401, grpc.StatusCode.UNAVAILABLE: 503, grpc.StatusCode.CANCELLED: 503,
+    grpc.StatusCode.DEADLINE_EXCEEDED: 504, grpc.StatusCode.UNIMPLEMENTED: 501,
 }  # fmt: skip
+#: Methods that change nothing on the server, so a call that may have reached it can be sent again.
+IDEMPOTENT = frozenset({"ContactMaps", "GetJob", "CancelJob", "WatchJob"})
 STATES = {pb.Job.State.Value(f"STATE_{s.upper()}"): s for s in ("queued", "running", "succeeded", "failed",
                                                                  "cancelled")}  # fmt: skip
 FINGERS = ("thumb", "index", "middle", "ring", "pinky")
@@ -67,7 +71,13 @@ def cloud_message(cloud, units: str) -> pb.Cloud:
 
 
 def contact_maps_request(cloud, units: str, n_samples: int, seed: int) -> pb.ContactMapsRequest:
-    return pb.ContactMapsRequest(cloud=cloud_message(cloud, units), n_samples=n_samples, seed=seed)
+    req = pb.ContactMapsRequest(cloud=cloud_message(cloud, units))
+    for name, value in (("n_samples", n_samples), ("seed", seed)):
+        try:
+            setattr(req, name, int(value))
+        except ValueError as exc:
+            raise out_of_range(name, exc) from None
+    return req
 
 
 def grasp_request(cloud, body: dict) -> pb.GraspRequest:
@@ -75,9 +85,15 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
     req = pb.GraspRequest(cloud=cloud_message(cloud, body.get("units", "m")))
     for name in ("n_samples", "directions", "iterations", "seed"):
         if name in body:
-            setattr(req, name, body[name])
+            try:
+                setattr(req, name, body[name])
+            except ValueError as exc:
+                raise out_of_range(name, exc) from None
     if "contact_map" in body:
-        req.contact_map.extend(body["contact_map"])
+        try:
+            req.contact_map.extend(body["contact_map"])
+        except ValueError as exc:
+            raise out_of_range("contact_map", exc) from None
     if "finger_weights" in body:
         unknown = set(body["finger_weights"]) - set(FINGERS)
         if unknown:
@@ -157,15 +173,28 @@ def retry_after(exc: grpc.RpcError) -> float | None:
         return None
 
 
-def http_status(exc: grpc.RpcError) -> int | None:
-    """The HTTP status of the equivalent answer; None when no connection could be made."""
-    code = exc.code()
-    if code == grpc.StatusCode.RESOURCE_EXHAUSTED:
+def http_status(exc: grpc.RpcError) -> int:
+    """The HTTP status of the equivalent answer."""
+    if exc.code() == grpc.StatusCode.RESOURCE_EXHAUSTED:
         # The queue is full (with a retry-after) or the message was too large.
         return 429 if retry_after(exc) is not None else 413
-    if code == grpc.StatusCode.UNAVAILABLE and not exc.trailing_metadata():
-        return None
-    return HTTP_STATUS.get(code, 500)
+    return HTTP_STATUS.get(exc.code(), 500)
+
+
+def may_retry(method: str, exc: grpc.RpcError) -> bool:
+    """Whether the failed call may be sent again.
+
+    The server's own refusals (a full queue, not ready: both carry ``retry-after``) created no job
+    and are retried for every method. A bare UNAVAILABLE (no trailers) or a CANCELLED may mean the
+    call never arrived, or that the server went away after taking it: only idempotent methods are
+    sent again, so a retried submit never makes a second job (that answer is raised as Unavailable)."""
+    if http_status(exc) not in (429, 503):
+        return False
+    return retry_after(exc) is not None or method in IDEMPOTENT
+
+
+def out_of_range(name: str, exc: Exception) -> ValueError:
+    return ValueError(f"{name}: {exc} (the proto field is 32 or 64 bits)")
 
 
 def error_of(exc: grpc.RpcError):
@@ -173,5 +202,10 @@ def error_of(exc: grpc.RpcError):
     code, details = exc.code(), exc.details() or ""
     field = dict(exc.trailing_metadata() or ()).get("field")
     detail = details[len(field) + 2 :] if field and details.startswith(f"{field}: ") else details
+    if code == grpc.StatusCode.UNIMPLEMENTED:
+        detail = f"the server has no such method (not a GrainGrasp service, or another version): {detail}"
     problem = {"title": code.name, "detail": detail or code.name, "field": field, "grpc_code": code.name}
-    return problem_error(http_status(exc) or 503, problem, retry_after(exc))
+    status = http_status(exc)
+    if status == 501:
+        return ProblemError(status, problem)
+    return problem_error(status, problem, retry_after(exc))
