@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import socket
+import threading
 import time
 
 import grpc
@@ -247,3 +248,34 @@ def test_an_async_client_made_outside_a_loop_serves_several(svc, box_cloud):
     first, second = asyncio.run(once()), asyncio.run(once())  # two loops, one client
     np.testing.assert_array_equal(first, second)
     asyncio.run(gc.aclose())
+
+
+def test_the_watch_survives_a_server_restart(start_service, box_cloud):
+    """SIGTERM mid-job: the service stops, the job runs again after the restart, and the client's
+    watch, broken off meanwhile, is opened again and returns the result."""
+    s = start_service()
+    patient = RetryPolicy(attempts=30, backoff_s=0.5, max_backoff_s=2.0)
+    seen: list[float] = []
+    out: dict = {}
+    with GraspClient(s.grpc_target, transport="grpc", retry=patient) as gc:
+        job = gc.submit(box_cloud, iterations=1000, directions=2)
+
+        def wait():
+            try:
+                out["result"] = gc.result(job.id, timeout=240, progress=lambda f, j: seen.append(f))
+            except Exception as exc:  # noqa: BLE001 (reported below)
+                out["error"] = exc
+
+        waiter = threading.Thread(target=wait)
+        waiter.start()
+        deadline = time.monotonic() + 60
+        while not seen:  # the watch is open and the job running
+            assert time.monotonic() < deadline, "no progress before the restart"
+            time.sleep(0.05)
+        s.stop()
+        s.start(keep_ports=True)
+        waiter.join(240)
+    assert "error" not in out, out.get("error")
+    assert out["result"].job_id == job.id
+    # The job started over after the restart, and the reopened watch reported it.
+    assert any(b < a for a, b in zip(seen, seen[1:], strict=False)) and seen[-1] == 1.0

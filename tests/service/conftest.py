@@ -47,9 +47,11 @@ class ServiceProcess:
         self.proc: subprocess.Popen | None = None
         self.starts = 0
 
-    def start(self, timeout: float = 90) -> ServiceProcess:
-        self.port = free_port()
-        self.grpc_port = free_port() if self.grpc else 0
+    def start(self, timeout: float = 90, keep_ports: bool = False) -> ServiceProcess:
+        """keep_ports: listen where the last start did (clients reconnect to the same address)."""
+        if not (keep_ports and self.starts):
+            self.port = free_port()
+            self.grpc_port = free_port() if self.grpc else 0
         args = ["serve", "--port", str(self.port), "--grpc-port", str(self.grpc_port), "--workers",
                 str(self.workers), "--threads", "1", "--job-store", self.store]  # fmt: skip
         for k, v in self.flags.items():
