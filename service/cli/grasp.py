@@ -1,5 +1,6 @@
 """``graingrasp grasp`` and ``graingrasp contact-maps``: in this process, or on a service with
-``--server URL`` (through the Python client). The output file is the same either way: the
+``--server URL`` (through the Python client; ``grpc://host:port`` for the gRPC API). The output
+file is the same every way: the
 service's result JSON (MANO parameters, hand model, contact map, ranked candidates, timings,
 notes, the chosen hand's vertices and keypoints)."""
 
@@ -54,7 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _remote_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--server", default=None, help="run on a GrainGrasp service at this URL instead of in-process")
+    p.add_argument("--server", default=None, help="run on a GrainGrasp service at this URL instead of in-process "
+                   "(http://host:8000, or grpc://host:50051 for its gRPC API)")  # fmt: skip
     p.add_argument("--api-key", default=os.environ.get("GRAINGRASP_API_KEY"),
                    help="API key for --server (default $GRAINGRASP_API_KEY)")  # fmt: skip
     p.add_argument("--timeout", type=float, default=None, help="seconds to wait for the server's job")
@@ -157,10 +159,17 @@ def _grasp_local(args, fw, labels, update):
 
 def _client(args):
     try:
-        from graingrasp_client import GraspClient
+        from graingrasp_client import GraspClient, GraspClientError
     except ImportError:
         raise RemoteError("--server needs the client package: pip install clients/python") from None
-    return GraspClient(args.server, api_key=args.api_key)
+    try:
+        return GraspClient(args.server, api_key=args.api_key, transport="grpc" if _over_grpc(args) else "http")
+    except GraspClientError as exc:  # e.g. grpc:// without the client's grpc extra
+        raise RemoteError(str(exc)) from None
+
+
+def _over_grpc(args) -> bool:
+    return args.server.startswith("grpc://")
 
 
 def _remote(call):
@@ -184,10 +193,17 @@ def _grasp_remote(args, fw, labels, update):
         res = _remote(lambda: gc.grasp(
             Path(args.input), units=args.units, contact_map=labels, n_samples=args.n_samples,
             finger_weights=list(fw), directions=args.directions, iterations=args.iterations, seed=args.seed,
-            vertices=True, faces=False, joints=True, timeout=args.timeout, progress=lambda f, job: update(f),
+            vertices=True, faces=_over_grpc(args), joints=True, timeout=args.timeout,
+            progress=lambda f, job: update(f),
         ))  # fmt: skip
-        mesh = _remote(lambda: gc.hand_mesh(res.job_id, "obj")) if args.hand_obj else b""
-    result = {k: v for k, v in res.to_dict().items() if not (k == "faces" and v is None)}
+        if not args.hand_obj:
+            mesh = b""
+        elif _over_grpc(args):  # gRPC has no mesh download: the OBJ is made from the result
+            mesh = res.to_obj().encode()
+        else:
+            mesh = _remote(lambda: gc.hand_mesh(res.job_id, "obj"))
+    # The in-process file has no faces (they are the hand model's); neither has this one.
+    result = {k: v for k, v in res.to_dict().items() if k != "faces"}
     return result, lambda: mesh
 
 

@@ -87,16 +87,20 @@ class GraspResult:
         p.write_text(json.dumps(self.to_dict(), indent=1))
         return p
 
-    def save_obj(self, path) -> Path:
-        """The chosen hand as a Wavefront OBJ (needs vertices and faces: the default grasp() asks)."""
+    def to_obj(self) -> str:
+        """The chosen hand as Wavefront OBJ text (needs vertices and faces: the default grasp() asks)."""
         if self.vertices is None or self.faces is None:
             raise ValueError("this result has no vertices or faces: ask for them (vertices=True, faces=True)")
-        p = Path(path)
         lines = [f"# GrainGrasp hand, model {self.hand_model.get('name')} {self.hand_model.get('hash')}, "
                  f"units {self.units}"]  # fmt: skip
         lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in self.vertices]
         lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in self.faces]
-        p.write_text("\n".join(lines) + "\n")
+        return "\n".join(lines) + "\n"
+
+    def save_obj(self, path) -> Path:
+        """Write :meth:`to_obj` to ``path``."""
+        p = Path(path)
+        p.write_text(self.to_obj())
         return p
 
 

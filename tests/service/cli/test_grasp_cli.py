@@ -125,3 +125,29 @@ def test_server_mode_writes_the_same_file(tmp_path, start_service):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "iterations" in r.stderr
     r = run_cli("grasp", str(src), "--server", "http://127.0.0.1:9", "--out", str(tmp_path / "x.json"))
     assert r.returncode == 2 and "could not talk to the server" in r.stderr
+
+
+def test_server_mode_over_grpc_writes_the_same_file(tmp_path, start_service):
+    """--server grpc://host:port: the same file as over HTTP, and the hand OBJ made from the result."""
+    s = start_service()
+    src = tmp_path / "box.stl"
+    trimesh.creation.box((60.0, 45.0, 110.0)).export(src)
+    common = [str(src), *FAST, "--units", "mm", "--seed", "4"]
+    files = {}
+    for name, server in (("http", s.base), ("grpc", f"grpc://{s.grpc_target}")):
+        files[name] = tmp_path / f"{name}.json"
+        r = run_cli("grasp", *common, "--server", server, "--out", str(files[name]), "--hand-obj",
+                    str(tmp_path / f"{name}.obj"))  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    a, b = json.loads(files["http"].read_text()), json.loads(files["grpc"].read_text())
+    assert set(a) == set(b) and "faces" not in b
+    assert a["contact_map"] == b["contact_map"] and a["mano"] == b["mano"] and a["candidates"] == b["candidates"]
+    np.testing.assert_allclose(trimesh.load(tmp_path / "grpc.obj", process=False).vertices,
+                               trimesh.load(tmp_path / "http.obj", process=False).vertices, atol=1e-5)  # fmt: skip
+    r = run_cli("contact-maps", str(src), "--units", "mm", "--seed", "4", "--out", str(tmp_path / "m.json"),
+                "--server", f"grpc://{s.grpc_target}")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "m.json").read_text())["fingers"][1] == "thumb"
+    r = run_cli("grasp", str(src), "--units", "mm", "--server", f"grpc://{s.grpc_target}", "--iterations", "0",
+                "--out", str(tmp_path / "x.json"))  # fmt: skip
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "iterations" in r.stderr
