@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from service_latency import Service  # noqa: E402
+from service_latency import Service, direct_times  # noqa: E402
 
 JOB = {"iterations": 100, "directions": 6}
 
@@ -219,6 +219,9 @@ def main() -> int:
         server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
         try:
             if args.only != "soak":
+                # The host's own pace, so the load figures can be read against what 2 workers could do.
+                print("direct jobs (1 process, 1 thread)...", flush=True)
+                res["direct_job_s"] = direct_times([np.asarray(c) for c in clouds], JOB["iterations"], 0)
                 for x in (1, 4):
                     print(f"load {x}x ({x * args.workers} clients, {args.load_s:g} s)...", flush=True)
                     res[f"load_{x}x"] = asyncio.run(load_level(server, clouds, x * args.workers, args.load_s))
@@ -292,6 +295,13 @@ def _report(r: dict, out: Path) -> None:
         lines.append(f"| {name} | {lv['clients']} | {lv['grasps_per_min']:.1f} | {lat.get('p50', 0):.2f} | "
                      f"{lat.get('p95', 0):.2f} | {lat.get('p99', 0):.2f} | {100 * lv['rate_429']:.0f} % | "
                      f"{mem_range(lv, 'api_mb')} | {mem_range(lv, 'workers_mb')} |")  # fmt: skip
+    if r.get("direct_job_s"):
+        direct = float(np.median(r["direct_job_s"]))
+        ideal = r["workers"] * 60 / direct
+        lines += ["", f"The same job run directly (one process, 1 thread, the same {len(r['direct_job_s'])} clouds): "
+                  f"median {direct:.2f} s, so {r['workers']} workers could do at most {ideal:.1f} grasps/min on this "
+                  f"host; at 1x the service did {levels[0]['grasps_per_min'] / ideal:.0%} of that, at 4x "
+                  f"{levels[1]['grasps_per_min'] / ideal:.0%}."]  # fmt: skip
     lines += [
         "",
         f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s): "
