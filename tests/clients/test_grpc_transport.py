@@ -268,14 +268,17 @@ def test_the_watch_survives_a_server_restart(start_service, box_cloud):
 
         waiter = threading.Thread(target=wait)
         waiter.start()
-        deadline = time.monotonic() + 60
-        while not seen:  # the watch is open and the job running
-            assert time.monotonic() < deadline, "no progress before the restart"
+        deadline = time.monotonic() + 120
+        # Half done: the job, run again after the restart, can't pass that before the watch reopens.
+        while not seen or max(seen) < 0.5:
+            assert time.monotonic() < deadline, f"no progress before the restart: {seen}"
             time.sleep(0.05)
         s.stop()
+        before = max(seen)
         s.start(keep_ports=True)
         waiter.join(240)
     assert "error" not in out, out.get("error")
-    assert out["result"].job_id == job.id
+    assert out["result"].job_id == job.id and seen[-1] == 1.0
     # The job started over after the restart, and the reopened watch reported it.
-    assert any(b < a for a, b in zip(seen, seen[1:], strict=False)) and seen[-1] == 1.0
+    after = seen[seen.index(before) + 1 :]
+    assert any(f < before for f in after), (before, after[:5])

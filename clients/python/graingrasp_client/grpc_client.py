@@ -21,10 +21,12 @@ grpc = gt.grpc
 pb = gt.pb
 #: Results with vertices and trajectories can pass grpc's 4 MiB default. Keepalive pings find a
 #: server that went away silently while a watch without a deadline waits (the service accepts
-#: pings every 20 s or more).
+#: pings every 20 s or more). Reconnection backs off to 5 s at most, not grpc's 120 s, so a
+#: restarted service is found again within seconds.
 CHANNEL_OPTIONS = (
     ("grpc.max_receive_message_length", 256 * 2**20), ("grpc.max_send_message_length", 256 * 2**20),
     ("grpc.keepalive_time_ms", 60_000), ("grpc.keepalive_timeout_ms", 20_000),
+    ("grpc.initial_reconnect_backoff_ms", 500), ("grpc.max_reconnect_backoff_ms", 5_000),
 )  # fmt: skip
 HEALTH_CHECK = "/grpc.health.v1.Health/Check"
 #: A serialized grpc.health.v1.HealthCheckResponse{status: SERVING}.
