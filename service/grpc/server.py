@@ -115,9 +115,7 @@ def _rpc(method):
         async def stream(self, request, context):
             code, failure = Code.OK, None
             try:
-                owner = self._owner(context)
-                if isinstance(request, Undecodable):
-                    raise request.error()
+                owner = self._admit(request, context)
                 # aclosing: closed here, not by the garbage collector, when the call is cancelled.
                 async with contextlib.aclosing(method(self, request, context, owner)) as messages:
                     async for message in messages:
@@ -140,10 +138,7 @@ def _rpc(method):
     async def unary(self, request, context):
         code, failure = Code.OK, None
         try:
-            owner = self._owner(context)
-            if isinstance(request, Undecodable):
-                raise request.error()
-            return await method(self, request, context, owner)
+            return await method(self, request, context, self._admit(request, context))
         except asyncio.CancelledError:
             code = Code.CANCELLED
             raise
@@ -172,6 +167,13 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
             raise Unauthorized(f"send a valid API key as {KEY_METADATA} metadata" if given is None
                                else "the API key is wrong")  # fmt: skip
         return owner_of(given)
+
+    def _admit(self, request, context) -> str | None:
+        """The key's owner, once the key is good and the request's bytes were a message."""
+        owner = self._owner(context)
+        if isinstance(request, Undecodable):
+            raise request.error()
+        return owner
 
     def _count(self, method: str, code: grpc.StatusCode) -> None:
         self.rt.metrics.grpc_requests.labels(method, code.name).inc()

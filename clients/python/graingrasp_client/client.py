@@ -143,7 +143,6 @@ class GraspClient(_Base):
     def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
                  retry: RetryPolicy | None = None, transport: httpx.BaseTransport | str | None = "http"):  # fmt: skip
         super().__init__(url, api_key, timeout, retry)
-        _transport_kind(transport)
         self._http = httpx.Client(base_url=self.url, headers=self._headers, timeout=timeout,
                                   transport=None if isinstance(transport, str) else transport)  # fmt: skip
 
@@ -236,7 +235,6 @@ class AsyncGraspClient(_Base):
                  retry: RetryPolicy | None = None,
                  transport: httpx.AsyncBaseTransport | str | None = "http"):  # fmt: skip
         super().__init__(url, api_key, timeout, retry)
-        _transport_kind(transport)
         self._http = httpx.AsyncClient(base_url=self.url, headers=self._headers, timeout=timeout,
                                        transport=None if isinstance(transport, str) else transport)  # fmt: skip
 

@@ -46,7 +46,6 @@ class _Grpc:
     def _open(self, url: str, api_key: str | None) -> None:
         self.target = gt.target_of(url)
         self._metadata = gt.metadata(api_key)
-        self._http = None
 
     def _make_channel(self):
         raise NotImplementedError
@@ -84,13 +83,27 @@ class _Grpc:
     def _left(deadline: float | None) -> float | None:
         return None if deadline is None else deadline - time.monotonic()
 
+    def _out_of_time(self, job: pb.Job, job_id: str, timeout: float | None, progress: Progress | None):
+        """No time left: the job (read once more) may still have ended meanwhile."""
+        result = self._seen(job, progress)
+        if result is None:
+            raise GraspTimeout(job_id, timeout)
+        return result
 
-def _watch_broke(exc: grpc.RpcError, job_id: str, timeout: float | None):
-    """The error to raise for a watch that broke off, or None to open it again (the server went
-    away or is not ready: the job goes on there)."""
-    if exc.code() == grpc.StatusCode.DEADLINE_EXCEEDED and timeout is not None:
-        return GraspTimeout(job_id, timeout)
-    return None if gt.may_retry("WatchJob", exc) else gt.error_of(exc)
+    def _rewatch(self, breaks: int, job_id: str, timeout: float | None, exc: grpc.RpcError | None = None) -> float:
+        """The pause before opening the watch again after ``breaks`` breaks in a row, this one with
+        ``exc`` (None: the stream ended before the job did, the server is stopping). Raises when the
+        failure stands: a timeout, an error that is not the server going away, or too many breaks."""
+        if exc is not None:
+            if exc.code() == grpc.StatusCode.DEADLINE_EXCEEDED and timeout is not None:
+                raise GraspTimeout(job_id, timeout) from None
+            if not gt.may_retry("WatchJob", exc):
+                raise gt.error_of(exc) from None
+        if breaks == self.retry.attempts - 1:
+            if exc is not None:
+                raise gt.error_of(exc) from None
+            raise GraspClientError(f"the watch of job {job_id} kept ending early; the job is still on the server")
+        return self.retry.pause(breaks, None)
 
 
 class GrpcGraspClient(_Grpc, GraspClient):
@@ -154,28 +167,18 @@ class GrpcGraspClient(_Grpc, GraspClient):
         while True:
             left = self._left(deadline)
             if left is not None and left <= 0:
-                # Out of time: the job may still have ended meanwhile.
-                result = self._seen(self._call("GetJob", ref), progress)
-                if result is None:
-                    raise GraspTimeout(job_id, timeout)
-                return result
+                return self._out_of_time(self._call("GetJob", ref), job_id, timeout, progress)
             try:
                 for message in watch(ref, timeout=left, metadata=self._metadata):
                     breaks = 0
                     result = self._seen(message, progress)
                     if result is not None:
                         return result
-                # The stream ended before the job did (the server is stopping): open it again.
-                if breaks == self.retry.attempts - 1:
-                    raise GraspClientError(f"the watch of job {job_id} kept ending early; the job is still on "
-                                           "the server")  # fmt: skip
             except grpc.RpcError as exc:
-                failure = _watch_broke(exc, job_id, timeout)
-                if failure is not None:
-                    raise failure from None
-                if breaks == self.retry.attempts - 1:
-                    raise gt.error_of(exc) from None
-            time.sleep(self.retry.pause(breaks, None))
+                pause = self._rewatch(breaks, job_id, timeout, exc)
+            else:
+                pause = self._rewatch(breaks, job_id, timeout)
+            time.sleep(pause)
             breaks += 1
 
     def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
@@ -251,27 +254,18 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
         while True:
             left = self._left(deadline)
             if left is not None and left <= 0:
-                result = self._seen(await self._call("GetJob", ref), progress)
-                if result is None:
-                    raise GraspTimeout(job_id, timeout)
-                return result
+                return self._out_of_time(await self._call("GetJob", ref), job_id, timeout, progress)
             try:
                 async for message in watch(ref, timeout=left, metadata=self._metadata):
                     breaks = 0
                     result = self._seen(message, progress)
                     if result is not None:
                         return result
-                # The stream ended before the job did (the server is stopping): open it again.
-                if breaks == self.retry.attempts - 1:
-                    raise GraspClientError(f"the watch of job {job_id} kept ending early; the job is still on "
-                                           "the server")  # fmt: skip
             except grpc.RpcError as exc:
-                failure = _watch_broke(exc, job_id, timeout)
-                if failure is not None:
-                    raise failure from None
-                if breaks == self.retry.attempts - 1:
-                    raise gt.error_of(exc) from None
-            await asyncio.sleep(self.retry.pause(breaks, None))
+                pause = self._rewatch(breaks, job_id, timeout, exc)
+            else:
+                pause = self._rewatch(breaks, job_id, timeout)
+            await asyncio.sleep(pause)
             breaks += 1
 
     async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GraspClientError, ProblemError, problem_error
-from .inputs import MESH_SUFFIXES, cloud_source
+from .inputs import cloud_source
 
 try:
     import grpc
@@ -63,37 +63,35 @@ def cloud_message(cloud, units: str) -> pb.Cloud:
     kind, value = cloud_source(cloud)
     if kind == "points":
         return pb.Cloud(f32le=value.astype("<f4").tobytes(), units=units)
-    name, data = value
-    suffix = "." + name.rsplit(".", 1)[-1].lower()
-    if suffix not in (".npy", *MESH_SUFFIXES):
-        raise ValueError(f"{name}: expected .npy or one of {', '.join(MESH_SUFFIXES)}")
-    return pb.Cloud(file=pb.MeshFile(data=data, format=suffix[1:]), units=units)
+    name, data = value  # cloud_source has checked the suffix
+    return pb.Cloud(file=pb.MeshFile(data=data, format=name.rsplit(".", 1)[-1].lower()), units=units)
+
+
+def _put(req, name: str, value) -> None:
+    """Set a field (a list extends a repeated one); a value its 32 or 64 bits can't hold is a
+    ValueError naming the field."""
+    try:
+        if isinstance(value, list):
+            getattr(req, name).extend(value)
+        else:
+            setattr(req, name, value)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc} (the proto field is 32 or 64 bits)") from None
 
 
 def contact_maps_request(cloud, units: str, n_samples: int, seed: int) -> pb.ContactMapsRequest:
     req = pb.ContactMapsRequest(cloud=cloud_message(cloud, units))
-    for name, value in (("n_samples", n_samples), ("seed", seed)):
-        try:
-            setattr(req, name, int(value))
-        except ValueError as exc:
-            raise out_of_range(name, exc) from None
+    _put(req, "n_samples", int(n_samples))
+    _put(req, "seed", int(seed))
     return req
 
 
 def grasp_request(cloud, body: dict) -> pb.GraspRequest:
     """The request for ``options_body(...)``'s fields (the same options as over HTTP)."""
     req = pb.GraspRequest(cloud=cloud_message(cloud, body.get("units", "m")))
-    for name in ("n_samples", "directions", "iterations", "seed"):
+    for name in ("n_samples", "directions", "iterations", "seed", "contact_map"):
         if name in body:
-            try:
-                setattr(req, name, body[name])
-            except ValueError as exc:
-                raise out_of_range(name, exc) from None
-    if "contact_map" in body:
-        try:
-            req.contact_map.extend(body["contact_map"])
-        except ValueError as exc:
-            raise out_of_range("contact_map", exc) from None
+            _put(req, name, body[name])
     if "finger_weights" in body:
         unknown = set(body["finger_weights"]) - set(FINGERS)
         if unknown:
@@ -191,10 +189,6 @@ def may_retry(method: str, exc: grpc.RpcError) -> bool:
     if http_status(exc) not in (429, 503):
         return False
     return retry_after(exc) is not None or method in IDEMPOTENT
-
-
-def out_of_range(name: str, exc: Exception) -> ValueError:
-    return ValueError(f"{name}: {exc} (the proto field is 32 or 64 bits)")
 
 
 def error_of(exc: grpc.RpcError):
