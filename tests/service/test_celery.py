@@ -254,13 +254,15 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
 def test_a_job_over_the_time_limit_fails_with_the_reason(stack, box_cloud, tmp_path):
     r, w, api = stack
     w.stop()
-    strict = CeleryWorker(tmp_path, r.url, concurrency=1, env={"GRAINGRASP_JOB_TIMEOUT_S": "3"}).start()
+    # Between SHORT (a few seconds) and LONG (about 50 s), with room both ways on a slow host.
+    strict = CeleryWorker(tmp_path, r.url, concurrency=1, env={"GRAINGRASP_JOB_TIMEOUT_S": "15"}).start()
     try:
         s = api()
-        done = job(s, submit(s, box_cloud, **LONG), wait=60)
+        done = job(s, submit(s, box_cloud, **LONG), wait=90)
         assert done["state"] == "failed" and done["error"]["type"] == "JobTimeout", done
-        assert "limit of 3 s" in done["error"]["detail"] and done["attempts"] == 1
+        assert "limit of 15 s" in done["error"]["detail"] and done["attempts"] == 1
         # The soft limit stopped the job, not the process: the next one runs on it.
-        assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+        nxt = job(s, submit(s, box_cloud, **SHORT), wait=120)
+        assert nxt["state"] == "succeeded", nxt.get("error")
     finally:
         strict.stop()

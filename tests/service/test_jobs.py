@@ -163,15 +163,18 @@ def test_results_expire(start_service, box_cloud):
 
 
 def test_a_job_over_the_time_limit_fails_and_its_worker_stays(start_service, box_cloud):
-    s = start_service(grpc=False, env={"GRAINGRASP_JOB_TIMEOUT_S": "2"})
+    # The limit sits between SHORT (a few seconds) and LONG (about 50 s) with room both ways:
+    # a 2 s limit once failed the SHORT job too on a slower CI host.
+    s = start_service(grpc=False, env={"GRAINGRASP_JOB_TIMEOUT_S": "15"})
     pids = s.worker_pids()
     j = submit(s, box_cloud, **LONG)
-    done = job(s, j, wait=30)
+    done = job(s, j, wait=60)
     assert done["state"] == "failed" and done["attempts"] == 1
-    assert done["error"]["type"] == "JobTimeout" and "limit of 2 s" in done["error"]["detail"]
+    assert done["error"]["type"] == "JobTimeout" and "limit of 15 s" in done["error"]["detail"]
     # Stopped between iterations, not killed: the same worker runs the next job.
     assert s.worker_pids() == pids
-    assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+    nxt = job(s, submit(s, box_cloud, **SHORT), wait=120)
+    assert nxt["state"] == "succeeded", nxt.get("error")
 
 
 def test_graceful_stop_is_quick_with_a_job_running(start_service, box_cloud):
