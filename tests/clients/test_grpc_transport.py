@@ -282,3 +282,99 @@ def test_the_watch_survives_a_server_restart(start_service, box_cloud):
     # The job started over after the restart, and the reopened watch reported it.
     after = seen[seen.index(before) + 1 :]
     assert any(f < before for f in after), (before, after[:5])
+
+
+class _EarlyEndingProxy:
+    """A gRPC proxy to the real service that forwards every call as bytes, except that its first
+    ``early`` WatchJob streams end cleanly (status OK) after ``keep`` messages, as a server that
+    stops watching before the job has ended would. The answers are the real service's."""
+
+    SERVICE = "graingrasp.v1.GraspService"
+
+    def __init__(self, target: str, early: int, keep: int = 1):
+        from concurrent import futures
+
+        self.early, self.keep, self.watches = early, keep, 0
+        self._lock = threading.Lock()
+        self._up = grpc.insecure_channel(target)
+        handlers = {name: grpc.unary_unary_rpc_method_handler(self._unary(name))
+                    for name in ("ContactMaps", "Grasp", "SubmitGrasp", "GetJob", "CancelJob")}  # fmt: skip
+        handlers["WatchJob"] = grpc.unary_stream_rpc_method_handler(self._watch)
+        self.server = grpc.server(futures.ThreadPoolExecutor(max_workers=4))
+        self.server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(self.SERVICE, handlers),))
+        self.target = f"127.0.0.1:{self.server.add_insecure_port('127.0.0.1:0')}"
+        self.server.start()
+
+    def _unary(self, name):
+        call = self._up.unary_unary(f"/{self.SERVICE}/{name}")
+
+        def forward(request: bytes, context):
+            try:
+                return call(request, metadata=context.invocation_metadata())
+            except grpc.RpcError as exc:
+                context.abort(exc.code(), exc.details())
+
+        return forward
+
+    def _watch(self, request: bytes, context):
+        with self._lock:
+            self.watches += 1
+            cut = self.watches <= self.early
+        if cut and self.keep == 0:
+            return
+        stream = self._up.unary_stream(f"/{self.SERVICE}/WatchJob")(request, metadata=context.invocation_metadata())
+        for n, message in enumerate(stream, 1):
+            yield message
+            if cut and n == self.keep:
+                stream.cancel()
+                return
+
+    def close(self):
+        self.server.stop(None)
+        self._up.close()
+
+
+def test_a_watch_that_ends_cleanly_before_the_job_is_opened_again(svc, box_cloud):
+    """The stream ends with OK while the job is still running: the client opens it again (sync and
+    async) and returns the real result."""
+    proxy = _EarlyEndingProxy(svc.grpc_target, early=2)
+    try:
+        with GraspClient(proxy.target, transport="grpc", retry=QUICK) as gc:
+            job = gc.submit(box_cloud, iterations=400, directions=2)
+            result = gc.result(job.id, timeout=120)
+            assert result.job_id == job.id and result.hand_pose.shape == (45,)
+            assert proxy.watches == 3  # two cut short, the third saw the end
+            # Every stream cut after a message: a view each time, so the client goes on (it then
+            # polls at the policy's shortest pause) and still gets the end.
+            proxy.early, proxy.watches = 10**6, 0
+            again = gc.grasp(box_cloud, iterations=400, directions=2, seed=1, timeout=120)
+            assert again.hand_pose.shape == (45,) and proxy.watches >= 2
+
+        proxy.early, proxy.watches = 1, 0
+
+        async def go():
+            async with AsyncGraspClient(proxy.target, transport="grpc", retry=QUICK) as ac:
+                j = await ac.submit(box_cloud, iterations=400, directions=2, seed=2)
+                return await ac.result(j.id, timeout=120)
+
+        assert asyncio.run(go()).hand_pose.shape == (45,) and proxy.watches == 2
+    finally:
+        proxy.close()
+
+
+def test_a_watch_that_keeps_ending_with_nothing_is_reported(svc, box_cloud):
+    """Streams that end at once, with no message, count as breaks: after the retry policy's attempts
+    the client says so, and the job is left running on the server."""
+    proxy = _EarlyEndingProxy(svc.grpc_target, early=10**6, keep=0)
+    try:
+        with GraspClient(proxy.target, transport="grpc", retry=QUICK) as gc:
+            job = gc.submit(box_cloud, **LONG)
+            try:
+                with pytest.raises(GraspClientError, match="kept ending early; the job is still on the server"):
+                    gc.result(job.id, timeout=60)
+                assert proxy.watches == QUICK.attempts
+                assert gc.job(job.id).state in ("queued", "running")
+            finally:
+                gc.cancel(job.id)
+    finally:
+        proxy.close()
