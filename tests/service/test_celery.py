@@ -6,9 +6,11 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import redis
 
@@ -266,3 +268,52 @@ def test_a_job_over_the_time_limit_fails_with_the_reason(stack, box_cloud, tmp_p
         assert nxt["state"] == "succeeded", nxt.get("error")
     finally:
         strict.stop()
+
+
+def test_the_sdk_over_grpc_with_celery_workers(stack, box_cloud):
+    """The gRPC servicer over the Celery backend, through the SDK: the same result as over HTTP,
+    progress from the watch stream, cancel, and a watch that outlives a Redis restart (the stream
+    fails UNAVAILABLE while the broker is away; the client opens it again)."""
+    from graingrasp_client import GraspClient, JobCancelled, RetryPolicy
+
+    r, w, api = stack
+    s = api(grpc=True)
+    patient = RetryPolicy(attempts=60, backoff_s=0.25, max_backoff_s=1.0)
+    with GraspClient(s.grpc_target, transport="grpc", retry=patient) as gc:
+        seen: list[float] = []
+        res = gc.grasp(box_cloud, **SHORT, progress=lambda f, j: seen.append(f), timeout=180)
+        over_http = job(s, res.job_id)["result"]
+        np.testing.assert_allclose(res.hand_pose, over_http["mano"]["hand_pose"], rtol=0, atol=1e-6)
+        assert res.hand_model["name"] == over_http["hand_model"]["name"] == "builtin"
+        assert seen[-1] == 1.0 and seen == sorted(seen) and len(seen) >= 2, seen
+
+        running = gc.submit(box_cloud, **LONG)
+        deadline = time.time() + 120
+        while gc.job(running.id).state != "running":
+            assert time.time() < deadline, "the long job never started"
+            time.sleep(0.1)
+        assert gc.cancel(running.id).state in ("cancelled", "running")
+        with pytest.raises(JobCancelled):
+            gc.result(running.id, timeout=60)
+
+        w.stop()  # the job waits in the broker while Redis goes away and comes back
+        queued = gc.submit(box_cloud, **SHORT, seed=5)
+        out: dict = {}
+
+        def wait():
+            try:
+                out["result"] = gc.result(queued.id, timeout=240)
+            except Exception as exc:  # noqa: BLE001 (reported below)
+                out["error"] = exc
+
+        waiter = threading.Thread(target=wait)
+        waiter.start()
+        time.sleep(1.0)
+        r.stop()
+        time.sleep(2.0)
+        assert waiter.is_alive() and not out, out
+        r.start()
+        w.start()
+        waiter.join(240)
+    assert "error" not in out, out.get("error")
+    assert out["result"].job_id == queued.id and out["result"].hand_pose.shape == (45,)
