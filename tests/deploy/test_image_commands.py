@@ -24,8 +24,7 @@ import yaml
 from model.weights import shipped_weights
 from service.settings import Settings
 from tests.conftest import REPO, free_port
-from tests.service.conftest import http_json
-from tests.service.test_celery import RedisServer
+from tests.service.conftest import RedisServer, http_json
 
 DOCKERFILE = (REPO / "Dockerfile").read_text()
 COMPOSE = yaml.safe_load((REPO / "docker-compose.yml").read_text())
@@ -36,7 +35,7 @@ COMPOSE_ONLY = {"GRAINGRASP_VERSION", "GRAINGRASP_HTTP_PUBLISH", "GRAINGRASP_GRP
 
 def _instruction(name: str) -> str:
     (line,) = [x for x in DOCKERFILE.splitlines() if x.startswith(name + " ")]
-    return line[len(name) + 1:]
+    return line[len(name) + 1 :]
 
 
 def _image_env() -> dict[str, str]:

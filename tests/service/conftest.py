@@ -1,7 +1,9 @@
-"""Real service processes for the tests: `graingrasp serve` on free ports with its own job store."""
+"""Real service processes for the tests: `graingrasp serve` on free ports with its own job store, and
+for the Celery backend a redis-server and `graingrasp worker` of the test's own."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -12,6 +14,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+import redis
 
 from tests.conftest import REPO, free_port, graingrasp_cmd
 
@@ -37,7 +40,7 @@ class ServiceProcess:
     """One `graingrasp serve` subprocess. ``store`` is its SQLite job store, kept across restarts."""
 
     def __init__(self, tmp: Path, workers: int = 1, grpc: bool = True, env: dict | None = None,
-                 wait_path: str = "/readyz", **flags):
+                 wait_path: str = "/readyz", **flags):  # fmt: skip
         self.tmp = tmp
         self.store = str(tmp / "jobs.sqlite3")
         self.workers, self.grpc, self.flags = workers, grpc, flags
@@ -140,3 +143,103 @@ def shared_service(tmp_path_factory):
     s.start()
     yield s
     s.stop()
+
+
+class RedisServer:
+    """redis-server on a free port with an append-only file in ``tmp``: survives its restarts."""
+
+    def __init__(self, tmp: Path):
+        self.tmp, self.port = tmp, free_port()
+        self.proc = None
+
+    @property
+    def url(self) -> str:
+        return f"redis://127.0.0.1:{self.port}/0"
+
+    def start(self) -> RedisServer:
+        self.proc = subprocess.Popen(
+            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.tmp),
+             "--appendonly", "yes", "--appendfsync", "always", "--save", ""],
+            stdout=open(self.tmp / "redis.log", "ab"), stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        client = redis.Redis(port=self.port)
+        for _ in range(100):
+            try:
+                client.ping()
+                return self
+            except redis.ConnectionError:
+                time.sleep(0.05)
+        raise RuntimeError("redis-server did not start")
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(10)
+
+    def client(self) -> redis.Redis:
+        return redis.Redis(port=self.port)
+
+
+class CeleryWorker:
+    """`graingrasp worker --concurrency N` in its own process group."""
+
+    def __init__(self, tmp: Path, broker: str, concurrency: int = 2, env: dict | None = None):
+        self.tmp, self.broker, self.concurrency = tmp, broker, concurrency
+        self.env = dict(os.environ, GRAINGRASP_BROKER_URL=broker, **(env or {}))
+        self.proc = None
+        self.starts = 0
+
+    def start(self, timeout: float = 90) -> CeleryWorker:
+        log = open(self.tmp / f"worker-{self.starts}.log", "wb")
+        self.starts += 1
+        self.proc = subprocess.Popen(
+            graingrasp_cmd() + ["worker", "--concurrency", str(self.concurrency), "--threads", "1"],
+            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True,
+        )  # fmt: skip
+        client = redis.Redis.from_url(self.broker)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if len(list(client.scan_iter(match="graingrasp:worker:*"))) >= self.concurrency:
+                return self
+            assert self.proc.poll() is None, (self.tmp / f"worker-{self.starts - 1}.log").read_text()
+            time.sleep(0.2)
+        raise RuntimeError("worker processes did not come up")
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(45)  # the soft shutdown gives running jobs 20 s
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        # Their heartbeats expire on their own; drop them so the next start counts afresh.
+        client = redis.Redis.from_url(self.broker)
+        for k in client.scan_iter(match="graingrasp:worker:*"):
+            client.delete(k)
+
+    def log(self) -> str:
+        return "".join(p.read_text(errors="replace") for p in sorted(self.tmp.glob("worker-*.log")))
+
+
+def have_redis_server() -> bool:
+    return subprocess.run(["which", "redis-server"], capture_output=True).returncode == 0
+
+
+@contextlib.contextmanager
+def service_on(backend: str, tmp: Path, env: dict, grpc: bool = True):
+    """A started ServiceProcess whose jobs run on ``backend``: "local" (its own pool) or "celery" (a
+    one-process worker over a redis-server of its own; skips where redis-server is missing)."""
+    env = dict(env)
+    with contextlib.ExitStack() as stack:
+        if backend == "celery":
+            if not have_redis_server():
+                pytest.skip("needs redis-server")
+            broker = RedisServer(tmp).start()
+            stack.callback(broker.stop)
+            stack.callback(CeleryWorker(tmp, broker.url, concurrency=1).start().stop)
+            env["GRAINGRASP_BROKER_URL"] = broker.url
+        s = ServiceProcess(tmp, grpc=grpc, env=env)
+        s.start()
+        stack.callback(s.stop)
+        yield s

@@ -5,98 +5,16 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-import redis
 
-from tests.conftest import REPO, free_port, graingrasp_cmd
-from tests.service.conftest import http_json
+from tests.service.conftest import CeleryWorker, RedisServer, have_redis_server, http_json
 from tests.service.test_jobs import LONG, SHORT, job, running_with_progress, submit, until
 
-pytestmark = pytest.mark.skipif(subprocess.run(["which", "redis-server"], capture_output=True).returncode != 0,
-                                reason="needs redis-server")  # fmt: skip
-
-
-class RedisServer:
-    """redis-server on a free port with an append-only file in ``tmp``: survives its restarts."""
-
-    def __init__(self, tmp: Path):
-        self.tmp, self.port = tmp, free_port()
-        self.proc = None
-
-    @property
-    def url(self) -> str:
-        return f"redis://127.0.0.1:{self.port}/0"
-
-    def start(self) -> RedisServer:
-        self.proc = subprocess.Popen(
-            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.tmp),
-             "--appendonly", "yes", "--appendfsync", "always", "--save", ""],
-            stdout=open(self.tmp / "redis.log", "ab"), stderr=subprocess.STDOUT,
-        )  # fmt: skip
-        client = redis.Redis(port=self.port)
-        for _ in range(100):
-            try:
-                client.ping()
-                return self
-            except redis.ConnectionError:
-                time.sleep(0.05)
-        raise RuntimeError("redis-server did not start")
-
-    def stop(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            self.proc.terminate()
-            self.proc.wait(10)
-
-    def client(self) -> redis.Redis:
-        return redis.Redis(port=self.port)
-
-
-class CeleryWorker:
-    """`graingrasp worker --concurrency N` in its own process group."""
-
-    def __init__(self, tmp: Path, broker: str, concurrency: int = 2, env: dict | None = None):
-        self.tmp, self.broker, self.concurrency = tmp, broker, concurrency
-        self.env = dict(os.environ, GRAINGRASP_BROKER_URL=broker, **(env or {}))
-        self.proc = None
-        self.starts = 0
-
-    def start(self, timeout: float = 90) -> CeleryWorker:
-        log = open(self.tmp / f"worker-{self.starts}.log", "wb")
-        self.starts += 1
-        self.proc = subprocess.Popen(
-            graingrasp_cmd() + ["worker", "--concurrency", str(self.concurrency), "--threads", "1"],
-            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True,
-        )  # fmt: skip
-        client = redis.Redis.from_url(self.broker)
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            if len(list(client.scan_iter(match="graingrasp:worker:*"))) >= self.concurrency:
-                return self
-            assert self.proc.poll() is None, (self.tmp / f"worker-{self.starts - 1}.log").read_text()
-            time.sleep(0.2)
-        raise RuntimeError("worker processes did not come up")
-
-    def stop(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGTERM)
-            try:
-                self.proc.wait(45)  # the soft shutdown gives running jobs 20 s
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(5)
-        # Their heartbeats expire on their own; drop them so the next start counts afresh.
-        client = redis.Redis.from_url(self.broker)
-        for k in client.scan_iter(match="graingrasp:worker:*"):
-            client.delete(k)
-
-    def log(self) -> str:
-        return "".join(p.read_text(errors="replace") for p in sorted(self.tmp.glob("worker-*.log")))
+pytestmark = pytest.mark.skipif(not have_redis_server(), reason="needs redis-server")
 
 
 @pytest.fixture

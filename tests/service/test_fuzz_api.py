@@ -2,7 +2,8 @@
 requests for every operation, JSON and multipart, valid and invalid. No answer may be a 5xx, every
 error must be problem+json, and no worker may die.
 
-GRAINGRASP_FUZZ_EXAMPLES sets the examples per operation (CI: 25; a long run: thousands in all).
+Each runs against the local pool and the Celery backend. GRAINGRASP_FUZZ_EXAMPLES sets the examples
+per operation (CI: 25; a long run: thousands in all).
 """
 
 from __future__ import annotations
@@ -15,23 +16,23 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 
-from tests.service.conftest import ServiceProcess, http_json
+from tests.service.conftest import http_json, service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
 SEEN: dict[int, int] = {}
 
 
-@pytest.fixture(scope="module")
-def fuzz_service(tmp_path_factory):
+@pytest.fixture(scope="module", params=["local", "celery"])
+def fuzz_service(request, tmp_path_factory):
+    """The service on the local pool, then on a Celery worker over a Redis of its own."""
     # Small limits so generated jobs stay short and ?wait= can't hold a request for minutes.
-    s = ServiceProcess(tmp_path_factory.mktemp("fuzz"), grpc=False, env={
+    env = {
         "GRAINGRASP_MAX_WAIT_S": "1", "GRAINGRASP_MAX_ITERATIONS": "40", "GRAINGRASP_MAX_DIRECTIONS": "2",
         "GRAINGRASP_MAX_SAMPLES": "2", "GRAINGRASP_QUEUE_DEPTH": "4", "GRAINGRASP_MAX_POINTS": "4000",
         "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    })  # fmt: skip
-    s.start()
-    yield s
-    s.stop()
+    }  # fmt: skip
+    with service_on(request.param, tmp_path_factory.mktemp(f"fuzz_{request.param}"), env, grpc=False) as s:
+        yield s
 
 
 def _operations():

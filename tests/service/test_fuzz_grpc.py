@@ -4,7 +4,8 @@ and raw bytes that may not be a message at all. Every answer must be OK or a sta
 request (INVALID_ARGUMENT with the `field` metadata, NOT_FOUND, RESOURCE_EXHAUSTED,
 FAILED_PRECONDITION): never UNKNOWN or INTERNAL, never a hang, and no worker may die.
 
-GRAINGRASP_FUZZ_EXAMPLES sets the examples per test (CI: 25).
+Each test runs against the local pool and against the Celery backend (a worker over a Redis of the
+test's own). GRAINGRASP_FUZZ_EXAMPLES sets the examples per test (CI: 25).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from hypothesis import strategies as st
 
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
-from tests.service.conftest import ServiceProcess, http_json
+from tests.service.conftest import http_json, service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
 BLAMES_CALLER = {grpc.StatusCode.INVALID_ARGUMENT, grpc.StatusCode.NOT_FOUND, grpc.StatusCode.RESOURCE_EXHAUSTED,
@@ -43,17 +44,19 @@ BOX_NPY = _buf.getvalue()
 BOX_STL = _BOX.export(file_type="stl")
 
 
-@pytest.fixture(scope="module")
-def fuzz_service(tmp_path_factory):
+@pytest.fixture(scope="module", params=["local", "celery"])
+def fuzz_service(request, tmp_path_factory):
+    """The service on the local pool, then on a Celery worker (one process) over a Redis of its own:
+    the servicer is shared, the job manager behind it differs."""
+    tmp = tmp_path_factory.mktemp(f"fuzz_grpc_{request.param}")
     # Small limits so generated jobs stay short and Grasp can't hold a call for long.
-    s = ServiceProcess(tmp_path_factory.mktemp("fuzz_grpc"), env={
+    env = {
         "GRAINGRASP_MAX_WAIT_S": "1", "GRAINGRASP_MAX_ITERATIONS": "40", "GRAINGRASP_MAX_DIRECTIONS": "2",
         "GRAINGRASP_MAX_SAMPLES": "2", "GRAINGRASP_QUEUE_DEPTH": "4", "GRAINGRASP_MAX_POINTS": "4000",
         "GRAINGRASP_MESH_SAMPLES": "500", "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    })  # fmt: skip
-    s.start()
-    yield s
-    s.stop()
+    }  # fmt: skip
+    with service_on(request.param, tmp, env) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")
