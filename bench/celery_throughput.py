@@ -2,6 +2,7 @@
 queue's overhead per job.
 
     python bench/celery_throughput.py [--objects 8] [--iterations 300] [--out bench/results/celery]
+    python bench/celery_throughput.py --paired 24      # only the paired job-time comparison
 
 A Redis of its own (temporary, AOF on) on a free port; `graingrasp worker --concurrency 1` then
 `--concurrency 2` (1 torch thread each) behind `graingrasp serve --broker`; and the local pool with
@@ -9,6 +10,11 @@ A Redis of its own (temporary, AOF on) on a free port; `graingrasp worker --conc
 client's `POST /grasp?wait` latency minus the worker's own time for the job (`timings.total_s`):
 HTTP, validation, the queue, and result delivery (for Celery: Redis, the message, the claim and
 polling). Writes results.json and report.md.
+
+``--paired N`` asks where a gap between the backends comes from: both services up at once (one
+local worker, one Celery process), N jobs run one at a time in ABBA order (so drift on a shared
+machine falls on both), and for each the worker's own time (`timings.total_s`) and the latency.
+Writes paired.json and paired.md.
 """
 
 from __future__ import annotations
@@ -80,12 +86,80 @@ def sequential(svc: Service, clouds, iterations: int, n: int) -> dict:
     return {"latency_s": _pcts(lat), "overhead_s": _pcts(over)}
 
 
+def paired(local: Service, celery: Service, clouds, iterations: int, n: int) -> dict:
+    """n jobs per backend, one at a time, in ABBA order over the clouds; per job the worker's own
+    time and the latency. Returns medians and the per-pair ratio Celery / local."""
+    from tqdm import tqdm
+
+    runs: dict[str, list[dict]] = {"local": [], "celery": []}
+    for i in tqdm(range(n), desc="pairs"):
+        p = clouds[i % len(clouds)]
+        order = ("local", "celery") if i % 2 == 0 else ("celery", "local")
+        for name in order:
+            svc = local if name == "local" else celery
+            t = time.perf_counter()
+            _, job = _post(svc.base + "/grasp?wait=600", {"points": p.tolist(), "iterations": iterations})
+            assert job["state"] == "succeeded", job
+            runs[name].append({"latency_s": time.perf_counter() - t, "work_s": job["result"]["timings"]["total_s"]})
+    out: dict = {"pairs": n}
+    for name, rs in runs.items():
+        out[name] = {k: _pcts([r[k] for r in rs]) for k in ("work_s", "latency_s")}
+    ratio = [c["work_s"] / lo["work_s"] for c, lo in zip(runs["celery"], runs["local"], strict=True)]
+    out["work_ratio_celery_over_local"] = _pcts(ratio)
+    out["runs"] = runs
+    return out
+
+
+def main_paired(args, clouds) -> int:
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        redis_proc, broker = _redis(tmp)
+        local = celery = w = None
+        try:
+            local = Service(1, tmp / "local.sqlite3")
+            w = _worker(broker, 1, tmp / "worker.log")
+            celery = Service(1, tmp / "celery.sqlite3", env={"GRAINGRASP_BROKER_URL": broker})
+            res = paired(local, celery, clouds, args.iterations, args.paired)
+        finally:
+            for svc in (local, celery):
+                if svc is not None:
+                    svc.stop()
+            if w is not None:
+                _stop_worker(w, broker)
+            redis_proc.terminate()
+            redis_proc.wait(10)
+    res.update(iterations=args.iterations, cpu=os.cpu_count())
+    (out / "paired.json").write_text(json.dumps(res, indent=1))
+    lw, cw, r = res["local"]["work_s"], res["celery"]["work_s"], res["work_ratio_celery_over_local"]
+    ll, cl = res["local"]["latency_s"], res["celery"]["latency_s"]
+    lines = [
+        "# Local pool against Celery, job by job",
+        "",
+        f"{args.paired} jobs per backend, one at a time in ABBA order, both services up at once (1 local worker, "
+        f"1 Celery process, 1 torch thread each), 3000 points, 6 directions x {args.iterations} iterations, "
+        f"{res['cpu']} cores. Written by `python bench/celery_throughput.py --paired {args.paired}`.",
+        "",
+        "| backend | worker's own time p50 (min-max) s | latency p50 s |",
+        "|---|---|---|",
+        f"| local | {lw['p50']:.2f} ({lw['min']:.2f}-{lw['max']:.2f}) | {ll['p50']:.2f} |",
+        f"| celery | {cw['p50']:.2f} ({cw['min']:.2f}-{cw['max']:.2f}) | {cl['p50']:.2f} |",
+        "",
+        f"- Worker's own time, Celery over local, per pair: median x{r['p50']:.3f} (min x{r['min']:.3f}, "
+        f"max x{r['max']:.3f}).",
+    ]
+    (out / "paired.md").write_text("\n".join(lines) + "\n")
+    print((out / "paired.md").read_text())
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--objects", type=int, default=8)
     ap.add_argument("--sequential", type=int, default=4, help="jobs run one at a time for the overhead")
     ap.add_argument("--iterations", type=int, default=300)
     ap.add_argument("--out", default="bench/results/celery")
+    ap.add_argument("--paired", type=int, default=0, help="only the paired job-time comparison, N jobs each")
     args = ap.parse_args()
     from tqdm import tqdm
 
@@ -96,6 +170,8 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     names = object_ids("test")[: args.objects]
     clouds = [posed_object(o, 1000 + i, 3000)[1] for i, o in enumerate(tqdm(names, desc="objects"))]
+    if args.paired:
+        return main_paired(args, clouds)
     res: dict = {"objects": names, "iterations": args.iterations, "cpu": os.cpu_count()}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
