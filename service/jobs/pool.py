@@ -25,6 +25,8 @@ log = logging.getLogger("graingrasp.pool")
 
 #: How long a cancelled or timed-out job may take to notice before its worker is killed.
 CANCEL_GRACE_S = 10.0
+#: How long stop() waits for workers to leave at their next iteration before killing them.
+STOP_GRACE_S = 3.0
 #: Longest wait for a worker to load its models.
 STARTUP_TIMEOUT_S = 300.0
 RESPAWN_BACKOFF_S = 2.0
@@ -96,11 +98,12 @@ class WorkerPool:
                 w.conn.send(("stop",))
             except OSError:
                 pass
-        deadline = time.monotonic() + 3.0
+        deadline = time.monotonic() + STOP_GRACE_S
         for w in list(self._workers.values()):
             while w.process.is_alive() and time.monotonic() < deadline:
                 await asyncio.sleep(0.05)
             if w.process.is_alive():
+                log.warning("worker %s did not stop within %g s: killing it", w.pid, STOP_GRACE_S)
                 w.process.kill()
             w.process.join(1.0)
             w.conn.close()

@@ -183,8 +183,10 @@ def test_graceful_stop_is_quick_with_a_job_running(start_service, box_cloud):
     until(s, j, running_with_progress)
     t0 = time.time()
     s.stop()
-    # The worker leaves at its next iteration instead of being killed after a grace period.
-    assert time.time() - t0 < 3 and s.proc.returncode == 0
+    # The worker leaves at its next iteration instead of being killed after the grace period (the
+    # pool logs a kill); the time bound is loose, only a hang fails it.
+    assert s.proc.returncode == 0 and time.time() - t0 < 30
+    assert "did not stop within" not in s.log()
     state = sqlite3.connect(s.store).execute("SELECT state FROM jobs WHERE id=?", (j,)).fetchone()[0]
     assert state == "running"  # to run again on the next start
 
