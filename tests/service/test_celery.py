@@ -235,3 +235,42 @@ def test_the_sdk_over_grpc_with_celery_workers(stack, box_cloud):
         waiter.join(240)
     assert "error" not in out, out.get("error")
     assert out["result"].job_id == queued.id and out["result"].hand_pose.shape == (45,)
+
+
+def test_a_redis_restart_while_a_job_runs_loses_no_job(stack, box_cloud):
+    """Redis goes away for 2 s while a worker runs a job. The job's progress writes meet a dead
+    broker and must not end it; Celery's main process may exit on the lost connection (kombu 5.7:
+    AttributeError while restoring unacknowledged messages), and is started again here as compose's
+    `restart: unless-stopped` would. Either way the job ends succeeded, and the next one runs."""
+    r, w, api = stack
+    s = api()
+    j = submit(s, box_cloud, iterations=600, directions=6)
+    until(s, j, running_with_progress)
+    r.stop()
+    time.sleep(2.0)
+    r.start()
+    deadline = time.time() + 240
+    while job(s, j)["state"] in ("queued", "running") and time.time() < deadline:
+        if w.proc.poll() is not None:
+            w.start()
+        time.sleep(0.5)
+    done = job(s, j)
+    assert done["state"] == "succeeded", (done, w.log()[-3000:])
+    assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
+
+
+def test_a_whole_worker_lost_mid_job_is_published_again(stack, box_cloud):
+    """The worker's whole process group SIGKILLed (a host lost): no parent is left to re-queue the
+    job and Redis would hand its message back only after the visibility timeout. The API sees the
+    heartbeat expire and publishes the job again; a fresh worker runs it as attempt 2."""
+    r, w, api = stack
+    s = api()
+    j = submit(s, box_cloud, iterations=600, directions=6)
+    until(s, j, running_with_progress)
+    os.killpg(w.proc.pid, signal.SIGKILL)
+    w.proc.wait(10)
+    w.start()  # its heartbeats have not expired yet: the API must wait them out, not guess
+    done = job(s, j, wait=180)
+    assert done["state"] == "succeeded" and done["attempts"] == 2, done
+    assert "is gone: publishing the job again" in s.log()
+    assert int(r.client().get("graingrasp:redeliveries")) == 1

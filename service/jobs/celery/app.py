@@ -33,6 +33,8 @@ QUEUE = "graingrasp"
 #: How long after the soft limit (JobTimeout) the hard limit kills a process that did not stop.
 HARD_LIMIT_GRACE_S = 30.0
 PROGRESS_EVERY_S = 0.25
+#: How long a worker retries recording a job's end while Redis does not answer.
+FINISH_RETRY_S = 60.0
 #: Below the 30 s a container orchestrator usually waits between SIGTERM and SIGKILL.
 SOFT_SHUTDOWN_S = 20.0
 
@@ -125,12 +127,44 @@ def load_worker(settings: Settings) -> None:
     log.info("worker process ready", extra={"worker_pid": os.getpid(), "threads": settings.torch_threads})
 
 
+def worker_alive(worker: str) -> bool:
+    """Whether the process a record names (host:pid) still runs: on this host its pid says so at
+    once (a killed process's heartbeat outlives it by up to its TTL), elsewhere its heartbeat."""
+    host, _, pid = worker.rpartition(":")
+    if host == socket.gethostname() and pid.isdigit():
+        if int(pid) == os.getpid():
+            return False  # a record naming this process is from an earlier life of its pid
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    return bool(_state.redis.exists(_state.keys.prefix + ":worker:" + worker))
+
+
 def _finish(job_id: str, state: str, field: str, value: dict) -> bool:
+    """Record how the job ended. Redis away for a moment must not strand a finished job as
+    'running': the write is retried for FINISH_RETRY_S, then the error goes to Celery."""
+    import redis
+
     k, s = _state.keys, _state.settings
-    done = _state.scripts["finish"](
-        keys=[k.job(job_id), k.queued, k.running, k.finished],
-        args=[job_id, state, time.time(), s.result_ttl_s, field, json.dumps(value)],
-    )
+    deadline = time.monotonic() + FINISH_RETRY_S
+    pause = 0.25
+    while True:
+        try:
+            done = _state.scripts["finish"](
+                keys=[k.job(job_id), k.queued, k.running, k.finished],
+                args=[job_id, state, time.time(), s.result_ttl_s, field, json.dumps(value)],
+            )
+            break
+        except (redis.ConnectionError, redis.TimeoutError) as exc:
+            if time.monotonic() > deadline:
+                raise
+            log.warning("could not record the job's end (%s); retrying", exc, extra={"job_id": job_id})
+            time.sleep(pause)
+            pause = min(2 * pause, 2.0)
     if done:
         log.info("job %s", state, extra={"job_id": job_id, **({"error": value["detail"]} if field == "error" else {})})
     return bool(done)
@@ -138,14 +172,17 @@ def _finish(job_id: str, state: str, field: str, value: dict) -> bool:
 
 def run_task(task, job_id: str) -> dict:
     """Claim the job, run it, record how it ended. Returns a small summary for Celery's backend."""
+    import redis
+
     from ..execute import JobCancelled, run_grasp_job
     from ..worker import error_body, timeout_error
 
     k, s, r = _state.keys, _state.settings, _state.redis
+    named = (r.hget(k.job(job_id), "worker") or b"").decode()
     verdict, attempts = _state.scripts["claim"](
         keys=[k.job(job_id), k.queued, k.running, k.redeliveries],
         args=[job_id, time.time(), s.max_attempts, s.job_timeout_s + HARD_LIMIT_GRACE_S,
-              f"{socket.gethostname()}:{os.getpid()}"],
+              f"{socket.gethostname()}:{os.getpid()}", named, "1" if named and worker_alive(named) else "0"],
     )
     verdict = verdict.decode() if isinstance(verdict, bytes) else verdict
     if verdict == "skip":
@@ -162,20 +199,27 @@ def run_task(task, job_id: str) -> dict:
                     extra={"job_id": job_id})  # fmt: skip
     log.info("job started", extra={"job_id": job_id, "attempt": attempts})
     rec = decode(r.hgetall(k.job(job_id)))
-    last = [0.0]
+    last, missed = [0.0], [0]
 
     def progress(done: int, total: int) -> None:
         t = time.monotonic()
         if t - last[0] < PROGRESS_EVERY_S and done != total:
             return
         last[0] = t
-        pipe = r.pipeline()
-        pipe.hset(k.job(job_id), mapping={"progress_done": done, "progress_total": total})
-        pipe.hget(k.job(job_id), "cancel")
-        _, cancel = pipe.execute()
+        try:
+            pipe = r.pipeline()
+            pipe.hset(k.job(job_id), mapping={"progress_done": done, "progress_total": total})
+            pipe.hget(k.job(job_id), "cancel")
+            _, cancel = pipe.execute()
+            task.update_state(state="PROGRESS", meta={"current": done, "total": total})
+        except redis.RedisError as exc:
+            # Redis away for a moment: the job goes on; progress and the cancel check resume after.
+            if not missed[0]:
+                log.warning("progress not recorded (%s); the job goes on", exc, extra={"job_id": job_id})
+            missed[0] += 1
+            return
         if cancel:
             raise JobCancelled("cancelled")
-        task.update_state(state="PROGRESS", meta={"current": done, "total": total})
 
     try:
         spec = GraspSpec.from_stored(rec["options"], rec["points"], rec.get("contact_map"))

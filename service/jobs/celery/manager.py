@@ -33,6 +33,8 @@ log = logging.getLogger("graingrasp.jobs")
 POLL_S = 0.1
 #: A record still unpublished after this long is published again.
 REPUBLISH_AFTER_S = 15.0
+#: A running job whose worker is gone is published again at most this often (no worker may be up).
+REAP_EVERY_S = 60.0
 
 
 def _broker_down(exc: Exception) -> NotReady:
@@ -202,8 +204,29 @@ class CeleryJobManager:
                     if await self._redis.hget(self.keys.job(job_id), "published") == b"0":
                         log.info("publishing a job again", extra={"job_id": job_id})
                         await self._publish(job_id)
+                await self._reap()
             except Exception as exc:  # the broker is away: try again next round
                 log.warning("republish sweep failed: %s", exc)
+
+    async def _reap(self) -> None:
+        """Publish again the running jobs whose worker's heartbeat has expired.
+
+        A process SIGKILLed by itself is re-queued by Celery at once, but a whole worker gone (its
+        host lost, or its main process exited: kombu 5.7 crashes the worker when the broker
+        connection drops while a job runs) leaves an unacknowledged message that Redis hands back
+        only after the visibility timeout, beyond the job time limit. The claim counts the attempt
+        and skips copies while a live worker runs the job, so replicas reaping at once is harmless."""
+        now = time.time()
+        for raw in await self._redis.smembers(self.keys.running):
+            job_id = raw.decode()
+            worker, reaped = await self._redis.hmget(self.keys.job(job_id), "worker", "reaped")
+            if not worker or now - float(reaped or 0) < REAP_EVERY_S:
+                continue
+            if await self._redis.exists(f"{self.keys.prefix}:worker:{worker.decode()}"):
+                continue
+            log.warning("its worker %s is gone: publishing the job again", worker.decode(), extra={"job_id": job_id})
+            await self._redis.hset(self.keys.job(job_id), "reaped", now)
+            await self._publish(job_id)
 
 
 def _view(job_id: str, rec: dict) -> JobView:

@@ -4,7 +4,8 @@ Keys (``p`` is the prefix, default ``graingrasp``):
 - ``p:job:{id}``: a hash per job: kind, state, options (JSON), points / contact_map (.npy bytes,
   dropped once the job ends), owner, created, started, finished, attempts, progress_done,
   progress_total, worker (host:pid of the process running it), cancel ("1" when asked),
-  published ("1" once the Celery message went out), result / error (JSON). It expires
+  published ("1" once the Celery message went out), reaped (when an API last published a running
+  job again because its worker's heartbeat had expired), result / error (JSON). It expires
   ``result_ttl_s`` after the job ended.
 - ``p:queued``: sorted set of queued job ids by creation time (the queue bound counts it);
   ``p:queued:{owner}`` the same for one API key's jobs (the per-key bound counts it).
@@ -37,14 +38,20 @@ redis.call('ZADD', KEYS[3], ARGV[2], ARGV[3])
 return 1
 """
 
-#: KEYS: job, queued, running, redeliveries. ARGV: id, now, max_attempts, timeout_s, worker (host:pid).
-#: Returns {verdict, attempts}: 'run'; 'skip' (ended or unknown); 'exhausted' (a dead worker's job
-#: out of attempts); 'overdue' (started longer ago than the limit, so it was killed for time).
+#: KEYS: job, queued, running, redeliveries. ARGV: id, now, max_attempts, timeout_s, worker (host:pid),
+#: the worker the record named when the caller looked, and '1' if that worker was alive then.
+#: Returns {verdict, attempts}: 'run'; 'skip' (ended or unknown, or running on a live worker: a
+#: duplicate message); 'exhausted' (a dead worker's job out of attempts); 'overdue' (started longer
+#: ago than the limit, so it was killed for time).
 CLAIM = """
 local state = redis.call('HGET', KEYS[1], 'state')
 if state ~= 'queued' and state ~= 'running' then return {'skip', 0} end
 local attempts = tonumber(redis.call('HGET', KEYS[1], 'attempts') or '0')
 if state == 'running' then
+  -- Claimed meanwhile, or its worker lives: this message is a copy (a republish, a restore).
+  if (redis.call('HGET', KEYS[1], 'worker') or '') ~= ARGV[6] or ARGV[7] == '1' then
+    return {'skip', attempts}
+  end
   redis.call('INCR', KEYS[4])
   local started = tonumber(redis.call('HGET', KEYS[1], 'started') or ARGV[2])
   if tonumber(ARGV[2]) - started > tonumber(ARGV[4]) then return {'overdue', attempts} end
