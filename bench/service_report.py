@@ -1,7 +1,7 @@
 """The service report: load at 1x and 4x worker capacity, then a soak with faults.
 
     python bench/service_report.py [--workers 2] [--load-s 90] [--soak-min 5] [--only load|soak]
-                                   [--out bench/results/service_report]
+                                   [--backend local|celery] [--out bench/results/service_report]
 
 Load: a bounded async client of our own (httpx) keeps C clients busy, each posting
 `/grasp?wait` for a short job (3,000 points, 6 directions x 100 iterations) and, on 429, waiting
@@ -15,6 +15,10 @@ have ended succeeded, failed with a reason, or cancelled: none lost or stuck. Me
 through the soak too (the API's pid changes at the restart).
 
 `--only` runs one part and keeps the other's figures from an earlier results.json in --out.
+
+`--backend celery` runs the same behind a Redis of its own (AOF on) and `graingrasp worker
+--concurrency W` (default out: bench/results/service_report_celery). The soak's SIGKILLs then hit
+Celery's worker processes, and Redis itself is restarted once too (2 s down, at three quarters).
 
 Writes results.json, report.md and report.png.
 """
@@ -104,12 +108,12 @@ async def load_level(server: Service, clouds, clients: int, seconds: float) -> d
     }  # fmt: skip
 
 
-async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
+async def soak(server: Service, clouds, minutes: float, workers: int, broker=None) -> dict:
     import httpx
 
     accepted: set[str] = set()
     cancelled_asked: set[str] = set()
-    kills, restarts = 0, 0
+    kills, restarts, broker_restarts = 0, 0, 0
     t0 = time.monotonic()
     end = t0 + 60 * minutes
     api_up = asyncio.Event()
@@ -118,6 +122,7 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
     stop_mem = asyncio.Event()
     kill_times: list[float] = []
     restart_times: list[float] = []
+    broker_restart_times: list[float] = []
 
     async def client(k: int):
         i = k
@@ -144,10 +149,15 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
                 await asyncio.sleep(float(r.headers.get("retry-after", "1")) if r.status_code == 429 else 1.0)
 
     async def faults():
-        nonlocal kills, restarts
+        nonlocal kills, restarts, broker_restarts
         restarted = False
         while time.monotonic() < end:
             await asyncio.sleep(40)
+            if broker is not None and not broker_restarts and time.monotonic() > t0 + 45 * minutes:
+                broker_restart_times.append((time.monotonic() - t0) / 60)
+                await asyncio.to_thread(broker.restart)
+                broker_restarts += 1
+                continue
             if not restarted and time.monotonic() > t0 + 30 * minutes:
                 restart_times.append((time.monotonic() - t0) / 60)
                 api_up.clear()
@@ -190,9 +200,61 @@ async def soak(server: Service, clouds, minutes: float, workers: int) -> dict:
         counts[s] = counts.get(s, 0) + 1
     lost = sum(n for s, n in counts.items() if s not in ("succeeded", "failed", "cancelled"))
     return {"minutes": minutes, "accepted": len(accepted), "cancel_requested": len(cancelled_asked),
-            "worker_kills": kills, "api_restarts": restarts, "by_state": counts, "reasons": reasons,
+            "worker_kills": kills, "api_restarts": restarts, "broker_restarts": broker_restarts,
+            "by_state": counts, "reasons": reasons,
             "lost_or_stuck": lost, "memory": mem, "kill_times_min": kill_times,
-            "restart_times_min": restart_times}  # fmt: skip
+            "restart_times_min": restart_times, "broker_restart_times_min": broker_restart_times}  # fmt: skip
+
+
+class Broker:
+    """A redis-server of the report's own (AOF on) on a free port; restart() is a 2 s outage."""
+
+    def __init__(self, tmp: Path):
+        from celery_throughput import _redis
+
+        self.tmp = tmp
+        self.proc, self.url = _redis(tmp)
+        self.port = int(self.url.rsplit(":", 1)[1].split("/")[0])
+
+    def restart(self) -> None:
+        import subprocess
+
+        self.proc.terminate()
+        self.proc.wait(10)
+        time.sleep(2.0)
+        self.proc = subprocess.Popen(["redis-server", "--port", str(self.port), "--dir", str(self.tmp),
+                                      "--appendonly", "yes", "--save", ""], stdout=subprocess.DEVNULL)  # fmt: skip
+        time.sleep(0.5)
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(10)
+
+
+class CeleryService(Service):
+    """The API on the Celery backend; its workers are the Celery pool's processes on this host,
+    found by their heartbeats in Redis."""
+
+    def __init__(self, store: Path, broker: Broker, queue_depth: int):
+        self.broker = broker
+        super().__init__(1, store, env={"GRAINGRASP_BROKER_URL": broker.url}, queue_depth=queue_depth)
+
+    def worker_pids(self) -> list[int]:
+        import socket
+
+        import redis
+
+        host = socket.gethostname()
+        pids = []
+        try:
+            keys = list(redis.Redis.from_url(self.broker.url).scan_iter(match="graingrasp:worker:*"))
+        except redis.RedisError:
+            return []
+        for k in keys:
+            h, _, pid = k.decode().removeprefix("graingrasp:worker:").rpartition(":")
+            if h == host and pid.isdigit() and Path(f"/proc/{pid}").exists():
+                pids.append(int(pid))
+        return pids
 
 
 def main() -> int:
@@ -200,23 +262,33 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--load-s", type=float, default=90)
     ap.add_argument("--soak-min", type=float, default=5)
-    ap.add_argument("--out", default="bench/results/service_report")
+    ap.add_argument("--out", default=None, help="default bench/results/service_report[_celery]")
+    ap.add_argument("--backend", choices=("local", "celery"), default="local")
     ap.add_argument("--only", choices=("load", "soak"), help="run one part; the other's figures are kept from --out")
     args = ap.parse_args()
     from model.data.engine import posed_object
     from model.objects.split import object_ids
 
-    out = Path(args.out)
+    out = Path(args.out or ("bench/results/service_report" + ("_celery" if args.backend == "celery" else "")))
     out.mkdir(parents=True, exist_ok=True)
     clouds = [posed_object(o, 2000 + i, 3000)[1].tolist() for i, o in enumerate(object_ids("test")[:6])]
-    res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count()}
+    res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count(),
+                 "backend": args.backend}  # fmt: skip
     if args.only:
         earlier = json.loads((out / "results.json").read_text())
         if earlier["workers"] != args.workers:
             ap.error(f"--only {args.only}: the results in {out} are for {earlier['workers']} workers")
         res = earlier | res
     with tempfile.TemporaryDirectory() as tmp:
-        server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
+        broker = worker = None
+        if args.backend == "celery":
+            from celery_throughput import _stop_worker, _worker
+
+            broker = Broker(Path(tmp))
+            worker = _worker(broker.url, args.workers, Path(tmp) / "worker.log")
+            server = CeleryService(Path(tmp) / "jobs.sqlite3", broker, queue_depth=2 * args.workers)
+        else:
+            server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
         try:
             if args.only != "soak":
                 # The host's own pace, so the load figures can be read against what 2 workers could do.
@@ -227,9 +299,12 @@ def main() -> int:
                     res[f"load_{x}x"] = asyncio.run(load_level(server, clouds, x * args.workers, args.load_s))
             if args.only != "load":
                 print(f"soak {args.soak_min:g} min with faults...", flush=True)
-                res["soak"] = asyncio.run(soak(server, clouds, args.soak_min, args.workers))
+                res["soak"] = asyncio.run(soak(server, clouds, args.soak_min, args.workers, broker))
         finally:
             server.stop()
+            if worker is not None:
+                _stop_worker(worker, broker.url)
+                broker.stop()
     (out / "results.json").write_text(json.dumps(res, indent=1))
     _report(res, out)
     print((out / "report.md").read_text())
@@ -269,7 +344,10 @@ def _report(r: dict, out: Path) -> None:
             ax[2].axvline(k, color="#bbb", lw=0.6)
         for k in s.get("restart_times_min", []):
             ax[2].axvline(k, color="k", lw=1.2, ls=":")
-        ax[2].set_xlabel("min (grey: worker SIGKILL, dotted: API restart)")
+        for k in s.get("broker_restart_times_min", []):
+            ax[2].axvline(k, color="#a22", lw=1.2, ls="-.")
+        redis = ", dash-dot: Redis restart" if s.get("broker_restart_times_min") else ""
+        ax[2].set_xlabel(f"min (grey: worker SIGKILL, dotted: API restart{redis})")
         ax[2].set_ylabel("resident MB")
         ax[2].set_title(f"memory through the {s['minutes']:g}-min soak")
         ax[2].legend(fontsize=8)
@@ -281,9 +359,10 @@ def _report(r: dict, out: Path) -> None:
         return f"{min(vals):.0f}-{max(vals):.0f}" if vals else "-"
 
     lines = [
-        "# Service report: load and soak",
+        "# Service report: load and soak" + (" (Celery backend)" if r.get("backend") == "celery" else ""),
         "",
-        f"{r['workers']} workers x 1 thread, {r['cpu']} cores, queue bound {r['queue_depth']}; jobs of 3,000 points, "
+        ("Celery: a Redis of its own (AOF on) and `graingrasp worker`; " if r.get("backend") == "celery" else "")
+        + f"{r['workers']} workers x 1 thread, {r['cpu']} cores, queue bound {r['queue_depth']}; jobs of 3,000 points, "
         f"{r['job']['directions']} directions x {r['job']['iterations']} iterations. "
         "Written by `python bench/service_report.py`.",
         "",
@@ -304,7 +383,8 @@ def _report(r: dict, out: Path) -> None:
                   f"{levels[1]['grasps_per_min'] / ideal:.0%}."]  # fmt: skip
     lines += [
         "",
-        f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s): "
+        f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s)"
+        + (f", {s['broker_restarts']} Redis restart(s)" if s.get("broker_restarts") else "") + ": "
         f"**{s['accepted']} accepted**, by final state {s['by_state']}, **lost or stuck: {s['lost_or_stuck']}** "
         f"({s['cancel_requested']} cancellations asked; failed and cancelled by reason: {s.get('reasons', {})}).",
         "",
