@@ -392,6 +392,9 @@ def _report(r: dict, out: Path) -> None:
     ]
     if s.get("memory"):
         lines[-2:-2] = [_soak_memory_line(s), ""]
+    if s.get("broker_restart_times_min"):
+        lines[-2:-2] = ["The workers' memory drops to 0 at the Redis restart because the sampler finds Celery's "
+                        "worker processes through their heartbeats in Redis, not because they died.", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
