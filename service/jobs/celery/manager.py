@@ -212,8 +212,7 @@ class CeleryJobManager:
         """Publish again the running jobs whose worker's heartbeat has expired.
 
         A process SIGKILLed by itself is re-queued by Celery at once, but a whole worker gone (its
-        host lost, or its main process exited: kombu 5.7 crashes the worker when the broker
-        connection drops while a job runs) leaves an unacknowledged message that Redis hands back
+        host lost, its process group killed) leaves an unacknowledged message that Redis hands back
         only after the visibility timeout, beyond the job time limit. The claim counts the attempt
         and skips copies while a live worker runs the job, so replicas reaping at once is harmless."""
         now = time.time()
