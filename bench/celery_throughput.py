@@ -35,10 +35,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from service_latency import REPO, Service, _free_port, _pcts, _post, throughput  # noqa: E402
 
 
-def _redis(tmp: Path) -> tuple[subprocess.Popen, str]:
+def _redis(tmp: Path, port: int | None = None) -> tuple[subprocess.Popen, str]:
+    """redis-server (AOF on) with its files in ``tmp``, on ``port`` (a restart) or a free one."""
     import redis
 
-    port = _free_port()
+    port = port or _free_port()
     proc = subprocess.Popen(["redis-server", "--port", str(port), "--dir", str(tmp), "--appendonly", "yes",
                              "--save", ""], stdout=subprocess.DEVNULL)  # fmt: skip
     client = redis.Redis(port=port)

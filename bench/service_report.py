@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from celery_throughput import _redis, _stop_worker, _worker  # noqa: E402
 from service_latency import Service, direct_times  # noqa: E402
 
 JOB = {"iterations": 100, "directions": 6}
@@ -210,21 +211,15 @@ class Broker:
     """A redis-server of the report's own (AOF on) on a free port; restart() is a 2 s outage."""
 
     def __init__(self, tmp: Path):
-        from celery_throughput import _redis
-
         self.tmp = tmp
         self.proc, self.url = _redis(tmp)
         self.port = int(self.url.rsplit(":", 1)[1].split("/")[0])
 
     def restart(self) -> None:
-        import subprocess
-
         self.proc.terminate()
         self.proc.wait(10)
         time.sleep(2.0)
-        self.proc = subprocess.Popen(["redis-server", "--port", str(self.port), "--dir", str(self.tmp),
-                                      "--appendonly", "yes", "--save", ""], stdout=subprocess.DEVNULL)  # fmt: skip
-        time.sleep(0.5)
+        self.proc, _ = _redis(self.tmp, self.port)
 
     def stop(self) -> None:
         self.proc.terminate()
@@ -282,8 +277,6 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         broker = worker = None
         if args.backend == "celery":
-            from celery_throughput import _stop_worker, _worker
-
             broker = Broker(Path(tmp))
             worker = _worker(broker.url, args.workers, Path(tmp) / "worker.log")
             server = CeleryService(Path(tmp) / "jobs.sqlite3", broker, queue_depth=2 * args.workers)

@@ -45,7 +45,7 @@ def _worker(settings: Settings, timeout: float) -> int:
     if not settings.broker_url:
         print("unhealthy: no broker configured ($GRAINGRASP_BROKER_URL)", file=sys.stderr)
         return 1
-    pattern = Keys(settings.redis_prefix).worker(socket.gethostname(), 0).rsplit(":", 1)[0] + ":*"
+    pattern = Keys(settings.redis_prefix).worker(f"{socket.gethostname()}:*")
     try:
         client = redis.Redis.from_url(settings.broker_url, socket_timeout=timeout, socket_connect_timeout=timeout)
         alive = sum(1 for _ in client.scan_iter(match=pattern, count=100))

@@ -239,9 +239,8 @@ def test_the_sdk_over_grpc_with_celery_workers(stack, box_cloud):
 
 def test_a_redis_restart_while_a_job_runs_loses_no_job(stack, box_cloud):
     """Redis goes away for 2 s while a worker runs a job. The job's progress writes meet a dead
-    broker and must not end it; Celery's main process may exit on the lost connection (kombu 5.7:
-    AttributeError while restoring unacknowledged messages), and is started again here as compose's
-    `restart: unless-stopped` would. Either way the job ends succeeded, and the next one runs."""
+    broker and must not end it, and the worker must reconnect (Celery 5.7.0's hung instead: see
+    pyproject.toml). The job ends succeeded, and the next one runs."""
     r, w, api = stack
     s = api()
     j = submit(s, box_cloud, iterations=600, directions=6)
@@ -249,12 +248,7 @@ def test_a_redis_restart_while_a_job_runs_loses_no_job(stack, box_cloud):
     r.stop()
     time.sleep(2.0)
     r.start()
-    deadline = time.time() + 240
-    while job(s, j)["state"] in ("queued", "running") and time.time() < deadline:
-        if w.proc.poll() is not None:
-            w.start()
-        time.sleep(0.5)
-    done = job(s, j)
+    done = job(s, j, wait=240)
     assert done["state"] == "succeeded", (done, w.log()[-3000:])
     assert job(s, submit(s, box_cloud, **SHORT), wait=120)["state"] == "succeeded"
 

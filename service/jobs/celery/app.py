@@ -96,7 +96,7 @@ def _register(app: Celery, settings: Settings) -> None:
     @signals.worker_process_shutdown.connect(weak=False)
     def _shutdown(**_):
         if _state.redis is not None:
-            _state.redis.delete(_state.keys.worker(socket.gethostname(), os.getpid()))
+            _state.redis.delete(_state.keys.worker(_this_process()))
 
 
 def load_worker(settings: Settings) -> None:
@@ -113,7 +113,7 @@ def load_worker(settings: Settings) -> None:
     _state.keys = Keys(settings.redis_prefix)
     _state.scripts = {n: _state.redis.register_script(s) for n, s in (("claim", CLAIM), ("finish", FINISH))}
     _state.pipeline, _ = load_pipeline(settings, cached_hand_asset(settings.mano_model))
-    key = _state.keys.worker(socket.gethostname(), os.getpid())
+    key = _state.keys.worker(_this_process())
 
     def beat():
         while True:
@@ -125,6 +125,11 @@ def load_worker(settings: Settings) -> None:
 
     threading.Thread(target=beat, name="graingrasp-heartbeat", daemon=True).start()
     log.info("worker process ready", extra={"worker_pid": os.getpid(), "threads": settings.torch_threads})
+
+
+def _this_process() -> str:
+    """This worker process as job records and heartbeats name it: host:pid."""
+    return f"{socket.gethostname()}:{os.getpid()}"
 
 
 def worker_alive(worker: str) -> bool:
@@ -141,7 +146,7 @@ def worker_alive(worker: str) -> bool:
         except PermissionError:
             return True
         return True
-    return bool(_state.redis.exists(_state.keys.prefix + ":worker:" + worker))
+    return bool(_state.redis.exists(_state.keys.worker(worker)))
 
 
 def _finish(job_id: str, state: str, field: str, value: dict) -> bool:
@@ -182,7 +187,7 @@ def run_task(task, job_id: str) -> dict:
     verdict, attempts = _state.scripts["claim"](
         keys=[k.job(job_id), k.queued, k.running, k.redeliveries],
         args=[job_id, time.time(), s.max_attempts, s.job_timeout_s + HARD_LIMIT_GRACE_S,
-              f"{socket.gethostname()}:{os.getpid()}", named, "1" if named and worker_alive(named) else "0"],
+              _this_process(), named, "1" if named and worker_alive(named) else "0"],
     )
     verdict = verdict.decode() if isinstance(verdict, bytes) else verdict
     if verdict == "skip":

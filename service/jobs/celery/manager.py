@@ -221,7 +221,7 @@ class CeleryJobManager:
             worker, reaped = await self._redis.hmget(self.keys.job(job_id), "worker", "reaped")
             if not worker or now - float(reaped or 0) < REAP_EVERY_S:
                 continue
-            if await self._redis.exists(f"{self.keys.prefix}:worker:{worker.decode()}"):
+            if await self._redis.exists(self.keys.worker(worker.decode())):
                 continue
             log.warning("its worker %s is gone: publishing the job again", worker.decode(), extra={"job_id": job_id})
             await self._redis.hset(self.keys.job(job_id), "reaped", now)

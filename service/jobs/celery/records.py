@@ -113,8 +113,9 @@ class Keys:
     def job(self, job_id: str) -> str:
         return f"{self.prefix}:job:{job_id}"
 
-    def worker(self, host: str, pid: int) -> str:
-        return f"{self.prefix}:worker:{host}:{pid}"
+    def worker(self, name: str) -> str:
+        """The heartbeat key of the worker process ``name`` (host:pid, as job records name it)."""
+        return f"{self.prefix}:worker:{name}"
 
 
 def decode(raw: dict) -> dict:
