@@ -116,7 +116,9 @@ class EvaluationConfig:
 
     voxel_pitch_m: the object's surface-voxel pitch (0.005 m = 0.5 cm); inside_threshold: a point is
     inside a mesh when its winding number exceeds this; success_volume_cm3 / success_displacement_cm:
-    a grasp succeeds when both figures are strictly below these; cache_dir: where V-HACD
+    a grasp succeeds when both figures are strictly below these; closure_friction: μ of the
+    force-closure ε (GraspIt's Ferrari–Canny, reported beside the protocol); hold_test: also run the
+    drop with gravity along each of ±x, ±y, ±z (5 more drops: +y is the protocol's own); cache_dir: where V-HACD
     decompositions are kept (None: decompose every time, keep nothing).
     """
 
@@ -124,6 +126,8 @@ class EvaluationConfig:
     inside_threshold: float = 0.5
     success_volume_cm3: float = 5.0
     success_displacement_cm: float = 2.0
+    closure_friction: float = 0.5
+    hold_test: bool = False
     simulation: SimulationParams = field(default_factory=SimulationParams)
     vhacd: VhacdParams = field(default_factory=VhacdParams)
     cache_dir: Path | None = field(default_factory=default_vhacd_cache_dir)
@@ -135,6 +139,10 @@ class EvaluationConfig:
             raise InputError(
                 f"inside_threshold must be in (0, 1), got {self.inside_threshold}", field="inside_threshold"
             )
+        if not (self.closure_friction >= 0 and math.isfinite(self.closure_friction)):
+            raise InputError(
+                f"closure_friction must be finite and >= 0, got {self.closure_friction}", field="closure_friction"
+            )
         if self.cache_dir is not None and not isinstance(self.cache_dir, Path):
             object.__setattr__(self, "cache_dir", Path(self.cache_dir))
 
@@ -145,6 +153,8 @@ class EvaluationConfig:
             "inside_threshold": self.inside_threshold,
             "success_volume_cm3": self.success_volume_cm3,
             "success_displacement_cm": self.success_displacement_cm,
+            "closure_friction": self.closure_friction,
+            "hold_test": self.hold_test,
             "simulation": asdict(self.simulation),
             "vhacd": asdict(self.vhacd),
         }

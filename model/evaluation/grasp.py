@@ -9,9 +9,11 @@ import numpy as np
 
 from .config import EvaluationConfig
 from .inputs import validate_mesh
+from .force_closure import force_closure
+from .hold import hold_test
 from .meshes import CleaningReport, clean_object_mesh, prepare_hand_mesh
-from .penetration import penetration_depth, penetration_volume
-from .simulation import simulation_displacement
+from .penetration import inside_mask, penetration_depth, penetration_volume
+from .simulation import drop_displacement, prepared_object
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,12 @@ class GraspMetrics:
     vhacd_hulls: int
     vhacd_cache_hit: bool
     object_cleaning: CleaningReport
+    epsilon: float = 0.0
+    force_closure: bool = False
+    closure_contacts: int = 0
+    hold_displacements_cm: tuple[float, ...] | None = None
+    hold_directions: int | None = None
+    strict_success: bool | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -68,19 +76,33 @@ def evaluate_grasp(
     vol = penetration_volume(
         hand.vertices, hand.faces, obj.vertices, obj.faces, config.voxel_pitch_m, config.inside_threshold
     )
-    depth = penetration_depth(hv, obj.vertices, obj.faces, config.inside_threshold)
-    drop, dec = simulation_displacement(
-        hv, hf, obj.vertices, obj.faces, config.simulation, config.vhacd, config.cache_dir
-    )
+    inside = inside_mask(hv, obj.vertices, obj.faces, config.inside_threshold)
+    depth = penetration_depth(hv, obj.vertices, obj.faces, config.inside_threshold, inside=inside)
+    closure = force_closure(hv, obj.vertices, obj.faces, inside, config.closure_friction)
+    sim = config.simulation
+    with prepared_object(obj.vertices, obj.faces, config.vhacd, config.cache_dir) as prepared:
+        drop = drop_displacement(hv, hf, prepared, sim)
+        hold = None
+        if config.hold_test:
+            known = {tuple(float(g) for g in sim.gravity_m_s2): drop.displacement_cm}
+            hold = hold_test(hv, hf, prepared, sim, config.success_displacement_cm, known)
+        dec = prepared.decomposition
+    success = is_success(vol.volume_cm3, drop.displacement_cm, config)
     return GraspMetrics(
         volume_cm3=vol.volume_cm3,
         depth_cm=depth.depth_cm,
         displacement_cm=drop.displacement_cm,
-        success=is_success(vol.volume_cm3, drop.displacement_cm, config),
+        success=success,
         inside_voxels=vol.inside_voxels,
         object_voxels=vol.object_voxels,
         inside_hand_vertices=depth.inside_vertices,
         vhacd_hulls=dec.hulls,
         vhacd_cache_hit=dec.cache_hit,
         object_cleaning=obj.report,
+        epsilon=closure.epsilon,
+        force_closure=closure.force_closure,
+        closure_contacts=closure.contacts,
+        hold_displacements_cm=None if hold is None else hold.displacements_cm,
+        hold_directions=None if hold is None else hold.hold_directions,
+        strict_success=None if hold is None else bool(vol.volume_cm3 < config.success_volume_cm3 and hold.all_hold),
     )

@@ -81,15 +81,21 @@ def penetration_volume(
 
 
 def penetration_depth(
-    hand_vertices: np.ndarray, obj_vertices: np.ndarray, obj_faces: np.ndarray, threshold: float = 0.5
+    hand_vertices: np.ndarray,
+    obj_vertices: np.ndarray,
+    obj_faces: np.ndarray,
+    threshold: float = 0.5,
+    inside: np.ndarray | None = None,
 ) -> PenetrationDepth:
     """Maximum penetration depth of the hand's vertices into the object.
 
     hand_vertices: (V, 3) metres; obj_*: the cleaned, outward object (:func:`clean_object_mesh`),
-    (V', 3) metres and (F', 3).
+    (V', 3) metres and (F', 3); inside: (V,) bool, the hand vertices inside the object when the
+    caller has them already (:func:`inside_mask` with this threshold), else computed here.
     """
     hv = np.asarray(hand_vertices, dtype=np.float64)
-    inside = inside_mask(hv, obj_vertices, obj_faces, threshold)
+    if inside is None:
+        inside = inside_mask(hv, obj_vertices, obj_faces, threshold)
     if not inside.any():
         return PenetrationDepth(0.0, 0)
     d = point_mesh_distance(hv[inside], obj_vertices, obj_faces)

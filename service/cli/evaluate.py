@@ -12,6 +12,7 @@ import numpy as np
 
 from model.errors import InputError
 from model.evaluation import EvaluationConfig, displacement_spread, evaluate_grasp
+from model.evaluation.hold import HOLD_DIRECTIONS
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
@@ -31,6 +32,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--spread", type=int, default=0, metavar="N", help="also rerun the drop N times with the hand jittered by 1 um"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the --spread jitter (default 0)")
+    p.add_argument(
+        "--hold-test", action="store_true",
+        help="also drop with gravity along +x, -x, +y, -y, +z and -z: hold_directions (0-6) and strict_success "
+        "(volume < 5 cm3 and all six move < 2 cm); force closure (epsilon, mu 0.5) is always reported",
+    )  # fmt: skip
     cache = p.add_mutually_exclusive_group()
     cache.add_argument("--cache-dir", default=None, help="V-HACD cache (default ~/.cache/graingrasp/vhacd)")
     cache.add_argument("--no-cache", action="store_true", help="decompose the object afresh and keep nothing")
@@ -54,11 +60,12 @@ def load_mesh(path: str, units: str, field: str) -> tuple[np.ndarray, np.ndarray
 
 
 def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
+    hold = bool(getattr(args, "hold_test", False))
     if args.no_cache:
-        return EvaluationConfig(cache_dir=None)
+        return EvaluationConfig(cache_dir=None, hold_test=hold)
     if args.cache_dir:
-        return EvaluationConfig(cache_dir=Path(args.cache_dir))
-    return EvaluationConfig()
+        return EvaluationConfig(cache_dir=Path(args.cache_dir), hold_test=hold)
+    return EvaluationConfig(hold_test=hold)
 
 
 def evaluate_files(args: argparse.Namespace) -> dict[str, Any]:
@@ -74,10 +81,19 @@ def evaluate_files(args: argparse.Namespace) -> dict[str, Any]:
         "depth_cm": m.depth_cm,
         "displacement_cm": m.displacement_cm,
         "success": m.success,
+        "epsilon": m.epsilon,
+        "force_closure": m.force_closure,
         "details": {k: v for k, v in m.as_dict().items() if k not in ("volume_cm3", "depth_cm", "displacement_cm")},
         "protocol": config.protocol(),
     }
-    del out["details"]["success"]
+    for key in ("success", "epsilon", "force_closure", "hold_displacements_cm", "hold_directions", "strict_success"):
+        del out["details"][key]
+    if config.hold_test:
+        out["hold_test"] = {
+            "displacements_cm": dict(zip(HOLD_DIRECTIONS, m.hold_displacements_cm or (), strict=True)),
+            "hold_directions": m.hold_directions,
+            "strict_success": m.strict_success,
+        }
     if args.spread:
         out["spread"] = asdict(displacement_spread(hv, hf, ov, of, config=config, n=args.spread, seed=args.seed))
     return out
@@ -98,4 +114,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"over {len(s['displacements_cm'])} runs with the hand moved {s['jitter_m'] * 1e6:g} um"
         )
     print(f"        success: {r['success']}")
+    print(f"        epsilon: {r['epsilon']:.4f} (force closure {r['force_closure']}, mu {r['protocol']['closure_friction']})")
+    if "hold_test" in r:
+        h = r["hold_test"]
+        moves = ", ".join(f"{k} {v:.2f}" for k, v in h["displacements_cm"].items())
+        print(f"      hold test: {h['hold_directions']}/6 hold ({moves} cm); strict success {h['strict_success']}")
     return 0

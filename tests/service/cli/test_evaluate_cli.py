@@ -60,6 +60,7 @@ def test_json_report(files, tmp_path, capsys):
     assert r["displacement_cm"] == pytest.approx(10.684157, abs=1e-5)
     assert r["protocol"]["vhacd"]["resolution"] == 1000 and r["protocol"]["success_volume_cm3"] == 5.0
     assert r["details"]["vhacd_cache_hit"] is False and "success" not in r["details"]
+    assert r["epsilon"] == 0 and r["force_closure"] is False and "hold_test" not in r
     assert len(list(tmp_path.glob("*.obj"))) == 1
 
 
@@ -81,7 +82,7 @@ def test_units_and_text_output_with_spread(files, tmp_path, capsys):
         "--cache-dir", str(tmp_path),
     )  # fmt: skip
     lines = dict(line.strip().split(": ", 1) for line in text.strip().splitlines())
-    assert set(lines) == {"volume_cm3", "depth_cm", "displacement_cm", "spread", "success"}
+    assert set(lines) == {"volume_cm3", "depth_cm", "displacement_cm", "spread", "success", "epsilon"}
     assert float(lines["volume_cm3"]) == pytest.approx(m["volume_cm3"], abs=1e-3)
     assert lines["success"] == "False" and "over 2 runs" in lines["spread"]
 
@@ -105,3 +106,19 @@ def test_loaded_mesh_keeps_the_vertices(files):
     asset = load_hand_asset("builtin")
     assert f.shape == asset.faces.shape and v.shape == (asset.num_vertices, 3)
     assert np.ptp(v, axis=0).max() < 0.25  # metres after --units mm
+
+
+def test_hold_test_flag(files, tmp_path, capsys):
+    """The hand pushed 1 cm into a box under it: gravity +z presses the box into the palm (holds),
+    -z pulls it off (falls); the report gives all six and the strict verdict."""
+    d = files["dir"]
+    argv = ["--object", str(d / "box_pushed_m.obj"), "--hand", str(d / "hand_m.ply"), "--cache-dir", str(tmp_path)]
+    r = json.loads(_run(capsys, *argv, "--json", "--hold-test"))
+    h = r["hold_test"]
+    assert list(h["displacements_cm"]) == ["+x", "-x", "+y", "-y", "+z", "-z"]
+    assert h["displacements_cm"]["+y"] == r["displacement_cm"]
+    assert h["displacements_cm"]["+z"] < 2 and h["displacements_cm"]["-z"] > 2
+    assert h["hold_directions"] == sum(v < 2 for v in h["displacements_cm"].values()) < 6
+    assert h["strict_success"] is False and r["protocol"]["hold_test"] is True
+    text = _run(capsys, *argv, "--hold-test")
+    assert "hold test: " in text and "/6 hold" in text and "strict success False" in text
