@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 
 from .config import EvaluationConfig
-from .inputs import validate_mesh
 from .force_closure import force_closure
 from .hold import hold_test
+from .inputs import validate_mesh
 from .meshes import CleaningReport, clean_object_mesh, prepare_hand_mesh
 from .penetration import inside_mask, penetration_depth, penetration_volume
 from .simulation import drop_displacement, prepared_object

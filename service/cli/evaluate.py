@@ -114,9 +114,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"over {len(s['displacements_cm'])} runs with the hand moved {s['jitter_m'] * 1e6:g} um"
         )
     print(f"        success: {r['success']}")
-    print(f"        epsilon: {r['epsilon']:.4f} (force closure {r['force_closure']}, mu {r['protocol']['closure_friction']})")
+    mu = r["protocol"]["closure_friction"]
+    print(f"        epsilon: {r['epsilon']:.4f} (force closure {r['force_closure']}, mu {mu})")
     if "hold_test" in r:
         h = r["hold_test"]
         moves = ", ".join(f"{k} {v:.2f}" for k, v in h["displacements_cm"].items())
-        print(f"      hold test: {h['hold_directions']}/6 hold ({moves} cm); strict success {h['strict_success']}")
+        verdict = f"strict success {h['strict_success']}"
+        print(f"      hold test: {h['hold_directions']}/6 hold ({moves} cm); {verdict}")
     return 0

@@ -75,7 +75,8 @@ def test_epsilon_of_a_known_wrench_set():
     """The 12 wrenches ±e_i (i = 1..6) span a cross-polytope whose facets are 1/sqrt(6) from the origin."""
     W = np.concatenate([np.eye(6), -np.eye(6)])
     assert epsilon_quality(W) == pytest.approx(1 / np.sqrt(6))
-    assert epsilon_quality(W + [0.2, 0, 0, 0, 0, 0]) == pytest.approx((1 - 0.2) / np.sqrt(6))  # shifted: nearer one side
+    shifted = W + [0.2, 0, 0, 0, 0, 0]  # nearer one side
+    assert epsilon_quality(shifted) == pytest.approx((1 - 0.2) / np.sqrt(6))
     assert epsilon_quality(np.eye(6)) == 0.0  # origin outside
     assert epsilon_quality(np.zeros((0, 6))) == 0.0
 
