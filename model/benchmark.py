@@ -7,11 +7,16 @@ ablation), ``summary.png`` and pictures of a few grasps.
 A case is a test-split object and how it is presented: in its catalogue pose and size (``seed``
 None), or scaled and posed at random exactly as the data engine does (``seed`` given); then it may
 carry the contact map annotated from a held-out grasp that passed the protocol (a data-engine run
-on the test split), the paper's "only opt." input. Variants pick the map source (the CVAE, that
+on the test split), the paper's "only opt." input. The default cases are the committed, stratified
+list of :mod:`model.benchmark_cases`, which no method's success chose; there "only opt." takes the
+map annotated from the geometric proposer's DCoG grasp on the same case, whatever its outcome,
+exactly as the data engine annotates its grasps (the paper annotates ObMan's grasps, which pass its
+protocol 52 % of the time). Variants pick the map source (the CVAE, that
 held-out map, or the geometric proposer) and switch energy terms off, as the paper's ablation
 does, plus the joint-limit term that we add. Per case, 3,000 surface points are sampled (seeded),
 each source makes one map (seeded), a finger the map leaves out gets weight 0, DCoG runs, and the
-chosen hand is evaluated against the mesh with gravity along +y of the object's frame.
+chosen hand is evaluated against the mesh with gravity along +y of the object's frame, and beside
+that with the six-direction hold test and force closure (ε, μ = 0.5).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .dcog.config import DCoGConfig, EnergyWeights
+from .dcog.grasp import GraspResult
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
@@ -65,7 +71,7 @@ class BenchmarkConfig:
     limit: int = 20
     variants: tuple[str, ...] = tuple(VARIANTS)
     dcog: DCoGConfig = field(default_factory=DCoGConfig)
-    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    evaluation: EvaluationConfig = field(default_factory=lambda: EvaluationConfig(hold_test=True))
     points: int = 3000
     seed: int = 0
     workers: int = 1
@@ -194,35 +200,57 @@ def case_object(case: BenchmarkCase, cfg: BenchmarkConfig):
 
 
 def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
+    from .contact.annotate import annotate_contacts
     from .contact.proposer import propose_contacts
+    from .data.engine import ANNOTATION_MAX_DISTANCE_M
     from .evaluation.grasp import evaluate_grasp
     from .pipeline import weights_for_map
 
     case, cfg = args
     pipe = _STATE["pipeline"]
     mesh, pts = case_object(case, cfg)
-    maps: dict[str, np.ndarray] = {}
+    maps: dict[str, tuple[np.ndarray, str]] = {}  # per source: (labels, where they came from)
+    grasps: dict[str, tuple[GraspResult | None, tuple[float, ...], float]] = {}  # per variant, run once
+
+    def grasp(name: str, labels: np.ndarray) -> tuple[GraspResult | None, tuple[float, ...], float]:
+        if name not in grasps:
+            dcfg = variant_config(cfg.dcog, name)
+            fw, _ = weights_for_map(labels, dcfg.finger_weights)
+            if sum(fw) == 0:
+                grasps[name] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
+            else:
+                t0 = time.perf_counter()
+                res = pipe.grasp(pts, config=dcfg.with_(finger_weights=fw), contact_map=labels)
+                grasps[name] = (res, fw, time.perf_counter() - t0)
+        return grasps[name]
+
+    def source_map(source: str) -> tuple[np.ndarray, str]:
+        if source == "cvae":
+            return pipe.contact_maps(pts, seed=cfg.seed).labels[0], source
+        if source == "geometric":
+            return propose_contacts(pts - pts.mean(0), seed=cfg.seed), source
+        if case.heldout_labels is not None:
+            if len(case.heldout_labels) != len(pts):
+                raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
+            return case.heldout_labels, source
+        # No held-out grasp: annotate the geometric proposer's grasp on this very cloud.
+        if "geometric" not in maps:
+            maps["geometric"] = source_map("geometric")
+        geo = grasp("geometric maps", maps["geometric"][0])[0]
+        if geo is None:
+            return np.zeros(len(pts), dtype=np.int64), "annotated"
+        labels = annotate_contacts(pts, geo.best.vertices, pipe.regions.tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
+        return labels, "annotated"
+
     out = []
     for name in cfg.variants:
         source = VARIANTS[name].source
         if source not in maps:
-            if source == "cvae":
-                maps[source] = pipe.contact_maps(pts, seed=cfg.seed).labels[0]
-            elif source == "geometric":
-                maps[source] = propose_contacts(pts - pts.mean(0), seed=cfg.seed)
-            else:
-                if case.heldout_labels is None or len(case.heldout_labels) != len(pts):
-                    raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
-                maps[source] = case.heldout_labels
-        labels = maps[source]
-        dcfg = variant_config(cfg.dcog, name)
-        fw, _ = weights_for_map(labels, dcfg.finger_weights)
-        if sum(fw) == 0:
-            continue  # a map touching no finger gives nothing to grasp toward: a failure (see summarize_records)
-        dcfg = dcfg.with_(finger_weights=fw)
-        t0 = time.perf_counter()
-        res = pipe.grasp(pts, config=dcfg, contact_map=labels)
-        total = time.perf_counter() - t0
+            maps[source] = source_map(source)
+        labels, used = maps[source]
+        res, fw, total = grasp(name, labels)
+        if res is None:
+            continue
         m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         out.append(
             GraspRecord(
@@ -230,9 +258,9 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 case=case.key,
                 seed=case.seed,
                 variant=name,
-                map_source=source,
+                map_source=used,
                 finger_weights=list(fw),
-                used_net=pipe.classifier is not None and dcfg.weights.net > 0,
+                used_net=pipe.classifier is not None and variant_config(cfg.dcog, name).weights.net > 0,
                 metrics=_metrics_dict(m),
                 optimize_s=res.timings["optimize_s"],
                 total_s=total,
@@ -258,10 +286,6 @@ def run_benchmark(
 ) -> list[GraspRecord]:
     """Run every variant on every case (an object id means its catalogue pose); records in case order."""
     jobs = [(c if isinstance(c, BenchmarkCase) else BenchmarkCase(c), cfg) for c in cases]
-    if any(VARIANTS[v].source == "heldout" for v in cfg.variants):
-        lacking = [c.key for c, _ in jobs if c.heldout_labels is None]
-        if lacking:
-            raise InputError(f"'only opt.' needs held-out maps; these cases have none: {lacking[:5]}", "heldout")
     records: list[GraspRecord] = []
     if cfg.workers <= 1:
         _init_worker(cfg)
@@ -292,20 +316,41 @@ def _metrics_objects(records: Sequence[GraspRecord]) -> list[GraspMetrics]:
     return out
 
 
+def _rates(records: Sequence[GraspRecord], n: int) -> Callable[[str], tuple[float, tuple[float, float]]]:
+    """rate(key): the share of n cases whose metric ``key`` is true, and its Wilson interval."""
+
+    def rate(key: str) -> tuple[float, tuple[float, float]]:
+        k = sum(bool(r.metrics.get(key)) for r in records)
+        return k / n, wilson_interval(k, n)
+
+    return rate
+
+
 def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None) -> dict[str, dict]:
-    """Per variant: success rate over all ``n_cases`` (a case without a usable map is a failure),
-    means over successful and over all grasps, seconds per case."""
+    """Per variant: success rates over all ``n_cases`` (a case without a usable map is a failure)
+    with Wilson intervals (the protocol's, six-direction strict success when the hold test ran, and
+    force closure), mean ε over all cases (0 without a map), means over successful and over all
+    grasps, seconds per case."""
     table = {}
     for name in dict.fromkeys(r.variant for r in records):
         rs = [r for r in records if r.variant == name]
         s = summarize(_metrics_objects(rs))
         n = max(n_cases or 0, len(rs))
+        rate = _rates(rs, n)
+        held = [r.metrics.get("hold_directions") for r in rs]
         table[name] = {
             "cases": n,
             "grasps": s.count,
             "no_map": n - s.count,
-            "success_rate": sum(r.metrics["success"] for r in rs) / n,
-            "success_ci95": wilson_interval(sum(r.metrics["success"] for r in rs), n),
+            "success_rate": rate("success")[0],
+            "success_ci95": rate("success")[1],
+            "hold_test": all(h is not None for h in held),
+            "strict_success_rate": rate("strict_success")[0],
+            "strict_success_ci95": rate("strict_success")[1],
+            "mean_hold_directions": float(np.mean([h or 0 for h in held])) if held else 0.0,
+            "force_closure_rate": rate("force_closure")[0],
+            "force_closure_ci95": rate("force_closure")[1],
+            "mean_epsilon": float(sum(r.metrics.get("epsilon", 0.0) for r in rs) / n),
             "map_source": rs[0].map_source,
             "used_net": bool(rs[0].used_net),
             "successful": None if s.successful is None else asdict(s.successful),
@@ -323,8 +368,13 @@ def _fmt(x: float | None, nd: int = 2) -> str:
 _SOURCE_WORDS = {
     "cvae": "CVAE sample",
     "heldout": "annotated from a held-out grasp",
+    "annotated": "annotated from the geometric row's grasp",
     "geometric": "geometric proposer",
 }
+
+
+def _pct(rate: float, ci: Sequence[float]) -> str:
+    return f"{rate * 100:.1f} ({ci[0] * 100:.0f}-{ci[1] * 100:.0f})"
 
 
 def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, notes: Sequence[str] = ()) -> str:
@@ -345,20 +395,34 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         "" if net else "E_net is off in every row: no grasp classifier was loaded, so 'w/o E_net' equals 'complete'.",
         *notes,
         "",
+        "Rates over every case with 95 % Wilson intervals; strict = volume < 5 cm³ and the object moves < 2 cm under "
+        "gravity along each of ±x, ±y, ±z (a grasp, not a palm it rests on); force closure = Ferrari–Canny ε > 0 "
+        "with μ = 0.5 (mean ε over every case, 0 without a grasp):",
+        "",
+        "| variant | map | success % | strict % | force closure % | mean ε | mean holding directions | no map "
+        "| median s/case |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, row in table.items():
+        strict = _pct(row["strict_success_rate"], row["strict_success_ci95"]) if row["hold_test"] else "-"
+        lines.append(
+            f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {_pct(row['success_rate'], row['success_ci95'])} "
+            f"| {strict} | {_pct(row['force_closure_rate'], row['force_closure_ci95'])} | {row['mean_epsilon']:.3f} "
+            f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {row['median_total_s']:.2f} |"
+        )
+    lines += [
+        "",
         "Means over successful grasps (the paper's convention) | and over all grasps:",
         "",
-        "| variant | map | success % (95 % CI) | volume cm³ | depth cm | displacement cm | volume (all) | depth (all) "
-        "| displacement (all) | no map | median s/case |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| variant | volume cm³ | depth cm | displacement cm | volume (all) | depth (all) | displacement (all) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, row in table.items():
         ok, al = row["successful"] or {}, row["all"]
         lines.append(
-            f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {row['success_rate'] * 100:.1f} "
-            f"({row['success_ci95'][0] * 100:.0f}-{row['success_ci95'][1] * 100:.0f}) "
-            f"| {_fmt(ok.get('volume_cm3'))} | {_fmt(ok.get('depth_cm'))} "
+            f"| {name} | {_fmt(ok.get('volume_cm3'))} | {_fmt(ok.get('depth_cm'))} "
             f"| {_fmt(ok.get('displacement_cm'))} | {_fmt(al['volume_cm3'])} | {_fmt(al['depth_cm'])} "
-            f"| {_fmt(al['displacement_cm'])} | {row['no_map']} | {row['median_total_s']:.2f} |"
+            f"| {_fmt(al['displacement_cm'])} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -33,13 +33,14 @@ ANNOTATION_MAX_DISTANCE_M = 0.01
 class EngineConfig:
     """attempts_per_object: grasps tried per object; points: samples per cloud; seed: base seed of
     every random choice; dcog / evaluation: the optimizer and the protocol; workers, threads:
-    processes and torch threads per process (keep workers × threads <= cores)."""
+    processes and torch threads per process (keep workers × threads <= cores). The evaluation runs
+the six-direction hold test by default, so every candidate's record says how it holds."""
 
     attempts_per_object: int = 4
     points: int = 3000
     seed: int = 0
     dcog: DCoGConfig = field(default_factory=DCoGConfig)
-    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    evaluation: EvaluationConfig = field(default_factory=lambda: EvaluationConfig(hold_test=True))
     workers: int = 1
     threads: int = 2
     hand_model: str = "builtin"
@@ -104,6 +105,9 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
         c = {
             "rank": cand.rank, "direction": cand.direction, "success": m.success, "volume_cm3": m.volume_cm3,
             "depth_cm": m.depth_cm, "displacement_cm": m.displacement_cm,
+            "hold_displacements_cm": None if m.hold_displacements_cm is None else _round(m.hold_displacements_cm, 4),
+            "hold_directions": m.hold_directions, "strict_success": m.strict_success,
+            "epsilon": round(m.epsilon, 6), "force_closure": m.force_closure,
             "label_counts": np.bincount(labels, minlength=6).tolist(),
             "mano": {name: _round(v) for name, v in cand.mano.to_dict().items()},
         }  # fmt: skip
@@ -200,6 +204,11 @@ def read_log(out_dir: Path) -> list[dict]:
     return recs
 
 
+def _mean_of(cands: list[dict], key: str) -> float | None:
+    vals = [c[key] for c in cands if c.get(key) is not None]
+    return float(np.mean(vals)) if vals else None
+
+
 def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict:
     """The data card: objects, attempts, grasps judged and kept, class balance and time, from the log."""
     recs = read_log(out_dir)
@@ -221,6 +230,9 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
             name: float(np.mean([c["label_counts"][i + 1] > 0 for c in kept])) if kept else 0.0
             for i, name in enumerate(fingers)
         },
+        # Beside the protocol that keeps grasps: how the kept ones hold (None for logs made without it).
+        "kept_strict_success": _mean_of(kept, "strict_success"),
+        "kept_force_closure": _mean_of(kept, "force_closure"),
         "kept_means": {
             key: float(np.mean([c[key] for c in kept])) if kept else None
             for key in ("volume_cm3", "depth_cm", "displacement_cm")

@@ -11,7 +11,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="benchmarks")
     bsub = p.add_subparsers(dest="bench_command", required=True)
     g = bsub.add_parser("grasp", help="DCoG on the held-out objects: Table 1 and the Table 2 ablation")
-    g.add_argument("--limit", type=int, default=40, help="how many held-out objects (named and primitives first)")
+    g.add_argument(
+        "--limit", type=int, default=None,
+        help="use only the first N cases (default: all of the committed list, model/benchmark_cases.json)",
+    )  # fmt: skip
+    g.add_argument("--cases", default=None, help="a case list JSON (default: the committed unbiased list)")
     g.add_argument("--out", required=True, help="output directory")
     g.add_argument("--variants", default=None, help="comma-separated subset of the variants (default: all)")
     g.add_argument("--iterations", type=int, default=300)
@@ -24,13 +28,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--heldout", default=None,
         help="a `graingrasp data make --split test` run: cases are its posed objects with kept grasps, "
-        "whose maps feed 'only opt.' (default: catalogue poses, no 'only opt.')",
+        "whose maps feed 'only opt.' (a selection by the geometric proposer's success: for comparisons with "
+        "old reports only)",
     )  # fmt: skip
     g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
     g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
+    c = bsub.add_parser("cases", help="regenerate the committed benchmark case list (about a minute)")
+    c.add_argument("--out", default=None, help="where to write it (default: model/benchmark_cases.json)")
+    c.add_argument("--blobs", type=int, default=None, help="random blobs, stratified by size (default 45)")
+    c.set_defaults(func=cmd_bench_cases)
     m = bsub.add_parser("maps", help="CVAE contact maps against annotated maps of held-out grasps: Dice and IoU")
     m.add_argument("--data", required=True, help="a data run: a test-split run, or a training run (see --which)")
     m.add_argument(
@@ -43,6 +52,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--threads", type=int, default=2)
     m.add_argument("--out", required=True, help="JSON path of the scores")
     m.set_defaults(func=cmd_bench_maps)
+
+
+def cmd_bench_cases(args: argparse.Namespace) -> int:
+    import json
+
+    from model.benchmark_cases import CASES_PATH, DEFAULT_BLOBS, build_case_list
+
+    out = Path(args.out) if args.out else CASES_PATH
+    d = build_case_list(args.blobs if args.blobs is not None else DEFAULT_BLOBS)
+    out.write_text(json.dumps(d, indent=1) + "\n")
+    print(f"{len(d['cases'])} cases ({d['name']}) -> {out}")
+    return 0
 
 
 def cmd_bench_maps(args: argparse.Namespace) -> int:
@@ -79,15 +100,15 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
 
     from model.benchmark import (
         VARIANTS,
+        BenchmarkCase,
         BenchmarkConfig,
-        benchmark_objects,
         cases_from_heldout,
         run_benchmark,
         write_outputs,
-    )  # fmt: skip
+    )
+    from model.benchmark_cases import CASES_PATH, load_case_list
     from model.data.engine import read_log
     from model.dcog.config import DCoGConfig
-    from model.objects import object_ids
 
     def weights(spec: str) -> str | None:
         return None if spec == "none" else spec
@@ -96,16 +117,13 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     if args.variants is not None:
         variants = tuple(v.strip() for v in args.variants.split(","))
     else:
-        variants = tuple(
-            v for v, var in VARIANTS.items()
-            if (args.heldout or var.source != "heldout") and (cvae or var.source != "cvae")
-        )  # fmt: skip
+        variants = tuple(v for v, var in VARIANTS.items() if cvae or var.source != "cvae")
     threads = args.threads or max(1, 2 // max(1, args.workers))
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
     cfg = BenchmarkConfig(
-        limit=args.limit, variants=variants, points=args.points, seed=args.seed, workers=args.workers,
+        limit=args.limit or 0, variants=variants, points=args.points, seed=args.seed, workers=args.workers,
         threads=threads, hand_model=args.model, dcog=dcog, cvae_weights=cvae,
         classifier_weights=weights(args.classifier), pictures=args.pictures,
     )  # fmt: skip
@@ -119,7 +137,14 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
             f"by the data engine) had a grasp that passed the protocol; the first {len(cases)} are used."
         )
     else:
-        cases = benchmark_objects(object_ids("test"), args.limit)
+        listed = load_case_list(args.cases or CASES_PATH)
+        cases = [BenchmarkCase(oid, seed) for oid, seed in listed][: args.limit]
+        notes.append(
+            f"Cases: {len(cases)} of the {len(listed)} in {Path(args.cases or CASES_PATH).name}, a fixed stratified "
+            "subset of the test split (every named object and primitive, blobs at evenly spaced size ranks), each "
+            "scaled and posed once from its own seed; no method's success chose them. 'only opt.' uses the map "
+            "annotated from the geometric row's grasp on the same cloud, whatever that grasp's outcome."
+        )
     t0 = time.perf_counter()
     with tqdm(total=len(cases), desc="cases", unit="case") as bar:
         records = run_benchmark(cases, cfg, progress=lambda k, n: bar.update(1))

@@ -2,6 +2,7 @@
 records, the summary table, the report and pictures."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,12 +12,15 @@ from model.benchmark import (
     BenchmarkCase,
     BenchmarkConfig,
     benchmark_objects,
+    case_object,
     cases_from_heldout,
+    report_markdown,
     run_benchmark,
     summarize_records,
     variant_config,
     write_outputs,
 )
+from model.benchmark_cases import CASE_SET, CASES_PATH, case_seed, load_case_list, stratified_objects
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.cvae.train import save_weights
 from model.data.engine import EngineConfig, make_data
@@ -87,14 +91,60 @@ def test_benchmark_on_heldout_cases_with_every_map_source(tmp_path):
     assert len(list((tmp_path / "out").glob("grasp_*.png"))) == 1
 
 
-def test_catalogue_cases_and_missing_heldout_maps(tmp_path):
-    cfg = BenchmarkConfig(variants=("geometric maps",), dcog=TINY, points=800, threads=1, cvae_weights=None,
-                          classifier_weights=None)  # fmt: skip
-    records = run_benchmark(["prim/box_090x054x036mm"], cfg)
-    assert len(records) == 1 and records[0].seed is None and records[0].case == "prim/box_090x054x036mm"
-    with pytest.raises(InputError, match="needs held-out maps"):
-        run_benchmark([BenchmarkCase("prim/box_090x054x036mm")], BenchmarkConfig(
-            variants=("only opt.",), cvae_weights=None, classifier_weights=None))  # fmt: skip
-    # A case whose map was unusable is a failure in the success rate, not a dropped case.
-    t = summarize_records(records, n_cases=2)["geometric maps"]
+def test_catalogue_cases_and_only_opt_without_heldout_maps(tmp_path):
+    """Without a held-out grasp, 'only opt.' takes the map annotated from the geometric row's grasp on
+    the same cloud (run once, whatever its outcome); the hold test and force closure are in every record."""
+    from model.contact.annotate import annotate_contacts
+    from model.data.engine import ANNOTATION_MAX_DISTANCE_M
+    from model.hand.asset import load_hand_asset
+    from model.hand.regions import hand_regions
+
+    cfg = BenchmarkConfig(variants=("only opt.", "geometric maps"), dcog=TINY, points=800, threads=1,
+                          cvae_weights=None, classifier_weights=None)  # fmt: skip
+    case = BenchmarkCase("prim/box_090x054x036mm", seed=5)
+    records = run_benchmark([case], cfg)
+    by = {r.variant: r for r in records}
+    assert by["only opt."].map_source == "annotated" and by["geometric maps"].map_source == "geometric"
+    _, pts = case_object(case, cfg)
+    tips = hand_regions(load_hand_asset("builtin")).tips
+    labels = annotate_contacts(pts, by["geometric maps"].hand_vertices.astype(np.float64), tips,
+                               max_distance=ANNOTATION_MAX_DISTANCE_M)  # fmt: skip
+    counts = np.bincount(labels, minlength=6)[1:]
+    assert [w > 0 for w in by["only opt."].finger_weights] == [c > 0 for c in counts]
+    for r in records:
+        assert len(r.metrics["hold_displacements_cm"]) == 6 and r.metrics["hold_directions"] in range(7)
+        assert r.metrics["strict_success"] == (r.metrics["volume_cm3"] < 5 and r.metrics["hold_directions"] == 6)
+        assert r.metrics["epsilon"] >= 0 and r.metrics["force_closure"] == (r.metrics["epsilon"] > 0)
+    cat = run_benchmark(["prim/box_090x054x036mm"], replace(cfg, variants=("geometric maps",)))
+    assert len(cat) == 1 and cat[0].seed is None and cat[0].case == "prim/box_090x054x036mm"
+    # A case whose map was unusable is a failure in every rate, not a dropped case.
+    t = summarize_records(cat, n_cases=2)["geometric maps"]
     assert t["cases"] == 2 and t["no_map"] == 1 and t["success_rate"] <= 0.5
+    assert t["strict_success_rate"] <= 0.5 and t["force_closure_rate"] <= 0.5
+    lo, hi = t["force_closure_ci95"]
+    assert 0 <= lo <= t["force_closure_rate"] <= hi <= 1
+    report = report_markdown(summarize_records(records, 1), cfg, 1)
+    assert "| only opt. | annotated from the geometric row's grasp |" in report and "strict %" in report
+
+
+def test_the_committed_case_list_is_fixed_stratified_and_held_out():
+    listed = load_case_list()
+    test, train = set(object_ids("test")), set(object_ids("train"))
+    ids = [o for o, _ in listed]
+    assert len(ids) >= 60 and len(set(ids)) == len(ids) and set(ids) <= test and not set(ids) & train
+    assert {i for i in test if not i.startswith("pb/random_")} <= set(ids)  # every named object and primitive
+    assert all(seed == case_seed(CASE_SET, o) for o, seed in listed)
+    data = json.loads(CASES_PATH.read_text())
+    blobs = [c["extent_m"] for c in data["cases"] if c["object_id"].startswith("pb/random_")]
+    assert blobs == sorted(blobs) and len(blobs) >= 40  # evenly spaced size ranks, small to large
+    all_blobs = [i for i in test if i.startswith("pb/random_")]
+    assert len(all_blobs) > len(blobs)
+
+
+def test_stratified_objects_follow_size_ranks():
+    ids = ["prim/a", *(f"pb/random_{k:03d}" for k in range(10))]
+    size = {f"pb/random_{k:03d}": (10 - k) / 100 for k in range(10)}.__getitem__  # larger number, smaller blob
+    got = stratified_objects(ids, size, 3)
+    assert got == ["prim/a", "pb/random_009", "pb/random_005", "pb/random_000"]  # ranks 0, 4, 9
+    with pytest.raises(InputError, match="blobs"):
+        stratified_objects(ids, size, 11)
