@@ -13,7 +13,6 @@ benchmark (``bench/``), not guessed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -74,17 +73,27 @@ class GraspClassifier(nn.Module):
         return self.head(f)[:, 0]
 
 
-def net_energy(model: GraspClassifier, hand_idx: Tensor, obj_idx: Tensor) -> Callable[[Tensor, Tensor], Tensor]:
-    """E_net = −log p_net for DCoG: hand vertices (B, V, 3) and object points (N, 3) -> (B,).
+@dataclass(frozen=True)
+class NetEnergy:
+    """E_net = −log p_net for DCoG.
 
-    hand_idx / obj_idx: fixed subsets of vertices and points fed to the network (chosen once per
-    run, so the network sees the same points every iteration). The model's parameters are frozen.
+    hand_ids: (H,) int64 the hand vertices the classifier reads (fixed, so the same ids serve every
+    pose); obj_idx: (O,) the object points it reads, fixed once per run. Called with the hand's
+    vertices at hand_ids (B, H, 3) and the whole cloud (N, 3) -> (B,). The model is frozen.
     """
+
+    model: GraspClassifier
+    hand_ids: Tensor
+    obj_idx: Tensor
+
+    def __call__(self, hand_points: Tensor, obj_points: Tensor) -> Tensor:
+        return F.softplus(-self.model(hand_points, obj_points[self.obj_idx]))  # -log sigmoid(logit)
+
+
+def net_energy(model: GraspClassifier, hand_idx: Tensor, obj_idx: Tensor) -> NetEnergy:
+    """E_net over fixed subsets of hand vertices and object points (see :class:`NetEnergy`); freezes
+    the model's parameters and puts it in eval mode."""
     for p in model.parameters():
         p.requires_grad_(False)
     model.eval()
-
-    def energy(hand_vertices: Tensor, obj_points: Tensor) -> Tensor:
-        return F.softplus(-model(hand_vertices[:, hand_idx], obj_points[obj_idx]))  # -log sigmoid(logit)
-
-    return energy
+    return NetEnergy(model, hand_idx, obj_idx)

@@ -19,21 +19,24 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from .config import EnergyWeights
+
 DIS_SCALE = 500.0
 DCT_SCALE = 0.5 / 3.0
 DCF_SCALE = 1.0 / 3.0
 PEN_SCALE = 1e4
 
 
-def drop(x: Tensor, p: float, generator: torch.Generator | None) -> Tensor:
+def drop(x: Tensor, p: float, u: Tensor | None) -> Tensor:
     """Drop(x, p): zero each element with probability p and rescale the rest by 1/(1-p).
 
-    Like inverted dropout, so the expected value is unchanged; ``generator`` makes it reproducible.
+    Like inverted dropout, so the expected value is unchanged. u: uniform [0, 1) samples of x's
+    shape (drawn by the caller from a seeded generator, so a run is reproducible and this function
+    stays pure); None or p <= 0: no drop.
     """
-    if p <= 0:
+    if p <= 0 or u is None:
         return x
-    keep = torch.rand(x.shape, generator=generator, device=x.device, dtype=x.dtype) >= p
-    return x * keep / (1.0 - p)
+    return x * (u >= p) / (1.0 - p)
 
 
 def unit(x: Tensor, eps: float = 1e-9) -> Tensor:
@@ -61,51 +64,55 @@ class TipTerms(NamedTuple):
 
 
 def tip_energies(
-    tips: list[Tensor],
-    tip_normals: list[Tensor],
-    contacts: list[Tensor | None],
+    tips: Tensor,
+    tip_normals: Tensor,
+    tip_mask: Tensor,
+    contacts: Tensor,
+    contact_mask: Tensor,
     finger_weights: Tensor,
     p: float,
-    generator: torch.Generator | None,
+    u: Tensor | None = None,
 ) -> TipTerms:
-    """E_dis and E_dct.
+    """E_dis and E_dct, all five fingers in one batch.
 
-    tips / tip_normals: per finger (thumb..pinky) the tip-region vertices and unit normals
-    (B, n_c, 3); contacts: per finger the object points of that class (N_c, 3) or None when the
-    class is empty; finger_weights: (5,) factors on E_dis.
+    tips / tip_normals: (B, 5, T, 3) per finger (thumb..pinky) its tip-region vertices and unit
+    normals, padded to the largest region; tip_mask: (5, T) bool, True for real vertices; contacts:
+    (5, K, 3) per finger the object points of its class, padded; contact_mask: (5, K) bool;
+    finger_weights: (5,) factors on E_dis; u: (2, B, 5, T) uniform samples for the two Drops, or
+    None. A finger whose class is empty adds nothing.
 
     E_dis = 500 Σ_c w_c mean_i Drop(min_j |T_i^c − O_j^c|², p)
     E_dct = (0.5/3) Σ_c mean_i Drop(|N(T_i^c) − u(O_k^c − T_i^c)|², p), k the nearest of class c
     """
-    B = tips[0].shape[0]
-    dis = tips[0].new_zeros(B)
-    dct = tips[0].new_zeros(B)
-    sq = tips[0].new_zeros(B, 5)
-    for c, (t, n, o) in enumerate(zip(tips, tip_normals, contacts, strict=True)):
-        if o is None:
-            continue
-        k = nearest(t, o)
-        nn = o[k]  # (B, n_c, 3)
-        d = nn - t
-        d2 = (d * d).sum(-1)
-        sq[:, c] = d2.detach().mean(1)
-        if finger_weights[c] > 0:
-            dis = dis + finger_weights[c] * drop(d2, p, generator).mean(1)
-        align = ((n - unit(d)) ** 2).sum(-1)
-        dct = dct + drop(align, p, generator).mean(1)
+    B, _, T, _ = tips.shape
+    with torch.no_grad():
+        # Padding points sit far away, so they are never the nearest.
+        q = tips.detach().transpose(0, 1).reshape(5, B * T, 3)
+        k = torch.cdist(q, contacts).argmin(-1).reshape(5, B, T).transpose(0, 1)  # (B, 5, T)
+    finger = torch.arange(5, device=tips.device)[None, :, None]
+    d = contacts[finger, k] - tips  # (B, 5, T, 3), gradients into the hand only
+    d2 = (d * d).sum(-1)
+    present = contact_mask.any(1)
+    valid = (tip_mask & present[:, None]).to(tips.dtype)  # (5, T)
+    per_tip = valid / tip_mask.sum(1, keepdim=True).clamp_min(1)  # the mean over each finger's tips
+    sq = (d2.detach() * per_tip).sum(-1)
+    dis = (drop(d2, p, None if u is None else u[0]) * per_tip * finger_weights[:, None]).sum((1, 2))
+    align = ((tip_normals - unit(d)) ** 2).sum(-1)
+    dct = (drop(align, p, None if u is None else u[1]) * per_tip).sum((1, 2))
     return TipTerms(DIS_SCALE * dis, DCT_SCALE * dct, sq)
 
 
 def finger_energy(
-    finger: Tensor, finger_normals: Tensor, nearest_points: Tensor, p: float, generator: torch.Generator | None
+    finger: Tensor, finger_normals: Tensor, nearest_points: Tensor, p: float, u: Tensor | None = None
 ) -> Tensor:
     """E_dcf = (1/3) mean_i Drop(|N(F_i) − u(O_k̇ − F_i)|², p), k̇ the nearest object point.
 
     finger / finger_normals: (B, M, 3) finger-region vertices and unit normals; nearest_points:
-    (B, M, 3) their nearest object points (found by the caller, e.g. with a KD-tree). -> (B,)
+    (B, M, 3) their nearest object points (found by the caller, e.g. with a KD-tree); u: (B, M)
+    uniform samples for Drop, or None. -> (B,)
     """
     align = ((finger_normals - unit(nearest_points - finger)) ** 2).sum(-1)
-    return DCF_SCALE * drop(align, p, generator).mean(1)
+    return DCF_SCALE * drop(align, p, u).mean(1)
 
 
 def penetration_energy(
@@ -125,3 +132,41 @@ def penetration_energy(
     inside = ((d * n).sum(-1) > 0) & valid
     e = ((d * d).sum(-1) * inside).sum(1)
     return PEN_SCALE * e, inside.sum(1)
+
+
+class Energies(NamedTuple):
+    """Every DCoG term per candidate, (B,) each: E_dis, E_dct, E_dcf, E_net (0 when not computed),
+    E_pen, the joint-limit penalty; and for reports inside (B,) the penetrating object points and
+    tip_sq_dist (B, 5) the mean squared tip distances, m²."""
+
+    dis: Tensor
+    dct: Tensor
+    dcf: Tensor
+    net: Tensor
+    pen: Tensor
+    limit: Tensor
+    inside: Tensor
+    tip_sq_dist: Tensor
+
+
+#: The terms of :class:`Energies` that enter the total (and candidates' reports), in order.
+TERMS = ("dis", "dct", "dcf", "net", "pen", "limit")
+
+
+def total_energy(e: Energies, w: EnergyWeights, i: int, iterations: int) -> Tensor:
+    """The paper's Eq. (E) with its adaptive schedule, per candidate (B,).
+
+    E = i·λ_dis·E_dis + (i_s − i + 1)·λ_dc·(λ_dct·E_dct + λ_dcf·E_dcf) + λ_net·E_net + λ_pen·E_pen
+        + λ_limit·E_limit
+
+    i: the iteration, 1..i_s (the paper's i_c; +1 so that E_dc keeps a weight at the last step).
+    E_net may be its linearisation about the last point the classifier was evaluated at (see
+    :mod:`model.dcog.optimizer`), which has the same gradient there.
+    """
+    return (
+        i * w.dis * e.dis
+        + (iterations - i + 1) * w.dc * (w.dct * e.dct + w.dcf * e.dcf)
+        + w.net * e.net
+        + w.pen * e.pen
+        + w.limit * e.limit
+    )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -18,19 +19,24 @@ from torch import Tensor
 
 from ..hand.asset import FINGERS
 from ..hand.layer import HandLayer
-from ..hand.limits import angle_frames, joint_limits_deg, limit_penalty
-from ..hand.poses import pregrasp_pose
 from ..hand.regions import HandRegions
-from ..hand.rotations import axis_angle_to_matrix
 from .config import DCoGConfig
-from .energies import finger_energy, penetration_energy, tip_energies
-from .initialization import initial_hands
-from .proximity import ObjectIndex, neighbour_table, refine_nearest
+from .energies import TERMS, Energies, total_energy
+from .objective import POSE, drop_samples, energies, posed
+from .problem import DCoGProblem, HandView, build_problem
+from .proximity import PenetrationCandidates, nearest_object_points
 
-ENERGY_NAMES = ("dis", "dct", "dcf", "net", "pen", "limit")
+ENERGY_NAMES = TERMS
 Progress = Callable[[int, int], None]
-#: Optional classifier term: (hand vertices (B, V, 3), object points (N, 3)) -> -log p (B,).
-NetEnergy = Callable[[Tensor, Tensor], Tensor]
+
+
+class NetEnergy(Protocol):
+    """The optional classifier term: the hand vertex ids it reads, and (hand points (B, H, 3) at
+    those ids, object points (N, 3)) -> −log p (B,)."""
+
+    hand_ids: Tensor
+
+    def __call__(self, hand_points: Tensor, obj_points: Tensor) -> Tensor: ...
 
 
 @dataclass
@@ -74,6 +80,56 @@ def rank_candidates(pen: np.ndarray, dis: np.ndarray, threshold: float) -> np.nd
     return np.asarray(order)
 
 
+class DCoGStep:
+    """One run's iteration: the nearest-neighbour state (E_pen's candidates, the classifier's last
+    gradient) and the call from parameters x (B, 51) to posed hands and :class:`Energies`.
+
+    E_net is evaluated every ``config.net_every`` iterations; in between it is replaced by its
+    linearisation about the hand points it was last evaluated at, E_net(p₀) + g·(p − p₀), which
+    keeps a steady pull of the same gradient instead of a pulse k times as strong every k steps.
+    """
+
+    def __init__(self, problem: DCoGProblem, view: HandView, config: DCoGConfig, net: NetEnergy | None):
+        self.problem, self.view, self.config = problem, view, config
+        self.net = net if net is not None and config.weights.net > 0 and view.net_idx is not None else None
+        self.pen: PenetrationCandidates | None = None
+        self.net_at: tuple[Tensor, Tensor, Tensor] | None = None  # (points p₀, E_net(p₀), g)
+
+    def __call__(
+        self, x: Tensor, drop_p: float, u: Tensor | None, search: bool, evaluate_net: bool
+    ) -> tuple[Energies, Tensor, Tensor, Tensor]:
+        """-> (energies, vertices (B, S, 3), R (B, 3, 3), T (B, 3)); search: refresh E_pen's
+        candidates; evaluate_net: run the classifier now (else its linearisation)."""
+        pb, view = self.problem, self.view
+        v, n, R, T = posed(x, pb.R0, pb.T0, pb.pivot, view.skin)
+        if search or self.pen is None:
+            self.pen = PenetrationCandidates.search(pb.obj, v)
+            pen_nearest = self.pen.nearest_idx
+        else:
+            pen_nearest = self.pen.follow(v, pb.neighbours)
+        fv = v[:, view.finger_idx]
+        dcf_targets = pb.obj.points[nearest_object_points(pb.obj, fv)]
+        net = v.new_zeros(v.shape[0])
+        if self.net is not None and not torch.is_grad_enabled():
+            net = self.net(v[:, view.net_idx], pb.obj.points)
+        elif self.net is not None:
+            hp = v[:, view.net_idx]
+            if evaluate_net or self.net_at is None:
+                p0 = hp.detach().requires_grad_(True)
+                with torch.enable_grad():
+                    e0 = self.net(p0, pb.obj.points)
+                    (g,) = torch.autograd.grad(e0.sum(), p0)
+                self.net_at = (p0.detach(), e0.detach(), g)
+            p0, e0, g = self.net_at
+            net = e0 + (g * (hp - p0)).sum((1, 2))
+        e = energies(
+            v, n, x[:, POSE], view.tip_idx, view.tip_mask, view.finger_idx, pb.obj.contacts, pb.obj.contact_mask,
+            pb.finger_weights, dcf_targets, self.pen.points, pen_nearest, self.pen.valid, pb.frames,
+            pb.limits, net, drop_p, u,
+        )  # fmt: skip
+        return e, v, R, T
+
+
 def run_dcog(
     layer: HandLayer,
     regions: HandRegions,
@@ -89,95 +145,39 @@ def run_dcog(
     points: (N, 3) float, metres, internal frame (centred); labels: (N,) int64 validated contact
     map. The layer's dtype and device are used throughout.
     """
-    dtype, device = layer.v_template.dtype, layer.v_template.device
-    B, iters, w = config.directions, config.iterations, config.weights
-    gen = torch.Generator(device=device).manual_seed(config.seed)
-    obj = ObjectIndex.build(points, labels, dtype, device)
-    asset = layer.asset
-    tip_ids = [torch.as_tensor(regions.tips[f], device=device) for f in FINGERS]
-    finger_ids = torch.as_tensor(np.concatenate([regions.fingers[f] for f in FINGERS]), device=device)
-    fw = torch.as_tensor(config.finger_weights, dtype=dtype, device=device)
-    frames = torch.as_tensor(angle_frames(asset.rest_joints()), dtype=dtype, device=device)
-    limits = torch.as_tensor(np.deg2rad(joint_limits_deg()), dtype=dtype, device=device)
-
-    pose0 = pregrasp_pose(asset)
-    with torch.no_grad():
-        art = layer(hand_pose=torch.as_tensor(pose0, dtype=dtype, device=device)[None], return_normals=False)
-    init = initial_hands(
-        points, labels, art.vertices[0].cpu().numpy(), art.joints[0].cpu().numpy(),
-        regions.fingers["middle"], int(asset.tip_vertex_ids[FINGERS.index("thumb")]), B, config.approach_offset_m,
-        config.init_strategy,
-    )  # fmt: skip
-    R0 = torch.as_tensor(init.R0, dtype=dtype, device=device)
-    T0 = torch.as_tensor(init.T0, dtype=dtype, device=device)
-    pivot = torch.as_tensor(init.pivot, dtype=dtype, device=device)
-
-    pose = torch.as_tensor(pose0, dtype=dtype, device=device).repeat(B, 1).requires_grad_(True)
-    rot = torch.zeros(B, 3, dtype=dtype, device=device, requires_grad=True)
-    shift = torch.zeros(B, 3, dtype=dtype, device=device, requires_grad=True)
-    opt = torch.optim.Adam([pose, rot, shift], lr=config.lr)
-    table = torch.as_tensor(neighbour_table(asset.faces, asset.num_vertices), device=device)
+    net_ids = None if net_energy is None else np.asarray(net_energy.hand_ids.cpu())
+    problem = build_problem(layer, regions, points, labels, config, net_ids)
+    B, iters, w = problem.directions, config.iterations, config.weights
+    gen = torch.Generator(device=problem.R0.device).manual_seed(config.seed)
+    x = torch.cat([problem.pose0.repeat(B, 1), problem.pose0.new_zeros(B, 6)], dim=1).requires_grad_(True)
+    opt = torch.optim.Adam([x], lr=config.lr)
+    step = DCoGStep(problem, problem.loop, config, net_energy)
+    T_tips, M_dcf = problem.loop.tip_idx.shape[1], problem.loop.finger_idx.shape[0]
     traj: list[np.ndarray] = []
-    pen_state: list = []
-
-    def pose_hands(p: Tensor, r: Tensor, s: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Posed vertices (B, V, 3) and unit normals (B, V, 3), and the rigid motion R, T."""
-        R = R0 @ axis_angle_to_matrix(r)
-        T = T0 + (R0 @ s[..., None])[..., 0]
-        out = layer(hand_pose=p, normals="skinned")
-        Rt = R.transpose(1, 2)
-        return (out.vertices - pivot) @ Rt + T[:, None], out.normals @ Rt, R, T
-
-    def energies(v: Tensor, n: Tensor, p: Tensor, drop_p: float, refresh: bool, net: bool = True) -> dict[str, Tensor]:
-        tips = tip_energies([v[:, i] for i in tip_ids], [n[:, i] for i in tip_ids], obj.contacts, fw, drop_p, gen)
-        fv = v[:, finger_ids]
-        dcf = finger_energy(fv, n[:, finger_ids], obj.nearest_points(fv), drop_p, gen)
-        # Exact candidates and nearest vertices every few steps; in between the nearest vertex is
-        # walked over the mesh (the object points near the hand change little from step to step).
-        if refresh or not pen_state:
-            pen_state[:] = obj.penetration_candidates(v)
-        else:
-            pts0, vidx0, valid0 = pen_state
-            pen_state[:] = [pts0, refine_nearest(pts0, v, vidx0, table), valid0]
-        pts, vidx, valid = pen_state
-        pen, inside = penetration_energy(pts, v, n, vidx, valid)
-        e = {"dis": tips.dis, "dct": tips.dct, "dcf": dcf, "pen": pen, "limit": limit_penalty(p, frames, limits)}
-        use_net = net and net_energy is not None and w.net > 0
-        e["net"] = net_energy(v, obj.points) if use_net else torch.zeros_like(pen)
-        e["_inside"] = inside
-        e["_tip_sq"] = tips.tip_sq_dist
-        return e
 
     t0 = time.perf_counter()
     for i in range(1, iters + 1):
         opt.zero_grad(set_to_none=True)
-        v, n, _, _ = pose_hands(pose, rot, shift)
-        net_now = (i - 1) % config.net_every == 0
-        e = energies(v, n, pose, config.drop_p, (i - 1) % config.pen_refresh == 0, net_now)
-        total = (
-            i * w.dis * e["dis"]
-            + (iters - i + 1) * w.dc * (w.dct * e["dct"] + w.dcf * e["dcf"])
-            + w.net * config.net_every * e["net"]
-            + w.pen * e["pen"]
-            + w.limit * e["limit"]
-        ).sum()
-        total.backward()
+        u = drop_samples(gen, B, T_tips, M_dcf, x) if config.drop_p > 0 else None
+        e, _, _, _ = step(x, config.drop_p, u, (i - 1) % config.pen_refresh == 0, (i - 1) % config.net_every == 0)
+        total_energy(e, w, i, iters).sum().backward()
         opt.step()
         if config.trajectory_every and (i % config.trajectory_every == 0 or i == 1):
-            traj.append(v.detach().cpu().numpy())
+            with torch.no_grad():
+                traj.append(posed(x, problem.R0, problem.T0, problem.pivot, problem.full.skin)[0].cpu().numpy())
         if progress is not None:
             progress(i, iters)
     optimize_s = time.perf_counter() - t0
 
     with torch.no_grad():
-        v, n, R, T = pose_hands(pose, rot, shift)
-        e = energies(v, n, pose, 0.0, True)
-    ev = {k: e[k].cpu().numpy() for k in ENERGY_NAMES}
+        e, v, R, T = DCoGStep(problem, problem.full, config, net_energy)(x, 0.0, None, True, True)
+    pose = x[:, POSE]
+    ev = {k: getattr(e, k).cpu().numpy() for k in ENERGY_NAMES}
     order = rank_candidates(ev["pen"], ev["dis"], config.pen_threshold)
-    Rn, Tn, piv = R.cpu().numpy(), T.cpu().numpy(), pivot.cpu().numpy()
+    Rn, Tn, piv = R.cpu().numpy(), T.cpu().numpy(), problem.pivot.cpu().numpy()
     vn, pn = v.cpu().numpy(), pose.detach().cpu().numpy()
-    inside = e["_inside"].cpu().numpy()
-    tip_mm = np.sqrt(e["_tip_sq"].cpu().numpy()) * 1e3
+    inside = e.inside.cpu().numpy()
+    tip_mm = np.sqrt(e.tip_sq_dist.cpu().numpy()) * 1e3
     cands = [
         Candidate(
             direction=int(b),

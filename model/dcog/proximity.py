@@ -1,10 +1,17 @@
 """Object-side structures built once per DCoG run, and the nearest-neighbour queries of each step.
 
 The object cloud does not move during a run, so its KD-tree and its per-class subsets are built
-once. Per iteration: finger-region vertices query the object tree (E_dcf); for E_pen only object
-points near a hand can be inside it, so each candidate's hand gets a KD-tree that the object
-points query with an upper bound (most miss at once), and between these exact refreshes each
-point's nearest vertex is walked over the mesh.
+once. Per iteration, E_dcf's finger vertices query that tree (exact). For E_pen only object points
+near a hand can be inside it: every few iterations each hand gets a KD-tree that the object points
+inside its box query (with an upper bound, so points far from the hand cost little); in between,
+each point's nearest vertex is walked over the mesh as the hand moves.
+
+Measured and dropped: candidate lists for the finger queries (re-searched only when provably
+stale) did not pay, because DCoG's Adam steps move the fingers by about a millimetre an
+iteration, more than the gap between a query's nearest and 8th-nearest points on a 3,000-point
+cloud; and keeping each object point's 4 nearest vertices between E_pen's searches instead of the
+walk left the tips 17 mm from their maps after 120 iterations instead of 11 mm (12 seeds), because
+the hand slides along the object and the true nearest vertex leaves those 4.
 """
 
 from __future__ import annotations
@@ -19,6 +26,51 @@ from torch import Tensor
 #: Object points further than this from every hand vertex are taken to be outside the hand: finger
 #: radii are under 1 cm, and a point 1.2 cm deep in the palm is a failed grasp anyway.
 PEN_RADIUS_M = 0.012
+#: Padding coordinate for classes with fewer points: far from anything, so never a nearest point.
+_FAR = 1e3
+
+
+@dataclass
+class ObjectIndex:
+    """points: (N, 3) tensor, metres, internal frame; labels: (N,) int64 numpy; tree: its KD-tree;
+    contacts: (5, K, 3) per finger (thumb..pinky) the points of its class, padded to the largest
+    class with far-away points; contact_mask: (5, K) bool, True for real points; present: (5,) bool,
+    the finger's class has any point."""
+
+    points: Tensor
+    points_np: np.ndarray
+    labels: np.ndarray
+    tree: cKDTree
+    contacts: Tensor
+    contact_mask: Tensor
+    present: Tensor
+
+    @classmethod
+    def build(cls, points: np.ndarray, labels: np.ndarray, dtype: torch.dtype, device: torch.device) -> ObjectIndex:
+        pts_np = np.asarray(points, dtype=np.float64)
+        groups = [np.flatnonzero(labels == c) for c in range(1, 6)]
+        K = max(1, max(len(g) for g in groups))
+        contacts = np.full((5, K, 3), _FAR)
+        mask = np.zeros((5, K), dtype=bool)
+        for c, g in enumerate(groups):
+            contacts[c, : len(g)] = pts_np[g]
+            mask[c, : len(g)] = True
+        return cls(
+            torch.as_tensor(pts_np, dtype=dtype, device=device),
+            pts_np,
+            labels,
+            cKDTree(pts_np),
+            torch.as_tensor(contacts, dtype=dtype, device=device),
+            torch.as_tensor(mask, device=device),
+            torch.as_tensor(mask.any(1), device=device),
+        )
+
+
+def nearest_object_points(obj: ObjectIndex, queries: Tensor) -> Tensor:
+    """(B, M, 3) queries -> (B, M) int64 ids of their nearest object points (no gradient)."""
+    q = queries.detach().reshape(-1, 3).cpu().numpy()
+    _, idx = obj.tree.query(q, k=1, workers=1)
+    return torch.as_tensor(idx, device=obj.points.device).reshape(queries.shape[:-1])
 
 
 def neighbour_table(faces: np.ndarray, num_vertices: int) -> np.ndarray:
@@ -36,7 +88,7 @@ def refine_nearest(points: Tensor, hands: Tensor, nearest_idx: Tensor, table: Te
     """Walk each point's nearest-vertex guess downhill over the hand's one-ring neighbourhoods.
 
     points: (B, M, 3); hands: (B, V, 3); nearest_idx: (B, M); table: (V, D) from
-    :func:`neighbour_table`. Exact while the hand moves less than an edge between refreshes.
+    :func:`neighbour_table`. Exact while the hand moves less than an edge between searches.
     """
     with torch.no_grad():
         B, M = nearest_idx.shape
@@ -50,45 +102,32 @@ def refine_nearest(points: Tensor, hands: Tensor, nearest_idx: Tensor, table: Te
 
 
 @dataclass
-class ObjectIndex:
-    """points: (N, 3) tensor, metres, internal frame; labels: (N,) int64 numpy;
-    contacts: per finger (thumb..pinky) the (N_c, 3) tensor of its class or None."""
+class PenetrationCandidates:
+    """Object points near each hand and their nearest hand vertex, kept between searches.
+
+    points: (B, M, 3) the points (padded); nearest_idx: (B, M) ids into the hand's vertices, walked
+    over the mesh as the hand moves (:meth:`follow`); valid: (B, M) bool, False for padding.
+    """
 
     points: Tensor
-    points_np: np.ndarray
-    labels: np.ndarray
-    tree: cKDTree
-    contacts: list[Tensor | None]
+    nearest_idx: Tensor
+    valid: Tensor
 
     @classmethod
-    def build(cls, points: np.ndarray, labels: np.ndarray, dtype: torch.dtype, device: torch.device) -> ObjectIndex:
-        pts = torch.as_tensor(points, dtype=dtype, device=device)
-        contacts = [
-            pts[torch.as_tensor(labels == c, device=device)] if np.any(labels == c) else None for c in range(1, 6)
-        ]
-        return cls(pts, np.asarray(points, dtype=np.float64), labels, cKDTree(points), contacts)
-
-    def nearest_points(self, queries: Tensor) -> Tensor:
-        """(B, M, 3) queries -> (B, M, 3) their nearest object points (no gradient to the object)."""
-        q = queries.detach().reshape(-1, 3).cpu().numpy()
-        _, idx = self.tree.query(q, k=1, workers=1)
-        return self.points[torch.as_tensor(idx, device=self.points.device)].reshape(queries.shape)
-
-    def penetration_candidates(self, hands: Tensor, radius: float = PEN_RADIUS_M) -> tuple[Tensor, Tensor, Tensor]:
-        """Object points within ``radius`` of each candidate hand, with their nearest hand vertex.
-
-        hands: (B, V, 3). Each hand gets a KD-tree; the object's points query it with an upper
-        bound, so points far from the hand cost little. Returns (points (B, M, 3), nearest_idx
-        (B, M), valid (B, M)), padded to the largest count M over B (M >= 1).
-        """
+    def search(cls, obj: ObjectIndex, hands: Tensor, radius: float = PEN_RADIUS_M) -> PenetrationCandidates:
+        """hands: (B, V, 3). Each hand gets a KD-tree that the object points inside its box (grown by
+        ``radius``) query with that upper bound. Padded to the largest count M over B (M >= 1)."""
         h = hands.detach().cpu().numpy()
-        per = []
-        for b in range(h.shape[0]):
-            d, idx = cKDTree(h[b]).query(self.points_np, k=1, distance_upper_bound=radius, workers=1)
-            hit = np.isfinite(d)
-            per.append((np.flatnonzero(hit), idx[hit]))
-        M = max(1, max(len(p) for p, _ in per))
         B = h.shape[0]
+        lo, hi = h.min(1) - radius, h.max(1) + radius  # (B, 3)
+        near_box = np.all((obj.points_np[None] >= lo[:, None]) & (obj.points_np[None] <= hi[:, None]), axis=2)
+        per = []
+        for b in range(B):
+            pid = np.flatnonzero(near_box[b])
+            d, idx = cKDTree(h[b]).query(obj.points_np[pid], k=1, distance_upper_bound=radius, workers=1)
+            hit = np.isfinite(d)
+            per.append((pid[hit], idx[hit]))
+        M = max(1, max(len(p) for p, _ in per))
         pidx = np.zeros((B, M), dtype=np.int64)
         vidx = np.zeros((B, M), dtype=np.int64)
         valid = np.zeros((B, M), dtype=bool)
@@ -96,6 +135,12 @@ class ObjectIndex:
             pidx[b, : len(p)] = p
             vidx[b, : len(v)] = v
             valid[b, : len(p)] = True
-        dev = self.points.device
-        pts = self.points[torch.as_tensor(pidx, device=dev)]
-        return pts, torch.as_tensor(vidx, device=dev), torch.as_tensor(valid, device=dev)
+        dev = obj.points.device
+        return cls(obj.points[torch.as_tensor(pidx, device=dev)], torch.as_tensor(vidx, device=dev),
+                   torch.as_tensor(valid, device=dev))  # fmt: skip
+
+    def follow(self, hands: Tensor, table: Tensor) -> Tensor:
+        """Walk every point's nearest vertex one step over the mesh to the hands (B, V, 3) as they
+        are now, keep it, and return it (B, M)."""
+        self.nearest_idx = refine_nearest(self.points, hands, self.nearest_idx, table)
+        return self.nearest_idx

@@ -6,6 +6,7 @@ comes through :meth:`HandLayer.forward`, so one instance can be shared by concur
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -14,8 +15,9 @@ from torch import Tensor, nn
 
 from ..errors import InputError
 from .asset import FINGERS, HandAsset
-from .lbs import lbs, skinned_normals, vertex_normals
+from .lbs import lbs, lbs_fixed_shape, skinned_normals, vertex_normals
 from .regions import rest_vertex_normals
+from .rotations import axis_angle_to_matrix
 
 
 class HandOutput(NamedTuple):
@@ -33,6 +35,37 @@ class HandOutput(NamedTuple):
     keypoints: Tensor
     normals: Tensor | None
     full_pose: Tensor
+
+
+@dataclass(frozen=True)
+class SubsetSkinning:
+    """A fixed-shape hand skinned at a subset of its vertices only (see :meth:`HandLayer.subset`).
+
+    ids: (S,) int64 the vertex ids, in this order; the rest are the layer's arrays restricted to
+    them (v_shaped (S, 3), posedirs (P, S*3), weights (S, J), rest_normals (S, 3)) and the shaped
+    rest joints (J, 3). Stateless: safe to share between concurrent jobs.
+    """
+
+    ids: Tensor
+    v_shaped: Tensor
+    posedirs: Tensor
+    joints: Tensor
+    weights: Tensor
+    rest_normals: Tensor
+    parents: tuple[int, ...]
+
+    def __call__(self, hand_pose: Tensor, global_rot: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """hand_pose: (B, 45) absolute axis-angle (flat-hand convention); global_rot: (B, 3, 3) the
+        rotation about the rest root joint (default identity) -> (vertices (B, S, 3) metres, model
+        frame, no translation; skinned unit normals (B, S, 3))."""
+        B = hand_pose.shape[0]
+        rot = axis_angle_to_matrix(hand_pose.reshape(B, -1, 3))
+        if global_rot is None:
+            root = torch.eye(3, dtype=rot.dtype, device=rot.device).expand(B, 1, 3, 3)
+        else:
+            root = global_rot[:, None]
+        return lbs_fixed_shape(torch.cat([root, rot], dim=1), self.v_shaped, self.posedirs, self.joints,
+                               list(self.parents), self.weights, self.rest_normals)  # fmt: skip
 
 
 class HandLayer(nn.Module):
@@ -93,6 +126,24 @@ class HandLayer(nn.Module):
             betas = self.v_template.new_zeros(batch_size, self.num_betas)
         v = self.v_template[None] + torch.einsum("bs,vks->bvk", self._pad_betas(betas), self.shapedirs)
         return torch.einsum("v,bvk->bk", self.J_regressor[0], v)
+
+    def subset(self, vertex_ids: np.ndarray | Tensor, betas: Tensor | None = None) -> SubsetSkinning:
+        """Skinning restricted to ``vertex_ids`` (S,) for a hand whose shape (``betas`` (1, S') or
+        None for the mean shape) stays fixed: an optimizer that reads only some vertices pays for
+        those only. Its vertices equal ``forward(hand_pose=...)`` at those ids."""
+        ids = torch.as_tensor(vertex_ids, dtype=torch.int64, device=self.v_template.device)
+        b = self.v_template.new_zeros(1, self.num_betas) if betas is None else self._pad_betas(betas)
+        v = self.v_template + torch.einsum("s,vks->vk", b[0], self.shapedirs)
+        cols = (ids[:, None] * 3 + torch.arange(3, device=ids.device)).reshape(-1)
+        return SubsetSkinning(
+            ids=ids,
+            v_shaped=v[ids],
+            posedirs=self.posedirs[:, cols],
+            joints=torch.einsum("jv,vk->jk", self.J_regressor, v),
+            weights=self.lbs_weights[ids],
+            rest_normals=self.rest_normals[ids],
+            parents=tuple(self.parents),
+        )  # fmt: skip
 
     def _pad_betas(self, betas: Tensor) -> Tensor:
         S = self.num_betas

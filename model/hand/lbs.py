@@ -142,3 +142,42 @@ def skinned_normals(transforms: Tensor, rest_normals: Tensor) -> Tensor:
     """
     n = (transforms[..., :3] * rest_normals[:, None, :]).sum(-1)
     return n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+
+
+def apply_affine(T: Tensor, x: Tensor, translate: bool = True) -> Tensor:
+    """T[..., :3] @ x (+ T[..., 3]) for per-vertex transforms T (..., 3, 4) and points x (..., 3),
+    as three column products: a broadcast multiply and sum over a last axis of 3 reduces badly."""
+    out = T[..., 0] * x[..., 0:1] + T[..., 1] * x[..., 1:2] + T[..., 2] * x[..., 2:3]
+    return out + T[..., 3] if translate else out
+
+
+def lbs_fixed_shape(
+    rot_mats: Tensor,
+    v_shaped: Tensor,
+    posedirs: Tensor,
+    joints: Tensor,
+    parents: list[int],
+    weights: Tensor,
+    rest_normals: Tensor,
+) -> tuple[Tensor, Tensor]:
+    """Skinning of a fixed-shape hand at any subset of its vertices, with skinned normals.
+
+    With the shape fixed the rest joints are constants, so the shape blend and the joint regression
+    (which need every vertex) are done once by the caller; each call then costs only the kinematic
+    chain and the chosen vertices. rot_mats: (B, J, 3, 3) local joint rotations (the root's is the
+    global rotation about the rest root joint); v_shaped: (S, 3) the shaped rest vertices of the
+    subset; posedirs: (P, S*3) their pose correctives; joints: (J, 3) rest joints of the shaped
+    hand; weights: (S, J); rest_normals: (S, 3). Returns (vertices (B, S, 3), unit normals
+    (B, S, 3)): the vertices :func:`lbs` gives for those ids, the normals of
+    :func:`skinned_normals`.
+    """
+    B = rot_mats.shape[0]
+    _, A = rigid_transforms(rot_mats, joints.expand(B, -1, -1), parents)
+    eye = torch.eye(3, dtype=rot_mats.dtype, device=rot_mats.device)
+    pose_feature = (rot_mats[:, 1:] - eye).reshape(B, -1)
+    J = A.shape[1]
+    # (S, J) @ (J, B*12): one matrix product blends every vertex's transform.
+    T = (weights @ A[:, :, :3, :].permute(1, 0, 2, 3).reshape(J, -1)).reshape(-1, B, 3, 4).transpose(0, 1)
+    v_posed = v_shaped + (pose_feature @ posedirs).reshape(B, -1, 3)
+    n = apply_affine(T, rest_normals, translate=False)
+    return apply_affine(T, v_posed), n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)

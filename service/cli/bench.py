@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--points", type=int, default=3000)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--workers", type=int, default=1, help="processes (each runs whole objects)")
-    g.add_argument("--threads", type=int, default=None, help="torch threads per process (default: 2 / workers)")
+    g.add_argument("--threads", type=int, default=None, help="torch threads each (default: free cores / workers)")
     g.add_argument("--model", default="builtin", help="hand model")
     g.add_argument(
         "--heldout", default=None,
@@ -107,6 +107,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         write_outputs,
     )
     from model.benchmark_cases import CASES_PATH, load_case_list
+    from model.compute import free_threads
     from model.data.engine import read_log
     from model.dcog.config import DCoGConfig
 
@@ -118,7 +119,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         variants = tuple(v.strip() for v in args.variants.split(","))
     else:
         variants = tuple(v for v, var in VARIANTS.items() if cvae or var.source != "cvae")
-    threads = args.threads or max(1, 2 // max(1, args.workers))
+    threads = args.threads or free_threads(args.workers)
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)

@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--points", type=int, default=3000)
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--workers", type=int, default=2)
-    m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: 2 / workers)")
+    m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: free cores / workers)")
     m.add_argument("--model", default="builtin")
     m.set_defaults(func=cmd_make)
     k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
@@ -110,13 +110,14 @@ def cmd_obman(args: argparse.Namespace) -> int:
 def cmd_make(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from model.compute import free_threads
     from model.data.engine import EngineConfig, make_data
     from model.dcog.config import DCoGConfig
     from model.objects import object_ids
 
     cfg = EngineConfig(
         attempts_per_object=args.attempts_per_object, points=args.points, seed=args.seed, workers=args.workers,
-        threads=args.threads or max(1, 2 // max(1, args.workers)), hand_model=args.model,
+        threads=args.threads or free_threads(args.workers), hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
     )  # fmt: skip
     if args.split == "train":

@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--directions", type=int, default=6)
     p.add_argument("--iterations", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--threads", type=int, default=None,
+        help="torch threads (default: the cores other processes leave free, at least 1)",
+    )  # fmt: skip
     p.add_argument("--units", choices=["m", "cm", "mm"], default="m", help="units of the input")
     p.add_argument("--points", type=int, default=3000, help="surface samples taken from a mesh")
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
@@ -125,9 +129,11 @@ def cmd_grasp(args: argparse.Namespace) -> int:
 
 
 def _grasp_local(args, fw, labels, update):
+    import torch
     import trimesh
 
     from model.classifier.train import load_weights as load_classifier
+    from model.compute import free_threads
     from model.cvae.train import load_weights as load_cvae
     from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
@@ -138,6 +144,7 @@ def _grasp_local(args, fw, labels, update):
     from ..jobs.spec import GraspSpec, ReturnOptions
 
     settings = Settings()
+    torch.set_num_threads(args.threads or free_threads())
     points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
     spec = GraspSpec(points=points, units=args.units, contact_map=labels, n_samples=args.n_samples, finger_weights=fw,
                      directions=args.directions, iterations=args.iterations, seed=args.seed,

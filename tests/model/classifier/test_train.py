@@ -111,7 +111,7 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     assert len(t.hand_ids) == 48 and t.object_points == 64 and t.hand_model["hash"] == asset.hash
     energy = t.energy(num_points=300, seed=0)
     v = torch.from_numpy(asset.v_template[None].repeat(2, 0)).float().requires_grad_(True)
-    e = energy(v, torch.randn(300, 3) * 0.03)
+    e = energy(v[:, energy.hand_ids], torch.randn(300, 3) * 0.03)
     assert e.shape == (2,) and (e > 0).all()
     e.sum().backward()
     assert v.grad[:, t.hand_ids].abs().sum() > 0

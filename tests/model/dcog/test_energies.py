@@ -5,16 +5,20 @@ import pytest
 import torch
 import trimesh
 
+from model.dcog.config import EnergyWeights
 from model.dcog.energies import (
     DCF_SCALE,
     DCT_SCALE,
     DIS_SCALE,
     PEN_SCALE,
+    TERMS,
+    Energies,
     drop,
     finger_energy,
     nearest,
     penetration_energy,
     tip_energies,
+    total_energy,
 )
 from model.hand.lbs import vertex_normals
 
@@ -23,12 +27,46 @@ D = torch.float64
 
 def test_drop_identity_mean_and_seed():
     x = torch.ones(200_000, dtype=D)
-    assert torch.equal(drop(x, 0.0, None), x)
+    assert torch.equal(drop(x, 0.0, None), x) and torch.equal(drop(x, 0.2, None), x)
     g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
-    a, b = drop(x, 0.2, g1), drop(x, 0.2, g2)
+    a = drop(x, 0.2, torch.rand(x.shape, generator=g1, dtype=D))
+    b = drop(x, 0.2, torch.rand(x.shape, generator=g2, dtype=D))
     assert torch.equal(a, b)
     assert (a == 0).double().mean().item() == pytest.approx(0.2, abs=0.005)
     assert a.mean().item() == pytest.approx(1.0, abs=0.01)  # expectation preserved
+
+
+def _padded(tips, normals, contacts):
+    """Lists per finger -> the padded batch tip_energies takes."""
+    T = max(t.shape[1] for t in tips)
+    B = tips[0].shape[0]
+    tv = torch.zeros(B, 5, T, 3, dtype=D)
+    tn = torch.zeros(B, 5, T, 3, dtype=D)
+    tm = torch.zeros(5, T, dtype=torch.bool)
+    for c, (t, n) in enumerate(zip(tips, normals, strict=True)):
+        tv[:, c, : t.shape[1]], tn[:, c, : t.shape[1]], tm[c, : t.shape[1]] = t, n, True
+    K = max([len(o) for o in contacts if o is not None] + [1])
+    cp = torch.full((5, K, 3), 1e3, dtype=D)
+    cm = torch.zeros(5, K, dtype=torch.bool)
+    for c, o in enumerate(contacts):
+        if o is not None:
+            cp[c, : len(o)], cm[c, : len(o)] = o, True
+    return tv, tn, tm, cp, cm
+
+
+def _reference(tips, normals, contacts, fw):
+    """E_dis and E_dct finger by finger, written out as the formula reads."""
+    dis = dct = 0.0
+    for c, (t, n, o) in enumerate(zip(tips, normals, contacts, strict=True)):
+        if o is None:
+            continue
+        d2 = ((t[:, :, None] - o[None, None]) ** 2).sum(-1)
+        k = d2.argmin(-1)
+        nn = o[k]
+        dis = dis + fw[c] * ((nn - t) ** 2).sum(-1).mean(1)
+        u = (nn - t) / (nn - t).norm(dim=-1, keepdim=True)
+        dct = dct + ((n - u) ** 2).sum(-1).mean(1)
+    return DIS_SCALE * dis, DCT_SCALE * dct
 
 
 def _one_finger(tip_pos, normal, contact):
@@ -44,34 +82,72 @@ def _one_finger(tip_pos, normal, contact):
 def test_tip_energies_values():
     tips, normals, contacts = _one_finger([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.01])
     fw = torch.ones(5, dtype=D)
-    t = tip_energies(tips, normals, contacts, fw, 0.0, None)
+    t = tip_energies(*_padded(tips, normals, contacts), fw, 0.0)
     assert t.dis.item() == pytest.approx(DIS_SCALE * 1e-4)
     assert t.dct.item() == pytest.approx(0.0, abs=1e-12)  # the normal points at the contact
     assert t.tip_sq_dist[0, 1].item() == pytest.approx(1e-4)
     # Normal pointing away: |n - u|^2 = 4.
     tips, normals, contacts = _one_finger([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 0.01])
-    t = tip_energies(tips, normals, contacts, fw, 0.0, None)
+    t = tip_energies(*_padded(tips, normals, contacts), fw, 0.0)
     assert t.dct.item() == pytest.approx(DCT_SCALE * 4.0)
     # A finger weight of 0 removes it from E_dis only.
     fw0 = fw.clone()
     fw0[1] = 0
-    t0 = tip_energies(tips, normals, contacts, fw0, 0.0, None)
+    t0 = tip_energies(*_padded(tips, normals, contacts), fw0, 0.0)
     assert t0.dis.item() == 0.0 and t0.dct.item() == pytest.approx(t.dct.item())
+
+
+def test_tip_energies_match_the_per_finger_formula_with_ragged_regions():
+    rng = torch.Generator().manual_seed(1)
+    sizes, counts = (4, 2, 5, 3, 1), (6, 0, 3, 9, 2)
+    tips = [torch.randn(3, m, 3, dtype=D, generator=rng) * 0.05 for m in sizes]
+    normals = [torch.nn.functional.normalize(torch.randn(3, m, 3, dtype=D, generator=rng), dim=-1) for m in sizes]
+    contacts = [torch.randn(k, 3, dtype=D, generator=rng) * 0.05 if k else None for k in counts]
+    fw = torch.tensor([1.0, 0.5, 0.0, 2.0, 1.0], dtype=D)
+    t = tip_energies(*_padded(tips, normals, contacts), fw, 0.0)
+    dis, dct = _reference(tips, normals, contacts, fw)
+    assert torch.allclose(t.dis, dis) and torch.allclose(t.dct, dct)
+    assert torch.all(t.tip_sq_dist[:, 1] == 0)  # the finger without contacts
 
 
 def test_tip_energies_gradcheck():
     rng = torch.Generator().manual_seed(0)
-    tips = [torch.randn(2, 4, 3, dtype=D, generator=rng).requires_grad_(True) for _ in range(5)]
-    normals = [torch.nn.functional.normalize(torch.randn(2, 4, 3, dtype=D, generator=rng), dim=-1) for _ in range(5)]
-    normals = [n.requires_grad_(True) for n in normals]
-    contacts = [torch.randn(6, 3, dtype=D, generator=rng) for _ in range(4)] + [None]
+    tv = torch.randn(2, 5, 4, 3, dtype=D, generator=rng).requires_grad_(True)
+    tn = torch.nn.functional.normalize(torch.randn(2, 5, 4, 3, dtype=D, generator=rng), dim=-1).requires_grad_(True)
+    mask = torch.ones(5, 4, dtype=torch.bool)
+    mask[2, 3] = False
+    cp = torch.randn(5, 6, 3, dtype=D, generator=rng)
+    cm = torch.ones(5, 6, dtype=torch.bool)
+    cm[4] = False
     fw = torch.tensor([1.0, 0.5, 0.0, 2.0, 1.0], dtype=D)
 
-    def f(*args):
-        t = tip_energies(list(args[:5]), list(args[5:]), contacts, fw, 0.0, None)
+    def f(a, b):
+        t = tip_energies(a, b, mask, cp, cm, fw, 0.0)
         return t.dis + t.dct
 
-    assert torch.autograd.gradcheck(f, (*tips, *normals))
+    assert torch.autograd.gradcheck(f, (tv, tn))
+
+
+def test_total_energy_is_the_papers_schedule():
+    """E = i·λ_dis·E_dis + (i_s − i + 1)·λ_dc·(λ_dct·E_dct + λ_dcf·E_dcf) + λ_net·E_net + λ_pen·E_pen
+    + λ_limit·E_limit, written out with the paper's λ values."""
+    vals = {k: torch.tensor([0.3 + j, 2.0 * j], dtype=D) for j, k in enumerate(TERMS)}
+    e = Energies(**vals, inside=torch.zeros(2), tip_sq_dist=torch.zeros(2, 5))
+    w = EnergyWeights()
+    assert (w.dis, w.dct, w.dcf, w.dc, w.net, w.pen) == (0.5, 0.8, 0.6, 1.0, 0.6, 10.0)
+    for i in (1, 150, 300):
+        want = (
+            i * 0.5 * vals["dis"]
+            + (300 - i + 1) * 1.0 * (0.8 * vals["dct"] + 0.6 * vals["dcf"])
+            + 0.6 * vals["net"]
+            + 10.0 * vals["pen"]
+            + 10.0 * vals["limit"]
+        )
+        assert torch.allclose(total_energy(e, w, i, 300), want)
+    no_dc = EnergyWeights(dc=0.0)
+    assert torch.allclose(
+        total_energy(e, no_dc, 1, 300), total_energy(e, w, 1, 300) - 300 * (0.8 * vals["dct"] + 0.6 * vals["dcf"])
+    )
 
 
 def test_finger_energy_value_and_gradcheck():
@@ -79,11 +155,11 @@ def test_finger_energy_value_and_gradcheck():
     n = torch.tensor([[[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]], dtype=D)
     nn_pts = torch.tensor([[[0.0, 0.0, 0.02], [0.0, 0.0, 0.02]]], dtype=D)
     # first aligned (0), second orthogonal (|n-u|^2 = 2): mean 1
-    assert finger_energy(fv, n, nn_pts, 0.0, None).item() == pytest.approx(DCF_SCALE * 1.0)
+    assert finger_energy(fv, n, nn_pts, 0.0).item() == pytest.approx(DCF_SCALE * 1.0)
     x = torch.randn(2, 5, 3, dtype=D).requires_grad_(True)
     nr = torch.nn.functional.normalize(torch.randn(2, 5, 3, dtype=D), dim=-1).requires_grad_(True)
     tgt = torch.randn(2, 5, 3, dtype=D)
-    assert torch.autograd.gradcheck(lambda a, b: finger_energy(a, b, tgt, 0.0, None), (x, nr))
+    assert torch.autograd.gradcheck(lambda a, b: finger_energy(a, b, tgt, 0.0), (x, nr))
 
 
 def test_nearest_matches_bruteforce():

@@ -120,12 +120,17 @@ def test_net_energy_every_k_iterations_with_its_weight_scaled(hand, obj):
     pts, lab = obj
     calls = []
 
-    def net(v, o):
-        calls.append(v.shape)
-        return (v[:, :, 2].mean(dim=1) + 1.0) ** 2  # a pull along z, differentiable
+    class Net:
+        hand_ids = torch.arange(0, layer.num_vertices, 7)
 
+        def __call__(self, hand_points, obj_points):
+            calls.append(hand_points.shape)
+            return (hand_points[:, :, 2].mean(dim=1) + 1.0) ** 2  # a pull along z, differentiable
+
+    net = Net()
     generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=3), net_energy=net)
     assert len(calls) == 3 + 1  # iterations 1, 4, 7 and the final scoring
+    assert all(c[1] == len(net.hand_ids) for c in calls)  # only the vertices it reads
     calls.clear()
     generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=1), net_energy=net)
     assert len(calls) == 9 + 1

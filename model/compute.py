@@ -1,0 +1,35 @@
+"""How many torch threads a process should use: no more than the cores nobody else is using.
+
+torch's intra-op pool spins on every core it was given; with one other busy process on a 2-core
+machine a 2-thread DCoG job ran about 20x slower than a 1-thread one (threads fighting for a core
+wait on each other at every op). So a process takes the cores it may run on, minus the ones other
+processes keep busy (the 1-minute load average, read before this process starts working), divided
+among its own workers; never less than one.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the OS has it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def busy_cores() -> int:
+    """Cores other processes keep busy: the 1-minute load average, rounded (0 where unknown)."""
+    try:
+        return int(round(os.getloadavg()[0]))
+    except (AttributeError, OSError):
+        return 0
+
+
+def free_threads(workers: int = 1, cores: int | None = None, busy: int | None = None) -> int:
+    """Threads per worker so that workers x threads fits in the free cores (at least 1)."""
+    cores = usable_cores() if cores is None else cores
+    busy = busy_cores() if busy is None else busy
+    return max(1, (cores - min(busy, cores - 1)) // max(1, workers))

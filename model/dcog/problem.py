@@ -1,0 +1,176 @@
+"""One DCoG job as data: everything that stays fixed while the hands move, built once.
+
+:func:`build_problem` indexes the object (its KD-tree, per-finger contact sets), places the initial
+hands and fixes the hand's shape, so each iteration skins the mesh without the shape blend and
+the joint regression. During the loop E_dcf reads each finger region at MANO's density (the
+research code's; a farthest-point subset of the denser built-in hand), which cuts its
+nearest-neighbour queries by 2.8x; the final energies and the ranking read every vertex. E_pen
+reads the whole mesh throughout: judged at MANO's density it pushed the hand off the object
+(tips 10 mm from their maps after 300 iterations instead of 6 mm on the test case), because object
+points between sparse vertices read as behind the nearest one.
+
+Frames and units: metres, DCoG's internal frame (centred at the cloud's centroid). A candidate's
+posed vertex is v = R (v_art − pivot) + T with R = R0 exp(r), T = T0 + R0 δ (see
+:mod:`model.dcog.objective`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from ..geometry.farthest import farthest_point_ids
+from ..hand.asset import FINGERS
+from ..hand.layer import HandLayer, SubsetSkinning
+from ..hand.limits import angle_frames, joint_limits_deg
+from ..hand.poses import pregrasp_pose
+from ..hand.regions import HandRegions
+from .config import DCoGConfig
+from .initialization import initial_hands
+from .proximity import ObjectIndex, neighbour_table
+
+#: MANO's vertex count: the density E_dcf reads finger regions at during the loop.
+MANO_VERTICES = 778
+
+
+@dataclass(frozen=True)
+class HandView:
+    """A set of skinned hand vertices and where each region lies in it.
+
+    skin: the skinning of those vertices; tip_idx: (5, T) positions of each finger's tip region
+    (thumb..pinky), padded; tip_mask: (5, T) bool; finger_idx: (M,) positions of the finger
+    regions; net_idx: (H,) positions of the classifier's vertices, or None.
+    """
+
+    skin: SubsetSkinning
+    tip_idx: Tensor
+    tip_mask: Tensor
+    finger_idx: Tensor
+    net_idx: Tensor | None
+
+    @classmethod
+    def of(
+        cls, layer: HandLayer, ids: np.ndarray, regions: HandRegions, finger_ids: np.ndarray, net_ids: np.ndarray | None
+    ) -> HandView:
+        """ids: (S,) the vertices to skin; finger_ids: the finger-region vertices E_dcf reads."""
+        dev = layer.v_template.device
+        where = np.full(layer.num_vertices, -1, dtype=np.int64)
+        where[ids] = np.arange(len(ids))
+        tips = [where[regions.tips[f]] for f in FINGERS]
+        T = max(len(t) for t in tips)
+        tip_idx = np.zeros((5, T), dtype=np.int64)
+        tip_mask = np.zeros((5, T), dtype=bool)
+        for c, t in enumerate(tips):
+            tip_idx[c, : len(t)] = t
+            tip_mask[c, : len(t)] = True
+        fingers = where[np.asarray(finger_ids)]
+        net = None if net_ids is None else torch.as_tensor(where[np.asarray(net_ids)], device=dev)
+        return cls(layer.subset(ids), torch.as_tensor(tip_idx, device=dev), torch.as_tensor(tip_mask, device=dev),
+                   torch.as_tensor(fingers, device=dev), net)  # fmt: skip
+
+
+@lru_cache(maxsize=32)
+def _spread_ids(rest_vertices: bytes, ids: bytes, n: int) -> np.ndarray:
+    v = np.frombuffer(rest_vertices, dtype=np.float64).reshape(-1, 3)
+    sel = np.frombuffer(ids, dtype=np.int64)
+    return sel[farthest_point_ids(v[sel], min(n, len(sel)))]
+
+
+def loop_finger_ids(layer: HandLayer, regions: HandRegions) -> np.ndarray:
+    """E_dcf's vertices in the loop: each finger region as a farthest-point subset as dense as
+    MANO's 778-vertex mesh (the whole region on MANO itself)."""
+    rest = np.ascontiguousarray(layer.asset.v_template, dtype=np.float64)
+    out = []
+    for f in FINGERS:
+        ids = np.ascontiguousarray(regions.fingers[f], dtype=np.int64)
+        n = int(np.ceil(len(ids) * min(1.0, MANO_VERTICES / layer.num_vertices)))
+        out.append(np.sort(_spread_ids(rest.tobytes(), ids.tobytes(), n)))
+    return np.concatenate(out)
+
+
+@dataclass(frozen=True)
+class DCoGProblem:
+    """Everything fixed during one job.
+
+    obj: the object index; loop / full: the hand as the iterations read it and as the final
+    scoring does;
+    finger_weights: (5,); frames (15, 3, 3) and limits (15, 3, 2) radians of the joint-limit term;
+    pose0: (45,) the pregrasp articulation every candidate starts from; R0: (B, 3, 3), T0: (B, 3)
+    and pivot: (3,) the initial placements (metres); neighbours: (V, D) the mesh's one-ring table
+    E_pen's nearest vertices walk over.
+    """
+
+    obj: ObjectIndex
+    loop: HandView
+    full: HandView
+    finger_weights: Tensor
+    frames: Tensor
+    limits: Tensor
+    pose0: Tensor
+    R0: Tensor
+    T0: Tensor
+    pivot: Tensor
+    neighbours: Tensor
+
+    @property
+    def directions(self) -> int:
+        return int(self.R0.shape[0])
+
+
+def build_problem(
+    layer: HandLayer,
+    regions: HandRegions,
+    points: np.ndarray,
+    labels: np.ndarray,
+    config: DCoGConfig,
+    net_ids: np.ndarray | None = None,
+) -> DCoGProblem:
+    """points: (N, 3) float, metres, internal frame (centred); labels: (N,) int64 validated contact
+    map; net_ids: the hand vertex ids E_net reads (None without it). The layer's dtype and device
+    are used throughout."""
+    dtype, device = layer.v_template.dtype, layer.v_template.device
+    asset = layer.asset
+    obj = ObjectIndex.build(points, labels, dtype, device)
+    pose0 = pregrasp_pose(asset)
+    with torch.no_grad():
+        art = layer(hand_pose=torch.as_tensor(pose0, dtype=dtype, device=device)[None], return_normals=False)
+    init = initial_hands(
+        points, labels, art.vertices[0].cpu().numpy(), art.joints[0].cpu().numpy(),
+        regions.fingers["middle"], int(asset.tip_vertex_ids[FINGERS.index("thumb")]), config.directions,
+        config.approach_offset_m, config.init_strategy,
+    )  # fmt: skip
+
+    every = np.arange(layer.num_vertices)
+
+    def t(a, dt=dtype):
+        return torch.as_tensor(np.asarray(a), dtype=dt, device=device)
+
+    return DCoGProblem(
+        obj=obj,
+        loop=HandView.of(layer, every, regions, loop_finger_ids(layer, regions), net_ids),
+        full=HandView.of(layer, every, regions, np.concatenate([regions.fingers[f] for f in FINGERS]), net_ids),
+        finger_weights=t(config.finger_weights),
+        frames=t(angle_frames(asset.rest_joints())),
+        limits=t(np.deg2rad(joint_limits_deg())),
+        pose0=t(pose0),
+        R0=t(init.R0),
+        T0=t(init.T0),
+        pivot=t(init.pivot),
+        neighbours=_neighbours(layer),
+    )
+
+
+def _neighbours(layer: HandLayer) -> Tensor:
+    key = (layer.hash, str(layer.v_template.device))
+    if key not in _NEIGHBOURS:
+        _NEIGHBOURS[key] = torch.as_tensor(neighbour_table(layer.asset.faces, layer.num_vertices),
+                                           device=layer.v_template.device)  # fmt: skip
+    return _NEIGHBOURS[key]
+
+
+#: One-ring tables per hand model and device: the same mesh serves every job.
+_NEIGHBOURS: dict[tuple[str, str], Tensor] = {}
