@@ -41,7 +41,11 @@ class DCoGConfig:
     many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
     classifier) runs every this many iterations, its weight multiplied by it so the mean pull stays
     (2: chosen by ``bench/classifier_cost.py``, see docs/learned-parts.md); trajectory_every: keep hand vertices every k
-    iterations (0: none).
+    iterations (0: none); prune: successive halving, (iteration, keep) pairs: after that iteration
+    only the ``keep`` directions with the lowest total energy go on (the others are returned as
+    they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
+    60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
+    3 lowest energies at iteration 60 in 11 (docs/dcog.md).
     """
 
     iterations: int = 300
@@ -57,6 +61,7 @@ class DCoGConfig:
     net_every: int = 2
     seed: int = 0
     trajectory_every: int = 0
+    prune: tuple[tuple[int, int], ...] = ((60, 3),)
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -85,6 +90,11 @@ class DCoGConfig:
             raise InputError("pen_refresh must be >= 1", field="pen_refresh")
         if self.net_every < 1:
             raise InputError("net_every must be >= 1", field="net_every")
+        for it, keep in self.prune:
+            if it < 1 or keep < 1:
+                raise InputError(f"prune entries must be (iteration >= 1, keep >= 1), got {(it, keep)}", field="prune")
+        if list(self.prune) != sorted(self.prune):
+            raise InputError(f"prune entries must be in iteration order, got {list(self.prune)}", field="prune")
         if self.trajectory_every < 0:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
 

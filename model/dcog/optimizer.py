@@ -45,7 +45,9 @@ class Candidate:
 
     R, t: the rigid motion of the articulated hand, v = R v_art + t; hand_pose: (45,) absolute
     axis-angle; vertices: (V, 3); energies: final values without Drop; penetrating_points: object
-    points inside the hand by E_pen's test; direction: which initial palm direction it came from.
+    points inside the hand by E_pen's test; direction: which initial palm direction it came from;
+    pruned_at: the iteration its optimisation stopped at because others had a lower energy (None:
+    it ran every iteration).
     """
 
     direction: int
@@ -56,11 +58,13 @@ class Candidate:
     energies: dict[str, float]
     penetrating_points: int
     tip_distance_mm: dict[str, float]
+    pruned_at: int | None = None
 
 
 @dataclass
 class DCoGRun:
-    """candidates: ranked, the answer first; chosen_direction: the answer's initial direction;
+    """candidates: ranked, the answer first (candidates that ran every iteration before pruned ones);
+    chosen_direction: the answer's initial direction;
     trajectory: (T, V, 3) vertices of the answer every ``trajectory_every`` iterations (or None)."""
 
     candidates: list[Candidate]
@@ -69,6 +73,9 @@ class DCoGRun:
     iterations: int
     trajectory: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
+    #: (iterations, B, 3) per iteration and initial direction: the total energy, E_pen and E_dis
+    #: (with Drop) as the optimizer saw them; NaN once a direction was pruned.
+    history: np.ndarray | None = None
 
 
 def rank_candidates(pen: np.ndarray, dis: np.ndarray, threshold: float) -> np.ndarray:
@@ -94,6 +101,11 @@ class DCoGStep:
         self.net = net if net is not None and config.weights.net > 0 and view.net_idx is not None else None
         self.pen: PenetrationCandidates | None = None
         self.net_at: tuple[Tensor, Tensor, Tensor] | None = None  # (points p₀, E_net(p₀), g)
+        self.rows: Tensor | None = None  # the candidates still optimised (None: all)
+
+    def keep(self, rows: Tensor) -> None:
+        """Optimise only these candidates (ids into the problem's directions) from now on."""
+        self.rows, self.pen, self.net_at = rows, None, None
 
     def __call__(
         self, x: Tensor, drop_p: float, u: Tensor | None, search: bool, evaluate_net: bool
@@ -101,7 +113,8 @@ class DCoGStep:
         """-> (energies, vertices (B, S, 3), R (B, 3, 3), T (B, 3)); search: refresh E_pen's
         candidates; evaluate_net: run the classifier now (else its linearisation)."""
         pb, view = self.problem, self.view
-        v, n, R, T = posed(x, pb.R0, pb.T0, pb.pivot, view.skin)
+        R0, T0 = (pb.R0, pb.T0) if self.rows is None else (pb.R0[self.rows], pb.T0[self.rows])
+        v, n, R, T = posed(x, R0, T0, pb.pivot, view.skin)
         if search or self.pen is None:
             self.pen = PenetrationCandidates.search(pb.obj, v)
             pen_nearest = self.pen.nearest_idx
@@ -149,33 +162,52 @@ def run_dcog(
     problem = build_problem(layer, regions, points, labels, config, net_ids)
     B, iters, w = problem.directions, config.iterations, config.weights
     gen = torch.Generator(device=problem.R0.device).manual_seed(config.seed)
-    x = torch.cat([problem.pose0.repeat(B, 1), problem.pose0.new_zeros(B, 6)], dim=1).requires_grad_(True)
+    x_all = torch.cat([problem.pose0.repeat(B, 1), problem.pose0.new_zeros(B, 6)], dim=1)
+    rows = torch.arange(B, device=x_all.device)
+    pruned_at = [None] * B
+    x = x_all.clone().requires_grad_(True)
     opt = torch.optim.Adam([x], lr=config.lr)
     step = DCoGStep(problem, problem.loop, config, net_energy)
     T_tips, M_dcf = problem.loop.tip_idx.shape[1], problem.loop.finger_idx.shape[0]
     traj: list[np.ndarray] = []
+    hist = torch.full((iters, B, 3), float("nan"), dtype=x.dtype)
+    prune = dict(p for p in config.prune if p[1] < B)
 
     t0 = time.perf_counter()
     for i in range(1, iters + 1):
         opt.zero_grad(set_to_none=True)
-        u = drop_samples(gen, B, T_tips, M_dcf, x) if config.drop_p > 0 else None
+        # Drop's samples are drawn for every direction, pruned or not, so a survivor's run does not
+        # depend on which others were pruned.
+        u = drop_samples(gen, B, T_tips, M_dcf, x)[rows] if config.drop_p > 0 else None
         e, _, _, _ = step(x, config.drop_p, u, (i - 1) % config.pen_refresh == 0, (i - 1) % config.net_every == 0)
-        total_energy(e, w, i, iters).sum().backward()
+        total = total_energy(e, w, i, iters)
+        total.sum().backward()
+        hist[i - 1, rows] = torch.stack([total.detach(), e.pen.detach(), e.dis.detach()], 1).cpu()
         opt.step()
+        with torch.no_grad():
+            x_all[rows] = x
+        if i in prune:
+            keep = torch.argsort(total.detach())[: prune[i]].sort().values
+            for b in rows[~torch.isin(torch.arange(len(rows)), keep)].tolist():
+                pruned_at[b] = i
+            rows = rows[keep]
+            x, opt = _keep_rows(opt, x, keep, config.lr)
+            step.keep(rows)
         if config.trajectory_every and (i % config.trajectory_every == 0 or i == 1):
             with torch.no_grad():
-                traj.append(posed(x, problem.R0, problem.T0, problem.pivot, problem.full.skin)[0].cpu().numpy())
+                traj.append(posed(x_all, problem.R0, problem.T0, problem.pivot, problem.full.skin)[0].cpu().numpy())
         if progress is not None:
             progress(i, iters)
     optimize_s = time.perf_counter() - t0
 
     with torch.no_grad():
-        e, v, R, T = DCoGStep(problem, problem.full, config, net_energy)(x, 0.0, None, True, True)
-    pose = x[:, POSE]
+        e, v, R, T = DCoGStep(problem, problem.full, config, net_energy)(x_all, 0.0, None, True, True)
     ev = {k: getattr(e, k).cpu().numpy() for k in ENERGY_NAMES}
+    alive = np.array([p is None for p in pruned_at])
     order = rank_candidates(ev["pen"], ev["dis"], config.pen_threshold)
+    order = np.concatenate([order[alive[order]], order[~alive[order]]])  # survivors first
     Rn, Tn, piv = R.cpu().numpy(), T.cpu().numpy(), problem.pivot.cpu().numpy()
-    vn, pn = v.cpu().numpy(), pose.detach().cpu().numpy()
+    vn, pn = v.cpu().numpy(), x_all[:, POSE].cpu().numpy()
     inside = e.inside.cpu().numpy()
     tip_mm = np.sqrt(e.tip_sq_dist.cpu().numpy()) * 1e3
     cands = [
@@ -188,8 +220,18 @@ def run_dcog(
             energies={k: float(ev[k][b]) for k in ENERGY_NAMES},
             penetrating_points=int(inside[b]),
             tip_distance_mm={f: float(tip_mm[b, c]) for c, f in enumerate(FINGERS)},
+            pruned_at=pruned_at[b],
         )
         for b in order
     ]
     trajectory = np.stack([t[order[0]] for t in traj]) if traj else None
-    return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory)
+    return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory, history=hist.numpy())
+
+
+def _keep_rows(opt: torch.optim.Adam, x: Tensor, keep: Tensor, lr: float) -> tuple[Tensor, torch.optim.Adam]:
+    """A new parameter of x's rows ``keep`` and an Adam that continues their moments and step count."""
+    state = opt.state[x]
+    y = x.detach()[keep].clone().requires_grad_(True)
+    new = torch.optim.Adam([y], lr=lr)
+    new.state[y] = {k: (v[keep].clone() if k != "step" else v.clone()) for k, v in state.items()}
+    return y, new

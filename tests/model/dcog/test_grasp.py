@@ -136,3 +136,36 @@ def test_net_energy_every_k_iterations_with_its_weight_scaled(hand, obj):
     assert len(calls) == 9 + 1
     with pytest.raises(Exception, match="net_every"):
         DCoGConfig(net_every=0)
+
+
+def test_pruning_keeps_the_survivors_runs_and_the_best_candidate(hand, obj):
+    """Successive halving: the kept directions run exactly as they would have without pruning (Drop's
+    samples are drawn for every direction), so when the full run's answer is among the lowest
+    energies at the pruning iteration, the pruned run returns the same hand."""
+    from model.dcog.inputs import validate_cloud
+    from model.dcog.optimizer import run_dcog
+
+    layer, regions = hand
+    pts, _ = validate_cloud(obj[0], "m")
+    lab = propose_contacts(pts, seed=0)
+    cfg = DCoGConfig(iterations=60, directions=6, seed=0)
+    full = run_dcog(layer, regions, pts, lab, cfg.with_(prune=()))
+    rank = np.argsort(np.argsort(full.history[19, :, 0]))  # total energy ranks at iteration 20
+    pruned = run_dcog(layer, regions, pts, lab, cfg.with_(prune=((20, 3),)))
+    assert [c.pruned_at is None for c in pruned.candidates] == [True] * 3 + [False] * 3
+    assert {c.direction for c in pruned.candidates[:3]} == set(np.flatnonzero(rank < 3))
+    assert all(c.pruned_at == 20 for c in pruned.candidates[3:])
+    by_dir = {c.direction: c for c in full.candidates}
+    for c in pruned.candidates[:3]:
+        np.testing.assert_array_equal(c.vertices, by_dir[c.direction].vertices)
+    assert rank[full.chosen_direction] < 3  # the case this test is for, as it is with this seed
+    assert pruned.chosen_direction == full.chosen_direction
+    assert np.isnan(pruned.history[25, [c.direction for c in pruned.candidates[3:]]]).all()
+
+
+def test_prune_options_are_checked():
+    with pytest.raises(Exception, match="prune"):
+        DCoGConfig(prune=((0, 3),))
+    with pytest.raises(Exception, match="prune"):
+        DCoGConfig(prune=((100, 2), (50, 3)))
+    assert DCoGConfig(directions=2).prune == ((60, 3),)  # keeps more than there are: a no-op
