@@ -39,8 +39,10 @@ class DCoGConfig:
     the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
     many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
-    classifier) runs every this many iterations, its weight multiplied by it so the mean pull stays
-    (2: chosen by ``bench/classifier_cost.py``, see docs/learned-parts.md); trajectory_every: keep hand vertices every k
+    classifier) is evaluated every this many iterations and replaced by its linearisation about
+    that point in between, so its gradient pulls every step (1: exact every step; 10: one
+    classifier pass costs about as much as a whole iteration, see ``bench/dcog_speed.py``);
+    trajectory_every: keep hand vertices every k
     iterations (0: none); prune: successive halving, (iteration, keep) pairs: after that iteration
     only the ``keep`` directions with the lowest total energy go on (the others are returned as
     they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
@@ -58,7 +60,7 @@ class DCoGConfig:
     init_strategy: str = "opposition"
     pen_threshold: float = 0.0
     pen_refresh: int = 5
-    net_every: int = 2
+    net_every: int = 10
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)

@@ -49,6 +49,8 @@ class GraspCandidate:
     energies: dict[str, float]
     penetrating_points: int
     tip_distance_mm: dict[str, float]
+    #: The iteration successive halving stopped this direction at (None: it ran to the end).
+    pruned_at: int | None = None
 
 
 @dataclass
@@ -119,6 +121,7 @@ def generate_grasp(
                 energies=c.energies,
                 penetrating_points=c.penetrating_points,
                 tip_distance_mm=c.tip_distance_mm,
+                pruned_at=c.pruned_at,
             )  # fmt: skip
         )
     total = time.perf_counter() - t_start
