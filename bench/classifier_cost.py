@@ -68,7 +68,7 @@ def main() -> None:
 
             def step(energy=energy):
                 v = v0.clone().requires_grad_(True)
-                energy(v, obj).sum().backward()
+                energy(v[:, energy.hand_ids], obj).sum().backward()
 
             ms = _median_ms(step, args.reps)
             row = {"width": width, "params": params, "hand_points": hp, "object_points": op, "ms_per_call": ms,
