@@ -182,13 +182,13 @@ def run_dcog(
         e, _, _, _ = step(x, config.drop_p, u, (i - 1) % config.pen_refresh == 0, (i - 1) % config.net_every == 0)
         total = total_energy(e, w, i, iters)
         total.sum().backward()
-        hist[i - 1, rows] = torch.stack([total.detach(), e.pen.detach(), e.dis.detach()], 1).cpu()
+        hist[i - 1, rows.cpu()] = torch.stack([total.detach(), e.pen.detach(), e.dis.detach()], 1).cpu()
         opt.step()
         with torch.no_grad():
             x_all[rows] = x
         if i in prune:
             keep = torch.argsort(total.detach())[: prune[i]].sort().values
-            for b in rows[~torch.isin(torch.arange(len(rows)), keep)].tolist():
+            for b in rows[~torch.isin(torch.arange(len(rows), device=rows.device), keep)].tolist():
                 pruned_at[b] = i
             rows = rows[keep]
             x, opt = _keep_rows(opt, x, keep, config.lr)
