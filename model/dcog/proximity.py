@@ -34,8 +34,7 @@ _FAR = 1e3
 class ObjectIndex:
     """points: (N, 3) tensor, metres, internal frame; labels: (N,) int64 numpy; tree: its KD-tree;
     contacts: (5, K, 3) per finger (thumb..pinky) the points of its class, padded to the largest
-    class with far-away points; contact_mask: (5, K) bool, True for real points; present: (5,) bool,
-    the finger's class has any point."""
+    class with far-away points; contact_mask: (5, K) bool, True for real points."""
 
     points: Tensor
     points_np: np.ndarray
@@ -43,7 +42,6 @@ class ObjectIndex:
     tree: cKDTree
     contacts: Tensor
     contact_mask: Tensor
-    present: Tensor
 
     @classmethod
     def build(cls, points: np.ndarray, labels: np.ndarray, dtype: torch.dtype, device: torch.device) -> ObjectIndex:
@@ -62,7 +60,6 @@ class ObjectIndex:
             cKDTree(pts_np),
             torch.as_tensor(contacts, dtype=dtype, device=device),
             torch.as_tensor(mask, device=device),
-            torch.as_tensor(mask.any(1), device=device),
         )
 
 
