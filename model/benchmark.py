@@ -316,40 +316,36 @@ def _metrics_objects(records: Sequence[GraspRecord]) -> list[GraspMetrics]:
     return out
 
 
-def _rates(records: Sequence[GraspRecord], n: int) -> Callable[[str], tuple[float, tuple[float, float]]]:
-    """rate(key): the share of n cases whose metric ``key`` is true, and its Wilson interval."""
-
-    def rate(key: str) -> tuple[float, tuple[float, float]]:
-        k = sum(bool(r.metrics.get(key)) for r in records)
-        return k / n, wilson_interval(k, n)
-
-    return rate
+def _rate(records: Sequence[GraspRecord], key: str, n: int) -> tuple[float, tuple[float, float]]:
+    """The share of n cases whose metric ``key`` is true, and its Wilson interval."""
+    k = sum(bool(r.metrics.get(key)) for r in records)
+    return k / n, wilson_interval(k, n)
 
 
 def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None) -> dict[str, dict]:
     """Per variant: success rates over all ``n_cases`` (a case without a usable map is a failure)
     with Wilson intervals (the protocol's, six-direction strict success when the hold test ran, and
-    force closure), mean ε over all cases (0 without a map), means over successful and over all
-    grasps, seconds per case."""
+    force closure), mean ε and mean holding directions over all cases (0 without a map), means over
+    successful and over all grasps, seconds per case."""
     table = {}
     for name in dict.fromkeys(r.variant for r in records):
         rs = [r for r in records if r.variant == name]
         s = summarize(_metrics_objects(rs))
         n = max(n_cases or 0, len(rs))
-        rate = _rates(rs, n)
+        success, strict, closure = (_rate(rs, key, n) for key in ("success", "strict_success", "force_closure"))
         held = [r.metrics.get("hold_directions") for r in rs]
         table[name] = {
             "cases": n,
             "grasps": s.count,
             "no_map": n - s.count,
-            "success_rate": rate("success")[0],
-            "success_ci95": rate("success")[1],
+            "success_rate": success[0],
+            "success_ci95": success[1],
             "hold_test": all(h is not None for h in held),
-            "strict_success_rate": rate("strict_success")[0],
-            "strict_success_ci95": rate("strict_success")[1],
-            "mean_hold_directions": float(np.mean([h or 0 for h in held])) if held else 0.0,
-            "force_closure_rate": rate("force_closure")[0],
-            "force_closure_ci95": rate("force_closure")[1],
+            "strict_success_rate": strict[0],
+            "strict_success_ci95": strict[1],
+            "mean_hold_directions": float(sum(h or 0 for h in held) / n),
+            "force_closure_rate": closure[0],
+            "force_closure_ci95": closure[1],
             "mean_epsilon": float(sum(r.metrics.get("epsilon", 0.0) for r in rs) / n),
             "map_source": rs[0].map_source,
             "used_net": bool(rs[0].used_net),

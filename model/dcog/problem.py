@@ -17,7 +17,6 @@ posed vertex is v = R (v_art − pivot) + T with R = R0 exp(r), T = T0 + R0 δ (
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import torch
@@ -39,11 +38,11 @@ MANO_VERTICES = 778
 
 @dataclass(frozen=True)
 class HandView:
-    """A set of skinned hand vertices and where each region lies in it.
+    """The hand as one stage reads it: the skinning of every vertex and where each region lies.
 
-    skin: the skinning of those vertices; tip_idx: (5, T) positions of each finger's tip region
-    (thumb..pinky), padded; tip_mask: (5, T) bool; finger_idx: (M,) positions of the finger
-    regions; net_idx: (H,) positions of the classifier's vertices, or None.
+    skin: fixed-shape skinning of all vertices (shared between views); tip_idx: (5, T) vertex ids
+    of each finger's tip region (thumb..pinky), padded; tip_mask: (5, T) bool; finger_idx: (M,) the
+    finger-region vertices E_dcf reads; net_idx: (H,) the classifier's vertices, or None.
     """
 
     skin: SubsetSkinning
@@ -54,41 +53,30 @@ class HandView:
 
     @classmethod
     def of(
-        cls, layer: HandLayer, ids: np.ndarray, regions: HandRegions, finger_ids: np.ndarray, net_ids: np.ndarray | None
+        cls, skin: SubsetSkinning, regions: HandRegions, finger_ids: np.ndarray, net_ids: np.ndarray | None
     ) -> HandView:
-        """ids: (S,) the vertices to skin; finger_ids: the finger-region vertices E_dcf reads."""
-        dev = layer.v_template.device
-        where = np.full(layer.num_vertices, -1, dtype=np.int64)
-        where[ids] = np.arange(len(ids))
-        tips = [where[regions.tips[f]] for f in FINGERS]
+        dev = skin.v_shaped.device
+        tips = [regions.tips[f] for f in FINGERS]
         T = max(len(t) for t in tips)
         tip_idx = np.zeros((5, T), dtype=np.int64)
         tip_mask = np.zeros((5, T), dtype=bool)
         for c, t in enumerate(tips):
             tip_idx[c, : len(t)] = t
             tip_mask[c, : len(t)] = True
-        fingers = where[np.asarray(finger_ids)]
-        net = None if net_ids is None else torch.as_tensor(where[np.asarray(net_ids)], device=dev)
-        return cls(layer.subset(ids), torch.as_tensor(tip_idx, device=dev), torch.as_tensor(tip_mask, device=dev),
-                   torch.as_tensor(fingers, device=dev), net)  # fmt: skip
-
-
-@lru_cache(maxsize=32)
-def _spread_ids(rest_vertices: bytes, ids: bytes, n: int) -> np.ndarray:
-    v = np.frombuffer(rest_vertices, dtype=np.float64).reshape(-1, 3)
-    sel = np.frombuffer(ids, dtype=np.int64)
-    return sel[farthest_point_ids(v[sel], min(n, len(sel)))]
+        net = None if net_ids is None else torch.as_tensor(np.asarray(net_ids), device=dev)
+        return cls(skin, torch.as_tensor(tip_idx, device=dev), torch.as_tensor(tip_mask, device=dev),
+                   torch.as_tensor(np.asarray(finger_ids), device=dev), net)  # fmt: skip
 
 
 def loop_finger_ids(layer: HandLayer, regions: HandRegions) -> np.ndarray:
     """E_dcf's vertices in the loop: each finger region as a farthest-point subset as dense as
     MANO's 778-vertex mesh (the whole region on MANO itself)."""
-    rest = np.ascontiguousarray(layer.asset.v_template, dtype=np.float64)
+    rest = np.asarray(layer.asset.v_template, dtype=np.float64)
     out = []
     for f in FINGERS:
-        ids = np.ascontiguousarray(regions.fingers[f], dtype=np.int64)
+        ids = np.asarray(regions.fingers[f], dtype=np.int64)
         n = int(np.ceil(len(ids) * min(1.0, MANO_VERTICES / layer.num_vertices)))
-        out.append(np.sort(_spread_ids(rest.tobytes(), ids.tobytes(), n)))
+        out.append(np.sort(ids[farthest_point_ids(rest[ids], min(n, len(ids)))]))
     return np.concatenate(out)
 
 
@@ -144,15 +132,15 @@ def build_problem(
         config.approach_offset_m, config.init_strategy,
     )  # fmt: skip
 
-    every = np.arange(layer.num_vertices)
+    per_hand = _per_hand(layer)
 
     def t(a, dt=dtype):
         return torch.as_tensor(np.asarray(a), dtype=dt, device=device)
 
     return DCoGProblem(
         obj=obj,
-        loop=HandView.of(layer, every, regions, loop_finger_ids(layer, regions), net_ids),
-        full=HandView.of(layer, every, regions, np.concatenate([regions.fingers[f] for f in FINGERS]), net_ids),
+        loop=HandView.of(per_hand.skin, regions, loop_finger_ids(layer, regions), net_ids),
+        full=HandView.of(per_hand.skin, regions, np.concatenate([regions.fingers[f] for f in FINGERS]), net_ids),
         finger_weights=t(config.finger_weights),
         frames=t(angle_frames(asset.rest_joints())),
         limits=t(np.deg2rad(joint_limits_deg())),
@@ -160,17 +148,27 @@ def build_problem(
         R0=t(init.R0),
         T0=t(init.T0),
         pivot=t(init.pivot),
-        neighbours=_neighbours(layer),
+        neighbours=per_hand.neighbours,
     )
 
 
-def _neighbours(layer: HandLayer) -> Tensor:
-    key = (layer.hash, str(layer.v_template.device))
-    if key not in _NEIGHBOURS:
-        _NEIGHBOURS[key] = torch.as_tensor(neighbour_table(layer.asset.faces, layer.num_vertices),
-                                           device=layer.v_template.device)  # fmt: skip
-    return _NEIGHBOURS[key]
+@dataclass(frozen=True)
+class _PerHand:
+    """What depends only on the hand model, device and dtype (not on the regions, which a caller may
+    replace): computed once, shared by every job."""
+
+    skin: SubsetSkinning
+    neighbours: Tensor
 
 
-#: One-ring tables per hand model and device: the same mesh serves every job.
-_NEIGHBOURS: dict[tuple[str, str], Tensor] = {}
+def _per_hand(layer: HandLayer) -> _PerHand:
+    key = (layer.hash, str(layer.v_template.device), str(layer.v_template.dtype))
+    if key not in _PER_HAND:
+        _PER_HAND[key] = _PerHand(
+            layer.subset(np.arange(layer.num_vertices)),
+            torch.as_tensor(neighbour_table(layer.asset.faces, layer.num_vertices), device=layer.v_template.device),
+        )
+    return _PER_HAND[key]
+
+
+_PER_HAND: dict[tuple[str, str, str], _PerHand] = {}

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from model.errors import InputError
-from model.evaluation import EvaluationConfig, displacement_spread, evaluate_grasp
+from model.evaluation import EvaluationConfig, default_vhacd_cache_dir, displacement_spread, evaluate_grasp
 from model.evaluation.hold import HOLD_DIRECTIONS
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -60,12 +60,8 @@ def load_mesh(path: str, units: str, field: str) -> tuple[np.ndarray, np.ndarray
 
 
 def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
-    hold = bool(getattr(args, "hold_test", False))
-    if args.no_cache:
-        return EvaluationConfig(cache_dir=None, hold_test=hold)
-    if args.cache_dir:
-        return EvaluationConfig(cache_dir=Path(args.cache_dir), hold_test=hold)
-    return EvaluationConfig(hold_test=hold)
+    cache = None if args.no_cache else Path(args.cache_dir) if args.cache_dir else default_vhacd_cache_dir()
+    return EvaluationConfig(cache_dir=cache, hold_test=bool(getattr(args, "hold_test", False)))
 
 
 def evaluate_files(args: argparse.Namespace) -> dict[str, Any]:
