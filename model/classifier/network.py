@@ -60,9 +60,7 @@ class GraspClassifier(nn.Module):
             obj = obj.expand(hand.shape[0], -1, -1)
         x = torch.cat([hand, obj], dim=1) / POSITION_SCALE_M  # (B, H+O, 3)
         if self.cfg.cross_distance:
-            d = torch.cdist(hand, obj)  # (B, H, O)
-            near = torch.cat([d.min(dim=2).values, d.min(dim=1).values], dim=1).clamp(max=DISTANCE_CLIP_M)
-            near = near / DISTANCE_SCALE_M
+            near = torch.cat(cross_distances(hand, obj), dim=1).clamp(max=DISTANCE_CLIP_M) / DISTANCE_SCALE_M
             x = torch.cat([x, near[..., None]], dim=2)
         x = x.transpose(1, 2)
         kinds = torch.cat(
@@ -71,6 +69,22 @@ class GraspClassifier(nn.Module):
         f = self.first(x) + self.kind(kinds).T[None]
         f = self.rest(f).max(dim=2).values
         return self.head(f)[:, 0]
+
+
+def cross_distances(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:
+    """a: (B, H, 3), b: (B, O, 3) -> (each a point's distance to its nearest b point (B, H), each b
+    point's to its nearest a point (B, O)).
+
+    The pairing is found without gradients and the distances recomputed from the gathered pairs:
+    the same values and gradients as a min over ``cdist``, whose backward builds the whole
+    (B, H, O) gradient (three quarters of E_net's cost in DCoG).
+    """
+    with torch.no_grad():
+        d = torch.cdist(a, b)
+        ia, ib = d.argmin(2), d.argmin(1)  # (B, H) into b, (B, O) into a
+    da = (a - b.gather(1, ia[..., None].expand(-1, -1, 3))).norm(dim=-1)
+    db = (b - a.gather(1, ib[..., None].expand(-1, -1, 3))).norm(dim=-1)
+    return da, db
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ from torch import Tensor
 
 from ..hand.layer import SubsetSkinning
 from ..hand.limits import limit_penalty
-from ..hand.rotations import axis_angle_to_matrix
 from .energies import Energies, finger_energy, penetration_energy, tip_energies
 
 POSE, ROT, SHIFT = slice(0, 45), slice(45, 48), slice(48, 51)
@@ -35,9 +34,8 @@ def posed(
     joint j0), and one translation per candidate moves the pivot: R (v − j0) + j0 + R (j0 − pivot)
     + T − j0 = R (v − pivot) + T.
     """
-    R = R0 @ axis_angle_to_matrix(x[:, ROT])
+    v, n, R = skin(x[:, POSE], x[:, ROT], R0)
     T = T0 + (R0 @ x[:, SHIFT, None])[..., 0]
-    v, n = skin(x[:, POSE], R)
     j0 = skin.joints[0]
     offset = (R @ (j0 - pivot)[:, None])[..., 0] + T - j0
     return v + offset[:, None], n, R, T

@@ -26,6 +26,10 @@ from torch import Tensor
 #: Object points further than this from every hand vertex are taken to be outside the hand: finger
 #: radii are under 1 cm, and a point 1.2 cm deep in the palm is a failed grasp anyway.
 PEN_RADIUS_M = 0.012
+#: The object tree's leaf size: E_dcf's queries sit 1-2 cm off the surface, where scipy's default
+#: of 16 visits many leaves (870 queries on a 3,000-point cloud: 3.0 ms at 16, 1.95 ms at 64; 0.49
+#: and 0.55 ms for queries within 3 mm of it).
+_LEAF = 64
 #: Padding coordinate for classes with fewer points: far from anything, so never a nearest point.
 _FAR = 1e3
 
@@ -57,7 +61,7 @@ class ObjectIndex:
             torch.as_tensor(pts_np, dtype=dtype, device=device),
             pts_np,
             labels,
-            cKDTree(pts_np),
+            cKDTree(pts_np, leafsize=_LEAF),
             torch.as_tensor(contacts, dtype=dtype, device=device),
             torch.as_tensor(mask, device=device),
         )
@@ -89,11 +93,16 @@ def refine_nearest(points: Tensor, hands: Tensor, nearest_idx: Tensor, table: Te
     """
     with torch.no_grad():
         B, M = nearest_idx.shape
+        D = table.shape[1]
+        # Coordinates-major, so each gather and difference runs over contiguous rows (the skinning's
+        # own layout, where this transpose is free).
+        h = hands.transpose(1, 2)
+        p = points.transpose(1, 2)[..., None]  # (B, 3, M, 1)
         idx = nearest_idx
         for _ in range(steps):
             cand = table[idx]  # (B, M, D)
-            pos = hands.gather(1, cand.reshape(B, -1, 1).expand(-1, -1, 3)).reshape(B, M, -1, 3)
-            best = ((pos - points[:, :, None]) ** 2).sum(-1).argmin(-1, keepdim=True)
+            pos = h.gather(2, cand.reshape(B, 1, M * D).expand(B, 3, M * D)).view(B, 3, M, D)
+            best = ((pos - p) ** 2).sum(1).argmin(-1, keepdim=True)
             idx = cand.gather(2, best)[..., 0]
         return idx
 

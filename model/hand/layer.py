@@ -15,9 +15,9 @@ from torch import Tensor, nn
 
 from ..errors import InputError
 from .asset import FINGERS, HandAsset
+from .kinematics import chain_transforms
 from .lbs import lbs, lbs_fixed_shape, skinned_normals, vertex_normals
 from .regions import rest_vertex_normals
-from .rotations import axis_angle_to_matrix
 
 
 class HandOutput(NamedTuple):
@@ -42,30 +42,33 @@ class SubsetSkinning:
     """A fixed-shape hand skinned at a subset of its vertices only (see :meth:`HandLayer.subset`).
 
     ids: (S,) int64 the vertex ids, in this order; the rest are the layer's arrays restricted to
-    them (v_shaped (S, 3), posedirs (P, S*3), weights (S, J), rest_normals (S, 3)) and the shaped
-    rest joints (J, 3). Stateless: safe to share between concurrent jobs.
+    them, coordinates-major as :func:`lbs_fixed_shape` takes them (v_shaped (3, S); posedirs
+    (P, 3*S), None when the model's pose correctives are all zero; weights_t (J, S); rest_normals
+    (3, S)), and the shaped rest joints (J, 3). Stateless: safe to share between concurrent jobs.
     """
 
     ids: Tensor
     v_shaped: Tensor
-    posedirs: Tensor
+    posedirs: Tensor | None
     joints: Tensor
-    weights: Tensor
+    weights_t: Tensor
     rest_normals: Tensor
     parents: tuple[int, ...]
 
-    def __call__(self, hand_pose: Tensor, global_rot: Tensor | None = None) -> tuple[Tensor, Tensor]:
-        """hand_pose: (B, 45) absolute axis-angle (flat-hand convention); global_rot: (B, 3, 3) the
-        rotation about the rest root joint (default identity) -> (vertices (B, S, 3) metres, model
-        frame, no translation; skinned unit normals (B, S, 3))."""
+    def __call__(
+        self, hand_pose: Tensor, root_rotvec: Tensor | None = None, root_pre: Tensor | None = None
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """hand_pose: (B, 45) absolute axis-angle (flat-hand convention); root_rotvec: (B, 3) the
+        axis-angle rotation about the rest root joint (default none); root_pre: (B, 3, 3) a fixed
+        rotation applied after it (default identity) -> (vertices (B, S, 3) metres, model frame, no
+        translation; skinned unit normals (B, S, 3); the root's rotation root_pre exp(root_rotvec)
+        (B, 3, 3))."""
         B = hand_pose.shape[0]
-        rot = axis_angle_to_matrix(hand_pose.reshape(B, -1, 3))
-        if global_rot is None:
-            root = torch.eye(3, dtype=rot.dtype, device=rot.device).expand(B, 1, 3, 3)
-        else:
-            root = global_rot[:, None]
-        return lbs_fixed_shape(torch.cat([root, rot], dim=1), self.v_shaped, self.posedirs, self.joints,
-                               list(self.parents), self.weights, self.rest_normals)  # fmt: skip
+        root = hand_pose.new_zeros(B, 1, 3) if root_rotvec is None else root_rotvec[:, None]
+        A, R = chain_transforms(torch.cat([root, hand_pose.reshape(B, -1, 3)], dim=1), self.joints, self.parents,
+                                root_pre)  # fmt: skip
+        v, n = lbs_fixed_shape(A, R, self.v_shaped, self.posedirs, self.weights_t, self.rest_normals)
+        return v, n, A[:, 0, :, :3]
 
 
 class HandLayer(nn.Module):
@@ -134,14 +137,14 @@ class HandLayer(nn.Module):
         ids = torch.as_tensor(vertex_ids, dtype=torch.int64, device=self.v_template.device)
         b = self.v_template.new_zeros(1, self.num_betas) if betas is None else self._pad_betas(betas)
         v = self.v_template + torch.einsum("s,vks->vk", b[0], self.shapedirs)
-        cols = (ids[:, None] * 3 + torch.arange(3, device=ids.device)).reshape(-1)
+        cols = (ids[None, :] * 3 + torch.arange(3, device=ids.device)[:, None]).reshape(-1)  # x ids, y ids, z ids
         return SubsetSkinning(
             ids=ids,
-            v_shaped=v[ids],
-            posedirs=self.posedirs[:, cols],
+            v_shaped=v[ids].T.contiguous(),
+            posedirs=self.posedirs[:, cols].contiguous() if bool(self.posedirs.any()) else None,
             joints=torch.einsum("jv,vk->jk", self.J_regressor, v),
-            weights=self.lbs_weights[ids],
-            rest_normals=self.rest_normals[ids],
+            weights_t=self.lbs_weights[ids].T.contiguous(),
+            rest_normals=self.rest_normals[ids].T.contiguous(),
             parents=tuple(self.parents),
         )  # fmt: skip
 

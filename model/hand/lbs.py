@@ -144,40 +144,69 @@ def skinned_normals(transforms: Tensor, rest_normals: Tensor) -> Tensor:
     return n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
 
 
-def apply_affine(T: Tensor, x: Tensor, translate: bool = True) -> Tensor:
-    """T[..., :3] @ x (+ T[..., 3]) for per-vertex transforms T (..., 3, 4) and points x (..., 3),
-    as three column products: a broadcast multiply and sum over a last axis of 3 reduces badly."""
-    out = T[..., 0] * x[..., 0:1] + T[..., 1] * x[..., 1:2] + T[..., 2] * x[..., 2:3]
-    return out + T[..., 3] if translate else out
+class _BlendApply(torch.autograd.Function):
+    """Blended per-vertex transforms applied to points and to rest normals, with a hand-written
+    backward: autograd's version of these dozen broadcast products allocates a full-size gradient
+    per slice and was half of DCoG's skinning time.
+
+    Layout is coordinates-major (structure of arrays), so every product runs over contiguous rows
+    of S vertices: T (B, 4, 3, S) with T[:, k] the k-th column of each vertex's 3x4 transform;
+    p (B, 3, S) points; r (3, S) rest normals (constant). -> (v = Σ_k T_k p_k + T_3, unit
+    n = m / |m| with m = Σ_k T_k r_k), both (B, 3, S).
+    """
+
+    @staticmethod
+    def forward(ctx, T: Tensor, p: Tensor, r: Tensor) -> tuple[Tensor, Tensor]:
+        t0, t1, t2, t3 = T.unbind(1)
+        v = torch.addcmul(torch.addcmul(torch.addcmul(t3, t0, p[:, 0:1]), t1, p[:, 1:2]), t2, p[:, 2:3])
+        m = torch.addcmul(torch.addcmul(t0 * r[0], t1, r[1]), t2, r[2])
+        inv = torch.rsqrt((m * m).sum(1, keepdim=True).clamp_min(1e-24))
+        n = m * inv
+        ctx.save_for_backward(T, p, r, n, inv)
+        return v, n
+
+    @staticmethod
+    def backward(ctx, gv: Tensor, gn: Tensor) -> tuple[Tensor, Tensor, None]:
+        T, p, r, n, inv = ctx.saved_tensors
+        gm = (gn - n * (n * gn).sum(1, keepdim=True)) * inv  # through m / |m|
+        gT = torch.empty_like(T)
+        torch.add(gv[:, None] * p[:, :, None], gm[:, None] * r[None, :, None], out=gT[:, :3])
+        gT[:, 3] = gv
+        gp = (T[:, :3] * gv[:, None]).sum(2) if ctx.needs_input_grad[1] else None
+        return gT, gp, None
 
 
 def lbs_fixed_shape(
-    rot_mats: Tensor,
+    transforms: Tensor,
+    local_rots: Tensor,
     v_shaped: Tensor,
-    posedirs: Tensor,
-    joints: Tensor,
-    parents: list[int],
-    weights: Tensor,
+    posedirs: Tensor | None,
+    weights_t: Tensor,
     rest_normals: Tensor,
 ) -> tuple[Tensor, Tensor]:
     """Skinning of a fixed-shape hand at any subset of its vertices, with skinned normals.
 
     With the shape fixed the rest joints are constants, so the shape blend and the joint regression
-    (which need every vertex) are done once by the caller; each call then costs only the kinematic
-    chain and the chosen vertices. rot_mats: (B, J, 3, 3) local joint rotations (the root's is the
-    global rotation about the rest root joint); v_shaped: (S, 3) the shaped rest vertices of the
-    subset; posedirs: (P, S*3) their pose correctives; joints: (J, 3) rest joints of the shaped
-    hand; weights: (S, J); rest_normals: (S, 3). Returns (vertices (B, S, 3), unit normals
-    (B, S, 3)): the vertices :func:`lbs` gives for those ids, the normals of
-    :func:`skinned_normals`.
+    (which need every vertex) are done once by the caller, and the kinematic chain by
+    :func:`model.hand.kinematics.chain_transforms`; each call then costs only the chosen vertices.
+    The per-vertex arrays are coordinates-major (see :class:`_BlendApply`): transforms: (B, J, 3, 4)
+    the chain's joint transforms; local_rots: (B, J, 3, 3) the local joint rotations (read by the
+    pose correctives); v_shaped: (3, S) the shaped rest vertices of the subset; posedirs: (P, 3*S)
+    their pose correctives, x rows then y then z, or None for a model without any (the built-in
+    hand's are all zero, and at (6, 135) x (135, 3*2194) the product and its gradient were a sixth
+    of a DCoG iteration); weights_t: (J, S); rest_normals: (3, S). Returns (vertices (B, S, 3),
+    unit normals (B, S, 3)), as transposed views of (B, 3, S) arrays: the vertices :func:`lbs`
+    gives for those ids and the normals of :func:`skinned_normals`.
     """
-    B = rot_mats.shape[0]
-    _, A = rigid_transforms(rot_mats, joints.expand(B, -1, -1), parents)
-    eye = torch.eye(3, dtype=rot_mats.dtype, device=rot_mats.device)
-    pose_feature = (rot_mats[:, 1:] - eye).reshape(B, -1)
-    J = A.shape[1]
-    # (S, J) @ (J, B*12): one matrix product blends every vertex's transform.
-    T = (weights @ A[:, :, :3, :].permute(1, 0, 2, 3).reshape(J, -1)).reshape(-1, B, 3, 4).transpose(0, 1)
-    v_posed = v_shaped + (pose_feature @ posedirs).reshape(B, -1, 3)
-    n = apply_affine(T, rest_normals, translate=False)
-    return apply_affine(T, v_posed), n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    B, J = transforms.shape[:2]
+    S = v_shaped.shape[1]
+    # (B*12, J) @ (J, S): one matrix product blends every vertex's transform, columns-major.
+    T = (transforms.permute(0, 3, 2, 1).reshape(B * 12, J) @ weights_t).view(B, 4, 3, S)
+    if posedirs is None:
+        p = v_shaped.expand(B, 3, S)
+    else:
+        eye = torch.eye(3, dtype=local_rots.dtype, device=local_rots.device)
+        pose_feature = (local_rots[:, 1:] - eye).reshape(B, -1)
+        p = torch.addmm(v_shaped.reshape(1, -1), pose_feature, posedirs).view(B, 3, S)
+    v, n = _BlendApply.apply(T, p, rest_normals)
+    return v.transpose(1, 2), n.transpose(1, 2)

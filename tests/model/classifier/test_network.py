@@ -3,7 +3,7 @@
 import torch
 import torch.nn.functional as F
 
-from model.classifier.network import ClassifierConfig, GraspClassifier, net_energy
+from model.classifier.network import ClassifierConfig, GraspClassifier, cross_distances, net_energy
 
 SMALL = ClassifierConfig(point_dims=(16, 32), head_dims=(16,))
 
@@ -52,3 +52,19 @@ def test_cross_distance_feature_sees_contact():
     assert not torch.allclose(net(hand, obj), far)
     plain = GraspClassifier(ClassifierConfig(point_dims=(16, 32), head_dims=(16,), cross_distance=False))
     assert plain.first.in_channels == 3
+
+
+def test_cross_distances_equal_the_minimum_of_cdist_with_its_gradient():
+    g = torch.Generator().manual_seed(0)
+    a = torch.randn(3, 40, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    b = torch.randn(3, 70, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    da, db = cross_distances(a, b)
+    d = torch.cdist(a, b)
+    ra, rb = d.min(2).values, d.min(1).values
+    torch.testing.assert_close(da, ra, rtol=0, atol=1e-12)
+    torch.testing.assert_close(db, rb, rtol=0, atol=1e-12)
+    wa, wb = torch.randn(3, 40, generator=g, dtype=torch.float64), torch.randn(3, 70, generator=g, dtype=torch.float64)
+    got = torch.autograd.grad((da * wa).sum() + (db * wb).sum(), (a, b))
+    want = torch.autograd.grad((ra * wa).sum() + (rb * wb).sum(), (a, b))
+    for x, y in zip(got, want, strict=True):
+        torch.testing.assert_close(x, y, rtol=0, atol=1e-12)
