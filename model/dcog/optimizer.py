@@ -20,6 +20,7 @@ from torch import Tensor
 from ..hand.asset import FINGERS
 from ..hand.layer import HandLayer
 from ..hand.regions import HandRegions
+from .adam import RowAdam
 from .config import DCoGConfig
 from .energies import TERMS, Energies, total_energy
 from .objective import POSE, drop_samples, energies, posed
@@ -166,7 +167,7 @@ def run_dcog(
     rows = torch.arange(B, device=x_all.device)
     pruned_at = [None] * B
     x = x_all.clone().requires_grad_(True)
-    opt = torch.optim.Adam([x], lr=config.lr)
+    opt = RowAdam(x, config.lr)
     step = DCoGStep(problem, problem.loop, config, net_energy)
     T_tips, M_dcf = problem.loop.tip_idx.shape[1], problem.loop.finger_idx.shape[0]
     traj: list[np.ndarray] = []
@@ -175,7 +176,7 @@ def run_dcog(
 
     t0 = time.perf_counter()
     for i in range(1, iters + 1):
-        opt.zero_grad(set_to_none=True)
+        x.grad = None
         # Drop's samples are drawn for every direction, pruned or not, so a survivor's run does not
         # depend on which others were pruned.
         u = drop_samples(gen, B, T_tips, M_dcf, x)[rows] if config.drop_p > 0 else None
@@ -183,7 +184,7 @@ def run_dcog(
         total = total_energy(e, w, i, iters)
         total.sum().backward()
         hist[i - 1, rows.cpu()] = torch.stack([total.detach(), e.pen.detach(), e.dis.detach()], 1).cpu()
-        opt.step()
+        opt.step(x, x.grad)
         with torch.no_grad():
             x_all[rows] = x
         if i in prune:
@@ -191,7 +192,8 @@ def run_dcog(
             for b in rows[~torch.isin(torch.arange(len(rows), device=rows.device), keep)].tolist():
                 pruned_at[b] = i
             rows = rows[keep]
-            x, opt = _keep_rows(opt, x, keep, config.lr)
+            x = x.detach()[keep].requires_grad_(True)
+            opt.keep(keep)
             step.keep(rows)
         if config.trajectory_every and (i % config.trajectory_every == 0 or i == 1):
             with torch.no_grad():
@@ -226,12 +228,3 @@ def run_dcog(
     ]
     trajectory = np.stack([t[order[0]] for t in traj]) if traj else None
     return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory, history=hist.numpy())
-
-
-def _keep_rows(opt: torch.optim.Adam, x: Tensor, keep: Tensor, lr: float) -> tuple[Tensor, torch.optim.Adam]:
-    """A new parameter of x's rows ``keep`` and an Adam that continues their moments and step count."""
-    state = opt.state[x]
-    y = x.detach()[keep].clone().requires_grad_(True)
-    new = torch.optim.Adam([y], lr=lr)
-    new.state[y] = {k: (v[keep].clone() if k != "step" else v.clone()) for k, v in state.items()}
-    return y, new
