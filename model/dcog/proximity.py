@@ -11,7 +11,10 @@ stale) did not pay, because DCoG's Adam steps move the fingers by about a millim
 iteration, more than the gap between a query's nearest and 8th-nearest points on a 3,000-point
 cloud; and keeping each object point's 4 nearest vertices between E_pen's searches instead of the
 walk left the tips 17 mm from their maps after 120 iterations instead of 11 mm (12 seeds), because
-the hand slides along the object and the true nearest vertex leaves those 4.
+the hand slides along the object and the true nearest vertex leaves those 4. Walking the finger
+queries' nearest points over a 16-nearest-neighbour graph of the cloud, exact every 5th iteration,
+left 0.5-6.5 % of them on a point that was not the nearest and made a default job only about 2 %
+faster (within the noise of 15 interleaved jobs).
 """
 
 from __future__ import annotations
