@@ -7,11 +7,15 @@ Shapes: B clouds of N points, xyz in metres centred at the cloud's centroid; lab
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
+
+from ..contact.annotate import scaled_k
+from .decoding import decode_labels
 
 NUM_CLASSES = 6
 
@@ -170,10 +174,26 @@ class ContactCVAE(nn.Module):
         return CVAEOutput(self.decode(feats, z), mu, logvar)
 
     @torch.no_grad()
-    def sample(self, xyz: Tensor, n_samples: int = 1, generator: torch.Generator | None = None) -> Tensor:
-        """Inference: z ~ N(0, I). xyz: (N, 3) or (1, N, 3) -> labels (n_samples, N) int64."""
+    def sample_logits(self, xyz: Tensor, n_samples: int = 1, generator: torch.Generator | None = None) -> Tensor:
+        """Inference: z ~ N(0, I). xyz: (N, 3) or (1, N, 3) -> class scores (n_samples, 6, N)."""
         if xyz.dim() == 2:
             xyz = xyz[None]
         feats = self.features(xyz).expand(n_samples, -1, -1)
         z = torch.randn(n_samples, self.cfg.latent, generator=generator, device=xyz.device, dtype=xyz.dtype)
-        return self.decode(feats, z).argmax(dim=1)
+        return self.decode(feats, z)
+
+    @torch.no_grad()
+    def sample(
+        self,
+        xyz: Tensor,
+        n_samples: int = 1,
+        generator: torch.Generator | None = None,
+        finger_weights: Sequence[float] = (1.0,) * 5,
+        k: int | None = None,
+    ) -> Tensor:
+        """Contact maps, z ~ N(0, I): xyz (N, 3) or (1, N, 3) -> labels (n_samples, N) int64 in which
+        every finger with a non-zero weight has at least k points (default the annotation's K for
+        N points) and the others none (:func:`model.cvae.decoding.decode_labels`)."""
+        logits = self.sample_logits(xyz, n_samples, generator)
+        pts = xyz if xyz.dim() == 2 else xyz[0]
+        return decode_labels(logits, pts, finger_weights, scaled_k(logits.shape[2]) if k is None else k)
