@@ -57,8 +57,12 @@ def pipeline():
 
 
 def job_seconds(pipe, pts: np.ndarray) -> float:
-    """optimize_s of the default job (the service's map redraws, so every cloud gets a usable map)."""
-    return float(pipe.grasp(pts, redraws=7).timings["optimize_s"])
+    """optimize_s of the default job. A checkout from before five-finger decoding gets its
+    service's map redraws, so that every cloud has a usable map there too."""
+    import inspect
+
+    older = "redraws" in inspect.signature(pipe.grasp).parameters
+    return float((pipe.grasp(pts, redraws=7) if older else pipe.grasp(pts)).timings["optimize_s"])
 
 
 def measure(threads: int, repeats: int, cases: list[tuple[str, int]]) -> dict:

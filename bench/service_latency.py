@@ -121,7 +121,7 @@ def direct_times(clouds, iterations: int, seed: int) -> list[float]:
     for pts in clouds:
         spec = GraspSpec(points=pts, iterations=iterations, seed=seed)
         t = time.perf_counter()
-        run_grasp_job(pipe, spec, redraws=settings.map_redraws)
+        run_grasp_job(pipe, spec)
         times.append(time.perf_counter() - t)
     return times
 

@@ -27,8 +27,7 @@ from .hand.regions import hand_regions
 
 MAP_SOURCES = ("cvae", "geometric")
 MAX_MAP_SAMPLES = 32
-#: Seed step between redraws of one map (a prime above any sample count).
-REDRAW_STRIDE = 10007
+ALL_FINGERS = (1.0, 1.0, 1.0, 1.0, 1.0)
 
 
 @dataclass
@@ -86,40 +85,38 @@ class GraspPipeline:
             self.classifier.model.to(device)
 
     def contact_maps(
-        self, points: np.ndarray, units: str = "m", n_samples: int = 1, seed: int = 0, source: str = "cvae"
+        self,
+        points: np.ndarray,
+        units: str = "m",
+        n_samples: int = 1,
+        seed: int = 0,
+        source: str = "cvae",
+        finger_weights: tuple[float, ...] = ALL_FINGERS,
     ) -> ContactMaps:
-        """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of z."""
+        """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of z. Every
+        finger with a non-zero weight (thumb..pinky) gets points in every map, the others none."""
         if source not in MAP_SOURCES:
             raise InputError(f"map source must be one of {MAP_SOURCES}, got {source!r}", "source")
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
+        if len(finger_weights) != 5 or not all(np.isfinite(w) and w >= 0 for w in finger_weights):
+            raise InputError(f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}",
+                             "finger_weights")  # fmt: skip
+        if not any(w > 0 for w in finger_weights):
+            raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
         pts, _ = validate_cloud(points, units)
         if source == "geometric" or self.cvae is None:
             notes = [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
             labels = np.stack([propose_contacts(pts, seed=seed + s) for s in range(n_samples)])
+            for c, w in enumerate(finger_weights, start=1):
+                if w <= 0:
+                    labels[labels == c] = 0
             return ContactMaps(labels, "geometric", seed, notes)
         dtype = next(self.cvae.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
-        labels = self.cvae.sample(xyz, n_samples, generator=g).cpu().numpy()
+        labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights).cpu().numpy()
         return ContactMaps(labels.astype(np.int64), "cvae", seed)
-
-    def _usable_map(self, points, units: str, config: DCoGConfig, source: str, redraws: int):
-        """(labels, source, finger weights, notes) of the first draw that some weighted finger touches."""
-        for k in range(redraws + 1):
-            maps = self.contact_maps(points, units, 1, config.seed + k * REDRAW_STRIDE, source)
-            labels = maps.labels[0]
-            weights, dropped = weights_for_map(labels, config.finger_weights)
-            if sum(weights) > 0:
-                notes = maps.notes + dropped
-                if k:
-                    notes.append(f"{k} contact map draw(s) touched no weighted finger; this one is from seed "
-                                 f"{config.seed + k * REDRAW_STRIDE}")
-                return labels, maps.source, weights, notes
-        raise InputError(
-            f"{redraws + 1} predicted contact map(s) touched no finger that has a non-zero weight; try another seed",
-            "contact_map",
-        )
 
     def grasp(
         self,
@@ -130,18 +127,16 @@ class GraspPipeline:
         source: str = "cvae",
         use_net: bool = True,
         progress=None,
-        redraws: int = 0,
     ) -> GraspResult:
-        """One grasp: the given map, or one sampled from ``source`` with ``config.seed``; E_net when a
-        classifier for this hand is loaded and ``use_net``. A sampled map that touches no finger with
-        a non-zero weight is drawn again up to ``redraws`` times (z from seed + k * REDRAW_STRIDE, so the
-        draws of one sample never reuse another sample's seed)."""
+        """One grasp: the given map, or one sampled from ``source`` with ``config.seed`` that gives
+        every finger with a non-zero weight its points; E_net when a classifier for this hand is
+        loaded and ``use_net``."""
         config = config or DCoGConfig()
         notes = list(self.notes)
         if contact_map is None:
-            labels, map_source, weights, map_notes = self._usable_map(points, units, config, source, redraws)
-            config = config.with_(finger_weights=weights)
-            notes += map_notes
+            maps = self.contact_maps(points, units, 1, config.seed, source, config.finger_weights)
+            labels, map_source = maps.labels[0], maps.source
+            notes += maps.notes
         else:
             labels, map_source = contact_map, "given"
         net = None

@@ -55,9 +55,6 @@ class Settings(BaseSettings):
     job_store: str = Field(default_factory=_default_store)
     #: How many times a job is started in all when its worker dies under it (2: retried once).
     max_attempts: int = Field(default=2, ge=1, le=10)
-    #: A CVAE map that touches no weighted finger is drawn again up to this many times (on small
-    #: primitives about a quarter of the shipped CVAE's draws touch no finger).
-    map_redraws: int = Field(default=7, ge=0, le=64)
 
     #: Celery's broker (and result backend), e.g. redis://host:6379/0; empty: the local pool.
     broker_url: str = ""

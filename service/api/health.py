@@ -43,7 +43,7 @@ class InfoPublic(BaseModel):
 
 LIMIT_FIELDS = ("max_body_bytes", "min_points", "max_points", "mesh_samples", "max_mesh_faces", "max_iterations",
                 "max_directions", "max_samples", "queue_depth", "job_timeout_s", "result_ttl_s", "max_wait_s",
-                "max_attempts", "map_redraws")  # fmt: skip
+                "max_attempts")  # fmt: skip
 
 
 @router.get("/healthz", summary="Liveness: the process answers")

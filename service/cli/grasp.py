@@ -156,7 +156,7 @@ def _grasp_local(args, fw, labels, update):
     clf_path = resolve_weights(args.classifier, "classifier")
     clf = None if clf_path is None else load_classifier(clf_path, settings.device)
     pipe = GraspPipeline(asset, cvae, clf, device=settings.device)
-    result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), settings.map_redraws, source=args.maps)
+    result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), source=args.maps)
 
     def obj() -> bytes:
         return trimesh.Trimesh(result["vertices"], asset.faces, process=False).export(file_type="obj").encode()

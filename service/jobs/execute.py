@@ -52,13 +52,12 @@ def run_grasp_job(
     pipeline: GraspPipeline,
     spec: GraspSpec,
     progress: ProgressFn | None = None,
-    redraws: int = 0,
     source: str = "cvae",
 ) -> dict:
     """Optimize a hand onto each contact map (the given one, or ``n_samples`` CVAE draws) and rank
     every candidate of every sample together by DCoG's rule (lowest E_pen above the threshold).
-    redraws: how often a sampled map that touches no weighted finger is drawn again; source: where
-    maps come from without a given one ('cvae', or 'geometric' for the geometric proposer)."""
+    source: where maps come from without a given one ('cvae', or 'geometric' for the geometric
+    proposer); a drawn map gives every finger with a non-zero weight points."""
     t0 = time.perf_counter()
     config = spec.config()
     total = spec.total_iterations
@@ -72,7 +71,7 @@ def run_grasp_job(
                 progress(s * spec.iterations + i, total)
 
         runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step,
-                                   redraws=redraws, source=source))
+                                   source=source))
     net_on = pipeline.classifier is not None
     pooled = [(s, c) for s, r in enumerate(runs) for c in r.candidates]
     pen = np.array([c.energies["pen"] for _, c in pooled])

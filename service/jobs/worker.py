@@ -66,11 +66,11 @@ def worker_main(conn, settings_dict: dict) -> None:
         if msg[0] != "run":
             continue  # a late cancel for a job that already ended
         _, job_id, stored = msg
-        if _run(conn, pipeline, job_id, stored, settings.map_redraws) == "shutdown":
+        if _run(conn, pipeline, job_id, stored) == "shutdown":
             return
 
 
-def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> str:
+def _run(conn, pipeline, job_id: str, stored: tuple) -> str:
     """Run one job and report how it ended: 'done', 'failed', 'cancelled' or 'shutdown'."""
     last = [0.0]
 
@@ -88,7 +88,7 @@ def _run(conn, pipeline, job_id: str, stored: tuple, redraws: int) -> str:
 
     try:
         spec = GraspSpec.from_stored(*stored)
-        result = run_grasp_job(pipeline, spec, progress, redraws)
+        result = run_grasp_job(pipeline, spec, progress)
     except JobCancelled as c:
         if c.reason == "shutdown":
             return "shutdown"  # the parent is stopping and reads nothing more

@@ -95,23 +95,26 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     assert given.contact_source == "given" and given.best.energies["net"] == 0
 
 
-def test_unusable_draws_are_drawn_again(asset):
-    """The shipped CVAE leaves some draws on a small box without any finger: with redraws the
-    pipeline takes the next draw that has one, and says so."""
+def test_every_weighted_finger_gets_points_in_every_draw(asset):
+    """On a small box the shipped CVAE's per-point argmax gives some draws no finger at all; the
+    pipeline's maps give every finger with a non-zero weight points, and a zero-weight finger none."""
     from model.cvae.train import load_weights
-    from model.pipeline import REDRAW_STRIDE
     from model.weights import shipped_weights
 
     pipe = GraspPipeline(asset, load_weights(shipped_weights("cvae")))
     pts, _ = trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.08)), 500, seed=0)
     pts = np.asarray(pts)
-    empty = [s for s in range(32) if not any(fingers_present(pipe.contact_maps(pts, seed=s).labels[0]))]
-    assert empty, "no draw without fingers among 32 seeds"
-    cfg = DCoGConfig(iterations=4, directions=1, seed=empty[0])
-    with pytest.raises(InputError, match="1 predicted contact map"):
-        pipe.grasp(pts, config=cfg)
-    res = pipe.grasp(pts, config=cfg, redraws=7)
-    k = next(k for k in range(1, 8) if any(fingers_present(
-        pipe.contact_maps(pts, seed=empty[0] + k * REDRAW_STRIDE).labels[0])))  # fmt: skip
-    np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(pts, seed=empty[0] + k * REDRAW_STRIDE).labels[0])
-    assert any(f"this one is from seed {empty[0] + k * REDRAW_STRIDE}" in n for n in res.notes)
+    xyz = torch.as_tensor(pts - pts.mean(0), dtype=torch.float32)
+    argmax = pipe.cvae.sample_logits(xyz, 32, generator=torch.Generator().manual_seed(0)).argmax(1).numpy()
+    assert sum(not all(fingers_present(m)) for m in argmax) >= 4, "the argmax no longer drops fingers"
+    maps = pipe.contact_maps(pts, n_samples=32).labels
+    assert all(all(fingers_present(m)) for m in maps)
+    no_ring = pipe.contact_maps(pts, n_samples=8, finger_weights=(1.0, 1.0, 2.0, 0.0, 1.0)).labels
+    assert [fingers_present(m) for m in no_ring] == [(True, True, True, False, True)] * 8
+    geo = pipe.contact_maps(pts, n_samples=2, source="geometric", finger_weights=(1.0, 0.0, 0.0, 0.0, 1.0)).labels
+    assert [fingers_present(m) for m in geo] == [(True, False, False, False, True)] * 2
+    res = pipe.grasp(pts, config=DCoGConfig(iterations=4, directions=1, seed=3, finger_weights=(1, 1, 1, 0, 0)))
+    assert fingers_present(res.contact_map) == (True, True, True, False, False)
+    assert res.finger_weights == (1.0, 1.0, 1.0, 0.0, 0.0)
+    with pytest.raises(InputError, match="all 0"):
+        pipe.contact_maps(pts, finger_weights=(0.0,) * 5)

@@ -228,7 +228,7 @@ def run_task(task, job_id: str) -> dict:
 
     try:
         spec = GraspSpec.from_stored(rec["options"], rec["points"], rec.get("contact_map"))
-        result = run_grasp_job(_state.pipeline, spec, progress, s.map_redraws)
+        result = run_grasp_job(_state.pipeline, spec, progress)
     except JobCancelled as c:
         _finish(job_id, "cancelled", "error", {"type": "Cancelled", "detail": c.reason, "field": None})
         return {"state": "cancelled"}
