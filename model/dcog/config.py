@@ -40,8 +40,10 @@ class DCoGConfig:
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
     many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
     classifier) is evaluated every this many iterations and replaced by its linearisation about
-    that point in between, so its gradient pulls every step (1: exact every step; 10: one
-    classifier pass costs about as much as a whole iteration, see ``bench/dcog_speed.py``);
+    that point in between, so its gradient pulls every step (1: exact every step; one classifier
+    pass costs about as much as a whole iteration, see ``bench/dcog_speed.py``). The defaults, 10
+    and 20, are twice the spacing first used (5, 10), 13 % faster, and within that setting's
+    intervals on the unbiased benchmark (docs/dcog.md);
     trajectory_every: keep hand vertices every k
     iterations (0: none); prune: successive halving, (iteration, keep) pairs: after that iteration
     only the ``keep`` directions with the lowest total energy go on (the others are returned as
@@ -59,8 +61,8 @@ class DCoGConfig:
     approach_offset_m: float = 0.015
     init_strategy: str = "opposition"
     pen_threshold: float = 0.0
-    pen_refresh: int = 5
-    net_every: int = 10
+    pen_refresh: int = 10
+    net_every: int = 20
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)

@@ -1,10 +1,11 @@
 """DCoG's objective for posed candidate hands, as pure functions of tensors.
 
 :func:`posed` turns the optimised parameters into hand vertices and normals; :func:`energies`
-turns those into every term. Nearest-neighbour *indices and targets* come in from the caller (they
-are found without gradients, by :mod:`model.dcog.proximity`), random numbers for Drop too, so
-both functions are plain differentiable arithmetic: the same code runs eagerly and under
-``torch.compile``.
+turns those into every term (the contact terms of :mod:`model.dcog.energies` through
+:mod:`model.dcog.fused`, one autograd node with the same values and gradients). Nearest-neighbour
+*indices and targets* come in from the caller (they are found without gradients, by
+:mod:`model.dcog.proximity`), random numbers for Drop too, so both functions are plain
+differentiable arithmetic.
 
 Parameters per candidate, x: (B, 51) = hand_pose (45, absolute axis-angle) | r (3) | δ (3), in the
 candidate's own frame: R = R0 exp(r), T = T0 + R0 δ, v = R (v_art − pivot) + T (metres, DCoG's
@@ -18,7 +19,8 @@ from torch import Tensor
 
 from ..hand.layer import SubsetSkinning
 from ..hand.limits import limit_penalty
-from .energies import Energies, finger_energy, penetration_energy, tip_energies
+from .energies import Energies
+from .fused import contact_energies
 
 POSE, ROT, SHIFT = slice(0, 45), slice(45, 48), slice(48, 51)
 PARAMS = 51
@@ -71,14 +73,10 @@ def energies(
     (15, 3, 3) / limits (15, 3, 2): the joint-limit term's; net: (B,) E_net (or its linearisation,
     or zeros); u: (B, 10 T + M) uniform samples for Drop (None: no Drop).
     """
-    B, T = v.shape[0], tip_idx.shape[1]
-    u_tip = None if u is None else u[:, : 10 * T].reshape(B, 2, 5, T).transpose(0, 1)
-    u_dcf = None if u is None else u[:, 10 * T :]
-    tips = tip_energies(v[:, tip_idx], n[:, tip_idx], tip_mask, contacts, contact_mask, finger_weights, drop_p, u_tip)
-    dcf = finger_energy(v[:, finger_idx], n[:, finger_idx], dcf_targets, drop_p, u_dcf)
-    e_pen, inside = penetration_energy(pen_points, v, n, pen_nearest, pen_valid)
+    c = contact_energies(v, n, tip_idx, tip_mask, contacts, contact_mask, finger_weights, finger_idx, dcf_targets,
+                         pen_points, pen_nearest, pen_valid, drop_p, u)  # fmt: skip
     limit = limit_penalty(pose, frames, limits)
-    return Energies(tips.dis, tips.dct, dcf, net, e_pen, limit, inside, tips.tip_sq_dist)
+    return Energies(c.dis, c.dct, c.dcf, net, c.pen, limit, c.inside, c.tip_sq_dist)
 
 
 def drop_samples(generator: torch.Generator, B: int, T: int, M: int, like: Tensor) -> Tensor:

@@ -3,7 +3,8 @@
 The kinematic chain of a hand is tiny (B x 16 joints of 3x3 matrices), so autograd's version of
 Rodrigues' formula and the chain costs per-op dispatch, not arithmetic: about 120 small ops for a
 forward and backward, which were two thirds of DCoG's skinning time. Here the chain runs one
-batched step per tree level and its gradient is written out:
+batched step per tree level, in numpy (a few microseconds an op where torch's dispatch costs
+several times that), and its gradient is written out:
 
 - the chain, Q_c = Q_p R_c and t_c = t_p + Q_p (j_c − j_p), is differentiated level by level from
   the leaves, each joint passing Q_pᵀ·gQ_c to its own rotation and gQ_c R_cᵀ + gt_c (j_c − j_p)ᵀ,
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -61,60 +63,69 @@ def _tree(parents: tuple[int, ...]) -> _Tree:
     return _Tree(parents)
 
 
-def _from_above(x: Tensor, link, n: int) -> Tensor:
+def _from_above(x: np.ndarray, link, n: int) -> np.ndarray:
     """The parents' rows (B, n, ...) of a level from the level above x (B, m, ...)."""
     if link == "same":
         return x
     if link == "root":
-        return x.expand(x.shape[0], n, *x.shape[2:])
+        return np.broadcast_to(x, (x.shape[0], n, *x.shape[2:]))
     return x[:, link]
 
 
-def _to_above(g: Tensor, link, m: int) -> Tensor:
+def _to_above(g: np.ndarray, link, m: int) -> np.ndarray:
     """Gradients (B, n, ...) of a level's parents, summed into the level above (B, m, ...)."""
     if link == "same":
         return g
     if link == "root":
-        return g.sum(1, keepdim=True)
-    out = g.new_zeros(g.shape[0], m, *g.shape[2:])
-    return out.index_add_(1, torch.as_tensor(link, device=g.device), g)
+        return g.sum(1, keepdims=True)
+    out = np.zeros((g.shape[0], m, *g.shape[2:]), dtype=g.dtype)
+    np.add.at(out, (slice(None), link), g)
+    return out
 
 
-def _rodrigues(w: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+def _T(x: np.ndarray) -> np.ndarray:
+    return np.swapaxes(x, -1, -2)
+
+
+def _rodrigues(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """w: (..., 3) -> (R (..., 3, 3), a2 (..., 1), a3 (..., 1)) with a2 = (1 − cos θ)/θ² and
     a3 = (θ − sin θ)/θ³, the coefficients of the right Jacobian's transpose."""
-    theta2 = (w * w).sum(-1, keepdim=True)
+    theta2 = (w * w).sum(-1, keepdims=True)
     small = theta2 < 1e-8
-    safe2 = torch.where(small, torch.ones_like(theta2), theta2)
-    theta = safe2.sqrt()
-    s, c = torch.sin(theta), torch.cos(theta)
-    a = torch.where(small, 1.0 - theta2 / 6.0, s / theta)
-    a2 = torch.where(small, 0.5 - theta2 / 24.0, (1.0 - c) / safe2)
-    a3 = torch.where(small, 1.0 / 6.0 - theta2 / 120.0, (theta - s) / (safe2 * theta))
-    x, y, z = (w * a).unbind(-1)
-    o = torch.zeros_like(x)
-    aK = torch.stack([o, -z, y, z, o, -x, -y, x, o], dim=-1).reshape(w.shape[:-1] + (3, 3))  # a [w]x
-    eye = torch.eye(3, dtype=w.dtype, device=w.device)
+    safe2 = np.where(small, 1.0, theta2).astype(w.dtype)
+    theta = np.sqrt(safe2)
+    s, c = np.sin(theta), np.cos(theta)
+    a = np.where(small, 1.0 - theta2 / 6.0, s / theta)
+    a2 = np.where(small, 0.5 - theta2 / 24.0, (1.0 - c) / safe2)
+    a3 = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (theta - s) / (safe2 * theta))
+    x, y, z = np.moveaxis(w * a, -1, 0)
+    o = np.zeros_like(x)
+    aK = np.stack([o, -z, y, z, o, -x, -y, x, o], axis=-1).reshape(w.shape[:-1] + (3, 3))  # a [w]x
     # R = (1 - a2 theta^2) I + a [w]x + a2 w w^T
-    R = torch.addcmul(aK + (1.0 - a2 * theta2)[..., None] * eye, (a2 * w)[..., :, None], w[..., None, :])
+    R = aK + (1.0 - a2 * theta2)[..., None] * np.eye(3, dtype=w.dtype) + (a2 * w)[..., :, None] * w[..., None, :]
     return R, a2, a3
 
 
 class _Chain(torch.autograd.Function):
+    """The chain in numpy on the host whatever the device: (B, 16, 3, 3) matrices are far below
+    what a kernel launch or torch's per-op dispatch pays for (3.6x faster forward than torch ops
+    on one core), and the inputs and outputs cross to the device once per call."""
+
     @staticmethod
     def forward(ctx, rotvecs: Tensor, root_pre: Tensor | None, joints: Tensor, parents: tuple[int, ...]):
         tree = _tree(parents)
-        w = rotvecs[:, tree.order]
-        jl = joints[tree.order]
-        rel = jl.clone()
+        w = rotvecs.detach().cpu().numpy()[:, tree.order]
+        jl = joints.detach().cpu().numpy()[tree.order]
+        pre = None if root_pre is None else root_pre.detach().cpu().numpy()
+        rel = jl.copy()
         rel[1:] = jl[1:] - jl[tree.parent_of[1:]]
         R, a2, a3 = _rodrigues(w)
         Qs, ts = [], []
         for sl, link in zip(tree.slices, tree.links, strict=True):
             Rl = R[:, sl]
             if link is None:
-                Q = Rl if root_pre is None else root_pre[:, None] @ Rl
-                t = jl[sl].expand(w.shape[0], -1, -1)
+                Q = Rl if pre is None else pre[:, None] @ Rl
+                t = np.broadcast_to(jl[sl], (w.shape[0], *jl[sl].shape))
             else:
                 n = sl.stop - sl.start
                 Qp, tp = _from_above(Qs[-1], link, n), _from_above(ts[-1], link, n)
@@ -122,20 +133,21 @@ class _Chain(torch.autograd.Function):
                 t = tp + (Qp @ rel[sl, :, None])[..., 0]
             Qs.append(Q)
             ts.append(t)
-        Q, t = torch.cat(Qs, 1), torch.cat(ts, 1)
-        A = torch.cat([Q, (t - (Q @ jl[:, :, None])[..., 0])[..., None]], dim=-1)  # (B, J, 3, 4)
-        ctx.save_for_backward(w, root_pre, jl, rel, R, Q, a2, a3)
-        ctx.tree = tree
-        return A[:, tree.inverse], R[:, tree.inverse]
+        Q, t = np.concatenate(Qs, 1), np.concatenate(ts, 1)
+        A = np.concatenate([Q, (t - (Q @ jl[:, :, None])[..., 0])[..., None]], axis=-1)  # (B, J, 3, 4)
+        ctx.saved = (w, pre, jl, rel, R, Q, a2, a3)
+        ctx.tree, ctx.like = tree, rotvecs
+        dev = rotvecs.device
+        return torch.from_numpy(A[:, tree.inverse]).to(dev), torch.from_numpy(R[:, tree.inverse]).to(dev)
 
     @staticmethod
     def backward(ctx, gA: Tensor | None, gR_local: Tensor | None):
-        w, root_pre, jl, rel, R, Q, a2, a3 = ctx.saved_tensors
+        w, pre, jl, rel, R, Q, a2, a3 = ctx.saved
         tree = ctx.tree
         if gA is None:
-            gQ_all, gt_all = torch.zeros_like(Q), torch.zeros_like(w)
+            gQ_all, gt_all = np.zeros_like(Q), np.zeros_like(w)
         else:
-            gA = gA[:, tree.order]
+            gA = gA.detach().cpu().numpy()[:, tree.order]
             gt_all = gA[..., 3]  # (B, J, 3)
             gQ_all = gA[..., :3] - gt_all[..., :, None] * jl[None, :, None, :]
         gRs = []
@@ -147,23 +159,24 @@ class _Chain(torch.autograd.Function):
                 gQ, gt = gQ + gQ_next, gt + gt_next
             Rl = R[:, sl]
             if link is None:
-                gRs.append(gQ if root_pre is None else root_pre[:, None].transpose(-1, -2) @ gQ)
+                gRs.append(gQ if pre is None else _T(pre[:, None]) @ gQ)
                 break
             above = tree.slices[d - 1]
             m = above.stop - above.start
             Qp = _from_above(Q[:, above], link, sl.stop - sl.start)
-            gRs.append(Qp.transpose(-1, -2) @ gQ)
-            up = gQ @ Rl.transpose(-1, -2) + gt[..., :, None] * rel[sl][None, :, None, :]
+            gRs.append(_T(Qp) @ gQ)
+            up = gQ @ _T(Rl) + gt[..., :, None] * rel[sl][None, :, None, :]
             gQ_next, gt_next = _to_above(up, link, m), _to_above(gt, link, m)
-        gR = torch.cat(gRs[::-1], 1)
+        gR = np.concatenate(gRs[::-1], 1)
         if gR_local is not None:
-            gR = gR + gR_local[:, tree.order]
+            gR = gR + gR_local.detach().cpu().numpy()[:, tree.order]
         # Rodrigues: dL/dw = J_r(w)^T vee(R^T G - G^T R).
-        M = R.transpose(-1, -2) @ gR
-        u = torch.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
-        wu = torch.linalg.cross(w, u)
-        g = u + a2 * wu + a3 * torch.linalg.cross(w, wu)
-        return g[:, tree.inverse], None, None, None
+        M = _T(R) @ gR
+        u = np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
+        wu = np.cross(w, u)
+        g = u + a2 * wu + a3 * np.cross(w, wu)
+        like = ctx.like
+        return torch.from_numpy(np.ascontiguousarray(g[:, tree.inverse])).to(like.device, like.dtype), None, None, None
 
 
 def chain_transforms(

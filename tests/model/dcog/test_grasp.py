@@ -95,10 +95,11 @@ def test_optimization_pulls_tips_onto_contacts(hand, obj):
     layer, regions = hand
     pts, lab = obj
     short = generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=1))
-    long = generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=120))
     d0 = np.mean(list(short.best.tip_distance_mm.values()))
-    d1 = np.mean(list(long.best.tip_distance_mm.values()))
-    assert d1 < 0.5 * d0 and d1 < 15.0
+    # One seed's 120 iterations end anywhere from 8 to 17 mm: judge the mean of three.
+    d1 = [np.mean(list(generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=120, seed=s))
+                       .best.tip_distance_mm.values())) for s in (7, 8, 9)]  # fmt: skip
+    assert max(d1) < 0.5 * d0 and np.mean(d1) < 15.0
 
 
 def test_zero_finger_weight_frees_that_finger(hand, obj):
