@@ -41,10 +41,16 @@ MAP_SOURCES = ("cvae", "heldout", "geometric")
 
 @dataclass(frozen=True)
 class Variant:
-    """source: where the contact map comes from; weights: EnergyWeights changes."""
+    """source: where the contact map comes from; weights: EnergyWeights changes; samples: maps
+    drawn (seeds seed .. seed + samples − 1, the first the single-sample row's), each grasped, and
+    the answer chosen by ``rank`` (:func:`model.ranking.best_of`); of: the single-sample variant
+    whose runs are pooled (shared with that row when both run)."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
+    samples: int = 1
+    rank: str = "dcog"
+    of: str | None = None
 
 
 #: The paper's Table 1 rows ("complete", "only opt.") and Table 2 ablation, plus our baselines.
@@ -57,7 +63,12 @@ VARIANTS: dict[str, Variant] = {
     "w/o E_dc": Variant("cvae", {"dc": 0.0}),
     "w/o E_net": Variant("cvae", {"net": 0.0}),
     "w/o joint limits": Variant("cvae", {"limit": 0.0}),
+    "complete best-of-4": Variant("cvae", samples=4, rank="classifier", of="complete"),
+    "complete best-of-4 by E_pen": Variant("cvae", samples=4, rank="dcog", of="complete"),
 }
+#: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
+#: rows cost n grasps a case and are asked for by name).
+DEFAULT_VARIANTS = tuple(name for name, v in VARIANTS.items() if v.samples == 1)
 
 
 @dataclass(frozen=True)
@@ -69,7 +80,7 @@ class BenchmarkConfig:
     classifier: E_net off in every row)."""
 
     limit: int = 20
-    variants: tuple[str, ...] = tuple(VARIANTS)
+    variants: tuple[str, ...] = DEFAULT_VARIANTS
     dcog: DCoGConfig = field(default_factory=DCoGConfig)
     evaluation: EvaluationConfig = field(default_factory=lambda: EvaluationConfig(hold_test=True))
     points: int = 3000
@@ -118,6 +129,8 @@ class GraspRecord:
     chosen_direction: int
     tip_distance_mm: dict[str, float]
     energies: dict[str, float]
+    #: Per finger (thumb..pinky): whether the chosen map gives it points.
+    map_fingers: list[bool] = field(default_factory=list)
     #: (V, 3) metres, the chosen hand; kept for pictures, not written to JSON.
     hand_vertices: np.ndarray | None = field(default=None, repr=False)
 
@@ -204,39 +217,46 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     from .contact.proposer import propose_contacts
     from .data.engine import ANNOTATION_MAX_DISTANCE_M
     from .evaluation.grasp import evaluate_grasp
-    from .pipeline import weights_for_map
+    from .pipeline import fingers_present, weights_for_map
+    from .ranking import best_of
 
     case, cfg = args
     pipe = _STATE["pipeline"]
     mesh, pts = case_object(case, cfg)
-    maps: dict[str, tuple[np.ndarray, str]] = {}  # per source: (labels, where they came from)
-    grasps: dict[str, tuple[GraspResult | None, tuple[float, ...], float]] = {}  # per variant, run once
+    maps: dict[tuple[str, int], tuple[np.ndarray, str]] = {}  # per (source, sample): (labels, where they came from)
+    # per (variant, sample), run once: (result, finger weights, seconds)
+    grasps: dict[tuple[str, int], tuple[GraspResult | None, tuple[float, ...], float]] = {}
 
-    def grasp(name: str, labels: np.ndarray) -> tuple[GraspResult | None, tuple[float, ...], float]:
-        if name not in grasps:
-            dcfg = variant_config(cfg.dcog, name)
+    def grasp(name: str, labels: np.ndarray, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
+        if (name, s) not in grasps:
+            dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
             if sum(fw) == 0:
-                grasps[name] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
+                grasps[name, s] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
             else:
                 t0 = time.perf_counter()
                 res = pipe.grasp(pts, config=dcfg.with_(finger_weights=fw), contact_map=labels)
-                grasps[name] = (res, fw, time.perf_counter() - t0)
-        return grasps[name]
+                grasps[name, s] = (res, fw, time.perf_counter() - t0)
+        return grasps[name, s]
 
-    def source_map(source: str) -> tuple[np.ndarray, str]:
+    def source_map(source: str, s: int = 0) -> tuple[np.ndarray, str]:
+        if (source, s) not in maps:
+            maps[source, s] = _source_map(source, s)
+        return maps[source, s]
+
+    def _source_map(source: str, s: int) -> tuple[np.ndarray, str]:
         if source == "cvae":
-            return pipe.contact_maps(pts, seed=cfg.seed).labels[0], source
+            return pipe.contact_maps(pts, seed=cfg.seed + s).labels[0], source
         if source == "geometric":
-            return propose_contacts(pts - pts.mean(0), seed=cfg.seed), source
+            return propose_contacts(pts - pts.mean(0), seed=cfg.seed + s), source
+        if s:
+            raise InputError("held-out maps have one sample per case", "variants")
         if case.heldout_labels is not None:
             if len(case.heldout_labels) != len(pts):
                 raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
             return case.heldout_labels, source
         # No held-out grasp: annotate the geometric proposer's grasp on this very cloud.
-        if "geometric" not in maps:
-            maps["geometric"] = source_map("geometric")
-        geo = grasp("geometric maps", maps["geometric"][0])[0]
+        geo = grasp("geometric maps", source_map("geometric")[0])[0]
         if geo is None:
             return np.zeros(len(pts), dtype=np.int64), "annotated"
         labels = annotate_contacts(pts, geo.best.vertices, pipe.regions.tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
@@ -244,13 +264,16 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
 
     out = []
     for name in cfg.variants:
-        source = VARIANTS[name].source
-        if source not in maps:
-            maps[source] = source_map(source)
-        labels, used = maps[source]
-        res, fw, total = grasp(name, labels)
-        if res is None:
+        v = VARIANTS[name]
+        runs = []  # per sample: (result, finger weights, seconds, labels, map source)
+        for s in range(v.samples):
+            labels, used = source_map(v.source, s)
+            runs.append((*grasp(v.of or name, labels, s), labels, used))
+        done = [r for r in runs if r[0] is not None]
+        if not done:
             continue
+        order, _ = best_of([r[0] for r in done], v.rank, pipe.classifier, pts, cfg.dcog.pen_threshold, cfg.seed)
+        res, fw, _, labels, used = done[order[0]]
         m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         out.append(
             GraspRecord(
@@ -262,11 +285,12 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 finger_weights=list(fw),
                 used_net=pipe.classifier is not None and variant_config(cfg.dcog, name).weights.net > 0,
                 metrics=_metrics_dict(m),
-                optimize_s=res.timings["optimize_s"],
-                total_s=total,
+                optimize_s=sum(r[0].timings["optimize_s"] for r in done),
+                total_s=sum(r[2] for r in runs),
                 chosen_direction=res.best.direction,
                 tip_distance_mm=res.best.tip_distance_mm,
                 energies=res.best.energies,
+                map_fingers=list(fingers_present(labels)),
                 hand_vertices=res.best.vertices.astype(np.float32),
             )  # fmt: skip
         )
@@ -347,6 +371,9 @@ def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None
             "force_closure_rate": closure[0],
             "force_closure_ci95": closure[1],
             "mean_epsilon": float(sum(r.metrics.get("epsilon", 0.0) for r in rs) / n),
+            # Maps that give every finger points, over every case (records from before this was kept: None).
+            "five_finger_rate": float(sum(all(r.map_fingers) for r in rs) / n) if all(r.map_fingers for r in rs)
+            else None,
             "map_source": rs[0].map_source,
             "used_net": bool(rs[0].used_net),
             "successful": None if s.successful is None else asdict(s.successful),
@@ -396,15 +423,16 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         "with μ = 0.5 (mean ε over every case, 0 without a grasp):",
         "",
         "| variant | map | success % | strict % | force closure % | mean ε | mean holding directions | no map "
-        "| median s/case |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| five-finger maps % | median s/case |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in table.items():
         strict = _pct(row["strict_success_rate"], row["strict_success_ci95"]) if row["hold_test"] else "-"
+        five = "-" if row.get("five_finger_rate") is None else f"{row['five_finger_rate'] * 100:.0f}"
         lines.append(
             f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {_pct(row['success_rate'], row['success_ci95'])} "
             f"| {strict} | {_pct(row['force_closure_rate'], row['force_closure_ci95'])} | {row['mean_epsilon']:.3f} "
-            f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {row['median_total_s']:.2f} |"
+            f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {five} | {row['median_total_s']:.2f} |"
         )
     lines += [
         "",

@@ -20,6 +20,7 @@ from .cvae.network import ContactCVAE
 from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import validate_cloud
+from .dcog.object_size import object_size, size_notes
 from .errors import InputError
 from .hand.asset import FINGERS, HandAsset
 from .hand.layer import HandLayer
@@ -105,8 +106,9 @@ class GraspPipeline:
         if not any(w > 0 for w in finger_weights):
             raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
         pts, _ = validate_cloud(points, units)
+        notes = size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
-            notes = [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
+            notes += [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
             labels = np.stack([propose_contacts(pts, seed=seed + s) for s in range(n_samples)])
             for c, w in enumerate(finger_weights, start=1):
                 if w <= 0:
@@ -116,7 +118,7 @@ class GraspPipeline:
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
         labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights).cpu().numpy()
-        return ContactMaps(labels.astype(np.int64), "cvae", seed)
+        return ContactMaps(labels.astype(np.int64), "cvae", seed, notes)
 
     def grasp(
         self,
@@ -148,5 +150,5 @@ class GraspPipeline:
         res.contact_source = map_source
         if use_net and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
-        res.notes = notes + res.notes
+        res.notes = list(dict.fromkeys(notes + res.notes))  # the size notes come from both steps
         return res

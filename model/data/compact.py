@@ -61,7 +61,7 @@ def expand_log(
     import torch
 
     from ..contact.annotate import annotate_contacts
-    from ..contact.proposer import propose_contacts
+    from ..contact.proposer import GraspStyle, propose_contacts
     from ..hand.asset import load_hand_asset
     from ..hand.layer import HandLayer
     from ..hand.regions import hand_regions
@@ -73,7 +73,8 @@ def expand_log(
         todo = [c for c in r["candidates"] if not (out / c["file"]).exists()]
         if todo:
             mesh, pts, pose, scale = posed_object(r["object_id"], r["seed"], points)
-            proposal = propose_contacts(pts - pts.mean(0), seed=r["seed"])
+            style = GraspStyle(**r["style"]) if r.get("style") else None  # older logs: the plain rule
+            proposal = propose_contacts(pts - pts.mean(0), seed=r["seed"], style=style)
         for c in todo:
             mano = {k: np.asarray(v, dtype=np.float32) for k, v in c["mano"].items()}
             with torch.no_grad():

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dcog.config import DCoGConfig
+from ..errors import InputError
 from ..evaluation.config import EvaluationConfig
 
 LOG_NAME = "attempts.jsonl"
@@ -44,6 +45,20 @@ the six-direction hold test by default, so every candidate's record says how it 
     workers: int = 1
     threads: int = 2
     hand_model: str = "builtin"
+    #: "varied": each attempt's proposal has its own :class:`~model.contact.proposer.GraspStyle`
+    #: (drawn from the attempt's seed); "plain": the proposer's one rule.
+    styles: str = "varied"
+
+    def __post_init__(self):
+        if self.styles not in ("varied", "plain"):
+            raise InputError(f"styles must be 'varied' or 'plain', got {self.styles!r}", "styles")
+
+
+def attempt_style(seed: int, styles: str):
+    """The proposal style of an attempt with this seed (None: the plain rule)."""
+    from ..contact.proposer import random_style
+
+    return random_style(np.random.default_rng([seed, 1])) if styles == "varied" else None
 
 
 def attempt_key(object_id: str, k: int) -> str:
@@ -93,11 +108,12 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     t0 = time.perf_counter()
     seed = attempt_seed(cfg.seed, object_id, k)
     mesh, pts, pose, scale = posed_object(object_id, seed, cfg.points)
-    proposal = propose_contacts(pts - pts.mean(0), seed=seed)
+    style = attempt_style(seed, cfg.styles)
+    proposal = propose_contacts(pts - pts.mean(0), seed=seed, style=style)
     res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
     record: dict = {
         "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
-        "candidates": [], "seconds": 0.0,
+        "style": None if style is None else style.to_dict(), "candidates": [], "seconds": 0.0,
     }  # fmt: skip
     for cand in res.candidates:
         m = evaluate_grasp(cand.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)

@@ -20,6 +20,7 @@ from ..hand.regions import HandRegions
 from ..hand.rigid import rigid_to_mano
 from .config import DCoGConfig
 from .inputs import ObjectFrame, validate_cloud, validate_contact_map
+from .object_size import object_size, size_notes
 from .optimizer import NetEnergy, Progress, run_dcog
 
 
@@ -88,11 +89,14 @@ def generate_grasp(
     """Validate, normalise, optimize and map back.
 
     points: (N, 3) in ``units``; contact_map: (N,) labels 0..5, or None for the geometric proposer
-    (seeded by ``config.seed``). Raises :class:`~model.errors.InputError` on bad input.
+    (seeded by ``config.seed``). Raises :class:`~model.errors.InputError` on bad input, an object
+    under 5 mm included; sizes at the edge of a hand's range get a note
+    (:mod:`model.dcog.object_size`).
     """
     t_start = time.perf_counter()
     config = config or DCoGConfig()
     pts, frame = validate_cloud(points, units)
+    notes = size_notes(object_size(pts))
     if contact_map is None:
         contact_map, source = propose_contacts(pts, seed=config.seed), "geometric"
     else:
@@ -134,6 +138,6 @@ def generate_grasp(
         timings={"total_s": total, "optimize_s": run.optimize_s},
         frame=frame,
         trajectory=None if run.trajectory is None else frame.to_caller(run.trajectory),
-        notes=run.notes,
+        notes=notes + run.notes,
         finger_weights=tuple(config.finger_weights),
     )

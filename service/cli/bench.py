@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     g.add_argument("--cases", default=None, help="a case list JSON (default: the committed unbiased list)")
     g.add_argument("--out", required=True, help="output directory")
-    g.add_argument("--variants", default=None, help="comma-separated subset of the variants (default: all)")
+    g.add_argument("--variants", default=None, help="comma-separated variants (default: every single-sample row; "
+                   "the best-of-n rows, 'complete best-of-4' and 'complete best-of-4 by E_pen', by name)")
     g.add_argument("--iterations", type=int, default=300)
     g.add_argument("--directions", type=int, default=6)
     g.add_argument("--points", type=int, default=3000)
@@ -99,6 +100,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from model.benchmark import (
+        DEFAULT_VARIANTS,
         VARIANTS,
         BenchmarkCase,
         BenchmarkConfig,
@@ -118,7 +120,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     if args.variants is not None:
         variants = tuple(v.strip() for v in args.variants.split(","))
     else:
-        variants = tuple(v for v, var in VARIANTS.items() if cvae or var.source != "cvae")
+        variants = tuple(v for v in DEFAULT_VARIANTS if cvae or VARIANTS[v].source != "cvae")
     threads = args.threads or free_threads(args.workers)
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:

@@ -26,6 +26,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--workers", type=int, default=2)
     m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: free cores / workers)")
     m.add_argument("--model", default="builtin")
+    m.add_argument(
+        "--styles", choices=["varied", "plain"], default=None,
+        help="varied: each attempt's proposal lays the fingers out its own way (opposition axis, thumb place, "
+        "wrap, spacing, reach); plain: the proposer's one rule (default: varied for train, plain for test)",
+    )  # fmt: skip
     m.set_defaults(func=cmd_make)
     k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
     k.add_argument("run", help="a `graingrasp data make` output directory")
@@ -119,6 +124,7 @@ def cmd_make(args: argparse.Namespace) -> int:
         attempts_per_object=args.attempts_per_object, points=args.points, seed=args.seed, workers=args.workers,
         threads=args.threads or free_threads(args.workers), hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
+        styles=args.styles or ("varied" if args.split == "train" else "plain"),
     )  # fmt: skip
     if args.split == "train":
         ids = object_ids("train")[: args.objects]

@@ -15,6 +15,7 @@ import numpy as np
 
 from model.dcog.config import FINGER_ORDER, DCoGConfig
 from model.dcog.inputs import validate_cloud, validate_contact_map
+from model.dcog.object_size import object_size, size_notes
 from model.errors import InputError
 
 from ..settings import Settings
@@ -117,7 +118,8 @@ def check_points(points: np.ndarray, units: str, settings: Settings) -> np.ndarr
         raise InputError(
             f"points has {len(p)} rows; this service takes {settings.min_points}..{settings.max_points}", "points"
         )
-    validate_cloud(p, units)
+    c, _ = validate_cloud(p, units)
+    size_notes(object_size(c))  # an object too small to grasp is refused here, before it queues
     return p.astype(np.float64)
 
 

@@ -148,3 +148,27 @@ def test_stratified_objects_follow_size_ranks():
     assert got == ["prim/a", "pb/random_009", "pb/random_005", "pb/random_000"]  # ranks 0, 4, 9
     with pytest.raises(InputError, match="blobs"):
         stratified_objects(ids, size, 11)
+
+
+def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
+    """'complete best-of-4 by E_pen' grasps four CVAE maps (the first is the 'complete' row's own run)
+    and answers with the one DCoG's rule ranks first; every map gives every finger points."""
+    from model.dcog.optimizer import rank_candidates
+
+    weights = tmp_path / "cvae.pt"
+    save_weights(weights, ContactCVAE(CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4,
+                                                 encoder_dims=(16,), latent=4, decoder_dims=(16,))))  # fmt: skip
+    cfg = BenchmarkConfig(variants=("complete", "complete best-of-4 by E_pen"), dcog=TINY, points=600, threads=1,
+                          cvae_weights=str(weights), classifier_weights=None)  # fmt: skip
+    records = run_benchmark([BenchmarkCase("prim/box_090x054x036mm", seed=5)], cfg)
+    one, best = (next(r for r in records if r.variant == v) for v in cfg.variants)
+    assert best.optimize_s > 2 * one.optimize_s  # four runs, one of them the 'complete' row's
+    e = [one.energies, best.energies]
+    assert rank_candidates(np.array([x["pen"] for x in e]), np.array([x["dis"] for x in e]), 0.0)[0] == 1 or \
+        e[0] == e[1]  # fmt: skip
+    assert one.map_fingers == best.map_fingers == [True] * 5
+    table = summarize_records(records, 1)
+    assert table["complete"]["five_finger_rate"] == 1.0
+    assert "| five-finger maps % |" in report_markdown(table, cfg, 1)
+    with pytest.raises(InputError, match="unknown variants"):
+        BenchmarkConfig(variants=("complete best-of-4, by E_pen",))

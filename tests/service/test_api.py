@@ -164,6 +164,20 @@ def test_samples_and_finger_weights(svc, box_cloud):
     assert r["contact_map"]["labels"] == r["contact_maps"][r["chosen"]["sample"]]
 
 
+def test_objects_outside_a_hands_range_are_named_by_size(svc, box_cloud):
+    c = box_cloud - box_cloud.mean(0)
+    bead = (c * (0.008 / np.ptp(c, axis=0).max())).tolist()
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), {"points": bead, **SMALL})
+    assert st == 200 and job["state"] == "succeeded", job
+    notes = job["result"]["notes"]
+    assert any(n.startswith("the object is 0.8 cm across: smaller than a fingertip pinch") for n in notes)
+    st, _, maps = http_json("POST", svc.url("/contact_maps"), {"points": bead})
+    assert st == 200 and any(n.startswith("the object is 0.8 cm across") for n in maps["notes"])
+    speck = (c * (0.003 / np.ptp(c, axis=0).max())).tolist()
+    st, _, p = http_json("POST", svc.url("/grasp"), {"points": speck, **SMALL})
+    assert st == 422 and p["field"] == "points" and p["detail"].startswith("the object is 3 mm across")
+
+
 def test_metrics_and_info(svc):
     st, _, info = http_json("GET", svc.url("/info"))
     assert st == 200 and info["workers"] == 1 and info["threads_per_worker"] == 1 and info["api_keys"] is False

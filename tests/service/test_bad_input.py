@@ -39,6 +39,11 @@ def _labels_without(finger: int, n: int = 500) -> list[int]:
     return [0 if x == finger else x for x in lab]
 
 
+def _resized(cloud: list, across_m: float) -> list:
+    c = np.asarray(cloud)
+    return ((c - c.mean(0)) * (across_m / np.ptp(c, axis=0).max())).tolist()
+
+
 class _Evil:
     def __reduce__(self):
         return (print, ("pickled payload ran",))
@@ -82,6 +87,8 @@ JSON_CASES = [
     ("directions-zero", "/grasp", lambda c: {"points": c, "directions": 0}, 422, "directions"),
     ("samples-over-limit", "/contact_maps", lambda c: {"points": c, "n_samples": 17}, 422, "n_samples"),
     ("bad-units", "/grasp", lambda c: {"points": c, "units": "inch"}, 422, "units"),
+    ("object-too-small", "/grasp", lambda c: {"points": _resized(c, 0.003)}, 422, "points"),
+    ("object-too-small-maps", "/contact_maps", lambda c: {"points": _resized(c, 0.003)}, 422, "points"),
     ("bad-return-flag", "/grasp", lambda c: {"points": c, "return": {"vertices": "yes please"}}, 422,
      "return.vertices"),
 ]

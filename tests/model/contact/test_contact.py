@@ -83,3 +83,42 @@ def test_proposer_bad_input():
 
     with pytest.raises(InputError):
         propose_contacts(np.zeros((5, 3)))
+
+
+def _centroids(pts, lab):
+    return np.stack([pts[lab == c].mean(0) for c in range(1, 6)])
+
+
+def test_styles_change_the_layout_as_they_say():
+    from model.contact.proposer import GraspStyle
+
+    pts = _box_cloud()  # 7 x 5 x 12 cm: y (5 cm) and x (7 cm) fit the hand's aperture
+    across_y = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle(axis_rank=0)))
+    across_x = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle(axis_rank=1)))
+    assert abs(across_y[0, 1]) > 0.02 and abs(across_x[0, 0]) > 0.03  # the thumb on the opposed face
+    assert np.sign(across_x[0, 0]) == -np.sign(across_x[1:, 0]).mean()
+    # The thumb opposite the index instead of between index and middle: along the finger line (z).
+    plain = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle()))
+    by_index = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle(thumb_offset=1.5)))
+    assert abs(by_index[0, 2] - by_index[1, 2]) < 0.006 < abs(plain[0, 2] - plain[1, 2])
+    # Wrapped fingertips move round the object, off the face opposite the thumb.
+    wrapped = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle(wrap_deg=60)))
+    assert np.abs(wrapped[1:, 0] - plain[1:, 0]).mean() > 0.015
+    assert np.abs(wrapped[1:, 1]).mean() < np.abs(plain[1:, 1]).mean()
+    # Reach holds the object near one end of the finger line: the fingers shift by the room they
+    # leave there (12 cm / 2 - 1.5 spacings, about 3 cm).
+    near_end = _centroids(pts, propose_contacts(pts, seed=0, style=GraspStyle(reach=1.0)))
+    assert 0.02 < abs(near_end[1:, 2].mean() - plain[1:, 2].mean()) < 0.04
+
+
+def test_every_random_style_gives_every_finger_points():
+    from model.contact.proposer import random_style
+
+    clouds = [_box_cloud(1000), np.asarray(trimesh.sample.sample_surface(trimesh.creation.icosphere(3, radius=0.006),
+                                                                         500, seed=0)[0]),  # fmt: skip
+              np.asarray(trimesh.sample.sample_surface(trimesh.creation.cylinder(0.03, 0.2), 1500, seed=0)[0])]
+    rng = np.random.default_rng(0)
+    for pts in clouds:
+        for s in range(25):
+            lab = propose_contacts(pts, seed=s, style=random_style(rng))
+            assert np.all(np.bincount(lab, minlength=6)[1:] > 0)

@@ -22,6 +22,17 @@ def test_make_data_resumes_and_writes_card(tmp_path):
     card = make_data(ids, cfg, tmp_path)
     recs = [json.loads(line) for line in (tmp_path / LOG_NAME).read_text().splitlines()]
     assert [r["attempt"] for r in recs] == [0, 1]
+    # Each attempt's proposal has its own style, drawn from its seed and logged.
+    from model.contact.proposer import GraspStyle, propose_contacts
+    from model.data.engine import attempt_style, posed_object
+
+    assert all(GraspStyle(**r["style"]) == attempt_style(r["seed"], "varied") for r in recs)
+    assert recs[0]["style"] != recs[1]["style"]
+    _, pts, _, _ = posed_object(ids[0], recs[0]["seed"], 1000)
+    z0 = np.load(tmp_path / recs[0]["candidates"][0]["file"])
+    np.testing.assert_array_equal(z0["proposal"], propose_contacts(pts - pts.mean(0), recs[0]["seed"],
+                                                                   style=GraspStyle(**recs[0]["style"])))  # fmt: skip
+    assert EngineConfig(styles="plain").styles == "plain" and attempt_style(3, "plain") is None
     cands = [c for r in recs for c in r["candidates"]]
     assert [c["rank"] for c in recs[0]["candidates"]] == [0, 1]  # every DCoG candidate is judged
     assert card["attempts"] == 2 and card["objects"] == 1 and card["grasps_judged"] == 4

@@ -1,0 +1,55 @@
+"""Best-of-n: the classifier's most likely grasp among the samples, DCoG's rule, and the fallback."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.classifier.network import ClassifierConfig, GraspClassifier
+from model.classifier.train import TrainedClassifier
+from model.dcog.config import DCoGConfig
+from model.errors import InputError
+from model.hand.asset import load_hand_asset
+from model.pipeline import GraspPipeline
+from model.ranking import best_of, classifier_probabilities
+
+
+@pytest.fixture(scope="module")
+def runs():
+    asset = load_hand_asset("builtin")
+    torch.manual_seed(0)
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    pipe = GraspPipeline(asset, None, clf)
+    pts = np.asarray(trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 800, seed=0)[0])
+    pts_mm = pts * 1000 + [40.0, -10.0, 5.0]  # the caller's frame and units, not the classifier's
+    results = [pipe.grasp(pts_mm, units="mm", config=DCoGConfig(iterations=6, directions=2, seed=s), source="geometric")
+               for s in range(4)]  # fmt: skip
+    return pipe, clf, pts_mm, results
+
+
+def test_the_classifier_rule_picks_its_most_likely_grasp(runs):
+    pipe, clf, pts_mm, results = runs
+    p = classifier_probabilities(clf, pts_mm, results)
+    assert p.shape == (4,) and np.all((p > 0) & (p < 1)) and len(set(np.round(p, 9))) == 4
+    order, notes = best_of(results, "classifier", clf, pts_mm)
+    assert order[0] == int(np.argmax(p)) and list(order) == list(np.argsort(-p)) and notes == []
+    # The same probability DCoG's E_net reads in its own (centred, metre) frame.
+    frame = results[0].frame
+    pts_m = pts_mm * frame.scale - frame.centroid_m
+    hand = results[1].best.vertices * frame.scale - frame.centroid_m
+    e = clf.energy(len(pts_m))(torch.as_tensor(hand[clf.hand_ids][None], dtype=torch.float32),
+                               torch.as_tensor(pts_m, dtype=torch.float32))  # fmt: skip
+    assert p[1] == pytest.approx(float(torch.exp(-e[0])), rel=1e-5)
+
+
+def test_dcog_rule_and_the_fallback_without_a_classifier(runs):
+    _, _, pts_mm, results = runs
+    pen = np.array([r.best.energies["pen"] for r in results])
+    order, _ = best_of(results, "dcog")
+    if (pen > 0).all():
+        assert order[0] == int(np.argmin(pen))
+    order2, notes = best_of(results, "classifier", None, pts_mm)
+    assert list(order2) == list(order) and "DCoG's rule" in notes[0]
+    with pytest.raises(InputError, match="rule must be"):
+        best_of(results, "vote")
