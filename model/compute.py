@@ -28,8 +28,15 @@ def busy_cores() -> int:
         return 0
 
 
-def free_threads(workers: int = 1, cores: int | None = None, busy: int | None = None) -> int:
-    """Threads per worker so that workers x threads fits in the free cores (at least 1)."""
+#: Threads a DCoG job can use: the default job ran 1.1-1.3x slower on two threads than on one
+#: (``bench/dcog_speed.py``, December 2026; its ops are too small to split), so a job takes one and
+#: spare cores go to other jobs (the service's workers, the data engine's and benchmark's processes).
+DCOG_THREADS = 1
+
+
+def free_threads(workers: int = 1, cores: int | None = None, busy: int | None = None, most: int | None = None) -> int:
+    """Threads per worker so that workers x threads fits in the free cores (at least 1, at most ``most``)."""
     cores = usable_cores() if cores is None else cores
     busy = busy_cores() if busy is None else busy
-    return max(1, (cores - min(busy, cores - 1)) // max(1, workers))
+    n = max(1, (cores - min(busy, cores - 1)) // max(1, workers))
+    return n if most is None else max(1, min(n, most))

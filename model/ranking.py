@@ -25,6 +25,8 @@ from .dcog.optimizer import rank_candidates
 from .errors import InputError
 
 RULES = ("classifier", "dcog")
+#: The rule the service's n_samples and the library use unless told otherwise.
+DEFAULT_RULE = "classifier"
 
 
 def classifier_probabilities(

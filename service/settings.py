@@ -13,6 +13,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from typing_extensions import Annotated
 
+from model.compute import DCOG_THREADS
 from model.dcog.inputs import MAX_POINTS, MIN_POINTS
 
 
@@ -100,7 +101,8 @@ class Settings(BaseSettings):
 
     @property
     def torch_threads(self) -> int:
-        """Threads for each worker's torch: the setting, or the cores shared out among workers."""
+        """Threads for each worker's torch: the setting, or the cores shared out among workers, at
+        most the threads a DCoG job can use (:data:`model.compute.DCOG_THREADS`)."""
         if self.threads_per_worker:
             return self.threads_per_worker
-        return max(1, (os.cpu_count() or 1) // self.workers)
+        return max(1, min(DCOG_THREADS, (os.cpu_count() or 1) // self.workers))

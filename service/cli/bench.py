@@ -109,7 +109,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         write_outputs,
     )
     from model.benchmark_cases import CASES_PATH, load_case_list
-    from model.compute import free_threads
+    from model.compute import DCOG_THREADS, free_threads
     from model.data.engine import read_log
     from model.dcog.config import DCoGConfig
 
@@ -121,7 +121,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         variants = tuple(v.strip() for v in args.variants.split(","))
     else:
         variants = tuple(v for v in DEFAULT_VARIANTS if cvae or VARIANTS[v].source != "cvae")
-    threads = args.threads or free_threads(args.workers)
+    threads = args.threads or free_threads(args.workers, most=DCOG_THREADS)
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)

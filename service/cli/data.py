@@ -115,14 +115,14 @@ def cmd_obman(args: argparse.Namespace) -> int:
 def cmd_make(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from model.compute import free_threads
+    from model.compute import DCOG_THREADS, free_threads
     from model.data.engine import EngineConfig, make_data
     from model.dcog.config import DCoGConfig
     from model.objects import object_ids
 
     cfg = EngineConfig(
         attempts_per_object=args.attempts_per_object, points=args.points, seed=args.seed, workers=args.workers,
-        threads=args.threads or free_threads(args.workers), hand_model=args.model,
+        threads=args.threads or free_threads(args.workers, most=DCOG_THREADS), hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
         styles=args.styles or ("varied" if args.split == "train" else "plain"),
     )  # fmt: skip

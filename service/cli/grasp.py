@@ -133,7 +133,7 @@ def _grasp_local(args, fw, labels, update):
     import trimesh
 
     from model.classifier.train import load_weights as load_classifier
-    from model.compute import free_threads
+    from model.compute import DCOG_THREADS, free_threads
     from model.cvae.train import load_weights as load_cvae
     from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
@@ -144,7 +144,7 @@ def _grasp_local(args, fw, labels, update):
     from ..jobs.spec import GraspSpec, ReturnOptions
 
     settings = Settings()
-    torch.set_num_threads(args.threads or free_threads())
+    torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
     points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
     spec = GraspSpec(points=points, units=args.units, contact_map=labels, n_samples=args.n_samples, finger_weights=fw,
                      directions=args.directions, iterations=args.iterations, seed=args.seed,

@@ -16,8 +16,8 @@ import torch
 
 from model.dcog.config import FINGER_ORDER
 from model.dcog.grasp import GraspCandidate
-from model.dcog.optimizer import rank_candidates
 from model.pipeline import GraspPipeline
+from model.ranking import DEFAULT_RULE, best_of
 
 from .spec import GraspSpec
 
@@ -54,10 +54,11 @@ def run_grasp_job(
     progress: ProgressFn | None = None,
     source: str = "cvae",
 ) -> dict:
-    """Optimize a hand onto each contact map (the given one, or ``n_samples`` CVAE draws) and rank
-    every candidate of every sample together by DCoG's rule (lowest E_pen above the threshold).
-    source: where maps come from without a given one ('cvae', or 'geometric' for the geometric
-    proposer); a drawn map gives every finger with a non-zero weight points."""
+    """Optimize a hand onto each contact map (the given one, or ``n_samples`` CVAE draws). The
+    samples are ranked by :data:`model.ranking.DEFAULT_RULE` (:func:`model.ranking.best_of`), and
+    the candidates sample by sample in that order, each sample's in DCoG's own order. source:
+    where maps come from without a given one ('cvae', or 'geometric' for the geometric proposer);
+    a drawn map gives every finger with a non-zero weight points."""
     t0 = time.perf_counter()
     config = spec.config()
     total = spec.total_iterations
@@ -73,18 +74,13 @@ def run_grasp_job(
         runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step,
                                    source=source))
     net_on = pipeline.classifier is not None
-    pooled = [(s, c) for s, r in enumerate(runs) for c in r.candidates]
-    pen = np.array([c.energies["pen"] for _, c in pooled])
-    dis = np.array([c.energies["dis"] for _, c in pooled])
-    order = rank_candidates(pen, dis, config.pen_threshold)
-    candidates = []
-    for rank, b in enumerate(order):
-        s, c = pooled[b]
-        candidates.append(dict(_candidate(c, s, net_on), rank=rank))
-    best_sample, best = pooled[order[0]]
+    order, rank_notes = best_of(runs, DEFAULT_RULE, pipeline.classifier, spec.points, config.pen_threshold, spec.seed)
+    pooled = [(int(s), c) for s in order for c in runs[s].candidates]
+    candidates = [dict(_candidate(c, s, net_on), rank=rank) for rank, (s, c) in enumerate(pooled)]
+    best_sample, best = pooled[0]
     run = runs[best_sample]
     keypoints = _keypoints(pipeline, best, run.frame.scale)
-    notes: list[str] = []
+    notes: list[str] = rank_notes if spec.n_samples > 1 else []
     for s, r in enumerate(runs):
         notes += [f"sample {s}: {n}" if spec.n_samples > 1 else n for n in r.notes]
     return {

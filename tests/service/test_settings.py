@@ -1,5 +1,6 @@
 """Settings: environment parsing, the thread share, and docs that list every setting."""
 
+from model.compute import DCOG_THREADS
 from service.settings import Settings
 from tests.conftest import REPO
 
@@ -11,7 +12,8 @@ def test_environment_and_thread_share(monkeypatch):
     s = Settings()
     assert s.api_keys == ["k1", "k2"] and s.workers == 3 and s.queue_depth == 5
     monkeypatch.setattr("os.cpu_count", lambda: 8)
-    assert Settings(workers=3).torch_threads == 2 and Settings(workers=16).torch_threads == 1
+    # A DCoG job gains nothing from a second thread: spare cores are left to other work.
+    assert Settings(workers=3).torch_threads == 1 == DCOG_THREADS and Settings(workers=16).torch_threads == 1
     assert Settings(workers=3, threads_per_worker=4).torch_threads == 4
     # Flags (init arguments) win over the environment.
     assert Settings(queue_depth=7).queue_depth == 7
