@@ -34,3 +34,25 @@ def tip_spread(tips: np.ndarray) -> float:
     if t.ndim != 3 or len(t) < 2 or t.shape[2] != 3:
         raise InputError(f"tips must be (S >= 2, F, 3), got {t.shape}", "tips")
     return float(np.mean([np.linalg.norm(t[a] - t[b], axis=1).mean() for a, b in combinations(range(len(t)), 2)]))
+
+
+def cluster_diversity(keypoints: np.ndarray, k: int = 20, seed: int = 0) -> tuple[float, float]:
+    """GraspTTA's diversity measure: k-means with ``k`` clusters over the grasps' joint positions,
+    each coordinate whitened (divided by its standard deviation over the grasps) -> (the entropy of
+    the cluster histogram in nats, at most log k; the mean distance of a grasp to its cluster's
+    centre, in whitened units). keypoints: (G, J, 3), G >= k, in one frame per object (e.g. the
+    cloud's centroid at the origin). Higher is more diverse on both."""
+    from scipy.cluster.vq import kmeans2
+
+    x = np.asarray(keypoints, dtype=np.float64)
+    if x.ndim != 3 or x.shape[2] != 3 or len(x) < k:
+        raise InputError(f"keypoints must be (G >= {k}, J, 3), got {x.shape}", "keypoints")
+    x = x.reshape(len(x), -1)
+    std = x.std(0)
+    x = x / np.where(std > 0, std, 1.0)
+    centres, assign = kmeans2(x, k, seed=seed, minit="++")
+    counts = np.bincount(assign, minlength=k).astype(np.float64)
+    p = counts[counts > 0] / len(x)
+    entropy = float(-(p * np.log(p)).sum())
+    size = float(np.linalg.norm(x - centres[assign], axis=1).mean())
+    return entropy, size

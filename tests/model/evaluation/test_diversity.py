@@ -25,3 +25,22 @@ def test_tip_spread():
     assert tip_spread(t3) == pytest.approx((0.02 + 0.04 + 0.02) / 3)
     with pytest.raises(InputError):
         tip_spread(np.zeros((1, 5, 3)))
+
+
+def test_cluster_diversity_counts_distinct_grasp_kinds():
+    from model.evaluation.diversity import cluster_diversity
+
+    rng = np.random.default_rng(0)
+    kinds = rng.normal(0, 0.05, (20, 21, 3))  # 20 distinct grasps, 10 near-copies of each
+    spread = np.repeat(kinds, 10, axis=0) + rng.normal(0, 1e-4, (200, 21, 3))
+    entropy, size = cluster_diversity(spread, k=20)
+    assert entropy == pytest.approx(np.log(20), abs=0.15) and size < 0.05
+    # One kind of grasp, copied: the histogram piles up whatever k-means does with the noise.
+    one = np.repeat(kinds[:1], 200, axis=0) + rng.normal(0, 1e-4, (200, 21, 3))
+    e1, s1 = cluster_diversity(one, k=20)
+    assert s1 > size  # in whitened units the copies' noise is all there is to cluster
+    uneven = np.concatenate([np.repeat(kinds[:1], 181, axis=0), np.repeat(kinds[1:], 1, axis=0)])
+    e2, _ = cluster_diversity(uneven + rng.normal(0, 1e-4, uneven.shape), k=20)
+    assert e2 < entropy - 1.0  # most grasps alike: low entropy
+    with pytest.raises(InputError, match="keypoints"):
+        cluster_diversity(kinds[:5], k=20)
