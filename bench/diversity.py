@@ -1,11 +1,19 @@
-"""Diversity of GrainGrasp's grasps: several z for one object give different maps and grasps.
+"""Diversity of the grasps each way of making contact maps gives one object.
 
-Per case, S maps are sampled from the CVAE (z ~ N(0, I)) and DCoG grasps each. Reported: the map
-label disagreement and the fingertip spread (mean pairwise distance of the same fingertip, cm)
-between the S grasps; as a control, the spread of S grasps from one map with S DCoG seeds (Drop's
-randomness alone). Also a picture of one case's maps and grasps.
+Per case, S maps are made and DCoG grasps each (DCoG seed s for map s), by three methods: the
+CVAE (z ~ N(0, I), seeds 0..S-1), the geometric proposer's one rule (seeds 0..S-1), and the
+proposer with a random :class:`~model.contact.proposer.GraspStyle` per map (the data engine's
+training layouts). Reported per method: the map label disagreement and the fingertip spread (mean
+pairwise distance of the same fingertip, cm) between the S grasps of a case, medians over cases;
+and GraspTTA's measure over every grasp of every case (k-means with 20 clusters over the 21 joint
+positions, centred at the cloud's centroid, whitened: the histogram's entropy and the mean
+distance to the cluster centre). As a control, the spread of S grasps from one CVAE map with S
+DCoG seeds (Drop's randomness alone). Also a picture of one case's CVAE maps and grasps.
 
-python bench/diversity.py --heldout DIR [--cases 10] [--samples 4] [--out bench/results/diversity]
+The cases are the first ``--cases`` of the committed benchmark list (model/benchmark_cases.json),
+so no method's success chose them.
+
+python bench/diversity.py [--cases 16] [--samples 4] [--out bench/results/diversity]
 """
 
 from __future__ import annotations
@@ -18,25 +26,32 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from model.benchmark import BenchmarkCase, BenchmarkConfig, benchmark_objects, case_object, cases_from_heldout
+from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
+from model.benchmark_cases import load_case_list
 from model.classifier.train import load_weights as load_classifier
+from model.contact.proposer import propose_contacts, random_style
 from model.cvae.train import load_weights as load_cvae
 from model.dcog.config import DCoGConfig
-from model.evaluation.diversity import map_disagreement, tip_spread
+from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
 from model.hand.asset import FINGERS, load_hand_asset
 from model.hand.render import FINGER_COLORS, SKIN, render_mesh
-from model.objects import object_ids
 from model.pipeline import GraspPipeline, weights_for_map
 from model.weights import shipped_weights
 
 
-def _grasp_tips(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig):
+def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig):
+    """-> (tips (5, 3), keypoints (21, 3) centred at the cloud's centroid, vertices) or Nones."""
     fw, _ = weights_for_map(labels, cfg.finger_weights)
     if sum(fw) == 0:
-        return None, None
+        return None, None, None
     res = pipe.grasp(pts, config=cfg.with_(finger_weights=fw), contact_map=labels)
+    m = res.best.mano
+    with torch.no_grad():
+        params = {k: torch.as_tensor(getattr(m, k), dtype=torch.float32)[None]
+                  for k in ("global_orient", "hand_pose", "betas", "transl")}  # fmt: skip
+        out = pipe.layer(**params, return_normals=False)
     v = res.best.vertices
-    return v[pipe.asset.tip_vertex_ids], v
+    return v[pipe.asset.tip_vertex_ids], out.keypoints[0].numpy().astype(np.float64) - pts.mean(0), v
 
 
 def _map_figure(path: Path, pts: np.ndarray, maps: np.ndarray, title: str) -> None:
@@ -60,13 +75,23 @@ def _map_figure(path: Path, pts: np.ndarray, maps: np.ndarray, title: str) -> No
     plt.close(fig)
 
 
+METHODS = ("cvae", "geometric", "geometric varied")
+
+
+def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int) -> np.ndarray:
+    if method == "cvae":
+        return pipe.contact_maps(pts, n_samples=samples, seed=0).labels
+    rng = np.random.default_rng(0)
+    styles = [random_style(rng) if method == "geometric varied" else None for _ in range(samples)]
+    return np.stack([propose_contacts(pts - pts.mean(0), seed=s, style=st) for s, st in enumerate(styles)])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--heldout", default=None, help="a test-split data run (default: catalogue objects)")
-    ap.add_argument("--cases", type=int, default=10)
+    ap.add_argument("--cases", type=int, default=16)
     ap.add_argument("--samples", type=int, default=4)
     ap.add_argument("--iterations", type=int, default=300)
-    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="bench/results/diversity")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -74,56 +99,56 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     asset = load_hand_asset("builtin")
     pipe = GraspPipeline(asset, load_cvae(shipped_weights("cvae")), load_classifier(shipped_weights("classifier")))
-    if args.heldout:
-        cases = cases_from_heldout(args.heldout, args.cases)
-    else:
-        cases = [BenchmarkCase(o) for o in benchmark_objects(object_ids("test"), args.cases)]
+    cases = [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]
     bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None, variants=("geometric maps",))
     dcfg = DCoGConfig(iterations=args.iterations)
-    rows = []
+    rows, keypoints = [], {m: [] for m in METHODS}
     for ci, case in enumerate(tqdm(cases, desc="cases", unit="case")):
         mesh, pts = case_object(case, bcfg)
-        maps = pipe.contact_maps(pts, n_samples=args.samples, seed=0).labels
-        z_tips, z_hands = [], []
-        for s in range(args.samples):
-            t, v = _grasp_tips(pipe, pts, maps[s], dcfg.with_(seed=0))
-            if t is not None:
-                z_tips.append(t)
-                z_hands.append(v)
-        seed_tips = []
-        for s in range(args.samples):
-            t, _ = _grasp_tips(pipe, pts, maps[0], dcfg.with_(seed=s))
-            if t is not None:
-                seed_tips.append(t)
-        row = {
-            "case": case.key,
-            "map_disagreement": map_disagreement(maps),
-            "tip_spread_cm_over_z": tip_spread(np.stack(z_tips)) * 100 if len(z_tips) > 1 else None,
-            "tip_spread_cm_over_dcog_seed": tip_spread(np.stack(seed_tips)) * 100 if len(seed_tips) > 1 else None,
-            "usable_maps": len(z_tips),
-        }
+        row = {"case": case.key}
+        for method in METHODS:
+            maps = _maps(pipe, pts, method, args.samples)
+            grasps = [_grasp(pipe, pts, maps[s], dcfg.with_(seed=s)) for s in range(args.samples)]
+            tips = [g[0] for g in grasps if g[0] is not None]
+            keypoints[method] += [g[1] for g in grasps if g[1] is not None]
+            row[method] = {
+                "map_disagreement": map_disagreement(maps),
+                "tip_spread_cm": tip_spread(np.stack(tips)) * 100 if len(tips) > 1 else None,
+            }
+            if method == "cvae" and ci == 0:
+                _map_figure(out / "maps.png", pts, maps, f"{case.key}: {args.samples} contact maps from one cloud")
+                for s, (_, _, v) in enumerate(grasps):
+                    if v is None:
+                        continue
+                    V = np.concatenate([v, mesh.vertices])
+                    F = np.concatenate([asset.faces, mesh.faces + len(v)])
+                    col = np.concatenate([np.tile(SKIN, (len(v), 1)),
+                                          np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))])  # fmt: skip
+                    views = ((25, -60, "view 1"), (25, 120, "view 2"))
+                    render_mesh(out / f"grasp_z{s + 1}.png", V, F, col, views=views,
+                                title=f"{case.key}: grasp from z sample {s + 1}")  # fmt: skip
+        maps = _maps(pipe, pts, "cvae", 1)
+        seed_tips = [t for t, _, _ in (_grasp(pipe, pts, maps[0], dcfg.with_(seed=s)) for s in range(args.samples))
+                     if t is not None]  # fmt: skip
+        row["tip_spread_cm_over_dcog_seed"] = tip_spread(np.stack(seed_tips)) * 100 if len(seed_tips) > 1 else None
         rows.append(row)
-        if ci == 0:
-            _map_figure(out / "maps.png", pts, maps, f"{case.key}: {args.samples} contact maps from one cloud")
-            for s, v in enumerate(z_hands):
-                V = np.concatenate([v, mesh.vertices])
-                F = np.concatenate([asset.faces, mesh.faces + len(v)])
-                col = np.concatenate([np.tile(SKIN, (len(v), 1)), np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))])
-                render_mesh(out / f"grasp_z{s + 1}.png", V, F, col, views=((25, -60, "view 1"), (25, 120, "view 2")),
-                            title=f"{case.key}: grasp from z sample {s + 1}")  # fmt: skip
 
-    def med(key):
-        vals = [r[key] for r in rows if r[key] is not None]
+    def med(vals):
+        vals = [v for v in vals if v is not None]
         return float(np.median(vals)) if vals else None
 
-    summary = {
-        "cases": len(rows),
-        "samples": args.samples,
-        "median_map_disagreement": med("map_disagreement"),
-        "median_tip_spread_cm_over_z": med("tip_spread_cm_over_z"),
-        "median_tip_spread_cm_over_dcog_seed": med("tip_spread_cm_over_dcog_seed"),
-        "rows": rows,
-    }
+    summary = {"cases": len(rows), "samples": args.samples, "methods": {}}
+    for method in METHODS:
+        entropy, size = cluster_diversity(np.stack(keypoints[method]), k=min(20, len(keypoints[method])))
+        summary["methods"][method] = {
+            "median_map_disagreement": med(r[method]["map_disagreement"] for r in rows),
+            "median_tip_spread_cm": med(r[method]["tip_spread_cm"] for r in rows),
+            "cluster_entropy": entropy,
+            "cluster_size": size,
+            "grasps": len(keypoints[method]),
+        }
+    summary["median_tip_spread_cm_over_dcog_seed"] = med(r["tip_spread_cm_over_dcog_seed"] for r in rows)
+    summary["rows"] = rows
     (out / "diversity.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}, indent=1))
 
