@@ -71,7 +71,7 @@ class Settings(BaseSettings):
     #: Points sampled from an uploaded mesh.
     mesh_samples: int = Field(default=3000, ge=MIN_POINTS)
     max_mesh_faces: int = Field(default=500_000, ge=1)
-    max_iterations: int = Field(default=2000, ge=1, le=5000)
+    max_iterations: int = Field(default=5000, ge=1, le=5000)
     max_directions: int = Field(default=32, ge=1, le=64)
     max_samples: int = Field(default=16, ge=1, le=32)
     #: Longest ?wait= a request may block for.

@@ -160,7 +160,7 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
     to the queue and finished by the next worker."""
     r, w, api = stack
     s = api()
-    j = submit(s, box_cloud, iterations=1500, directions=6)
+    j = submit(s, box_cloud, **LONG)
     until(s, j, running_with_progress)
     t0 = time.time()
     w.stop()
@@ -174,7 +174,7 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
 def test_a_job_over_the_time_limit_fails_with_the_reason(stack, box_cloud, tmp_path):
     r, w, api = stack
     w.stop()
-    # Between SHORT (a few seconds) and LONG (about 50 s), with room both ways on a slow host.
+    # Between SHORT (a few seconds) and LONG (about 35 s), with room both ways on a slow host.
     strict = CeleryWorker(tmp_path, r.url, concurrency=1, env={"GRAINGRASP_JOB_TIMEOUT_S": "15"}).start()
     try:
         s = api()
@@ -243,7 +243,7 @@ def test_a_redis_restart_while_a_job_runs_loses_no_job(stack, box_cloud):
     pyproject.toml). The job ends succeeded, and the next one runs."""
     r, w, api = stack
     s = api()
-    j = submit(s, box_cloud, iterations=600, directions=6)
+    j = submit(s, box_cloud, iterations=2000, directions=6)
     until(s, j, running_with_progress)
     r.stop()
     time.sleep(2.0)
@@ -259,7 +259,7 @@ def test_a_whole_worker_lost_mid_job_is_published_again(stack, box_cloud):
     heartbeat expire and publishes the job again; a fresh worker runs it as attempt 2."""
     r, w, api = stack
     s = api()
-    j = submit(s, box_cloud, iterations=600, directions=6)
+    j = submit(s, box_cloud, iterations=2000, directions=6)
     until(s, j, running_with_progress)
     os.killpg(w.proc.pid, signal.SIGKILL)
     w.proc.wait(10)

@@ -23,7 +23,7 @@ from tests.service.conftest import http_json
 SMALL = {"iterations": 30, "directions": 2}
 FINGERS = ("thumb", "index", "middle", "ring", "pinky")
 #: A job that would run for minutes: only ever cancelled.
-LONG = {"iterations": 2000, "directions": 4}
+LONG = {"iterations": 5000, "directions": 4}
 State = pb.Job.State
 
 
@@ -241,7 +241,7 @@ BAD_GRASPS = {
                         "cloud.points.xyz", "301 values"),
     "f32le not triples": (lambda p: pb.GraspRequest(cloud=pb.Cloud(f32le=b"\x00" * 13)), "cloud.f32le", "13 bytes"),
     "bad units": (lambda p: pb.GraspRequest(cloud=cloud(p, units="inch")), "cloud.units", "inch"),
-    "iterations 0": (lambda p: _bad(p, iterations=0), "iterations", "1..2000"),
+    "iterations 0": (lambda p: _bad(p, iterations=0), "iterations", "1..5000"),
     "too many directions": (lambda p: grasp_request(p, directions=33), "directions", "1..32"),
     "negative seed": (lambda p: _bad(p, seed=-1), "seed", "-1"),
     "wait beyond the limit": (lambda p: _bad(p, wait_s=601), "wait_s", "601"),

@@ -14,7 +14,7 @@ import pytest
 from tests.service.conftest import http_json
 
 #: Long enough to be caught running (about 50 s with 6 directions on one core).
-LONG = {"iterations": 2000, "directions": 6}
+LONG = {"iterations": 5000, "directions": 6}  # about 35 s on one idle core
 #: A few seconds on one core.
 SHORT = {"iterations": 120, "directions": 2}
 
@@ -66,7 +66,7 @@ def test_cancel_queued_and_running(start_service, box_cloud):
     assert st == 200 and j["cancel_requested"] is True
     t0 = time.time()
     j = job(s, first, wait=30)
-    # Cancellation is read between iterations: it ends within a moment, not after 2000 iterations.
+    # Cancellation is read between iterations: it ends within a moment, not after 5000 iterations.
     assert j["state"] == "cancelled" and time.time() - t0 < 10 and j["progress"] is None
     assert j["result"] is None and j["attempts"] == 1
     # The worker was not killed for it, and it takes the next job.

@@ -247,7 +247,7 @@ def test_page_cancels_a_running_grasp(svc, browser):
     d = browser
     open_page(d, svc)
     choose_example(d, "box")
-    set_number(d, "iterations", 2000)
+    set_number(d, "iterations", 5000)
     d.find_element("id", "grasp-btn").click()
     wait_for(d, lambda d: d.find_element("id", "state").text == "running", timeout=60, what="the job to start")
     wait_for(d, lambda d: d.find_element("id", "cancel-btn").is_enabled(), what="the cancel button")
