@@ -372,7 +372,8 @@ def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None
             "force_closure_ci95": closure[1],
             "mean_epsilon": float(sum(r.metrics.get("epsilon", 0.0) for r in rs) / n),
             # Maps that give every finger points, over every case (records from before this was kept: None).
-            "five_finger_rate": float(sum(all(r.map_fingers) for r in rs) / n) if all(r.map_fingers for r in rs)
+            "five_finger_rate": float(sum(all(r.map_fingers) for r in rs) / n)
+            if all(r.map_fingers for r in rs)
             else None,
             "map_source": rs[0].map_source,
             "used_net": bool(rs[0].used_net),
