@@ -60,6 +60,8 @@ def best_of(
         raise InputError(f"rule must be one of {RULES}, got {rule!r}", "rank")
     if not results:
         raise InputError("best_of needs at least one result", "results")
+    if len(results) == 1:
+        return np.zeros(1, dtype=np.int64), []  # nothing to choose: no classifier pass on the job's path
     notes: list[str] = []
     if rule == "classifier" and (classifier is None or points is None):
         notes.append("no classifier for this hand: the samples are ranked by DCoG's rule")

@@ -136,7 +136,7 @@ class _Chain(torch.autograd.Function):
         Q, t = np.concatenate(Qs, 1), np.concatenate(ts, 1)
         A = np.concatenate([Q, (t - (Q @ jl[:, :, None])[..., 0])[..., None]], axis=-1)  # (B, J, 3, 4)
         ctx.saved = (w, pre, jl, rel, R, Q, a2, a3)
-        ctx.tree, ctx.like = tree, rotvecs
+        ctx.tree, ctx.device, ctx.dtype = tree, rotvecs.device, rotvecs.dtype
         dev = rotvecs.device
         return torch.from_numpy(A[:, tree.inverse]).to(dev), torch.from_numpy(R[:, tree.inverse]).to(dev)
 
@@ -175,8 +175,7 @@ class _Chain(torch.autograd.Function):
         u = np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
         wu = np.cross(w, u)
         g = u + a2 * wu + a3 * np.cross(w, wu)
-        like = ctx.like
-        return torch.from_numpy(np.ascontiguousarray(g[:, tree.inverse])).to(like.device, like.dtype), None, None, None
+        return torch.from_numpy(np.ascontiguousarray(g[:, tree.inverse])).to(ctx.device, ctx.dtype), None, None, None
 
 
 def chain_transforms(

@@ -71,8 +71,9 @@ def run_grasp_job(
             if progress is not None:
                 progress(s * spec.iterations + i, total)
 
-        runs.append(pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step,
-                                   source=source))
+        runs.append(
+            pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step, source=source)
+        )
     net_on = pipeline.classifier is not None
     order, rank_notes = best_of(runs, DEFAULT_RULE, pipeline.classifier, spec.points, config.pen_threshold, spec.seed)
     pooled = [(int(s), c) for s in order for c in runs[s].candidates]
@@ -80,7 +81,7 @@ def run_grasp_job(
     best_sample, best = pooled[0]
     run = runs[best_sample]
     keypoints = _keypoints(pipeline, best, run.frame.scale)
-    notes: list[str] = rank_notes if spec.n_samples > 1 else []
+    notes: list[str] = rank_notes
     for s, r in enumerate(runs):
         notes += [f"sample {s}: {n}" if spec.n_samples > 1 else n for n in r.notes]
     return {
