@@ -65,6 +65,7 @@ VARIANTS: dict[str, Variant] = {
     "w/o joint limits": Variant("cvae", {"limit": 0.0}),
     "complete best-of-4": Variant("cvae", samples=4, rank="classifier", of="complete"),
     "complete best-of-4 by E_pen": Variant("cvae", samples=4, rank="dcog", of="complete"),
+    "complete best-of-4 by hold": Variant("cvae", samples=4, rank="hold", of="complete"),
 }
 #: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
 #: rows cost n grasps a case and are asked for by name).

@@ -5,9 +5,12 @@ the threshold (the paper's rule). Among the n answers:
 
 - ``"classifier"``: the one the grasp classifier finds most likely to be good, p = exp(−E_net),
   read at the final hand (whether or not E_net pulled during the run);
+- ``"hold"``: the one its hold head finds most likely to pass the six-direction hold test with the
+  protocol's penetration bound (strict success);
 - ``"dcog"``: DCoG's rule again, across the n answers.
 
-Without a classifier for this hand, ``"classifier"`` falls back to ``"dcog"`` and says so.
+Without a classifier for this hand, ``"classifier"`` and ``"hold"`` fall back to ``"dcog"``, and
+``"hold"`` with a classifier that has no hold head falls back to ``"classifier"``; each says so.
 Frames: the classifier reads metres centred at the cloud's centroid, the frame it was trained in;
 results are in the caller's frame and units, and each result's ``frame`` converts.
 """
@@ -24,25 +27,35 @@ from .dcog.grasp import GraspResult
 from .dcog.optimizer import rank_candidates
 from .errors import InputError
 
-RULES = ("classifier", "dcog")
+RULES = ("classifier", "hold", "dcog")
 #: The rule the service's n_samples and the library use unless told otherwise.
 DEFAULT_RULE = "classifier"
 
 
 def classifier_probabilities(
-    classifier: TrainedClassifier, points: np.ndarray, results: Sequence[GraspResult], seed: int = 0
-) -> np.ndarray:
-    """points: (N, 3) the cloud in the results' frame and units -> (n,) p of each result's answer."""
+    classifier: TrainedClassifier, points: np.ndarray, results: Sequence[GraspResult], seed: int = 0,
+    head: str = "success",
+) -> np.ndarray:  # fmt: skip
+    """points: (N, 3) the cloud in the results' frame and units -> (n,) p of each result's answer:
+    of success under the protocol (head "success", exp(−E_net)) or of six-direction strict success
+    (head "hold", which needs a classifier with the hold head)."""
+    if head not in ("success", "hold"):
+        raise InputError(f"head must be 'success' or 'hold', got {head!r}", "head")
+    if head == "hold" and not classifier.model.cfg.hold_head:
+        raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
     frame = results[0].frame
     pts = np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m
     hands = np.stack([r.best.vertices * r.frame.scale - r.frame.centroid_m for r in results])
     device = next(classifier.model.parameters()).device
     dtype = next(classifier.model.parameters()).dtype
     net = classifier.energy(len(pts), seed=seed)
+    hand_t = torch.as_tensor(hands[:, classifier.hand_ids], dtype=dtype, device=device)
+    pts_t = torch.as_tensor(pts, dtype=dtype, device=device)
     with torch.no_grad():
-        e = net(torch.as_tensor(hands[:, classifier.hand_ids], dtype=dtype, device=device),
-                torch.as_tensor(pts, dtype=dtype, device=device))  # fmt: skip
-    return np.exp(-e.cpu().numpy().astype(np.float64))
+        if head == "success":
+            return np.exp(-net(hand_t, pts_t).cpu().numpy().astype(np.float64))
+        logit = classifier.model.logits(hand_t, pts_t[net.obj_idx])[:, 1]
+    return torch.sigmoid(logit.double()).cpu().numpy()
 
 
 def best_of(
@@ -63,11 +76,14 @@ def best_of(
     if len(results) == 1:
         return np.zeros(1, dtype=np.int64), []  # nothing to choose: no classifier pass on the job's path
     notes: list[str] = []
-    if rule == "classifier" and (classifier is None or points is None):
+    if rule in ("classifier", "hold") and (classifier is None or points is None):
         notes.append("no classifier for this hand: the samples are ranked by DCoG's rule")
         rule = "dcog"
-    if rule == "classifier":
-        p = classifier_probabilities(classifier, points, results, seed)
+    if rule == "hold" and not classifier.model.cfg.hold_head:
+        notes.append("the classifier has no hold head: the samples are ranked by its success probability")
+        rule = "classifier"
+    if rule in ("classifier", "hold"):
+        p = classifier_probabilities(classifier, points, results, seed, "success" if rule == "classifier" else "hold")
         return np.argsort(-p, kind="stable"), notes
     pen = np.array([r.best.energies["pen"] for r in results])
     dis = np.array([r.best.energies["dis"] for r in results])

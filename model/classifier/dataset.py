@@ -5,7 +5,13 @@ grasps DCoG made that failed it (``negatives/``) and, per positive, perturbed co
 failures by construction: the hand moved 2-4 cm in a random direction, or its fingers opened
 half-way to the flat hand. Hands are posed once,
 at construction, with the hand layer; each example then is (hand points (H, 3), object points
-(O, 3), label) in metres, centred at the object cloud's centroid, rotated at random for training.
+(O, 3), label, hold label) in metres, centred at the object cloud's centroid, rotated at random for
+training.
+
+The hold label is the grasp's six-direction strict success (penetration under the protocol's bound
+and the object held against gravity along each of ±x, ±y, ±z): 1 or 0 where the run recorded the
+hold test, -1 (unknown, left out of the hold loss) where it did not. A perturbed copy fails the
+protocol by construction, so it fails the stricter test too: 0.
 """
 
 from __future__ import annotations
@@ -30,13 +36,37 @@ PERTURBATIONS = ("shift", "open")
 @dataclass(frozen=True)
 class Example:
     """hand: (H, 3) float32; points: (N, 3) float32, both centred at the cloud's centroid; label 1
-    for success; kind: 'kept', 'failed' or a perturbation name; object_id."""
+    for success; kind: 'kept', 'failed' or a perturbation name; object_id; hold: 1 / 0 for
+    six-direction strict success, -1 unknown."""
 
     hand: np.ndarray
     points: np.ndarray
     label: int
     kind: str
     object_id: str
+    hold: int = -1
+
+
+def hold_labels(data_dir: str | Path) -> dict[str, int]:
+    """Strict-success labels of a data-engine run's grasp files, from its attempt log: relative
+    file path -> 1 / 0 (-1 where the run had no hold test). For files written before the ``.npz``
+    carried the label itself."""
+    from ..data.engine import read_log
+
+    return {
+        c["file"]: -1 if c.get("strict_success") is None else int(c["strict_success"])
+        for r in read_log(Path(data_dir))
+        for c in r.get("candidates", [])
+        if "file" in c
+    }  # fmt: skip
+
+
+def _hold_of(z, f: Path, holds: dict[str, int] | None) -> int:
+    if "strict_success" in z.files:
+        return int(z["strict_success"])
+    if holds is None:
+        return -1
+    return holds.get(f"{f.parent.name}/{f.name}", -1)
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:
@@ -46,10 +76,11 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
 
 def build_examples(
     files: list[Path], layer: HandLayer, hand_ids: np.ndarray, perturbed_per_positive: int = 2, seed: int = 0,
-    progress: bool = False,
+    progress: bool = False, holds: dict[str, int] | None = None,
 ) -> list[Example]:  # fmt: skip
     """Pose every grasp file's hand and make the perturbed negatives. files: grasp ``.npz`` paths
-    (kept or failed, told apart by their ``success``)."""
+    (kept or failed, told apart by their ``success``); holds: :func:`hold_labels` of their run, for
+    files that do not carry their own."""
     rng = np.random.default_rng(seed)
     out: list[Example] = []
     for f in tqdm(files, desc="posing hands", unit="grasp", disable=not progress):
@@ -63,6 +94,7 @@ def build_examples(
             pts = z["points"].astype(np.float64)
             mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
             ok, oid = bool(z["success"]), str(z["object_id"])
+            hold = _hold_of(z, f, holds)
         c = pts.mean(0)
         poses = [mano["hand_pose"]]
         kinds = ["kept" if ok else "failed"]
@@ -88,13 +120,15 @@ def build_examples(
             if kind == "shift":
                 h = h + _unit(rng) * rng.uniform(0.02, 0.04)
             label = int(kind == "kept")
-            out.append(Example(h.astype(np.float32), (pts - c).astype(np.float32), label, kind, oid))
+            out.append(Example(h.astype(np.float32), (pts - c).astype(np.float32), label, kind, oid,
+                               hold if kind in ("kept", "failed") else 0))  # fmt: skip
     return out
 
 
 class GraspDataset(Dataset):
-    """examples -> (hand (H, 3), object (O, 3), label float32); augment: a random rotation of the
-    whole grasp and a fresh random subset of O object points per epoch."""
+    """examples -> (hand (H, 3), object (O, 3), label float32, hold label float32 (-1 unknown));
+    augment: a random rotation of the whole grasp and a fresh random subset of O object points per
+    epoch."""
 
     def __init__(self, examples: list[Example], object_points: int, augment: bool = False, seed: int = 0):
         self.examples = examples
@@ -106,7 +140,7 @@ class GraspDataset(Dataset):
     def __len__(self) -> int:
         return len(self.examples)
 
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         e = self.examples[i]
         rng = np.random.default_rng([self.seed, self.epoch if self.augment else 0, i])
         ids = rng.choice(len(e.points), size=min(self.object_points, len(e.points)), replace=False)
@@ -114,4 +148,5 @@ class GraspDataset(Dataset):
         if self.augment:
             R = random_rotation(rng).astype(np.float32)
             hand, obj = hand @ R.T, obj @ R.T
-        return torch.from_numpy(np.ascontiguousarray(hand)), torch.from_numpy(obj), torch.tensor(float(e.label))
+        return (torch.from_numpy(np.ascontiguousarray(hand)), torch.from_numpy(obj), torch.tensor(float(e.label)),
+                torch.tensor(float(e.hold)))  # fmt: skip

@@ -2,7 +2,10 @@
 
 The two point sets go through one shared per-point MLP; a learned embedding of the point's type
 (hand or object) is added after the first layer so that the network can tell them apart; the
-max-pooled feature gives one logit. Inputs are in metres, in a frame centred at the object's
+max-pooled feature gives one logit of success under the evaluation protocol and, with
+``hold_head``, a second one: that the grasp holds in the six-direction test with the protocol's
+penetration bound (its strict success). The second head shares every layer but the last, so it
+costs nothing extra at inference. Inputs are in metres, in a frame centred at the object's
 centroid. Besides its position, each point carries its distance to the nearest point of the other
 set: a plain PointNet sees the two sets only through the max-pool and, trained on a few thousand
 grasps, does not learn contact from positions alone (it stayed at chance); with the distance it
@@ -28,11 +31,17 @@ DISTANCE_CLIP_M = 0.03
 @dataclass(frozen=True)
 class ClassifierConfig:
     """point_dims: the shared per-point MLP; head_dims: the MLP after max-pooling; cross_distance:
-    give each point its distance to the other set (see the module docstring)."""
+    give each point its distance to the other set (see the module docstring); hold_head: also
+    predict the six-direction strict success (a second logit)."""
 
     point_dims: tuple[int, ...] = (32, 64, 128)
     head_dims: tuple[int, ...] = (64, 32)
     cross_distance: bool = True
+    hold_head: bool = False
+
+    @property
+    def heads(self) -> int:
+        return 1 + int(self.hold_head)
 
 
 class GraspClassifier(nn.Module):
@@ -51,11 +60,16 @@ class GraspClassifier(nn.Module):
         for h in cfg.head_dims:
             head += [nn.Linear(prev, h), nn.ReLU(inplace=True)]
             prev = h
-        head.append(nn.Linear(prev, 1))
+        head.append(nn.Linear(prev, cfg.heads))
         self.head = nn.Sequential(*head)
 
     def forward(self, hand: Tensor, obj: Tensor) -> Tensor:
         """hand: (B, H, 3); obj: (B, O, 3) or (O, 3) shared -> logits (B,) of success."""
+        return self.logits(hand, obj)[:, 0]
+
+    def logits(self, hand: Tensor, obj: Tensor) -> Tensor:
+        """Shapes as in :meth:`forward` -> (B, heads): column 0 success, column 1 (with the hold
+        head) six-direction strict success."""
         if obj.dim() == 2:
             obj = obj.expand(hand.shape[0], -1, -1)
         x = torch.cat([hand, obj], dim=1) / POSITION_SCALE_M  # (B, H+O, 3)
@@ -68,7 +82,7 @@ class GraspClassifier(nn.Module):
         ).to(x.device)
         f = self.first(x) + self.kind(kinds).T[None]
         f = self.rest(f).max(dim=2).values
-        return self.head(f)[:, 0]
+        return self.head(f)
 
 
 def cross_distances(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:

@@ -1,9 +1,13 @@
 """Training the grasp classifier on a data-engine run, with checkpoints and resumption.
 
 ``out_dir`` receives ``checkpoint.pt`` (resumes), ``metrics.jsonl`` (one line per epoch: losses,
-accuracy, ROC AUC, and per-kind accuracy on the validation objects) and ``classifier.pt`` (the
-best weights by validation AUC, with the hand vertex ids and the object point count the network
-was trained on and the hand model they belong to).
+accuracy, ROC AUC, and per-kind accuracy on the validation objects; with the hold head, its
+accuracy and AUC on the validation grasps whose hold is known) and ``classifier.pt`` (the best
+weights by validation AUC, the mean of both heads' with the hold head, with the hand vertex ids and
+the object point count the network was trained on and the hand model they belong to).
+
+The hold head's loss is binary cross-entropy over the examples with a known hold label, its
+positive class re-weighted like the success head's, added to the success loss with weight 1.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
 from ..io.weights import check_format, load_state, read_blob, save_blob
-from .dataset import GraspDataset, build_examples
+from .dataset import GraspDataset, build_examples, hold_labels
 from .inputs import hand_point_ids, object_point_ids
 from .network import ClassifierConfig, GraspClassifier, net_energy
 
@@ -48,7 +52,7 @@ class TrainConfig:
     object_points: int = 512
     perturbed_per_positive: int = 2
     hand_model: str = "builtin"
-    network: ClassifierConfig = field(default_factory=ClassifierConfig)
+    network: ClassifierConfig = field(default_factory=lambda: ClassifierConfig(hold_head=True))
 
 
 @dataclass
@@ -110,16 +114,18 @@ def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
 
 def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> dict:
     model.eval()
-    logits, labels = [], []
+    logits, labels, holds = [], [], []
     with torch.no_grad():
-        for hand, obj, y in loader:
-            logits.append(model(hand, obj).numpy())
+        for hand, obj, y, hold in loader:
+            logits.append(model.logits(hand, obj).numpy())
             labels.append(y.numpy())
-    z, y = np.concatenate(logits), np.concatenate(labels)
+            holds.append(hold.numpy())
+    zz, y, hold = np.concatenate(logits), np.concatenate(labels), np.concatenate(holds)
+    z = zz[:, 0]
     pred = z > 0
     loss = float(F.binary_cross_entropy_with_logits(torch.from_numpy(z), torch.from_numpy(y)).item())
     k = np.asarray(kinds)
-    return {
+    out = {
         "val_loss": loss,
         "val_accuracy": float(np.mean(pred == y.astype(bool))),
         "val_auc": roc_auc(z, y),
@@ -128,6 +134,34 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
         },  # fmt: skip
         "val_count_by_kind": {kind: int(np.sum(k == kind)) for kind in sorted(set(kinds))},
     }
+    if model.cfg.hold_head:
+        known = hold >= 0
+        zh, yh = zz[known, 1], hold[known]
+        judged = known & np.isin(k, ("kept", "failed"))  # the grasps DCoG made, without the perturbed copies
+        out.update({
+            "val_hold_examples": int(known.sum()),
+            "val_hold_accuracy": float(np.mean((zh > 0) == yh.astype(bool))) if known.any() else float("nan"),
+            "val_hold_auc": roc_auc(zh, yh),
+            "val_hold_auc_judged": roc_auc(zz[judged, 1], hold[judged]),
+            "val_success_auc_judged": roc_auc(z[judged], y[judged]),
+        })  # fmt: skip
+    return out
+
+
+def selection_score(metrics: dict) -> float:
+    """What picks the kept epoch: the success head's validation AUC, averaged with the hold head's
+    where it has one (NaN counts as 0)."""
+    aucs = [metrics["val_auc"]] + ([metrics["val_hold_auc"]] if "val_hold_auc" in metrics else [])
+    return float(np.mean([0.0 if np.isnan(a) else a for a in aucs]))
+
+
+def hold_loss(logit: torch.Tensor, hold: torch.Tensor, pos_weight: torch.Tensor) -> torch.Tensor:
+    """Binary cross-entropy of the hold head over the examples whose hold is known (hold >= 0);
+    0 when none in the batch is."""
+    known = hold >= 0
+    if not known.any():
+        return logit.sum() * 0.0
+    return F.binary_cross_entropy_with_logits(logit[known], hold[known], pos_weight=pos_weight)
 
 
 def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
@@ -144,14 +178,21 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     asset = load_hand_asset(cfg.hand_model)
     layer = HandLayer(asset)
     hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
-    train_ex = build_examples(train_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed, progress=True)
-    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1)
+    holds = hold_labels(cfg.data_dir)
+    train_ex = build_examples(train_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed, progress=True,
+                              holds=holds)  # fmt: skip
+    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds)
     if len({e.label for e in train_ex}) < 2:
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
     val_set = GraspDataset(val_ex, cfg.object_points, seed=cfg.seed)
     n_pos = sum(e.label for e in train_ex)
     pos_weight = torch.tensor((len(train_ex) - n_pos) / max(1, n_pos))
+    known = [e.hold for e in train_ex if e.hold >= 0]
+    hold_pos_weight = torch.tensor((len(known) - sum(known)) / max(1, sum(known)))
+    if cfg.network.hold_head and not known:
+        raise InputError("the hold head needs grasps judged by the six-direction hold test; this run has none "
+                         "(make the data with the hold test, or train with hold_head=False)", "data")  # fmt: skip
     model = GraspClassifier(cfg.network)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     start, best = 0, -1.0
@@ -171,8 +212,11 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         train_set.epoch = epoch
         loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
         losses = []
-        for hand, obj, y in loader:
-            loss = F.binary_cross_entropy_with_logits(model(hand, obj), y, pos_weight=pos_weight)
+        for hand, obj, y, hold in loader:
+            z = model.logits(hand, obj)
+            loss = F.binary_cross_entropy_with_logits(z[:, 0], y, pos_weight=pos_weight)
+            if cfg.network.hold_head:
+                loss = loss + hold_loss(z[:, 1], hold, hold_pos_weight)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -183,8 +227,8 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")
-        if metrics["val_auc"] > best:
-            best = metrics["val_auc"]
+        if selection_score(metrics) > best:
+            best = selection_score(metrics)
             save_weights(out / "classifier.pt", model, hand_ids, cfg.object_points, hand_model,
                          {"epoch": epoch + 1, "val": metrics})  # fmt: skip
         tmp = ckpt.with_suffix(".tmp")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .engine import ANNOTATION_MAX_DISTANCE_M, CARD_NAME, LOG_NAME, posed_object, read_log
+from .engine import ANNOTATION_MAX_DISTANCE_M, CARD_NAME, LOG_NAME, posed_object, read_log, save_grasp
 
 COMPACT_LOG = "attempts.jsonl.gz"
 
@@ -81,17 +81,11 @@ def expand_log(
                 hand = layer(**{k: torch.from_numpy(v)[None] for k, v in mano.items()}, return_normals=False)
             verts = hand.vertices[0].double().numpy()
             labels = annotate_contacts(pts, verts, tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
-            path = out / c["file"]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez_compressed(
-                tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
-                **mano, rotation=pose.rotation, translation=pose.translation, scale=scale,
-                object_id=np.array(r["object_id"]), hand_model=np.array(json.dumps(r.get("hand_model", {}))),
-                rank=c["rank"], success=np.array(c["success"]), volume_cm3=c["volume_cm3"],
-                displacement_cm=c["displacement_cm"],
+            save_grasp(
+                out / c["file"], points=pts, labels=labels, proposal=proposal, mano=mano, rotation=pose.rotation,
+                translation=pose.translation, scale=scale, object_id=r["object_id"],
+                hand_model=r.get("hand_model", {}), rank=c["rank"], candidate=c,
             )  # fmt: skip
-            tmp.replace(path)
             written += 1
         if progress:
             progress(i, len(records))

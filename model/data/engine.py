@@ -33,9 +33,9 @@ ANNOTATION_MAX_DISTANCE_M = 0.01
 @dataclass(frozen=True)
 class EngineConfig:
     """attempts_per_object: grasps tried per object; points: samples per cloud; seed: base seed of
-    every random choice; dcog / evaluation: the optimizer and the protocol; workers, threads:
-    processes and torch threads per process (keep workers × threads <= cores). The evaluation runs
-the six-direction hold test by default, so every candidate's record says how it holds."""
+        every random choice; dcog / evaluation: the optimizer and the protocol; workers, threads:
+        processes and torch threads per process (keep workers × threads <= cores). The evaluation runs
+    the six-direction hold test by default, so every candidate's record says how it holds."""
 
     attempts_per_object: int = 4
     points: int = 3000
@@ -128,22 +128,40 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
             "mano": {name: _round(v) for name, v in cand.mano.to_dict().items()},
         }  # fmt: skip
         grasp_dir = out_dir / ("grasps" if m.success else "negatives")
-        grasp_dir.mkdir(parents=True, exist_ok=True)
         path = grasp_dir / f"{record['key'].replace('/', '_').replace('#', '_')}_r{cand.rank}.npz"
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez_compressed(
-            tmp, points=pts.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
-            global_orient=cand.mano.global_orient, hand_pose=cand.mano.hand_pose, betas=cand.mano.betas,
-            transl=cand.mano.transl, rotation=pose.rotation, translation=pose.translation, scale=scale,
-            object_id=np.array(object_id), hand_model=np.array(json.dumps(res.hand_model)), rank=cand.rank,
-            success=np.array(m.success), volume_cm3=m.volume_cm3, displacement_cm=m.displacement_cm,
+        save_grasp(
+            path, points=pts, labels=labels, proposal=proposal, mano=cand.mano.to_dict(), rotation=pose.rotation,
+            translation=pose.translation, scale=scale, object_id=object_id, hand_model=res.hand_model,
+            rank=cand.rank, candidate=c,
         )  # fmt: skip
-        tmp.replace(path)  # atomic: a killed run leaves no half-written grasp
         c["file"] = str(path.relative_to(out_dir))
         record["candidates"].append(c)
     record["hand_model"] = res.hand_model
     record["seconds"] = time.perf_counter() - t0
     return record
+
+
+def save_grasp(
+    path: Path, *, points: np.ndarray, labels: np.ndarray, proposal: np.ndarray, mano: dict, rotation: np.ndarray,
+    translation: np.ndarray, scale: float, object_id: str, hand_model: dict, rank: int, candidate: dict,
+) -> None:  # fmt: skip
+    """Write one judged grasp's ``.npz`` atomically (a killed run leaves no half-written grasp).
+
+    points: (N, 3) metres, the posed cloud; labels / proposal: (N,) classes 0..5; mano: the MANO
+    parameters; candidate: its log entry, whose protocol figures go in too. strict_success is -1
+    where the run had no hold test.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    strict = candidate.get("strict_success")
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(
+        tmp, points=points.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
+        **{k: np.asarray(v, dtype=np.float32) for k, v in mano.items()}, rotation=rotation, translation=translation,
+        scale=scale, object_id=np.array(object_id), hand_model=np.array(json.dumps(hand_model)), rank=rank,
+        success=np.array(candidate["success"]), volume_cm3=candidate["volume_cm3"],
+        displacement_cm=candidate["displacement_cm"], strict_success=np.int8(-1 if strict is None else int(strict)),
+    )  # fmt: skip
+    tmp.replace(path)
 
 
 def posed_object(object_id: str, seed: int, points: int):

@@ -53,3 +53,27 @@ def test_dcog_rule_and_the_fallback_without_a_classifier(runs):
     assert list(order2) == list(order) and "DCoG's rule" in notes[0]
     with pytest.raises(InputError, match="rule must be"):
         best_of(results, "vote")
+
+
+def test_the_hold_rule_reads_the_hold_head_and_falls_back_without_one(runs):
+    pipe, clf, pts_mm, results = runs
+    order, notes = best_of(results, "hold", clf, pts_mm)  # clf has no hold head
+    assert list(order) == list(best_of(results, "classifier", clf, pts_mm)[0]) and "no hold head" in notes[0]
+    with pytest.raises(InputError, match="no hold head"):
+        classifier_probabilities(clf, pts_mm, results, head="hold")
+    torch.manual_seed(1)
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+    held = TrainedClassifier(net, clf.hand_ids, clf.object_points, clf.hand_model)
+    p_hold = classifier_probabilities(held, pts_mm, results, head="hold")
+    p_success = classifier_probabilities(held, pts_mm, results)
+    assert p_hold.shape == (4,) and not np.allclose(p_hold, p_success)
+    order, notes = best_of(results, "hold", held, pts_mm)
+    assert notes == [] and list(order) == list(np.argsort(-p_hold, kind="stable"))
+    # The hold probability is the sigmoid of the second logit at the same inputs as E_net's.
+    frame = results[2].frame
+    pts_m = pts_mm * frame.scale - frame.centroid_m
+    hand = results[2].best.vertices * frame.scale - frame.centroid_m
+    e = held.energy(len(pts_m))
+    z = net.logits(torch.as_tensor(hand[held.hand_ids][None], dtype=torch.float32),
+                   torch.as_tensor(pts_m, dtype=torch.float32)[e.obj_idx])  # fmt: skip
+    assert p_hold[2] == pytest.approx(float(torch.sigmoid(z[0, 1])), rel=1e-5)

@@ -137,3 +137,97 @@ def test_one_class_data_is_refused(tmp_path):
                       network=SMALL, threads=1, val_fraction=0.3)  # fmt: skip
     with pytest.raises(InputError, match="only one class"):
         train_classifier(cfg)
+
+
+def _write_holds(d, n_objects=12, n=300, in_file=True):
+    """Kept grasps 2 cm off a 3 cm sphere hold (strict success 1); kept ones 2 cm off a 1.5 cm
+    sphere pass the protocol but not the hold test (0); failed ones 12 cm off (0). The hold label
+    goes in each file, or only in an attempt log (in_file=False: files of older runs)."""
+    rng = np.random.default_rng(1)
+    log = []
+    for sub in ("grasps", "negatives"):
+        (d / sub).mkdir(parents=True, exist_ok=True)
+    for o in range(n_objects):
+        cands = []
+        for k, (ok, hold) in enumerate([(True, 1), (True, 0), (True, 1), (True, 0), (False, 0)]):
+            radius = 0.03 if hold else 0.015
+            pts = rng.normal(size=(n, 3))
+            pts = radius * pts / np.linalg.norm(pts, axis=1, keepdims=True)
+            sub = "grasps" if ok else "negatives"
+            name = f"{sub}/o{o}_{k}.npz"
+            extra = {"strict_success": np.int8(hold)} if in_file else {}
+            np.savez(
+                d / name, points=pts.astype(np.float32), global_orient=np.zeros(3, np.float32),
+                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32), betas=np.zeros(10, np.float32),
+                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32), object_id=np.array(f"obj{o}"),
+                success=np.array(ok), **extra,
+            )  # fmt: skip
+            cands.append({"file": name, "success": ok, "strict_success": bool(hold)})
+        log.append({"key": f"obj{o}#0", "candidates": cands})
+    (d / "attempts.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log) + '{"key": "cut sho')
+
+
+def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
+    from model.classifier.dataset import hold_labels
+
+    asset, layer = hand
+    ids = hand_point_ids(asset.v_template, 32)
+    for in_file in (True, False):
+        d = tmp_path / str(in_file)
+        _write_holds(d, n_objects=2, in_file=in_file)
+        files = sorted((d / "grasps").glob("*.npz")) + sorted((d / "negatives").glob("*.npz"))
+        holds = hold_labels(d)
+        assert len(holds) == 10 and holds["grasps/o0_0.npz"] == 1 and holds["grasps/o0_1.npz"] == 0
+        ex = build_examples(files, layer, ids, perturbed_per_positive=1, seed=0, holds=holds)
+        judged = [e for e in ex if e.kind in ("kept", "failed")]
+        want = [1 if f.name.split("_")[1] in ("0.npz", "2.npz") and f.parent.name == "grasps" else 0 for f in files]
+        assert [e.hold for e in judged] == want
+        assert all(e.hold == 0 for e in ex if e.kind in ("shift", "open"))  # a perturbed copy cannot hold
+    # A file without its label and no log to read: unknown, left out of the hold loss.
+    ex = build_examples(sorted((tmp_path / "False" / "grasps").glob("*.npz")), layer, ids, 0)
+    assert {e.hold for e in ex} == {-1}
+
+
+def test_hold_loss_ignores_unknown_labels():
+    from model.classifier.train import hold_loss
+
+    z = torch.tensor([2.0, -1.0, 5.0], requires_grad=True)
+    loss = hold_loss(z, torch.tensor([1.0, -1.0, -1.0]), torch.tensor(1.0))
+    assert loss.item() == pytest.approx(float(torch.nn.functional.softplus(torch.tensor(-2.0))))
+    loss.backward()
+    assert z.grad[1] == 0 and z.grad[2] == 0
+    assert hold_loss(z, torch.tensor([-1.0, -1.0, -1.0]), torch.tensor(1.0)).item() == 0.0
+
+
+def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
+    """Every kept grasp passes the protocol, but only those on the larger sphere hold: the hold
+    head must separate them, the success label says nothing about it."""
+    data, out = tmp_path / "data", tmp_path / "run"
+    _write_holds(data, n_objects=16)
+    net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
+    cfg = TrainConfig(data_dir=str(data), out_dir=str(out), epochs=8, batch_size=8, hand_points=48,
+                      object_points=64, threads=1, network=net, val_fraction=0.3, perturbed_per_positive=0)  # fmt: skip
+    m = train_classifier(cfg)
+    assert m["val_hold_examples"] > 0 and m["val_hold_auc_judged"] > 0.9, m
+    t = load_weights(out / "classifier.pt")
+    assert t.model.cfg.hold_head and t.model.logits(torch.zeros(1, 48, 3), torch.zeros(64, 3)).shape == (1, 2)
+    # Without hold labels the hold head cannot train: a clear error, not a silent head of noise.
+    bare = tmp_path / "bare"
+    _write(bare, n_objects=12)
+    with pytest.raises(InputError, match="hold test"):
+        train_classifier(TrainConfig(**{**cfg.__dict__, "data_dir": str(bare), "out_dir": str(tmp_path / "r2")}))
+
+
+def test_weights_without_the_hold_head_still_load(tmp_path):
+    """Weights saved before the hold head existed name no hold_head in their config."""
+    from model.classifier.network import GraspClassifier
+    from model.classifier.train import save_weights
+    from model.io.weights import read_blob, save_blob
+
+    save_weights(tmp_path / "c.pt", GraspClassifier(SMALL), np.arange(8), 16, {"name": "builtin", "hash": "x"})
+    blob = read_blob(tmp_path / "c.pt", "classifier", "cpu")
+    cfg = {k: v for k, v in blob["config"].items() if k != "hold_head"}
+    meta = {k: blob[k] for k in ("hand_ids", "object_points", "hand_model")}
+    save_blob(tmp_path / "old.pt", blob["format"], cfg, blob["state_dict"], meta)
+    t = load_weights(tmp_path / "old.pt")
+    assert not t.model.cfg.hold_head and t.model(torch.zeros(2, 8, 3), torch.zeros(16, 3)).shape == (2,)

@@ -45,6 +45,11 @@ def test_make_data_resumes_and_writes_card(tmp_path):
         assert np.bincount(z["labels"], minlength=6).tolist() == c["label_counts"]
         assert z["hand_pose"].shape == (45,) and str(z["object_id"]) == ids[0] and int(z["rank"]) == c["rank"]
         np.testing.assert_allclose(z["hand_pose"], c["mano"]["hand_pose"], atol=1e-6)
+        # Each file carries its six-direction strict success, as the log has it.
+        assert c["strict_success"] is not None and int(z["strict_success"]) == int(c["strict_success"])
+        assert len(c["hold_displacements_cm"]) == 6 and c["hold_directions"] == sum(
+            d < 2.0 for d in c["hold_displacements_cm"]
+        )
         if c["success"]:
             assert (z["labels"] > 0).any()
     # A second run finds everything done and runs nothing.
@@ -74,4 +79,5 @@ def test_compact_log_regenerates_the_grasp_files(tmp_path):
         # The hand replays from 6-decimal MANO parameters: labels may differ at a tie, not more.
         assert np.mean(a["labels"] != b["labels"]) < 0.01
         assert bool(a["success"]) == bool(b["success"]) and str(a["object_id"]) == str(b["object_id"])
+        assert int(a["strict_success"]) == int(b["strict_success"]) == int(c["strict_success"])
     assert expand_log(recs, tmp_path / "again", points=800) == 0  # present files are kept
