@@ -47,15 +47,18 @@ class Example:
     hold: int = -1
 
 
-def hold_labels(data_dir: str | Path) -> dict[str, int]:
-    """Strict-success labels of a data-engine run's grasp files, from its attempt log: relative
-    file path -> 1 / 0 (-1 where the run had no hold test). For files written before the ``.npz``
-    carried the label itself."""
+def hold_labels(data_dir) -> dict[str, int]:
+    """Strict-success labels of the grasp files of one data-engine run or several (see
+    :func:`~model.data.splits.data_dirs`), from their attempt logs: absolute file path -> 1 / 0
+    (-1 where the run had no hold test). For files written before the ``.npz`` carried the label
+    itself."""
     from ..data.engine import read_log
+    from ..data.splits import data_dirs
 
     return {
-        c["file"]: -1 if c.get("strict_success") is None else int(c["strict_success"])
-        for r in read_log(Path(data_dir))
+        str((d / c["file"]).resolve()): -1 if c.get("strict_success") is None else int(c["strict_success"])
+        for d in data_dirs(data_dir)
+        for r in read_log(d)
         for c in r.get("candidates", [])
         if "file" in c
     }  # fmt: skip
@@ -66,7 +69,7 @@ def _hold_of(z, f: Path, holds: dict[str, int] | None) -> int:
         return int(z["strict_success"])
     if holds is None:
         return -1
-    return holds.get(f"{f.parent.name}/{f.name}", -1)
+    return holds.get(str(f.resolve()), -1)
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:

@@ -38,9 +38,10 @@ WEIGHTS_FORMAT = "graingrasp-classifier-1"
 @dataclass(frozen=True)
 class TrainConfig:
     """hand_points / object_points: how many of each the network reads (chosen by
-    ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp."""
+    ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp;
+    data_dir: one data-engine run's folder or a list of several, pooled."""
 
-    data_dir: str
+    data_dir: str | list[str]
     out_dir: str
     epochs: int = 20
     batch_size: int = 32

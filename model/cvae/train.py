@@ -31,7 +31,9 @@ WEIGHTS_FORMAT = "graingrasp-cvae-1"
 
 @dataclass(frozen=True)
 class TrainConfig:
-    data_dir: str
+    """data_dir: one data-engine run's folder or a list of several, pooled."""
+
+    data_dir: str | list[str]
     out_dir: str
     epochs: int = 40
     batch_size: int = 16

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -10,12 +11,21 @@ import numpy as np
 from ..errors import InputError
 
 
-def grasp_files(data_dir: str | Path, folder: str = "grasps") -> list[Path]:
-    """The ``.npz`` grasp files under ``data_dir/folder`` (sorted), or an error saying how to make them."""
-    files = sorted(Path(data_dir).glob(f"{folder}/*.npz"))
-    files = [f for f in files if not f.name.endswith(".tmp.npz")]
-    if not files and folder == "grasps":
-        raise InputError(f"no grasps found under {data_dir}/grasps (run `graingrasp data make` first)", "data")
+def data_dirs(data_dir: str | Path | Sequence[str | Path]) -> list[Path]:
+    """One data-engine run or several (a training set may pool runs, e.g. a self-training round's
+    with the runs before it) as a list of folders."""
+    return [Path(data_dir)] if isinstance(data_dir, (str, Path)) else [Path(d) for d in data_dir]
+
+
+def grasp_files(data_dir: str | Path | Sequence[str | Path], folder: str = "grasps") -> list[Path]:
+    """The ``.npz`` grasp files under ``data_dir/folder`` (sorted, run by run), or an error saying
+    how to make them. data_dir: one run's folder or several."""
+    files = []
+    for d in data_dirs(data_dir):
+        found = [f for f in sorted(d.glob(f"{folder}/*.npz")) if not f.name.endswith(".tmp.npz")]
+        if not found and folder == "grasps":
+            raise InputError(f"no grasps found under {d}/grasps (run `graingrasp data make` first)", "data")
+        files += found
     return files
 
 

@@ -10,7 +10,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train the learned parts")
     tsub = p.add_subparsers(dest="train_command", required=True)
     c = tsub.add_parser("cvae", help="the per-fingertip contact-map CVAE")
-    c.add_argument("--data", required=True, help="a `graingrasp data make` output directory")
+    c.add_argument("--data", required=True, nargs="+", help="`graingrasp data make` output directories (pooled)")
     c.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
     c.add_argument("--epochs", type=int, default=40)
     c.add_argument("--batch-size", type=int, default=16)
@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
-    k.add_argument("--data", required=True, help="a `graingrasp data make` output directory (grasps/ and negatives/)")
+    k.add_argument("--data", required=True, nargs="+",
+                   help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)")  # fmt: skip
     k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
     k.add_argument("--epochs", type=int, default=20)
     k.add_argument("--batch-size", type=int, default=32)
@@ -31,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--seed", type=int, default=0)
     k.add_argument("--threads", type=int, default=2)
     k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
+    k.add_argument("--no-hold-head", dest="hold_head", action="store_false",
+                   help="leave out the six-direction hold head (data made without the hold test)")  # fmt: skip
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, help="the data run both were trained on")
@@ -48,7 +51,7 @@ def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) 
     make = (
         f"graingrasp data make --out DATA --objects 860 --attempts-per-object {c['attempts_per_object']} "
         f"--points {c['points']} --seed {c['seed']} --iterations {c['dcog']['iterations']} "
-        f"--directions {c['dcog']['directions']} --workers 2"
+        f"--directions {c['dcog']['directions']} --styles {c.get('styles', 'plain')} --workers 2"
     )
     lines = []
     if compact:
@@ -63,7 +66,8 @@ def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) 
         f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}",
         f"graingrasp train classifier --data DATA --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
-        f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}",
+        f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
+        + ("" if kcfg["network"].get("hold_head") else " --no-hold-head"),
         "graingrasp train publish --data DATA --cvae-run runs/cvae --classifier-run runs/classifier"
         + (f" --compact {compact}" if compact else ""),
     ]
@@ -88,6 +92,11 @@ def cmd_publish(args: argparse.Namespace) -> int:
     return 0
 
 
+def _data(args: argparse.Namespace) -> str | list[str]:
+    """One run's folder as a string (as run configs have always recorded it), several as a list."""
+    return args.data[0] if len(args.data) == 1 else list(args.data)
+
+
 def _epoch_bar(total: int):
     from tqdm import tqdm
 
@@ -105,18 +114,20 @@ def cmd_classifier(args: argparse.Namespace) -> int:
     from model.classifier.network import ClassifierConfig
     from model.classifier.train import TrainConfig, train_classifier
 
-    net = ClassifierConfig() if args.width is None else ClassifierConfig(
-        point_dims=(args.width, 2 * args.width, 4 * args.width), head_dims=(2 * args.width, args.width)
+    net = ClassifierConfig(hold_head=args.hold_head) if args.width is None else ClassifierConfig(
+        point_dims=(args.width, 2 * args.width, 4 * args.width), head_dims=(2 * args.width, args.width),
+        hold_head=args.hold_head,
     )  # fmt: skip
     cfg = TrainConfig(
-        data_dir=args.data, out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+        data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         hand_points=args.hand_points, object_points=args.object_points, seed=args.seed, threads=args.threads,
         hand_model=args.model, network=net,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:
         m = train_classifier(cfg, progress)
-    keys = ("epoch", "train_loss", "val_loss", "val_accuracy", "val_auc", "val_accuracy_by_kind")
+    keys = ("epoch", "train_loss", "val_loss", "val_accuracy", "val_auc", "val_accuracy_by_kind", "val_hold_auc",
+            "val_hold_auc_judged", "val_success_auc_judged")  # fmt: skip
     print(json.dumps({k: m.get(k) for k in keys}, indent=1))
     return 0
 
@@ -125,7 +136,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
     from model.cvae.train import TrainConfig, train_cvae
 
     cfg = TrainConfig(
-        data_dir=args.data, out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+        data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         seed=args.seed, threads=args.threads, train_points=args.train_points or None,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)

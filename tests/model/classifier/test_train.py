@@ -177,7 +177,8 @@ def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
         _write_holds(d, n_objects=2, in_file=in_file)
         files = sorted((d / "grasps").glob("*.npz")) + sorted((d / "negatives").glob("*.npz"))
         holds = hold_labels(d)
-        assert len(holds) == 10 and holds["grasps/o0_0.npz"] == 1 and holds["grasps/o0_1.npz"] == 0
+        key = str((d / "grasps" / "o0_0.npz").resolve())
+        assert len(holds) == 10 and holds[key] == 1 and holds[key.replace("o0_0", "o0_1")] == 0
         ex = build_examples(files, layer, ids, perturbed_per_positive=1, seed=0, holds=holds)
         judged = [e for e in ex if e.kind in ("kept", "failed")]
         want = [1 if f.name.split("_")[1] in ("0.npz", "2.npz") and f.parent.name == "grasps" else 0 for f in files]
@@ -231,3 +232,22 @@ def test_weights_without_the_hold_head_still_load(tmp_path):
     save_blob(tmp_path / "old.pt", blob["format"], cfg, blob["state_dict"], meta)
     t = load_weights(tmp_path / "old.pt")
     assert not t.model.cfg.hold_head and t.model(torch.zeros(2, 8, 3), torch.zeros(16, 3)).shape == (2,)
+
+
+def test_training_pools_several_runs(tmp_path):
+    """Two runs' grasps train one classifier; each run's hold labels come from its own log."""
+    from model.classifier.dataset import hold_labels
+    from model.data.splits import grasp_files
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    _write_holds(a, n_objects=6, in_file=False)
+    _write(b, n_objects=6)
+    assert len(grasp_files([a, b])) == len(grasp_files(a)) + len(grasp_files(b)) == 6 * 4 + 6 * 2
+    assert len(hold_labels([a, b])) == 30  # b has no log: its labels are unknown, not guessed
+    net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
+    cfg = TrainConfig(data_dir=[str(a), str(b)], out_dir=str(tmp_path / "run"), epochs=1, batch_size=8,
+                      hand_points=48, object_points=64, threads=1, network=net, val_fraction=0.3)  # fmt: skip
+    m = train_classifier(cfg)
+    assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
+    with pytest.raises(InputError, match="no grasps found under"):
+        grasp_files([a, tmp_path / "missing"])
