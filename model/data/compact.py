@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .engine import ANNOTATION_MAX_DISTANCE_M, CARD_NAME, LOG_NAME, posed_object, read_log, save_grasp
+from .engine import ANNOTATION_MAX_DISTANCE_M, CARD_NAME, LOG_NAME, map_from_record, posed_object, read_log, save_grasp
 
 COMPACT_LOG = "attempts.jsonl.gz"
 
@@ -73,8 +73,11 @@ def expand_log(
         todo = [c for c in r["candidates"] if not (out / c["file"]).exists()]
         if todo:
             mesh, pts, pose, scale = posed_object(r["object_id"], r["seed"], points)
-            style = GraspStyle(**r["style"]) if r.get("style") else None  # older logs: the plain rule
-            proposal = propose_contacts(pts - pts.mean(0), seed=r["seed"], style=style)
+            if "map" in r:  # a map no rule remakes (a CVAE draw): the log has its points
+                proposal = map_from_record(r["map"]["points"], len(pts))
+            else:
+                style = GraspStyle(**r["style"]) if r.get("style") else None  # older logs: the plain rule
+                proposal = propose_contacts(pts - pts.mean(0), seed=r["seed"], style=style)
         for c in todo:
             mano = {k: np.asarray(v, dtype=np.float32) for k, v in c["mano"].items()}
             with torch.no_grad():

@@ -25,6 +25,7 @@ from ..errors import InputError
 from ..evaluation.config import EvaluationConfig
 
 LOG_NAME = "attempts.jsonl"
+PROPOSERS = ("geometric", "cvae")
 CARD_NAME = "data_card.json"
 #: A fingertip further than this from the object claims no points: fingers off the object leave no labels.
 ANNOTATION_MAX_DISTANCE_M = 0.01
@@ -48,10 +49,34 @@ class EngineConfig:
     #: "varied": each attempt's proposal has its own :class:`~model.contact.proposer.GraspStyle`
     #: (drawn from the attempt's seed); "plain": the proposer's one rule.
     styles: str = "varied"
+    #: Where each attempt's contact map comes from: "geometric" (the proposer, with ``styles``) or
+    #: "cvae" (a draw of the CVAE at ``cvae_weights``, seeded by the attempt: self-training).
+    proposer: str = "geometric"
+    cvae_weights: str | None = None
 
     def __post_init__(self):
         if self.styles not in ("varied", "plain"):
             raise InputError(f"styles must be 'varied' or 'plain', got {self.styles!r}", "styles")
+        if self.proposer not in PROPOSERS:
+            raise InputError(f"proposer must be one of {PROPOSERS}, got {self.proposer!r}", "proposer")
+        if (self.proposer == "cvae") != (self.cvae_weights is not None):
+            raise InputError("the cvae proposer needs cvae_weights, and only it takes them", "cvae_weights")
+        if self.cvae_weights is not None and not Path(self.cvae_weights).is_file():
+            raise InputError(f"CVAE weights not found: {self.cvae_weights}", "cvae_weights")
+
+
+def map_record(labels: np.ndarray) -> dict[str, list[int]]:
+    """A contact map as the log keeps it: each finger class's point indices ("1".."5"), so a map
+    that no rule remakes (a CVAE draw) still regenerates exactly from the log."""
+    return {str(c): np.flatnonzero(labels == c).tolist() for c in range(1, 6)}
+
+
+def map_from_record(rec: dict[str, list[int]], n: int) -> np.ndarray:
+    """(n,) int64 classes from :func:`map_record`'s dict."""
+    labels = np.zeros(n, dtype=np.int64)
+    for c, idx in rec.items():
+        labels[np.asarray(idx, dtype=np.int64)] = int(c)
+    return labels
 
 
 def attempt_style(seed: int, styles: str):
@@ -76,7 +101,7 @@ def attempt_seed(base: int, object_id: str, k: int) -> int:
 _STATE: dict = {}
 
 
-def _init_worker(hand_model: str, threads: int) -> None:
+def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None) -> None:
     import torch
 
     from ..hand.asset import load_hand_asset
@@ -85,7 +110,29 @@ def _init_worker(hand_model: str, threads: int) -> None:
 
     torch.set_num_threads(threads)
     asset = load_hand_asset(hand_model)
-    _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset))
+    _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset), cvae=None)
+    if cvae_weights is not None:
+        from ..cvae.train import load_weights
+        from ..io.weights import file_hash
+
+        _STATE.update(cvae=load_weights(cvae_weights), cvae_hash=file_hash(cvae_weights))
+
+
+def attempt_map(pts: np.ndarray, seed: int, cfg: EngineConfig):
+    """The attempt's contact map (N,) int64 and style: the geometric proposer's (style from the
+    seed) or, for self-training, one draw of the worker's CVAE with every finger."""
+    if cfg.proposer == "cvae":
+        import torch
+
+        cvae = _STATE["cvae"]
+        xyz = torch.as_tensor(pts, dtype=next(cvae.parameters()).dtype)
+        g = torch.Generator().manual_seed(seed)
+        with torch.no_grad():
+            return cvae.sample(xyz, 1, generator=g).cpu().numpy()[0].astype(np.int64), None
+    from ..contact.proposer import propose_contacts
+
+    style = attempt_style(seed, cfg.styles)
+    return propose_contacts(pts - pts.mean(0), seed=seed, style=style), style
 
 
 def _round(a: np.ndarray, digits: int = 6) -> list[float]:
@@ -101,20 +148,20 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     data (:mod:`model.data.compact`). Returns the record.
     """
     from ..contact.annotate import annotate_contacts
-    from ..contact.proposer import propose_contacts
     from ..dcog.grasp import generate_grasp
     from ..evaluation.grasp import evaluate_grasp
 
     t0 = time.perf_counter()
     seed = attempt_seed(cfg.seed, object_id, k)
     mesh, pts, pose, scale = posed_object(object_id, seed, cfg.points)
-    style = attempt_style(seed, cfg.styles)
-    proposal = propose_contacts(pts - pts.mean(0), seed=seed, style=style)
+    proposal, style = attempt_map(pts, seed, cfg)
     res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
     record: dict = {
         "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
         "style": None if style is None else style.to_dict(), "candidates": [], "seconds": 0.0,
     }  # fmt: skip
+    if cfg.proposer == "cvae":
+        record["map"] = {"source": "cvae", "weights": _STATE["cvae_hash"], "points": map_record(proposal)}
     for cand in res.candidates:
         m = evaluate_grasp(cand.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         labels = annotate_contacts(pts, cand.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
@@ -213,14 +260,15 @@ def make_data(
                 progress(i, len(jobs))
 
         if cfg.workers <= 1:
-            _init_worker(cfg.hand_model, cfg.threads)
+            _init_worker(cfg.hand_model, cfg.threads, cfg.cvae_weights)
             for i, job in enumerate(jobs, start=1):
                 record(_run_job(job), i)
         else:
             import multiprocessing as mp
 
             ctx = mp.get_context("spawn")
-            with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=(cfg.hand_model, cfg.threads)) as pool:
+            init = (cfg.hand_model, cfg.threads, cfg.cvae_weights)
+            with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=init) as pool:
                 for i, r in enumerate(pool.imap_unordered(_run_job, jobs), start=1):
                     record(r, i)
     return write_card(out_dir, cfg, time.perf_counter() - t0)

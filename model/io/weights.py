@@ -47,3 +47,10 @@ def load_state(model: torch.nn.Module, state_dict: dict, path: str | Path, what:
         raise InputError(
             f"{Path(path).name} does not match the {what} architecture: {str(exc).splitlines()[0]}", "weights"
         ) from None
+
+
+def file_hash(path: str | Path) -> str:
+    """The first 16 hex digits of a file's SHA-256: names the exact weights a run used."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]

@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="varied: each attempt's proposal lays the fingers out its own way (opposition axis, thumb place, "
         "wrap, spacing, reach); plain: the proposer's one rule (default: varied for train, plain for test)",
     )  # fmt: skip
+    m.add_argument("--cvae", default=None,
+                   help="self-training: each attempt's map is one draw of these CVAE weights, every finger "
+                   "(default: the geometric proposer)")  # fmt: skip
     m.set_defaults(func=cmd_make)
     k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
     k.add_argument("run", help="a `graingrasp data make` output directory")
@@ -125,6 +128,7 @@ def cmd_make(args: argparse.Namespace) -> int:
         threads=args.threads or free_threads(args.workers, most=DCOG_THREADS), hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
         styles=args.styles or ("varied" if args.split == "train" else "plain"),
+        proposer="cvae" if args.cvae else "geometric", cvae_weights=args.cvae,
     )  # fmt: skip
     if args.split == "train":
         ids = object_ids("train")[: args.objects]

@@ -81,3 +81,40 @@ def test_compact_log_regenerates_the_grasp_files(tmp_path):
         assert bool(a["success"]) == bool(b["success"]) and str(a["object_id"]) == str(b["object_id"])
         assert int(a["strict_success"]) == int(b["strict_success"]) == int(c["strict_success"])
     assert expand_log(recs, tmp_path / "again", points=800) == 0  # present files are kept
+
+
+def test_self_training_attempts_use_cvae_maps_and_regenerate_from_the_log(tmp_path):
+    """With the cvae proposer each attempt's map is a draw of the given weights (every finger), the
+    log keeps its points, and the log alone regenerates the files, proposal included."""
+    import pytest
+    import torch
+
+    from model.cvae.network import ContactCVAE, CVAEConfig
+    from model.cvae.train import save_weights
+    from model.data.compact import expand_log, pack_run, read_compact
+    from model.data.engine import map_from_record
+    from model.errors import InputError
+
+    torch.manual_seed(0)
+    weights = tmp_path / "cvae.pt"
+    save_weights(weights, ContactCVAE(CVAEConfig(encoder_dims=(32,), decoder_dims=(32,), latent=8, emb_dim=8)))
+    ids = [i for i in object_ids("train") if i.startswith("prim/box")][:1]
+    dcog = DCoGConfig(iterations=30, directions=2)
+    cfg = EngineConfig(attempts_per_object=1, points=800, dcog=dcog, threads=1, proposer="cvae",
+                       cvae_weights=str(weights))  # fmt: skip
+    run = tmp_path / "run"
+    make_data(ids, cfg, run)
+    (rec,) = [json.loads(line) for line in (run / LOG_NAME).read_text().splitlines()]
+    assert rec["style"] is None and rec["map"]["source"] == "cvae" and len(rec["map"]["weights"]) == 16
+    proposal = map_from_record(rec["map"]["points"], 800)
+    assert set(np.unique(proposal)) >= {1, 2, 3, 4, 5}  # every finger got points
+    for c in rec["candidates"]:
+        np.testing.assert_array_equal(np.load(run / c["file"])["proposal"], proposal)
+    pack_run(run, tmp_path / "packed")
+    assert expand_log(read_compact(tmp_path / "packed" / "attempts.jsonl.gz"), tmp_path / "again", points=800) == 2
+    for c in rec["candidates"]:
+        np.testing.assert_array_equal(np.load(tmp_path / "again" / c["file"])["proposal"], proposal)
+    with pytest.raises(InputError, match="needs cvae_weights"):
+        EngineConfig(proposer="cvae")
+    with pytest.raises(InputError, match="not found"):
+        EngineConfig(proposer="cvae", cvae_weights=str(tmp_path / "missing.pt"))
