@@ -51,6 +51,19 @@ def _score_table(val: dict, n: int) -> list[str]:
     return lines
 
 
+def _hold_lines(m: dict) -> list[str]:
+    """The hold head's validation figures (nothing for a classifier without it)."""
+    if "val_hold_auc" not in m:
+        return []
+    return [
+        f"Hold head (six-direction strict success), on the {m['val_hold_examples']} validation examples whose hold is "
+        f"known: accuracy {m['val_hold_accuracy'] * 100:.1f} %, ROC AUC {m['val_hold_auc']:.3f}; on the grasps DCoG "
+        f"made (no perturbed copies) ROC AUC {m['val_hold_auc_judged']:.3f}, where the success head's AUC for the "
+        f"protocol's own label is {m['val_success_auc_judged']:.3f}.",
+        "",
+    ]
+
+
 def model_card(
     data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], notes: list[str] | None = None
 ) -> str:
@@ -128,6 +141,7 @@ def model_card(
             f"{k} {v * 100:.1f} % (n={kbest['val_count_by_kind'][k]})" for k, v in kbest["val_accuracy_by_kind"].items()
         ),
         "",
+        *_hold_lines(kbest),
         *(["## Notes on these runs", "", *[f"- {n}" for n in notes], ""] if notes else []),
         "## Reproduce",
         "",

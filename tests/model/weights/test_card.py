@@ -40,7 +40,8 @@ def _data_run(d, n_objects=10, n=200):
                      transl=np.array([0, 0, 0.03 if ok else 0.15], np.float32), object_id=np.array(f"obj{o}"),
                      success=np.array(ok))  # fmt: skip
             cands.append({"rank": k, "success": ok, "volume_cm3": 1.0, "depth_cm": 0.1, "displacement_cm": 0.5,
-                          "label_counts": np.bincount(lab, minlength=6).tolist(), "file": name})  # fmt: skip
+                          "label_counts": np.bincount(lab, minlength=6).tolist(), "file": name,
+                          "strict_success": ok and o % 2 == 0})  # fmt: skip
         recs.append({"key": f"obj{o}#0", "object_id": f"obj{o}", "candidates": cands, "seconds": 1.0})
     (d / LOG_NAME).write_text("".join(json.dumps(r) + "\n" for r in recs))
     write_card(d, EngineConfig(points=n))
@@ -63,7 +64,7 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
         val_fraction=0.3,
         hand_points=32,
         object_points=64,
-        network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
+        network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True),
     )
     train_classifier(kcfg)
 
@@ -78,7 +79,10 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
     assert f"{val['prior']['thumb']['dice']:.3f} / {val['prior']['thumb']['iou']:.3f}" in card
     assert "kept: 10 (50.0 %)" in card and "graingrasp data expand data/synthetic/attempts.jsonl.gz" in card
     assert "graingrasp train cvae --data DATA --out runs/cvae --epochs 1 --batch-size 4" in card
-    assert "--hand-points 32 --object-points 64 --width 8" in card
+    assert "--hand-points 32 --object-points 64 --width 8" in card and "--no-hold-head" not in card
+    kval = json.loads((kl / "metrics.jsonl").read_text().splitlines()[0])
+    assert f"Hold head (six-direction strict success), on the {kval['val_hold_examples']} validation" in card
+    assert f"ROC AUC {kval['val_hold_auc']:.3f}" in card
     assert load_cvae(dest / "cvae.pt").cfg.latent == 4
     assert len(load_classifier(dest / "classifier.pt").hand_ids) == 32
     with pytest.raises(InputError, match="config.json is missing"):
