@@ -44,13 +44,15 @@ class Variant:
     """source: where the contact map comes from; weights: EnergyWeights changes; samples: maps
     drawn (seeds seed .. seed + samples − 1, the first the single-sample row's), each grasped, and
     the answer chosen by ``rank`` (:func:`model.ranking.best_of`); of: the single-sample variant
-    whose runs are pooled (shared with that row when both run)."""
+    whose runs are pooled (shared with that row when both run); by_default: whether a run without
+    --variants includes it."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
     samples: int = 1
     rank: str = "dcog"
     of: str | None = None
+    by_default: bool = True
 
 
 #: The paper's Table 1 rows ("complete", "only opt.") and Table 2 ablation, plus our baselines.
@@ -58,6 +60,7 @@ VARIANTS: dict[str, Variant] = {
     "complete": Variant("cvae"),
     "only opt.": Variant("heldout"),
     "geometric maps": Variant("geometric"),
+    "geometric w/o E_dc": Variant("geometric", {"dc": 0.0}, by_default=False),
     "w/o E_dct": Variant("cvae", {"dct": 0.0}),
     "w/o E_dcf": Variant("cvae", {"dcf": 0.0}),
     "w/o E_dc": Variant("cvae", {"dc": 0.0}),
@@ -68,8 +71,8 @@ VARIANTS: dict[str, Variant] = {
     "complete best-of-4 by hold": Variant("cvae", samples=4, rank="hold", of="complete"),
 }
 #: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
-#: rows cost n grasps a case and are asked for by name).
-DEFAULT_VARIANTS = tuple(name for name, v in VARIANTS.items() if v.samples == 1)
+#: rows cost n grasps a case and, like the extra geometric ablation, are asked for by name).
+DEFAULT_VARIANTS = tuple(name for name, v in VARIANTS.items() if v.samples == 1 and v.by_default)
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     g.add_argument("--cases", default=None, help="a case list JSON (default: the committed unbiased list)")
     g.add_argument("--out", required=True, help="output directory")
-    g.add_argument("--variants", default=None, help="comma-separated variants (default: every single-sample row; "
-                   "the best-of-n rows, 'complete best-of-4' and 'complete best-of-4 by E_pen', by name)")
+    g.add_argument("--variants", default=None, help="comma-separated variants (default: the paper's rows and "
+                   "ablations; the best-of-n rows ('complete best-of-4', '... by E_pen', '... by hold') and "
+                   "'geometric w/o E_dc' by name)")  # fmt: skip
     g.add_argument("--iterations", type=int, default=300)
     g.add_argument("--directions", type=int, default=6)
     g.add_argument("--points", type=int, default=3000)
