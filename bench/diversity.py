@@ -30,11 +30,12 @@ from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
 from model.benchmark_cases import load_case_list
 from model.classifier.train import load_weights as load_classifier
 from model.contact.proposer import propose_contacts, random_style
+from model.contact.render import render_contact_maps
 from model.cvae.train import load_weights as load_cvae
 from model.dcog.config import DCoGConfig
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
-from model.hand.asset import FINGERS, load_hand_asset
-from model.hand.render import FINGER_COLORS, SKIN, render_mesh
+from model.hand.asset import load_hand_asset
+from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map
 from model.weights import shipped_weights
 
@@ -52,27 +53,6 @@ def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGCo
         out = pipe.layer(**params, return_normals=False)
     v = res.best.vertices
     return v[pipe.asset.tip_vertex_ids], out.keypoints[0].numpy().astype(np.float64) - pts.mean(0), v
-
-
-def _map_figure(path: Path, pts: np.ndarray, maps: np.ndarray, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    colors = np.array([(0.8, 0.8, 0.8), *[FINGER_COLORS[f] for f in FINGERS]])
-    fig = plt.figure(figsize=(4 * len(maps), 4))
-    for i, lab in enumerate(maps):
-        ax = fig.add_subplot(1, len(maps), i + 1, projection="3d")
-        order = np.argsort(lab > 0)  # contacts drawn last, on top
-        ax.scatter(*pts[order].T, c=colors[lab[order]], s=np.where(lab[order] > 0, 6, 1))
-        ax.set_box_aspect(np.ptp(pts, axis=0))
-        ax.set_axis_off()
-        ax.set_title(f"z sample {i + 1}")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 METHODS = ("cvae", "geometric", "geometric varied")
@@ -93,12 +73,15 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=300)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="bench/results/diversity")
+    ap.add_argument("--cvae", default=None, help="CVAE weights (default: shipped)")
+    ap.add_argument("--classifier", default=None, help="classifier weights (default: shipped)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     asset = load_hand_asset("builtin")
-    pipe = GraspPipeline(asset, load_cvae(shipped_weights("cvae")), load_classifier(shipped_weights("classifier")))
+    pipe = GraspPipeline(asset, load_cvae(args.cvae or shipped_weights("cvae")),
+                         load_classifier(args.classifier or shipped_weights("classifier")))  # fmt: skip
     cases = [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]
     bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None, variants=("geometric maps",))
     dcfg = DCoGConfig(iterations=args.iterations)
@@ -116,7 +99,9 @@ def main() -> None:
                 "tip_spread_cm": tip_spread(np.stack(tips)) * 100 if len(tips) > 1 else None,
             }
             if method == "cvae" and ci == 0:
-                _map_figure(out / "maps.png", pts, maps, f"{case.key}: {args.samples} contact maps from one cloud")
+                render_contact_maps(
+                    out / "maps.png", [(pts, maps, f"{case.key}: {args.samples} CVAE maps of one cloud")]
+                )
                 for s, (_, _, v) in enumerate(grasps):
                     if v is None:
                         continue
