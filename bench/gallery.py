@@ -72,7 +72,7 @@ def main() -> None:
     pipe = GraspPipeline(asset, load_cvae(args.cvae or shipped_weights("cvae")),
                          load_classifier(args.classifier or shipped_weights("classifier")))  # fmt: skip
     cases = [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]
-    bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None)
+    bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None, variants=("geometric maps",))  # cases only
     ecfg = EvaluationConfig(hold_test=True)
     map_rows, grasp_rows = [], []
     for case in tqdm(cases, desc="cases", unit="case"):

@@ -31,10 +31,14 @@ from torch import Tensor
 from ..errors import InputError
 
 
-def decode_labels(logits: Tensor, xyz: Tensor, finger_weights: Sequence[float], k: int) -> Tensor:
+def decode_labels(
+    logits: Tensor, xyz: Tensor, finger_weights: Sequence[float], k: int, patch_radius: float | None = None
+) -> Tensor:
     """logits: (B, 6, N) class scores; xyz: (N, 3) or (B, N, 3) the cloud (any unit);
     finger_weights: 5 values (thumb..pinky), 0 removes a finger; k: the fewest points a weighted
-    finger ends with (fewer only if fewer are unlabelled) -> labels (B, N) int64."""
+    finger ends with (fewer only if fewer are unlabelled); patch_radius: if given (xyz's unit), a
+    finger keeps only its argmax points within this distance of its most likely one, before any
+    top-up -> labels (B, N) int64."""
     if logits.dim() != 3 or logits.shape[1] != 6:
         raise InputError(f"logits must be (B, 6, N), got {tuple(logits.shape)}", "logits")
     if len(finger_weights) != 5:
@@ -51,6 +55,14 @@ def decode_labels(logits: Tensor, xyz: Tensor, finger_weights: Sequence[float], 
     B, N = labels.shape
     pts = (xyz.expand(B, N, 3) if xyz.dim() == 2 else xyz).detach().cpu().numpy()
     out = labels.cpu().numpy()
+    if patch_radius is not None:
+        for b in range(B):
+            for c in range(1, 6):
+                own = np.flatnonzero(out[b] == c)
+                if len(own):
+                    anchor = own[np.argmax(logp[b, c, own])]
+                    far = np.square(pts[b, own] - pts[b, anchor]).sum(-1) > patch_radius**2
+                    out[b, own[far]] = 0
     for b in range(B):
         lab, count = out[b], np.bincount(out[b], minlength=6)
         for c, w in enumerate(finger_weights, start=1):

@@ -73,3 +73,20 @@ def test_cvae_samples_give_every_weighted_finger_the_annotation_k():
         assert (np.bincount(m, minlength=6)[1:] >= 10).all()  # K = 50 per 3,000 points
     maps = net.sample(xyz, 2, torch.Generator().manual_seed(1), finger_weights=(1, 1, 0, 0, 0))
     assert not np.isin(maps.numpy(), [3, 4, 5]).any()
+
+
+def test_a_patch_radius_keeps_each_finger_near_its_most_likely_point():
+    xyz = torch.linspace(0, 1, 40)[:, None] * torch.tensor([1.0, 0.0, 0.0])  # 40 points on a line of length 1
+    lo = scores(40, {1: list(range(0, 8)) + [30, 31, 32]})  # the thumb's argmax: two blobs
+    lo[0, 1, 2] += 3.0  # its most likely point is in the first
+    lab = decode_labels(lo, xyz, (1, 0, 0, 0, 0), k=3, patch_radius=0.08)[0]
+    # Within 0.08 of point 2 (at 0.051): points 0..5; the second blob goes back to "none".
+    assert torch.nonzero(lab == 1)[:, 0].tolist() == [0, 1, 2, 3, 4, 5]
+    # A radius so small that only the anchor stays: the top-up refills the thumb to k, in the
+    # first blob (where its next most likely points are), not the second.
+    lab = decode_labels(lo, xyz, (1, 0, 0, 0, 0), k=3, patch_radius=1e-6)[0]
+    kept = torch.nonzero(lab == 1)[:, 0].tolist()
+    assert len(kept) == 3 and 2 in kept and max(kept) <= 7
+    # No radius: the argmax as it was.
+    lab = decode_labels(lo, xyz, (1, 0, 0, 0, 0), k=3)[0]
+    assert torch.nonzero(lab == 1)[:, 0].tolist() == list(range(8)) + [30, 31, 32]
