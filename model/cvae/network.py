@@ -15,7 +15,7 @@ import torch
 from torch import Tensor, nn
 
 from ..contact.annotate import scaled_k
-from .decoding import decode_labels
+from .decoding import PATCH_RADIUS_M, decode_labels
 
 NUM_CLASSES = 6
 
@@ -190,10 +190,14 @@ class ContactCVAE(nn.Module):
         generator: torch.Generator | None = None,
         finger_weights: Sequence[float] = (1.0,) * 5,
         k: int | None = None,
+        patch_radius_m: float | None = PATCH_RADIUS_M,
     ) -> Tensor:
-        """Contact maps, z ~ N(0, I): xyz (N, 3) or (1, N, 3) -> labels (n_samples, N) int64 in which
-        every finger with a non-zero weight has at least k points (default the annotation's K for
-        N points) and the others none (:func:`model.cvae.decoding.decode_labels`)."""
+        """Contact maps, z ~ N(0, I): xyz (N, 3) or (1, N, 3), metres -> labels (n_samples, N) int64
+        in which every finger with a non-zero weight has at least k points (default the
+        annotation's K for N points), within patch_radius_m of its most likely point where the
+        argmax gave it more, and the others none (:func:`model.cvae.decoding.decode_labels`;
+        patch_radius_m None keeps the argmax's regions whole)."""
         logits = self.sample_logits(xyz, n_samples, generator)
         pts = xyz if xyz.dim() == 2 else xyz[0]
-        return decode_labels(logits, pts, finger_weights, scaled_k(logits.shape[2]) if k is None else k)
+        k = scaled_k(logits.shape[2]) if k is None else k
+        return decode_labels(logits, pts, finger_weights, k, patch_radius=patch_radius_m)

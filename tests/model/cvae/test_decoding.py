@@ -90,3 +90,22 @@ def test_a_patch_radius_keeps_each_finger_near_its_most_likely_point():
     # No radius: the argmax as it was.
     lab = decode_labels(lo, xyz, (1, 0, 0, 0, 0), k=3)[0]
     assert torch.nonzero(lab == 1)[:, 0].tolist() == list(range(8)) + [30, 31, 32]
+
+
+def test_sampled_maps_keep_each_finger_within_the_patch_radius():
+    from model.cvae.decoding import PATCH_RADIUS_M
+
+    torch.manual_seed(0)
+    net = ContactCVAE(CVAEConfig(encoder_dims=(32,), decoder_dims=(32,), latent=8, emb_dim=8)).eval()
+    xyz = torch.randn(600, 3) * 0.04  # a blob some 16 cm across, in metres
+    whole = net.sample(xyz, 3, generator=torch.Generator().manual_seed(0), patch_radius_m=None)
+    maps = net.sample(xyz, 3, generator=torch.Generator().manual_seed(0))
+    spread = []
+    for lab, full in zip(maps, whole, strict=True):
+        for c in range(1, 6):
+            own, k = xyz[lab == c], 10  # k for 600 points
+            assert len(own) >= k
+            if len(own) > k:  # no top-up: every point is an argmax point within the radius of one
+                assert torch.cdist(own, own).max() <= 2 * PATCH_RADIUS_M + 1e-6
+            spread.append(torch.cdist(xyz[full == c], xyz[full == c]).max() if (full == c).any() else 0)
+    assert max(spread) > 2 * PATCH_RADIUS_M  # without the radius this random network smears wider
