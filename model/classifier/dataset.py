@@ -37,7 +37,8 @@ PERTURBATIONS = ("shift", "open")
 class Example:
     """hand: (H, 3) float32; points: (N, 3) float32, both centred at the cloud's centroid; label 1
     for success; kind: 'kept', 'failed' or a perturbation name; object_id; hold: 1 / 0 for
-    six-direction strict success, -1 unknown."""
+    six-direction strict success, -1 unknown; group: the attempt it came from (its candidates
+    and their perturbed copies share one posed object), from the file name."""
 
     hand: np.ndarray
     points: np.ndarray
@@ -45,6 +46,13 @@ class Example:
     kind: str
     object_id: str
     hold: int = -1
+    group: str = ""
+
+
+def attempt_group(path: Path) -> str:
+    """The attempt a grasp file belongs to: the data engine names them ``<attempt>_r<rank>.npz``."""
+    stem = path.name.removesuffix(".npz")
+    return f"{path.parent.parent}/{stem.rsplit('_r', 1)[0]}"
 
 
 def hold_labels(data_dir) -> dict[str, int]:
@@ -124,12 +132,13 @@ def build_examples(
                 h = h + _unit(rng) * rng.uniform(0.02, 0.04)
             label = int(kind == "kept")
             out.append(Example(h.astype(np.float32), (pts - c).astype(np.float32), label, kind, oid,
-                               hold if kind in ("kept", "failed") else 0))  # fmt: skip
+                               hold if kind in ("kept", "failed") else 0, attempt_group(f)))  # fmt: skip
     return out
 
 
 class GraspDataset(Dataset):
-    """examples -> (hand (H, 3), object (O, 3), label float32, hold label float32 (-1 unknown));
+    """examples -> (hand (H, 3), object (O, 3), label float32, hold label float32 (-1 unknown),
+    group index int64 (examples of one attempt share it: :attr:`groups`));
     augment: a random rotation of the whole grasp and a fresh random subset of O object points per
     epoch."""
 
@@ -139,11 +148,13 @@ class GraspDataset(Dataset):
         self.augment = augment
         self.seed = seed
         self.epoch = 0
+        ids: dict[str, int] = {}
+        self.groups = np.array([ids.setdefault(e.group, len(ids)) for e in examples], dtype=np.int64)
 
     def __len__(self) -> int:
         return len(self.examples)
 
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, ...]:
         e = self.examples[i]
         rng = np.random.default_rng([self.seed, self.epoch if self.augment else 0, i])
         ids = rng.choice(len(e.points), size=min(self.object_points, len(e.points)), replace=False)
@@ -152,4 +163,28 @@ class GraspDataset(Dataset):
             R = random_rotation(rng).astype(np.float32)
             hand, obj = hand @ R.T, obj @ R.T
         return (torch.from_numpy(np.ascontiguousarray(hand)), torch.from_numpy(obj), torch.tensor(float(e.label)),
-                torch.tensor(float(e.hold)))  # fmt: skip
+                torch.tensor(float(e.hold)), torch.tensor(int(self.groups[i])))  # fmt: skip
+
+
+class GroupBatchSampler:
+    """Batches of whole attempts, so that a ranking loss can compare an attempt's grasps with each
+    other: attempts in a fresh random order each pass, packed until a batch has at least
+    ``batch_size`` examples. groups: (n,) the group index of each example."""
+
+    def __init__(self, groups: np.ndarray, batch_size: int, generator: torch.Generator):
+        self.members = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+        self.batch_size = batch_size
+        self.generator = generator
+
+    def __iter__(self):
+        batch: list[int] = []
+        for g in torch.randperm(len(self.members), generator=self.generator).tolist():
+            batch += self.members[g].tolist()
+            if len(batch) >= self.batch_size:
+                yield batch
+                batch = []
+        if len(batch) > 1:
+            yield batch
+
+    def __len__(self) -> int:
+        return max(1, sum(len(m) for m in self.members) // self.batch_size)

@@ -28,7 +28,7 @@ from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
 from ..io.weights import check_format, load_state, read_blob, save_blob
-from .dataset import GraspDataset, build_examples, hold_labels
+from .dataset import GraspDataset, GroupBatchSampler, build_examples, hold_labels
 from .inputs import hand_point_ids, object_point_ids
 from .network import ClassifierConfig, GraspClassifier, net_energy
 
@@ -52,6 +52,9 @@ class TrainConfig:
     hand_points: int = 256
     object_points: int = 512
     perturbed_per_positive: int = 2
+    #: Weight of the sibling ranking loss (0: none; see :func:`sibling_rank_loss`); with it, batches
+    #: hold whole attempts.
+    rank_weight: float = 0.0
     hand_model: str = "builtin"
     network: ClassifierConfig = field(default_factory=lambda: ClassifierConfig(hold_head=True))
 
@@ -113,15 +116,43 @@ def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
     return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
 
 
+def sibling_top1(scores: np.ndarray, labels: np.ndarray, groups: np.ndarray) -> tuple[float, float, int]:
+    """Best-of-n within attempts, offline: over the groups with at least two examples of known label
+    (labels >= 0), the mean label of each group's top-scored example and the mean of each group's
+    mean label (what a random pick gets) -> (top-1, random, groups counted); NaNs when none."""
+    top, base = [], []
+    for g in np.unique(groups):
+        m = (groups == g) & (labels >= 0)
+        if m.sum() < 2:
+            continue
+        top.append(labels[m][np.argmax(scores[m])])
+        base.append(labels[m].mean())
+    if not top:
+        return float("nan"), float("nan"), 0
+    return float(np.mean(top)), float(np.mean(base)), len(top)
+
+
+def sibling_rank_loss(z: torch.Tensor, y: torch.Tensor, groups: torch.Tensor) -> torch.Tensor:
+    """Pairwise logistic ranking within attempts: mean softplus(−(z_i − z_j)) over the pairs of one
+    group with y_i > y_j (labels 0 / 1, -1 unknown and left out); 0 when the batch has no such pair.
+    It asks the network what best-of-n asks of it: to order the grasps of one object."""
+    pair = (groups[:, None] == groups[None, :]) & (y[:, None] > y[None, :]) & (y[None, :] >= 0)
+    if not pair.any():
+        return z.sum() * 0.0
+    return F.softplus(-(z[:, None] - z[None, :])[pair]).mean()
+
+
 def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> dict:
     model.eval()
-    logits, labels, holds = [], [], []
+    logits, labels, holds, groups = [], [], [], []
     with torch.no_grad():
-        for hand, obj, y, hold in loader:
+        for hand, obj, y, hold, group in loader:
             logits.append(model.logits(hand, obj).numpy())
             labels.append(y.numpy())
             holds.append(hold.numpy())
+            groups.append(group.numpy())
     zz, y, hold = np.concatenate(logits), np.concatenate(labels), np.concatenate(holds)
+    grp = np.concatenate(groups)
     z = zz[:, 0]
     pred = z > 0
     loss = float(F.binary_cross_entropy_with_logits(torch.from_numpy(z), torch.from_numpy(y)).item())
@@ -135,10 +166,14 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
         },  # fmt: skip
         "val_count_by_kind": {kind: int(np.sum(k == kind)) for kind in sorted(set(kinds))},
     }
+    # Best-of-n among the grasps DCoG made from one map (its candidates), perturbed copies left out.
+    judged = np.isin(k, ("kept", "failed"))
+    top, rand, n = sibling_top1(z[judged], y[judged], grp[judged])
+    out.update({"val_sibling_top1": top, "val_sibling_random": rand, "val_sibling_groups": n})
     if model.cfg.hold_head:
         known = hold >= 0
         zh, yh = zz[known, 1], hold[known]
-        judged = known & np.isin(k, ("kept", "failed"))  # the grasps DCoG made, without the perturbed copies
+        judged = known & judged
         out.update({
             "val_hold_examples": int(known.sum()),
             "val_hold_accuracy": float(np.mean((zh > 0) == yh.astype(bool))) if known.any() else float("nan"),
@@ -146,6 +181,8 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
             "val_hold_auc_judged": roc_auc(zz[judged, 1], hold[judged]),
             "val_success_auc_judged": roc_auc(z[judged], y[judged]),
         })  # fmt: skip
+        top, rand, _ = sibling_top1(zz[judged, 1], hold[judged], grp[judged])
+        out.update({"val_hold_sibling_top1": top, "val_hold_sibling_random": rand})
     return out
 
 
@@ -211,13 +248,21 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         t0 = time.perf_counter()
         model.train()
         train_set.epoch = epoch
-        loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
+        if cfg.rank_weight > 0:
+            loader = DataLoader(train_set, batch_sampler=GroupBatchSampler(train_set.groups, cfg.batch_size, g))
+        else:
+            loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
         losses = []
-        for hand, obj, y, hold in loader:
+        for hand, obj, y, hold, group in loader:
             z = model.logits(hand, obj)
             loss = F.binary_cross_entropy_with_logits(z[:, 0], y, pos_weight=pos_weight)
             if cfg.network.hold_head:
                 loss = loss + hold_loss(z[:, 1], hold, hold_pos_weight)
+            if cfg.rank_weight > 0:
+                rank = sibling_rank_loss(z[:, 0], y, group)
+                if cfg.network.hold_head:
+                    rank = rank + sibling_rank_loss(z[:, 1], hold, group)
+                loss = loss + cfg.rank_weight * rank
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

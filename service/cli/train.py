@@ -32,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--seed", type=int, default=0)
     k.add_argument("--threads", type=int, default=2)
     k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
+    k.add_argument("--rank-weight", type=float, default=0.0,
+                   help="weight of the ranking loss among each attempt's grasps (0: none)")  # fmt: skip
     k.add_argument("--no-hold-head", dest="hold_head", action="store_false",
                    help="leave out the six-direction hold head (data made without the hold test)")  # fmt: skip
     k.set_defaults(func=cmd_classifier)
@@ -67,7 +69,8 @@ def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) 
         f"graingrasp train classifier --data DATA --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
-        + ("" if kcfg["network"].get("hold_head") else " --no-hold-head"),
+        + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
+        + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else ""),
         "graingrasp train publish --data DATA --cvae-run runs/cvae --classifier-run runs/classifier"
         + (f" --compact {compact}" if compact else ""),
     ]
@@ -121,13 +124,14 @@ def cmd_classifier(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         hand_points=args.hand_points, object_points=args.object_points, seed=args.seed, threads=args.threads,
-        hand_model=args.model, network=net,
+        hand_model=args.model, network=net, rank_weight=args.rank_weight,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:
         m = train_classifier(cfg, progress)
     keys = ("epoch", "train_loss", "val_loss", "val_accuracy", "val_auc", "val_accuracy_by_kind", "val_hold_auc",
-            "val_hold_auc_judged", "val_success_auc_judged")  # fmt: skip
+            "val_hold_auc_judged", "val_success_auc_judged", "val_sibling_top1", "val_sibling_random",
+            "val_hold_sibling_top1", "val_hold_sibling_random")  # fmt: skip
     print(json.dumps({k: m.get(k) for k in keys}, indent=1))
     return 0
 

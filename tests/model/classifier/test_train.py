@@ -251,3 +251,46 @@ def test_training_pools_several_runs(tmp_path):
     assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
     with pytest.raises(InputError, match="no grasps found under"):
         grasp_files([a, tmp_path / "missing"])
+
+
+def test_sibling_top1_and_the_ranking_loss():
+    from model.classifier.train import sibling_rank_loss, sibling_top1
+
+    scores = np.array([0.9, 0.1, 0.5, 0.2, 0.3, 0.7, 0.0])
+    labels = np.array([0, 1, 1, 0, 1, 0, -1])
+    groups = np.array([0, 0, 0, 1, 1, 2, 2])  # group 2 has one known label: not counted
+    top, rand, n = sibling_top1(scores, labels, groups)
+    assert n == 2 and top == pytest.approx((0 + 1) / 2) and rand == pytest.approx((2 / 3 + 1 / 2) / 2)
+    z = torch.tensor([2.0, 0.0, 1.0, -1.0], requires_grad=True)
+    y, g = torch.tensor([1.0, 0.0, 0.0, -1.0]), torch.tensor([0, 0, 1, 0])
+    loss = sibling_rank_loss(z, y, g)  # one pair: 0 (y=1) over 1 (y=0); 2 is another group, 3 unknown
+    assert loss.item() == pytest.approx(float(torch.nn.functional.softplus(torch.tensor(-2.0))))
+    loss.backward()
+    assert z.grad[2] == 0 and z.grad[3] == 0 and z.grad[0] < 0 < z.grad[1]
+    assert sibling_rank_loss(z, torch.tensor([1.0, 1.0, 0.0, 0.0]), torch.tensor([0, 0, 1, 1])).item() == 0.0
+
+
+def test_ranking_batches_hold_whole_attempts(tmp_path, hand):
+    from model.classifier.dataset import GraspDataset, GroupBatchSampler
+
+    asset, layer = hand
+    _write_holds(tmp_path, n_objects=4)
+    files = sorted((tmp_path / "grasps").glob("*.npz")) + sorted((tmp_path / "negatives").glob("*.npz"))
+    # Name files as the engine does (<attempt>_r<rank>), two attempts per object.
+    for f in files:
+        o, k = f.stem.split("_")
+        f.rename(f.with_name(f"{o}_{int(k) % 2}_r{k}.npz"))
+    files = sorted((tmp_path / "grasps").glob("*.npz")) + sorted((tmp_path / "negatives").glob("*.npz"))
+    ex = build_examples(files, layer, hand_point_ids(asset.v_template, 16), perturbed_per_positive=1, seed=0)
+    ds = GraspDataset(ex, 32)
+    assert len(set(ds.groups.tolist())) == 8  # 4 objects x 2 attempts
+    batches = list(GroupBatchSampler(ds.groups, 6, torch.Generator().manual_seed(0)))
+    assert sorted(i for b in batches for i in b) == list(range(len(ex)))  # every example once
+    for b in batches:
+        in_batch = set(ds.groups[b].tolist())
+        assert all(set(np.flatnonzero(ds.groups == gid).tolist()) <= set(b) for gid in in_batch)  # whole groups
+    cfg = TrainConfig(data_dir=str(tmp_path), out_dir=str(tmp_path / "run"), epochs=1, batch_size=8,
+                      hand_points=16, object_points=32, threads=1, val_fraction=0.3, rank_weight=1.0,
+                      network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True))  # fmt: skip
+    m = train_classifier(cfg)
+    assert np.isfinite(m["train_loss"]) and m["val_sibling_groups"] >= 1 and 0 <= m["val_sibling_top1"] <= 1
