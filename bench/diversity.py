@@ -24,20 +24,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from case_runs import add_case_options, pipeline_and_cases
 from tqdm import tqdm
 
-from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
-from model.benchmark_cases import load_case_list
-from model.classifier.train import load_weights as load_classifier
+from model.benchmark import BenchmarkConfig, case_object
 from model.contact.proposer import propose_contacts, random_style
 from model.contact.render import render_contact_maps
-from model.cvae.train import load_weights as load_cvae
 from model.dcog.config import DCoGConfig
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
-from model.hand.asset import load_hand_asset
 from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map
-from model.weights import shipped_weights
 
 
 def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig):
@@ -68,21 +64,12 @@ def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int) -> np
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cases", type=int, default=16)
-    ap.add_argument("--samples", type=int, default=4)
-    ap.add_argument("--iterations", type=int, default=300)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default="bench/results/diversity")
-    ap.add_argument("--cvae", default=None, help="CVAE weights (default: shipped)")
-    ap.add_argument("--classifier", default=None, help="classifier weights (default: shipped)")
+    add_case_options(ap, cases=16, out="bench/results/diversity")
     args = ap.parse_args()
-    torch.set_num_threads(args.threads)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    asset = load_hand_asset("builtin")
-    pipe = GraspPipeline(asset, load_cvae(args.cvae or shipped_weights("cvae")),
-                         load_classifier(args.classifier or shipped_weights("classifier")))  # fmt: skip
-    cases = [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]
+    pipe, cases = pipeline_and_cases(args)
+    asset = pipe.asset
     bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None, variants=("geometric maps",))
     dcfg = DCoGConfig(iterations=args.iterations)
     rows, keypoints = [], {m: [] for m in METHODS}
