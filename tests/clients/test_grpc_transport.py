@@ -258,7 +258,8 @@ def test_the_watch_survives_a_server_restart(start_service, box_cloud):
     seen: list[float] = []
     out: dict = {}
     with GraspClient(s.grpc_target, transport="grpc", retry=patient) as gc:
-        job = gc.submit(box_cloud, iterations=1000, directions=2)
+        # Long enough that its second half outlasts the shutdown (uvicorn waits up to 5 s for requests).
+        job = gc.submit(box_cloud, iterations=5000, directions=4)
 
         def wait():
             try:
@@ -275,6 +276,7 @@ def test_the_watch_survives_a_server_restart(start_service, box_cloud):
             time.sleep(0.05)
         s.stop()
         before = max(seen)
+        assert before < 1.0, "the job ended before the service stopped: it is too short for this test"
         s.start(keep_ports=True)
         waiter.join(240)
     assert "error" not in out, out.get("error")
