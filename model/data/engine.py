@@ -36,13 +36,16 @@ class EngineConfig:
     """attempts_per_object: grasps tried per object; points: samples per cloud; seed: base seed of
         every random choice; dcog / evaluation: the optimizer and the protocol; workers, threads:
         processes and torch threads per process (keep workers × threads <= cores). The evaluation runs
-    the six-direction hold test by default, so every candidate's record says how it holds."""
+    the six-direction hold test by default, so every candidate's record says whether it holds (a grasp that
+    fails the protocol cannot hold, and is not dropped five more times to show it)."""
 
     attempts_per_object: int = 4
     points: int = 3000
     seed: int = 0
     dcog: DCoGConfig = field(default_factory=DCoGConfig)
-    evaluation: EvaluationConfig = field(default_factory=lambda: EvaluationConfig(hold_test=True))
+    evaluation: EvaluationConfig = field(
+        default_factory=lambda: EvaluationConfig(hold_test=True, hold_failures=False)
+    )
     workers: int = 1
     threads: int = 2
     hand_model: str = "builtin"

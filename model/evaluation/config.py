@@ -118,8 +118,10 @@ class EvaluationConfig:
     inside a mesh when its winding number exceeds this; success_volume_cm3 / success_displacement_cm:
     a grasp succeeds when both figures are strictly below these; closure_friction: μ of the
     force-closure ε (GraspIt's Ferrari–Canny, reported beside the protocol); hold_test: also run the
-    drop with gravity along each of ±x, ±y, ±z (5 more drops: +y is the protocol's own); cache_dir: where V-HACD
-    decompositions are kept (None: decompose every time, keep nothing).
+    drop with gravity along each of ±x, ±y, ±z (5 more drops: +y is the protocol's own); hold_failures: run those
+    drops on grasps that fail the protocol too (False: such a grasp's strict success is False without them, as
+    it must be, and its hold figures are None; the data engine saves a quarter of its simulation so);
+    cache_dir: where V-HACD decompositions are kept (None: decompose every time, keep nothing).
     """
 
     voxel_pitch_m: float = 0.005
@@ -128,6 +130,7 @@ class EvaluationConfig:
     success_displacement_cm: float = 2.0
     closure_friction: float = 0.5
     hold_test: bool = False
+    hold_failures: bool = True
     simulation: SimulationParams = field(default_factory=SimulationParams)
     vhacd: VhacdParams = field(default_factory=VhacdParams)
     cache_dir: Path | None = field(default_factory=default_vhacd_cache_dir)
@@ -155,6 +158,7 @@ class EvaluationConfig:
             "success_displacement_cm": self.success_displacement_cm,
             "closure_friction": self.closure_friction,
             "hold_test": self.hold_test,
+            "hold_failures": self.hold_failures,
             "simulation": asdict(self.simulation),
             "vhacd": asdict(self.vhacd),
         }

@@ -9,7 +9,7 @@ import numpy as np
 
 from .config import EvaluationConfig
 from .force_closure import force_closure
-from .hold import hold_test
+from .hold import hold_gravities, hold_test
 from .inputs import validate_mesh
 from .meshes import CleaningReport, clean_object_mesh, prepare_hand_mesh
 from .penetration import inside_mask, penetration_depth, penetration_volume
@@ -52,6 +52,16 @@ def is_success(volume_cm3: float, displacement_cm: float, config: EvaluationConf
     return bool(volume_cm3 < config.success_volume_cm3 and displacement_cm < config.success_displacement_cm)
 
 
+def _fails_strict(volume_cm3: float, drop, config: EvaluationConfig) -> bool:
+    """Whether the protocol's own figures already decide strict success as False: too much
+    penetration, or a failed drop whose gravity is one of the six hold directions."""
+    if volume_cm3 >= config.success_volume_cm3:
+        return True
+    axis = tuple(float(g) for g in config.simulation.gravity_m_s2)
+    six = {tuple(float(x) for x in g) for g in hold_gravities(config.simulation)}
+    return axis in six and drop.displacement_cm >= config.success_displacement_cm
+
+
 def evaluate_grasp(
     hand_vertices: np.ndarray,
     hand_faces: np.ndarray,
@@ -82,12 +92,15 @@ def evaluate_grasp(
     sim = config.simulation
     with prepared_object(obj.vertices, obj.faces, config.vhacd, config.cache_dir) as prepared:
         drop = drop_displacement(hv, hf, prepared, sim)
+        success = is_success(vol.volume_cm3, drop.displacement_cm, config)
         hold = None
-        if config.hold_test:
+        if config.hold_test and (config.hold_failures or not _fails_strict(vol.volume_cm3, drop, config)):
             known = {tuple(float(g) for g in sim.gravity_m_s2): drop.displacement_cm}
             hold = hold_test(hv, hf, prepared, sim, config.success_displacement_cm, known)
         dec = prepared.decomposition
-    success = is_success(vol.volume_cm3, drop.displacement_cm, config)
+    strict = None if hold is None else bool(vol.volume_cm3 < config.success_volume_cm3 and hold.all_hold)
+    if config.hold_test and hold is None:
+        strict = False
     return GraspMetrics(
         volume_cm3=vol.volume_cm3,
         depth_cm=depth.depth_cm,
@@ -104,5 +117,5 @@ def evaluate_grasp(
         closure_contacts=closure.contacts,
         hold_displacements_cm=None if hold is None else hold.displacements_cm,
         hold_directions=None if hold is None else hold.hold_directions,
-        strict_success=None if hold is None else bool(vol.volume_cm3 < config.success_volume_cm3 and hold.all_hold),
+        strict_success=strict,
     )

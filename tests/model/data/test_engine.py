@@ -47,9 +47,12 @@ def test_make_data_resumes_and_writes_card(tmp_path):
         np.testing.assert_allclose(z["hand_pose"], c["mano"]["hand_pose"], atol=1e-6)
         # Each file carries its six-direction strict success, as the log has it.
         assert c["strict_success"] is not None and int(z["strict_success"]) == int(c["strict_success"])
-        assert len(c["hold_displacements_cm"]) == 6 and c["hold_directions"] == sum(
-            d < 2.0 for d in c["hold_displacements_cm"]
-        )
+        if c["success"]:
+            assert len(c["hold_displacements_cm"]) == 6 and c["hold_directions"] == sum(
+                d < 2.0 for d in c["hold_displacements_cm"]
+            )
+        else:  # the protocol failed it: it cannot hold, and was not dropped five more times
+            assert c["strict_success"] is False and c["hold_displacements_cm"] is None
         if c["success"]:
             assert (z["labels"] > 0).any()
     # A second run finds everything done and runs nothing.

@@ -77,3 +77,44 @@ def test_known_drops_are_reused_not_rerun(hand, config):
         r = hold_test(hv, hf, obj, config.simulation, 2.0, known={(0.0, 9.8, 0.0): 1.25})
     assert r.displacements_cm[2] == 1.25 and r.holds[2]
     assert r.hold_directions == 1
+
+
+def test_a_protocol_failure_skips_the_hold_drops_when_asked(hand, config):
+    """Without hold_failures a grasp the protocol fails is strictly failed outright: its +y drop is
+    one of the six, so no other drop could change that."""
+    hv, hf = hand
+    box = palm_box(hv, 0.2)
+    m = evaluate_grasp(hv, hf, box.vertices, box.faces, config=replace(config, hold_test=True, hold_failures=False))
+    assert not m.success and m.strict_success is False
+    assert m.hold_displacements_cm is None and m.hold_directions is None
+
+
+def test_a_passing_grasp_still_gets_all_six_drops_without_hold_failures(config):
+    """Six plates, one against each face of a 2.48 cm cube and 0.1 mm into it: the cube is held every
+    way, and no surface voxel's centre (on the 0.5 cm grid, 2.4 mm inside the faces) is in a plate."""
+    box = trimesh.creation.box((0.0248, 0.0248, 0.0248))
+    plates = []
+    for axis in range(3):
+        for sign in (-1, 1):
+            extent = np.full(3, 0.035)
+            extent[axis] = 0.005
+            centre = np.zeros(3)
+            centre[axis] = sign * (0.0123 + 0.0025)
+            plates.append(trimesh.creation.box(extent, trimesh.transformations.translation_matrix(centre)))
+    cage = trimesh.util.concatenate(plates)
+    m = evaluate_grasp(cage.vertices, cage.faces, box.vertices, box.faces,
+                       config=replace(config, hold_test=True, hold_failures=False))  # fmt: skip
+    assert m.success and m.strict_success is True and m.hold_directions == 6
+    assert len(m.hold_displacements_cm) == 6
+
+
+def test_an_off_axis_protocol_drop_does_not_decide_the_hold(hand, config):
+    """With gravity off the six axes the protocol's drop is not one of them, so a failed drop says
+    nothing about the six: they run."""
+    hv, hf = hand
+    box = palm_box(hv, 0.2)
+    g = 9.8 / np.sqrt(2)
+    sim = replace(config.simulation, gravity_m_s2=(0.0, g, g))
+    m = evaluate_grasp(hv, hf, box.vertices, box.faces,
+                       config=replace(config, simulation=sim, hold_test=True, hold_failures=False))  # fmt: skip
+    assert not m.success and m.hold_directions == 0 and m.strict_success is False
