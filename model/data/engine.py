@@ -23,6 +23,7 @@ import numpy as np
 from ..dcog.config import DCoGConfig
 from ..errors import InputError
 from ..evaluation.config import EvaluationConfig
+from ..io.weights import file_hash
 
 LOG_NAME = "attempts.jsonl"
 PROPOSERS = ("geometric", "cvae")
@@ -43,9 +44,7 @@ class EngineConfig:
     points: int = 3000
     seed: int = 0
     dcog: DCoGConfig = field(default_factory=DCoGConfig)
-    evaluation: EvaluationConfig = field(
-        default_factory=lambda: EvaluationConfig(hold_test=True, hold_failures=False)
-    )
+    evaluation: EvaluationConfig = field(default_factory=lambda: EvaluationConfig(hold_test=True, hold_failures=False))
     workers: int = 1
     threads: int = 2
     hand_model: str = "builtin"
@@ -116,7 +115,6 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None)
     _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset), cvae=None)
     if cvae_weights is not None:
         from ..cvae.train import load_weights
-        from ..io.weights import file_hash
 
         _STATE.update(cvae=load_weights(cvae_weights), cvae_hash=file_hash(cvae_weights))
 
@@ -331,6 +329,10 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
             "dcog": asdict(cfg.dcog),
             "evaluation": cfg.evaluation.protocol(),
             "hand_model": cfg.hand_model,
+            "styles": cfg.styles,
+            "proposer": cfg.proposer,
+            "cvae_weights": cfg.cvae_weights,
+            "cvae_weights_hash": None if cfg.cvae_weights is None else file_hash(cfg.cvae_weights),
             "annotation": {"k_per_3000": 50, "max_distance_m": ANNOTATION_MAX_DISTANCE_M},
         },  # fmt: skip
     }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -64,17 +65,82 @@ def _hold_lines(m: dict) -> list[str]:
     ]
 
 
+def _source(config: dict) -> str:
+    """Where a data run's contact maps came from, from its data card's config."""
+    if config.get("proposer", "geometric") == "cvae":
+        return f"self-training: maps drawn from the CVAE `{config.get('cvae_weights_hash')}` (SHA-256 prefix)"
+    if config.get("styles", "plain") == "varied":
+        return "the geometric proposer, each attempt in its own grasp style"
+    return "the geometric proposer's one rule"
+
+
+def _data_lines(name: str, data: dict) -> list[str]:
+    """One data run's figures, as bullets."""
+    bal = data["class_balance"]
+    strict = data.get("kept_strict_success")
+    lines = [
+        f"**{name}** (maps from {_source(data['config'])}; seed {data['config']['seed']}):",
+        "",
+        f"- objects: {data['objects']} ({data['objects_with_kept_grasps']} with a kept grasp); attempts: "
+        f"{data['attempts']}; grasps judged: {data['grasps_judged']}; kept: {data['kept']} "
+        f"({data['keep_rate'] * 100:.1f} %)",
+        "- class balance of the kept maps: " + ", ".join(f"{k} {v * 100:.2f} %" for k, v in bal.items()),
+        "- fingers in contact per kept grasp: "
+        + ", ".join(f"{k} {v * 100:.0f} %" for k, v in data["finger_in_contact"].items()),
+        f"- kept grasps' means: volume {data['kept_means']['volume_cm3']:.2f} cm³, depth "
+        f"{data['kept_means']['depth_cm']:.2f} cm, displacement {data['kept_means']['displacement_cm']:.2f} cm"
+        + ("" if strict is None else f"; {strict * 100:.1f} % of them hold in all six directions"),
+        f"- time: {data['seconds_total'] / 3600:.1f} worker-hours "
+        f"({data['kept'] / max(1e-9, data['seconds_total'] / 3600):.0f} kept grasps per worker-hour)",
+        "",
+    ]
+    return lines
+
+
+def _pct(row: dict, key: str) -> str:
+    lo, hi = row[f"{key}_ci95"]
+    return f"{row[f'{key}_rate'] * 100:.1f} ({lo * 100:.0f}-{hi * 100:.0f})"
+
+
+def rounds_table(rounds: list[dict]) -> list[str]:
+    """The self-training table: one line per round, read from each round's benchmark results.
+
+    rounds: dicts with "round" (its name), "data" (what it trained on, in words), "results" (a
+    ``graingrasp bench grasp`` results.json) and "row" (the variant to quote, e.g. "complete").
+    """
+    lines = ["| round | trained on | cases | success % | strict % | force closure % | mean ε |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rounds:
+        table = read_json(Path(r["results"]))["table"]
+        if r["row"] not in table:
+            raise InputError(f"{r['results']} has no row {r['row']!r} (it has {sorted(table)})", "rounds")
+        row = table[r["row"]]
+        lines.append(
+            f"| {r['round']} | {r['data']} | {row['cases']} | {_pct(row, 'success')} | {_pct(row, 'strict_success')} "
+            f"| {_pct(row, 'force_closure')} | {row['mean_epsilon']:.3f} |"
+        )
+    return lines
+
+
 def model_card(
-    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], notes: list[str] | None = None
-) -> str:
-    data = read_json(data_dir / "data_card.json")
+    data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
+    notes: list[str] | None = None, rounds: list[dict] | None = None,
+) -> str:  # fmt: skip
+    """The card's markdown. data_dirs: the data-engine runs both parts trained on (pooled);
+    rounds: the self-training table's rows (:func:`rounds_table`)."""
+    dirs = [Path(data_dirs)] if isinstance(data_dirs, (str, Path)) else [Path(d) for d in data_dirs]
+    datas = [read_json(d / "data_card.json") for d in dirs]
     ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
     cm, km = _metrics(cvae_run), _metrics(classifier_run)
     n = ccfg.get("val_samples", 4)
     # The epochs the runs kept (the weights files carry their epoch); the last line if absent.
     cbest = _kept_epoch(cvae_run / "cvae.pt", cm)
     kbest = _kept_epoch(classifier_run / "classifier.pt", km)
-    bal = data["class_balance"]
+    pooled = (
+        [f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
+         f"{sum(d['seconds_total'] for d in datas) / 3600:.1f} worker-hours in all.", ""]
+        if len(datas) > 1 else []
+    )  # fmt: skip
     lines = [
         "# Model card: the shipped CVAE and grasp classifier",
         "",
@@ -93,24 +159,17 @@ def model_card(
         "## Data",
         "",
         "`graingrasp data make` on the training split of the object catalogue (pybullet_data objects and trimesh",
-        "primitives, scaled to graspable sizes and posed at random); DCoG grasps from the geometric contact proposer,",
+        "primitives, scaled to graspable sizes and posed at random); DCoG grasps from each attempt's contact map,",
         "each of a run's candidates judged by the evaluation protocol (success: penetration volume < 5 cm³ and",
         "simulation displacement < 2 cm) and annotated into per-fingertip maps (K = 50 per 3,000 points, tips",
         "within 1 cm).",
         "",
-        f"- objects: {data['objects']} ({data['objects_with_kept_grasps']} with a kept grasp); attempts: "
-        f"{data['attempts']}; grasps judged: {data['grasps_judged']}; kept: {data['kept']} "
-        f"({data['keep_rate'] * 100:.1f} %)",
-        "- class balance of the kept maps: " + ", ".join(f"{k} {v * 100:.2f} %" for k, v in bal.items()),
-        "- fingers in contact per kept grasp: "
-        + ", ".join(f"{k} {v * 100:.0f} %" for k, v in data["finger_in_contact"].items()),
-        f"- kept grasps' means: volume {data['kept_means']['volume_cm3']:.2f} cm³, depth "
-        f"{data['kept_means']['depth_cm']:.2f} cm, displacement {data['kept_means']['displacement_cm']:.2f} cm",
-        f"- time: {data['seconds_total'] / 3600:.1f} worker-hours",
-        "",
+        *[line for d, data in zip(dirs, datas, strict=True) for line in _data_lines(d.name, data)],
+        *pooled,
         "Validation objects (10 % of the training objects, chosen by a hash of the object id) never enter",
         "training; the test split is held out from both.",
         "",
+        *(["## Self-training rounds", "", *rounds_table(rounds), ""] if rounds else []),
         "## CVAE",
         "",
         f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
@@ -162,11 +221,11 @@ def model_card(
 
 
 def publish(
-    data_dir: Path, cvae_run: Path, classifier_run: Path, commands: list[str], dest: Path = WEIGHTS_DIR,
-    notes: list[str] | None = None,
+    data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
+    dest: Path = WEIGHTS_DIR, notes: list[str] | None = None, rounds: list[dict] | None = None,
 ) -> Path:  # fmt: skip
     """Copy the best weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there."""
-    card = model_card(data_dir, cvae_run, classifier_run, commands, notes)
+    card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(cvae_run / "cvae.pt", dest / SHIPPED["cvae"])
     shutil.copyfile(classifier_run / "classifier.pt", dest / SHIPPED["classifier"])

@@ -38,8 +38,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="leave out the six-direction hold head (data made without the hold test)")  # fmt: skip
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
-    pub.add_argument("--data", required=True, help="the data run both were trained on")
-    pub.add_argument("--compact", default=None, help="where the data run's compact log is committed (for the card)")
+    pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
+    pub.add_argument("--compact", nargs="+", default=None,
+                     help="where each --data run's compact log is committed, one per run (for the card)")  # fmt: skip
+    pub.add_argument("--rounds", default=None,
+                     help='JSON list of self-training rounds: {"round", "data", "results", "row"} each')  # fmt: skip
     pub.add_argument("--cvae-run", required=True)
     pub.add_argument("--classifier-run", required=True)
     pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
@@ -47,32 +50,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     pub.set_defaults(func=cmd_publish)
 
 
-def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) -> list[str]:
-    """The command lines that remake the data, both trainings and the card, from the runs' own configs."""
-    c = data["config"]
-    make = (
-        f"graingrasp data make --out DATA --objects 860 --attempts-per-object {c['attempts_per_object']} "
-        f"--points {c['points']} --seed {c['seed']} --iterations {c['dcog']['iterations']} "
-        f"--directions {c['dcog']['directions']} --styles {c.get('styles', 'plain')} --workers 2"
-    )
+def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list[str | None]) -> list[str]:
+    """The command lines that remake the data, both trainings and the card, from the runs' own
+    configs. datas: each data run's data card, in training order; compacts: where each run's compact
+    log is committed (None: not committed)."""
+    names = ["DATA"] if len(datas) == 1 else [f"DATA_{i + 1}" for i in range(len(datas))]
     lines = []
-    if compact:
-        lines += [
-            f"# exactly these {data['attempts']} attempts, from the committed log:",
-            f"graingrasp data expand {compact} --out DATA --points {c['points']}",
-            f"# or afresh (attempt-major order; the run stopped after {data['attempts']} attempts):",
-        ]
+    for name, data, compact in zip(names, datas, compacts, strict=True):
+        c = data["config"]
+        make = (
+            f"graingrasp data make --out {name} --objects 860 --attempts-per-object {c['attempts_per_object']} "
+            f"--points {c['points']} --seed {c['seed']} --iterations {c['dcog']['iterations']} "
+            f"--directions {c['dcog']['directions']} --styles {c.get('styles', 'plain')}"
+            + (f" --cvae {c['cvae_weights']}" if c.get("proposer") == "cvae" else "")
+            + " --workers 2"
+        )
+        if compact:
+            lines += [
+                f"# exactly these {data['attempts']} attempts, from the committed log:",
+                f"graingrasp data expand {compact} --out {name} --points {c['points']}",
+                f"# or afresh (attempt-major order; the run stopped after {data['attempts']} attempts):",
+            ]
+        lines.append(make)
+    data_args = " ".join(names)
+    compact_args = " ".join(c for c in compacts if c)
     lines += [
-        make,
-        f"graingrasp train cvae --data DATA --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
+        f"graingrasp train cvae --data {data_args} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
         f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}",
-        f"graingrasp train classifier --data DATA --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
+        f"graingrasp train classifier --data {data_args} --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
         + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
         + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else ""),
-        "graingrasp train publish --data DATA --cvae-run runs/cvae --classifier-run runs/classifier"
-        + (f" --compact {compact}" if compact else ""),
+        f"graingrasp train publish --data {data_args} --cvae-run runs/cvae --classifier-run runs/classifier"
+        + (f" --compact {compact_args}" if compact_args else ""),
     ]
     return lines
 
@@ -80,17 +91,26 @@ def reproduce_commands(data: dict, ccfg: dict, kcfg: dict, compact: str | None) 
 def cmd_publish(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from model.errors import InputError
     from model.weights import WEIGHTS_DIR
     from model.weights.card import publish, read_json
 
-    data, cvae_run, clf_run = Path(args.data), Path(args.cvae_run), Path(args.classifier_run)
+    data = [Path(d) for d in args.data]
+    compacts = list(args.compact) if args.compact else [None] * len(data)
+    if len(compacts) != len(data):
+        raise InputError(
+            f"--compact names {len(compacts)} logs for {len(data)} --data runs: give one per run", "compact"
+        )
+    cvae_run, clf_run = Path(args.cvae_run), Path(args.classifier_run)
     cmds = reproduce_commands(
-        read_json(data / "data_card.json"),
+        [read_json(d / "data_card.json") for d in data],
         read_json(cvae_run / "config.json"),
         read_json(clf_run / "config.json"),
-        args.compact,
+        compacts,
     )
-    card = publish(data, cvae_run, clf_run, cmds, Path(args.dest) if args.dest else WEIGHTS_DIR, args.note)
+    rounds = read_json(Path(args.rounds)) if args.rounds else None
+    dest = Path(args.dest) if args.dest else WEIGHTS_DIR
+    card = publish(data, cvae_run, clf_run, cmds, dest, args.note, rounds)
     print(f"wrote {card}")
     return 0
 

@@ -20,7 +20,7 @@ from model.weights.card import publish
 from service.cli.train import reproduce_commands
 
 
-def _data_run(d, n_objects=10, n=200):
+def _data_run(d, n_objects=10, n=200, cfg=None):
     """Grasp files and an engine log that lists them (kept ones hold labels near the 'hand')."""
     rng = np.random.default_rng(0)
     recs = []
@@ -44,7 +44,7 @@ def _data_run(d, n_objects=10, n=200):
                           "strict_success": ok and o % 2 == 0})  # fmt: skip
         recs.append({"key": f"obj{o}#0", "object_id": f"obj{o}", "candidates": cands, "seconds": 1.0})
     (d / LOG_NAME).write_text("".join(json.dumps(r) + "\n" for r in recs))
-    write_card(d, EngineConfig(points=n))
+    write_card(d, cfg or EngineConfig(points=n))
 
 
 def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
@@ -71,13 +71,14 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
     def read(p):
         return json.loads(p.read_text())
 
-    cmds = reproduce_commands(read(data / "data_card.json"), read(cv / "config.json"), read(kl / "config.json"),
-                              "data/synthetic/attempts.jsonl.gz")  # fmt: skip
+    cmds = reproduce_commands([read(data / "data_card.json")], read(cv / "config.json"), read(kl / "config.json"),
+                              ["data/synthetic/attempts.jsonl.gz"])  # fmt: skip
     card_path = publish(data, cv, kl, cmds, dest)
     card = card_path.read_text()
     val = json.loads((cv / "metrics.jsonl").read_text().splitlines()[0])
     assert f"{val['prior']['thumb']['dice']:.3f} / {val['prior']['thumb']['iou']:.3f}" in card
     assert "kept: 10 (50.0 %)" in card and "graingrasp data expand data/synthetic/attempts.jsonl.gz" in card
+    assert "50.0 % of them hold in all six directions" in card  # strict for every other object
     assert "graingrasp train cvae --data DATA --out runs/cvae --epochs 1 --batch-size 4" in card
     assert "--hand-points 32 --object-points 64 --width 8" in card and "--no-hold-head" not in card
     kval = json.loads((kl / "metrics.jsonl").read_text().splitlines()[0])
@@ -92,3 +93,40 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
 def test_shipped_weights_lookup():
     with pytest.raises(InputError, match="unknown learned part"):
         shipped_weights("vae")
+
+
+def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
+    """Two data runs, the second drawn from a CVAE (self-training): the card describes each, the
+    commands remake both and train on both, and the rounds table quotes each round's benchmark row."""
+    geo, selft, cv, kl = tmp_path / "geo", tmp_path / "self", tmp_path / "cvae", tmp_path / "clf"
+    _data_run(geo)
+    net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
+    train_cvae(CvaeConfig(data_dir=str(geo), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
+                          train_points=100, val_samples=2, network=net))  # fmt: skip
+    _data_run(selft, cfg=EngineConfig(points=200, proposer="cvae", cvae_weights=str(cv / "cvae.pt"), seed=1))
+    train_classifier(ClfConfig(data_dir=[str(geo), str(selft)], out_dir=str(kl), epochs=1, batch_size=8, threads=1,
+                               val_fraction=0.3, hand_points=32, object_points=64,
+                               network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,))))  # fmt: skip
+    row = {"cases": 40, "success_rate": 0.925, "success_ci95": [0.80, 0.97], "strict_success_rate": 0.9,
+           "strict_success_ci95": [0.77, 0.96], "force_closure_rate": 0.725, "force_closure_ci95": [0.57, 0.84],
+           "mean_epsilon": 0.0712}  # fmt: skip
+    results = tmp_path / "results.json"
+    results.write_text(json.dumps({"table": {"complete": row}}))
+    rounds = [{"round": "0", "data": "geo", "results": str(results), "row": "complete"}]
+
+    def read(p):
+        return json.loads(p.read_text())
+
+    cards = [read(geo / "data_card.json"), read(selft / "data_card.json")]
+    cmds = reproduce_commands(cards, read(cv / "config.json"), read(kl / "config.json"), ["logs/geo.gz", None])
+    made = "--seed 1 --iterations 300 --directions 6 --styles varied --cvae"
+    assert f"{made} {cv / 'cvae.pt'} --workers 2" in "\n".join(cmds)
+    assert "graingrasp data expand logs/geo.gz --out DATA_1 --points 200" in cmds
+    card = publish([geo, selft], cv, kl, cmds, tmp_path / "weights", rounds=rounds).read_text()
+    assert "**geo** (maps from the geometric proposer, each attempt in its own grasp style; seed 0)" in card
+    assert f"self-training: maps drawn from the CVAE `{cards[1]['config']['cvae_weights_hash']}`" in card
+    assert "Pooled: 20 kept of 40 judged grasps" in card
+    assert "--data DATA_1 DATA_2 --out runs/classifier" in card
+    assert "| 0 | geo | 40 | 92.5 (80-97) | 90.0 (77-96) | 72.5 (57-84) | 0.071 |" in card
+    with pytest.raises(InputError, match="has no row 'w/o E_net'"):
+        publish([geo], cv, kl, cmds, tmp_path / "w2", rounds=[{**rounds[0], "row": "w/o E_net"}])
