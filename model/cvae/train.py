@@ -31,7 +31,9 @@ WEIGHTS_FORMAT = "graingrasp-cvae-1"
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """data_dir: one data-engine run's folder or a list of several, pooled."""
+    """data_dir: one data-engine run's folder or a list of several, pooled; val_limit: score at
+    most this many validation grasps each epoch, evenly spaced over them in file order (None: all;
+    scoring costs about half a training step per grasp, so tens of thousands of grasps need it)."""
 
     data_dir: str | list[str]
     out_dir: str
@@ -43,6 +45,7 @@ class TrainConfig:
     threads: int = 2
     train_points: int | None = 512
     val_samples: int = 4
+    val_limit: int | None = None
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -81,6 +84,8 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             "data",
         )
     train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed, points=cfg.train_points)
+    if cfg.val_limit is not None and len(val_files) > cfg.val_limit:
+        val_files = [val_files[i] for i in np.linspace(0, len(val_files) - 1, cfg.val_limit).round().astype(int)]
     val_set = ContactMapDataset(val_files)
     all_labels = torch.cat([train_set[i][1] for i in range(len(train_set))])
     weights = class_weights(all_labels)

@@ -18,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--threads", type=int, default=2)
     c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
+    c.add_argument("--val-limit", type=int, default=None,
+                   help="score at most this many validation grasps per epoch (default: all)")  # fmt: skip
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument("--data", required=True, nargs="+",
@@ -76,7 +78,8 @@ def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list
     compact_args = " ".join(c for c in compacts if c)
     lines += [
         f"graingrasp train cvae --data {data_args} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
-        f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}",
+        f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}"
+        + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else ""),
         f"graingrasp train classifier --data {data_args} --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
@@ -161,7 +164,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
 
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-        seed=args.seed, threads=args.threads, train_points=args.train_points or None,
+        seed=args.seed, threads=args.threads, train_points=args.train_points or None, val_limit=args.val_limit,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

@@ -46,6 +46,15 @@ def test_two_epochs_then_resume(tmp_path):
     assert [json.loads(x)["epoch"] for x in lines] == [1, 2, 3]
 
 
+def test_val_limit_scores_that_many_validation_grasps(tmp_path):
+    _write_grasps(tmp_path / "data")
+    base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=4, threads=1, network=SMALL, val_fraction=0.3)
+    full = train_cvae(TrainConfig(out_dir=str(tmp_path / "a"), **base))
+    assert full["grasps"] > 3  # the split leaves more than the limit below
+    capped = train_cvae(TrainConfig(out_dir=str(tmp_path / "b"), val_limit=3, **base))
+    assert capped["grasps"] == 3
+
+
 def test_weights_errors(tmp_path):
     with pytest.raises(InputError, match="not found"):
         load_weights(tmp_path / "none.pt")
