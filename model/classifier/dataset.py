@@ -55,23 +55,6 @@ def attempt_group(path: Path) -> str:
     return f"{path.parent.parent}/{stem.rsplit('_r', 1)[0]}"
 
 
-def hold_labels(data_dir) -> dict[str, int]:
-    """Strict-success labels of the grasp files of one data-engine run or several (see
-    :func:`~model.data.splits.data_dirs`), from their attempt logs: absolute file path -> 1 / 0
-    (-1 where the run had no hold test). For files written before the ``.npz`` carried the label
-    itself."""
-    from ..data.engine import read_log
-    from ..data.splits import data_dirs
-
-    return {
-        str((d / c["file"]).resolve()): -1 if c.get("strict_success") is None else int(c["strict_success"])
-        for d in data_dirs(data_dir)
-        for r in read_log(d)
-        for c in r.get("candidates", [])
-        if "file" in c
-    }  # fmt: skip
-
-
 def _hold_of(z, f: Path, holds: dict[str, int] | None) -> int:
     if "strict_success" in z.files:
         return int(z["strict_success"])
@@ -90,7 +73,7 @@ def build_examples(
     progress: bool = False, holds: dict[str, int] | None = None,
 ) -> list[Example]:  # fmt: skip
     """Pose every grasp file's hand and make the perturbed negatives. files: grasp ``.npz`` paths
-    (kept or failed, told apart by their ``success``); holds: :func:`hold_labels` of their run, for
+    (kept or failed, told apart by their ``success``); holds: :func:`~model.data.engine.hold_labels` of their run, for
     files that do not carry their own."""
     rng = np.random.default_rng(seed)
     out: list[Example] = []

@@ -23,12 +23,13 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import DataLoader
 
+from ..data.engine import hold_labels
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
 from ..io.weights import check_format, load_state, read_blob, save_blob
-from .dataset import GraspDataset, GroupBatchSampler, build_examples, hold_labels
+from .dataset import GraspDataset, GroupBatchSampler, build_examples
 from .inputs import hand_point_ids, object_point_ids
 from .network import ClassifierConfig, GraspClassifier, net_energy
 

@@ -33,7 +33,9 @@ WEIGHTS_FORMAT = "graingrasp-cvae-1"
 class TrainConfig:
     """data_dir: one data-engine run's folder or a list of several, pooled; val_limit: score at
     most this many validation grasps each epoch, evenly spaced over them in file order (None: all;
-    scoring costs about half a training step per grasp, so tens of thousands of grasps need it)."""
+    scoring costs about half a training step per grasp, so tens of thousands of grasps need it);
+    holding_only: train and validate on the kept grasps known to hold in all six directions (strict
+    success), leaving out those that only pass the protocol and those of runs without the hold test."""
 
     data_dir: str | list[str]
     out_dir: str
@@ -46,6 +48,7 @@ class TrainConfig:
     train_points: int | None = 512
     val_samples: int = 4
     val_limit: int | None = None
+    holding_only: bool = False
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -70,6 +73,26 @@ def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
     return model.to(device).eval()
 
 
+def holding_files(files: list[Path], data_dir) -> list[Path]:
+    """The grasp files whose grasp holds in all six directions (the file's own label, or its run's
+    log for files written before the label was)."""
+    from ..data.engine import hold_labels
+
+    logged = None
+    out = []
+    for f in files:
+        with np.load(f, allow_pickle=False) as z:
+            label = int(z["strict_success"]) if "strict_success" in z.files else None
+        if label is None:
+            logged = hold_labels(data_dir) if logged is None else logged
+            label = logged.get(str(Path(f).resolve()), -1)
+        if label == 1:
+            out.append(f)
+    if not out:
+        raise InputError("no grasp in these runs is known to hold in all six directions (holding_only)", "data")
+    return out
+
+
 def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
     """Train (or resume) and return the last epoch's metrics."""
     torch.set_num_threads(cfg.threads)
@@ -77,7 +100,10 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
-    train_files, val_files = split_by_object(grasp_files(cfg.data_dir), cfg.val_fraction)
+    files = grasp_files(cfg.data_dir)
+    if cfg.holding_only:
+        files = holding_files(files, cfg.data_dir)
+    train_files, val_files = split_by_object(files, cfg.val_fraction)
     if not train_files or not val_files:
         raise InputError(
             f"need grasps of several objects for a train/validation split, got {len(train_files)}/{len(val_files)}",

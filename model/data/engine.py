@@ -287,6 +287,22 @@ def read_log(out_dir: Path) -> list[dict]:
     return recs
 
 
+def hold_labels(data_dir) -> dict[str, int]:
+    """Strict-success labels of the grasp files of one data-engine run or several (see
+    :func:`~model.data.splits.data_dirs`), from their attempt logs: absolute file path -> 1 / 0
+    (-1 where the run had no hold test). For files written before the ``.npz`` carried the label
+    itself."""
+    from .splits import data_dirs
+
+    return {
+        str((d / c["file"]).resolve()): -1 if c.get("strict_success") is None else int(c["strict_success"])
+        for d in data_dirs(data_dir)
+        for r in read_log(d)
+        for c in r.get("candidates", [])
+        if "file" in c
+    }  # fmt: skip
+
+
 def _mean_of(cands: list[dict], key: str) -> float | None:
     vals = [c[key] for c in cands if c.get(key) is not None]
     return float(np.mean(vals)) if vals else None

@@ -20,6 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
     c.add_argument("--val-limit", type=int, default=None,
                    help="score at most this many validation grasps per epoch (default: all)")  # fmt: skip
+    c.add_argument("--holding-only", action="store_true",
+                   help="train on the kept grasps that hold in all six directions only")  # fmt: skip
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument("--data", required=True, nargs="+",
@@ -79,7 +81,8 @@ def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list
     lines += [
         f"graingrasp train cvae --data {data_args} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
         f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}"
-        + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else ""),
+        + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else "")
+        + (" --holding-only" if ccfg.get("holding_only") else ""),
         f"graingrasp train classifier --data {data_args} --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
@@ -165,6 +168,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         seed=args.seed, threads=args.threads, train_points=args.train_points or None, val_limit=args.val_limit,
+        holding_only=args.holding_only,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

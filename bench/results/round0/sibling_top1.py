@@ -6,8 +6,9 @@ import sys
 import numpy as np
 import torch
 
-from model.classifier.dataset import GraspDataset, build_examples, hold_labels
+from model.classifier.dataset import GraspDataset, build_examples
 from model.classifier.train import load_weights, roc_auc, sibling_top1
+from model.data.engine import hold_labels
 from model.data.splits import grasp_files, split_by_object
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer

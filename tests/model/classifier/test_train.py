@@ -168,7 +168,7 @@ def _write_holds(d, n_objects=12, n=300, in_file=True):
 
 
 def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
-    from model.classifier.dataset import hold_labels
+    from model.data.engine import hold_labels
 
     asset, layer = hand
     ids = hand_point_ids(asset.v_template, 32)
@@ -236,7 +236,7 @@ def test_weights_without_the_hold_head_still_load(tmp_path):
 
 def test_training_pools_several_runs(tmp_path):
     """Two runs' grasps train one classifier; each run's hold labels come from its own log."""
-    from model.classifier.dataset import hold_labels
+    from model.data.engine import hold_labels
     from model.data.splits import grasp_files
 
     a, b = tmp_path / "a", tmp_path / "b"

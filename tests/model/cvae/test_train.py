@@ -55,6 +55,29 @@ def test_val_limit_scores_that_many_validation_grasps(tmp_path):
     assert capped["grasps"] == 3
 
 
+def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
+    from model.cvae.train import holding_files
+
+    _write_grasps(tmp_path / "data")
+    files = sorted((tmp_path / "data" / "grasps").glob("*.npz"))
+    for i, f in enumerate(files):  # label every other file: 1 holds, 0 does not; the rest stay unknown
+        if i % 2 == 0:
+            with np.load(f) as z:
+                arrays = dict(z)
+            np.savez(f, **arrays, strict_success=np.int8(1 if i % 4 == 0 else 0))
+    kept = holding_files(files, tmp_path / "data")
+    assert kept == [f for i, f in enumerate(files) if i % 4 == 0]
+    m = train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=1, batch_size=2,
+                               threads=1, network=SMALL, val_fraction=0.3, holding_only=True))  # fmt: skip
+    assert 0 < m["grasps"] < len(kept)
+    for f in files:
+        with np.load(f) as z:
+            arrays = {k: v for k, v in z.items() if k != "strict_success"}
+        np.savez(f, **arrays)
+    with pytest.raises(InputError, match="no grasp in these runs is known to hold"):
+        holding_files(files, tmp_path / "data")
+
+
 def test_weights_errors(tmp_path):
     with pytest.raises(InputError, match="not found"):
         load_weights(tmp_path / "none.pt")
