@@ -18,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="train: training data (split order); test: held-out grasps for the benchmark's 'only opt.' "
         "(the benchmark's object order)",
     )  # fmt: skip
+    m.add_argument("--only", default=None, metavar="PREFIX",
+                   help="only the split's objects whose id starts with this, e.g. prim/ (the primitives)")  # fmt: skip
     m.add_argument("--attempts-per-object", type=int, default=4)
     m.add_argument("--iterations", type=int, default=300)
     m.add_argument("--directions", type=int, default=6)
@@ -121,6 +123,7 @@ def cmd_make(args: argparse.Namespace) -> int:
     from model.compute import DCOG_THREADS, free_threads
     from model.data.engine import EngineConfig, make_data
     from model.dcog.config import DCoGConfig
+    from model.errors import InputError
     from model.objects import object_ids
 
     cfg = EngineConfig(
@@ -131,7 +134,9 @@ def cmd_make(args: argparse.Namespace) -> int:
         proposer="cvae" if args.cvae else "geometric", cvae_weights=args.cvae,
     )  # fmt: skip
     if args.split == "train":
-        ids = object_ids("train")[: args.objects]
+        ids = [i for i in object_ids("train") if args.only is None or i.startswith(args.only)][: args.objects]
+        if not ids:
+            raise InputError(f"no training object's id starts with {args.only!r} (ids look like prim/box_...)", "only")
     else:
         from model.benchmark import benchmark_objects
 

@@ -25,3 +25,15 @@ def test_data_obman_writes_examples_and_refuses_a_non_mano_hand(tmp_path):
     bad = run_cli("data", "obman", "--obman", str(fake.obman), "--shapenet", str(fake.shapenet), "--out", str(out),
                   "--model", "builtin")  # fmt: skip
     assert bad.returncode != 0 and "778 vertices" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_data_make_only_runs_the_objects_of_that_prefix(tmp_path):
+    out = tmp_path / "run"
+    r = run_cli("data", "make", "--out", str(out), "--only", "prim/torus", "--objects", "1",
+                "--attempts-per-object", "1", "--iterations", "20", "--directions", "1", "--points", "400",
+                "--workers", "1", "--threads", "1")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    recs = [json.loads(x) for x in (out / "attempts.jsonl").read_text().splitlines()]
+    assert len(recs) == 1 and recs[0]["object_id"].startswith("prim/torus")
+    bad = run_cli("data", "make", "--out", str(tmp_path / "none"), "--only", "mug/")
+    assert bad.returncode != 0 and "starts with 'mug/'" in bad.stderr and "Traceback" not in bad.stderr
