@@ -34,7 +34,7 @@ from .dcog.grasp import GraspResult
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
-from .evaluation.summary import summarize, wilson_interval
+from .evaluation.summary import paired_difference, summarize, wilson_interval
 
 MAP_SOURCES = ("cvae", "heldout", "geometric")
 
@@ -350,11 +350,18 @@ def _rate(records: Sequence[GraspRecord], key: str, n: int) -> tuple[float, tupl
     return k / n, wilson_interval(k, n)
 
 
-def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None) -> dict[str, dict]:
+#: The row every other is compared with, case by case, when present: the rule learned maps must beat.
+REFERENCE_VARIANT = "geometric maps"
+
+
+def summarize_records(
+    records: Sequence[GraspRecord], n_cases: int | None = None, reference: str = REFERENCE_VARIANT
+) -> dict[str, dict]:
     """Per variant: success rates over all ``n_cases`` (a case without a usable map is a failure)
     with Wilson intervals (the protocol's, six-direction strict success when the hold test ran, and
     force closure), mean ε and mean holding directions over all cases (0 without a map), means over
-    successful and over all grasps, seconds per case."""
+    successful and over all grasps, seconds per case; and, where the ``reference`` row ran, each
+    other row's paired difference from it (:func:`paired_against`)."""
     table = {}
     for name in dict.fromkeys(r.variant for r in records):
         rs = [r for r in records if r.variant == name]
@@ -386,7 +393,25 @@ def summarize_records(records: Sequence[GraspRecord], n_cases: int | None = None
             "median_optimize_s": float(np.median([r.optimize_s for r in rs])),
             "median_total_s": float(np.median([r.total_s for r in rs])),
         }
+    if reference in table:
+        for name in table:
+            if name != reference:
+                table[name]["vs_reference"] = paired_against(records, name, reference)
     return table
+
+
+def paired_against(records: Sequence[GraspRecord], name: str, reference: str) -> dict:
+    """Variant ``name`` minus ``reference`` on the cases both ran (a case without a grasp fails):
+    {"reference", "cases", and per rate key [difference, low, high] with Newcombe's paired interval}."""
+    by_case = {(r.variant, r.case): r for r in records}
+    cases = [c for (v, c) in by_case if v == name and (reference, c) in by_case]
+    out: dict = {"reference": reference, "cases": len(cases)}
+    for key in ("success", "strict_success", "force_closure"):
+        a = [bool(by_case[(name, c)].metrics.get(key)) for c in cases]
+        b = [bool(by_case[(reference, c)].metrics.get(key)) for c in cases]
+        d, (lo, hi) = paired_difference(a, b)
+        out[key] = [d, lo, hi]
+    return out
 
 
 def _fmt(x: float | None, nd: int = 2) -> str:
@@ -439,6 +464,22 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
             f"| {strict} | {_pct(row['force_closure_rate'], row['force_closure_ci95'])} | {row['mean_epsilon']:.3f} "
             f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {five} | {row['median_total_s']:.2f} |"
         )
+    paired = {name: row["vs_reference"] for name, row in table.items() if "vs_reference" in row}
+    if paired:
+        ref = next(iter(paired.values()))["reference"]
+        lines += [
+            "",
+            f"Each row minus '{ref}' on the same cases, in points, with Newcombe's 95 % interval for paired rates "
+            "(rows share their cases' luck, so this is far tighter than comparing the intervals above; an interval "
+            "that excludes 0 is a difference):",
+            "",
+            "| variant | cases | success | strict | force closure |",
+            "|---|---|---|---|---|",
+        ]
+        for name, p in paired.items():
+            cells = [f"{p[k][0] * 100:+.1f} ({p[k][1] * 100:+.0f} to {p[k][2] * 100:+.0f})"
+                     for k in ("success", "strict_success", "force_closure")]  # fmt: skip
+            lines.append(f"| {name} | {p['cases']} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Means over successful grasps (the paper's convention) | and over all grasps:",

@@ -58,3 +58,31 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / denom
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
+def paired_difference(a: Sequence[bool], b: Sequence[bool], z: float = 1.96) -> tuple[float, tuple[float, float]]:
+    """The difference of two success rates measured on the same cases, rate(a) − rate(b), with
+    Newcombe's hybrid score interval for paired proportions (1998, method 10).
+
+    a, b: (n,) outcomes of the two methods, case by case. Two rows on the same cases share most of
+    their luck (the easy and the hard objects), so their difference is far less uncertain than
+    their two separate Wilson intervals suggest; comparing those overlapping intervals would call
+    real differences noise. An interval that excludes 0 is a difference at this level.
+    """
+    x, y = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if x.shape != y.shape or x.ndim != 1:
+        raise InputError(f"paired outcomes need two equal-length lists, got {x.shape} and {y.shape}", "outcomes")
+    n = len(x)
+    if n == 0:
+        return 0.0, (-1.0, 1.0)
+    both, only_a, only_b = int(np.sum(x & y)), int(np.sum(x & ~y)), int(np.sum(~x & y))
+    neither = n - both - only_a - only_b
+    p1, p2 = (both + only_a) / n, (both + only_b) / n
+    l1, u1 = wilson_interval(both + only_a, n, z)
+    l2, u2 = wilson_interval(both + only_b, n, z)
+    denom = (both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
+    phi = (both * neither - only_a * only_b) / np.sqrt(denom) if denom > 0 else 0.0
+    d = p1 - p2
+    lo = d - np.sqrt(max(0.0, (p1 - l1) ** 2 - 2 * phi * (p1 - l1) * (u2 - p2) + (u2 - p2) ** 2))
+    hi = d + np.sqrt(max(0.0, (u1 - p1) ** 2 - 2 * phi * (u1 - p1) * (p2 - l2) + (p2 - l2) ** 2))
+    return float(d), (float(max(-1.0, lo)), float(min(1.0, hi)))

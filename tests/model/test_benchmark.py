@@ -123,8 +123,16 @@ def test_catalogue_cases_and_only_opt_without_heldout_maps(tmp_path):
     assert t["strict_success_rate"] <= 0.5 and t["force_closure_rate"] <= 0.5
     lo, hi = t["force_closure_ci95"]
     assert 0 <= lo <= t["force_closure_rate"] <= hi <= 1
-    report = report_markdown(summarize_records(records, 1), cfg, 1)
+    table = summarize_records(records, 1)
+    report = report_markdown(table, cfg, 1)
     assert "| only opt. | annotated from the geometric row's grasp |" in report and "strict %" in report
+    # The rule's row is every other row's paired reference, case by case.
+    vs = table["only opt."]["vs_reference"]
+    assert vs["reference"] == "geometric maps" and vs["cases"] == 1 and "vs_reference" not in table["geometric maps"]
+    m = {v: by[v].metrics for v in by}
+    assert vs["success"][0] == int(m["only opt."]["success"]) - int(m["geometric maps"]["success"])
+    assert vs["success"][1] <= vs["success"][0] <= vs["success"][2]
+    assert "Each row minus 'geometric maps' on the same cases" in report and "| only opt. | 1 |" in report
 
 
 def test_the_committed_case_list_is_fixed_stratified_and_held_out():

@@ -39,3 +39,28 @@ def test_wilson_interval():
     assert 0.62 < lo < 0.63 and 0.87 < hi < 0.89
     assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
     assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_paired_difference_agrees_with_the_large_sample_interval_and_is_tighter_than_two_wilsons():
+    import numpy as np
+
+    from model.evaluation.summary import paired_difference, wilson_interval
+
+    n, both, only_a, only_b = 1000, 700, 100, 60
+    a = [1] * both + [1] * only_a + [0] * only_b + [0] * (n - both - only_a - only_b)
+    b = [1] * both + [0] * only_a + [1] * only_b + [0] * (n - both - only_a - only_b)
+    d, (lo, hi) = paired_difference(a, b)
+    se = np.sqrt((only_a + only_b) / n**2 - (only_a - only_b) ** 2 / n**3)  # McNemar's Wald form
+    assert d == pytest.approx(0.04)
+    assert lo == pytest.approx(d - 1.96 * se, abs=2e-3) and hi == pytest.approx(d + 1.96 * se, abs=2e-3)
+    # Unpaired, the two rates' own intervals overlap; paired, 0 is excluded.
+    assert wilson_interval(800, n)[0] < wilson_interval(760, n)[1] and lo > 0
+
+
+def test_paired_difference_of_a_method_with_itself_is_zero_and_errors_name_the_problem():
+    from model.evaluation.summary import paired_difference
+
+    d, (lo, hi) = paired_difference([True, False, True, True], [True, False, True, True])
+    assert d == 0 and lo < 0 < hi
+    with pytest.raises(InputError, match="equal-length"):
+        paired_difference([True], [True, False])
