@@ -65,6 +65,13 @@ def _hold_lines(m: dict) -> list[str]:
     ]
 
 
+_HOLDING_ONLY = [
+    "Trained on the kept grasps that hold in all six directions only (`--holding-only`; a run made without the "
+    "hold test gives none).",
+    "",
+]
+
+
 def _source(config: dict) -> str:
     """Where a data run's contact maps came from, from its data card's config."""
     if config.get("proposer", "geometric") == "cvae":
@@ -172,13 +179,15 @@ def model_card(
         *(["## Self-training rounds", "", *rounds_table(rounds), ""] if rounds else []),
         "## CVAE",
         "",
+        *(_HOLDING_ONLY if ccfg.get("holding_only") else []),
         f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
         f"{ccfg['epochs']} epochs, {ccfg['train_points']} random points of each cloud per step, random rotations; "
         f"seed {ccfg['seed']}. Kept: epoch {cbest['epoch']}, the best by the mean contact-class Dice of the best of "
         f"{n} prior samples "
         f"(training took {sum(m['seconds'] for m in cm) / 60:.0f} min).",
         "",
-        f"Per-class scores on the {cbest['grasps']} grasps of the validation objects (all 3,000 points):",
+        f"Per-class scores on {cbest['grasps']} grasps of the validation objects (all 3,000 points"
+        + (f"; at most {ccfg['val_limit']}, evenly spaced over them):" if ccfg.get("val_limit") else "):"),
         "",
         *_score_table(cbest, n),
         "",

@@ -102,7 +102,7 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     _data_run(geo)
     net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
     train_cvae(CvaeConfig(data_dir=str(geo), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
-                          train_points=100, val_samples=2, network=net))  # fmt: skip
+                          train_points=100, val_samples=2, network=net, holding_only=True, val_limit=2))  # fmt: skip
     _data_run(selft, cfg=EngineConfig(points=200, proposer="cvae", cvae_weights=str(cv / "cvae.pt"), seed=1))
     train_classifier(ClfConfig(data_dir=[str(geo), str(selft)], out_dir=str(kl), epochs=1, batch_size=8, threads=1,
                                val_fraction=0.3, hand_points=32, object_points=64,
@@ -127,6 +127,8 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     assert f"self-training: maps drawn from the CVAE `{cards[1]['config']['cvae_weights_hash']}`" in card
     assert "Pooled: 20 kept of 40 judged grasps" in card
     assert "--data DATA_1 DATA_2 --out runs/classifier" in card
+    assert "hold in all six directions only (`--holding-only`" in card and "--holding-only --val-limit" not in card
+    assert "--val-limit 2 --holding-only" in card and "at most 2, evenly spaced" in card
     assert "| 0 | geo | 40 | 92.5 (80-97) | 90.0 (77-96) | 72.5 (57-84) | 0.071 |" in card
     with pytest.raises(InputError, match="has no row 'w/o E_net'"):
         publish([geo], cv, kl, cmds, tmp_path / "w2", rounds=[{**rounds[0], "row": "w/o E_net"}])
