@@ -49,6 +49,7 @@ class TrainConfig:
     val_samples: int = 4
     val_limit: int | None = None
     holding_only: bool = False
+    keep_every: int = 0
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -161,6 +162,8 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
         if score > best:
             best = score
             save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
+        if cfg.keep_every and (epoch + 1) % cfg.keep_every == 0:
+            save_weights(out / f"epoch_{epoch + 1:03d}.pt", model, {"epoch": epoch + 1, "val": metrics})
         tmp = ckpt.with_suffix(".tmp")
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                     "epoch": epoch + 1, "best": best}, tmp)  # fmt: skip

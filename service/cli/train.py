@@ -20,6 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
     c.add_argument("--val-limit", type=int, default=None,
                    help="score at most this many validation grasps per epoch (default: all)")  # fmt: skip
+    c.add_argument("--keep-every", type=int, default=0,
+                   help="also keep every Nth epoch's weights (epoch_NNN.pt), to choose by grasping")  # fmt: skip
     c.add_argument("--holding-only", action="store_true",
                    help="train on the kept grasps that hold in all six directions only")  # fmt: skip
     c.set_defaults(func=cmd_cvae)
@@ -168,7 +170,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         seed=args.seed, threads=args.threads, train_points=args.train_points or None, val_limit=args.val_limit,
-        holding_only=args.holding_only,
+        holding_only=args.holding_only, keep_every=args.keep_every,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

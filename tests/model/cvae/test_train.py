@@ -55,6 +55,16 @@ def test_val_limit_scores_that_many_validation_grasps(tmp_path):
     assert capped["grasps"] == 3
 
 
+def test_keep_every_writes_loadable_epoch_weights(tmp_path):
+    _write_grasps(tmp_path / "data")
+    train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=3, batch_size=4,
+                           threads=1, network=SMALL, val_fraction=0.3, keep_every=2))  # fmt: skip
+    kept = sorted(p.name for p in (tmp_path / "run").glob("epoch_*.pt"))
+    assert kept == ["epoch_002.pt"]
+    blob = torch.load(tmp_path / "run" / "epoch_002.pt", weights_only=True)
+    assert blob["epoch"] == 2 and load_weights(tmp_path / "run" / "epoch_002.pt").cfg.latent == SMALL.latent
+
+
 def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
     from model.cvae.train import holding_files
 
