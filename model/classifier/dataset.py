@@ -24,6 +24,7 @@ import torch
 from torch.utils.data import Dataset
 from tqdm import tqdm
 
+from ..data.engine import grasp_hold_label
 from ..errors import InputError
 from ..hand.layer import HandLayer
 from ..objects import random_rotation
@@ -55,14 +56,6 @@ def attempt_group(path: Path) -> str:
     return f"{path.parent.parent}/{stem.rsplit('_r', 1)[0]}"
 
 
-def _hold_of(z, f: Path, holds: dict[str, int] | None) -> int:
-    if "strict_success" in z.files:
-        return int(z["strict_success"])
-    if holds is None:
-        return -1
-    return holds.get(str(f.resolve()), -1)
-
-
 def _unit(rng: np.random.Generator) -> np.ndarray:
     v = rng.normal(size=3)
     return v / np.linalg.norm(v)
@@ -88,7 +81,7 @@ def build_examples(
             pts = z["points"].astype(np.float64)
             mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
             ok, oid = bool(z["success"]), str(z["object_id"])
-            hold = _hold_of(z, f, holds)
+            hold = grasp_hold_label(z, f, holds)
         c = pts.mean(0)
         poses = [mano["hand_pose"]]
         kinds = ["kept" if ok else "failed"]

@@ -77,18 +77,14 @@ def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
 def holding_files(files: list[Path], data_dir) -> list[Path]:
     """The grasp files whose grasp holds in all six directions (the file's own label, or its run's
     log for files written before the label was)."""
-    from ..data.engine import hold_labels
+    from ..data.engine import grasp_hold_label, hold_labels
 
-    logged = None
+    logged = hold_labels(data_dir)
     out = []
     for f in files:
         with np.load(f, allow_pickle=False) as z:
-            label = int(z["strict_success"]) if "strict_success" in z.files else None
-        if label is None:
-            logged = hold_labels(data_dir) if logged is None else logged
-            label = logged.get(str(Path(f).resolve()), -1)
-        if label == 1:
-            out.append(f)
+            if grasp_hold_label(z, f, logged) == 1:
+                out.append(f)
     if not out:
         raise InputError("no grasp in these runs is known to hold in all six directions (holding_only)", "data")
     return out

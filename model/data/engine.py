@@ -303,6 +303,14 @@ def hold_labels(data_dir) -> dict[str, int]:
     }  # fmt: skip
 
 
+def grasp_hold_label(z, path: Path, holds: dict[str, int] | None) -> int:
+    """A grasp file's strict-success label, 1 / 0 / -1 (unknown): the open ``.npz`` ``z``'s own, or
+    for files written before it carried one, ``holds`` (:func:`hold_labels` of its run)."""
+    if "strict_success" in z.files:
+        return int(z["strict_success"])
+    return -1 if holds is None else holds.get(str(Path(path).resolve()), -1)
+
+
 def _mean_of(cands: list[dict], key: str) -> float | None:
     vals = [c[key] for c in cands if c.get(key) is not None]
     return float(np.mean(vals)) if vals else None
