@@ -21,10 +21,14 @@ class ContactMapDataset(Dataset):
     """files: grasp .npz paths; augment: random rotations (training); seed: augmentation seed;
     points: a random subset of this many points per example and epoch (None: all). Training on
     512 of the 3,000 points costs a tenth of the time and the per-point network does not
-    depend on the count; validation uses every point."""
+    depend on the count; validation uses every point. key: the map to learn, "labels" (the grasp's
+    annotated contacts) or "proposal" (the map DCoG was given)."""
 
-    def __init__(self, files: list[Path], augment: bool = False, seed: int = 0, points: int | None = None):
+    def __init__(
+        self, files: list[Path], augment: bool = False, seed: int = 0, points: int | None = None, key: str = "labels"
+    ):
         self.files = list(files)
+        self.key = key
         self.points = points
         self.augment = augment
         self.seed = seed
@@ -36,7 +40,7 @@ class ContactMapDataset(Dataset):
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
         with np.load(self.files[i], allow_pickle=False) as z:
             pts = z["points"].astype(np.float32)
-            lab = z["labels"].astype(np.int64)
+            lab = z[self.key].astype(np.int64)
         pts = pts - pts.mean(0)
         rng = np.random.default_rng([self.seed, self.epoch, i])
         if self.points is not None and self.points < len(pts):

@@ -35,7 +35,12 @@ class TrainConfig:
     most this many validation grasps each epoch, evenly spaced over them in file order (None: all;
     scoring costs about half a training step per grasp, so tens of thousands of grasps need it);
     holding_only: train and validate on the kept grasps known to hold in all six directions (strict
-    success), leaving out those that only pass the protocol and those of runs without the hold test."""
+    success), leaving out those that only pass the protocol and those of runs without the hold test;
+    target: what the CVAE learns to draw, "contacts" (the grasp's annotated fingertip contacts, the
+    paper's target) or "proposal" (the map DCoG was given when it made the grasp, one example per
+    attempt, from the attempt's answer: the rank-0 candidate). DCoG does not return to the map it
+    was given (a grasp's own contacts, fed back, make worse grasps: the "only opt." row), so the
+    proposal that led to a good answer is the map to learn when the maps are for DCoG."""
 
     data_dir: str | list[str]
     out_dir: str
@@ -50,6 +55,7 @@ class TrainConfig:
     val_limit: int | None = None
     holding_only: bool = False
     keep_every: int = 0
+    target: str = "contacts"
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -72,6 +78,21 @@ def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
         raise InputError(f"{Path(path).name} has an unknown CVAE config: {exc}", "weights") from None
     load_state(model, blob["state_dict"], path, "CVAE")
     return model.to(device).eval()
+
+
+TARGETS = ("contacts", "proposal")
+
+
+def answer_files(files: list[Path]) -> list[Path]:
+    """The grasp files of DCoG's answers (rank 0): one per attempt, the one its map is judged by."""
+    out = []
+    for f in files:
+        with np.load(f, allow_pickle=False) as z:
+            if int(z["rank"]) == 0:
+                out.append(f)
+    if not out:
+        raise InputError("no kept grasp in these runs is an attempt's answer (rank 0)", "data")
+    return out
 
 
 def holding_files(files: list[Path], data_dir) -> list[Path]:
@@ -97,7 +118,11 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
+    if cfg.target not in TARGETS:
+        raise InputError(f"target must be one of {TARGETS}, got {cfg.target!r}", "target")
     files = grasp_files(cfg.data_dir)
+    if cfg.target == "proposal":
+        files = answer_files(files)
     if cfg.holding_only:
         files = holding_files(files, cfg.data_dir)
     train_files, val_files = split_by_object(files, cfg.val_fraction)
@@ -106,10 +131,11 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             f"need grasps of several objects for a train/validation split, got {len(train_files)}/{len(val_files)}",
             "data",
         )
-    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed, points=cfg.train_points)
+    key = "labels" if cfg.target == "contacts" else "proposal"
+    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed, points=cfg.train_points, key=key)
     if cfg.val_limit is not None and len(val_files) > cfg.val_limit:
         val_files = [val_files[i] for i in np.linspace(0, len(val_files) - 1, cfg.val_limit).round().astype(int)]
-    val_set = ContactMapDataset(val_files)
+    val_set = ContactMapDataset(val_files, key=key)
     all_labels = torch.cat([train_set[i][1] for i in range(len(train_set))])
     weights = class_weights(all_labels)
     model = ContactCVAE(cfg.network)

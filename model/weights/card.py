@@ -72,6 +72,15 @@ _HOLDING_ONLY = [
 ]
 
 
+_PROPOSAL_TARGET = [
+    "Learns the maps DCoG was given (`--target proposal`): one example per attempt, the map behind the "
+    "attempt's answer (rank 0), rather than the fingertip contacts of the grasp it made. DCoG does not "
+    "return to its input: a grasp's own contacts, fed back, give worse grasps (the benchmark's \"only opt.\" "
+    "row), so a map that led to a good answer is the one to draw.",
+    "",
+]
+
+
 def _source(config: dict) -> str:
     """Where a data run's contact maps came from, from its data card's config."""
     if config.get("proposer", "geometric") == "cvae":
@@ -180,6 +189,7 @@ def model_card(
         "## CVAE",
         "",
         *(_HOLDING_ONLY if ccfg.get("holding_only") else []),
+        *(_PROPOSAL_TARGET if ccfg.get("target") == "proposal" else []),
         f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
         f"{ccfg['epochs']} epochs, {ccfg['train_points']} random points of each cloud per step, random rotations; "
         f"seed {ccfg['seed']}. Kept: epoch {cbest['epoch']}, the best by the mean contact-class Dice of the best of "

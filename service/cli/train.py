@@ -24,6 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also keep every Nth epoch's weights (epoch_NNN.pt), to choose by grasping")  # fmt: skip
     c.add_argument("--holding-only", action="store_true",
                    help="train on the kept grasps that hold in all six directions only")  # fmt: skip
+    c.add_argument("--target", choices=("contacts", "proposal"), default="contacts",
+                   help="contacts: each grasp's annotated fingertip contacts (the paper); proposal: the map DCoG "
+                   "was given, one per attempt (its answer's)")  # fmt: skip
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument("--data", required=True, nargs="+",
@@ -84,7 +87,8 @@ def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list
         f"graingrasp train cvae --data {data_args} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
         f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}"
         + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else "")
-        + (" --holding-only" if ccfg.get("holding_only") else ""),
+        + (" --holding-only" if ccfg.get("holding_only") else "")
+        + (f" --target {ccfg['target']}" if ccfg.get("target", "contacts") != "contacts" else ""),
         f"graingrasp train classifier --data {data_args} --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
         f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
@@ -170,7 +174,7 @@ def cmd_cvae(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         seed=args.seed, threads=args.threads, train_points=args.train_points or None, val_limit=args.val_limit,
-        holding_only=args.holding_only, keep_every=args.keep_every,
+        holding_only=args.holding_only, keep_every=args.keep_every, target=args.target,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

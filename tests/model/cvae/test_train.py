@@ -88,6 +88,37 @@ def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
         holding_files(files, tmp_path / "data")
 
 
+def test_proposal_target_learns_the_answers_input_maps(tmp_path):
+    from model.cvae.dataset import ContactMapDataset
+    from model.cvae.train import answer_files
+
+    _write_grasps(tmp_path / "data")
+    files = sorted((tmp_path / "data" / "grasps").glob("*.npz"))
+    for i, f in enumerate(files):  # every other file is an attempt's answer (rank 0); its proposal differs
+        with np.load(f) as z:
+            arrays = dict(z)
+        proposal = np.roll(arrays["labels"], 7)
+        np.savez(f, **arrays, rank=np.int64(i % 2), proposal=proposal)
+    answers = answer_files(files)
+    assert answers == files[::2]
+    ds = ContactMapDataset(answers, key="proposal")
+    with np.load(answers[0]) as z:
+        assert torch.equal(ds[0][1], torch.from_numpy(z["proposal"].astype(np.int64)))
+        assert not torch.equal(ds[0][1], torch.from_numpy(z["labels"].astype(np.int64)))
+    base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=2, threads=1, network=SMALL, val_fraction=0.3)
+    every = train_cvae(TrainConfig(out_dir=str(tmp_path / "a"), **base))
+    prop = train_cvae(TrainConfig(out_dir=str(tmp_path / "b"), target="proposal", **base))
+    assert 0 < prop["grasps"] < every["grasps"]  # validation counts answers only
+    with pytest.raises(InputError, match="target must be one of"):
+        train_cvae(TrainConfig(out_dir=str(tmp_path / "c"), target="grasp", **base))
+    for f in answers:
+        with np.load(f) as z:
+            arrays = dict(z)
+        np.savez(f, **{**arrays, "rank": np.int64(1)})
+    with pytest.raises(InputError, match="rank 0"):
+        answer_files(files)
+
+
 def test_weights_errors(tmp_path):
     with pytest.raises(InputError, match="not found"):
         load_weights(tmp_path / "none.pt")
