@@ -81,6 +81,23 @@ _PROPOSAL_TARGET = [
 ]
 
 
+def trained_on(config: dict, dirs: Sequence[Path]) -> list[Path]:
+    """Which of the data runs ``dirs`` a training run's ``config`` names in its ``data_dir`` (by
+    resolved path, else by folder name: the runs may have moved since); all of them when none match."""
+    named = config["data_dir"] if isinstance(config["data_dir"], list) else [config["data_dir"]]
+    paths = {Path(d).resolve() for d in named}
+    used = [Path(d) for d in dirs if Path(d).resolve() in paths]
+    if not used:
+        folders = {Path(d).name for d in named}
+        used = [Path(d) for d in dirs if Path(d).name in folders]
+    return used or [Path(d) for d in dirs]
+
+
+def _trained_on_line(config: dict, dirs: Sequence[Path]) -> list[str]:
+    used = trained_on(config, dirs)
+    return [] if len(used) == len(dirs) else [f"Trained on {', '.join(f'`{d.name}`' for d in used)} only.", ""]
+
+
 def _source(config: dict) -> str:
     """Where a data run's contact maps came from, from its data card's config."""
     if config.get("proposer", "geometric") == "cvae":
@@ -140,17 +157,18 @@ def rounds_table(rounds: list[dict]) -> list[str]:
 
 def model_card(
     data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
-    notes: list[str] | None = None, rounds: list[dict] | None = None,
+    notes: list[str] | None = None, rounds: list[dict] | None = None, cvae_epoch: int | None = None,
 ) -> str:  # fmt: skip
     """The card's markdown. data_dirs: the data-engine runs both parts trained on (pooled);
-    rounds: the self-training table's rows (:func:`rounds_table`)."""
+    rounds: the self-training table's rows (:func:`rounds_table`); cvae_epoch: the CVAE's epoch
+    when it was chosen by grasping among the run's kept epochs (``epoch_NNN.pt``), not by Dice."""
     dirs = [Path(data_dirs)] if isinstance(data_dirs, (str, Path)) else [Path(d) for d in data_dirs]
     datas = [read_json(d / "data_card.json") for d in dirs]
     ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
     cm, km = _metrics(cvae_run), _metrics(classifier_run)
     n = ccfg.get("val_samples", 4)
     # The epochs the runs kept (the weights files carry their epoch); the last line if absent.
-    cbest = _kept_epoch(cvae_run / "cvae.pt", cm)
+    cbest = _kept_epoch(cvae_file(cvae_run, cvae_epoch), cm)
     kbest = _kept_epoch(classifier_run / "classifier.pt", km)
     pooled = (
         [f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
@@ -188,13 +206,19 @@ def model_card(
         *(["## Self-training rounds", "", *rounds_table(rounds), ""] if rounds else []),
         "## CVAE",
         "",
+        *_trained_on_line(ccfg, dirs),
         *(_HOLDING_ONLY if ccfg.get("holding_only") else []),
         *(_PROPOSAL_TARGET if ccfg.get("target") == "proposal" else []),
         f"Loss 0.5 CE (class-weighted) + 0.9 Dice + 0.01 KL; Adam lr {ccfg['lr']}, batch {ccfg['batch_size']}, "
         f"{ccfg['epochs']} epochs, {ccfg['train_points']} random points of each cloud per step, random rotations; "
-        f"seed {ccfg['seed']}. Kept: epoch {cbest['epoch']}, the best by the mean contact-class Dice of the best of "
-        f"{n} prior samples "
-        f"(training took {sum(m['seconds'] for m in cm) / 60:.0f} min).",
+        f"seed {ccfg['seed']}. Kept: epoch {cbest['epoch']}, "
+        + (
+            f"the best by the mean contact-class Dice of the best of {n} prior samples "
+            if cvae_epoch is None
+            else "chosen among the run's kept epochs by grasping the validation cases (the Dice that picks the run's "
+            "own best epoch does not see what makes a map graspable) "
+        )
+        + f"(training took {sum(m['seconds'] for m in cm) / 60:.0f} min).",
         "",
         f"Per-class scores on {cbest['grasps']} grasps of the validation objects (all 3,000 points"
         + (f"; at most {ccfg['val_limit']}, evenly spaced over them):" if ccfg.get("val_limit") else "):"),
@@ -206,6 +230,7 @@ def model_card(
         "",
         "## Classifier",
         "",
+        *_trained_on_line(kcfg, dirs),
         f"Positives: kept grasps; negatives: failed grasps and {kcfg['perturbed_per_positive']} perturbed copies per "
         "kept grasp (moved 2-4 cm in a random direction, or fingers opened half-way); each point also carries its",
         "distance to the other set;",
@@ -239,14 +264,26 @@ def model_card(
     return "\n".join(lines)
 
 
+def cvae_file(cvae_run: Path, epoch: int | None = None) -> Path:
+    """The run's best weights by Dice (``cvae.pt``), or the weights it kept at ``epoch``."""
+    path = cvae_run / ("cvae.pt" if epoch is None else f"epoch_{epoch:03d}.pt")
+    if not path.exists():
+        kept = sorted(p.name for p in cvae_run.glob("epoch_*.pt"))
+        raise InputError(f"{path} does not exist; the run kept {kept or 'no epochs (train with --keep-every)'}",
+                         "cvae_epoch")  # fmt: skip
+    return path
+
+
 def publish(
     data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
     dest: Path = WEIGHTS_DIR, notes: list[str] | None = None, rounds: list[dict] | None = None,
+    cvae_epoch: int | None = None,
 ) -> Path:  # fmt: skip
-    """Copy the best weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there."""
-    card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds)
+    """Copy the chosen weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there
+    (cvae_epoch: see :func:`model_card`)."""
+    card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds, cvae_epoch)
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(cvae_run / "cvae.pt", dest / SHIPPED["cvae"])
+    shutil.copyfile(cvae_file(cvae_run, cvae_epoch), dest / SHIPPED["cvae"])
     shutil.copyfile(classifier_run / "classifier.pt", dest / SHIPPED["classifier"])
     (dest / "MODEL_CARD.md").write_text(card)
     return dest / "MODEL_CARD.md"

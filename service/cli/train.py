@@ -53,16 +53,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     pub.add_argument("--rounds", default=None,
                      help='JSON list of self-training rounds: {"round", "data", "results", "row"} each')  # fmt: skip
     pub.add_argument("--cvae-run", required=True)
+    pub.add_argument("--cvae-epoch", type=int, default=None,
+                     help="ship this kept epoch (epoch_NNN.pt, chosen by grasping), not the best by Dice")  # fmt: skip
     pub.add_argument("--classifier-run", required=True)
     pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
     pub.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
     pub.set_defaults(func=cmd_publish)
 
 
-def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list[str | None]) -> list[str]:
+def reproduce_commands(
+    datas: list[dict], ccfg: dict, kcfg: dict, compacts: list[str | None], dirs: list | None = None,
+    cvae_epoch: int | None = None,
+) -> list[str]:  # fmt: skip
     """The command lines that remake the data, both trainings and the card, from the runs' own
     configs. datas: each data run's data card, in training order; compacts: where each run's compact
-    log is committed (None: not committed)."""
+    log is committed (None: not committed); dirs: the data runs' folders, which tell which of them
+    each network's config names (None: both trained on all); cvae_epoch: the CVAE epoch shipped."""
+    from model.weights.card import trained_on
+
     names = ["DATA"] if len(datas) == 1 else [f"DATA_{i + 1}" for i in range(len(datas))]
     lines = []
     for name, data, compact in zip(names, datas, compacts, strict=True):
@@ -81,21 +89,30 @@ def reproduce_commands(datas: list[dict], ccfg: dict, kcfg: dict, compacts: list
                 f"# or afresh (attempt-major order; the run stopped after {data['attempts']} attempts):",
             ]
         lines.append(make)
+
+    def data_of(cfg: dict) -> str:
+        if dirs is None:
+            return " ".join(names)
+        used = trained_on(cfg, dirs)
+        return " ".join(n for n, d in zip(names, dirs, strict=True) if d in used)
+
     data_args = " ".join(names)
     compact_args = " ".join(c for c in compacts if c)
     lines += [
-        f"graingrasp train cvae --data {data_args} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
+        f"graingrasp train cvae --data {data_of(ccfg)} --out runs/cvae --epochs {ccfg['epochs']} --batch-size "
         f"{ccfg['batch_size']} --lr {ccfg['lr']} --seed {ccfg['seed']} --train-points {ccfg['train_points'] or 0}"
         + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else "")
+        + (f" --keep-every {ccfg['keep_every']}" if ccfg.get("keep_every") else "")
         + (" --holding-only" if ccfg.get("holding_only") else "")
         + (f" --target {ccfg['target']}" if ccfg.get("target", "contacts") != "contacts" else ""),
-        f"graingrasp train classifier --data {data_args} --out runs/classifier --epochs {kcfg['epochs']} --batch-size "
-        f"{kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
+        f"graingrasp train classifier --data {data_of(kcfg)} --out runs/classifier --epochs {kcfg['epochs']} "
+        f"--batch-size {kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
         + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
         + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else ""),
         f"graingrasp train publish --data {data_args} --cvae-run runs/cvae --classifier-run runs/classifier"
-        + (f" --compact {compact_args}" if compact_args else ""),
+        + (f" --compact {compact_args}" if compact_args else "")
+        + (f" --cvae-epoch {cvae_epoch}" if cvae_epoch is not None else ""),
     ]
     return lines
 
@@ -119,10 +136,12 @@ def cmd_publish(args: argparse.Namespace) -> int:
         read_json(cvae_run / "config.json"),
         read_json(clf_run / "config.json"),
         compacts,
+        data,
+        args.cvae_epoch,
     )
     rounds = read_json(Path(args.rounds)) if args.rounds else None
     dest = Path(args.dest) if args.dest else WEIGHTS_DIR
-    card = publish(data, cvae_run, clf_run, cmds, dest, args.note, rounds)
+    card = publish(data, cvae_run, clf_run, cmds, dest, args.note, rounds, args.cvae_epoch)
     print(f"wrote {card}")
     return 0
 

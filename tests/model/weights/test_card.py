@@ -102,7 +102,8 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     _data_run(geo)
     net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
     train_cvae(CvaeConfig(data_dir=str(geo), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
-                          train_points=100, val_samples=2, network=net, holding_only=True, val_limit=2))  # fmt: skip
+                          train_points=100, val_samples=2, network=net, holding_only=True, val_limit=2,
+                          keep_every=1))  # fmt: skip
     _data_run(selft, cfg=EngineConfig(points=200, proposer="cvae", cvae_weights=str(cv / "cvae.pt"), seed=1))
     train_classifier(ClfConfig(data_dir=[str(geo), str(selft)], out_dir=str(kl), epochs=1, batch_size=8, threads=1,
                                val_fraction=0.3, hand_points=32, object_points=64,
@@ -128,7 +129,21 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     assert "Pooled: 20 kept of 40 judged grasps" in card
     assert "--data DATA_1 DATA_2 --out runs/classifier" in card
     assert "hold in all six directions only (`--holding-only`" in card and "--holding-only --val-limit" not in card
-    assert "--val-limit 2 --holding-only" in card and "at most 2, evenly spaced" in card
+    assert "--val-limit 2 --keep-every 1 --holding-only" in card and "at most 2, evenly spaced" in card
     assert "| 0 | geo | 40 | 92.5 (80-97) | 90.0 (77-96) | 72.5 (57-84) | 0.071 |" in card
     with pytest.raises(InputError, match="has no row 'w/o E_net'"):
         publish([geo], cv, kl, cmds, tmp_path / "w2", rounds=[{**rounds[0], "row": "w/o E_net"}])
+    # Told the runs' folders, the commands and the card say which data each network saw; an epoch
+    # chosen by grasping is shipped (and named) instead of the best by Dice.
+    cmds = reproduce_commands(cards, read(cv / "config.json"), read(kl / "config.json"), ["logs/geo.gz", None],
+                              [geo, selft], cvae_epoch=1)  # fmt: skip
+    joined = "\n".join(cmds)
+    assert "train cvae --data DATA_1 --out runs/cvae" in joined and "--keep-every 1" in joined
+    assert "train classifier --data DATA_1 DATA_2 --out" in joined and cmds[-1].endswith("--cvae-epoch 1")
+    card = publish([geo, selft], cv, kl, cmds, tmp_path / "w3", cvae_epoch=1).read_text()
+    cvae_part = card.split("## CVAE")[1].split("## Classifier")[0]
+    assert "Trained on `geo` only." in cvae_part and "Trained on" not in card.split("## Classifier")[1]
+    assert "Kept: epoch 1, chosen among the run's kept epochs by grasping" in cvae_part
+    assert (tmp_path / "w3" / "cvae.pt").read_bytes() == (cv / "epoch_001.pt").read_bytes()
+    with pytest.raises(InputError, match="kept.*epoch_001.pt"):
+        publish([geo, selft], cv, kl, cmds, tmp_path / "w4", cvae_epoch=7)
