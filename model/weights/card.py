@@ -81,6 +81,15 @@ _PROPOSAL_TARGET = [
 ]
 
 
+_ROUNDS_INTRO = [
+    "## Training rounds",
+    "",
+    "Each round's benchmark row, as measured when it was trained (a round whose data came from a CVAE's",
+    "own maps is a self-training round):",
+    "",
+]
+
+
 def trained_on(config: dict, dirs: Sequence[Path]) -> list[Path]:
     """Which of the data runs ``dirs`` a training run's ``config`` names in its ``data_dir`` (by
     resolved path, else by folder name: the runs may have moved since); all of them when none match."""
@@ -203,7 +212,7 @@ def model_card(
         "Validation objects (10 % of the training objects, chosen by a hash of the object id) never enter",
         "training; the test split is held out from both.",
         "",
-        *(["## Self-training rounds", "", *rounds_table(rounds), ""] if rounds else []),
+        *(_ROUNDS_INTRO + rounds_table(rounds) + [""] if rounds else []),
         "## CVAE",
         "",
         *_trained_on_line(ccfg, dirs),
@@ -254,9 +263,13 @@ def model_card(
         "",
         "## Limits",
         "",
-        "- The grasps are DCoG's own, on simple catalogue shapes with the built-in hand: the CVAE learns where this",
-        "  optimizer's successful grasps touch, not where people touch. Users with ObMan can retrain on it",
-        "  (`graingrasp data obman`, docs/obman.md).",
+        "- The grasps are DCoG's own, on simple catalogue shapes with the built-in hand: the CVAE learns "
+        + (
+            "which maps lead this optimizer to grasps that hold,"
+            if ccfg.get("target") == "proposal"
+            else "where this optimizer's successful grasps touch,"
+        ),
+        "  not where people touch. Users with ObMan can retrain on it (`graingrasp data obman`, docs/obman.md).",
         "- A grasp is one of several good ones, so a prior sample's Dice against one annotated grasp is low by nature;",
         "  best-of-n and the grasp benchmark (bench/results/) are the fairer readings.",
         "",
