@@ -29,12 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .dcog.config import DCoGConfig, EnergyWeights
+from .dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from .dcog.grasp import GraspResult
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
 from .evaluation.summary import paired_difference, summarize, wilson_interval
+from .ranking import DEFAULT_RULE
 
 MAP_SOURCES = ("cvae", "heldout", "geometric")
 
@@ -64,11 +65,11 @@ VARIANTS: dict[str, Variant] = {
     "w/o E_dct": Variant("cvae", {"dct": 0.0}),
     "w/o E_dcf": Variant("cvae", {"dcf": 0.0}),
     "w/o E_dc": Variant("cvae", {"dc": 0.0}),
-    "w/o E_net": Variant("cvae", {"net": 0.0}),
+    "with E_net": Variant("cvae", {"net": PAPER_NET_WEIGHT}),
     "w/o joint limits": Variant("cvae", {"limit": 0.0}),
-    "complete best-of-4": Variant("cvae", samples=4, rank="classifier", of="complete"),
+    "complete best-of-4": Variant("cvae", samples=4, rank=DEFAULT_RULE, of="complete"),
+    "complete best-of-4 by success": Variant("cvae", samples=4, rank="classifier", of="complete"),
     "complete best-of-4 by E_pen": Variant("cvae", samples=4, rank="dcog", of="complete"),
-    "complete best-of-4 by hold": Variant("cvae", samples=4, rank="hold", of="complete"),
 }
 #: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
 #: rows cost n grasps a case and, like the extra geometric ablation, are asked for by name).
@@ -445,7 +446,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{cfg.evaluation.vhacd.resolution}; success = volume < {cfg.evaluation.success_volume_cm3} cm³ and "
         f"displacement < {cfg.evaluation.success_displacement_cm} cm. Success rates count every case; a map "
         "that gives no finger any point counts as a failure (column 'no map').",
-        "" if net else "E_net is off in every row: no grasp classifier was loaded, so 'w/o E_net' equals 'complete'.",
+        "" if net else "E_net is off in every row: no grasp classifier was loaded, so 'with E_net' equals 'complete'.",
         *notes,
         "",
         "Rates over every case with 95 % Wilson intervals; strict = volume < 5 cm³ and the object moves < 2 cm under "

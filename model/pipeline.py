@@ -148,7 +148,7 @@ class GraspPipeline:
             self.layer, self.regions, points, labels, config=config, units=units, net_energy=net, progress=progress
         )
         res.contact_source = map_source
-        if use_net and net is None and self.classifier is None and not self.notes:
+        if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
         res.notes = list(dict.fromkeys(notes + res.notes))  # the size notes come from both steps
         return res

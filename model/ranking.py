@@ -28,8 +28,10 @@ from .dcog.optimizer import rank_candidates
 from .errors import InputError
 
 RULES = ("classifier", "hold", "dcog")
-#: The rule the service's n_samples and the library use unless told otherwise.
-DEFAULT_RULE = "classifier"
+#: The rule the service's n_samples and the library use unless told otherwise: the hold head, whose
+#: pick of four CVAE draws lifted strict success on the 78 validation cases from 78.2 % (the first
+#: draw) to 89.7 % (bench/results/validation_all).
+DEFAULT_RULE = "hold"
 
 
 def classifier_probabilities(
@@ -44,8 +46,30 @@ def classifier_probabilities(
     if head == "hold" and not classifier.model.cfg.hold_head:
         raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
     frame = results[0].frame
-    pts = np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m
     hands = np.stack([r.best.vertices * r.frame.scale - r.frame.centroid_m for r in results])
+    return _probabilities(classifier, np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m, hands,
+                          seed, head)  # fmt: skip
+
+
+def candidate_probabilities(
+    classifier: TrainedClassifier, points: np.ndarray, result: GraspResult, seed: int = 0, head: str = "success"
+) -> np.ndarray:
+    """points: (N, 3) the cloud in the result's frame and units -> (C,) p of each of the result's
+    candidates (heads as in :func:`classifier_probabilities`), read at its final hand whether or
+    not E_net pulled during the run."""
+    if head not in ("success", "hold"):
+        raise InputError(f"head must be 'success' or 'hold', got {head!r}", "head")
+    if head == "hold" and not classifier.model.cfg.hold_head:
+        raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
+    f = result.frame
+    hands = np.stack([c.vertices * f.scale - f.centroid_m for c in result.candidates])
+    return _probabilities(classifier, np.asarray(points, dtype=np.float64) * f.scale - f.centroid_m, hands, seed, head)
+
+
+def _probabilities(
+    classifier: TrainedClassifier, pts: np.ndarray, hands: np.ndarray, seed: int, head: str
+) -> np.ndarray:
+    """pts: (N, 3), hands: (n, V, 3), metres centred at the cloud's centroid -> (n,) p."""
     device = next(classifier.model.parameters()).device
     dtype = next(classifier.model.parameters()).dtype
     net = classifier.energy(len(pts), seed=seed)

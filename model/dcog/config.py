@@ -9,19 +9,30 @@ from ..errors import InputError
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
 
 
+#: The paper's λ_net (Section IV-A): ``EnergyWeights(net=PAPER_NET_WEIGHT)`` runs DCoG with E_net.
+PAPER_NET_WEIGHT = 0.6
+
+
 @dataclass(frozen=True)
 class EnergyWeights:
-    """The paper's λ values (Section IV-A) plus the joint-limit term, which the paper does not have.
+    """The paper's λ values (Section IV-A) plus the joint-limit term, which the paper does not have,
+    except λ_net, 0 by default.
 
     E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
     Setting a weight to 0 removes that term (the ablations of Table 2).
+
+    E_net is off by default because the benchmark says it does not pay: on the 78 validation cases
+    the shipped classifier as E_net cost the CVAE's grasps 12.8 points of six-direction strict
+    success (paired 95 % interval −24 to −2), and the classifier before it changed nothing
+    measurable, at about 7 % of a run's time. The classifier ranks best-of-n instead
+    (:mod:`model.ranking`); ``net=PAPER_NET_WEIGHT`` is the paper's setting.
     """
 
     dis: float = 0.5
     dct: float = 0.8
     dcf: float = 0.6
     dc: float = 1.0
-    net: float = 0.6
+    net: float = 0.0
     pen: float = 10.0
     limit: float = 10.0
 

@@ -7,7 +7,6 @@ units; MANO parameters metric (``mano_units`` "m") in the caller's axes and orig
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -17,7 +16,7 @@ import torch
 from model.dcog.config import FINGER_ORDER
 from model.dcog.grasp import GraspCandidate
 from model.pipeline import GraspPipeline
-from model.ranking import DEFAULT_RULE, best_of
+from model.ranking import DEFAULT_RULE, best_of, candidate_probabilities
 
 from .spec import GraspSpec
 
@@ -34,15 +33,14 @@ class JobCancelled(Exception):
 ProgressFn = Callable[[int, int], None]
 
 
-def _candidate(c: GraspCandidate, sample: int, net_on: bool) -> dict:
+def _candidate(c: GraspCandidate, sample: int, probability: float | None) -> dict:
     e = c.energies
     return {
         "sample": sample,
         "direction": c.direction,
         "mano": c.mano.to_dict(),
         "energies": {k: float(v) for k, v in e.items()},
-        # E_net is -log p(grasp is good); without a classifier there is no probability.
-        "classifier_probability": math.exp(-e["net"]) if net_on else None,
+        "classifier_probability": probability,
         "penetrating_points": c.penetrating_points,
         "tip_distance_mm": c.tip_distance_mm,
     }
@@ -74,10 +72,19 @@ def run_grasp_job(
         runs.append(
             pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step, source=source)
         )
-    net_on = pipeline.classifier is not None
     order, rank_notes = best_of(runs, DEFAULT_RULE, pipeline.classifier, spec.points, config.pen_threshold, spec.seed)
-    pooled = [(int(s), c) for s in order for c in runs[s].candidates]
-    candidates = [dict(_candidate(c, s, net_on), rank=rank) for rank, (s, c) in enumerate(pooled)]
+    # p(good grasp) read at each final hand, whether or not E_net pulled (it is off by default).
+    probs = (
+        [candidate_probabilities(pipeline.classifier, spec.points, r, spec.seed) for r in runs]
+        if pipeline.classifier is not None
+        else [[None] * len(r.candidates) for r in runs]
+    )
+    pooled = [(int(s), i, c) for s in order for i, c in enumerate(runs[s].candidates)]
+    candidates = [
+        dict(_candidate(c, s, None if probs[s][i] is None else float(probs[s][i])), rank=rank)
+        for rank, (s, i, c) in enumerate(pooled)
+    ]
+    pooled = [(s, c) for s, _, c in pooled]
     best_sample, best = pooled[0]
     run = runs[best_sample]
     keypoints = _keypoints(pipeline, best, run.frame.scale)

@@ -37,7 +37,7 @@ def test_variants_switch_terms_off_and_name_their_map():
     assert variant_config(base, "w/o joint limits").weights.limit == 0.0
     assert variant_config(base, "complete").weights == base.weights
     assert VARIANTS["complete"].source == "cvae" and VARIANTS["only opt."].source == "heldout"
-    assert set(VARIANTS) >= {"complete", "only opt.", "w/o E_dct", "w/o E_dcf", "w/o E_dc", "w/o E_net"}
+    assert set(VARIANTS) >= {"complete", "only opt.", "w/o E_dct", "w/o E_dcf", "w/o E_dc", "with E_net"}
     with pytest.raises(InputError, match="unknown variants"):
         BenchmarkConfig(variants=("nope",))
     with pytest.raises(InputError, match="cvae_weights"):

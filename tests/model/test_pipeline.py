@@ -9,7 +9,7 @@ import trimesh
 from model.classifier.network import ClassifierConfig, GraspClassifier
 from model.classifier.train import TrainedClassifier
 from model.cvae.network import ContactCVAE, CVAEConfig
-from model.dcog.config import DCoGConfig
+from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline, fingers_present, weights_for_map
@@ -79,7 +79,7 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
     clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
     pipe = GraspPipeline(asset, _cvae(), clf)
-    cfg = DCoGConfig(iterations=8, directions=2, seed=5)
+    cfg = DCoGConfig(iterations=8, directions=2, seed=5, weights=EnergyWeights(net=PAPER_NET_WEIGHT))
     res = pipe.grasp(cloud, config=cfg)
     assert res.contact_source == "cvae" and res.contact_map.shape == (800,)
     np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(cloud, seed=5).labels[0])
@@ -93,6 +93,12 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     given = pipe.grasp(cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map,
                        use_net=False)  # fmt: skip
     assert given.contact_source == "given" and given.best.energies["net"] == 0
+    # E_net is off by default: the classifier is there for ranking, DCoG runs without it.
+    plain = pipe.grasp(cloud, config=DCoGConfig(iterations=8, directions=2, seed=5))
+    assert plain.best.energies["net"] == 0 and not any("E_net" in n for n in plain.notes)
+    # Asked for without a classifier, it says it is off.
+    alone = GraspPipeline(asset, _cvae()).grasp(cloud, config=cfg)
+    assert alone.best.energies["net"] == 0 and "E_net is off: no classifier loaded" in alone.notes
 
 
 def test_every_weighted_finger_gets_points_in_every_draw(asset):

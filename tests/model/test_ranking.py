@@ -11,7 +11,7 @@ from model.dcog.config import DCoGConfig
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline
-from model.ranking import best_of, classifier_probabilities
+from model.ranking import best_of, candidate_probabilities, classifier_probabilities
 
 
 @pytest.fixture(scope="module")
@@ -77,3 +77,16 @@ def test_the_hold_rule_reads_the_hold_head_and_falls_back_without_one(runs):
     z = net.logits(torch.as_tensor(hand[held.hand_ids][None], dtype=torch.float32),
                    torch.as_tensor(pts_m, dtype=torch.float32)[e.obj_idx])  # fmt: skip
     assert p_hold[2] == pytest.approx(float(torch.sigmoid(z[0, 1])), rel=1e-5)
+
+
+def test_candidate_probabilities_read_every_final_hand(runs):
+    _, clf, pts_mm, results = runs
+    r = results[0]
+    p = candidate_probabilities(clf, pts_mm, r)
+    assert p.shape == (len(r.candidates),) and np.all((p > 0) & (p < 1))
+    # The answer's probability is the one best-of-n reads for the whole result.
+    assert p[0] == pytest.approx(classifier_probabilities(clf, pts_mm, [r])[0], rel=1e-6)
+    assert p[1] == pytest.approx(classifier_probabilities(clf, pts_mm, [results[0].__class__(
+        **{**r.__dict__, "candidates": [r.candidates[1]]})])[0], rel=1e-6)  # fmt: skip
+    with pytest.raises(InputError, match="no hold head"):
+        candidate_probabilities(clf, pts_mm, r, head="hold")

@@ -5,7 +5,7 @@ import pytest
 import torch
 import trimesh
 
-from model.dcog.config import EnergyWeights
+from model.dcog.config import PAPER_NET_WEIGHT, EnergyWeights
 from model.dcog.energies import (
     DCF_SCALE,
     DCT_SCALE,
@@ -133,7 +133,8 @@ def test_total_energy_is_the_papers_schedule():
     + λ_limit·E_limit, written out with the paper's λ values."""
     vals = {k: torch.tensor([0.3 + j, 2.0 * j], dtype=D) for j, k in enumerate(TERMS)}
     e = Energies(**vals, inside=torch.zeros(2), tip_sq_dist=torch.zeros(2, 5))
-    w = EnergyWeights()
+    assert EnergyWeights().net == 0.0  # E_net is off by default (it did not pay on the benchmark)
+    w = EnergyWeights(net=PAPER_NET_WEIGHT)
     assert (w.dis, w.dct, w.dcf, w.dc, w.net, w.pen) == (0.5, 0.8, 0.6, 1.0, 0.6, 10.0)
     for i in (1, 150, 300):
         want = (
@@ -144,7 +145,7 @@ def test_total_energy_is_the_papers_schedule():
             + 10.0 * vals["limit"]
         )
         assert torch.allclose(total_energy(e, w, i, 300), want)
-    no_dc = EnergyWeights(dc=0.0)
+    no_dc = EnergyWeights(dc=0.0, net=PAPER_NET_WEIGHT)
     assert torch.allclose(
         total_energy(e, no_dc, 1, 300), total_energy(e, w, 1, 300) - 300 * (0.8 * vals["dct"] + 0.6 * vals["dcf"])
     )

@@ -7,7 +7,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from model.contact.proposer import propose_contacts
-from model.dcog.config import DCoGConfig
+from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from model.dcog.grasp import generate_grasp
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
@@ -129,11 +129,14 @@ def test_net_energy_every_k_iterations_with_its_weight_scaled(hand, obj):
             return (hand_points[:, :, 2].mean(dim=1) + 1.0) ** 2  # a pull along z, differentiable
 
     net = Net()
+    on = CFG.with_(weights=EnergyWeights(net=PAPER_NET_WEIGHT))
     generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=3), net_energy=net)
+    assert calls == []  # E_net is off by default: a classifier given is not called
+    generate_grasp(layer, regions, pts, lab, config=on.with_(iterations=9, net_every=3), net_energy=net)
     assert len(calls) == 3 + 1  # iterations 1, 4, 7 and the final scoring
     assert all(c[1] == len(net.hand_ids) for c in calls)  # only the vertices it reads
     calls.clear()
-    generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=9, net_every=1), net_energy=net)
+    generate_grasp(layer, regions, pts, lab, config=on.with_(iterations=9, net_every=1), net_energy=net)
     assert len(calls) == 9 + 1
     with pytest.raises(Exception, match="net_every"):
         DCoGConfig(net_every=0)

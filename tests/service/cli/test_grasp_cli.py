@@ -49,7 +49,7 @@ def test_grasp_with_geometric_maps_and_no_classifier(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
     assert res["contact_map"]["source"] == "geometric" and res["candidates"][0]["energies"]["net"] == 0
-    assert any("E_net is off" in n for n in res["notes"])
+    assert res["candidates"][0]["classifier_probability"] is None  # no classifier: no probability
 
 
 def test_grasp_npy_with_contact_map_and_weights(tmp_path):
