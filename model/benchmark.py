@@ -440,7 +440,8 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
-        f"classifier `{cfg.classifier_weights}` (E_net every {d.net_every} iteration(s)).",
+        f"classifier `{cfg.classifier_weights}` (ranks best-of-n; E_net, in the rows that use it, every "
+        f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
         f"Protocol: surface voxels at {cfg.evaluation.voxel_pitch_m * 100:.1f} cm, pybullet drop "
         f"({cfg.evaluation.simulation.steps} steps of 1/240 s, gravity +y), V-HACD resolution "
         f"{cfg.evaluation.vhacd.resolution}; success = volume < {cfg.evaluation.success_volume_cm3} cm³ and "
