@@ -74,18 +74,15 @@ def run_grasp_job(
         )
     order, rank_notes = best_of(runs, DEFAULT_RULE, pipeline.classifier, spec.points, config.pen_threshold, spec.seed)
     # p(good grasp) read at each final hand, whether or not E_net pulled (it is off by default).
-    probs = (
-        [candidate_probabilities(pipeline.classifier, spec.points, r, spec.seed) for r in runs]
+    probs = [
+        candidate_probabilities(pipeline.classifier, spec.points, r, spec.seed).tolist()
         if pipeline.classifier is not None
-        else [[None] * len(r.candidates) for r in runs]
-    )
-    pooled = [(int(s), i, c) for s in order for i, c in enumerate(runs[s].candidates)]
-    candidates = [
-        dict(_candidate(c, s, None if probs[s][i] is None else float(probs[s][i])), rank=rank)
-        for rank, (s, i, c) in enumerate(pooled)
+        else [None] * len(r.candidates)
+        for r in runs
     ]
-    pooled = [(s, c) for s, _, c in pooled]
-    best_sample, best = pooled[0]
+    pooled = [(int(s), c, p) for s in order for c, p in zip(runs[s].candidates, probs[s], strict=True)]
+    candidates = [dict(_candidate(c, s, p), rank=rank) for rank, (s, c, p) in enumerate(pooled)]
+    best_sample, best, _ = pooled[0]
     run = runs[best_sample]
     keypoints = _keypoints(pipeline, best, run.frame.scale)
     notes: list[str] = rank_notes
