@@ -41,10 +41,6 @@ def classifier_probabilities(
     """points: (N, 3) the cloud in the results' frame and units -> (n,) p of each result's answer:
     of success under the protocol (head "success", exp(−E_net)) or of six-direction strict success
     (head "hold", which needs a classifier with the hold head)."""
-    if head not in ("success", "hold"):
-        raise InputError(f"head must be 'success' or 'hold', got {head!r}", "head")
-    if head == "hold" and not classifier.model.cfg.hold_head:
-        raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
     frame = results[0].frame
     hands = np.stack([r.best.vertices * r.frame.scale - r.frame.centroid_m for r in results])
     return _probabilities(classifier, np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m, hands,
@@ -57,10 +53,6 @@ def candidate_probabilities(
     """points: (N, 3) the cloud in the result's frame and units -> (C,) p of each of the result's
     candidates (heads as in :func:`classifier_probabilities`), read at its final hand whether or
     not E_net pulled during the run."""
-    if head not in ("success", "hold"):
-        raise InputError(f"head must be 'success' or 'hold', got {head!r}", "head")
-    if head == "hold" and not classifier.model.cfg.hold_head:
-        raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
     f = result.frame
     hands = np.stack([c.vertices * f.scale - f.centroid_m for c in result.candidates])
     return _probabilities(classifier, np.asarray(points, dtype=np.float64) * f.scale - f.centroid_m, hands, seed, head)
@@ -70,6 +62,10 @@ def _probabilities(
     classifier: TrainedClassifier, pts: np.ndarray, hands: np.ndarray, seed: int, head: str
 ) -> np.ndarray:
     """pts: (N, 3), hands: (n, V, 3), metres centred at the cloud's centroid -> (n,) p."""
+    if head not in ("success", "hold"):
+        raise InputError(f"head must be 'success' or 'hold', got {head!r}", "head")
+    if head == "hold" and not classifier.model.cfg.hold_head:
+        raise InputError("this classifier has no hold head: retrain it with hold_head=True", "head")
     device = next(classifier.model.parameters()).device
     dtype = next(classifier.model.parameters()).dtype
     net = classifier.energy(len(pts), seed=seed)
