@@ -9,6 +9,9 @@ it with the classifier, and compares the picks:
 
 - rule: DCoG's rank-0 candidate;
 - hold head / success head: the candidate the head finds most likely;
+- hold head, survivors: the same among the candidates that ran every iteration (ranks below
+  ``--survivors``, the directions successive halving kept), which is what a live run can choose
+  from without trusting a hand left a fifth of the way through;
 - random: the mean over an attempt's candidates; any: whether some candidate would do.
 
 Rates over attempts with 95 % Wilson intervals, and the head's paired difference to the rule.
@@ -32,6 +35,7 @@ def main() -> None:
     ap.add_argument("--data", nargs="+", required=True, help="`graingrasp data make` run directories")
     ap.add_argument("--classifier", required=True, help="classifier weights with the hold head")
     ap.add_argument("--val-fraction", type=float, default=0.1)
+    ap.add_argument("--survivors", type=int, default=3, help="how many directions ran to the end (prune keep)")
     ap.add_argument("--out", default=None, help="write the table and figures as JSON here")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -50,7 +54,8 @@ def main() -> None:
     recs = [r for r in recs if all(c.get("strict_success") is not None for c in r["candidates"])]
     layer = HandLayer(load_hand_asset("builtin"))
     keys = ("strict_success", "success", "force_closure")
-    picks: dict[str, dict[str, list]] = {p: {k: [] for k in keys} for p in ("rule", "hold head", "success head")}
+    pick_names = ("rule", "hold head", "hold head, survivors", "success head")
+    picks: dict[str, dict[str, list]] = {p: {k: [] for k in keys} for p in pick_names}
     rand = {k: [] for k in keys}
     anyc = {k: [] for k in keys}
     for r in tqdm(recs, desc="attempts", unit="attempt"):
@@ -65,9 +70,11 @@ def main() -> None:
         pts_t = torch.as_tensor(pts - c0, dtype=torch.float32)
         with torch.no_grad():
             z = clf.model.logits(hand_t, pts_t[net.obj_idx]).numpy()
+        ranks = np.array([c["rank"] for c in cs])
         chosen = {
-            "rule": int(np.argmin([c["rank"] for c in cs])),
+            "rule": int(np.argmin(ranks)),
             "hold head": int(np.argmax(z[:, 1])),
+            "hold head, survivors": int(np.argmax(np.where(ranks < args.survivors, z[:, 1], -np.inf))),
             "success head": int(np.argmax(z[:, 0])),
         }
         for p, i in chosen.items():

@@ -35,7 +35,7 @@ from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
 from .evaluation.summary import paired_difference, summarize, wilson_interval
-from .ranking import DEFAULT_RULE
+from .ranking import DEFAULT_ANSWER, DEFAULT_RULE
 
 MAP_SOURCES = ("cvae", "heldout", "geometric")
 
@@ -44,14 +44,16 @@ MAP_SOURCES = ("cvae", "heldout", "geometric")
 class Variant:
     """source: where the contact map comes from; weights: EnergyWeights changes; samples: maps
     drawn (seeds seed .. seed + samples − 1, the first the single-sample row's), each grasped, and
-    the answer chosen by ``rank`` (:func:`model.ranking.best_of`); of: the single-sample variant
-    whose runs are pooled (shared with that row when both run); by_default: whether a run without
-    --variants includes it."""
+    the answer chosen by ``rank`` (:func:`model.ranking.best_of`); answer: how each run's answer is
+    chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
+    variant whose runs are pooled (shared with that row when both run); by_default: whether a run
+    without --variants includes it."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
     samples: int = 1
     rank: str = "dcog"
+    answer: str = DEFAULT_ANSWER
     of: str | None = None
     by_default: bool = True
 
@@ -61,6 +63,8 @@ VARIANTS: dict[str, Variant] = {
     "complete": Variant("cvae"),
     "only opt.": Variant("heldout"),
     "geometric maps": Variant("geometric"),
+    "complete (DCoG answer)": Variant("cvae", answer="dcog", of="complete", by_default=False),
+    "geometric (DCoG answer)": Variant("geometric", answer="dcog", of="geometric maps", by_default=False),
     "geometric w/o E_dc": Variant("geometric", {"dc": 0.0}, by_default=False),
     "w/o E_dct": Variant("cvae", {"dct": 0.0}),
     "w/o E_dcf": Variant("cvae", {"dcf": 0.0}),
@@ -223,13 +227,14 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     from .data.engine import ANNOTATION_MAX_DISTANCE_M
     from .evaluation.grasp import evaluate_grasp
     from .pipeline import fingers_present, weights_for_map
-    from .ranking import best_of
+    from .ranking import best_of, choose_answer
 
     case, cfg = args
     pipe = _STATE["pipeline"]
     mesh, pts = case_object(case, cfg)
     maps: dict[tuple[str, int], tuple[np.ndarray, str]] = {}  # per (source, sample): (labels, where they came from)
-    # per (variant, sample), run once: (result, finger weights, seconds)
+    # per (variant, sample), run once: (result with DCoG's own answer, finger weights, seconds); each
+    # row then chooses its answer among the candidates, so rows differing only in that share the run.
     grasps: dict[tuple[str, int], tuple[GraspResult | None, tuple[float, ...], float]] = {}
 
     def grasp(name: str, labels: np.ndarray, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
@@ -240,7 +245,8 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 grasps[name, s] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
             else:
                 t0 = time.perf_counter()
-                res = pipe.grasp(pts, config=dcfg.with_(finger_weights=fw), contact_map=labels)
+                cfg_fw = dcfg.with_(finger_weights=fw)
+                res = pipe.grasp(pts, config=cfg_fw, contact_map=labels, answer="dcog")
                 grasps[name, s] = (res, fw, time.perf_counter() - t0)
         return grasps[name, s]
 
@@ -273,7 +279,10 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
         runs = []  # per sample: (result, finger weights, seconds, labels, map source)
         for s in range(v.samples):
             labels, used = source_map(v.source, s)
-            runs.append((*grasp(v.of or name, labels, s), labels, used))
+            res, fw, secs = grasp(v.of or name, labels, s)
+            if res is not None:
+                res = choose_answer(res, v.answer, pipe.classifier, pts, cfg.dcog.seed + s)[0]
+            runs.append((res, fw, secs, labels, used))
         done = [r for r in runs if r[0] is not None]
         if not done:
             continue
@@ -440,14 +449,17 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
-        f"classifier `{cfg.classifier_weights}` (ranks best-of-n; E_net, in the rows that use it, every "
+        f"classifier `{cfg.classifier_weights}` (chooses each run's answer, except in 'DCoG answer' rows, "
+        "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
         f"Protocol: surface voxels at {cfg.evaluation.voxel_pitch_m * 100:.1f} cm, pybullet drop "
         f"({cfg.evaluation.simulation.steps} steps of 1/240 s, gravity +y), V-HACD resolution "
         f"{cfg.evaluation.vhacd.resolution}; success = volume < {cfg.evaluation.success_volume_cm3} cm³ and "
         f"displacement < {cfg.evaluation.success_displacement_cm} cm. Success rates count every case; a map "
         "that gives no finger any point counts as a failure (column 'no map').",
-        "" if net else "E_net is off in every row: no grasp classifier was loaded, so 'with E_net' equals 'complete'.",
+        ""
+        if net or cfg.classifier_weights is not None
+        else "E_net is off in every row: no grasp classifier was loaded, so 'with E_net' equals 'complete'.",
         *notes,
         "",
         "Rates over every case with 95 % Wilson intervals; strict = volume < 5 cm³ and the object moves < 2 cm under "

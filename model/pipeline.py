@@ -25,6 +25,7 @@ from .errors import InputError
 from .hand.asset import FINGERS, HandAsset
 from .hand.layer import HandLayer
 from .hand.regions import hand_regions
+from .ranking import DEFAULT_ANSWER, choose_answer
 
 MAP_SOURCES = ("cvae", "geometric")
 MAX_MAP_SAMPLES = 32
@@ -129,10 +130,12 @@ class GraspPipeline:
         source: str = "cvae",
         use_net: bool = True,
         progress=None,
+        answer: str = DEFAULT_ANSWER,
     ) -> GraspResult:
         """One grasp: the given map, or one sampled from ``source`` with ``config.seed`` that gives
         every finger with a non-zero weight its points; E_net when a classifier for this hand is
-        loaded and ``use_net``."""
+        loaded and ``use_net``; the answer among DCoG's candidates chosen by ``answer``
+        (:func:`model.ranking.choose_answer`: "hold", the classifier's hold head, or "dcog")."""
         config = config or DCoGConfig()
         notes = list(self.notes)
         if contact_map is None:
@@ -147,6 +150,8 @@ class GraspPipeline:
         res = generate_grasp(
             self.layer, self.regions, points, labels, config=config, units=units, net_energy=net, progress=progress
         )
+        res, answer_notes = choose_answer(res, answer, self.classifier, points, config.seed)
+        notes += answer_notes
         res.contact_source = map_source
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")

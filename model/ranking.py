@@ -1,7 +1,14 @@
-"""Best-of-n: one answer among the grasps of n drawn contact maps.
+"""Choosing answers: one candidate of a DCoG run, and one run among the grasps of n drawn maps.
 
-Each drawn map gives one DCoG run, whose own answer is its candidate with the lowest E_pen above
-the threshold (the paper's rule). Among the n answers:
+Within one run (:func:`choose_answer`), DCoG's own answer is the candidate with the lowest E_pen
+above the threshold (the paper's rule, ``"dcog"``). With ``"hold"`` the classifier's hold head
+chooses instead, among the candidates that ran every iteration (successive halving's survivors:
+a hand pruned a fifth of the way through is not a finished grasp). On the data engine's validation
+attempts (149 attempts of 78 objects no classifier saw, ``bench/rerank_offline.py``) that pick held
+in all six directions 82.6 % of the time against 75.8 % for DCoG's rule (paired +6.7, 95 %
+interval +0 to +13), with force closure 79.9 % against 69.1 % (+10.7, +3 to +19).
+
+Among the n runs' answers (:func:`best_of`):
 
 - ``"classifier"``: the one the grasp classifier finds most likely to be good, p = exp(−E_net),
   read at the final hand (whether or not E_net pulled during the run);
@@ -18,6 +25,7 @@ results are in the caller's frame and units, and each result's ``frame`` convert
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -32,6 +40,37 @@ RULES = ("classifier", "hold", "dcog")
 #: pick of four CVAE draws lifted strict success on the 78 validation cases from 78.2 % (the first
 #: draw) to 89.7 % (bench/results/validation_all).
 DEFAULT_RULE = "hold"
+ANSWER_RULES = ("hold", "dcog")
+#: How the library chooses one run's answer unless told otherwise (the module's docstring says why).
+DEFAULT_ANSWER = "hold"
+
+
+def choose_answer(
+    result: GraspResult, rule: str, classifier: TrainedClassifier | None, points: np.ndarray, seed: int = 0
+) -> tuple[GraspResult, list[str]]:
+    """The run with its candidates re-ranked by ``rule`` -> (result, notes).
+
+    "hold": the survivors (``pruned_at`` None) by the hold head's probability, best first, then the
+    pruned ones in DCoG's order; without a classifier with a hold head for this hand, DCoG's order
+    stays and a note says so. "dcog": the result as it is. points: (N, 3) the cloud in the
+    result's frame and units."""
+    if rule not in ANSWER_RULES:
+        raise InputError(f"answer rule must be one of {ANSWER_RULES}, got {rule!r}", "answer")
+    if rule == "dcog" or len(result.candidates) == 1:
+        return result, []
+    if classifier is None or not classifier.model.cfg.hold_head:
+        why = "no classifier for this hand" if classifier is None else "the classifier has no hold head"
+        return result, [f"{why}: the answer is DCoG's (the lowest E_pen)"]
+    alive = [i for i, c in enumerate(result.candidates) if c.pruned_at is None]
+    if len(alive) < 2:
+        return replace(result, answer_rule="hold"), []
+    survivors = replace(result, candidates=[result.candidates[i] for i in alive])
+    p = candidate_probabilities(classifier, points, survivors, seed, "hold")
+    order = [alive[i] for i in np.argsort(-p, kind="stable")] + [
+        i for i, c in enumerate(result.candidates) if c.pruned_at is not None
+    ]
+    cands = [replace(result.candidates[i], rank=r) for r, i in enumerate(order)]
+    return replace(result, candidates=cands, answer_rule="hold"), []
 
 
 def classifier_probabilities(

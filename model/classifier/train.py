@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import DataLoader
 
-from ..data.engine import hold_labels
+from ..data.engine import HOLD_TARGETS, hold_labels
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
@@ -40,7 +40,9 @@ WEIGHTS_FORMAT = "graingrasp-classifier-1"
 class TrainConfig:
     """hand_points / object_points: how many of each the network reads (chosen by
     ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp;
-    data_dir: one data-engine run's folder or a list of several, pooled."""
+    data_dir: one data-engine run's folder or a list of several, pooled; hold_target: what the
+    hold head learns (:data:`~model.data.engine.HOLD_TARGETS`: "strict", six-direction strict
+    success, or "strict_closure", that and force closure)."""
 
     data_dir: str | list[str]
     out_dir: str
@@ -58,17 +60,24 @@ class TrainConfig:
     rank_weight: float = 0.0
     hand_model: str = "builtin"
     network: ClassifierConfig = field(default_factory=lambda: ClassifierConfig(hold_head=True))
+    hold_target: str = "strict"
+
+    def __post_init__(self) -> None:
+        if self.hold_target not in HOLD_TARGETS:
+            raise InputError(f"hold_target must be one of {HOLD_TARGETS}, got {self.hold_target!r}", "hold_target")
 
 
 @dataclass
 class TrainedClassifier:
     """A loaded classifier with what it reads: hand vertex ids (H,) and an object point count, for
-    the hand model named by ``hand_model`` (``{"name", "hash"}``)."""
+    the hand model named by ``hand_model`` (``{"name", "hash"}``); hold_target: what its hold head
+    predicts (:data:`~model.data.engine.HOLD_TARGETS`)."""
 
     model: GraspClassifier
     hand_ids: np.ndarray
     object_points: int
     hand_model: dict
+    hold_target: str = "strict"
 
     def energy(self, num_points: int, seed: int = 0):
         """E_net for DCoG over a cloud of ``num_points`` points (its subset fixed by ``seed``)."""
@@ -94,7 +103,9 @@ def load_weights(path: str | Path, device: str = "cpu") -> TrainedClassifier:
         raise InputError(f"{Path(path).name} lacks classifier metadata ({exc})", "weights") from None
     model = GraspClassifier(cfg)
     load_state(model, blob["state_dict"], path, "classifier")
-    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model)
+    # Weights saved before the target was recorded all learned strict success.
+    target = str(blob.get("hold_target", "strict"))
+    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model, target)
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -217,10 +228,11 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     asset = load_hand_asset(cfg.hand_model)
     layer = HandLayer(asset)
     hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
-    holds = hold_labels(cfg.data_dir)
+    holds = hold_labels(cfg.data_dir, cfg.hold_target)
     train_ex = build_examples(train_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed, progress=True,
-                              holds=holds)  # fmt: skip
-    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds)
+                              holds=holds, hold_target=cfg.hold_target)  # fmt: skip
+    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds,
+                            hold_target=cfg.hold_target)  # fmt: skip
     if len({e.label for e in train_ex}) < 2:
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
@@ -277,7 +289,7 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         if selection_score(metrics) > best:
             best = selection_score(metrics)
             save_weights(out / "classifier.pt", model, hand_ids, cfg.object_points, hand_model,
-                         {"epoch": epoch + 1, "val": metrics})  # fmt: skip
+                         {"epoch": epoch + 1, "val": metrics, "hold_target": cfg.hold_target})  # fmt: skip
         tmp = ckpt.with_suffix(".tmp")
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
         tmp.replace(ckpt)

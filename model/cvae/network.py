@@ -174,13 +174,15 @@ class ContactCVAE(nn.Module):
         return CVAEOutput(self.decode(feats, z), mu, logvar)
 
     @torch.no_grad()
-    def sample_logits(self, xyz: Tensor, n_samples: int = 1, generator: torch.Generator | None = None) -> Tensor:
-        """Inference: z ~ N(0, I). xyz: (N, 3) or (1, N, 3) -> class scores (n_samples, 6, N)."""
+    def sample_logits(
+        self, xyz: Tensor, n_samples: int = 1, generator: torch.Generator | None = None, temperature: float = 1.0
+    ) -> Tensor:
+        """Inference: z ~ N(0, temperature² I). xyz: (N, 3) or (1, N, 3) -> class scores (n_samples, 6, N)."""
         if xyz.dim() == 2:
             xyz = xyz[None]
         feats = self.features(xyz).expand(n_samples, -1, -1)
         z = torch.randn(n_samples, self.cfg.latent, generator=generator, device=xyz.device, dtype=xyz.dtype)
-        return self.decode(feats, z)
+        return self.decode(feats, z * temperature)
 
     @torch.no_grad()
     def sample(
@@ -191,13 +193,14 @@ class ContactCVAE(nn.Module):
         finger_weights: Sequence[float] = (1.0,) * 5,
         k: int | None = None,
         patch_radius_m: float | None = PATCH_RADIUS_M,
+        temperature: float = 1.0,
     ) -> Tensor:
-        """Contact maps, z ~ N(0, I): xyz (N, 3) or (1, N, 3), metres -> labels (n_samples, N) int64
+        """Contact maps, z ~ N(0, temperature² I): xyz (N, 3) or (1, N, 3), metres -> labels (n_samples, N) int64
         in which every finger with a non-zero weight has at least k points (default the
         annotation's K for N points), within patch_radius_m of its most likely point where the
         argmax gave it more, and the others none (:func:`model.cvae.decoding.decode_labels`;
         patch_radius_m None keeps the argmax's regions whole)."""
-        logits = self.sample_logits(xyz, n_samples, generator)
+        logits = self.sample_logits(xyz, n_samples, generator, temperature)
         pts = xyz if xyz.dim() == 2 else xyz[0]
         k = scaled_k(logits.shape[2]) if k is None else k
         return decode_labels(logits, pts, finger_weights, k, patch_radius=patch_radius_m)

@@ -56,7 +56,12 @@ class GraspCandidate:
 
 @dataclass
 class GraspResult:
-    """candidates[0] is the answer (the lowest E_pen above the threshold)."""
+    """candidates[0] is the answer: chosen by ``answer_rule``, DCoG's own "dcog" (the lowest E_pen
+    above the threshold, the paper's rule) unless the pipeline re-ranked them
+    (:func:`model.ranking.choose_answer`).
+
+    trajectories: (T, B, V, 3) every initial direction's hand every ``trajectory_every``
+    iterations, caller frame and units (None when not asked for)."""
 
     hand_model: dict[str, str]
     units: str
@@ -65,14 +70,20 @@ class GraspResult:
     candidates: list[GraspCandidate]
     timings: dict[str, float]
     frame: ObjectFrame
-    trajectory: np.ndarray | None = None
+    trajectories: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
     #: The per-finger weights DCoG ran with (thumb .. pinky).
     finger_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0)
+    answer_rule: str = "dcog"
 
     @property
     def best(self) -> GraspCandidate:
         return self.candidates[0]
+
+    @property
+    def trajectory(self) -> np.ndarray | None:
+        """(T, V, 3) the answer's path, caller frame and units (None when not asked for)."""
+        return None if self.trajectories is None else self.trajectories[:, self.best.direction]
 
 
 def generate_grasp(
@@ -137,7 +148,7 @@ def generate_grasp(
         candidates=candidates,
         timings={"total_s": total, "optimize_s": run.optimize_s},
         frame=frame,
-        trajectory=None if run.trajectory is None else frame.to_caller(run.trajectory),
+        trajectories=None if run.trajectory is None else frame.to_caller(run.trajectory),
         notes=notes + run.notes,
         finger_weights=tuple(config.finger_weights),
     )

@@ -66,7 +66,9 @@ class Candidate:
 class DCoGRun:
     """candidates: ranked, the answer first (candidates that ran every iteration before pruned ones);
     chosen_direction: the answer's initial direction;
-    trajectory: (T, V, 3) vertices of the answer every ``trajectory_every`` iterations (or None)."""
+    trajectory: (T, B, V, 3) vertices of every direction every ``trajectory_every`` iterations (or
+    None), indexed by direction (a pruned direction stays where it stopped), so that whichever
+    candidate is finally chosen has its path."""
 
     candidates: list[Candidate]
     chosen_direction: int
@@ -226,5 +228,5 @@ def run_dcog(
         )
         for b in order
     ]
-    trajectory = np.stack([t[order[0]] for t in traj]) if traj else None
+    trajectory = np.stack(traj) if traj else None
     return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory, history=hist.numpy())

@@ -159,6 +159,11 @@ class Candidate(BaseModel):
     mano: Mano
     energies: dict[str, float]
     classifier_probability: float | None = Field(description="p(good grasp) from the classifier, if loaded")
+    hold_probability: float | None = Field(
+        default=None,
+        description="p(holds in all six gravity directions within the penetration bound) from the "
+        "classifier's hold head, which chooses the answer among each sample's candidates; null without one",
+    )
     penetrating_points: int
     tip_distance_mm: dict[str, float]
 

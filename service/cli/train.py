@@ -45,6 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="weight of the ranking loss among each attempt's grasps (0: none)")  # fmt: skip
     k.add_argument("--no-hold-head", dest="hold_head", action="store_false",
                    help="leave out the six-direction hold head (data made without the hold test)")  # fmt: skip
+    k.add_argument("--hold-target", choices=("strict", "strict_closure"), default="strict",
+                   help="what the hold head learns: strict success, or that and force closure")  # fmt: skip
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
@@ -109,7 +111,8 @@ def reproduce_commands(
         f"--batch-size {kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
         + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
-        + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else ""),
+        + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else "")
+        + (f" --hold-target {kcfg['hold_target']}" if kcfg.get("hold_target", "strict") != "strict" else ""),
         f"graingrasp train publish --data {data_args} --cvae-run runs/cvae --classifier-run runs/classifier"
         + (f" --compact {compact_args}" if compact_args else "")
         + (f" --cvae-epoch {cvae_epoch}" if cvae_epoch is not None else ""),
@@ -175,7 +178,7 @@ def cmd_classifier(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         hand_points=args.hand_points, object_points=args.object_points, seed=args.seed, threads=args.threads,
-        hand_model=args.model, network=net, rank_weight=args.rank_weight,
+        hand_model=args.model, network=net, rank_weight=args.rank_weight, hold_target=args.hold_target,
     )  # fmt: skip
     bar, progress = _epoch_bar(args.epochs)
     with bar:

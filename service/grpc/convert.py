@@ -178,6 +178,8 @@ def _candidate(c: dict) -> pb.Candidate:
     )  # fmt: skip
     if c["classifier_probability"] is not None:
         msg.classifier_probability = c["classifier_probability"]
+    if c.get("hold_probability") is not None:
+        msg.hold_probability = c["hold_probability"]
     return msg
 
 

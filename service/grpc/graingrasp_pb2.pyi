@@ -230,7 +230,7 @@ class PerFinger(_message.Message):
     def __init__(self, thumb: _Optional[float] = ..., index: _Optional[float] = ..., middle: _Optional[float] = ..., ring: _Optional[float] = ..., pinky: _Optional[float] = ...) -> None: ...
 
 class Candidate(_message.Message):
-    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm")
+    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm", "hold_probability")
     RANK_FIELD_NUMBER: _ClassVar[int]
     SAMPLE_FIELD_NUMBER: _ClassVar[int]
     DIRECTION_FIELD_NUMBER: _ClassVar[int]
@@ -239,6 +239,7 @@ class Candidate(_message.Message):
     CLASSIFIER_PROBABILITY_FIELD_NUMBER: _ClassVar[int]
     PENETRATING_POINTS_FIELD_NUMBER: _ClassVar[int]
     TIP_DISTANCE_MM_FIELD_NUMBER: _ClassVar[int]
+    HOLD_PROBABILITY_FIELD_NUMBER: _ClassVar[int]
     rank: int
     sample: int
     direction: int
@@ -247,7 +248,8 @@ class Candidate(_message.Message):
     classifier_probability: float
     penetrating_points: int
     tip_distance_mm: PerFinger
-    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ...) -> None: ...
+    hold_probability: float
+    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ...) -> None: ...
 
 class Chosen(_message.Message):
     __slots__ = ("sample", "direction")

@@ -33,7 +33,7 @@ class JobCancelled(Exception):
 ProgressFn = Callable[[int, int], None]
 
 
-def _candidate(c: GraspCandidate, sample: int, probability: float | None) -> dict:
+def _candidate(c: GraspCandidate, sample: int, probability: float | None, hold: float | None) -> dict:
     e = c.energies
     return {
         "sample": sample,
@@ -41,6 +41,7 @@ def _candidate(c: GraspCandidate, sample: int, probability: float | None) -> dic
         "mano": c.mano.to_dict(),
         "energies": {k: float(v) for k, v in e.items()},
         "classifier_probability": probability,
+        "hold_probability": hold,
         "penetrating_points": c.penetrating_points,
         "tip_distance_mm": c.tip_distance_mm,
     }
@@ -73,16 +74,13 @@ def run_grasp_job(
             pipeline.grasp(spec.points, spec.units, cfg, contact_map=spec.contact_map, progress=step, source=source)
         )
     order, rank_notes = best_of(runs, DEFAULT_RULE, pipeline.classifier, spec.points, config.pen_threshold, spec.seed)
-    # p(good grasp) read at each final hand, whether or not E_net pulled (it is off by default).
-    probs = [
-        candidate_probabilities(pipeline.classifier, spec.points, r, spec.seed).tolist()
-        if pipeline.classifier is not None
-        else [None] * len(r.candidates)
-        for r in runs
-    ]
-    pooled = [(int(s), c, p) for s in order for c, p in zip(runs[s].candidates, probs[s], strict=True)]
-    candidates = [dict(_candidate(c, s, p), rank=rank) for rank, (s, c, p) in enumerate(pooled)]
-    best_sample, best, _ = pooled[0]
+    # p(good grasp) and p(holds), read at each final hand whether or not E_net pulled (it is off by
+    # default); the hold head is what chose each sample's answer and ranks the samples.
+    probs = [_probabilities(pipeline, spec, r, "success") for r in runs]
+    holds = [_probabilities(pipeline, spec, r, "hold") for r in runs]
+    pooled = [(int(s), c, p, h) for s in order for c, p, h in zip(runs[s].candidates, probs[s], holds[s], strict=True)]
+    candidates = [dict(_candidate(c, s, p, h), rank=rank) for rank, (s, c, p, h) in enumerate(pooled)]
+    best_sample, best, _, _ = pooled[0]
     run = runs[best_sample]
     keypoints = _keypoints(pipeline, best, run.frame.scale)
     notes: list[str] = rank_notes
@@ -111,6 +109,13 @@ def run_grasp_job(
         "joints": keypoints.tolist(),
         "trajectory": None if run.trajectory is None else np.asarray(run.trajectory, dtype=np.float32).tolist(),
     }
+
+
+def _probabilities(pipeline: GraspPipeline, spec: GraspSpec, run, head: str) -> list[float | None]:
+    clf = pipeline.classifier
+    if clf is None or (head == "hold" and not clf.model.cfg.hold_head):
+        return [None] * len(run.candidates)
+    return candidate_probabilities(clf, spec.points, run, spec.seed, head).tolist()
 
 
 def _keypoints(pipeline: GraspPipeline, c: GraspCandidate, scale: float) -> np.ndarray:

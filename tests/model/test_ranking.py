@@ -1,4 +1,4 @@
-"""Best-of-n: the classifier's most likely grasp among the samples, DCoG's rule, and the fallback."""
+"""Choosing answers: the hold head among a run's candidates; best-of-n by the classifier, DCoG's rule, fallbacks."""
 
 import numpy as np
 import pytest
@@ -11,7 +11,7 @@ from model.dcog.config import DCoGConfig
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline
-from model.ranking import best_of, candidate_probabilities, classifier_probabilities
+from model.ranking import best_of, candidate_probabilities, choose_answer, classifier_probabilities
 
 
 @pytest.fixture(scope="module")
@@ -90,3 +90,37 @@ def test_candidate_probabilities_read_every_final_hand(runs):
         **{**r.__dict__, "candidates": [r.candidates[1]]})])[0], rel=1e-6)  # fmt: skip
     with pytest.raises(InputError, match="no hold head"):
         candidate_probabilities(clf, pts_mm, r, head="hold")
+
+
+def test_the_hold_head_chooses_among_the_survivors_and_the_path_follows_it(runs):
+    pipe, clf, pts_mm, _ = runs
+    torch.manual_seed(2)
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+    held = TrainedClassifier(net, clf.hand_ids, clf.object_points, clf.hand_model)
+    cfg = DCoGConfig(iterations=6, directions=4, prune=((3, 2),), trajectory_every=2)
+    moved = 0
+    for seed in range(3):
+        raw = pipe.grasp(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric", answer="dcog")
+        assert raw.answer_rule == "dcog"
+        chosen, notes = choose_answer(raw, "hold", held, pts_mm, seed)
+        assert notes == [] and chosen.answer_rule == "hold"
+        # The two survivors first, by the hold head's probability; the pruned two after, in DCoG's order.
+        p = candidate_probabilities(held, pts_mm, chosen, seed, "hold")
+        assert [c.pruned_at for c in chosen.candidates] == [None, None, 3, 3]
+        assert p[0] >= p[1] and [c.rank for c in chosen.candidates] == [0, 1, 2, 3]
+        assert [c.direction for c in chosen.candidates[2:]] == [c.direction for c in raw.candidates[2:]]
+        assert {c.direction for c in chosen.candidates[:2]} == {c.direction for c in raw.candidates[:2]}
+        moved += chosen.best.direction != raw.best.direction
+        # The path handed back is the chosen hand's: it ends where that hand ended.
+        assert chosen.trajectory.shape == (4, len(chosen.best.vertices), 3)
+        np.testing.assert_allclose(chosen.trajectory[-1], chosen.best.vertices, atol=1e-3)
+        # The pipeline's default does the same.
+        live_pipe = GraspPipeline(pipe.asset, None, held)
+        live = live_pipe.grasp(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric")
+        assert [c.direction for c in live.candidates] == [c.direction for c in chosen.candidates]
+    assert moved >= 1  # with these seeds the head overrules DCoG at least once, so the test sees a change
+    same, notes = choose_answer(raw, "hold", clf, pts_mm)  # no hold head: DCoG's answer, and a note
+    assert same is raw and "no hold head" in notes[0]
+    assert choose_answer(raw, "dcog", held, pts_mm) == (raw, [])
+    with pytest.raises(InputError, match="answer rule must be"):
+        choose_answer(raw, "vote", held, pts_mm)

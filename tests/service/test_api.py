@@ -81,13 +81,14 @@ def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_c
     assert r["hand_model"] == {"name": "builtin", "hash": hand.hash} and r["units"] == "m"
     m = r["mano"]
     assert [len(m[k]) for k in ("global_orient", "hand_pose", "betas", "transl")] == [3, 45, 10, 3]
-    # Ranked: DCoG's rule puts the lowest E_pen above the threshold first.
+    # Ranked: the shipped classifier's hold head puts the hand most likely to hold first (both
+    # directions ran to the end: nothing to prune among 2).
     ranks = [c["rank"] for c in r["candidates"]]
     assert ranks == list(range(len(ranks))) and len(ranks) == 2 and r["candidates"][0]["mano"] == m
-    pens = [c["energies"]["pen"] for c in r["candidates"] if c["energies"]["pen"] > 0]
-    assert pens == sorted(pens)
+    holds = [c["hold_probability"] for c in r["candidates"]]
+    assert all(0.0 < h < 1.0 for h in holds) and holds == sorted(holds, reverse=True)
     p = r["candidates"][0]["classifier_probability"]
-    assert 0.0 < p < 1.0
+    assert 0.0 < p < 1.0 and p != holds[0]
     verts = np.array(r["vertices"])
     assert verts.shape == (hand.num_vertices, 3) and np.array(r["faces"]).shape == hand.faces.shape
     assert np.array(r["joints"]).shape == (21, 3)

@@ -115,10 +115,11 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
     ranks = [c.rank for c in r.candidates]
     assert ranks == [0, 1] and r.candidates[0].mano == m
     assert (r.chosen.sample, r.chosen.direction) == (r.candidates[0].sample, r.candidates[0].direction)
-    pens = [c.energies.pen for c in r.candidates if c.energies.pen > 0]
-    assert pens == sorted(pens)
+    holds = [c.hold_probability for c in r.candidates]
+    assert holds == sorted(holds, reverse=True)  # the hold head chose the answer
     for c in r.candidates:
         assert c.HasField("classifier_probability") and 0.0 < c.classifier_probability < 1.0
+        assert c.HasField("hold_probability") and 0.0 < c.hold_probability < 1.0
         assert c.tip_distance_mm.thumb >= 0 and c.penetrating_points >= 0
     verts = np.array(r.vertices).reshape(-1, 3)
     assert verts.shape == (hand.num_vertices, 3)

@@ -29,6 +29,8 @@ class Candidate:
     classifier_probability: float | None
     penetrating_points: int
     tip_distance_mm: dict[str, float]
+    #: p(holds in all six directions) from the service's hold head (None without one).
+    hold_probability: float | None = None
 
 
 @dataclass
@@ -65,7 +67,7 @@ class GraspResult:
             contact_map=_arr(r["contact_map"]["labels"], np.int64), contact_source=r["contact_map"]["source"],
             candidates=[Candidate(c["rank"], c["sample"], c["direction"], {k: _arr(v) for k, v in c["mano"].items()},
                                   c["energies"], c.get("classifier_probability"), c["penetrating_points"],
-                                  c["tip_distance_mm"]) for c in r["candidates"]],
+                                  c["tip_distance_mm"], c.get("hold_probability")) for c in r["candidates"]],
             timings=dict(r.get("timings", {})), notes=list(r.get("notes", [])),
             finger_weights=dict(r.get("finger_weights", {})), vertices=_arr(r.get("vertices")),
             faces=_arr(r.get("faces"), np.int64), joints=_arr(r.get("joints")),

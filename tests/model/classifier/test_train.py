@@ -1,6 +1,7 @@
 """Classifier data (kept, failed and perturbed grasps), a two-epoch training run, weights and E_net."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -142,7 +143,9 @@ def test_one_class_data_is_refused(tmp_path):
 def _write_holds(d, n_objects=12, n=300, in_file=True):
     """Kept grasps 2 cm off a 3 cm sphere hold (strict success 1); kept ones 2 cm off a 1.5 cm
     sphere pass the protocol but not the hold test (0); failed ones 12 cm off (0). The hold label
-    goes in each file, or only in an attempt log (in_file=False: files of older runs)."""
+    goes in each file, or only in an attempt log (in_file=False: files of older runs). The log gives
+    the first two of each object force closure (so only the first holds and closes) and leaves the
+    last one's unknown."""
     rng = np.random.default_rng(1)
     log = []
     for sub in ("grasps", "negatives"):
@@ -162,7 +165,8 @@ def _write_holds(d, n_objects=12, n=300, in_file=True):
                 transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32), object_id=np.array(f"obj{o}"),
                 success=np.array(ok), **extra,
             )  # fmt: skip
-            cands.append({"file": name, "success": ok, "strict_success": bool(hold)})
+            cands.append({"file": name, "success": ok, "strict_success": bool(hold),
+                          "force_closure": None if k == 4 else k < 2})  # fmt: skip
         log.append({"key": f"obj{o}#0", "candidates": cands})
     (d / "attempts.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log) + '{"key": "cut sho')
 
@@ -187,6 +191,27 @@ def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
     # A file without its label and no log to read: unknown, left out of the hold loss.
     ex = build_examples(sorted((tmp_path / "False" / "grasps").glob("*.npz")), layer, ids, 0)
     assert {e.hold for e in ex} == {-1}
+
+
+def test_the_closure_target_reads_force_closure_from_the_log(tmp_path, hand):
+    """"strict_closure" labels a grasp 1 only where it holds and is in force closure; files carry
+    only strict success, so even with it in the file the label comes from the log."""
+    from model.data.engine import hold_labels
+
+    asset, layer = hand
+    d = tmp_path / "run"
+    _write_holds(d, n_objects=2, in_file=True)
+    holds = hold_labels(d, "strict_closure")
+    by_name = {Path(k).name: v for k, v in holds.items()}
+    assert [by_name[f"o0_{k}.npz"] for k in range(5)] == [1, 0, 0, 0, -1]  # o0_2 holds but does not close
+    files = sorted((d / "grasps").glob("*.npz")) + sorted((d / "negatives").glob("*.npz"))
+    ex = build_examples(files, layer, hand_point_ids(asset.v_template, 32), 0, holds=holds,
+                        hold_target="strict_closure")  # fmt: skip
+    assert [e.hold for e in ex] == [by_name[f.name] for f in files]
+    with pytest.raises(InputError, match="hold target must be"):
+        hold_labels(d, "closure")
+    with pytest.raises(InputError, match="hold_target must be"):
+        TrainConfig(data_dir=str(d), out_dir=str(tmp_path / "x"), hold_target="closure")
 
 
 def test_hold_loss_ignores_unknown_labels():
@@ -232,6 +257,7 @@ def test_weights_without_the_hold_head_still_load(tmp_path):
     save_blob(tmp_path / "old.pt", blob["format"], cfg, blob["state_dict"], meta)
     t = load_weights(tmp_path / "old.pt")
     assert not t.model.cfg.hold_head and t.model(torch.zeros(2, 8, 3), torch.zeros(16, 3)).shape == (2,)
+    assert t.hold_target == "strict"  # saved before the target was recorded: strict success
 
 
 def test_training_pools_several_runs(tmp_path):
@@ -246,8 +272,10 @@ def test_training_pools_several_runs(tmp_path):
     assert len(hold_labels([a, b])) == 30  # b has no log: its labels are unknown, not guessed
     net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
     cfg = TrainConfig(data_dir=[str(a), str(b)], out_dir=str(tmp_path / "run"), epochs=1, batch_size=8,
-                      hand_points=48, object_points=64, threads=1, network=net, val_fraction=0.3)  # fmt: skip
+                      hand_points=48, object_points=64, threads=1, network=net, val_fraction=0.3,
+                      hold_target="strict_closure")  # fmt: skip
     m = train_classifier(cfg)
+    assert load_weights(tmp_path / "run" / "classifier.pt").hold_target == "strict_closure"
     assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
     with pytest.raises(InputError, match="no grasps found under"):
         grasp_files([a, tmp_path / "missing"])

@@ -50,6 +50,8 @@ def test_grasp_with_geometric_maps_and_no_classifier(tmp_path):
     res = json.loads(out.read_text())
     assert res["contact_map"]["source"] == "geometric" and res["candidates"][0]["energies"]["net"] == 0
     assert res["candidates"][0]["classifier_probability"] is None  # no classifier: no probability
+    assert res["candidates"][0]["hold_probability"] is None
+    assert any("the answer is DCoG's" in n for n in res["notes"])  # and DCoG's own rule chose the answer
 
 
 def test_grasp_npy_with_contact_map_and_weights(tmp_path):
