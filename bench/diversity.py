@@ -13,7 +13,7 @@ DCoG seeds (Drop's randomness alone). Also a picture of one case's CVAE maps and
 The cases are the first ``--cases`` of the committed benchmark list (model/benchmark_cases.json),
 so no method's success chose them.
 
-python bench/diversity.py [--cases 16] [--samples 4] [--out bench/results/diversity]
+python bench/diversity.py [--cases 16] [--samples 4] [--temperature 1.0] [--methods cvae,geometric] [--out DIR]
 """
 
 from __future__ import annotations
@@ -54,9 +54,9 @@ def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGCo
 METHODS = ("cvae", "geometric", "geometric varied")
 
 
-def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int) -> np.ndarray:
+def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int, temperature: float = 1.0) -> np.ndarray:
     if method == "cvae":
-        return pipe.contact_maps(pts, n_samples=samples, seed=0).labels
+        return pipe.contact_maps(pts, n_samples=samples, seed=0, temperature=temperature).labels
     rng = np.random.default_rng(0)
     styles = [random_style(rng) if method == "geometric varied" else None for _ in range(samples)]
     return np.stack([propose_contacts(pts - pts.mean(0), seed=s, style=st) for s, st in enumerate(styles)])
@@ -65,19 +65,24 @@ def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int) -> np
 def main() -> None:
     ap = argparse.ArgumentParser()
     add_case_options(ap, cases=16, out="bench/results/diversity")
+    ap.add_argument("--temperature", type=float, default=1.0, help="the CVAE's z ~ N(0, t² I)")
+    ap.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {METHODS}")
     args = ap.parse_args()
+    methods = tuple(m for m in args.methods.split(",") if m)
+    if unknown := [m for m in methods if m not in METHODS]:
+        raise SystemExit(f"unknown methods {unknown}; choose from {METHODS}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pipe, cases = pipeline_and_cases(args)
     asset = pipe.asset
     bcfg = BenchmarkConfig(cvae_weights=None, classifier_weights=None, variants=("geometric maps",))
     dcfg = DCoGConfig(iterations=args.iterations)
-    rows, keypoints = [], {m: [] for m in METHODS}
+    rows, keypoints = [], {m: [] for m in methods}
     for ci, case in enumerate(tqdm(cases, desc="cases", unit="case")):
         mesh, pts = case_object(case, bcfg)
         row = {"case": case.key}
-        for method in METHODS:
-            maps = _maps(pipe, pts, method, args.samples)
+        for method in methods:
+            maps = _maps(pipe, pts, method, args.samples, args.temperature)
             grasps = [_grasp(pipe, pts, maps[s], dcfg.with_(seed=s)) for s in range(args.samples)]
             tips = [g[0] for g in grasps if g[0] is not None]
             keypoints[method] += [g[1] for g in grasps if g[1] is not None]
@@ -99,7 +104,7 @@ def main() -> None:
                     views = ((25, -60, "view 1"), (25, 120, "view 2"))
                     render_mesh(out / f"grasp_z{s + 1}.png", V, F, col, views=views,
                                 title=f"{case.key}: grasp from z sample {s + 1}")  # fmt: skip
-        maps = _maps(pipe, pts, "cvae", 1)
+        maps = _maps(pipe, pts, "cvae", 1, args.temperature)
         seed_tips = [t for t, _, _ in (_grasp(pipe, pts, maps[0], dcfg.with_(seed=s)) for s in range(args.samples))
                      if t is not None]  # fmt: skip
         row["tip_spread_cm_over_dcog_seed"] = tip_spread(np.stack(seed_tips)) * 100 if len(seed_tips) > 1 else None
@@ -109,8 +114,8 @@ def main() -> None:
         vals = [v for v in vals if v is not None]
         return float(np.median(vals)) if vals else None
 
-    summary = {"cases": len(rows), "samples": args.samples, "methods": {}}
-    for method in METHODS:
+    summary = {"cases": len(rows), "samples": args.samples, "temperature": args.temperature, "methods": {}}
+    for method in methods:
         entropy, size = cluster_diversity(np.stack(keypoints[method]), k=min(20, len(keypoints[method])))
         summary["methods"][method] = {
             "median_map_disagreement": med(r[method]["map_disagreement"] for r in rows),

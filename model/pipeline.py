@@ -94,9 +94,11 @@ class GraspPipeline:
         seed: int = 0,
         source: str = "cvae",
         finger_weights: tuple[float, ...] = ALL_FINGERS,
+        temperature: float = 1.0,
     ) -> ContactMaps:
-        """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of z. Every
-        finger with a non-zero weight (thumb..pinky) gets points in every map, the others none."""
+        """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of
+        z ~ N(0, temperature² I). Every finger with a non-zero weight (thumb..pinky) gets points in
+        every map, the others none."""
         if source not in MAP_SOURCES:
             raise InputError(f"map source must be one of {MAP_SOURCES}, got {source!r}", "source")
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
@@ -104,6 +106,8 @@ class GraspPipeline:
         if len(finger_weights) != 5 or not all(np.isfinite(w) and w >= 0 for w in finger_weights):
             raise InputError(f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}",
                              "finger_weights")  # fmt: skip
+        if not (np.isfinite(temperature) and temperature >= 0):
+            raise InputError(f"temperature must be finite and >= 0, got {temperature}", "temperature")
         if not any(w > 0 for w in finger_weights):
             raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
         pts, _ = validate_cloud(points, units)
@@ -118,7 +122,8 @@ class GraspPipeline:
         dtype = next(self.cvae.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
-        labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights).cpu().numpy()
+        labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature)
+        labels = labels.cpu().numpy()
         return ContactMaps(labels.astype(np.int64), "cvae", seed, notes)
 
     def grasp(

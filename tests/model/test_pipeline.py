@@ -62,6 +62,12 @@ def test_contact_maps_seeded_diverse_and_frame_free(asset, cloud):
         pipe.contact_maps(cloud, n_samples=0)
     with pytest.raises(InputError, match="map source"):
         pipe.contact_maps(cloud, source="oracle")
+    # Temperature 0 draws the prior's mode every time: one map, whatever the sample.
+    cold = pipe.contact_maps(cloud, n_samples=3, seed=3, temperature=0.0).labels
+    assert len({row.tobytes() for row in cold}) == 1
+    for bad in (-0.5, float("nan")):
+        with pytest.raises(InputError, match="temperature"):
+            pipe.contact_maps(cloud, temperature=bad)
     fallback = GraspPipeline(asset).contact_maps(cloud)
     assert fallback.source == "geometric" and "no CVAE" in fallback.notes[0]
 

@@ -38,6 +38,23 @@ def test_sampling_deterministic_under_seed_and_diverse_across_z():
     assert not torch.allclose(l1, l2)
 
 
+def test_the_sampling_temperature_scales_z():
+    torch.manual_seed(0)
+    net = ContactCVAE(SMALL).eval()
+    xyz = torch.randn(400, 3) * 0.05
+
+    def g() -> torch.Generator:
+        return torch.Generator().manual_seed(3)
+
+    feats = net.features(xyz[None]).expand(2, -1, -1)
+    z = torch.randn(2, 8, generator=g())
+    # z ~ N(0, t² I): the same draw, scaled; t = 0 is the prior's mode for every sample.
+    torch.testing.assert_close(net.sample_logits(xyz, 2, g(), temperature=1.5), net.decode(feats, 1.5 * z))
+    torch.testing.assert_close(net.sample_logits(xyz, 2, g()), net.decode(feats, z))
+    cold = net.sample(xyz, 3, g(), temperature=0.0)
+    assert torch.equal(cold[0], cold[1]) and torch.equal(cold[1], cold[2])
+
+
 def test_dice_zero_for_perfect_and_high_for_wrong():
     lab = torch.tensor([[0, 1, 2, 3, 4, 5, 0, 0]])
     perfect = F.one_hot(lab, 6).permute(0, 2, 1).float() * 100
