@@ -38,7 +38,8 @@ def diff(p: list[float]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", help="bench grasp output folders, each optionally :LABEL")
-    ap.add_argument("--reference", default="geometric maps", help="the variant name to compare with")
+    ap.add_argument("--reference", default="geometric maps",
+                    help="the variant to compare with, or 'VARIANT [LABEL]' where several runs have it")  # fmt: skip
     ap.add_argument("--out", default=None, help="markdown file (default: print)")
     args = ap.parse_args()
     records, cases = [], set()
@@ -46,7 +47,8 @@ def main() -> None:
         _, recs, n = load_rows(spec)
         records += recs
         cases.add(n)
-    refs = sorted({r.variant for r in records if r.variant.startswith(args.reference + " [")})
+    names = {r.variant for r in records}
+    refs = sorted(n for n in names if n == args.reference or n.startswith(args.reference + " ["))
     if len(refs) != 1:
         raise SystemExit(f"need exactly one '{args.reference}' row among the runs, found {refs}")
     table = summarize_records(records, max(cases), reference=refs[0])
