@@ -193,7 +193,7 @@ def model_card(
         "## Files",
         "",
         f"- `cvae.pt`: the per-fingertip contact-map CVAE (`model.cvae.network.ContactCVAE`), "
-        f"{_params(cvae_run / 'cvae.pt'):,} parameters, config `{json.dumps(ccfg['network'])}`.",
+        f"{_params(cvae_file(cvae_run, cvae_epoch)):,} parameters, config `{json.dumps(ccfg['network'])}`.",
         f"- `classifier.pt`: the grasp classifier behind E_net (`model.classifier.network.GraspClassifier`), "
         f"{_params(classifier_run / 'classifier.pt'):,} parameters, config `{json.dumps(kcfg['network'])}`; it reads "
         f"{kcfg['hand_points']} fixed vertices of the hand model `{kcfg['hand_model']}` and {kcfg['object_points']} "
