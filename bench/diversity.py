@@ -10,6 +10,11 @@ positions, centred at the cloud's centroid, whitened: the histogram's entropy an
 distance to the cluster centre). As a control, the spread of S grasps from one CVAE map with S
 DCoG seeds (Drop's randomness alone). Also a picture of one case's CVAE maps and grasps.
 
+The benchmark's other rows can be asked for by name (``--methods``), each making a case's S
+grasps the way that row makes its one: "cvae with E_net" (the paper's λ_net), "cvae best-of-4"
+(grasp s is the hold head's pick of four draws, seeds 4s..4s+3) and "only opt." (the map
+annotated from the geometric proposer's grasp with seed s).
+
 The cases are the first ``--cases`` of the committed benchmark list (model/benchmark_cases.json),
 so no method's success chose them.
 
@@ -20,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,20 +34,33 @@ from case_runs import add_case_options, pipeline_and_cases
 from tqdm import tqdm
 
 from model.benchmark import BenchmarkConfig, case_object
+from model.contact.annotate import annotate_contacts
 from model.contact.proposer import propose_contacts, random_style
 from model.contact.render import render_contact_maps
-from model.dcog.config import DCoGConfig
+from model.data.engine import ANNOTATION_MAX_DISTANCE_M
+from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig
+from model.dcog.grasp import GraspResult
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
 from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map
+from model.ranking import DEFAULT_RULE, best_of
+
+
+def _result(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig) -> GraspResult | None:
+    fw, _ = weights_for_map(labels, cfg.finger_weights)
+    if sum(fw) == 0:
+        return None
+    return pipe.grasp(pts, config=cfg.with_(finger_weights=fw), contact_map=labels)
 
 
 def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig):
     """-> (tips (5, 3), keypoints (21, 3) centred at the cloud's centroid, vertices) or Nones."""
-    fw, _ = weights_for_map(labels, cfg.finger_weights)
-    if sum(fw) == 0:
+    return _describe(pipe, pts, _result(pipe, pts, labels, cfg))
+
+
+def _describe(pipe: GraspPipeline, pts: np.ndarray, res: GraspResult | None):
+    if res is None:
         return None, None, None
-    res = pipe.grasp(pts, config=cfg.with_(finger_weights=fw), contact_map=labels)
     m = res.best.mano
     with torch.no_grad():
         params = {k: torch.as_tensor(getattr(m, k), dtype=torch.float32)[None]
@@ -52,6 +71,31 @@ def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGCo
 
 
 METHODS = ("cvae", "geometric", "geometric varied")
+ROW_METHODS = ("cvae with E_net", "cvae best-of-4", "only opt.")
+
+
+def _row_grasps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int, cfg: DCoGConfig):
+    """-> (maps (S, N) used, S grasps as :func:`_describe` gives them) for one of ROW_METHODS."""
+    cvae_maps = pipe.contact_maps(pts, n_samples=samples, seed=0).labels
+    maps, results = [], []
+    for s in range(samples):
+        if method == "cvae with E_net":
+            labels = cvae_maps[s]
+            res = _result(pipe, pts, labels, cfg.with_(seed=s, weights=replace(cfg.weights, net=PAPER_NET_WEIGHT)))
+        elif method == "cvae best-of-4":
+            draws = pipe.contact_maps(pts, n_samples=4, seed=4 * s).labels
+            runs = [(d, _result(pipe, pts, d, cfg.with_(seed=4 * s + j))) for j, d in enumerate(draws)]
+            runs = [(d, r) for d, r in runs if r is not None]
+            order, _ = best_of([r for _, r in runs], DEFAULT_RULE, pipe.classifier, pts, seed=4 * s)
+            labels, res = runs[order[0]]
+        else:
+            geo = _result(pipe, pts, propose_contacts(pts - pts.mean(0), seed=s), cfg.with_(seed=s))
+            tips = pipe.regions.tips
+            labels = annotate_contacts(pts, geo.best.vertices, tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
+            res = _result(pipe, pts, labels, cfg.with_(seed=s))
+        maps.append(labels)
+        results.append(_describe(pipe, pts, res))
+    return np.stack(maps), results
 
 
 def _maps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int, temperature: float = 1.0) -> np.ndarray:
@@ -66,11 +110,11 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     add_case_options(ap, cases=16, out="bench/results/diversity")
     ap.add_argument("--temperature", type=float, default=1.0, help="the CVAE's z ~ N(0, t² I)")
-    ap.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {METHODS}")
+    ap.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {METHODS + ROW_METHODS}")
     args = ap.parse_args()
     methods = tuple(m for m in args.methods.split(",") if m)
-    if unknown := [m for m in methods if m not in METHODS]:
-        raise SystemExit(f"unknown methods {unknown}; choose from {METHODS}")
+    if unknown := [m for m in methods if m not in METHODS + ROW_METHODS]:
+        raise SystemExit(f"unknown methods {unknown}; choose from {METHODS + ROW_METHODS}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pipe, cases = pipeline_and_cases(args)
@@ -82,8 +126,11 @@ def main() -> None:
         mesh, pts = case_object(case, bcfg)
         row = {"case": case.key}
         for method in methods:
-            maps = _maps(pipe, pts, method, args.samples, args.temperature)
-            grasps = [_grasp(pipe, pts, maps[s], dcfg.with_(seed=s)) for s in range(args.samples)]
+            if method in ROW_METHODS:
+                maps, grasps = _row_grasps(pipe, pts, method, args.samples, dcfg)
+            else:
+                maps = _maps(pipe, pts, method, args.samples, args.temperature)
+                grasps = [_grasp(pipe, pts, maps[s], dcfg.with_(seed=s)) for s in range(args.samples)]
             tips = [g[0] for g in grasps if g[0] is not None]
             keypoints[method] += [g[1] for g in grasps if g[1] is not None]
             row[method] = {
