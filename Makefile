@@ -2,8 +2,9 @@
 PY ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
+LINTED := model service clients tests bench
 
-.PHONY: setup serve test lint proto clean
+.PHONY: setup serve test lint system-deps proto clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -22,11 +23,17 @@ setup: $(VENV)/.installed
 serve: setup
 	$(BIN)/graingrasp serve
 
-test: setup
-	$(BIN)/python -m pytest -q
+# Lint and format checks, the system tools the suite drives (installed with apt when root), then
+# every test; GRAINGRASP_NO_SKIPS turns a missing tool into a failure rather than a skip.
+test: lint system-deps
+	GRAINGRASP_NO_SKIPS=1 $(BIN)/python -m pytest -q
 
 lint: setup
-	$(BIN)/ruff check model service clients tests
+	$(BIN)/ruff check $(LINTED)
+	$(BIN)/ruff format --check $(LINTED)
+
+system-deps:
+	.ci/system-deps
 
 # Regenerate service/grpc/*_pb2*.py from service/grpc/graingrasp.proto (commit the result).
 proto: setup

@@ -10,8 +10,8 @@ import torch
 
 from model.benchmark import BenchmarkCase
 from model.benchmark_cases import load_case_list
-from model.classifier.train import load_weights as load_classifier
-from model.cvae.train import load_weights as load_cvae
+from model.classifier.weights import load_weights as load_classifier
+from model.cvae.weights import load_weights as load_cvae
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline
 from model.weights import shipped_weights
@@ -30,6 +30,9 @@ def add_case_options(ap: argparse.ArgumentParser, cases: int, out: str) -> None:
 def pipeline_and_cases(args: argparse.Namespace) -> tuple[GraspPipeline, list[BenchmarkCase]]:
     """The built-in hand with the chosen weights, and the first ``args.cases`` committed cases."""
     torch.set_num_threads(args.threads)
-    pipe = GraspPipeline(load_hand_asset("builtin"), load_cvae(args.cvae or shipped_weights("cvae")),
-                         load_classifier(args.classifier or shipped_weights("classifier")))  # fmt: skip
+    pipe = GraspPipeline(
+        load_hand_asset("builtin"),
+        load_cvae(args.cvae or shipped_weights("cvae")),
+        load_classifier(args.classifier or shipped_weights("classifier")),
+    )
     return pipe, [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]

@@ -40,8 +40,10 @@ def _redis(tmp: Path, port: int | None = None) -> tuple[subprocess.Popen, str]:
     import redis
 
     port = port or _free_port()
-    proc = subprocess.Popen(["redis-server", "--port", str(port), "--dir", str(tmp), "--appendonly", "yes",
-                             "--save", ""], stdout=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        ["redis-server", "--port", str(port), "--dir", str(tmp), "--appendonly", "yes", "--save", ""],
+        stdout=subprocess.DEVNULL,
+    )
     client = redis.Redis(port=port)
     for _ in range(100):
         try:
@@ -56,9 +58,14 @@ def _worker(broker: str, n: int, log: Path) -> subprocess.Popen:
     import redis
 
     exe = Path(sys.executable).parent / "graingrasp"
-    proc = subprocess.Popen([str(exe), "worker", "--concurrency", str(n), "--threads", "1"], cwd=REPO,
-                            env=dict(os.environ, GRAINGRASP_BROKER_URL=broker), stdout=open(log, "wb"),
-                            stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [str(exe), "worker", "--concurrency", str(n), "--threads", "1"],
+        cwd=REPO,
+        env=dict(os.environ, GRAINGRASP_BROKER_URL=broker),
+        stdout=open(log, "wb"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     client = redis.Redis.from_url(broker)
     while len(list(client.scan_iter(match="graingrasp:worker:*"))) < n:
         time.sleep(0.2)
@@ -179,8 +186,10 @@ def main() -> int:
         print("local pool, 1 worker...", flush=True)
         svc = Service(1, tmp / "local.sqlite3")
         try:
-            res["local_1"] = {"throughput": throughput(svc, clouds, args.iterations, 0),
-                              **sequential(svc, clouds, args.iterations, args.sequential)}  # fmt: skip
+            res["local_1"] = {
+                "throughput": throughput(svc, clouds, args.iterations, 0),
+                **sequential(svc, clouds, args.iterations, args.sequential),
+            }
         finally:
             svc.stop()
         redis_proc, broker = _redis(tmp)
@@ -218,9 +227,11 @@ def main() -> int:
         "",
         "| backend | worker processes | grasps / min | jobs succeeded |",
         "|---|---|---|---|",
-        *(f"| {k.split('_')[0]} | {k.split('_')[1]} | {res[k]['throughput']['grasps_per_min']:.2f} | "
-          f"{res[k]['throughput']['succeeded']}/{res[k]['throughput']['jobs']} |"
-          for k in ("local_1", "celery_1", "celery_2")),
+        *(
+            f"| {k.split('_')[0]} | {k.split('_')[1]} | {res[k]['throughput']['grasps_per_min']:.2f} | "
+            f"{res[k]['throughput']['succeeded']}/{res[k]['throughput']['jobs']} |"
+            for k in ("local_1", "celery_1", "celery_2")
+        ),
         "",
         f"- Celery scaling, 2 processes over 1: **x{res['scaling_celery_2_over_1']:.2f}**; Celery with 1 "
         f"process against the local pool with 1: x{res['celery_1_over_local_1']:.3f}.",

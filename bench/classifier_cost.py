@@ -63,19 +63,30 @@ def main() -> None:
         model = GraspClassifier(net_cfg)
         params = sum(p.numel() for p in model.parameters())
         for hp, op in ((128, 256), (256, 512), (512, 1024)):
-            energy = net_energy(model, torch.as_tensor(hand_point_ids(asset.v_template, hp)),
-                                torch.as_tensor(object_point_ids(len(obj), op)))  # fmt: skip
+            energy = net_energy(
+                model,
+                torch.as_tensor(hand_point_ids(asset.v_template, hp)),
+                torch.as_tensor(object_point_ids(len(obj), op)),
+            )
 
             def step(energy=energy):
                 v = v0.clone().requires_grad_(True)
                 energy(v[:, energy.hand_ids], obj).sum().backward()
 
             ms = _median_ms(step, args.reps)
-            row = {"width": width, "params": params, "hand_points": hp, "object_points": op, "ms_per_call": ms,
-                   "fraction_of_dcog_iteration": ms / base}  # fmt: skip
+            row = {
+                "width": width,
+                "params": params,
+                "hand_points": hp,
+                "object_points": op,
+                "ms_per_call": ms,
+                "fraction_of_dcog_iteration": ms / base,
+            }
             rows.append(row)
-            print(f"width {width:3d} ({params:7d} params) H={hp:4d} O={op:4d}: {ms:6.2f} ms = {ms / base:5.1%} "
-                  f"of an iteration; every 5th: {ms / base / 5:5.1%}")  # fmt: skip
+            print(
+                f"width {width:3d} ({params:7d} params) H={hp:4d} O={op:4d}: {ms:6.2f} ms = {ms / base:5.1%} "
+                f"of an iteration; every 5th: {ms / base / 5:5.1%}"
+            )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"threads": args.threads, "dcog_iteration_ms": base, "rows": rows}, indent=1))
     print(f"wrote {args.out}")

@@ -38,8 +38,11 @@ def diff(p: list[float]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", help="bench grasp output folders, each optionally :LABEL")
-    ap.add_argument("--reference", default="geometric maps",
-                    help="the variant to compare with, or 'VARIANT [LABEL]' where several runs have it")  # fmt: skip
+    ap.add_argument(
+        "--reference",
+        default="geometric maps",
+        help="the variant to compare with, or 'VARIANT [LABEL]' where several runs have it",
+    )
     ap.add_argument("--out", default=None, help="markdown file (default: print)")
     args = ap.parse_args()
     records, cases = [], set()

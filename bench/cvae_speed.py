@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from model.cvae.network import ContactCVAE
-from model.cvae.train import load_weights
+from model.cvae.weights import load_weights
 from model.weights import resolve_weights
 
 

@@ -45,15 +45,16 @@ def clouds(cases: list[tuple[str, int]], points: int = 3000) -> list[np.ndarray]
 
 
 def pipeline():
-    from model.classifier.train import load_weights as load_classifier
-    from model.cvae.train import load_weights as load_cvae
+    from model.classifier.weights import load_weights as load_classifier
+    from model.cvae.weights import load_weights as load_cvae
     from model.hand.asset import load_hand_asset
     from model.pipeline import GraspPipeline
     from model.weights import resolve_weights
 
     asset = load_hand_asset("builtin")
-    return GraspPipeline(asset, load_cvae(resolve_weights("shipped", "cvae")),
-                         load_classifier(resolve_weights("shipped", "classifier")))  # fmt: skip
+    return GraspPipeline(
+        asset, load_cvae(resolve_weights("shipped", "cvae")), load_classifier(resolve_weights("shipped", "classifier"))
+    )
 
 
 def job_seconds(pipe, pts: np.ndarray) -> float:
@@ -187,8 +188,12 @@ def child_measure(tree: Path, threads: int, repeats: int, cases: list[tuple[str,
     )
     out = subprocess.run(
         [sys.executable, "-c", code, str(tree), str(HERE), str(threads), str(repeats), json.dumps(cases)],
-        cwd=tree, env=env, capture_output=True, text=True, check=True,
-    )  # fmt: skip
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

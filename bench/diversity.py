@@ -63,8 +63,10 @@ def _describe(pipe: GraspPipeline, pts: np.ndarray, res: GraspResult | None):
         return None, None, None
     m = res.best.mano
     with torch.no_grad():
-        params = {k: torch.as_tensor(getattr(m, k), dtype=torch.float32)[None]
-                  for k in ("global_orient", "hand_pose", "betas", "transl")}  # fmt: skip
+        params = {
+            k: torch.as_tensor(getattr(m, k), dtype=torch.float32)[None]
+            for k in ("global_orient", "hand_pose", "betas", "transl")
+        }
         out = pipe.layer(**params, return_normals=False)
     v = res.best.vertices
     return v[pipe.asset.tip_vertex_ids], out.keypoints[0].numpy().astype(np.float64) - pts.mean(0), v
@@ -146,14 +148,24 @@ def main() -> None:
                         continue
                     V = np.concatenate([v, mesh.vertices])
                     F = np.concatenate([asset.faces, mesh.faces + len(v)])
-                    col = np.concatenate([np.tile(SKIN, (len(v), 1)),
-                                          np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))])  # fmt: skip
+                    col = np.concatenate(
+                        [np.tile(SKIN, (len(v), 1)), np.tile([0.45, 0.6, 0.9], (len(mesh.vertices), 1))]
+                    )
                     views = ((25, -60, "view 1"), (25, 120, "view 2"))
-                    render_mesh(out / f"grasp_z{s + 1}.png", V, F, col, views=views,
-                                title=f"{case.key}: grasp from z sample {s + 1}")  # fmt: skip
+                    render_mesh(
+                        out / f"grasp_z{s + 1}.png",
+                        V,
+                        F,
+                        col,
+                        views=views,
+                        title=f"{case.key}: grasp from z sample {s + 1}",
+                    )
         maps = _maps(pipe, pts, "cvae", 1, args.temperature)
-        seed_tips = [t for t, _, _ in (_grasp(pipe, pts, maps[0], dcfg.with_(seed=s)) for s in range(args.samples))
-                     if t is not None]  # fmt: skip
+        seed_tips = [
+            t
+            for t, _, _ in (_grasp(pipe, pts, maps[0], dcfg.with_(seed=s)) for s in range(args.samples))
+            if t is not None
+        ]
         row["tip_spread_cm_over_dcog_seed"] = tip_spread(np.stack(seed_tips)) * 100 if len(seed_tips) > 1 else None
         rows.append(row)
 

@@ -39,7 +39,7 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="write the table and figures as JSON here")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    from model.classifier.train import load_weights
+    from model.classifier.weights import load_weights
     from model.data.engine import posed_object, read_log
     from model.data.splits import is_validation_object
     from model.evaluation.summary import paired_difference, wilson_interval

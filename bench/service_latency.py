@@ -62,16 +62,31 @@ class Service:
         self.base = f"http://127.0.0.1:{self.port}"
         self.store, self.starts = store, 0
         exe = Path(sys.executable).parent / "graingrasp"
-        self.cmd = [str(exe), "serve", "--port", str(self.port), "--grpc-port", "0", "--workers", str(workers),
-                    "--threads", "1", "--job-store", str(store), "--queue-depth", str(queue_depth)]  # fmt: skip
+        self.cmd = [
+            str(exe),
+            "serve",
+            "--port",
+            str(self.port),
+            "--grpc-port",
+            "0",
+            "--workers",
+            str(workers),
+            "--threads",
+            "1",
+            "--job-store",
+            str(store),
+            "--queue-depth",
+            str(queue_depth),
+        ]
         self.env = dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {}))
         self.start()
 
     def start(self) -> None:
         self.log = open(self.store.with_suffix(f".{self.starts}.log"), "wb")
         self.starts += 1
-        self.proc = subprocess.Popen(self.cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT, env=self.env,
-                                     start_new_session=True)  # fmt: skip
+        self.proc = subprocess.Popen(
+            self.cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
+        )
         deadline = time.time() + 120
         while time.time() < deadline:
             try:
@@ -101,8 +116,13 @@ class Service:
 
 def _pcts(xs) -> dict:
     a = np.asarray(xs, dtype=float)
-    return {"n": len(a), "p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)),
-            "min": float(a.min()), "max": float(a.max())}  # fmt: skip
+    return {
+        "n": len(a),
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "min": float(a.min()),
+        "max": float(a.max()),
+    }
 
 
 def direct_times(clouds, iterations: int, seed: int) -> list[float]:
@@ -128,12 +148,18 @@ def direct_times(clouds, iterations: int, seed: int) -> list[float]:
 
 def throughput(svc: Service, clouds, iterations: int, seed: int) -> dict:
     t0 = time.perf_counter()
-    ids = [_post(svc.base + "/grasp", {"points": p.tolist(), "iterations": iterations, "seed": seed})[1]["id"]
-           for p in clouds]  # fmt: skip
+    ids = [
+        _post(svc.base + "/grasp", {"points": p.tolist(), "iterations": iterations, "seed": seed})[1]["id"]
+        for p in clouds
+    ]
     states = [_get(f"{svc.base}/jobs/{i}?wait=600")["state"] for i in ids]
     wall = time.perf_counter() - t0
-    return {"jobs": len(ids), "wall_s": wall, "grasps_per_min": 60 * len(ids) / wall,
-            "succeeded": states.count("succeeded")}  # fmt: skip
+    return {
+        "jobs": len(ids),
+        "wall_s": wall,
+        "grasps_per_min": 60 * len(ids) / wall,
+        "succeeded": states.count("succeeded"),
+    }
 
 
 def main() -> int:
@@ -156,8 +182,13 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     names = object_ids("test")[: args.objects]
     clouds = [posed_object(o, 1000 + i, 3000)[1] for i, o in enumerate(tqdm(names, desc="objects"))]
-    res: dict = {"objects": names, "points": 3000, "iterations": args.iterations, "directions": 6,
-                 "cpu": os.cpu_count()}  # fmt: skip
+    res: dict = {
+        "objects": names,
+        "points": 3000,
+        "iterations": args.iterations,
+        "directions": 6,
+        "cpu": os.cpu_count(),
+    }
 
     print("direct (before)...", flush=True)
     before = direct_times(clouds, args.iterations, args.seed)
@@ -172,8 +203,10 @@ def main() -> int:
             grasp, worker = [], []
             for p in tqdm(clouds, desc="/grasp one at a time"):
                 t = time.perf_counter()
-                st, job = _post(svc.base + "/grasp?wait=600",
-                                {"points": p.tolist(), "iterations": args.iterations, "seed": args.seed})
+                st, job = _post(
+                    svc.base + "/grasp?wait=600",
+                    {"points": p.tolist(), "iterations": args.iterations, "seed": args.seed},
+                )
                 grasp.append(time.perf_counter() - t)
                 assert job["state"] == "succeeded", job
                 worker.append(job["result"]["timings"]["total_s"])
@@ -192,17 +225,26 @@ def main() -> int:
 
     direct = (np.asarray(before) + np.asarray(after)) / 2
     overhead = np.asarray(grasp) / direct - 1
-    res.update({
-        "direct_s": {"before": before, "after": after, "median": float(np.median(direct)),
-                     "drift_median": float(np.median(np.abs(np.asarray(after) / np.asarray(before) - 1)))},
-        "contact_maps_s": _pcts(maps),
-        "grasp_s": _pcts(grasp),
-        "grasp_worker_total_s": _pcts(worker),
-        "overhead": {"median": float(np.median(overhead)), "per_object": overhead.tolist(),
-                     "median_s": float(np.median(np.asarray(grasp) - direct)),
-                     "outside_worker_median_s": float(np.median(np.asarray(grasp) - np.asarray(worker)))},
-        "throughput": {"1_worker": one, "2_workers": two, "scaling": two["grasps_per_min"] / one["grasps_per_min"]},
-    })  # fmt: skip
+    res.update(
+        {
+            "direct_s": {
+                "before": before,
+                "after": after,
+                "median": float(np.median(direct)),
+                "drift_median": float(np.median(np.abs(np.asarray(after) / np.asarray(before) - 1))),
+            },
+            "contact_maps_s": _pcts(maps),
+            "grasp_s": _pcts(grasp),
+            "grasp_worker_total_s": _pcts(worker),
+            "overhead": {
+                "median": float(np.median(overhead)),
+                "per_object": overhead.tolist(),
+                "median_s": float(np.median(np.asarray(grasp) - direct)),
+                "outside_worker_median_s": float(np.median(np.asarray(grasp) - np.asarray(worker))),
+            },
+            "throughput": {"1_worker": one, "2_workers": two, "scaling": two["grasps_per_min"] / one["grasps_per_min"]},
+        }
+    )
     (out / "results.json").write_text(json.dumps(res, indent=1))
     _report(res, out)
     print((out / "report.md").read_text())
@@ -229,8 +271,9 @@ def _report(r: dict, out: Path) -> None:
     ax[1].set_title(f"one grasp: median overhead {100 * r['overhead']['median']:+.1f} %")
     ax[1].legend(fontsize=8)
     t = r["throughput"]
-    ax[2].bar(["1 worker", "2 workers"], [t["1_worker"]["grasps_per_min"], t["2_workers"]["grasps_per_min"]],
-              color="#a64")  # fmt: skip
+    ax[2].bar(
+        ["1 worker", "2 workers"], [t["1_worker"]["grasps_per_min"], t["2_workers"]["grasps_per_min"]], color="#a64"
+    )
     ax[2].set_ylabel("grasps / min")
     ax[2].set_title(f"throughput ({t['1_worker']['jobs']} jobs queued at once), x{t['scaling']:.2f}")
     fig.tight_layout()

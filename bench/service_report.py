@@ -102,11 +102,18 @@ async def load_level(server: Service, clouds, clients: int, seconds: float) -> d
     lat = np.asarray(latencies)
     requests = done + rejected + errors
     return {
-        "clients": clients, "wall_s": wall, "succeeded": done, "rejected_429": rejected, "other": errors,
-        "grasps_per_min": 60 * done / wall, "rate_429": rejected / requests if requests else 0.0,
+        "clients": clients,
+        "wall_s": wall,
+        "succeeded": done,
+        "rejected_429": rejected,
+        "other": errors,
+        "grasps_per_min": 60 * done / wall,
+        "rate_429": rejected / requests if requests else 0.0,
         "latency_s": {q: float(np.percentile(lat, p)) for q, p in (("p50", 50), ("p95", 95), ("p99", 99))}
-        if len(lat) else {}, "memory": mem,
-    }  # fmt: skip
+        if len(lat)
+        else {},
+        "memory": mem,
+    }
 
 
 async def soak(server: Service, clouds, minutes: float, workers: int, broker=None) -> dict:
@@ -131,8 +138,9 @@ async def soak(server: Service, clouds, minutes: float, workers: int, broker=Non
             while time.monotonic() < end:
                 await api_up.wait()
                 try:
-                    r = await http.post(server.base + "/grasp", json={"points": clouds[i % len(clouds)], **JOB,
-                                                                       "seed": i})  # fmt: skip
+                    r = await http.post(
+                        server.base + "/grasp", json={"points": clouds[i % len(clouds)], **JOB, "seed": i}
+                    )
                 except httpx.HTTPError:
                     await asyncio.sleep(0.5)
                     continue
@@ -200,11 +208,21 @@ async def soak(server: Service, clouds, minutes: float, workers: int, broker=Non
     for s in states.values():
         counts[s] = counts.get(s, 0) + 1
     lost = sum(n for s, n in counts.items() if s not in ("succeeded", "failed", "cancelled"))
-    return {"minutes": minutes, "accepted": len(accepted), "cancel_requested": len(cancelled_asked),
-            "worker_kills": kills, "api_restarts": restarts, "broker_restarts": broker_restarts,
-            "by_state": counts, "reasons": reasons,
-            "lost_or_stuck": lost, "memory": mem, "kill_times_min": kill_times,
-            "restart_times_min": restart_times, "broker_restart_times_min": broker_restart_times}  # fmt: skip
+    return {
+        "minutes": minutes,
+        "accepted": len(accepted),
+        "cancel_requested": len(cancelled_asked),
+        "worker_kills": kills,
+        "api_restarts": restarts,
+        "broker_restarts": broker_restarts,
+        "by_state": counts,
+        "reasons": reasons,
+        "lost_or_stuck": lost,
+        "memory": mem,
+        "kill_times_min": kill_times,
+        "restart_times_min": restart_times,
+        "broker_restart_times_min": broker_restart_times,
+    }
 
 
 class Broker:
@@ -267,8 +285,13 @@ def main() -> int:
     out = Path(args.out or ("bench/results/service_report" + ("_celery" if args.backend == "celery" else "")))
     out.mkdir(parents=True, exist_ok=True)
     clouds = [posed_object(o, 2000 + i, 3000)[1].tolist() for i, o in enumerate(object_ids("test")[:6])]
-    res: dict = {"workers": args.workers, "job": JOB, "queue_depth": 2 * args.workers, "cpu": os.cpu_count(),
-                 "backend": args.backend}  # fmt: skip
+    res: dict = {
+        "workers": args.workers,
+        "job": JOB,
+        "queue_depth": 2 * args.workers,
+        "cpu": os.cpu_count(),
+        "backend": args.backend,
+    }
     if args.only:
         earlier = json.loads((out / "results.json").read_text())
         if earlier["workers"] != args.workers:
@@ -364,20 +387,26 @@ def _report(r: dict, out: Path) -> None:
     ]
     for name, lv in zip(names, levels, strict=True):
         lat = lv["latency_s"]
-        lines.append(f"| {name} | {lv['clients']} | {lv['grasps_per_min']:.1f} | {lat.get('p50', 0):.2f} | "
-                     f"{lat.get('p95', 0):.2f} | {lat.get('p99', 0):.2f} | {100 * lv['rate_429']:.0f} % | "
-                     f"{mem_range(lv, 'api_mb')} | {mem_range(lv, 'workers_mb')} |")  # fmt: skip
+        lines.append(
+            f"| {name} | {lv['clients']} | {lv['grasps_per_min']:.1f} | {lat.get('p50', 0):.2f} | "
+            f"{lat.get('p95', 0):.2f} | {lat.get('p99', 0):.2f} | {100 * lv['rate_429']:.0f} % | "
+            f"{mem_range(lv, 'api_mb')} | {mem_range(lv, 'workers_mb')} |"
+        )
     if r.get("direct_job_s"):
         direct = float(np.median(r["direct_job_s"]))
         ideal = r["workers"] * 60 / direct
-        lines += ["", f"The same job run directly (one process, 1 thread, the same {len(r['direct_job_s'])} clouds): "
-                  f"median {direct:.2f} s, so {r['workers']} workers could do at most {ideal:.1f} grasps/min on this "
-                  f"host; at 1x the service did {levels[0]['grasps_per_min'] / ideal:.0%} of that, at 4x "
-                  f"{levels[1]['grasps_per_min'] / ideal:.0%}."]  # fmt: skip
+        lines += [
+            "",
+            f"The same job run directly (one process, 1 thread, the same {len(r['direct_job_s'])} clouds): "
+            f"median {direct:.2f} s, so {r['workers']} workers could do at most {ideal:.1f} grasps/min on this "
+            f"host; at 1x the service did {levels[0]['grasps_per_min'] / ideal:.0%} of that, at 4x "
+            f"{levels[1]['grasps_per_min'] / ideal:.0%}.",
+        ]
     lines += [
         "",
         f"Soak: {s['minutes']:g} min, {s['worker_kills']} worker SIGKILLs, {s['api_restarts']} API restart(s)"
-        + (f", {s['broker_restarts']} Redis restart(s)" if s.get("broker_restarts") else "") + ": "
+        + (f", {s['broker_restarts']} Redis restart(s)" if s.get("broker_restarts") else "")
+        + ": "
         f"**{s['accepted']} accepted**, by final state {s['by_state']}, **lost or stuck: {s['lost_or_stuck']}** "
         f"({s['cancel_requested']} cancellations asked; failed and cancelled by reason: {s.get('reasons', {})}).",
         "",
@@ -386,8 +415,11 @@ def _report(r: dict, out: Path) -> None:
     if s.get("memory"):
         lines[-2:-2] = [_soak_memory_line(s), ""]
     if s.get("broker_restart_times_min"):
-        lines[-2:-2] = ["The workers' memory drops to 0 at the Redis restart because the sampler finds Celery's "
-                        "worker processes through their heartbeats in Redis, not because they died.", ""]
+        lines[-2:-2] = [
+            "The workers' memory drops to 0 at the Redis restart because the sampler finds Celery's "
+            "worker processes through their heartbeats in Redis, not because they died.",
+            "",
+        ]
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
@@ -399,10 +431,12 @@ def _soak_memory_line(s: dict) -> str:
     def med(part, key):
         return float(np.median([m[key] if key == "api_mb" else sum(m["workers_mb"]) for m in part]))
 
-    return (f"Memory through the soak ({len(mem)} samples, every 5 s): API {med(mem[:k], 'api_mb'):.0f} MB in the "
-            f"first tenth, {med(mem[-k:], 'api_mb'):.0f} MB in the last (max {max(m['api_mb'] for m in mem):.0f}); "
-            f"workers (sum) {med(mem[:k], 'workers_mb'):.0f} MB, then {med(mem[-k:], 'workers_mb'):.0f} MB "
-            f"(max {max(sum(m['workers_mb']) for m in mem):.0f}).")
+    return (
+        f"Memory through the soak ({len(mem)} samples, every 5 s): API {med(mem[:k], 'api_mb'):.0f} MB in the "
+        f"first tenth, {med(mem[-k:], 'api_mb'):.0f} MB in the last (max {max(m['api_mb'] for m in mem):.0f}); "
+        f"workers (sum) {med(mem[:k], 'workers_mb'):.0f} MB, then {med(mem[-k:], 'workers_mb'):.0f} MB "
+        f"(max {max(sum(m['workers_mb']) for m in mem):.0f})."
+    )
 
 
 if __name__ == "__main__":

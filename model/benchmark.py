@@ -195,8 +195,8 @@ _STATE: dict = {}
 def _init_worker(cfg: BenchmarkConfig) -> None:
     import torch
 
-    from .classifier.train import load_weights as load_classifier
-    from .cvae.train import load_weights as load_cvae
+    from .classifier.weights import load_weights as load_classifier
+    from .cvae.weights import load_weights as load_cvae
     from .hand.asset import load_hand_asset
     from .pipeline import GraspPipeline
     from .weights import resolve_weights
@@ -306,7 +306,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 energies=res.best.energies,
                 map_fingers=list(fingers_present(labels)),
                 hand_vertices=res.best.vertices.astype(np.float32),
-            )  # fmt: skip
+            )
         )
     return out
 
@@ -491,8 +491,10 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
             "|---|---|---|---|---|",
         ]
         for name, p in paired.items():
-            cells = [f"{p[k][0] * 100:+.1f} ({p[k][1] * 100:+.0f} to {p[k][2] * 100:+.0f})"
-                     for k in ("success", "strict_success", "force_closure")]  # fmt: skip
+            cells = [
+                f"{p[k][0] * 100:+.1f} ({p[k][1] * 100:+.0f} to {p[k][2] * 100:+.0f})"
+                for k in ("success", "strict_success", "force_closure")
+            ]
             lines.append(f"| {name} | {p['cases']} | " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -566,9 +568,13 @@ def render_grasps(records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir:
 
 
 def write_outputs(
-    records: Sequence[GraspRecord], cfg: BenchmarkConfig, out_dir: Path, n_cases: int, elapsed_s: float,
+    records: Sequence[GraspRecord],
+    cfg: BenchmarkConfig,
+    out_dir: Path,
+    n_cases: int,
+    elapsed_s: float,
     notes: Sequence[str] = (),
-) -> dict:  # fmt: skip
+) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     table = summarize_records(records, n_cases)
     payload = {
@@ -584,7 +590,7 @@ def write_outputs(
             "classifier_weights": cfg.classifier_weights,
             "dcog": asdict(cfg.dcog),
             "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),
-        },  # fmt: skip
+        },
         "cases": n_cases,
         "notes": list(notes),
         "elapsed_s": elapsed_s,

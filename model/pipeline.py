@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .classifier.train import TrainedClassifier
+from .classifier.weights import TrainedClassifier
 from .contact.proposer import propose_contacts
 from .cvae.network import ContactCVAE
 from .dcog.config import DCoGConfig
@@ -22,9 +22,10 @@ from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .errors import InputError
-from .hand.asset import FINGERS, HandAsset
+from .hand.asset import HandAsset
 from .hand.layer import HandLayer
 from .hand.regions import hand_regions
+from .hand.topology import FINGERS
 from .ranking import DEFAULT_ANSWER, choose_answer
 
 MAP_SOURCES = ("cvae", "geometric")
@@ -104,8 +105,9 @@ class GraspPipeline:
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
         if len(finger_weights) != 5 or not all(np.isfinite(w) and w >= 0 for w in finger_weights):
-            raise InputError(f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}",
-                             "finger_weights")  # fmt: skip
+            raise InputError(
+                f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}", "finger_weights"
+            )
         if not (np.isfinite(temperature) and temperature >= 0):
             raise InputError(f"temperature must be finite and >= 0, got {temperature}", "temperature")
         if not any(w > 0 for w in finger_weights):

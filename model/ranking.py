@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from .classifier.train import TrainedClassifier
+from .classifier.weights import TrainedClassifier
 from .dcog.grasp import GraspResult
 from .dcog.optimizer import rank_candidates
 from .errors import InputError
@@ -74,16 +74,20 @@ def choose_answer(
 
 
 def classifier_probabilities(
-    classifier: TrainedClassifier, points: np.ndarray, results: Sequence[GraspResult], seed: int = 0,
+    classifier: TrainedClassifier,
+    points: np.ndarray,
+    results: Sequence[GraspResult],
+    seed: int = 0,
     head: str = "success",
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """points: (N, 3) the cloud in the results' frame and units -> (n,) p of each result's answer:
     of success under the protocol (head "success", exp(−E_net)) or of six-direction strict success
     (head "hold", which needs a classifier with the hold head)."""
     frame = results[0].frame
     hands = np.stack([r.best.vertices * r.frame.scale - r.frame.centroid_m for r in results])
-    return _probabilities(classifier, np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m, hands,
-                          seed, head)  # fmt: skip
+    return _probabilities(
+        classifier, np.asarray(points, dtype=np.float64) * frame.scale - frame.centroid_m, hands, seed, head
+    )
 
 
 def candidate_probabilities(

@@ -54,8 +54,13 @@ def create_app(settings: Settings | None = None, runtime: Runtime | None = None)
         # Closed unless origins are named: a browser page elsewhere can't drive this service.
         from fastapi.middleware.cors import CORSMiddleware
 
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST", "DELETE"],
-                           allow_headers=["Content-Type", "X-API-Key"], expose_headers=["Location", "Retry-After"])
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=["Content-Type", "X-API-Key"],
+            expose_headers=["Location", "Retry-After"],
+        )
     _document_bodies(app)
     return app
 

@@ -6,8 +6,8 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from model.classifier.train import load_weights as load_classifier
-from model.cvae.train import load_weights as load_cvae
+from model.classifier.weights import load_weights as load_classifier
+from model.cvae.weights import load_weights as load_cvae
 from model.hand.asset import HandAsset
 from model.pipeline import GraspPipeline
 from model.weights import resolve_weights

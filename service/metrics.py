@@ -15,20 +15,24 @@ class ServiceMetrics:
         self.registry = r = CollectorRegistry()
         self.requests = Counter("graingrasp_http_requests", "HTTP requests", ["route", "method", "status"], registry=r)
         self.latency = Histogram(
-            "graingrasp_http_request_duration_seconds", "HTTP request latency", ["route", "method"],
-            buckets=LATENCY_BUCKETS, registry=r,
-        )  # fmt: skip
+            "graingrasp_http_request_duration_seconds",
+            "HTTP request latency",
+            ["route", "method"],
+            buckets=LATENCY_BUCKETS,
+            registry=r,
+        )
         self.grpc_requests = Counter("graingrasp_grpc_requests", "gRPC calls", ["method", "code"], registry=r)
         self.queue_depth = Gauge("graingrasp_queue_depth", "jobs waiting for a worker", registry=r)
         self.jobs_running = Gauge("graingrasp_jobs_running", "jobs on a worker", registry=r)
         self.jobs_by_state = Gauge("graingrasp_jobs", "jobs in the store by state", ["state"], registry=r)
-        self.jobs_finished = Counter("graingrasp_jobs_finished", "jobs that ended, by final state", ["state"],
-                                     registry=r)  # fmt: skip
-        self.job_seconds = Histogram("graingrasp_job_duration_seconds", "time on a worker of succeeded jobs",
-                                     buckets=LATENCY_BUCKETS, registry=r)  # fmt: skip
+        self.jobs_finished = Counter(
+            "graingrasp_jobs_finished", "jobs that ended, by final state", ["state"], registry=r
+        )
+        self.job_seconds = Histogram(
+            "graingrasp_job_duration_seconds", "time on a worker of succeeded jobs", buckets=LATENCY_BUCKETS, registry=r
+        )
         self.rejected = Counter("graingrasp_jobs_rejected_queue_full", "submissions refused with 429", registry=r)
-        self.worker_restarts = Gauge("graingrasp_worker_restarts", "worker processes replaced since start",
-                                     registry=r)  # fmt: skip
+        self.worker_restarts = Gauge("graingrasp_worker_restarts", "worker processes replaced since start", registry=r)
         self.workers_alive = Gauge("graingrasp_workers_alive", "worker processes with models loaded", registry=r)
 
     def job_finished(self, state: str, seconds: float | None) -> None:

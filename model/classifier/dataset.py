@@ -62,9 +62,15 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
 
 
 def build_examples(
-    files: list[Path], layer: HandLayer, hand_ids: np.ndarray, perturbed_per_positive: int = 2, seed: int = 0,
-    progress: bool = False, holds: dict[str, int] | None = None, hold_target: str = "strict",
-) -> list[Example]:  # fmt: skip
+    files: list[Path],
+    layer: HandLayer,
+    hand_ids: np.ndarray,
+    perturbed_per_positive: int = 2,
+    seed: int = 0,
+    progress: bool = False,
+    holds: dict[str, int] | None = None,
+    hold_target: str = "strict",
+) -> list[Example]:
     """Pose every grasp file's hand and make the perturbed negatives. files: grasp ``.npz`` paths
     (kept or failed, told apart by their ``success``); holds: :func:`~model.data.engine.hold_labels` of their run
     for ``hold_target``, for files that do not carry their own label of that target."""
@@ -107,8 +113,17 @@ def build_examples(
             if kind == "shift":
                 h = h + _unit(rng) * rng.uniform(0.02, 0.04)
             label = int(kind == "kept")
-            out.append(Example(h.astype(np.float32), (pts - c).astype(np.float32), label, kind, oid,
-                               hold if kind in ("kept", "failed") else 0, attempt_group(f)))  # fmt: skip
+            out.append(
+                Example(
+                    h.astype(np.float32),
+                    (pts - c).astype(np.float32),
+                    label,
+                    kind,
+                    oid,
+                    hold if kind in ("kept", "failed") else 0,
+                    attempt_group(f),
+                )
+            )
     return out
 
 
@@ -138,8 +153,13 @@ class GraspDataset(Dataset):
         if self.augment:
             R = random_rotation(rng).astype(np.float32)
             hand, obj = hand @ R.T, obj @ R.T
-        return (torch.from_numpy(np.ascontiguousarray(hand)), torch.from_numpy(obj), torch.tensor(float(e.label)),
-                torch.tensor(float(e.hold)), torch.tensor(int(self.groups[i])))  # fmt: skip
+        return (
+            torch.from_numpy(np.ascontiguousarray(hand)),
+            torch.from_numpy(obj),
+            torch.tensor(float(e.label)),
+            torch.tensor(float(e.hold)),
+            torch.tensor(int(self.groups[i])),
+        )
 
 
 class GroupBatchSampler:

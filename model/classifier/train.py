@@ -28,12 +28,10 @@ from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
-from ..io.weights import check_format, load_state, read_blob, save_blob
 from .dataset import GraspDataset, GroupBatchSampler, build_examples
-from .inputs import hand_point_ids, object_point_ids
-from .network import ClassifierConfig, GraspClassifier, net_energy
-
-WEIGHTS_FORMAT = "graingrasp-classifier-1"
+from .inputs import hand_point_ids
+from .network import ClassifierConfig, GraspClassifier
+from .weights import save_weights
 
 
 @dataclass(frozen=True)
@@ -65,47 +63,6 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.hold_target not in HOLD_TARGETS:
             raise InputError(f"hold_target must be one of {HOLD_TARGETS}, got {self.hold_target!r}", "hold_target")
-
-
-@dataclass
-class TrainedClassifier:
-    """A loaded classifier with what it reads: hand vertex ids (H,) and an object point count, for
-    the hand model named by ``hand_model`` (``{"name", "hash"}``); hold_target: what its hold head
-    predicts (:data:`~model.data.engine.HOLD_TARGETS`)."""
-
-    model: GraspClassifier
-    hand_ids: np.ndarray
-    object_points: int
-    hand_model: dict
-    hold_target: str = "strict"
-
-    def energy(self, num_points: int, seed: int = 0):
-        """E_net for DCoG over a cloud of ``num_points`` points (its subset fixed by ``seed``)."""
-        device = next(self.model.parameters()).device
-        obj_ids = torch.as_tensor(object_point_ids(num_points, self.object_points, seed), device=device)
-        return net_energy(self.model, torch.as_tensor(self.hand_ids, device=device), obj_ids)
-
-
-def save_weights(path: Path, model: GraspClassifier, hand_ids: np.ndarray, object_points: int, hand_model: dict,
-                 extra: dict | None = None) -> None:  # fmt: skip
-    meta = {"hand_ids": hand_ids.tolist(), "object_points": object_points, "hand_model": hand_model, **(extra or {})}
-    save_blob(path, WEIGHTS_FORMAT, asdict(model.cfg), model.state_dict(), meta)
-
-
-def load_weights(path: str | Path, device: str = "cpu") -> TrainedClassifier:
-    blob = read_blob(path, "classifier", device)
-    check_format(blob, WEIGHTS_FORMAT, path, "classifier")
-    try:
-        cfg = ClassifierConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["config"].items()})
-        hand_ids = np.asarray(blob["hand_ids"], dtype=np.int64)
-        object_points, hand_model = int(blob["object_points"]), dict(blob["hand_model"])
-    except (TypeError, KeyError) as exc:
-        raise InputError(f"{Path(path).name} lacks classifier metadata ({exc})", "weights") from None
-    model = GraspClassifier(cfg)
-    load_state(model, blob["state_dict"], path, "classifier")
-    # Weights saved before the target was recorded all learned strict success.
-    target = str(blob.get("hold_target", "strict"))
-    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model, target)
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -175,7 +132,7 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
         "val_auc": roc_auc(z, y),
         "val_accuracy_by_kind": {
             kind: float(np.mean(pred[k == kind] == y[k == kind].astype(bool))) for kind in sorted(set(kinds))
-        },  # fmt: skip
+        },
         "val_count_by_kind": {kind: int(np.sum(k == kind)) for kind in sorted(set(kinds))},
     }
     # Best-of-n among the grasps DCoG made from one map (its candidates), perturbed copies left out.
@@ -186,13 +143,15 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
         known = hold >= 0
         zh, yh = zz[known, 1], hold[known]
         judged = known & judged
-        out.update({
-            "val_hold_examples": int(known.sum()),
-            "val_hold_accuracy": float(np.mean((zh > 0) == yh.astype(bool))) if known.any() else float("nan"),
-            "val_hold_auc": roc_auc(zh, yh),
-            "val_hold_auc_judged": roc_auc(zz[judged, 1], hold[judged]),
-            "val_success_auc_judged": roc_auc(z[judged], y[judged]),
-        })  # fmt: skip
+        out.update(
+            {
+                "val_hold_examples": int(known.sum()),
+                "val_hold_accuracy": float(np.mean((zh > 0) == yh.astype(bool))) if known.any() else float("nan"),
+                "val_hold_auc": roc_auc(zh, yh),
+                "val_hold_auc_judged": roc_auc(zz[judged, 1], hold[judged]),
+                "val_success_auc_judged": roc_auc(z[judged], y[judged]),
+            }
+        )
         top, rand, _ = sibling_top1(zz[judged, 1], hold[judged], grp[judged])
         out.update({"val_hold_sibling_top1": top, "val_hold_sibling_random": rand})
     return out
@@ -229,10 +188,19 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     layer = HandLayer(asset)
     hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
     holds = hold_labels(cfg.data_dir, cfg.hold_target)
-    train_ex = build_examples(train_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed, progress=True,
-                              holds=holds, hold_target=cfg.hold_target)  # fmt: skip
-    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds,
-                            hold_target=cfg.hold_target)  # fmt: skip
+    train_ex = build_examples(
+        train_files,
+        layer,
+        hand_ids,
+        cfg.perturbed_per_positive,
+        cfg.seed,
+        progress=True,
+        holds=holds,
+        hold_target=cfg.hold_target,
+    )
+    val_ex = build_examples(
+        val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds, hold_target=cfg.hold_target
+    )
     if len({e.label for e in train_ex}) < 2:
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
@@ -242,8 +210,11 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     known = [e.hold for e in train_ex if e.hold >= 0]
     hold_pos_weight = torch.tensor((len(known) - sum(known)) / max(1, sum(known)))
     if cfg.network.hold_head and not known:
-        raise InputError("the hold head needs grasps judged by the six-direction hold test; this run has none "
-                         "(make the data with the hold test, or train with hold_head=False)", "data")  # fmt: skip
+        raise InputError(
+            "the hold head needs grasps judged by the six-direction hold test; this run has none "
+            "(make the data with the hold test, or train with hold_head=False)",
+            "data",
+        )
     model = GraspClassifier(cfg.network)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     start, best = 0, -1.0
@@ -280,16 +251,26 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
             loss.backward()
             opt.step()
             losses.append(loss.item())
-        metrics = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), "train_examples": len(train_ex),
-                   "val_examples": len(val_ex)}  # fmt: skip
+        metrics = {
+            "epoch": epoch + 1,
+            "train_loss": float(np.mean(losses)),
+            "train_examples": len(train_ex),
+            "val_examples": len(val_ex),
+        }
         metrics.update(_evaluate(model, val_loader, [e.kind for e in val_ex]))
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")
         if selection_score(metrics) > best:
             best = selection_score(metrics)
-            save_weights(out / "classifier.pt", model, hand_ids, cfg.object_points, hand_model,
-                         {"epoch": epoch + 1, "val": metrics, "hold_target": cfg.hold_target})  # fmt: skip
+            save_weights(
+                out / "classifier.pt",
+                model,
+                hand_ids,
+                cfg.object_points,
+                hand_model,
+                {"epoch": epoch + 1, "val": metrics, "hold_target": cfg.hold_target},
+            )
         tmp = ckpt.with_suffix(".tmp")
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
         tmp.replace(ckpt)

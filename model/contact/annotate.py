@@ -12,7 +12,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..hand.asset import FINGERS
+from ..hand.topology import FINGERS
 
 K_PER_3000 = 50
 

@@ -106,8 +106,11 @@ def propose_contacts(
     spacing *= style.spacing_scale
     # Shift along the finger line by `reach` of the room the four fingers leave at that end.
     room = max(0.0, 0.5 * np.ptp(ps) - 1.5 * spacing)
-    s_mid = float(np.clip(s_mid + style.reach * room, ps.min() + 1.5 * spacing, ps.max() - 1.5 * spacing)) \
-        if style.reach else s_mid  # fmt: skip
+    s_mid = (
+        float(np.clip(s_mid + style.reach * room, ps.min() + 1.5 * spacing, ps.max() - 1.5 * spacing))
+        if style.reach
+        else s_mid
+    )
     # thumb, index, middle, ring, pinky: (side along o, offset along s in spacings)
     layout = [(+1, style.thumb_offset), (-1, 1.5), (-1, 0.5), (-1, -0.5), (-1, -1.5)]
     wrap = np.radians(style.wrap_deg)

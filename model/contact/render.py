@@ -9,16 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..hand.asset import FINGERS
 from ..hand.render import FINGER_COLORS
+from ..hand.topology import FINGERS
 
 NONE_COLOR = (0.8, 0.8, 0.8)
 
 
 def render_contact_maps(
-    path: str | Path, rows: Sequence[tuple[np.ndarray, np.ndarray, str]], column_titles: Sequence[str] | None = None,
+    path: str | Path,
+    rows: Sequence[tuple[np.ndarray, np.ndarray, str]],
+    column_titles: Sequence[str] | None = None,
     panel_size: float = 3.0,
-) -> Path:  # fmt: skip
+) -> Path:
     """One row per cloud, one panel per map.
 
     rows: (points (N, 3), maps (S, N) int classes 0..5, row title); every row has the same S.

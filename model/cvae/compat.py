@@ -39,10 +39,27 @@ from ..errors import InputError
 from .network import ContactCVAE, CVAEConfig
 
 _DROPPED = ("cls_decoder", "recon")
-_STN = {"conv1": "convs.0", "bn1": "convs.1", "conv2": "convs.3", "bn2": "convs.4", "conv3": "convs.6",
-        "bn3": "convs.7", "fc1": "fcs.0", "bn4": "fcs.1", "fc2": "fcs.3", "bn5": "fcs.4", "fc3": "fcs.6"}  # fmt: skip
-_POINTNET = {"conv1": "local.0", "bn1": "local.1", "conv2": "glob.0", "bn2": "glob.1", "conv3": "glob.3",
-             "bn3": "glob.4"}  # fmt: skip
+_STN = {
+    "conv1": "convs.0",
+    "bn1": "convs.1",
+    "conv2": "convs.3",
+    "bn2": "convs.4",
+    "conv3": "convs.6",
+    "bn3": "convs.7",
+    "fc1": "fcs.0",
+    "bn4": "fcs.1",
+    "fc2": "fcs.3",
+    "bn5": "fcs.4",
+    "fc3": "fcs.6",
+}
+_POINTNET = {
+    "conv1": "local.0",
+    "bn1": "local.1",
+    "conv2": "glob.0",
+    "bn2": "glob.1",
+    "conv3": "glob.3",
+    "bn3": "glob.4",
+}
 
 
 def is_graingrasp_checkpoint(blob: object) -> bool:

@@ -49,10 +49,17 @@ class CVAEConfig:
     def graingrasp(cls, emb_dim: int = 64, latent: int = 1024) -> CVAEConfig:
         """The architecture of GrainGrasp's released PointCVAE (its inference script's sizes)."""
         return cls(
-            point_dims=(64,), global_dims=(128, 512), global_relu=False, input_transform=True, emb_dim=emb_dim,
-            encoder_dims=(512, 256), latent=latent, decoder_dims=(512, 256, 128, 64), decoder_norm=False,
+            point_dims=(64,),
+            global_dims=(128, 512),
+            global_relu=False,
+            input_transform=True,
+            emb_dim=emb_dim,
+            encoder_dims=(512, 256),
+            latent=latent,
+            decoder_dims=(512, 256, 128, 64),
+            decoder_norm=False,
             canonical=False,
-        )  # fmt: skip
+        )
 
     @classmethod
     def from_dict(cls, d: dict) -> CVAEConfig:
@@ -100,10 +107,14 @@ class InputTransform(nn.Module):
         super().__init__()
         self.convs = _mlp([3, 64, 128, 1024])
         self.fcs = nn.Sequential(
-            nn.Linear(1024, 512), nn.BatchNorm1d(512), nn.ReLU(inplace=True),
-            nn.Linear(512, 256), nn.BatchNorm1d(256), nn.ReLU(inplace=True),
+            nn.Linear(1024, 512),
+            nn.BatchNorm1d(512),
+            nn.ReLU(inplace=True),
+            nn.Linear(512, 256),
+            nn.BatchNorm1d(256),
+            nn.ReLU(inplace=True),
             nn.Linear(256, 12),
-        )  # fmt: skip
+        )
         nn.init.zeros_(self.fcs[-1].weight)  # starts as the identity
         nn.init.zeros_(self.fcs[-1].bias)
 

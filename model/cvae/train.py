@@ -20,13 +20,11 @@ from torch.utils.data import DataLoader
 
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
-from ..io.weights import check_format, load_state, read_blob, save_blob
 from .dataset import ContactMapDataset
 from .evaluate import score_maps
 from .losses import class_weights, cvae_loss
 from .network import ContactCVAE, CVAEConfig
-
-WEIGHTS_FORMAT = "graingrasp-cvae-1"
+from .weights import save_weights
 
 
 @dataclass(frozen=True)
@@ -57,27 +55,6 @@ class TrainConfig:
     keep_every: int = 0
     target: str = "contacts"
     network: CVAEConfig = field(default_factory=CVAEConfig)
-
-
-def save_weights(path: Path, model: ContactCVAE, extra: dict | None = None) -> None:
-    save_blob(path, WEIGHTS_FORMAT, asdict(model.cfg), model.state_dict(), extra)
-
-
-def load_weights(path: str | Path, device: str = "cpu") -> ContactCVAE:
-    """A trained CVAE from ``cvae.pt`` (or a GrainGrasp PointCVAE checkpoint, :mod:`.compat`);
-    clear errors for missing, truncated or foreign files."""
-    from .compat import from_graingrasp, is_graingrasp_checkpoint
-
-    blob = read_blob(path, "CVAE", device)
-    if is_graingrasp_checkpoint(blob):
-        return from_graingrasp(blob).to(device).eval()
-    check_format(blob, WEIGHTS_FORMAT, path, "CVAE")
-    try:
-        model = ContactCVAE(CVAEConfig.from_dict(blob["config"]))
-    except TypeError as exc:
-        raise InputError(f"{Path(path).name} has an unknown CVAE config: {exc}", "weights") from None
-    load_state(model, blob["state_dict"], path, "CVAE")
-    return model.to(device).eval()
 
 
 TARGETS = ("contacts", "proposal")
@@ -172,8 +149,14 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
         sched.step()
         tm = np.mean(terms, axis=0)
-        metrics = {"epoch": epoch + 1, "lr": sched.get_last_lr()[0], "train_loss": float(tm[0]),
-                   "cross": float(tm[1]), "dice": float(tm[2]), "kl": float(tm[3])}  # fmt: skip
+        metrics = {
+            "epoch": epoch + 1,
+            "lr": sched.get_last_lr()[0],
+            "train_loss": float(tm[0]),
+            "cross": float(tm[1]),
+            "dice": float(tm[2]),
+            "kl": float(tm[3]),
+        }
         metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
@@ -187,8 +170,16 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
         if cfg.keep_every and (epoch + 1) % cfg.keep_every == 0:
             save_weights(out / f"epoch_{epoch + 1:03d}.pt", model, {"epoch": epoch + 1, "val": metrics})
         tmp = ckpt.with_suffix(".tmp")
-        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                    "epoch": epoch + 1, "best": best}, tmp)  # fmt: skip
+        torch.save(
+            {
+                "model": model.state_dict(),
+                "optimizer": opt.state_dict(),
+                "scheduler": sched.state_dict(),
+                "epoch": epoch + 1,
+                "best": best,
+            },
+            tmp,
+        )
         tmp.replace(ckpt)
         if progress:
             progress(epoch + 1, cfg.epochs, metrics["train_loss"])

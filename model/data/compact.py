@@ -85,10 +85,19 @@ def expand_log(
             verts = hand.vertices[0].double().numpy()
             labels = annotate_contacts(pts, verts, tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
             save_grasp(
-                out / c["file"], points=pts, labels=labels, proposal=proposal, mano=mano, rotation=pose.rotation,
-                translation=pose.translation, scale=scale, object_id=r["object_id"],
-                hand_model=r.get("hand_model", {}), rank=c["rank"], candidate=c,
-            )  # fmt: skip
+                out / c["file"],
+                points=pts,
+                labels=labels,
+                proposal=proposal,
+                mano=mano,
+                rotation=pose.rotation,
+                translation=pose.translation,
+                scale=scale,
+                object_id=r["object_id"],
+                hand_model=r.get("hand_model", {}),
+                rank=c["rank"],
+                candidate=c,
+            )
             written += 1
         if progress:
             progress(i, len(records))

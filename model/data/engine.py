@@ -23,6 +23,7 @@ import numpy as np
 from ..dcog.config import DCoGConfig
 from ..errors import InputError
 from ..evaluation.config import EvaluationConfig
+from ..hand.topology import FINGERS
 from ..io.weights import file_hash
 
 LOG_NAME = "attempts.jsonl"
@@ -114,7 +115,7 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None)
     asset = load_hand_asset(hand_model)
     _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset), cvae=None)
     if cvae_weights is not None:
-        from ..cvae.train import load_weights
+        from ..cvae.weights import load_weights
 
         _STATE.update(cvae=load_weights(cvae_weights), cvae_hash=file_hash(cvae_weights))
 
@@ -158,30 +159,51 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     proposal, style = attempt_map(pts, seed, cfg)
     res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
     record: dict = {
-        "key": attempt_key(object_id, k), "object_id": object_id, "attempt": k, "seed": seed, "scale": scale,
-        "style": None if style is None else style.to_dict(), "candidates": [], "seconds": 0.0,
-    }  # fmt: skip
+        "key": attempt_key(object_id, k),
+        "object_id": object_id,
+        "attempt": k,
+        "seed": seed,
+        "scale": scale,
+        "style": None if style is None else style.to_dict(),
+        "candidates": [],
+        "seconds": 0.0,
+    }
     if cfg.proposer == "cvae":
         record["map"] = {"source": "cvae", "weights": _STATE["cvae_hash"], "points": map_record(proposal)}
     for cand in res.candidates:
         m = evaluate_grasp(cand.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         labels = annotate_contacts(pts, cand.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
         c = {
-            "rank": cand.rank, "direction": cand.direction, "success": m.success, "volume_cm3": m.volume_cm3,
-            "depth_cm": m.depth_cm, "displacement_cm": m.displacement_cm,
+            "rank": cand.rank,
+            "direction": cand.direction,
+            "success": m.success,
+            "volume_cm3": m.volume_cm3,
+            "depth_cm": m.depth_cm,
+            "displacement_cm": m.displacement_cm,
             "hold_displacements_cm": None if m.hold_displacements_cm is None else _round(m.hold_displacements_cm, 4),
-            "hold_directions": m.hold_directions, "strict_success": m.strict_success,
-            "epsilon": round(m.epsilon, 6), "force_closure": m.force_closure,
+            "hold_directions": m.hold_directions,
+            "strict_success": m.strict_success,
+            "epsilon": round(m.epsilon, 6),
+            "force_closure": m.force_closure,
             "label_counts": np.bincount(labels, minlength=6).tolist(),
             "mano": {name: _round(v) for name, v in cand.mano.to_dict().items()},
-        }  # fmt: skip
+        }
         grasp_dir = out_dir / ("grasps" if m.success else "negatives")
         path = grasp_dir / f"{record['key'].replace('/', '_').replace('#', '_')}_r{cand.rank}.npz"
         save_grasp(
-            path, points=pts, labels=labels, proposal=proposal, mano=cand.mano.to_dict(), rotation=pose.rotation,
-            translation=pose.translation, scale=scale, object_id=object_id, hand_model=res.hand_model,
-            rank=cand.rank, candidate=c,
-        )  # fmt: skip
+            path,
+            points=pts,
+            labels=labels,
+            proposal=proposal,
+            mano=cand.mano.to_dict(),
+            rotation=pose.rotation,
+            translation=pose.translation,
+            scale=scale,
+            object_id=object_id,
+            hand_model=res.hand_model,
+            rank=cand.rank,
+            candidate=c,
+        )
         c["file"] = str(path.relative_to(out_dir))
         record["candidates"].append(c)
     record["hand_model"] = res.hand_model
@@ -190,9 +212,20 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
 
 
 def save_grasp(
-    path: Path, *, points: np.ndarray, labels: np.ndarray, proposal: np.ndarray, mano: dict, rotation: np.ndarray,
-    translation: np.ndarray, scale: float, object_id: str, hand_model: dict, rank: int, candidate: dict,
-) -> None:  # fmt: skip
+    path: Path,
+    *,
+    points: np.ndarray,
+    labels: np.ndarray,
+    proposal: np.ndarray,
+    mano: dict,
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    scale: float,
+    object_id: str,
+    hand_model: dict,
+    rank: int,
+    candidate: dict,
+) -> None:
     """Write one judged grasp's ``.npz`` atomically (a killed run leaves no half-written grasp).
 
     points: (N, 3) metres, the posed cloud; labels / proposal: (N,) classes 0..5; mano: the MANO
@@ -203,12 +236,22 @@ def save_grasp(
     strict = candidate.get("strict_success")
     tmp = path.with_suffix(".tmp.npz")
     np.savez_compressed(
-        tmp, points=points.astype(np.float32), labels=labels.astype(np.uint8), proposal=proposal.astype(np.uint8),
-        **{k: np.asarray(v, dtype=np.float32) for k, v in mano.items()}, rotation=rotation, translation=translation,
-        scale=scale, object_id=np.array(object_id), hand_model=np.array(json.dumps(hand_model)), rank=rank,
-        success=np.array(candidate["success"]), volume_cm3=candidate["volume_cm3"],
-        displacement_cm=candidate["displacement_cm"], strict_success=np.int8(-1 if strict is None else int(strict)),
-    )  # fmt: skip
+        tmp,
+        points=points.astype(np.float32),
+        labels=labels.astype(np.uint8),
+        proposal=proposal.astype(np.uint8),
+        **{k: np.asarray(v, dtype=np.float32) for k, v in mano.items()},
+        rotation=rotation,
+        translation=translation,
+        scale=scale,
+        object_id=np.array(object_id),
+        hand_model=np.array(json.dumps(hand_model)),
+        rank=rank,
+        success=np.array(candidate["success"]),
+        volume_cm3=candidate["volume_cm3"],
+        displacement_cm=candidate["displacement_cm"],
+        strict_success=np.int8(-1 if strict is None else int(strict)),
+    )
     tmp.replace(path)
 
 
@@ -334,7 +377,7 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
     kept = [c for c in cands if c["success"]]
     counts = np.sum([c["label_counts"] for c in kept], axis=0).tolist() if kept else [0] * 6
     total = max(1, sum(counts))
-    fingers = ("thumb", "index", "middle", "ring", "pinky")
+    fingers = FINGERS
     card = {
         "objects": len({r["object_id"] for r in recs}),
         "objects_with_kept_grasps": len({r["object_id"] for r in recs if any(c["success"] for c in r["candidates"])}),
@@ -369,7 +412,7 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
             "cvae_weights": cfg.cvae_weights,
             "cvae_weights_hash": None if cfg.cvae_weights is None else file_hash(cfg.cvae_weights),
             "annotation": {"k_per_3000": 50, "max_distance_m": ANNOTATION_MAX_DISTANCE_M},
-        },  # fmt: skip
+        },
     }
     (out_dir / CARD_NAME).write_text(json.dumps(card, indent=1))
     return card

@@ -71,8 +71,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, UnsafePickleError
-from ..hand.asset import FINGERS
 from ..hand.mano_pickle import _RestrictedUnpickler
+from ..hand.topology import FINGERS
 from .engine import ANNOTATION_MAX_DISTANCE_M
 
 SPLITS = ("train", "val", "test")
@@ -340,8 +340,9 @@ def load_obman_sample(
     if side != "right":
         raise InputError(
             f"{path}: side is {side!r}; ObMan renders only right hands and fingertip regions are right-MANO "
-            "vertex ids, so this is not an ObMan sample as published", "side",
-        )  # fmt: skip
+            "vertex ids, so this is not an ObMan sample as published",
+            "side",
+        )
     class_id, sample_id = _meta_id(meta, "class_id", path), _meta_id(meta, "sample_id", path)
     hand = _meta_array(meta, "verts_3d", (MANO_NUM_VERTICES, 3), path, required=True)
     joints = _meta_array(meta, "coords_3d", (21, 3), path, required=False)
@@ -359,14 +360,22 @@ def load_obman_sample(
     verts, faces = read_mesh(mpath)
     scene = verts @ transform[:3, :3].T + transform[:3, 3]
     return ObmanSample(
-        index=path.stem, split=split, class_id=class_id, sample_id=sample_id,
-        object_vertices=scene @ CAM_EXTR.T, object_faces=faces, hand_vertices=hand @ CAM_EXTR.T, side=side,
+        index=path.stem,
+        split=split,
+        class_id=class_id,
+        sample_id=sample_id,
+        object_vertices=scene @ CAM_EXTR.T,
+        object_faces=faces,
+        hand_vertices=hand @ CAM_EXTR.T,
+        side=side,
         hand_joints=None if joints is None else joints @ CAM_EXTR.T,
         hand_pose=_meta_array(meta, "hand_pose", (48,), path, required=False),
         hand_trans=_meta_array(meta, "hand_trans", (3,), path, required=False),
         pca_pose=_meta_array(meta, "pca_pose", (45,), path, required=False),
-        obj_scale=obj_scale, meta_path=path, mesh_path=mpath,
-    )  # fmt: skip
+        obj_scale=obj_scale,
+        meta_path=path,
+        mesh_path=mpath,
+    )
 
 
 def _check_limit(limit: int | None) -> None:
@@ -403,8 +412,9 @@ def _tip_regions(tips: Any) -> dict[str, np.ndarray]:
         if ids.min() < 0 or ids.max() >= MANO_NUM_VERTICES:
             raise InputError(
                 f"tips['{f}'] has ids outside 0..{MANO_NUM_VERTICES - 1}: ObMan hands are MANO's 778 vertices, "
-                "so pass the regions of a MANO model", "tips",
-            )  # fmt: skip
+                "so pass the regions of a MANO model",
+                "tips",
+            )
         out[f] = ids.astype(np.int64)
     return out
 
@@ -484,15 +494,21 @@ def write_obman_examples(
             skipped += 1
         else:
             sample = load_obman_sample(meta_file, shapenet_root, split)
-            pts, labels = obman_contact_example(sample, tips, points, sample_seed(int(seed), split, sample.index),
-                                                max_distance=max_distance)  # fmt: skip
+            pts, labels = obman_contact_example(
+                sample, tips, points, sample_seed(int(seed), split, sample.index), max_distance=max_distance
+            )
             empty += int(not labels.any())
             tmp = path.with_name(path.name + ".tmp")  # not *.npz: grasp_files() never sees a partial file
             with open(tmp, "wb") as f:
                 np.savez_compressed(
-                    f, points=pts, labels=labels, object_id=np.array(sample.object_id), success=np.array(True),
-                    split=np.array(split), index=np.array(sample.index),
-                )  # fmt: skip
+                    f,
+                    points=pts,
+                    labels=labels,
+                    object_id=np.array(sample.object_id),
+                    success=np.array(True),
+                    split=np.array(split),
+                    index=np.array(sample.index),
+                )
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, path)

@@ -6,9 +6,6 @@ from dataclasses import dataclass, field, replace
 
 from ..errors import InputError
 
-FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
-
-
 #: The paper's λ_net (Section IV-A): ``EnergyWeights(net=PAPER_NET_WEIGHT)`` runs DCoG with E_net.
 PAPER_NET_WEIGHT = 0.6
 

@@ -61,8 +61,9 @@ def _align(normals: Tensor, d: Tensor) -> tuple[Tensor, Tensor, Tensor]:
 
 class _Contact(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, v, n, tip_idx, tip_w, contacts_k, dct_w, finger_idx, dcf_targets, dcf_w, pen_idx, pen_points,
-                pen_valid):  # fmt: skip
+    def forward(
+        ctx, v, n, tip_idx, tip_w, contacts_k, dct_w, finger_idx, dcf_targets, dcf_w, pen_idx, pen_points, pen_valid
+    ):
         B, S, _ = v.shape
         flat_tips = tip_idx.reshape(-1)
         tips = v[:, flat_tips].view(B, *tip_idx.shape, 3)
@@ -142,8 +143,10 @@ def contact_energies(
         contacts_k = contacts[finger, k]
         valid = (tip_mask & contact_mask.any(1)[:, None]).to(v.dtype)  # (5, T)
         per_tip = valid / tip_mask.sum(1, keepdim=True).clamp_min(1)  # the mean over each finger's tips
-        keep_tip = (_keep(drop_p, None if u_tip is None else u_tip[0], v), _keep(drop_p, None if u_tip is None
-                    else u_tip[1], v))  # fmt: skip
+        keep_tip = (
+            _keep(drop_p, None if u_tip is None else u_tip[0], v),
+            _keep(drop_p, None if u_tip is None else u_tip[1], v),
+        )
         tip_w = keep_tip[0] * per_tip * finger_weights[:, None] + v.new_zeros(B, 1, 1)
         dct_w = keep_tip[1] * per_tip + v.new_zeros(B, 1, 1)
         dcf_w = _keep(drop_p, u_dcf, v) / finger_idx.shape[0] + v.new_zeros(B, 1)

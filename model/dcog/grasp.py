@@ -137,7 +137,7 @@ def generate_grasp(
                 penetrating_points=c.penetrating_points,
                 tip_distance_mm=c.tip_distance_mm,
                 pruned_at=c.pruned_at,
-            )  # fmt: skip
+            )
         )
     total = time.perf_counter() - t_start
     return GraspResult(

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .config import FINGER_ORDER
+from ..hand.topology import FINGERS
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 MIN_POINTS = 64
@@ -103,7 +103,7 @@ def validate_contact_map(labels: np.ndarray, num_points: int, finger_weights: tu
     if lab.min() < 0 or lab.max() > 5:
         raise InputError(f"contact_map labels must be in 0..5, got {lab.min()}..{lab.max()}", field="contact_map")
     counts = np.bincount(lab, minlength=6)
-    missing = [f for c, f in enumerate(FINGER_ORDER, start=1) if counts[c] == 0 and finger_weights[c - 1] > 0]
+    missing = [f for c, f in enumerate(FINGERS, start=1) if counts[c] == 0 and finger_weights[c - 1] > 0]
     if missing:
         raise InputError(
             f"contact_map has no points for {', '.join(missing)} while its finger weight is non-zero "

@@ -73,8 +73,22 @@ def energies(
     (15, 3, 3) / limits (15, 3, 2): the joint-limit term's; net: (B,) E_net (or its linearisation,
     or zeros); u: (B, 10 T + M) uniform samples for Drop (None: no Drop).
     """
-    c = contact_energies(v, n, tip_idx, tip_mask, contacts, contact_mask, finger_weights, finger_idx, dcf_targets,
-                         pen_points, pen_nearest, pen_valid, drop_p, u)  # fmt: skip
+    c = contact_energies(
+        v,
+        n,
+        tip_idx,
+        tip_mask,
+        contacts,
+        contact_mask,
+        finger_weights,
+        finger_idx,
+        dcf_targets,
+        pen_points,
+        pen_nearest,
+        pen_valid,
+        drop_p,
+        u,
+    )
     limit = limit_penalty(pose, frames, limits)
     return Energies(c.dis, c.dct, c.dcf, net, c.pen, limit, c.inside, c.tip_sq_dist)
 

@@ -17,9 +17,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from ..hand.asset import FINGERS
 from ..hand.layer import HandLayer
 from ..hand.regions import HandRegions
+from ..hand.topology import FINGERS
 from .adam import RowAdam
 from .config import DCoGConfig
 from .energies import TERMS, Energies, total_energy
@@ -139,10 +139,25 @@ class DCoGStep:
             p0, e0, g = self.net_at
             net = e0 + (g * (hp - p0)).sum((1, 2))
         e = energies(
-            v, n, x[:, POSE], view.tip_idx, view.tip_mask, view.finger_idx, pb.obj.contacts, pb.obj.contact_mask,
-            pb.finger_weights, dcf_targets, self.pen.points, pen_nearest, self.pen.valid, pb.frames,
-            pb.limits, net, drop_p, u,
-        )  # fmt: skip
+            v,
+            n,
+            x[:, POSE],
+            view.tip_idx,
+            view.tip_mask,
+            view.finger_idx,
+            pb.obj.contacts,
+            pb.obj.contact_mask,
+            pb.finger_weights,
+            dcf_targets,
+            self.pen.points,
+            pen_nearest,
+            self.pen.valid,
+            pb.frames,
+            pb.limits,
+            net,
+            drop_p,
+            u,
+        )
         return e, v, R, T
 
 

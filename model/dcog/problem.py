@@ -23,11 +23,11 @@ import torch
 from torch import Tensor
 
 from ..geometry.farthest import farthest_point_ids
-from ..hand.asset import FINGERS
 from ..hand.layer import HandLayer, SubsetSkinning
 from ..hand.limits import angle_frames, joint_limits_deg
 from ..hand.poses import pregrasp_pose
 from ..hand.regions import HandRegions
+from ..hand.topology import FINGERS
 from .config import DCoGConfig
 from .initialization import initial_hands
 from .proximity import ObjectIndex, neighbour_table
@@ -64,8 +64,13 @@ class HandView:
             tip_idx[c, : len(t)] = t
             tip_mask[c, : len(t)] = True
         net = None if net_ids is None else torch.as_tensor(np.asarray(net_ids), device=dev)
-        return cls(skin, torch.as_tensor(tip_idx, device=dev), torch.as_tensor(tip_mask, device=dev),
-                   torch.as_tensor(np.asarray(finger_ids), device=dev), net)  # fmt: skip
+        return cls(
+            skin,
+            torch.as_tensor(tip_idx, device=dev),
+            torch.as_tensor(tip_mask, device=dev),
+            torch.as_tensor(np.asarray(finger_ids), device=dev),
+            net,
+        )
 
 
 def loop_finger_ids(layer: HandLayer, regions: HandRegions) -> np.ndarray:
@@ -127,10 +132,16 @@ def build_problem(
     with torch.no_grad():
         art = layer(hand_pose=torch.as_tensor(pose0, dtype=dtype, device=device)[None], return_normals=False)
     init = initial_hands(
-        points, labels, art.vertices[0].cpu().numpy(), art.joints[0].cpu().numpy(),
-        regions.fingers["middle"], int(asset.tip_vertex_ids[FINGERS.index("thumb")]), config.directions,
-        config.approach_offset_m, config.init_strategy,
-    )  # fmt: skip
+        points,
+        labels,
+        art.vertices[0].cpu().numpy(),
+        art.joints[0].cpu().numpy(),
+        regions.fingers["middle"],
+        int(asset.tip_vertex_ids[FINGERS.index("thumb")]),
+        config.directions,
+        config.approach_offset_m,
+        config.init_strategy,
+    )
 
     per_hand = _per_hand(layer)
 

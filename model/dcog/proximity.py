@@ -145,8 +145,11 @@ class PenetrationCandidates:
             vidx[b, : len(v)] = v
             valid[b, : len(p)] = True
         dev = obj.points.device
-        return cls(obj.points[torch.as_tensor(pidx, device=dev)], torch.as_tensor(vidx, device=dev),
-                   torch.as_tensor(valid, device=dev))  # fmt: skip
+        return cls(
+            obj.points[torch.as_tensor(pidx, device=dev)],
+            torch.as_tensor(vidx, device=dev),
+            torch.as_tensor(valid, device=dev),
+        )
 
     def follow(self, hands: Tensor, table: Tensor) -> Tensor:
         """Walk every point's nearest vertex one step over the mesh to the hands (B, V, 3) as they

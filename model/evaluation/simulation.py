@@ -111,9 +111,12 @@ def drop_displacement(
             )
             hand = p.createMultiBody(baseMass=0, baseCollisionShapeIndex=hand_shape, physicsClientId=cid)
             p.changeDynamics(
-                hand, -1, lateralFriction=params.lateral_friction, restitution=params.hand_restitution,
+                hand,
+                -1,
+                lateralFriction=params.lateral_friction,
+                restitution=params.hand_restitution,
                 physicsClientId=cid,
-            )  # fmt: skip
+            )
         obj_shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(obj.decomposition.path), physicsClientId=cid)
         start = np.asarray(obj.centre_m, dtype=np.float64)
         body = p.createMultiBody(
@@ -123,9 +126,12 @@ def drop_displacement(
             physicsClientId=cid,
         )
         p.changeDynamics(
-            body, -1, lateralFriction=params.lateral_friction, restitution=params.object_restitution,
+            body,
+            -1,
+            lateralFriction=params.lateral_friction,
+            restitution=params.object_restitution,
             physicsClientId=cid,
-        )  # fmt: skip
+        )
         for _ in range(params.steps):
             p.stepSimulation(physicsClientId=cid)
         end = np.asarray(p.getBasePositionAndOrientation(body, physicsClientId=cid)[0], dtype=np.float64)

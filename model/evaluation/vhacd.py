@@ -90,8 +90,11 @@ def _run_vhacd(vertices: np.ndarray, faces: np.ndarray, params: VhacdParams, dst
         try:
             r = subprocess.run(
                 [sys.executable, "-c", _CHILD, arg],
-                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=VHACD_TIMEOUT_S, check=False,
-            )  # fmt: skip
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                timeout=VHACD_TIMEOUT_S,
+                check=False,
+            )
         except subprocess.TimeoutExpired:
             raise ConvexDecompositionError(f"V-HACD took longer than {VHACD_TIMEOUT_S:.0f} s") from None
         if r.returncode != 0:

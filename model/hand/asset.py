@@ -18,29 +18,8 @@ import numpy as np
 
 from ..errors import HandModelError
 from .mano_pickle import load_mano_pickle
+from .topology import MANO_PARENTS, MANO_TIP_VERTEX_IDS, fingertip_vertex_ids
 
-#: MANO's joint order (16 joints) and parents.
-JOINT_NAMES = (
-    "wrist",
-    "index1", "index2", "index3",
-    "middle1", "middle2", "middle3",
-    "pinky1", "pinky2", "pinky3",
-    "ring1", "ring2", "ring3",
-    "thumb1", "thumb2", "thumb3",
-)  # fmt: skip
-MANO_PARENTS = (-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14)
-#: Fingers in the order of the contact-map classes 1..5 (0 is "no contact").
-FINGERS = ("thumb", "index", "middle", "ring", "pinky")
-#: The three joints of each finger, proximal to distal, as indices into JOINT_NAMES.
-FINGER_JOINTS = {
-    "thumb": (13, 14, 15),
-    "index": (1, 2, 3),
-    "middle": (4, 5, 6),
-    "ring": (10, 11, 12),
-    "pinky": (7, 8, 9),
-}
-#: Fingertip vertices of the official MANO topology (778 vertices), as used by smplx and manopth.
-MANO_TIP_VERTEX_IDS = (744, 320, 443, 554, 671)
 BUILTIN_NAME = "builtin"
 BUILTIN_FILE = "builtin_right_hand.npz"
 
@@ -84,9 +63,16 @@ class HandAsset:
         """A content hash (16 hex digits) of every array that changes the hand's geometry."""
         h = hashlib.sha256()
         for a in (
-            self.v_template, self.faces, self.shapedirs, self.posedirs, self.J_regressor,
-            self.weights, self.parents, self.hands_components, self.hands_mean,
-        ):  # fmt: skip
+            self.v_template,
+            self.faces,
+            self.shapedirs,
+            self.posedirs,
+            self.J_regressor,
+            self.weights,
+            self.parents,
+            self.hands_components,
+            self.hands_mean,
+        ):
             arr = np.ascontiguousarray(a, dtype=np.float32 if a.dtype.kind == "f" else np.int64)
             h.update(str(arr.shape).encode())
             h.update(arr.tobytes())
@@ -178,8 +164,6 @@ def _asset_from_arrays(d: dict[str, Any], name: str, source: str = "") -> HandAs
     elif V == 778:
         tips = np.asarray(MANO_TIP_VERTEX_IDS, dtype=np.int64)
     else:
-        from .regions import fingertip_vertex_ids
-
         tips = fingertip_vertex_ids(v, W, Jr @ v)
     if tips.shape != (5,) or tips.min() < 0 or tips.max() >= V:
         raise HandModelError("'tip_vertex_ids' must be 5 vertex ids")
@@ -189,10 +173,20 @@ def _asset_from_arrays(d: dict[str, Any], name: str, source: str = "") -> HandAs
 
         meta = json.loads(str(np.asarray(d["meta_json"])))
     return HandAsset(
-        name=name, v_template=v, faces=faces, shapedirs=sd, posedirs=pd, J_regressor=Jr, weights=W,
-        parents=parents, hands_components=comps, hands_mean=mean, tip_vertex_ids=tips, source=source,
+        name=name,
+        v_template=v,
+        faces=faces,
+        shapedirs=sd,
+        posedirs=pd,
+        J_regressor=Jr,
+        weights=W,
+        parents=parents,
+        hands_components=comps,
+        hands_mean=mean,
+        tip_vertex_ids=tips,
+        source=source,
         meta=meta,
-    )  # fmt: skip
+    )
 
 
 def _builtin_path() -> Path:

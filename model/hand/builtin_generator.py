@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import nnls
 
-from .asset import BUILTIN_FILE, FINGER_JOINTS, FINGERS, MANO_PARENTS
+from .asset import BUILTIN_FILE
+from .topology import FINGER_JOINTS, FINGERS, MANO_PARENTS
 
 MM = 1e-3
 
@@ -140,9 +141,8 @@ def _polygon_sdf2(q: np.ndarray, poly: np.ndarray) -> np.ndarray:
 
 # Palm outline (mm), inset by the rounding radius; the surface lies PALM_ROUND_MM outside it.
 PALM_POLY = np.array(
-    [[2.0, -25.0], [2.0, 21.0], [38.0, 29.0], [80.0, 30.0], [87.0, 8.0], [83.0, -13.0],
-     [74.0, -31.0], [44.0, -34.0]]
-)  # fmt: skip
+    [[2.0, -25.0], [2.0, 21.0], [38.0, 29.0], [80.0, 30.0], [87.0, 8.0], [83.0, -13.0], [74.0, -31.0], [44.0, -34.0]]
+)
 PALM_ROUND_MM = 8.5
 PALM_HALF_THICK_MM = 5.5  # plus the rounding: about 28 mm thick
 
@@ -444,8 +444,23 @@ def generate(pitch_mm: float = 5.0, relax_iters: int = 12) -> dict[str, np.ndarr
 
     frames = anatomical_frames(J * MM)
     mean = np.zeros((15, 3))
-    flex = {1: 12, 2: 18, 3: 10, 4: 12, 5: 18, 6: 10, 7: 14, 8: 18, 9: 10, 10: 13, 11: 18, 12: 10,
-            13: 5, 14: 10, 15: 10}  # fmt: skip
+    flex = {
+        1: 12,
+        2: 18,
+        3: 10,
+        4: 12,
+        5: 18,
+        6: 10,
+        7: 14,
+        8: 18,
+        9: 10,
+        10: 13,
+        11: 18,
+        12: 10,
+        13: 5,
+        14: 10,
+        15: 10,
+    }
     for j, deg in flex.items():
         mean[j - 1] = np.deg2rad(deg) * frames[j - 1][0]
     meta = {

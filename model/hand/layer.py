@@ -14,10 +14,11 @@ import torch
 from torch import Tensor, nn
 
 from ..errors import InputError
-from .asset import FINGERS, HandAsset
+from .asset import HandAsset
 from .kinematics import chain_transforms
 from .lbs import lbs, lbs_fixed_shape, skinned_normals, vertex_normals
 from .regions import rest_vertex_normals
+from .topology import FINGERS
 
 
 class HandOutput(NamedTuple):
@@ -65,8 +66,9 @@ class SubsetSkinning:
         (B, 3, 3))."""
         B = hand_pose.shape[0]
         root = hand_pose.new_zeros(B, 1, 3) if root_rotvec is None else root_rotvec[:, None]
-        A, R = chain_transforms(torch.cat([root, hand_pose.reshape(B, -1, 3)], dim=1), self.joints, self.parents,
-                                root_pre)  # fmt: skip
+        A, R = chain_transforms(
+            torch.cat([root, hand_pose.reshape(B, -1, 3)], dim=1), self.joints, self.parents, root_pre
+        )
         v, n = lbs_fixed_shape(A, R, self.v_shaped, self.posedirs, self.weights_t, self.rest_normals)
         return v, n, A[:, 0, :, :3]
 
@@ -146,7 +148,7 @@ class HandLayer(nn.Module):
             weights_t=self.lbs_weights[ids].T.contiguous(),
             rest_normals=self.rest_normals[ids].T.contiguous(),
             parents=tuple(self.parents),
-        )  # fmt: skip
+        )
 
     def _pad_betas(self, betas: Tensor) -> Tensor:
         S = self.num_betas
@@ -202,9 +204,16 @@ class HandLayer(nn.Module):
         if normals not in ("mesh", "skinned"):
             raise InputError(f"normals must be 'mesh' or 'skinned', got {normals!r}", field="normals")
         verts, joints, T = lbs(
-            self._pad_betas(betas), full_pose, self.v_template, self.shapedirs, self.posedirs,
-            self.J_regressor, self.parents, self.lbs_weights, return_transforms=True,
-        )  # fmt: skip
+            self._pad_betas(betas),
+            full_pose,
+            self.v_template,
+            self.shapedirs,
+            self.posedirs,
+            self.J_regressor,
+            self.parents,
+            self.lbs_weights,
+            return_transforms=True,
+        )
         if transl is not None:
             verts = verts + transl[:, None]
             joints = joints + transl[:, None]

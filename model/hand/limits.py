@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .asset import FINGER_JOINTS
+from .topology import FINGER_JOINTS
 
 AXES = ("flexion", "abduction", "twist")
 

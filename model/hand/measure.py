@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.closure import close_boundaries
-from .asset import FINGERS, HandAsset
+from .asset import HandAsset
 from .limits import palmar_normal
+from .topology import FINGERS
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .asset import FINGER_JOINTS, HandAsset
+from .asset import HandAsset
 from .limits import angle_frames
+from .topology import FINGER_JOINTS
 
 
 def pose_from_anatomical(asset: HandAsset, angles_deg: dict[int, tuple[float, float, float]]) -> np.ndarray:

@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HandModelError
-from .asset import FINGER_JOINTS, FINGERS, HandAsset
+from .asset import HandAsset
 from .limits import anatomical_frames
+from .topology import FINGER_JOINTS, FINGERS
 
 #: A vertex is palmar when its normal is within this angle of the segment's palmar direction.
 TIP_MAX_ANGLE_DEG = 60.0
@@ -54,21 +55,6 @@ def rest_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     for k in range(3):
         np.add.at(n, faces[:, k], fn)
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-
-
-def fingertip_vertex_ids(vertices: np.ndarray, weights: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """(5,) per finger the vertex furthest along its distal bone, among the vertices its distal joint
-    dominates. vertices: (V, 3); weights: (V, 16); joints: (16, 3) rest joints."""
-    ids = []
-    for f in FINGERS:
-        j2, j3 = FINGER_JOINTS[f][1:]
-        d = joints[j3] - joints[j2]
-        d = d / np.linalg.norm(d)
-        score = np.where(weights.argmax(1) == j3, (vertices - joints[j3]) @ d, -np.inf)
-        if not np.isfinite(score).any():
-            raise HandModelError(f"no vertex is dominated by the distal {f} joint; cannot find its tip")
-        ids.append(int(np.argmax(score)))
-    return np.asarray(ids, dtype=np.int64)
 
 
 def auto_regions(asset: HandAsset) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:

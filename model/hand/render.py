@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .asset import FINGERS
+from .topology import FINGERS
 
 #: The paper's finger colours: thumb red, index green, middle blue, ring yellow, pinky magenta.
 FINGER_COLORS = {

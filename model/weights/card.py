@@ -44,8 +44,7 @@ def _kept_epoch(weights: Path, metrics: list[dict]) -> dict:
 
 def _score_table(val: dict, n: int) -> list[str]:
     keys = [("prior", "prior sample"), (f"best_of_{n}", f"best of {n} samples"), ("reconstruction", "reconstruction")]
-    lines = ["| class | " + " | ".join(f"{label} Dice / IoU" for _, label in keys) + " |",
-             "|---|" + "---|" * len(keys)]  # fmt: skip
+    lines = ["| class | " + " | ".join(f"{label} Dice / IoU" for _, label in keys) + " |", "|---|" + "---|" * len(keys)]
     for c in CLASSES:
         cells = [f"{val[k][c]['dice']:.3f} / {val[k][c]['iou']:.3f}" for k, _ in keys]
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
@@ -150,8 +149,10 @@ def rounds_table(rounds: list[dict]) -> list[str]:
     rounds: dicts with "round" (its name), "data" (what it trained on, in words), "results" (a
     ``graingrasp bench grasp`` results.json) and "row" (the variant to quote, e.g. "complete").
     """
-    lines = ["| round | trained on | cases | success % | strict % | force closure % | mean ε |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| round | trained on | cases | success % | strict % | force closure % | mean ε |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rounds:
         table = read_json(Path(r["results"]))["table"]
         if r["row"] not in table:
@@ -165,9 +166,14 @@ def rounds_table(rounds: list[dict]) -> list[str]:
 
 
 def model_card(
-    data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
-    notes: list[str] | None = None, rounds: list[dict] | None = None, cvae_epoch: int | None = None,
-) -> str:  # fmt: skip
+    data_dirs: Path | Sequence[Path],
+    cvae_run: Path,
+    classifier_run: Path,
+    commands: list[str],
+    notes: list[str] | None = None,
+    rounds: list[dict] | None = None,
+    cvae_epoch: int | None = None,
+) -> str:
     """The card's markdown. data_dirs: the data-engine runs both parts trained on (pooled);
     rounds: the self-training table's rows (:func:`rounds_table`); cvae_epoch: the CVAE's epoch
     when it was chosen by grasping among the run's kept epochs (``epoch_NNN.pt``), not by Dice."""
@@ -180,10 +186,14 @@ def model_card(
     cbest = _kept_epoch(cvae_file(cvae_run, cvae_epoch), cm)
     kbest = _kept_epoch(classifier_run / "classifier.pt", km)
     pooled = (
-        [f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
-         f"{sum(d['seconds_total'] for d in datas) / 3600:.1f} worker-hours in all.", ""]
-        if len(datas) > 1 else []
-    )  # fmt: skip
+        [
+            f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
+            f"{sum(d['seconds_total'] for d in datas) / 3600:.1f} worker-hours in all.",
+            "",
+        ]
+        if len(datas) > 1
+        else []
+    )
     lines = [
         "# Model card: the shipped CVAE and grasp classifier",
         "",
@@ -282,16 +292,22 @@ def cvae_file(cvae_run: Path, epoch: int | None = None) -> Path:
     path = cvae_run / ("cvae.pt" if epoch is None else f"epoch_{epoch:03d}.pt")
     if not path.exists():
         kept = sorted(p.name for p in cvae_run.glob("epoch_*.pt"))
-        raise InputError(f"{path} does not exist; the run kept {kept or 'no epochs (train with --keep-every)'}",
-                         "cvae_epoch")  # fmt: skip
+        raise InputError(
+            f"{path} does not exist; the run kept {kept or 'no epochs (train with --keep-every)'}", "cvae_epoch"
+        )
     return path
 
 
 def publish(
-    data_dirs: Path | Sequence[Path], cvae_run: Path, classifier_run: Path, commands: list[str],
-    dest: Path = WEIGHTS_DIR, notes: list[str] | None = None, rounds: list[dict] | None = None,
+    data_dirs: Path | Sequence[Path],
+    cvae_run: Path,
+    classifier_run: Path,
+    commands: list[str],
+    dest: Path = WEIGHTS_DIR,
+    notes: list[str] | None = None,
+    rounds: list[dict] | None = None,
     cvae_epoch: int | None = None,
-) -> Path:  # fmt: skip
+) -> Path:
     """Copy the chosen weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there
     (cvae_epoch: see :func:`model_card`)."""
     card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds, cvae_epoch)

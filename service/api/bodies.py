@@ -49,8 +49,7 @@ def _validated(raw: bytes, model: type[BaseModel]) -> BaseModel:
     return model.model_validate(data)
 
 
-async def read_body(request: Request, json_model: type[BaseModel], upload_model: type[BaseModel],
-                    settings: Settings):  # fmt: skip
+async def read_body(request: Request, json_model: type[BaseModel], upload_model: type[BaseModel], settings: Settings):
     """(model instance, points or None, contact map or None). Points come back only for uploads."""
     ctype = _content_type(request)
     if ctype in JSON_TYPES:
@@ -133,8 +132,9 @@ def _cloud_from_upload(data: bytes, suffix: str, settings: Settings, seed: int) 
         return load_npy(data, field="file")
     mesh = load_mesh(data, suffix, field="file")
     if len(mesh.faces) > settings.max_mesh_faces:
-        raise InputError(f"the mesh has {len(mesh.faces)} faces; this service takes at most "
-                         f"{settings.max_mesh_faces}", "file")  # fmt: skip
+        raise InputError(
+            f"the mesh has {len(mesh.faces)} faces; this service takes at most {settings.max_mesh_faces}", "file"
+        )
     return sample_mesh(mesh, settings.mesh_samples, seed)
 
 
@@ -144,9 +144,12 @@ def upload_schema(options_model: type[BaseModel]) -> dict:
         "type": "object",
         "required": ["file"],
         "properties": {
-            "file": {"type": "string", "format": "binary",
-                     "description": f"the cloud (.npy, N x 3) or a mesh ({' '.join(MESH_SUFFIXES)})"},
+            "file": {
+                "type": "string",
+                "format": "binary",
+                "description": f"the cloud (.npy, N x 3) or a mesh ({' '.join(MESH_SUFFIXES)})",
+            },
             "contact_map": {"type": "string", "format": "binary", "description": "optional .npy of N labels"},
             "options": {"type": "string", "description": f"JSON object with fields of {options_model.__name__}"},
         },
-    }  # fmt: skip
+    }

@@ -15,10 +15,15 @@ router = APIRouter(tags=["contact maps"])
     "/contact_maps",
     response_model=ContactMapsResponse,
     summary="Contact maps from the CVAE, one per sample of z",
-    openapi_extra={"requestBody": {"required": True, "content": {
-        "application/json": {"schema": {"$ref": "#/components/schemas/ContactMapsRequest"}},
-        "multipart/form-data": {"schema": upload_schema(ContactMapsOptions)},
-    }}},  # fmt: skip
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/ContactMapsRequest"}},
+                "multipart/form-data": {"schema": upload_schema(ContactMapsOptions)},
+            },
+        }
+    },
 )
 async def contact_maps(request: Request, owner: str | None = Depends(require_key)) -> ContactMapsResponse:
     rt = request.app.state.runtime
@@ -26,6 +31,10 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
     pts = body.cloud() if points is None else points
     maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed)
     return ContactMapsResponse(
-        labels=maps.labels.astype(int).tolist(), fingers=list(FINGER_NAMES), source=maps.source, seed=maps.seed,
-        notes=maps.notes, hand_model={"name": rt.hand.name, "hash": rt.hand.hash},
-    )  # fmt: skip
+        labels=maps.labels.astype(int).tolist(),
+        fingers=list(FINGER_NAMES),
+        source=maps.source,
+        seed=maps.seed,
+        notes=maps.notes,
+        hand_model={"name": rt.hand.name, "hash": rt.hand.hash},
+    )

@@ -46,10 +46,15 @@ def _checked(body: GraspOptions, points, labels, settings):
     description="Answers 202 with the job and a Location header; with `?wait=S` it waits up to S seconds and "
     "answers 200 with the finished job if it ends by then. 429 with Retry-After when the queue is full.",
     responses={200: {"model": JobOut, "description": "the job ended within `wait`"}},
-    openapi_extra={"requestBody": {"required": True, "content": {
-        "application/json": {"schema": {"$ref": "#/components/schemas/GraspRequest"}},
-        "multipart/form-data": {"schema": upload_schema(GraspOptions)},
-    }}},  # fmt: skip
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/GraspRequest"}},
+                "multipart/form-data": {"schema": upload_schema(GraspOptions)},
+            },
+        }
+    },
 )
 async def grasp(
     request: Request,
@@ -92,8 +97,9 @@ async def cancel_job(request: Request, job_id: str, owner: str | None = Depends(
     summary="The chosen hand as a mesh, in the request's frame and units",
     responses={200: {"content": {m: {} for m in MESH_MEDIA.values()}}},
 )
-async def hand_mesh(request: Request, job_id: str, fmt: Literal["obj", "ply", "glb"],
-                    owner: str | None = Depends(require_key)):  # fmt: skip
+async def hand_mesh(
+    request: Request, job_id: str, fmt: Literal["obj", "ply", "glb"], owner: str | None = Depends(require_key)
+):
     import trimesh
 
     rt = request.app.state.runtime
@@ -104,5 +110,6 @@ async def hand_mesh(request: Request, job_id: str, fmt: Literal["obj", "ply", "g
     data = mesh.export(file_type=fmt)
     if isinstance(data, str):
         data = data.encode()
-    return Response(data, media_type=MESH_MEDIA[fmt],
-                    headers={"Content-Disposition": f'attachment; filename="hand-{job_id}.{fmt}"'})  # fmt: skip
+    return Response(
+        data, media_type=MESH_MEDIA[fmt], headers={"Content-Disposition": f'attachment; filename="hand-{job_id}.{fmt}"'}
+    )

@@ -41,9 +41,21 @@ class InfoPublic(BaseModel):
     api_keys: bool
 
 
-LIMIT_FIELDS = ("max_body_bytes", "min_points", "max_points", "mesh_samples", "max_mesh_faces", "max_iterations",
-                "max_directions", "max_samples", "queue_depth", "job_timeout_s", "result_ttl_s", "max_wait_s",
-                "max_attempts")  # fmt: skip
+LIMIT_FIELDS = (
+    "max_body_bytes",
+    "min_points",
+    "max_points",
+    "mesh_samples",
+    "max_mesh_faces",
+    "max_iterations",
+    "max_directions",
+    "max_samples",
+    "queue_depth",
+    "job_timeout_s",
+    "result_ttl_s",
+    "max_wait_s",
+    "max_attempts",
+)
 
 
 @router.get("/healthz", summary="Liveness: the process answers")
@@ -60,8 +72,9 @@ async def readyz(request: Request):
     except NotReady:  # the broker is away
         alive = 0
     if not ready:
-        return JSONResponse({"status": "not ready", "workers_alive": alive}, status_code=503,
-                            headers={"Retry-After": "5"})  # fmt: skip
+        return JSONResponse(
+            {"status": "not ready", "workers_alive": alive}, status_code=503, headers={"Retry-After": "5"}
+        )
     return {"status": "ready", "workers_alive": alive}
 
 

@@ -57,11 +57,24 @@ class BodyLimit:
                 break
             drained += len(msg.get("body", b""))
             more = msg.get("more_body", False)
-        body = json.dumps({
-            "type": "/problems/payload-too-large", "title": "Request body too large", "status": 413,
-            "detail": f"the request body exceeds {self.limit} bytes", "instance": scope.get("path", ""),
-        }).encode()  # fmt: skip
-        await send({"type": "http.response.start", "status": 413, "headers": [
-            (b"content-type", b"application/problem+json"), (b"content-length", str(len(body)).encode()),
-            (b"connection", b"close")]})  # fmt: skip
+        body = json.dumps(
+            {
+                "type": "/problems/payload-too-large",
+                "title": "Request body too large",
+                "status": 413,
+                "detail": f"the request body exceeds {self.limit} bytes",
+                "instance": scope.get("path", ""),
+            }
+        ).encode()
+        await send(
+            {
+                "type": "http.response.start",
+                "status": 413,
+                "headers": [
+                    (b"content-type", b"application/problem+json"),
+                    (b"content-length", str(len(body)).encode()),
+                    (b"connection", b"close"),
+                ],
+            }
+        )
         await send({"type": "http.response.body", "body": body})

@@ -45,8 +45,9 @@ _MAPPING: list[tuple[type[Exception], int, str, str]] = [
 ]
 
 
-def problem(status: int, slug: str, title: str, detail: str, instance: str, headers: dict | None = None,
-            **extra) -> JSONResponse:  # fmt: skip
+def problem(
+    status: int, slug: str, title: str, detail: str, instance: str, headers: dict | None = None, **extra
+) -> JSONResponse:
     body = {"type": f"/problems/{slug}", "title": title, "status": status, "detail": detail, "instance": instance}
     body.update({k: v for k, v in extra.items() if v is not None})
     return JSONResponse(body, status_code=status, media_type=MEDIA_TYPE, headers=headers)
@@ -97,12 +98,14 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException):
         slug = {404: "not-found", 405: "method-not-allowed"}.get(exc.status_code, "http-error")
-        return problem(exc.status_code, slug, str(exc.detail), str(exc.detail), request.url.path,
-                       getattr(exc, "headers", None))  # fmt: skip
+        return problem(
+            exc.status_code, slug, str(exc.detail), str(exc.detail), request.url.path, getattr(exc, "headers", None)
+        )
 
     @app.exception_handler(Exception)
     async def _bug(request: Request, exc: Exception):
         # A bug, not the caller's fault: log it whole, tell the caller little.
         log.exception("unhandled error on %s", request.url.path)
-        return problem(500, "internal", "Internal error", f"{type(exc).__name__}; see the service log",
-                       request.url.path)  # fmt: skip
+        return problem(
+            500, "internal", "Internal error", f"{type(exc).__name__}; see the service log", request.url.path
+        )

@@ -14,13 +14,13 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from model.dcog.config import FINGER_ORDER
 from model.errors import InputError
+from model.hand.topology import FINGERS
 
 from ..jobs.backend import JobView
 from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from
 
-FINGER_NAMES = ("none", *FINGER_ORDER)
+FINGER_NAMES = ("none", *FINGERS)
 Units = Literal["m", "cm", "mm"]
 
 
@@ -56,8 +56,7 @@ def decode_b64_points(text: str) -> np.ndarray:
     except (binascii.Error, ValueError):
         raise InputError("points_b64 is not valid base64", "points_b64") from None
     if len(raw) % 12:
-        raise InputError(f"points_b64 holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)",
-                         "points_b64")  # fmt: skip
+        raise InputError(f"points_b64 holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)", "points_b64")
     return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64)
 
 
@@ -237,7 +236,16 @@ def job_out(view: JobView, faces: np.ndarray) -> dict:
     if view.state == "succeeded":
         links.update({f"hand_{x}": f"/jobs/{view.id}/hand.{x}" for x in ("obj", "ply", "glb")})
     return {
-        "id": view.id, "kind": view.kind, "state": view.state, "created_at": view.created,
-        "started_at": view.started, "finished_at": view.finished, "attempts": view.attempts, "progress": prog,
-        "cancel_requested": view.cancel_requested, "error": view.error, "result": result, "links": links,
-    }  # fmt: skip
+        "id": view.id,
+        "kind": view.kind,
+        "state": view.state,
+        "created_at": view.created,
+        "started_at": view.started,
+        "finished_at": view.finished,
+        "attempts": view.attempts,
+        "progress": prog,
+        "cancel_requested": view.cancel_requested,
+        "error": view.error,
+        "result": result,
+        "links": links,
+    }

@@ -37,8 +37,10 @@ EXAMPLES: dict[str, tuple[str, str]] = {
     "box": ("prim/box_090x054x036mm", "a 9 x 5.4 x 3.6 cm box (held-out test split)"),
     "cylinder": ("prim/cylinder_d053_h150mm", "a cylinder 5.3 cm across, 15 cm tall (held-out test split)"),
     "oval-puck": ("pb/toy_cylinder", "pybullet_data's oval puck, 5.8 x 7.7 x 11.5 cm (held-out test split)"),
-    "block-shape": ("pb/random_044", "pybullet_data's random_urdfs/044, a non-convex 9.3 cm block shape "
-                    "(held-out test split)"),
+    "block-shape": (
+        "pb/random_044",
+        "pybullet_data's random_urdfs/044, a non-convex 9.3 cm block shape (held-out test split)",
+    ),
 }
 
 
@@ -99,8 +101,11 @@ async def example(name: str, format: str = Query("json", pattern="^(json|npy)$")
     if format == "npy":
         buf = io.BytesIO()
         np.save(buf, pts)
-        return Response(buf.getvalue(), media_type="application/octet-stream",
-                        headers={"Content-Disposition": f'attachment; filename="{name}.npy"'})  # fmt: skip
+        return Response(
+            buf.getvalue(),
+            media_type="application/octet-stream",
+            headers={"Content-Disposition": f'attachment; filename="{name}.npy"'},
+        )
     oid, description = EXAMPLES[name]
     body = {"name": name, "object_id": oid, "description": description, "units": "m", "points": pts.tolist()}
     return Response(json.dumps(body), media_type="application/json")

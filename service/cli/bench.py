@@ -12,14 +12,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     bsub = p.add_subparsers(dest="bench_command", required=True)
     g = bsub.add_parser("grasp", help="DCoG on the held-out objects: Table 1 and the Table 2 ablation")
     g.add_argument(
-        "--limit", type=int, default=None,
+        "--limit",
+        type=int,
+        default=None,
         help="use only the first N cases (default: all of the committed list, model/benchmark_cases.json)",
-    )  # fmt: skip
+    )
     g.add_argument("--cases", default=None, help="a case list JSON (default: the committed unbiased list)")
     g.add_argument("--out", required=True, help="output directory")
-    g.add_argument("--variants", default=None, help="comma-separated variants (default: the paper's rows and "
-                   "ablations; the best-of-n rows ('complete best-of-4', '... by E_pen', '... by hold') and "
-                   "'geometric w/o E_dc' by name)")  # fmt: skip
+    g.add_argument(
+        "--variants",
+        default=None,
+        help="comma-separated variants (default: the paper's rows and "
+        "ablations; the best-of-n rows ('complete best-of-4', '... by E_pen', '... by hold') and "
+        "'geometric w/o E_dc' by name)",
+    )
     g.add_argument("--iterations", type=int, default=300)
     g.add_argument("--directions", type=int, default=6)
     g.add_argument("--points", type=int, default=3000)
@@ -28,11 +34,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--threads", type=int, default=None, help="torch threads each (default: free cores / workers)")
     g.add_argument("--model", default="builtin", help="hand model")
     g.add_argument(
-        "--heldout", default=None,
+        "--heldout",
+        default=None,
         help="a `graingrasp data make --split test` run: cases are its posed objects with kept grasps, "
         "whose maps feed 'only opt.' (a selection by the geometric proposer's success: for comparisons with "
         "old reports only)",
-    )  # fmt: skip
+    )
     g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
     g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
@@ -45,9 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     m = bsub.add_parser("maps", help="CVAE contact maps against annotated maps of held-out grasps: Dice and IoU")
     m.add_argument("--data", required=True, help="a data run: a test-split run, or a training run (see --which)")
     m.add_argument(
-        "--which", choices=["all", "validation"], default="all",
+        "--which",
+        choices=["all", "validation"],
+        default="all",
         help="all grasps (a test-split run) or only the validation objects of a training run",
-    )  # fmt: skip
+    )
     m.add_argument("--weights", default="shipped", help="CVAE weights: 'shipped' or a path")
     m.add_argument("--samples", type=int, default=4, help="prior samples per grasp for best-of-n")
     m.add_argument("--seed", type=int, default=0)
@@ -74,7 +83,8 @@ def cmd_bench_maps(args: argparse.Namespace) -> int:
     import torch
 
     from model.cvae.evaluate import CONTACT, score_map_files
-    from model.cvae.train import TrainConfig, load_weights
+    from model.cvae.train import TrainConfig
+    from model.cvae.weights import load_weights
     from model.data.splits import grasp_files, split_by_object
     from model.weights import resolve_weights
 
@@ -127,10 +137,18 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
     cfg = BenchmarkConfig(
-        limit=args.limit or 0, variants=variants, points=args.points, seed=args.seed, workers=args.workers,
-        threads=threads, hand_model=args.model, dcog=dcog, cvae_weights=cvae,
-        classifier_weights=weights(args.classifier), pictures=args.pictures,
-    )  # fmt: skip
+        limit=args.limit or 0,
+        variants=variants,
+        points=args.points,
+        seed=args.seed,
+        workers=args.workers,
+        threads=threads,
+        hand_model=args.model,
+        dcog=dcog,
+        cvae_weights=cvae,
+        classifier_weights=weights(args.classifier),
+        pictures=args.pictures,
+    )
     notes: list[str] = []
     if args.heldout:
         all_cases = cases_from_heldout(args.heldout)

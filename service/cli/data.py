@@ -14,12 +14,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--out", required=True, help="output directory (resumes if it holds a previous run)")
     m.add_argument("--objects", type=int, default=200, help="how many objects of the split")
     m.add_argument(
-        "--split", choices=["train", "test"], default="train",
+        "--split",
+        choices=["train", "test"],
+        default="train",
         help="train: training data (split order); test: held-out grasps for the benchmark's 'only opt.' "
         "(the benchmark's object order)",
-    )  # fmt: skip
-    m.add_argument("--only", default=None, metavar="PREFIX",
-                   help="only the split's objects whose id starts with this, e.g. prim/ (the primitives)")  # fmt: skip
+    )
+    m.add_argument(
+        "--only",
+        default=None,
+        metavar="PREFIX",
+        help="only the split's objects whose id starts with this, e.g. prim/ (the primitives)",
+    )
     m.add_argument("--attempts-per-object", type=int, default=4)
     m.add_argument("--iterations", type=int, default=300)
     m.add_argument("--directions", type=int, default=6)
@@ -29,13 +35,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--threads", type=int, default=None, help="torch threads per worker (default: free cores / workers)")
     m.add_argument("--model", default="builtin")
     m.add_argument(
-        "--styles", choices=["varied", "plain"], default=None,
+        "--styles",
+        choices=["varied", "plain"],
+        default=None,
         help="varied: each attempt's proposal lays the fingers out its own way (opposition axis, thumb place, "
         "wrap, spacing, reach); plain: the proposer's one rule (default: varied for train, plain for test)",
-    )  # fmt: skip
-    m.add_argument("--cvae", default=None,
-                   help="self-training: each attempt's map is one draw of these CVAE weights, every finger "
-                   "(default: the geometric proposer)")  # fmt: skip
+    )
+    m.add_argument(
+        "--cvae",
+        default=None,
+        help="self-training: each attempt's map is one draw of these CVAE weights, every finger "
+        "(default: the geometric proposer)",
+    )
     m.set_defaults(func=cmd_make)
     k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
     k.add_argument("run", help="a `graingrasp data make` output directory")
@@ -108,9 +119,16 @@ def cmd_obman(args: argparse.Namespace) -> int:
         bars[0].update(1)
 
     report = write_obman_examples(
-        args.obman, args.shapenet, args.split, args.out, hand_regions(asset).tips, limit=args.limit,
-        points=args.points, seed=args.seed, progress=progress,
-    )  # fmt: skip
+        args.obman,
+        args.shapenet,
+        args.split,
+        args.out,
+        hand_regions(asset).tips,
+        limit=args.limit,
+        points=args.points,
+        seed=args.seed,
+        progress=progress,
+    )
     for b in bars:
         b.close()
     print(json.dumps({k: v for k, v in report.items() if k != "files"}, indent=1))
@@ -127,12 +145,17 @@ def cmd_make(args: argparse.Namespace) -> int:
     from model.objects import object_ids
 
     cfg = EngineConfig(
-        attempts_per_object=args.attempts_per_object, points=args.points, seed=args.seed, workers=args.workers,
-        threads=args.threads or free_threads(args.workers, most=DCOG_THREADS), hand_model=args.model,
+        attempts_per_object=args.attempts_per_object,
+        points=args.points,
+        seed=args.seed,
+        workers=args.workers,
+        threads=args.threads or free_threads(args.workers, most=DCOG_THREADS),
+        hand_model=args.model,
         dcog=DCoGConfig(iterations=args.iterations, directions=args.directions),
         styles=args.styles or ("varied" if args.split == "train" else "plain"),
-        proposer="cvae" if args.cvae else "geometric", cvae_weights=args.cvae,
-    )  # fmt: skip
+        proposer="cvae" if args.cvae else "geometric",
+        cvae_weights=args.cvae,
+    )
     if args.split == "train":
         ids = [i for i in object_ids("train") if args.only is None or i.startswith(args.only)][: args.objects]
         if not ids:

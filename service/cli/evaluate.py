@@ -33,10 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the --spread jitter (default 0)")
     p.add_argument(
-        "--hold-test", action="store_true",
+        "--hold-test",
+        action="store_true",
         help="also drop with gravity along +x, -x, +y, -y, +z and -z: hold_directions (0-6) and strict_success "
         "(volume < 5 cm3 and all six move < 2 cm); force closure (epsilon, mu 0.5) is always reported",
-    )  # fmt: skip
+    )
     cache = p.add_mutually_exclusive_group()
     cache.add_argument("--cache-dir", default=None, help="V-HACD cache (default ~/.cache/graingrasp/vhacd)")
     cache.add_argument("--no-cache", action="store_true", help="decompose the object afresh and keep nothing")

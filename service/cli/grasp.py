@@ -24,9 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--contact-map", help=".npy of N labels (0 none, 1 thumb .. 5 pinky): optimization only")
     src.add_argument(
-        "--maps", choices=["cvae", "geometric"], default="cvae",
+        "--maps",
+        choices=["cvae", "geometric"],
+        default="cvae",
         help="where the contact map comes from: the CVAE (default; shipped weights) or the geometric proposer",
-    )  # fmt: skip
+    )
     p.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     p.add_argument("--classifier", default="shipped", help="classifier weights for E_net: 'shipped', a path, or 'none'")
     p.add_argument("--finger-weights", default="1,1,1,1,1", help="T,I,M,R,P weights on E_dis (0 drops a finger)")
@@ -35,9 +37,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--iterations", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
-        "--threads", type=int, default=None,
+        "--threads",
+        type=int,
+        default=None,
         help="torch threads (default: the cores other processes leave free, at least 1)",
-    )  # fmt: skip
+    )
     p.add_argument("--units", choices=["m", "cm", "mm"], default="m", help="units of the input")
     p.add_argument("--points", type=int, default=3000, help="surface samples taken from a mesh")
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
@@ -59,10 +63,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _remote_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--server", default=None, help="run on a GrainGrasp service at this URL instead of in-process "
-                   "(http://host:8000, or grpc://host:50051 for its gRPC API)")  # fmt: skip
-    p.add_argument("--api-key", default=os.environ.get("GRAINGRASP_API_KEY"),
-                   help="API key for --server (default $GRAINGRASP_API_KEY)")  # fmt: skip
+    p.add_argument(
+        "--server",
+        default=None,
+        help="run on a GrainGrasp service at this URL instead of in-process "
+        "(http://host:8000, or grpc://host:50051 for its gRPC API)",
+    )
+    p.add_argument(
+        "--api-key",
+        default=os.environ.get("GRAINGRASP_API_KEY"),
+        help="API key for --server (default $GRAINGRASP_API_KEY)",
+    )
     p.add_argument("--timeout", type=float, default=None, help="seconds to wait for the server's job")
 
 
@@ -132,9 +143,9 @@ def _grasp_local(args, fw, labels, update):
     import torch
     import trimesh
 
-    from model.classifier.train import load_weights as load_classifier
+    from model.classifier.weights import load_weights as load_classifier
     from model.compute import DCOG_THREADS, free_threads
-    from model.cvae.train import load_weights as load_cvae
+    from model.cvae.weights import load_weights as load_cvae
     from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
     from model.weights import resolve_weights
@@ -146,9 +157,17 @@ def _grasp_local(args, fw, labels, update):
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
     points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
-    spec = GraspSpec(points=points, units=args.units, contact_map=labels, n_samples=args.n_samples, finger_weights=fw,
-                     directions=args.directions, iterations=args.iterations, seed=args.seed,
-                     returns=ReturnOptions(vertices=True, joints=True))  # fmt: skip
+    spec = GraspSpec(
+        points=points,
+        units=args.units,
+        contact_map=labels,
+        n_samples=args.n_samples,
+        finger_weights=fw,
+        directions=args.directions,
+        iterations=args.iterations,
+        seed=args.seed,
+        returns=ReturnOptions(vertices=True, joints=True),
+    )
     spec.config()  # option errors before any model loads
     asset = cached_hand_asset(args.model or settings.mano_model)
     cvae_path = resolve_weights(args.cvae, "cvae") if args.maps == "cvae" and labels is None else None
@@ -197,12 +216,23 @@ def _grasp_remote(args, fw, labels, update):
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
     gc = _client(args)
     with gc:
-        res = _remote(lambda: gc.grasp(
-            Path(args.input), units=args.units, contact_map=labels, n_samples=args.n_samples,
-            finger_weights=list(fw), directions=args.directions, iterations=args.iterations, seed=args.seed,
-            vertices=True, faces=_over_grpc(args), joints=True, timeout=args.timeout,
-            progress=lambda f, job: update(f),
-        ))  # fmt: skip
+        res = _remote(
+            lambda: gc.grasp(
+                Path(args.input),
+                units=args.units,
+                contact_map=labels,
+                n_samples=args.n_samples,
+                finger_weights=list(fw),
+                directions=args.directions,
+                iterations=args.iterations,
+                seed=args.seed,
+                vertices=True,
+                faces=_over_grpc(args),
+                joints=True,
+                timeout=args.timeout,
+                progress=lambda f, job: update(f),
+            )
+        )
         if not args.hand_obj:
             mesh = b""
         elif _over_grpc(args):  # gRPC has no mesh download: the OBJ is made from the result
@@ -218,13 +248,20 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
     if args.server:
         gc = _client(args)
         with gc:
-            maps = _remote(lambda: gc.contact_maps(Path(args.input), n_samples=args.n_samples, seed=args.seed,
-                                                   units=args.units))  # fmt: skip
-        out = {"labels": maps.labels.tolist(), "fingers": list(maps.fingers), "source": maps.source, "seed": maps.seed,
-               "notes": maps.notes, "hand_model": maps.hand_model}  # fmt: skip
+            maps = _remote(
+                lambda: gc.contact_maps(Path(args.input), n_samples=args.n_samples, seed=args.seed, units=args.units)
+            )
+        out = {
+            "labels": maps.labels.tolist(),
+            "fingers": list(maps.fingers),
+            "source": maps.source,
+            "seed": maps.seed,
+            "notes": maps.notes,
+            "hand_model": maps.hand_model,
+        }
     else:
-        from model.cvae.train import load_weights as load_cvae
-        from model.hand.asset import FINGERS
+        from model.cvae.weights import load_weights as load_cvae
+        from model.hand.topology import FINGERS
         from model.io.cloud import load_cloud_file
         from model.pipeline import GraspPipeline
         from model.weights import resolve_weights
@@ -238,10 +275,18 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         pipe = GraspPipeline(asset, None if path is None else load_cvae(path, settings.device), device=settings.device)
         maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed)
         hand = {"name": asset.name, "hash": asset.hash}
-        out = {"labels": maps.labels.astype(int).tolist(), "fingers": ["none", *FINGERS], "source": maps.source,
-               "seed": maps.seed, "notes": maps.notes, "hand_model": hand}  # fmt: skip
+        out = {
+            "labels": maps.labels.astype(int).tolist(),
+            "fingers": ["none", *FINGERS],
+            "source": maps.source,
+            "seed": maps.seed,
+            "notes": maps.notes,
+            "hand_model": hand,
+        }
     Path(args.out).write_text(json.dumps(out))
     counts = [sum(1 for x in row if x) for row in out["labels"]]
-    print(f"wrote {args.out}: {len(out['labels'])} map(s) of {len(out['labels'][0])} points, "
-          f"{min(counts)}..{max(counts)} in contact, source {out['source']}")  # fmt: skip
+    print(
+        f"wrote {args.out}: {len(out['labels'])} map(s) of {len(out['labels'][0])} points, "
+        f"{min(counts)}..{max(counts)} in contact, source {out['source']}"
+    )
     return 0

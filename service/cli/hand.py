@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from model.hand.asset import FINGERS, HandAsset
+from model.hand.asset import HandAsset
 from model.hand.limits import AXES, joint_limits_deg
 from model.hand.measure import measure_hand
 from model.hand.regions import HandRegions, hand_regions
+from model.hand.topology import FINGERS
 
 from ..settings import Settings
 
@@ -119,10 +120,14 @@ def render_hand_pictures(asset: HandAsset, regions: HandRegions, out_dir: Path) 
         out = layer(hand_pose=torch.as_tensor(pose)[None])
         written.append(
             render_mesh(
-                out_dir / f"hand_{asset.name}_{name}.png", out.vertices[0].numpy(), asset.faces, colors, views,
+                out_dir / f"hand_{asset.name}_{name}.png",
+                out.vertices[0].numpy(),
+                asset.faces,
+                colors,
+                views,
                 title=f"{asset.name} hand ({asset.hash}), {name}: tips in full colour, finger regions pale",
             )
-        )  # fmt: skip
+        )
     return written
 
 

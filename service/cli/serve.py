@@ -32,11 +32,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def settings_from(args: argparse.Namespace) -> Settings:
     """Environment variables, then the flags given on top."""
     given = (
-        ("host", args.host), ("port", args.port), ("grpc_port", args.grpc_port), ("workers", args.workers),
-        ("threads_per_worker", args.threads), ("queue_depth", args.queue_depth), ("job_store", args.job_store),
+        ("host", args.host),
+        ("port", args.port),
+        ("grpc_port", args.grpc_port),
+        ("workers", args.workers),
+        ("threads_per_worker", args.threads),
+        ("queue_depth", args.queue_depth),
+        ("job_store", args.job_store),
         ("broker_url", args.broker),
-        ("mano_model", args.model), ("cvae_weights", args.cvae), ("classifier_weights", args.classifier),
-    )  # fmt: skip
+        ("mano_model", args.model),
+        ("cvae_weights", args.cvae),
+        ("classifier_weights", args.classifier),
+    )
     return Settings(**{k: v for k, v in given if v is not None})
 
 
@@ -88,8 +95,13 @@ async def serve(settings: Settings) -> int:
             grpc_server = await start_grpc(runtime, settings.host, settings.grpc_port)
             log.info("gRPC listening", extra={"address": f"{settings.host}:{settings.grpc_port}"})
         # Long-polling ?wait= requests must not hold a shutdown for minutes.
-        config = uvicorn.Config(create_app(runtime=runtime), host=settings.host, port=settings.port,
-                                log_config=None, timeout_graceful_shutdown=5)  # fmt: skip
+        config = uvicorn.Config(
+            create_app(runtime=runtime),
+            host=settings.host,
+            port=settings.port,
+            log_config=None,
+            timeout_graceful_shutdown=5,
+        )
         # On SIGINT/SIGTERM serve() returns, then gRPC and the workers stop, then we exit 0.
         await _Server(config).serve()
     finally:

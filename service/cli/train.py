@@ -18,19 +18,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--threads", type=int, default=2)
     c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
-    c.add_argument("--val-limit", type=int, default=None,
-                   help="score at most this many validation grasps per epoch (default: all)")  # fmt: skip
-    c.add_argument("--keep-every", type=int, default=0,
-                   help="also keep every Nth epoch's weights (epoch_NNN.pt), to choose by grasping")  # fmt: skip
-    c.add_argument("--holding-only", action="store_true",
-                   help="train on the kept grasps that hold in all six directions only")  # fmt: skip
-    c.add_argument("--target", choices=("contacts", "proposal"), default="contacts",
-                   help="contacts: each grasp's annotated fingertip contacts (the paper); proposal: the map DCoG "
-                   "was given, one per attempt (its answer's)")  # fmt: skip
+    c.add_argument(
+        "--val-limit", type=int, default=None, help="score at most this many validation grasps per epoch (default: all)"
+    )
+    c.add_argument(
+        "--keep-every",
+        type=int,
+        default=0,
+        help="also keep every Nth epoch's weights (epoch_NNN.pt), to choose by grasping",
+    )
+    c.add_argument(
+        "--holding-only", action="store_true", help="train on the kept grasps that hold in all six directions only"
+    )
+    c.add_argument(
+        "--target",
+        choices=("contacts", "proposal"),
+        default="contacts",
+        help="contacts: each grasp's annotated fingertip contacts (the paper); proposal: the map DCoG "
+        "was given, one per attempt (its answer's)",
+    )
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
-    k.add_argument("--data", required=True, nargs="+",
-                   help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)")  # fmt: skip
+    k.add_argument(
+        "--data",
+        required=True,
+        nargs="+",
+        help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)",
+    )
     k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
     k.add_argument("--epochs", type=int, default=20)
     k.add_argument("--batch-size", type=int, default=32)
@@ -41,22 +55,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--seed", type=int, default=0)
     k.add_argument("--threads", type=int, default=2)
     k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
-    k.add_argument("--rank-weight", type=float, default=0.0,
-                   help="weight of the ranking loss among each attempt's grasps (0: none)")  # fmt: skip
-    k.add_argument("--no-hold-head", dest="hold_head", action="store_false",
-                   help="leave out the six-direction hold head (data made without the hold test)")  # fmt: skip
-    k.add_argument("--hold-target", choices=("strict", "strict_closure"), default="strict",
-                   help="what the hold head learns: strict success, or that and force closure")  # fmt: skip
+    k.add_argument(
+        "--rank-weight",
+        type=float,
+        default=0.0,
+        help="weight of the ranking loss among each attempt's grasps (0: none)",
+    )
+    k.add_argument(
+        "--no-hold-head",
+        dest="hold_head",
+        action="store_false",
+        help="leave out the six-direction hold head (data made without the hold test)",
+    )
+    k.add_argument(
+        "--hold-target",
+        choices=("strict", "strict_closure"),
+        default="strict",
+        help="what the hold head learns: strict success, or that and force closure",
+    )
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
-    pub.add_argument("--compact", nargs="+", default=None,
-                     help="where each --data run's compact log is committed, one per run (for the card)")  # fmt: skip
-    pub.add_argument("--rounds", default=None,
-                     help='JSON list of self-training rounds: {"round", "data", "results", "row"} each')  # fmt: skip
+    pub.add_argument(
+        "--compact",
+        nargs="+",
+        default=None,
+        help="where each --data run's compact log is committed, one per run (for the card)",
+    )
+    pub.add_argument(
+        "--rounds", default=None, help='JSON list of self-training rounds: {"round", "data", "results", "row"} each'
+    )
     pub.add_argument("--cvae-run", required=True)
-    pub.add_argument("--cvae-epoch", type=int, default=None,
-                     help="ship this kept epoch (epoch_NNN.pt, chosen by grasping), not the best by Dice")  # fmt: skip
+    pub.add_argument(
+        "--cvae-epoch",
+        type=int,
+        default=None,
+        help="ship this kept epoch (epoch_NNN.pt, chosen by grasping), not the best by Dice",
+    )
     pub.add_argument("--classifier-run", required=True)
     pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
     pub.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
@@ -64,9 +99,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def reproduce_commands(
-    datas: list[dict], ccfg: dict, kcfg: dict, compacts: list[str | None], dirs: list | None = None,
+    datas: list[dict],
+    ccfg: dict,
+    kcfg: dict,
+    compacts: list[str | None],
+    dirs: list | None = None,
     cvae_epoch: int | None = None,
-) -> list[str]:  # fmt: skip
+) -> list[str]:
     """The command lines that remake the data, both trainings and the card, from the runs' own
     configs. datas: each data run's data card, in training order; compacts: where each run's compact
     log is committed (None: not committed); dirs: the data runs' folders, which tell which of them
@@ -171,21 +210,48 @@ def cmd_classifier(args: argparse.Namespace) -> int:
     from model.classifier.network import ClassifierConfig
     from model.classifier.train import TrainConfig, train_classifier
 
-    net = ClassifierConfig(hold_head=args.hold_head) if args.width is None else ClassifierConfig(
-        point_dims=(args.width, 2 * args.width, 4 * args.width), head_dims=(2 * args.width, args.width),
-        hold_head=args.hold_head,
-    )  # fmt: skip
+    net = (
+        ClassifierConfig(hold_head=args.hold_head)
+        if args.width is None
+        else ClassifierConfig(
+            point_dims=(args.width, 2 * args.width, 4 * args.width),
+            head_dims=(2 * args.width, args.width),
+            hold_head=args.hold_head,
+        )
+    )
     cfg = TrainConfig(
-        data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-        hand_points=args.hand_points, object_points=args.object_points, seed=args.seed, threads=args.threads,
-        hand_model=args.model, network=net, rank_weight=args.rank_weight, hold_target=args.hold_target,
-    )  # fmt: skip
+        data_dir=_data(args),
+        out_dir=args.out,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        hand_points=args.hand_points,
+        object_points=args.object_points,
+        seed=args.seed,
+        threads=args.threads,
+        hand_model=args.model,
+        network=net,
+        rank_weight=args.rank_weight,
+        hold_target=args.hold_target,
+    )
     bar, progress = _epoch_bar(args.epochs)
     with bar:
         m = train_classifier(cfg, progress)
-    keys = ("epoch", "train_loss", "val_loss", "val_accuracy", "val_auc", "val_accuracy_by_kind", "val_hold_auc",
-            "val_hold_auc_judged", "val_success_auc_judged", "val_sibling_top1", "val_sibling_random",
-            "val_hold_sibling_top1", "val_hold_sibling_random")  # fmt: skip
+    keys = (
+        "epoch",
+        "train_loss",
+        "val_loss",
+        "val_accuracy",
+        "val_auc",
+        "val_accuracy_by_kind",
+        "val_hold_auc",
+        "val_hold_auc_judged",
+        "val_success_auc_judged",
+        "val_sibling_top1",
+        "val_sibling_random",
+        "val_hold_sibling_top1",
+        "val_hold_sibling_random",
+    )
     print(json.dumps({k: m.get(k) for k in keys}, indent=1))
     return 0
 
@@ -194,10 +260,19 @@ def cmd_cvae(args: argparse.Namespace) -> int:
     from model.cvae.train import TrainConfig, train_cvae
 
     cfg = TrainConfig(
-        data_dir=_data(args), out_dir=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-        seed=args.seed, threads=args.threads, train_points=args.train_points or None, val_limit=args.val_limit,
-        holding_only=args.holding_only, keep_every=args.keep_every, target=args.target,
-    )  # fmt: skip
+        data_dir=_data(args),
+        out_dir=args.out,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        threads=args.threads,
+        train_points=args.train_points or None,
+        val_limit=args.val_limit,
+        holding_only=args.holding_only,
+        keep_every=args.keep_every,
+        target=args.target,
+    )
     bar, progress = _epoch_bar(args.epochs)
     with bar:
         m = train_cvae(cfg, progress)

@@ -25,20 +25,34 @@ def cmd_worker(args: argparse.Namespace) -> int:
     from ..jobs.celery.app import QUEUE, celery_app
     from ..logs import configure_logging
 
-    given = (("broker_url", args.broker), ("workers", args.concurrency), ("threads_per_worker", args.threads),
-             ("worker_max_jobs", args.max_jobs))  # fmt: skip
+    given = (
+        ("broker_url", args.broker),
+        ("workers", args.concurrency),
+        ("threads_per_worker", args.threads),
+        ("worker_max_jobs", args.max_jobs),
+    )
     settings = Settings(**{k: v for k, v in given if v is not None})
     if not settings.broker_url:
-        raise InputError("graingrasp worker needs a broker: --broker redis://HOST:6379/0 or $GRAINGRASP_BROKER_URL",
-                         "broker")  # fmt: skip
+        raise InputError(
+            "graingrasp worker needs a broker: --broker redis://HOST:6379/0 or $GRAINGRASP_BROKER_URL", "broker"
+        )
     configure_logging(settings.json_logs)
     # SIGTERM (docker stop, systemd) as Celery's cold shutdown with its soft timeout: jobs still
     # running after it go back to the queue, instead of a warm shutdown waiting up to a job timeout.
     os.environ.setdefault("REMAP_SIGTERM", "SIGQUIT")
     app = celery_app(settings)
-    app.worker_main([
-        "worker", f"--concurrency={settings.workers}", "--pool=prefork", f"--loglevel={args.loglevel}",
-        f"--queues={QUEUE}", f"--hostname={args.hostname}", "--prefetch-multiplier=1",
-        f"--max-tasks-per-child={settings.worker_max_jobs}", "--without-gossip", "--without-mingle",
-    ])  # fmt: skip
+    app.worker_main(
+        [
+            "worker",
+            f"--concurrency={settings.workers}",
+            "--pool=prefork",
+            f"--loglevel={args.loglevel}",
+            f"--queues={QUEUE}",
+            f"--hostname={args.hostname}",
+            "--prefetch-multiplier=1",
+            f"--max-tasks-per-child={settings.worker_max_jobs}",
+            "--without-gossip",
+            "--without-mingle",
+        ]
+    )
     return 0

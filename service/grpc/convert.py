@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from model.dcog.config import FINGER_ORDER
 from model.errors import InputError
+from model.hand.topology import FINGERS
 from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
 from model.pipeline import ContactMaps
 
@@ -27,7 +27,7 @@ from ..settings import Settings
 from . import graingrasp_pb2 as pb
 
 #: Label -> finger name, as ContactMapsResponse.fingers lists them.
-FINGER_NAMES = ("none", *FINGER_ORDER)
+FINGER_NAMES = ("none", *FINGERS)
 #: The HTTP API's bounds on what the settings do not limit.
 MAX_SEED = 2**31 - 1
 MAX_FINGER_WEIGHT = 100.0
@@ -41,8 +41,10 @@ def proto_field(name: str | None) -> str | None:
     return PROTO_FIELDS.get(name, name) if name else name
 
 
-_STATE = {name: pb.Job.State.Value(f"STATE_{name.upper()}") for name in
-          ("queued", "running", "succeeded", "failed", "cancelled")}  # fmt: skip
+_STATE = {
+    name: pb.Job.State.Value(f"STATE_{name.upper()}")
+    for name in ("queued", "running", "succeeded", "failed", "cancelled")
+}
 
 
 # ---------------------------------------------------------------- requests
@@ -73,8 +75,9 @@ def cloud_points(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.nda
     if source == "f32le":
         raw = cloud.f32le
         if len(raw) % 12:
-            raise InputError(f"cloud.f32le holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)",
-                             "cloud.f32le")  # fmt: skip
+            raise InputError(
+                f"cloud.f32le holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)", "cloud.f32le"
+            )
         return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64), units
     return _file_points(cloud.file, settings, seed), units
 
@@ -82,16 +85,18 @@ def cloud_points(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.nda
 def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
     fmt = f.format.lower().lstrip(".")
     if fmt not in FILE_FORMATS:
-        raise InputError(f"cloud.file.format must be one of {', '.join(FILE_FORMATS)}, got {f.format!r}",
-                         "cloud.file.format")  # fmt: skip
+        raise InputError(
+            f"cloud.file.format must be one of {', '.join(FILE_FORMATS)}, got {f.format!r}", "cloud.file.format"
+        )
     if not f.data:
         raise InputError("cloud.file.data is empty", "cloud.file")
     if fmt == "npy":
         return load_npy(f.data, field="cloud.file")
     mesh = load_mesh(f.data, "." + fmt, field="cloud.file")
     if len(mesh.faces) > settings.max_mesh_faces:
-        raise InputError(f"the mesh has {len(mesh.faces)} faces; this service takes at most "
-                         f"{settings.max_mesh_faces}", "cloud.file")  # fmt: skip
+        raise InputError(
+            f"the mesh has {len(mesh.faces)} faces; this service takes at most {settings.max_mesh_faces}", "cloud.file"
+        )
     return sample_mesh(mesh, settings.mesh_samples, seed)
 
 
@@ -105,11 +110,12 @@ def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[n
 def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, float]:
     """thumb..pinky; unset fingers 1.0. All zero is left to DCoGConfig, which says so."""
     out = []
-    for name in FINGER_ORDER:
+    for name in FINGERS:
         w = _opt(fw, name, 1.0)
         if not 0.0 <= w <= MAX_FINGER_WEIGHT:  # also false for NaN
-            raise InputError(f"finger_weights.{name} must be in 0..{MAX_FINGER_WEIGHT:g}, got {w}",
-                             f"finger_weights.{name}")  # fmt: skip
+            raise InputError(
+                f"finger_weights.{name} must be in 0..{MAX_FINGER_WEIGHT:g}, got {w}", f"finger_weights.{name}"
+            )
         out.append(float(w))
     return tuple(out)  # type: ignore[return-value]
 
@@ -121,11 +127,16 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
     cmap = np.asarray(req.contact_map, dtype=np.int64) if len(req.contact_map) else None
     r = req.returns
     return GraspSpec(
-        points=points, units=units, contact_map=cmap, n_samples=_opt(req, "n_samples", 1),
-        finger_weights=finger_weights(req.finger_weights), directions=_opt(req, "directions", 6),
-        iterations=_opt(req, "iterations", 300), seed=seed,
+        points=points,
+        units=units,
+        contact_map=cmap,
+        n_samples=_opt(req, "n_samples", 1),
+        finger_weights=finger_weights(req.finger_weights),
+        directions=_opt(req, "directions", 6),
+        iterations=_opt(req, "iterations", 300),
+        seed=seed,
         returns=ReturnOptions(vertices=r.vertices, faces=r.faces, joints=r.joints, trajectory=r.trajectory),
-    )  # fmt: skip
+    )
 
 
 def wait_of(req: pb.GraspRequest, settings: Settings) -> float:
@@ -140,17 +151,24 @@ def wait_of(req: pb.GraspRequest, settings: Settings) -> float:
 def contact_maps_message(maps: ContactMaps, hand_name: str, hand_hash: str) -> pb.ContactMapsResponse:
     return pb.ContactMapsResponse(
         maps=[pb.LabelMap(labels=row.tolist()) for row in np.asarray(maps.labels, dtype=np.int64)],
-        fingers=FINGER_NAMES, source=maps.source, seed=int(maps.seed), notes=list(maps.notes),
+        fingers=FINGER_NAMES,
+        source=maps.source,
+        seed=int(maps.seed),
+        notes=list(maps.notes),
         hand_model=pb.HandModel(name=hand_name, hash=hand_hash),
-    )  # fmt: skip
+    )
 
 
 def job_message(view: JobView, faces: np.ndarray) -> pb.Job:
     """The job as a message; ``faces`` (F, 3) of the service's hand, sent when the job asked for them."""
     job = pb.Job(
-        id=view.id, kind=view.kind, state=_STATE[view.state], created_at=view.created, attempts=view.attempts,
+        id=view.id,
+        kind=view.kind,
+        state=_STATE[view.state],
+        created_at=view.created,
+        attempts=view.attempts,
         cancel_requested=view.cancel_requested,
-    )  # fmt: skip
+    )
     if view.started is not None:
         job.started_at = view.started
     if view.finished is not None:
@@ -172,10 +190,14 @@ def _mano(d: dict) -> pb.Mano:
 
 def _candidate(c: dict) -> pb.Candidate:
     msg = pb.Candidate(
-        rank=c["rank"], sample=c["sample"], direction=c["direction"], mano=_mano(c["mano"]),
-        energies=pb.Energies(**c["energies"]), penetrating_points=c["penetrating_points"],
+        rank=c["rank"],
+        sample=c["sample"],
+        direction=c["direction"],
+        mano=_mano(c["mano"]),
+        energies=pb.Energies(**c["energies"]),
+        penetrating_points=c["penetrating_points"],
         tip_distance_mm=pb.PerFinger(**c["tip_distance_mm"]),
-    )  # fmt: skip
+    )
     if c["classifier_probability"] is not None:
         msg.classifier_probability = c["classifier_probability"]
     if c.get("hold_probability") is not None:
@@ -191,12 +213,18 @@ def _result_message(r: dict, returns: ReturnOptions, faces: np.ndarray) -> pb.Gr
     """The stored result dict (service.jobs.execute) as a message, with only the asked-for arrays."""
     cmap = r["contact_map"]
     msg = pb.GraspResult(
-        hand_model=pb.HandModel(**r["hand_model"]), units=r["units"], mano_units=r["mano_units"],
-        mano=_mano(r["mano"]), chosen=pb.Chosen(**r["chosen"]), candidates=[_candidate(c) for c in r["candidates"]],
+        hand_model=pb.HandModel(**r["hand_model"]),
+        units=r["units"],
+        mano_units=r["mano_units"],
+        mano=_mano(r["mano"]),
+        chosen=pb.Chosen(**r["chosen"]),
+        candidates=[_candidate(c) for c in r["candidates"]],
         contact_map=pb.ContactMapUsed(labels=cmap["labels"], source=cmap["source"], sample=cmap["sample"]),
         contact_maps=[pb.LabelMap(labels=m) for m in r["contact_maps"] or ()],
-        finger_weights=pb.PerFinger(**r["finger_weights"]), timings=r["timings"], notes=r["notes"],
-    )  # fmt: skip
+        finger_weights=pb.PerFinger(**r["finger_weights"]),
+        timings=r["timings"],
+        notes=r["notes"],
+    )
     if returns.vertices:
         msg.vertices.extend(_flat(r["vertices"], np.float64))
     if returns.joints:

@@ -19,8 +19,10 @@ PROTO = Path("service/grpc/graingrasp.proto")
 PROTOC_WRITES = tuple(PROTO.with_name(PROTO.stem + s) for s in ("_pb2.py", "_pb2.pyi", "_pb2_grpc.py"))
 #: The client SDK's copies of the messages (it may not import service/): byte-identical, so both
 #: register the same descriptor and can live in one process.
-CLIENT_COPIES = {Path("clients/python/graingrasp_client/graingrasp_pb2.py"): PROTOC_WRITES[0],
-                 Path("clients/python/graingrasp_client/graingrasp_pb2.pyi"): PROTOC_WRITES[1]}  # fmt: skip
+CLIENT_COPIES = {
+    Path("clients/python/graingrasp_client/graingrasp_pb2.py"): PROTOC_WRITES[0],
+    Path("clients/python/graingrasp_client/graingrasp_pb2.pyi"): PROTOC_WRITES[1],
+}
 GENERATED = PROTOC_WRITES + tuple(CLIENT_COPIES)
 
 

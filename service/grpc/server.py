@@ -164,8 +164,9 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
             return None
         given = next((v for k, v in context.invocation_metadata() or () if k == KEY_METADATA), None)
         if not key_matches(given, keys):
-            raise Unauthorized(f"send a valid API key as {KEY_METADATA} metadata" if given is None
-                               else "the API key is wrong")  # fmt: skip
+            raise Unauthorized(
+                f"send a valid API key as {KEY_METADATA} metadata" if given is None else "the API key is wrong"
+            )
         return owner_of(given)
 
     def _admit(self, request, context) -> str | None:
@@ -230,13 +231,15 @@ async def start_grpc(runtime: Runtime, host: str, port: int) -> grpc.aio.Server:
 
     Messages up to the settings' ``max_body_bytes`` are taken (larger ones fail with
     RESOURCE_EXHAUSTED, as HTTP answers 413). Raises StartupError when the port cannot be bound."""
-    server = grpc.aio.server(options=[
-        ("grpc.max_receive_message_length", runtime.settings.max_body_bytes),
-        # Clients keep long WatchJob streams alive with pings (the SDK every 60 s); without this the
-        # server would answer pings on a quiet stream with GOAWAY "too_many_pings".
-        ("grpc.http2.min_recv_ping_interval_without_data_ms", KEEPALIVE_MIN_INTERVAL_MS),
-        ("grpc.keepalive_permit_without_calls", 1),
-    ])  # fmt: skip
+    server = grpc.aio.server(
+        options=[
+            ("grpc.max_receive_message_length", runtime.settings.max_body_bytes),
+            # Clients keep long WatchJob streams alive with pings (the SDK every 60 s); without this the
+            # server would answer pings on a quiet stream with GOAWAY "too_many_pings".
+            ("grpc.http2.min_recv_ping_interval_without_data_ms", KEEPALIVE_MIN_INTERVAL_MS),
+            ("grpc.keepalive_permit_without_calls", 1),
+        ]
+    )
     _add_servicer(GraspServicer(runtime), server)
     health_servicer = health.aio.HealthServicer()
     health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)
@@ -268,8 +271,9 @@ def _add_servicer(servicer: GraspServicer, server: grpc.aio.Server) -> None:
     """The generated registration, with request deserializers that never raise (see Undecodable)."""
     caught = _Handlers()
     pb_grpc.add_GraspServiceServicer_to_server(servicer, caught)
-    table = {name: h._replace(request_deserializer=_lenient(h.request_deserializer))
-             for name, h in caught.table.items()}  # fmt: skip
+    table = {
+        name: h._replace(request_deserializer=_lenient(h.request_deserializer)) for name, h in caught.table.items()
+    }
     server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(SERVICE_NAME, table),))
     server.add_registered_method_handlers(SERVICE_NAME, table)
 
@@ -278,8 +282,11 @@ async def _follow_readiness(servicer, runtime: Runtime, period_s: float = 1.0) -
     """Health says SERVING while the job manager is ready (a worker is up), NOT_SERVING otherwise."""
     last = None
     while True:
-        status = (health_pb2.HealthCheckResponse.SERVING if await runtime.manager.is_ready()
-                  else health_pb2.HealthCheckResponse.NOT_SERVING)  # fmt: skip
+        status = (
+            health_pb2.HealthCheckResponse.SERVING
+            if await runtime.manager.is_ready()
+            else health_pb2.HealthCheckResponse.NOT_SERVING
+        )
         if status != last:
             for service in ("", SERVICE_NAME):
                 await servicer.set(service, status)

@@ -13,8 +13,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from model.dcog.config import FINGER_ORDER
 from model.dcog.grasp import GraspCandidate
+from model.hand.topology import FINGERS
 from model.pipeline import GraspPipeline
 from model.ranking import DEFAULT_RULE, best_of, candidate_probabilities
 
@@ -99,7 +99,7 @@ def run_grasp_job(
             "sample": best_sample,
         },
         "contact_maps": [r.contact_map.astype(int).tolist() for r in runs] if spec.n_samples > 1 else None,
-        "finger_weights": dict(zip(FINGER_ORDER, run.finger_weights, strict=True)),
+        "finger_weights": dict(zip(FINGERS, run.finger_weights, strict=True)),
         "timings": {
             "total_s": time.perf_counter() - t0,
             "optimize_s": sum(r.timings["optimize_s"] for r in runs),

@@ -92,17 +92,25 @@ class LocalJobManager:
                 self.metrics.rejected.inc()
             raise QueueFull(self.settings.queue_depth, self.retry_after_s())
         per_key = self.settings.max_queued_per_key
-        if owner is not None and per_key and sum(
-            1 for j in self._queue if self._live[j].stored.owner == owner
-        ) >= per_key:  # fmt: skip
+        if (
+            owner is not None
+            and per_key
+            and sum(1 for j in self._queue if self._live[j].stored.owner == owner) >= per_key
+        ):
             if self.metrics:
                 self.metrics.rejected.inc()
             raise QueueFull(per_key, self.retry_after_s(), per_key=True)
         points, cmap = spec.arrays()
         job = StoredJob(
-            id=secrets.token_hex(8), kind="grasp", state="queued", options=spec.options_json(), points=points,
-            contact_map=cmap, owner=owner, created=time.time(),
-        )  # fmt: skip
+            id=secrets.token_hex(8),
+            kind="grasp",
+            state="queued",
+            options=spec.options_json(),
+            points=points,
+            contact_map=cmap,
+            owner=owner,
+            created=time.time(),
+        )
         self.store.add(job)
         self._live[job.id] = _Live(job, spec.returns)
         self._queue.append(job.id)
@@ -132,8 +140,9 @@ class LocalJobManager:
         live.cancel_requested = True
         if live.stored.state == "queued":
             self._queue.remove(job_id)
-            self._finish(job_id, "cancelled", error={"type": "Cancelled", "detail": "cancelled while queued",
-                                                     "field": None})  # fmt: skip
+            self._finish(
+                job_id, "cancelled", error={"type": "Cancelled", "detail": "cancelled while queued", "field": None}
+            )
         else:
             self.pool.cancel(job_id)
             self._changed(live)
@@ -224,8 +233,13 @@ class LocalJobManager:
             return
         job = live.stored
         if job.attempts < self.settings.max_attempts and not live.cancel_requested:
-            log.warning("%s; starting it again (attempt %d of %d)", detail, job.attempts + 1,
-                        self.settings.max_attempts, extra={"job_id": job_id})  # fmt: skip
+            log.warning(
+                "%s; starting it again (attempt %d of %d)",
+                detail,
+                job.attempts + 1,
+                self.settings.max_attempts,
+                extra={"job_id": job_id},
+            )
             job.state, job.started, live.progress = "queued", None, None
             self.store.requeued(job_id, job.attempts)
             self._queue.appendleft(job_id)
@@ -233,8 +247,9 @@ class LocalJobManager:
             self._pump()
             return
         tries = f"{job.attempts} time(s)" if job.attempts > 1 else "once"
-        self._finish(job_id, "failed", error={"type": "WorkerLost", "detail": f"{detail} (started {tries})",
-                                              "field": None})  # fmt: skip
+        self._finish(
+            job_id, "failed", error={"type": "WorkerLost", "detail": f"{detail} (started {tries})", "field": None}
+        )
 
     # --- internals ---
     def _pump(self) -> None:
@@ -275,11 +290,19 @@ class LocalJobManager:
         if job.state == "succeeded":
             progress = (GraspSpec.total_iterations_from(job.options),) * 2
         return JobView(
-            id=job.id, kind=job.kind, state=job.state, created=job.created, started=job.started,
-            finished=job.finished, attempts=job.attempts, progress=progress,
+            id=job.id,
+            kind=job.kind,
+            state=job.state,
+            created=job.created,
+            started=job.started,
+            finished=job.finished,
+            attempts=job.attempts,
+            progress=progress,
             cancel_requested=job.state == "cancelled" or (live is not None and live.cancel_requested),
-            returns=returns, result=job.result, error=job.error,
-        )  # fmt: skip
+            returns=returns,
+            result=job.result,
+            error=job.error,
+        )
 
     async def _sweep_forever(self) -> None:
         period = min(60.0, self.settings.result_ttl_s / 4)

@@ -247,8 +247,13 @@ class WorkerPool:
         how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
         job_id, reason = w.job_id, w.stop_reason
         w.clear_job()
-        log.warning("worker %s died (%s)%s", w.pid, how, f" running job {job_id}" if job_id else "",
-                    extra={"job_id": job_id, "worker_pid": w.pid})  # fmt: skip
+        log.warning(
+            "worker %s died (%s)%s",
+            w.pid,
+            how,
+            f" running job {job_id}" if job_id else "",
+            extra={"job_id": job_id, "worker_pid": w.pid},
+        )
         fut = self._first_ready.get(w.slot)
         if fut is not None and not fut.done():
             fut.set_exception(NotReady(f"a worker died while loading the models ({how})"))
@@ -266,4 +271,3 @@ class WorkerPool:
     def _respawn(self, slot: int) -> None:
         if not self._stopping and slot not in self._workers:
             self._spawn(slot)
-

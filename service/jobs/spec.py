@@ -13,10 +13,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from model.dcog.config import FINGER_ORDER, DCoGConfig
+from model.dcog.config import DCoGConfig
 from model.dcog.inputs import validate_cloud, validate_contact_map
 from model.dcog.object_size import object_size, size_notes
 from model.errors import InputError
+from model.hand.topology import FINGERS
 
 from ..settings import Settings
 
@@ -126,8 +127,11 @@ def check_points(points: np.ndarray, units: str, settings: Settings) -> np.ndarr
 def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
     """Everything a worker would reject, checked up front; returns the spec with normalised arrays."""
     pts = check_points(spec.points, spec.units, settings)
-    for name, limit in (("iterations", settings.max_iterations), ("directions", settings.max_directions),
-                        ("n_samples", settings.max_samples)):  # fmt: skip
+    for name, limit in (
+        ("iterations", settings.max_iterations),
+        ("directions", settings.max_directions),
+        ("n_samples", settings.max_samples),
+    ):
         value = getattr(spec, name)
         if not 1 <= value <= limit:
             raise InputError(f"{name} must be in 1..{limit} on this service, got {value}", name)
@@ -138,15 +142,21 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
             raise InputError("n_samples draws maps from the CVAE: with a given contact_map it must be 1", "n_samples")
         labels = validate_contact_map(spec.contact_map, len(pts), config.finger_weights)
     return GraspSpec(
-        points=pts, units=spec.units, contact_map=labels, n_samples=spec.n_samples,
-        finger_weights=config.finger_weights, directions=spec.directions, iterations=spec.iterations,
-        seed=spec.seed, returns=spec.returns,
-    )  # fmt: skip
+        points=pts,
+        units=spec.units,
+        contact_map=labels,
+        n_samples=spec.n_samples,
+        finger_weights=config.finger_weights,
+        directions=spec.directions,
+        iterations=spec.iterations,
+        seed=spec.seed,
+        returns=spec.returns,
+    )
 
 
 def finger_weights_from(mapping: dict[str, float]) -> tuple[float, float, float, float, float]:
-    """{thumb, index, middle, ring, pinky} (missing ones 1.0) -> a tuple in FINGER_ORDER."""
-    unknown = set(mapping) - set(FINGER_ORDER)
+    """{thumb, index, middle, ring, pinky} (missing ones 1.0) -> a tuple in FINGERS."""
+    unknown = set(mapping) - set(FINGERS)
     if unknown:
-        raise InputError(f"unknown finger(s) {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}", "finger_weights")
-    return tuple(float(mapping.get(f, 1.0)) for f in FINGER_ORDER)  # type: ignore[return-value]
+        raise InputError(f"unknown finger(s) {sorted(unknown)}; expected {', '.join(FINGERS)}", "finger_weights")
+    return tuple(float(mapping.get(f, 1.0)) for f in FINGERS)  # type: ignore[return-value]

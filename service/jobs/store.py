@@ -74,9 +74,18 @@ class JobStore:
         self._db.execute(
             "INSERT INTO jobs (id, kind, state, options, points, contact_map, owner, created, attempts) "
             "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (job.id, job.kind, job.state, job.options, job.points, job.contact_map, job.owner, job.created,
-             job.attempts),
-        )  # fmt: skip
+            (
+                job.id,
+                job.kind,
+                job.state,
+                job.options,
+                job.points,
+                job.contact_map,
+                job.owner,
+                job.created,
+                job.attempts,
+            ),
+        )
 
     def started(self, job_id: str, at: float, attempts: int) -> None:
         self._db.execute("UPDATE jobs SET state='running', started=?, attempts=? WHERE id=?", (at, attempts, job_id))
@@ -88,9 +97,14 @@ class JobStore:
         assert state in TERMINAL
         self._db.execute(
             "UPDATE jobs SET state=?, finished=?, result=?, error=? WHERE id=?",
-            (state, at, None if result is None else json.dumps(result), None if error is None else json.dumps(error),
-             job_id),
-        )  # fmt: skip
+            (
+                state,
+                at,
+                None if result is None else json.dumps(result),
+                None if error is None else json.dumps(error),
+                job_id,
+            ),
+        )
 
     def get(self, job_id: str) -> StoredJob | None:
         row = self._db.execute("SELECT * FROM jobs WHERE id=?", (job_id,)).fetchone()
@@ -105,8 +119,9 @@ class JobStore:
 
     def expire(self, before: float) -> list[str]:
         """Delete finished jobs that finished before ``before``; returns their ids."""
-        ids = [r[0] for r in self._db.execute("SELECT id FROM jobs WHERE finished IS NOT NULL AND finished < ?",
-                                              (before,))]  # fmt: skip
+        ids = [
+            r[0] for r in self._db.execute("SELECT id FROM jobs WHERE finished IS NOT NULL AND finished < ?", (before,))
+        ]
         self._db.execute("DELETE FROM jobs WHERE finished IS NOT NULL AND finished < ?", (before,))
         return ids
 
@@ -117,7 +132,17 @@ class JobStore:
 
 def _row(r) -> StoredJob:
     return StoredJob(
-        id=r[0], kind=r[1], state=r[2], options=r[3], points=r[4], contact_map=r[5], owner=r[6], created=r[7],
-        started=r[8], finished=r[9], attempts=r[10], result=None if r[11] is None else json.loads(r[11]),
+        id=r[0],
+        kind=r[1],
+        state=r[2],
+        options=r[3],
+        points=r[4],
+        contact_map=r[5],
+        owner=r[6],
+        created=r[7],
+        started=r[8],
+        finished=r[9],
+        attempts=r[10],
+        result=None if r[11] is None else json.loads(r[11]),
         error=None if r[12] is None else json.loads(r[12]),
-    )  # fmt: skip
+    )

@@ -114,8 +114,9 @@ def test_the_same_grasp_and_maps_over_both_transports(svc, box_cloud, tmp_path):
         assert b.finger_weights["pinky"] == 0.0 and b.hand_model["name"] == "builtin"
         np.testing.assert_array_equal(b.faces, a.faces)
         # A result over gRPC writes the same OBJ.
-        np.testing.assert_allclose(trimesh.load(b.save_obj(tmp_path / "b.obj"), process=False).vertices, a.vertices,
-                                   atol=1e-5)  # fmt: skip
+        np.testing.assert_allclose(
+            trimesh.load(b.save_obj(tmp_path / "b.obj"), process=False).vertices, a.vertices, atol=1e-5
+        )
         ma, mb = http.contact_maps(box_cloud, n_samples=2, seed=9), rpc.contact_maps(box_cloud, n_samples=2, seed=9)
         np.testing.assert_array_equal(mb.labels, ma.labels)
         assert mb.labels.shape == (2, 500) and mb.fingers == ma.fingers and mb.seed == 9
@@ -299,8 +300,10 @@ class _EarlyEndingProxy:
         self.early, self.keep, self.watches = early, keep, 0
         self._lock = threading.Lock()
         self._up = grpc.insecure_channel(target)
-        handlers = {name: grpc.unary_unary_rpc_method_handler(self._unary(name))
-                    for name in ("ContactMaps", "Grasp", "SubmitGrasp", "GetJob", "CancelJob")}  # fmt: skip
+        handlers = {
+            name: grpc.unary_unary_rpc_method_handler(self._unary(name))
+            for name in ("ContactMaps", "Grasp", "SubmitGrasp", "GetJob", "CancelJob")
+        }
         handlers["WatchJob"] = grpc.unary_stream_rpc_method_handler(self._watch)
         self.server = grpc.server(futures.ThreadPoolExecutor(max_workers=4))
         self.server.add_generic_rpc_handlers((grpc.method_handlers_generic_handler(self.SERVICE, handlers),))

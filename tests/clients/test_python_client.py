@@ -183,8 +183,11 @@ def test_the_client_package_needs_no_torch_and_no_server_code():
     assert sorted(d.split(">")[0] for d in project["optional-dependencies"]["grpc"]) == ["grpcio", "protobuf"]
     for f in (CLIENT / "graingrasp_client").glob("*.py"):
         for node in ast.walk(ast.parse(f.read_text())):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
-                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])  # fmt: skip
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else ([node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            )
             assert not [n for n in names if n.split(".")[0] in ("torch", "model", "service")], f
     code = "import sys, graingrasp_client; print(sorted(m for m in ('torch', 'model', 'service') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=Path("/"), check=True)

@@ -25,12 +25,18 @@ from model.weights import shipped_weights
 from service.settings import Settings
 from tests.conftest import REPO, free_port
 from tests.service.conftest import RedisServer, http_json
+from tests.system_tools import require
 
 DOCKERFILE = (REPO / "Dockerfile").read_text()
 COMPOSE = yaml.safe_load((REPO / "docker-compose.yml").read_text())
 #: Variables the compose file or .env use that are not service settings.
-COMPOSE_ONLY = {"GRAINGRASP_VERSION", "GRAINGRASP_HTTP_PUBLISH", "GRAINGRASP_GRPC_PUBLISH", "GRAINGRASP_FLOWER_PUBLISH",
-                "GRAINGRASP_WORKER_CONCURRENCY"}  # fmt: skip
+COMPOSE_ONLY = {
+    "GRAINGRASP_VERSION",
+    "GRAINGRASP_HTTP_PUBLISH",
+    "GRAINGRASP_GRPC_PUBLISH",
+    "GRAINGRASP_FLOWER_PUBLISH",
+    "GRAINGRASP_WORKER_CONCURRENCY",
+}
 
 
 def _instruction(name: str) -> str:
@@ -63,8 +69,11 @@ def test_compose_file_names_real_settings_and_commands():
     assert services["flower"]["profiles"] == ["flower"]
     assert "--appendonly" in services["redis"]["command"]  # persistence
     known = {f"GRAINGRASP_{n.upper()}" for n in Settings.model_fields} | COMPOSE_ONLY
-    env_example = dict(line.split("=", 1) for line in (REPO / ".env.example").read_text().splitlines()
-                       if line and not line.startswith("#"))  # fmt: skip
+    env_example = dict(
+        line.split("=", 1)
+        for line in (REPO / ".env.example").read_text().splitlines()
+        if line and not line.startswith("#")
+    )
     used = set(env_example) | {k for s in services.values() for k in (s.get("environment") or {})}
     used = {k for k in used if k.startswith("GRAINGRASP_")}
     assert used <= known, f"not settings: {sorted(used - known)}"
@@ -72,8 +81,8 @@ def test_compose_file_names_real_settings_and_commands():
     assert services["worker"]["command"] == ["graingrasp", "worker"]
 
 
-@pytest.mark.skipif(shutil.which("docker-compose") is None, reason="docker-compose is not installed")
 def test_docker_compose_config_validates(tmp_path):
+    require("docker-compose", package="docker-compose")
     shutil.copy(REPO / ".env.example", tmp_path / ".env")
     shutil.copy(REPO / "docker-compose.yml", tmp_path / "docker-compose.yml")
     r = subprocess.run(["docker-compose", "config", "--quiet"], cwd=tmp_path, capture_output=True, text=True)
@@ -94,8 +103,9 @@ def plain_venv(tmp_path_factory) -> Path:
 def _run_image_command(venv: Path, argv: list[str], env: dict, log: Path) -> subprocess.Popen:
     exe = [str(venv / "bin" / argv[0]), *argv[1:]]
     # Not from the repository: the installed package (weights, hand, proto) must be complete.
-    return subprocess.Popen(exe, cwd=log.parent, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT,
-                            start_new_session=True)  # fmt: skip
+    return subprocess.Popen(
+        exe, cwd=log.parent, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True
+    )
 
 
 def _until_healthy(venv: Path, argv: list[str], env: dict, proc: subprocess.Popen, log: Path, timeout=120):
@@ -125,23 +135,32 @@ def _stop(*procs):
 def _env(tmp: Path, **extra) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRAINGRASP_")}
     env.update(_image_env())
-    env.update(GRAINGRASP_JOB_STORE=str(tmp / "jobs.sqlite3"), GRAINGRASP_PORT=str(free_port()),
-               GRAINGRASP_GRPC_PORT=str(free_port()), GRAINGRASP_WORKERS="1", GRAINGRASP_THREADS_PER_WORKER="1",
-               MPLCONFIGDIR=str(tmp / "mpl"), **extra)  # fmt: skip
+    env.update(
+        GRAINGRASP_JOB_STORE=str(tmp / "jobs.sqlite3"),
+        GRAINGRASP_PORT=str(free_port()),
+        GRAINGRASP_GRPC_PORT=str(free_port()),
+        GRAINGRASP_WORKERS="1",
+        GRAINGRASP_THREADS_PER_WORKER="1",
+        MPLCONFIGDIR=str(tmp / "mpl"),
+        **extra,
+    )
     return env
 
 
 def _grasp(port: str, cloud) -> dict:
-    st, _, j = http_json("POST", f"http://127.0.0.1:{port}/grasp?wait=120",
-                         {"points": cloud.tolist(), "iterations": 20, "directions": 2})  # fmt: skip
+    st, _, j = http_json(
+        "POST", f"http://127.0.0.1:{port}/grasp?wait=120", {"points": cloud.tolist(), "iterations": 20, "directions": 2}
+    )
     assert st == 200, j
     return j
 
 
 def test_installed_package_is_complete(plain_venv):
     py = str(plain_venv / "bin" / "python")
-    code = ("import model.weights as w, service.grpc.graingrasp_pb2 as pb, model.hand.asset as a;"
-            "print(w.shipped_weights('cvae').stat().st_size, a.load_hand_asset('builtin').num_vertices)")  # fmt: skip
+    code = (
+        "import model.weights as w, service.grpc.graingrasp_pb2 as pb, model.hand.asset as a;"
+        "print(w.shipped_weights('cvae').stat().st_size, a.load_hand_asset('builtin').num_vertices)"
+    )
     out = subprocess.run([py, "-c", code], capture_output=True, text=True, cwd="/", check=True).stdout.split()
     assert int(out[0]) == shipped_weights("cvae").stat().st_size and int(out[1]) > 700
 

@@ -22,7 +22,7 @@ from model.benchmark import (
 )
 from model.benchmark_cases import CASE_SET, CASES_PATH, case_seed, load_case_list, stratified_objects
 from model.cvae.network import ContactCVAE, CVAEConfig
-from model.cvae.train import save_weights
+from model.cvae.weights import save_weights
 from model.data.engine import EngineConfig, make_data
 from model.dcog.config import DCoGConfig
 from model.errors import InputError
@@ -58,17 +58,31 @@ def test_benchmark_on_heldout_cases_with_every_map_source(tmp_path):
     heldout = tmp_path / "heldout"
     oid = "prim/box_090x054x036mm"
     assert oid in object_ids("test")
-    make_data([oid], EngineConfig(attempts_per_object=2, points=1000, dcog=DCoGConfig(iterations=60, directions=3),
-                                  threads=1), heldout)  # fmt: skip
+    make_data(
+        [oid],
+        EngineConfig(attempts_per_object=2, points=1000, dcog=DCoGConfig(iterations=60, directions=3), threads=1),
+        heldout,
+    )
     cases = cases_from_heldout(heldout)
     assert cases and all(c.object_id == oid and c.heldout_labels.shape == (1000,) for c in cases)
     weights = tmp_path / "cvae.pt"
-    save_weights(weights, ContactCVAE(CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4,
-                                                 encoder_dims=(16,), latent=4, decoder_dims=(16,))))  # fmt: skip
+    save_weights(
+        weights,
+        ContactCVAE(
+            CVAEConfig(
+                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
+            )
+        ),
+    )
     cfg = BenchmarkConfig(
-        variants=("only opt.", "geometric maps", "complete"), dcog=TINY, points=1000, threads=1, pictures=1,
-        cvae_weights=str(weights), classifier_weights=None,
-    )  # fmt: skip
+        variants=("only opt.", "geometric maps", "complete"),
+        dcog=TINY,
+        points=1000,
+        threads=1,
+        pictures=1,
+        cvae_weights=str(weights),
+        classifier_weights=None,
+    )
     records = run_benchmark(cases[:1], cfg)
     by = {r.variant: r for r in records}
     assert by["only opt."].map_source == "heldout" and by["geometric maps"].map_source == "geometric"
@@ -99,16 +113,23 @@ def test_catalogue_cases_and_only_opt_without_heldout_maps(tmp_path):
     from model.hand.asset import load_hand_asset
     from model.hand.regions import hand_regions
 
-    cfg = BenchmarkConfig(variants=("only opt.", "geometric maps"), dcog=TINY, points=800, threads=1,
-                          cvae_weights=None, classifier_weights=None)  # fmt: skip
+    cfg = BenchmarkConfig(
+        variants=("only opt.", "geometric maps"),
+        dcog=TINY,
+        points=800,
+        threads=1,
+        cvae_weights=None,
+        classifier_weights=None,
+    )
     case = BenchmarkCase("prim/box_090x054x036mm", seed=5)
     records = run_benchmark([case], cfg)
     by = {r.variant: r for r in records}
     assert by["only opt."].map_source == "annotated" and by["geometric maps"].map_source == "geometric"
     _, pts = case_object(case, cfg)
     tips = hand_regions(load_hand_asset("builtin")).tips
-    labels = annotate_contacts(pts, by["geometric maps"].hand_vertices.astype(np.float64), tips,
-                               max_distance=ANNOTATION_MAX_DISTANCE_M)  # fmt: skip
+    labels = annotate_contacts(
+        pts, by["geometric maps"].hand_vertices.astype(np.float64), tips, max_distance=ANNOTATION_MAX_DISTANCE_M
+    )
     counts = np.bincount(labels, minlength=6)[1:]
     assert [w > 0 for w in by["only opt."].finger_weights] == [c > 0 for c in counts]
     for r in records:
@@ -164,16 +185,29 @@ def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
     from model.dcog.optimizer import rank_candidates
 
     weights = tmp_path / "cvae.pt"
-    save_weights(weights, ContactCVAE(CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4,
-                                                 encoder_dims=(16,), latent=4, decoder_dims=(16,))))  # fmt: skip
-    cfg = BenchmarkConfig(variants=("complete", "complete best-of-4 by E_pen"), dcog=TINY, points=600, threads=1,
-                          cvae_weights=str(weights), classifier_weights=None)  # fmt: skip
+    save_weights(
+        weights,
+        ContactCVAE(
+            CVAEConfig(
+                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
+            )
+        ),
+    )
+    cfg = BenchmarkConfig(
+        variants=("complete", "complete best-of-4 by E_pen"),
+        dcog=TINY,
+        points=600,
+        threads=1,
+        cvae_weights=str(weights),
+        classifier_weights=None,
+    )
     records = run_benchmark([BenchmarkCase("prim/box_090x054x036mm", seed=5)], cfg)
     one, best = (next(r for r in records if r.variant == v) for v in cfg.variants)
     assert best.optimize_s > 2 * one.optimize_s  # four runs, one of them the 'complete' row's
     e = [one.energies, best.energies]
-    assert rank_candidates(np.array([x["pen"] for x in e]), np.array([x["dis"] for x in e]), 0.0)[0] == 1 or \
-        e[0] == e[1]  # fmt: skip
+    assert (
+        rank_candidates(np.array([x["pen"] for x in e]), np.array([x["dis"] for x in e]), 0.0)[0] == 1 or e[0] == e[1]
+    )
     assert one.map_fingers == best.map_fingers == [True] * 5
     table = summarize_records(records, 1)
     assert table["complete"]["five_finger_rate"] == 1.0

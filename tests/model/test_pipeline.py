@@ -7,7 +7,7 @@ import torch
 import trimesh
 
 from model.classifier.network import ClassifierConfig, GraspClassifier
-from model.classifier.train import TrainedClassifier
+from model.classifier.weights import TrainedClassifier
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from model.errors import InputError
@@ -96,8 +96,9 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     assert res.finger_weights == tuple(1.0 if p else 0.0 for p in present)
     with pytest.raises(InputError, match="finger weight is non-zero"):
         pipe.grasp(cloud, config=cfg, contact_map=np.zeros(800, dtype=int) + 1)  # a given map is checked
-    given = pipe.grasp(cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map,
-                       use_net=False)  # fmt: skip
+    given = pipe.grasp(
+        cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map, use_net=False
+    )
     assert given.contact_source == "given" and given.best.energies["net"] == 0
     # E_net is off by default: the classifier is there for ranking, DCoG runs without it.
     plain = pipe.grasp(cloud, config=DCoGConfig(iterations=8, directions=2, seed=5))
@@ -110,7 +111,7 @@ def test_grasp_from_a_predicted_map(asset, cloud):
 def test_every_weighted_finger_gets_points_in_every_draw(asset):
     """On a small box the shipped CVAE's per-point argmax gives some draws no finger at all; the
     pipeline's maps give every finger with a non-zero weight points, and a zero-weight finger none."""
-    from model.cvae.train import load_weights
+    from model.cvae.weights import load_weights
     from model.weights import shipped_weights
 
     pipe = GraspPipeline(asset, load_weights(shipped_weights("cvae")))

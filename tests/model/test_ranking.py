@@ -6,7 +6,7 @@ import torch
 import trimesh
 
 from model.classifier.network import ClassifierConfig, GraspClassifier
-from model.classifier.train import TrainedClassifier
+from model.classifier.weights import TrainedClassifier
 from model.dcog.config import DCoGConfig
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
@@ -23,8 +23,10 @@ def runs():
     pipe = GraspPipeline(asset, None, clf)
     pts = np.asarray(trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 800, seed=0)[0])
     pts_mm = pts * 1000 + [40.0, -10.0, 5.0]  # the caller's frame and units, not the classifier's
-    results = [pipe.grasp(pts_mm, units="mm", config=DCoGConfig(iterations=6, directions=2, seed=s), source="geometric")
-               for s in range(4)]  # fmt: skip
+    results = [
+        pipe.grasp(pts_mm, units="mm", config=DCoGConfig(iterations=6, directions=2, seed=s), source="geometric")
+        for s in range(4)
+    ]
     return pipe, clf, pts_mm, results
 
 
@@ -38,8 +40,9 @@ def test_the_classifier_rule_picks_its_most_likely_grasp(runs):
     frame = results[0].frame
     pts_m = pts_mm * frame.scale - frame.centroid_m
     hand = results[1].best.vertices * frame.scale - frame.centroid_m
-    e = clf.energy(len(pts_m))(torch.as_tensor(hand[clf.hand_ids][None], dtype=torch.float32),
-                               torch.as_tensor(pts_m, dtype=torch.float32))  # fmt: skip
+    e = clf.energy(len(pts_m))(
+        torch.as_tensor(hand[clf.hand_ids][None], dtype=torch.float32), torch.as_tensor(pts_m, dtype=torch.float32)
+    )
     assert p[1] == pytest.approx(float(torch.exp(-e[0])), rel=1e-5)
 
 
@@ -74,8 +77,10 @@ def test_the_hold_rule_reads_the_hold_head_and_falls_back_without_one(runs):
     pts_m = pts_mm * frame.scale - frame.centroid_m
     hand = results[2].best.vertices * frame.scale - frame.centroid_m
     e = held.energy(len(pts_m))
-    z = net.logits(torch.as_tensor(hand[held.hand_ids][None], dtype=torch.float32),
-                   torch.as_tensor(pts_m, dtype=torch.float32)[e.obj_idx])  # fmt: skip
+    z = net.logits(
+        torch.as_tensor(hand[held.hand_ids][None], dtype=torch.float32),
+        torch.as_tensor(pts_m, dtype=torch.float32)[e.obj_idx],
+    )
     assert p_hold[2] == pytest.approx(float(torch.sigmoid(z[0, 1])), rel=1e-5)
 
 
@@ -86,8 +91,12 @@ def test_candidate_probabilities_read_every_final_hand(runs):
     assert p.shape == (len(r.candidates),) and np.all((p > 0) & (p < 1))
     # The answer's probability is the one best-of-n reads for the whole result.
     assert p[0] == pytest.approx(classifier_probabilities(clf, pts_mm, [r])[0], rel=1e-6)
-    assert p[1] == pytest.approx(classifier_probabilities(clf, pts_mm, [results[0].__class__(
-        **{**r.__dict__, "candidates": [r.candidates[1]]})])[0], rel=1e-6)  # fmt: skip
+    assert p[1] == pytest.approx(
+        classifier_probabilities(
+            clf, pts_mm, [results[0].__class__(**{**r.__dict__, "candidates": [r.candidates[1]]})]
+        )[0],
+        rel=1e-6,
+    )
     with pytest.raises(InputError, match="no hold head"):
         candidate_probabilities(clf, pts_mm, r, head="hold")
 

@@ -17,6 +17,7 @@ import pytest
 import redis
 
 from tests.conftest import REPO, free_port, graingrasp_cmd
+from tests.system_tools import require
 
 
 def http_json(method: str, url: str, body=None, headers: dict | None = None, timeout: float = 60):
@@ -39,8 +40,15 @@ def http_json(method: str, url: str, body=None, headers: dict | None = None, tim
 class ServiceProcess:
     """One `graingrasp serve` subprocess. ``store`` is its SQLite job store, kept across restarts."""
 
-    def __init__(self, tmp: Path, workers: int = 1, grpc: bool = True, env: dict | None = None,
-                 wait_path: str = "/readyz", **flags):  # fmt: skip
+    def __init__(
+        self,
+        tmp: Path,
+        workers: int = 1,
+        grpc: bool = True,
+        env: dict | None = None,
+        wait_path: str = "/readyz",
+        **flags,
+    ):
         self.tmp = tmp
         self.store = str(tmp / "jobs.sqlite3")
         self.workers, self.grpc, self.flags = workers, grpc, flags
@@ -55,15 +63,32 @@ class ServiceProcess:
         if not (keep_ports and self.starts):
             self.port = free_port()
             self.grpc_port = free_port() if self.grpc else 0
-        args = ["serve", "--port", str(self.port), "--grpc-port", str(self.grpc_port), "--workers",
-                str(self.workers), "--threads", "1", "--job-store", self.store]  # fmt: skip
+        args = [
+            "serve",
+            "--port",
+            str(self.port),
+            "--grpc-port",
+            str(self.grpc_port),
+            "--workers",
+            str(self.workers),
+            "--threads",
+            "1",
+            "--job-store",
+            self.store,
+        ]
         for k, v in self.flags.items():
             args += [f"--{k.replace('_', '-')}", str(v)]
         self.log_path = self.tmp / f"service-{self.starts}.log"
         self.starts += 1
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(graingrasp_cmd() + args, cwd=REPO, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=self.env, start_new_session=True)  # fmt: skip
+        self.proc = subprocess.Popen(
+            graingrasp_cmd() + args,
+            cwd=REPO,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            env=self.env,
+            start_new_session=True,
+        )
         deadline = time.time() + timeout
         while time.time() < deadline:
             if self.proc.poll() is not None:
@@ -158,10 +183,24 @@ class RedisServer:
 
     def start(self) -> RedisServer:
         self.proc = subprocess.Popen(
-            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.tmp),
-             "--appendonly", "yes", "--appendfsync", "always", "--save", ""],
-            stdout=open(self.tmp / "redis.log", "ab"), stderr=subprocess.STDOUT,
-        )  # fmt: skip
+            [
+                "redis-server",
+                "--port",
+                str(self.port),
+                "--bind",
+                "127.0.0.1",
+                "--dir",
+                str(self.tmp),
+                "--appendonly",
+                "yes",
+                "--appendfsync",
+                "always",
+                "--save",
+                "",
+            ],
+            stdout=open(self.tmp / "redis.log", "ab"),
+            stderr=subprocess.STDOUT,
+        )
         client = redis.Redis(port=self.port)
         for _ in range(100):
             try:
@@ -194,8 +233,12 @@ class CeleryWorker:
         self.starts += 1
         self.proc = subprocess.Popen(
             graingrasp_cmd() + ["worker", "--concurrency", str(self.concurrency), "--threads", "1"],
-            cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True,
-        )  # fmt: skip
+            cwd=REPO,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=self.env,
+            start_new_session=True,
+        )
         client = redis.Redis.from_url(self.broker)
         deadline = time.time() + timeout
         while time.time() < deadline:
@@ -222,10 +265,6 @@ class CeleryWorker:
         return "".join(p.read_text(errors="replace") for p in sorted(self.tmp.glob("worker-*.log")))
 
 
-def have_redis_server() -> bool:
-    return subprocess.run(["which", "redis-server"], capture_output=True).returncode == 0
-
-
 @contextlib.contextmanager
 def service_on(backend: str, tmp: Path, env: dict, grpc: bool = True):
     """A started ServiceProcess whose jobs run on ``backend``: "local" (its own pool) or "celery" (a
@@ -233,8 +272,7 @@ def service_on(backend: str, tmp: Path, env: dict, grpc: bool = True):
     env = dict(env)
     with contextlib.ExitStack() as stack:
         if backend == "celery":
-            if not have_redis_server():
-                pytest.skip("needs redis-server")
+            require("redis-server", package="redis-server")
             broker = RedisServer(tmp).start()
             stack.callback(broker.stop)
             stack.callback(CeleryWorker(tmp, broker.url, concurrency=1).start().stop)

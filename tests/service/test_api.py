@@ -38,8 +38,10 @@ def multipart(fields: dict[str, str], files: dict[str, tuple[str, bytes]]) -> tu
     for k, v in fields.items():
         out.write(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode())
     for k, (name, data) in files.items():
-        out.write(f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"; filename="{name}"\r\n'
-                  "Content-Type: application/octet-stream\r\n\r\n".encode())  # fmt: skip
+        out.write(
+            f'--{boundary}\r\nContent-Disposition: form-data; name="{k}"; filename="{name}"\r\n'
+            "Content-Type: application/octet-stream\r\n\r\n".encode()
+        )
         out.write(data + b"\r\n")
     out.write(f"--{boundary}--\r\n".encode())
     return out.getvalue(), {"Content-Type": f"multipart/form-data; boundary={boundary}"}
@@ -60,8 +62,9 @@ def test_contact_maps_json_b64_and_upload_agree(svc, box_cloud, hand):
     assert a["source"] == "cvae" and a["seed"] == 7 and a["hand_model"] == {"name": "builtin", "hash": hand.hash}
     # Samples of z differ, and fingers do touch the object.
     assert (labels > 0).sum() > 0 and not np.array_equal(labels[0], labels[1])
-    st, _, again = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "n_samples": 3,
-                                                                 "seed": 7})  # fmt: skip
+    st, _, again = http_json(
+        "POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "n_samples": 3, "seed": 7}
+    )
     assert again["labels"] == a["labels"]  # a seed reproduces its maps
     b64 = base64.b64encode(box_cloud.astype("<f4").tobytes()).decode()
     st, _, b = http_json("POST", svc.url("/contact_maps"), {"points_b64": b64, "n_samples": 3, "seed": 7})
@@ -72,8 +75,12 @@ def test_contact_maps_json_b64_and_upload_agree(svc, box_cloud, hand):
 
 
 def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_cloud, hand):
-    req = {"points": box_cloud.tolist(), **SMALL, "seed": 3, "return": {"vertices": True, "faces": True,
-                                                                         "joints": True}}  # fmt: skip
+    req = {
+        "points": box_cloud.tolist(),
+        **SMALL,
+        "seed": 3,
+        "return": {"vertices": True, "faces": True, "joints": True},
+    }
     st, headers, job = http_json("POST", svc.url("/grasp?wait=120"), req)
     assert st == 200, job
     assert job["state"] == "succeeded" and headers["Location"] == f"/jobs/{job['id']}" and job["attempts"] == 1
@@ -109,8 +116,9 @@ def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_c
 
 
 def test_grasp_poll_reports_progress_and_trims_the_result(svc, box_cloud):
-    st, headers, job = http_json("POST", svc.url("/grasp"), {"points": box_cloud.tolist(), "iterations": 150,
-                                                             "directions": 2})  # fmt: skip
+    st, headers, job = http_json(
+        "POST", svc.url("/grasp"), {"points": box_cloud.tolist(), "iterations": 150, "directions": 2}
+    )
     assert st == 202 and job["state"] in ("queued", "running") and job["result"] is None
     fractions = []
     deadline = time.time() + 120
@@ -129,8 +137,10 @@ def test_grasp_poll_reports_progress_and_trims_the_result(svc, box_cloud):
 
 
 def test_mesh_upload_in_millimetres(svc, box_stl):
-    body, headers = multipart({"units": "mm", "iterations": "30", "directions": "2", "return": '{"vertices": true}'},
-                              {"file": ("box.stl", box_stl)})  # fmt: skip
+    body, headers = multipart(
+        {"units": "mm", "iterations": "30", "directions": "2", "return": '{"vertices": true}'},
+        {"file": ("box.stl", box_stl)},
+    )
     st, _, job = http_json("POST", svc.url("/grasp?wait=120"), body, headers)
     assert st == 200 and job["state"] == "succeeded", job
     r = job["result"]
@@ -210,8 +220,9 @@ def test_api_keys(start_service, box_cloud):
     st, _, _ = http_json("POST", s.url("/contact_maps"), body, {"X-API-Key": "beta-key-2"})
     assert st == 200
     # A job belongs to the key that submitted it: another key does not see it.
-    st, _, j = http_json("POST", s.url("/grasp?wait=60"), {**body, "iterations": 10, "directions": 1},
-                         {"X-API-Key": "beta-key-2"})  # fmt: skip
+    st, _, j = http_json(
+        "POST", s.url("/grasp?wait=60"), {**body, "iterations": 10, "directions": 1}, {"X-API-Key": "beta-key-2"}
+    )
     assert st == 200 and j["state"] == "succeeded"
     assert http_json("GET", s.url(f"/jobs/{j['id']}"), headers={"X-API-Key": "beta-key-2"})[0] == 200
     assert http_json("GET", s.url(f"/jobs/{j['id']}"), headers={"X-API-Key": "alpha-key-1"})[0] == 404

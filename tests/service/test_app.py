@@ -41,20 +41,27 @@ def test_health_and_info(server):
 def test_bad_hand_model_fails_start(port, tmp_path):
     r = subprocess.run(
         graingrasp_cmd() + NO_STATE + ["--port", str(port), "--model", str(tmp_path / "nope.pkl")],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode != 0
     assert "hand model file not found" in (r.stdout + r.stderr)
 
 
-@pytest.mark.parametrize("content,message", [(None, "CVAE weights not found"),
-                                             (b"PK\x03\x04 cut", "not a readable weights file")])  # fmt: skip
+@pytest.mark.parametrize(
+    "content,message", [(None, "CVAE weights not found"), (b"PK\x03\x04 cut", "not a readable weights file")]
+)
 def test_bad_weights_fail_start(port, tmp_path, content, message):
     path = tmp_path / "cvae.pt"
     if content is not None:
         path.write_bytes(content)
     r = subprocess.run(
         graingrasp_cmd() + NO_STATE + ["--port", str(port), "--cvae", str(path)],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode != 0 and message in (r.stdout + r.stderr)

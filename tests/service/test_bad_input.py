@@ -20,10 +20,15 @@ MAX_BODY = 1_000_000
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(tmp_path_factory.mktemp("bad"), grpc=False, env={
-        "GRAINGRASP_MAX_POINTS": str(MAX_POINTS), "GRAINGRASP_MAX_BODY_BYTES": str(MAX_BODY),
-        "GRAINGRASP_MAX_ITERATIONS": "500",
-    })  # fmt: skip
+    s = ServiceProcess(
+        tmp_path_factory.mktemp("bad"),
+        grpc=False,
+        env={
+            "GRAINGRASP_MAX_POINTS": str(MAX_POINTS),
+            "GRAINGRASP_MAX_BODY_BYTES": str(MAX_BODY),
+            "GRAINGRASP_MAX_ITERATIONS": "500",
+        },
+    )
     s.start()
     yield s
     s.stop()
@@ -67,30 +72,64 @@ JSON_CASES = [
     ("b64-not-base64", "/grasp", lambda c: {"points_b64": "***"}, 422, "points_b64"),
     ("b64-wrong-length", "/grasp", lambda c: {"points_b64": base64.b64encode(b"x" * 13).decode()}, 422, "points_b64"),
     ("unknown-field", "/grasp", lambda c: {"points": c, "colour": "red"}, 422, "colour"),
-    ("unknown-nested-field", "/grasp", lambda c: {"points": c, "finger_weights": {"toe": 1}}, 422,
-     "finger_weights.toe"),
-    ("finger-weights-all-zero", "/grasp", lambda c: {"points": c, "finger_weights": {f: 0 for f in
-                                                     ("thumb", "index", "middle", "ring", "pinky")}}, 422,
-     "finger_weights"),
-    ("finger-weight-negative", "/grasp", lambda c: {"points": c, "finger_weights": {"thumb": -1}}, 422,
-     "finger_weights.thumb"),
+    (
+        "unknown-nested-field",
+        "/grasp",
+        lambda c: {"points": c, "finger_weights": {"toe": 1}},
+        422,
+        "finger_weights.toe",
+    ),
+    (
+        "finger-weights-all-zero",
+        "/grasp",
+        lambda c: {"points": c, "finger_weights": {f: 0 for f in ("thumb", "index", "middle", "ring", "pinky")}},
+        422,
+        "finger_weights",
+    ),
+    (
+        "finger-weight-negative",
+        "/grasp",
+        lambda c: {"points": c, "finger_weights": {"thumb": -1}},
+        422,
+        "finger_weights.thumb",
+    ),
     ("contact-map-wrong-length", "/grasp", lambda c: {"points": c, "contact_map": [1, 2, 3]}, 422, "contact_map"),
     ("contact-map-bad-label", "/grasp", lambda c: {"points": c, "contact_map": [7] * len(c)}, 422, "contact_map"),
     # Found by the fuzzer: JSON integers beyond int64 were a 500 (OverflowError).
-    ("contact-map-huge-integer", "/grasp", lambda c: {"points": c, "contact_map": [10**30] * len(c)}, 422,
-     "contact_map"),
-    ("contact-map-missing-finger", "/grasp", lambda c: {"points": c, "contact_map": _labels_without(5, len(c))}, 422,
-     "contact_map"),
-    ("contact-map-with-samples", "/grasp", lambda c: {"points": c, "contact_map": _labels_without(-1, len(c)),
-                                                      "n_samples": 2}, 422, "n_samples"),
+    (
+        "contact-map-huge-integer",
+        "/grasp",
+        lambda c: {"points": c, "contact_map": [10**30] * len(c)},
+        422,
+        "contact_map",
+    ),
+    (
+        "contact-map-missing-finger",
+        "/grasp",
+        lambda c: {"points": c, "contact_map": _labels_without(5, len(c))},
+        422,
+        "contact_map",
+    ),
+    (
+        "contact-map-with-samples",
+        "/grasp",
+        lambda c: {"points": c, "contact_map": _labels_without(-1, len(c)), "n_samples": 2},
+        422,
+        "n_samples",
+    ),
     ("iterations-over-service-limit", "/grasp", lambda c: {"points": c, "iterations": 501}, 422, "iterations"),
     ("directions-zero", "/grasp", lambda c: {"points": c, "directions": 0}, 422, "directions"),
     ("samples-over-limit", "/contact_maps", lambda c: {"points": c, "n_samples": 17}, 422, "n_samples"),
     ("bad-units", "/grasp", lambda c: {"points": c, "units": "inch"}, 422, "units"),
     ("object-too-small", "/grasp", lambda c: {"points": _resized(c, 0.003)}, 422, "points"),
     ("object-too-small-maps", "/contact_maps", lambda c: {"points": _resized(c, 0.003)}, 422, "points"),
-    ("bad-return-flag", "/grasp", lambda c: {"points": c, "return": {"vertices": "yes please"}}, 422,
-     "return.vertices"),
+    (
+        "bad-return-flag",
+        "/grasp",
+        lambda c: {"points": c, "return": {"vertices": "yes please"}},
+        422,
+        "return.vertices",
+    ),
 ]
 
 
@@ -135,14 +174,30 @@ UPLOAD_CASES = [
     ("npy-truncated", {"file": ("c.npy", npy_bytes(np.zeros((100, 3)))[:90])}, {}, "file"),
     ("npy-huge-header", {"file": ("c.npy", b"\x93NUMPY\x01\x00\xff\xff" + b" " * 200)}, {}, "file"),
     ("npy-text-dtype", {"file": ("c.npy", npy_bytes(np.array([["a", "b", "c"]] * 100)))}, {}, "file"),
-    ("bad-options-json", {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-     {"options": "{not json"}, "options"),
-    ("unknown-form-field", {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-     {"colour": "red"}, "colour"),
-    ("cloud-in-options", {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-     {"points_b64": "AAAA"}, "points_b64"),
-    ("contact-map-text", {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-     {"contact_map": "one two"}, "contact_map"),
+    (
+        "bad-options-json",
+        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
+        {"options": "{not json"},
+        "options",
+    ),
+    (
+        "unknown-form-field",
+        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
+        {"colour": "red"},
+        "colour",
+    ),
+    (
+        "cloud-in-options",
+        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
+        {"points_b64": "AAAA"},
+        "points_b64",
+    ),
+    (
+        "contact-map-text",
+        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
+        {"contact_map": "one two"},
+        "contact_map",
+    ),
 ]
 
 
@@ -182,8 +237,16 @@ def test_unknown_jobs_routes_and_params(svc, cloud):
 def test_a_failed_job_has_no_hand_and_the_service_is_unharmed(svc, cloud):
     # All finger weights but pinky's are zero and the CVAE rarely gives the pinky points: the
     # job is accepted (the map is not known yet) and may fail in the worker with a clear reason.
-    st, _, j = http_json("POST", svc.url("/grasp?wait=60"), {"points": cloud, "iterations": 20, "directions": 1,
-                         "finger_weights": {"thumb": 0, "index": 0, "middle": 0, "ring": 0, "pinky": 1}})  # fmt: skip
+    st, _, j = http_json(
+        "POST",
+        svc.url("/grasp?wait=60"),
+        {
+            "points": cloud,
+            "iterations": 20,
+            "directions": 1,
+            "finger_weights": {"thumb": 0, "index": 0, "middle": 0, "ring": 0, "pinky": 1},
+        },
+    )
     assert st == 200 and j["state"] in ("succeeded", "failed")
     if j["state"] == "failed":
         assert j["error"]["type"] == "InputError" and "touched no finger" in j["error"]["detail"]
@@ -220,14 +283,20 @@ def test_slow_client_gets_408_and_cors_is_closed(start_service):
 
     s = start_service(grpc=False, env={"GRAINGRASP_BODY_TIMEOUT_S": "1"})
     with socket.create_connection(("127.0.0.1", s.port), timeout=10) as sock:
-        sock.sendall(b"POST /grasp HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                     b"Content-Length: 1000\r\n\r\n{\"points\": [")  # fmt: skip
+        sock.sendall(
+            b"POST /grasp HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+            b'Content-Length: 1000\r\n\r\n{"points": ['
+        )
         reply = _read_response(sock)  # the rest of the body never comes
     assert reply.startswith("HTTP/1.1 408") and "/problems/request-timeout" in reply
-    st, h, _ = http_json("OPTIONS", s.url("/grasp"), headers={"Origin": "https://elsewhere.example",
-                                                               "Access-Control-Request-Method": "POST"})
+    st, h, _ = http_json(
+        "OPTIONS",
+        s.url("/grasp"),
+        headers={"Origin": "https://elsewhere.example", "Access-Control-Request-Method": "POST"},
+    )
     assert "access-control-allow-origin" not in {k.lower() for k in h.keys()}
     s2 = start_service(grpc=False, env={"GRAINGRASP_CORS_ORIGINS": "https://lab.example"})
-    st, h, _ = http_json("OPTIONS", s2.url("/grasp"), headers={"Origin": "https://lab.example",
-                                                                "Access-Control-Request-Method": "POST"})
+    st, h, _ = http_json(
+        "OPTIONS", s2.url("/grasp"), headers={"Origin": "https://lab.example", "Access-Control-Request-Method": "POST"}
+    )
     assert st == 200 and h["Access-Control-Allow-Origin"] == "https://lab.example"

@@ -11,10 +11,14 @@ import time
 import numpy as np
 import pytest
 
-from tests.service.conftest import CeleryWorker, RedisServer, have_redis_server, http_json
+from tests.service.conftest import CeleryWorker, RedisServer, http_json
 from tests.service.test_jobs import LONG, SHORT, job, running_with_progress, submit, until
+from tests.system_tools import require
 
-pytestmark = pytest.mark.skipif(not have_redis_server(), reason="needs redis-server")
+
+@pytest.fixture(autouse=True)
+def _redis_server_installed():
+    require("redis-server", package="redis-server")
 
 
 @pytest.fixture
@@ -142,8 +146,11 @@ def test_bad_input_and_full_queue_behave_as_with_the_local_pool(stack, box_cloud
     s = api(queue_depth=1, wait_path="/healthz")
     st, _, p = http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist()[:10]})
     assert st == 422 and p["field"] == "points"
-    st, _, p = http_json("POST", s.url("/grasp"), {"points": box_cloud.tolist(), "finger_weights": {
-        f: 0 for f in ("thumb", "index", "middle", "ring", "pinky")}})  # fmt: skip
+    st, _, p = http_json(
+        "POST",
+        s.url("/grasp"),
+        {"points": box_cloud.tolist(), "finger_weights": {f: 0 for f in ("thumb", "index", "middle", "ring", "pinky")}},
+    )
     assert st == 422 and p["field"] == "finger_weights"
     assert http_json("GET", s.url("/jobs/feedfacefeedface"))[0] == 404
     first = submit(s, box_cloud, **SHORT)

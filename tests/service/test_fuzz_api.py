@@ -27,10 +27,14 @@ def fuzz_service(request, tmp_path_factory):
     """The service on the local pool, then on a Celery worker over a Redis of its own."""
     # Small limits so generated jobs stay short and ?wait= can't hold a request for minutes.
     env = {
-        "GRAINGRASP_MAX_WAIT_S": "1", "GRAINGRASP_MAX_ITERATIONS": "40", "GRAINGRASP_MAX_DIRECTIONS": "2",
-        "GRAINGRASP_MAX_SAMPLES": "2", "GRAINGRASP_QUEUE_DEPTH": "4", "GRAINGRASP_MAX_POINTS": "4000",
+        "GRAINGRASP_MAX_WAIT_S": "1",
+        "GRAINGRASP_MAX_ITERATIONS": "40",
+        "GRAINGRASP_MAX_DIRECTIONS": "2",
+        "GRAINGRASP_MAX_SAMPLES": "2",
+        "GRAINGRASP_QUEUE_DEPTH": "4",
+        "GRAINGRASP_MAX_POINTS": "4000",
         "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    }  # fmt: skip
+    }
     with service_on(request.param, tmp_path_factory.mktemp(f"fuzz_{request.param}"), env, grpc=False) as s:
         yield s
 
@@ -49,8 +53,9 @@ OPERATIONS = _operations()
 @pytest.mark.parametrize("mode", [GenerationMode.POSITIVE, GenerationMode.NEGATIVE], ids=["valid", "invalid"])
 @pytest.mark.parametrize("op", OPERATIONS, ids=[f"{o.method.upper()} {o.path}" for o in OPERATIONS])
 def test_no_server_errors(fuzz_service, op, mode):
-    @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
-              database=None)  # fmt: skip
+    @settings(
+        max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None
+    )
     @given(case=op.as_strategy(generation_mode=mode))
     def one(case):
         r = case.call(base_url=fuzz_service.base, timeout=60)

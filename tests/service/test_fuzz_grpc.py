@@ -25,15 +25,20 @@ from service.grpc import graingrasp_pb2_grpc as pb_grpc
 from tests.service.conftest import http_json, service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
-BLAMES_CALLER = {grpc.StatusCode.INVALID_ARGUMENT, grpc.StatusCode.NOT_FOUND, grpc.StatusCode.RESOURCE_EXHAUSTED,
-                 grpc.StatusCode.FAILED_PRECONDITION}  # fmt: skip
+BLAMES_CALLER = {
+    grpc.StatusCode.INVALID_ARGUMENT,
+    grpc.StatusCode.NOT_FOUND,
+    grpc.StatusCode.RESOURCE_EXHAUSTED,
+    grpc.StatusCode.FAILED_PRECONDITION,
+}
 #: "method CODE" -> calls.
 SEEN: dict[str, int] = {}
 #: "method field" -> INVALID_ARGUMENT answers naming that field.
 FIELDS: dict[str, int] = {}
 SUBMITTED: list[str] = []
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
-                database=None)  # fmt: skip
+FUZZ = settings(
+    max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None
+)
 
 # Real inputs for the generators to start from, so valid requests (and near misses) are common.
 _BOX = trimesh.creation.box((0.08, 0.05, 0.12))
@@ -51,10 +56,15 @@ def fuzz_service(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(f"fuzz_grpc_{request.param}")
     # Small limits so generated jobs stay short and Grasp can't hold a call for long.
     env = {
-        "GRAINGRASP_MAX_WAIT_S": "1", "GRAINGRASP_MAX_ITERATIONS": "40", "GRAINGRASP_MAX_DIRECTIONS": "2",
-        "GRAINGRASP_MAX_SAMPLES": "2", "GRAINGRASP_QUEUE_DEPTH": "4", "GRAINGRASP_MAX_POINTS": "4000",
-        "GRAINGRASP_MESH_SAMPLES": "500", "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    }  # fmt: skip
+        "GRAINGRASP_MAX_WAIT_S": "1",
+        "GRAINGRASP_MAX_ITERATIONS": "40",
+        "GRAINGRASP_MAX_DIRECTIONS": "2",
+        "GRAINGRASP_MAX_SAMPLES": "2",
+        "GRAINGRASP_QUEUE_DEPTH": "4",
+        "GRAINGRASP_MAX_POINTS": "4000",
+        "GRAINGRASP_MESH_SAMPLES": "500",
+        "GRAINGRASP_MAX_BODY_BYTES": "2000000",
+    }
     with service_on(request.param, tmp, env) as s:
         yield s
 
@@ -106,22 +116,30 @@ def _copy(message):
 # A field is drawn from its valid values or, when the draw picks it as hostile, from anything the
 # wire allows: a request is valid, has exactly one bad field, or has bad fields at random, so the
 # checks behind each field are each reached (all-random requests fail at the first field).
-GOOD_CLOUDS = st.sampled_from([
-    pb.Cloud(points=pb.Points(xyz=BOX_POINTS.ravel().tolist())),
-    pb.Cloud(f32le=BOX_POINTS.astype("<f4").tobytes(), units="m"),
-    pb.Cloud(file=pb.MeshFile(data=BOX_NPY, format="npy")),
-    pb.Cloud(file=pb.MeshFile(data=BOX_STL, format=".STL")),
-    pb.Cloud(points=pb.Points(xyz=(BOX_POINTS * 1000).ravel().tolist()), units="mm"),
-])
+GOOD_CLOUDS = st.sampled_from(
+    [
+        pb.Cloud(points=pb.Points(xyz=BOX_POINTS.ravel().tolist())),
+        pb.Cloud(f32le=BOX_POINTS.astype("<f4").tobytes(), units="m"),
+        pb.Cloud(file=pb.MeshFile(data=BOX_NPY, format="npy")),
+        pb.Cloud(file=pb.MeshFile(data=BOX_STL, format=".STL")),
+        pb.Cloud(points=pb.Points(xyz=(BOX_POINTS * 1000).ravel().tolist()), units="mm"),
+    ]
+)
 BAD_CLOUDS = st.one_of(
     st.builds(lambda xyz: pb.Cloud(points=pb.Points(xyz=xyz)), st.lists(doubles, max_size=400)),
-    st.builds(lambda b: pb.Cloud(f32le=b), st.one_of(_mutated(BOX_POINTS.astype("<f4").tobytes()),
-                                                     st.binary(max_size=2000))),
-    st.builds(lambda data, fmt: pb.Cloud(file=pb.MeshFile(data=data, format=fmt)),
-              st.one_of(_mutated(BOX_NPY), _mutated(BOX_STL), st.binary(max_size=1000)),
-              st.one_of(st.sampled_from(["npy", "stl", "obj", "ply", "glb", "", "exe"]), st.text(max_size=6))),
-    st.builds(lambda c, u: _set(_copy(c), units=u), GOOD_CLOUDS,
-              st.one_of(st.sampled_from(["km", "M", " m"]), st.text(max_size=4))),
+    st.builds(
+        lambda b: pb.Cloud(f32le=b), st.one_of(_mutated(BOX_POINTS.astype("<f4").tobytes()), st.binary(max_size=2000))
+    ),
+    st.builds(
+        lambda data, fmt: pb.Cloud(file=pb.MeshFile(data=data, format=fmt)),
+        st.one_of(_mutated(BOX_NPY), _mutated(BOX_STL), st.binary(max_size=1000)),
+        st.one_of(st.sampled_from(["npy", "stl", "obj", "ply", "glb", "", "exe"]), st.text(max_size=6)),
+    ),
+    st.builds(
+        lambda c, u: _set(_copy(c), units=u),
+        GOOD_CLOUDS,
+        st.one_of(st.sampled_from(["km", "M", " m"]), st.text(max_size=4)),
+    ),
     st.just(pb.Cloud()),
 )
 
@@ -143,9 +161,11 @@ def _field(draw, hostile: set[str], name: str, good, bad):
 @st.composite
 def contact_maps_requests(draw):
     hostile = draw(hostile_fields(("cloud", "n_samples", "seed")))
-    return _set(pb.ContactMapsRequest(cloud=_field(draw, hostile, "cloud", GOOD_CLOUDS, BAD_CLOUDS)),
-                n_samples=_field(draw, hostile, "n_samples", _optional(st.integers(1, 2)), int32),
-                seed=_field(draw, hostile, "seed", _optional(st.integers(0, 2**31 - 1)), int64))  # fmt: skip
+    return _set(
+        pb.ContactMapsRequest(cloud=_field(draw, hostile, "cloud", GOOD_CLOUDS, BAD_CLOUDS)),
+        n_samples=_field(draw, hostile, "n_samples", _optional(st.integers(1, 2)), int32),
+        seed=_field(draw, hostile, "seed", _optional(st.integers(0, 2**31 - 1)), int64),
+    )
 
 
 GRASP_FIELDS = ("cloud", "contact_map", "n_samples", "directions", "iterations", "seed", "finger_weights", "wait_s")
@@ -158,9 +178,15 @@ def grasp_requests(draw, waits: bool):
     req = pb.GraspRequest(cloud=cloud)
     n = len(cloud.points.xyz) // 3 if cloud.HasField("points") else 0
     given_map = st.lists(st.integers(0, 5), min_size=n, max_size=n).filter(lambda m: any(m)) if n else st.just([])
-    req.contact_map.extend(_field(draw, hostile, "contact_map", st.one_of(st.just([]), given_map),
-                                  st.one_of(st.lists(st.integers(-3, 8), min_size=300, max_size=300),
-                                            st.lists(int32, max_size=50))))  # fmt: skip
+    req.contact_map.extend(
+        _field(
+            draw,
+            hostile,
+            "contact_map",
+            st.one_of(st.just([]), given_map),
+            st.one_of(st.lists(st.integers(-3, 8), min_size=300, max_size=300), st.lists(int32, max_size=50)),
+        )
+    )
     # Unset directions and iterations mean the defaults (6, 300), beyond this service's limits.
     small = {"n_samples": (1, 1 if req.contact_map else 2), "directions": (1, 2), "iterations": (1, 40)}
     for name, (lo, hi) in small.items():
@@ -170,12 +196,20 @@ def grasp_requests(draw, waits: bool):
     if "finger_weights" in hostile or draw(st.booleans()):
         weights = pb.FingerWeights()
         for finger in ("thumb", "index", "middle", "ring", "pinky"):
-            _set(weights, **{finger: _field(draw, hostile, "finger_weights", _optional(st.floats(0.5, 100)),
-                                            _optional(doubles))})  # fmt: skip
+            _set(
+                weights,
+                **{finger: _field(draw, hostile, "finger_weights", _optional(st.floats(0.5, 100)), _optional(doubles))},
+            )
         req.finger_weights.CopyFrom(weights)
     if draw(st.booleans()):
-        req.returns.CopyFrom(pb.ReturnFields(vertices=draw(st.booleans()), faces=draw(st.booleans()),
-                                             joints=draw(st.booleans()), trajectory=draw(st.booleans())))  # fmt: skip
+        req.returns.CopyFrom(
+            pb.ReturnFields(
+                vertices=draw(st.booleans()),
+                faces=draw(st.booleans()),
+                joints=draw(st.booleans()),
+                trajectory=draw(st.booleans()),
+            )
+        )
     # SubmitGrasp must refuse wait_s (so any wait_s there is hostile); Grasp takes up to 1 s here.
     if waits:
         _set(req, wait_s=_field(draw, hostile, "wait_s", st.floats(0, 1), doubles))
@@ -195,9 +229,16 @@ def _call(channel, method: str, request, raw: bool = False):
     the caller."""
     path = f"/graingrasp.v1.GraspService/{method}"
     stream = method == "WatchJob"
-    kwargs = {} if raw else {"request_serializer": type(request).SerializeToString,
-                             "response_deserializer": pb.Job.FromString if method != "ContactMaps"
-                             else pb.ContactMapsResponse.FromString}  # fmt: skip
+    kwargs = (
+        {}
+        if raw
+        else {
+            "request_serializer": type(request).SerializeToString,
+            "response_deserializer": pb.Job.FromString
+            if method != "ContactMaps"
+            else pb.ContactMapsResponse.FromString,
+        }
+    )
     call = (channel.unary_stream if stream else channel.unary_unary)(path, **kwargs)
     try:
         answer = call(request, timeout=60)
@@ -271,9 +312,11 @@ def test_job_refs(channel, method):
 def test_raw_bytes(channel, method):
     """Bytes that are seldom a valid message: the wire format itself is fuzzed."""
     f32le = pb.Cloud(f32le=BOX_POINTS.astype("<f4").tobytes())
-    valid = {"ContactMaps": pb.ContactMapsRequest(cloud=f32le),
-             "Grasp": pb.GraspRequest(cloud=f32le, iterations=5, directions=1, wait_s=0.5),
-             "SubmitGrasp": pb.GraspRequest(cloud=f32le, iterations=5, directions=1)}
+    valid = {
+        "ContactMaps": pb.ContactMapsRequest(cloud=f32le),
+        "Grasp": pb.GraspRequest(cloud=f32le, iterations=5, directions=1, wait_s=0.5),
+        "SubmitGrasp": pb.GraspRequest(cloud=f32le, iterations=5, directions=1),
+    }
     valid = valid.get(method, pb.JobRef(id="0" * 32)).SerializeToString()
 
     @FUZZ
@@ -295,8 +338,11 @@ def test_undecodable_bytes_name_the_message(channel):
 def test_after_fuzzing_no_server_errors_and_no_worker_died(fuzz_service):
     # Run alone, it checks a service nothing was sent to; the counts say how much was.
     text = http_json("GET", fuzz_service.url("/metrics"))[2].decode()
-    bad = [x for x in text.splitlines() if x.startswith("graingrasp_grpc_requests_total")
-           and any(f'code="{c}"' in x for c in ("INTERNAL", "UNKNOWN"))]  # fmt: skip
+    bad = [
+        x
+        for x in text.splitlines()
+        if x.startswith("graingrasp_grpc_requests_total") and any(f'code="{c}"' in x for c in ("INTERNAL", "UNKNOWN"))
+    ]
     assert not bad, bad
     assert "graingrasp_worker_restarts 0.0" in text
     assert http_json("GET", fuzz_service.url("/readyz"))[0] == 200

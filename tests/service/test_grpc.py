@@ -15,13 +15,13 @@ from grpc_reflection.v1alpha.proto_reflection_descriptor_database import ProtoRe
 
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
+from model.hand.topology import FINGERS
 from service.grpc import generate
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
 from tests.service.conftest import http_json
 
 SMALL = {"iterations": 30, "directions": 2}
-FINGERS = ("thumb", "index", "middle", "ring", "pinky")
 #: A job that would run for minutes: only ever cancelled.
 LONG = {"iterations": 5000, "directions": 4}
 State = pb.Job.State
@@ -126,8 +126,10 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
     np.testing.assert_array_equal(np.array(r.faces).reshape(-1, 3), hand.faces)
     assert len(r.joints) == 21 * 3 and not r.HasField("trajectory")
     layer = HandLayer(hand, dtype=torch.float64)
-    mano = {k: torch.tensor([list(getattr(m, k))], dtype=torch.float64)
-            for k in ("global_orient", "hand_pose", "betas", "transl")}  # fmt: skip
+    mano = {
+        k: torch.tensor([list(getattr(m, k))], dtype=torch.float64)
+        for k in ("global_orient", "hand_pose", "betas", "transl")
+    }
     out = layer(**mano, return_normals=False)
     np.testing.assert_allclose(out.vertices[0].numpy(), verts, atol=1e-6)
     assert r.contact_map.source == "cvae" and len(r.contact_map.labels) == 500 and r.contact_map.sample == 0
@@ -139,8 +141,11 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
 
 
 def test_mesh_file_in_millimetres_with_vertices_only(stub, box_stl):
-    req = pb.GraspRequest(cloud=pb.Cloud(file=pb.MeshFile(data=box_stl, format=".STL"), units="mm"),
-                          returns=pb.ReturnFields(vertices=True, trajectory=True), **SMALL)  # fmt: skip
+    req = pb.GraspRequest(
+        cloud=pb.Cloud(file=pb.MeshFile(data=box_stl, format=".STL"), units="mm"),
+        returns=pb.ReturnFields(vertices=True, trajectory=True),
+        **SMALL,
+    )
     job = stub.Grasp(req, timeout=120)
     assert job.state == State.STATE_SUCCEEDED, job.error
     r = job.result
@@ -228,25 +233,40 @@ def _nan(points: np.ndarray) -> np.ndarray:
 BAD_GRASPS = {
     "too few points": (lambda p: _bad(p[:10]), "cloud", "10 rows"),
     "NaN": (lambda p: _bad(_nan(p)), "cloud", "NaN"),
-    "all fingers zero": (lambda p: _bad(p, finger_weights=pb.FingerWeights(thumb=0, index=0, middle=0, ring=0,
-                                                                          pinky=0)), "finger_weights", "all zero"),
-    "finger weight too big": (lambda p: _bad(p, finger_weights=pb.FingerWeights(ring=101)), "finger_weights.ring",
-                              "0..100"),
+    "all fingers zero": (
+        lambda p: _bad(p, finger_weights=pb.FingerWeights(thumb=0, index=0, middle=0, ring=0, pinky=0)),
+        "finger_weights",
+        "all zero",
+    ),
+    "finger weight too big": (
+        lambda p: _bad(p, finger_weights=pb.FingerWeights(ring=101)),
+        "finger_weights.ring",
+        "0..100",
+    ),
     "contact map length": (lambda p: _bad(p, contact_map=[1, 2, 3, 4, 5] * 2), "contact_map", "10 labels"),
-    "corrupt mesh": (lambda p: pb.GraspRequest(cloud=pb.Cloud(file=pb.MeshFile(data=b"solid nope\x00\xff" * 7,
-                                                                               format="ply"))), "cloud.file", "ply"),
-    "unknown file format": (lambda p: pb.GraspRequest(cloud=pb.Cloud(file=pb.MeshFile(data=b"x", format="step"))),
-                            "cloud.file.format", "step"),
+    "corrupt mesh": (
+        lambda p: pb.GraspRequest(cloud=pb.Cloud(file=pb.MeshFile(data=b"solid nope\x00\xff" * 7, format="ply"))),
+        "cloud.file",
+        "ply",
+    ),
+    "unknown file format": (
+        lambda p: pb.GraspRequest(cloud=pb.Cloud(file=pb.MeshFile(data=b"x", format="step"))),
+        "cloud.file.format",
+        "step",
+    ),
     "no cloud": (lambda p: pb.GraspRequest(iterations=30), "cloud", "no cloud"),
-    "xyz not triples": (lambda p: pb.GraspRequest(cloud=pb.Cloud(points=pb.Points(xyz=[0.0] * 301))),
-                        "cloud.points.xyz", "301 values"),
+    "xyz not triples": (
+        lambda p: pb.GraspRequest(cloud=pb.Cloud(points=pb.Points(xyz=[0.0] * 301))),
+        "cloud.points.xyz",
+        "301 values",
+    ),
     "f32le not triples": (lambda p: pb.GraspRequest(cloud=pb.Cloud(f32le=b"\x00" * 13)), "cloud.f32le", "13 bytes"),
     "bad units": (lambda p: pb.GraspRequest(cloud=cloud(p, units="inch")), "cloud.units", "inch"),
     "iterations 0": (lambda p: _bad(p, iterations=0), "iterations", "1..5000"),
     "too many directions": (lambda p: grasp_request(p, directions=33), "directions", "1..32"),
     "negative seed": (lambda p: _bad(p, seed=-1), "seed", "-1"),
     "wait beyond the limit": (lambda p: _bad(p, wait_s=601), "wait_s", "601"),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("case", list(BAD_GRASPS))
@@ -262,8 +282,10 @@ def test_submit_refuses_a_wait_and_contact_maps_checks_its_input(stub, box_cloud
     err = rpc_error(stub.SubmitGrasp, _bad(box_cloud, wait_s=5))
     assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and err.details().startswith("wait_s: ")
     err = rpc_error(stub.ContactMaps, pb.ContactMapsRequest(cloud=cloud(box_cloud), n_samples=17))
-    assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and err.details() == "n_samples: n_samples must be in " \
-        "1..16, got 17"  # fmt: skip
+    assert (
+        err.code() == grpc.StatusCode.INVALID_ARGUMENT
+        and err.details() == "n_samples: n_samples must be in 1..16, got 17"
+    )
     err = rpc_error(stub.ContactMaps, pb.ContactMapsRequest(cloud=cloud(box_cloud[:3])))
     # The checks shared with HTTP say "points"; gRPC names the proto's field.
     assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == "cloud"
@@ -294,8 +316,14 @@ def test_health_and_reflection(shared_service):
         # The whole proto comes back, so a client without our files can call it (grpcurl does).
         proto = db.FindFileContainingSymbol("graingrasp.v1.GraspService")
         assert proto.name == "service/grpc/graingrasp.proto" and proto.package == "graingrasp.v1"
-        assert [m.name for m in proto.service[0].method] == ["ContactMaps", "Grasp", "SubmitGrasp", "GetJob",
-                                                             "CancelJob", "WatchJob"]  # fmt: skip
+        assert [m.name for m in proto.service[0].method] == [
+            "ContactMaps",
+            "Grasp",
+            "SubmitGrasp",
+            "GetJob",
+            "CancelJob",
+            "WatchJob",
+        ]
 
 
 def _metrics(service) -> str:

@@ -35,8 +35,12 @@ def test_every_route_has_a_curl_example():
     from service.app import create_app
 
     block = _curl_block()
-    paths = {r.path for r in create_app().routes if hasattr(r, "methods")} - {"/openapi.json", "/docs",
-                                                                              "/docs/oauth2-redirect", "/redoc"}
+    paths = {r.path for r in create_app().routes if hasattr(r, "methods")} - {
+        "/openapi.json",
+        "/docs",
+        "/docs/oauth2-redirect",
+        "/redoc",
+    }
     routes = {p.replace("{job_id}", "$ID").replace(".{fmt}", ".obj") for p in paths}
     missing = [p for p in routes if not p.startswith("/viewer") and p != "/" and p not in block]
     assert not missing, f"README has no curl example for {missing}"

@@ -23,6 +23,7 @@ from service.api.viewer import EXAMPLES, plotly_js_path
 from tests.conftest import REPO
 from tests.service.conftest import ServiceProcess, http_json
 from tests.service.test_api import multipart
+from tests.system_tools import require
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
@@ -55,8 +56,21 @@ def test_root_redirects_to_a_page_that_loads_only_its_own_scripts(svc):
     st, h, js = http_json("GET", svc.url("/viewer/viewer.js"))
     assert st == 200 and "javascript" in h["Content-Type"] and b"/contact_maps" in js
     assert not CDN_URL.search(js)
-    for el in (b"file", b"example", b"units", b"maps-btn", b"grasp-btn", b"cancel-btn", b"state", b"progress",
-               b"error", b"iterations", b"download-json", b"download-obj", b"plot"):  # fmt: skip
+    for el in (
+        b"file",
+        b"example",
+        b"units",
+        b"maps-btn",
+        b"grasp-btn",
+        b"cancel-btn",
+        b"state",
+        b"progress",
+        b"error",
+        b"iterations",
+        b"download-json",
+        b"download-obj",
+        b"plot",
+    ):
         assert b'id="' + el + b'"' in html
     # The page is not in the API schema; the examples and /viewer/cloud are.
     paths = http_json("GET", svc.url("/openapi.json"))[2]["paths"]
@@ -110,8 +124,7 @@ def test_cloud_of_an_upload_is_the_services_sampling_in_the_files_units(svc, box
     assert np.array_equal(pts, sample_mesh(load_mesh(box_stl, ".stl"), 3000, 5))
     # The same seed gives /contact_maps the same cloud whether it gets the file or these points.
     st, _, by_file = http_json("POST", svc.url("/contact_maps"), body, headers)
-    st2, _, by_points = http_json("POST", svc.url("/contact_maps"), {"points": c["points"], "units": "mm",
-                                                                      "seed": 5})  # fmt: skip
+    st2, _, by_points = http_json("POST", svc.url("/contact_maps"), {"points": c["points"], "units": "mm", "seed": 5})
     assert st == st2 == 200 and by_file["labels"] == by_points["labels"]
 
 
@@ -129,20 +142,27 @@ def test_cloud_refuses_what_the_upload_endpoints_refuse(svc):
 # --- the page in a browser ---
 @pytest.fixture(scope="module")
 def browser():
-    if not (CHROMIUM.exists() and CHROMEDRIVER.exists()):
-        pytest.skip(f"needs {CHROMIUM} and {CHROMEDRIVER} (Debian: apt-get install chromium chromium-driver)")
+    require(str(CHROMIUM), str(CHROMEDRIVER), package="chromium chromium-driver")
     webdriver = pytest.importorskip("selenium.webdriver")
     opts = webdriver.ChromeOptions()
     opts.binary_location = str(CHROMIUM)
     # SwiftShader: WebGL without a GPU, which plotly's 3D traces need.
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,900",
-                "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars"):  # fmt: skip
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--window-size=1400,900",
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--hide-scrollbars",
+    ):
         opts.add_argument(arg)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=str(CHROMEDRIVER)))
     # The page's own size, not the window's (which includes the browser's frame), for the screenshot.
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": 1400, "height": 900, "deviceScaleFactor": 1, "mobile": False})  # fmt: skip
+    driver.execute_cdp_cmd(
+        "Emulation.setDeviceMetricsOverride", {"width": 1400, "height": 900, "deviceScaleFactor": 1, "mobile": False}
+    )
     driver.set_script_timeout(30)
     yield driver
     driver.quit()
@@ -172,16 +192,20 @@ def traces(driver) -> list[dict]:
 
 def open_page(driver, svc):
     driver.get(svc.url("/viewer"))
-    wait_for(driver, lambda d: len(d.find_elements("css selector", "#example option")) > len(EXAMPLES),
-             what="the example list")  # fmt: skip
+    wait_for(
+        driver,
+        lambda d: len(d.find_elements("css selector", "#example option")) > len(EXAMPLES),
+        what="the example list",
+    )
 
 
 def choose_example(driver, name: str):
     from selenium.webdriver.support.ui import Select
 
     Select(driver.find_element("id", "example")).select_by_value(name)
-    wait_for(driver, lambda d: [t for t in traces(d) if t["type"] == "scatter3d" and t["n"] == 3000],
-             what="the grey cloud")  # fmt: skip
+    wait_for(
+        driver, lambda d: [t for t in traces(d) if t["type"] == "scatter3d" and t["n"] == 3000], what="the grey cloud"
+    )
 
 
 def set_number(driver, el_id: str, value):
@@ -198,11 +222,19 @@ def test_page_draws_contact_maps_and_a_grasp(svc, browser, tmp_path):
     assert d.find_element("id", "grasp-btn").is_enabled() and not d.find_element("id", "download-obj").is_enabled()
 
     d.find_element("id", "maps-btn").click()
-    coloured = wait_for(d, lambda d: [t for t in traces(d) if t["type"] == "scatter3d" and not
-                                      t["name"].startswith(("object", "none"))], what="the contact map")  # fmt: skip
+    coloured = wait_for(
+        d,
+        lambda d: [t for t in traces(d) if t["type"] == "scatter3d" and not t["name"].startswith(("object", "none"))],
+        what="the contact map",
+    )
     pts = [t for t in traces(d) if t["type"] == "scatter3d"]
     assert sum(t["n"] for t in pts) == 3000 and {t["color"] for t in coloured} <= {
-        "#e41a1c", "#1fa82a", "#1f4fe0", "#f2c500", "#e01fd0"}  # fmt: skip
+        "#e41a1c",
+        "#1fa82a",
+        "#1f4fe0",
+        "#f2c500",
+        "#e01fd0",
+    }
 
     # 40 x 2 proves the page; the docs picture is worth the service's defaults, a grasp that holds.
     docs = os.environ.get("GRAINGRASP_UPDATE_DOCS") == "1"
@@ -210,8 +242,9 @@ def test_page_draws_contact_maps_and_a_grasp(svc, browser, tmp_path):
     set_number(d, "directions", 6 if docs else 2)
     set_number(d, "seed", 1)  # a map that all five fingers touch
     # A slider's value reaches the request: the result echoes the weights it used.
-    d.execute_script("const e = document.getElementById('w-pinky'); e.value = '0.5';"
-                     "e.dispatchEvent(new Event('input'));")  # fmt: skip
+    d.execute_script(
+        "const e = document.getElementById('w-pinky'); e.value = '0.5';e.dispatchEvent(new Event('input'));"
+    )
     assert d.find_element("id", "w-pinky-value").text == "0.5"
     d.find_element("id", "grasp-btn").click()
     wait_for(d, lambda d: d.find_element("id", "state").text == "succeeded", timeout=120, what="the grasp")

@@ -7,7 +7,8 @@ import numpy as np
 import torch
 
 from model.classifier.dataset import GraspDataset, build_examples
-from model.classifier.train import load_weights, roc_auc, sibling_top1
+from model.classifier.train import roc_auc, sibling_top1
+from model.classifier.weights import load_weights
 from model.data.engine import hold_labels
 from model.data.splits import grasp_files, split_by_object
 from model.hand.asset import load_hand_asset

@@ -11,9 +11,14 @@ from model.objects import object_ids
 
 NAME = "validation-all-v1"
 ids = [i for i in object_ids("train") if is_validation_object(i, 0.1)]
-print(json.dumps({
-    "name": NAME,
-    "rule": "every validation object of the training split (val_fraction 0.1), in split order; "
-    "seed = sha256(name:object_id)",
-    "cases": [{"object_id": i, "seed": case_seed(NAME, i)} for i in ids],
-}, indent=1))
+print(
+    json.dumps(
+        {
+            "name": NAME,
+            "rule": "every validation object of the training split (val_fraction 0.1), in split order; "
+            "seed = sha256(name:object_id)",
+            "cases": [{"object_id": i, "seed": case_seed(NAME, i)} for i in ids],
+        },
+        indent=1,
+    )
+)

@@ -21,7 +21,24 @@ from .results import Candidate, ContactMaps, GraspResult, Job
 
 __version__ = "0.1.0"
 __all__ = [
-    "AsyncGraspClient", "CallTimeout", "Candidate", "Conflict", "ContactMaps", "GraspClient", "GraspClientError",
-    "GraspResult", "GraspTimeout", "InvalidInput", "Job", "JobCancelled", "JobFailed", "NotFound", "ProblemError",
-    "QueueFull", "RetryPolicy", "ServerError", "Unauthorized", "Unavailable",
-]  # fmt: skip
+    "AsyncGraspClient",
+    "CallTimeout",
+    "Candidate",
+    "Conflict",
+    "ContactMaps",
+    "GraspClient",
+    "GraspClientError",
+    "GraspResult",
+    "GraspTimeout",
+    "InvalidInput",
+    "Job",
+    "JobCancelled",
+    "JobFailed",
+    "NotFound",
+    "ProblemError",
+    "QueueFull",
+    "RetryPolicy",
+    "ServerError",
+    "Unauthorized",
+    "Unavailable",
+]

@@ -96,8 +96,9 @@ class _Base:
         return left, 0.0 if progress is not None else min(LONG_POLL_S, left)
 
     @staticmethod
-    def _polled(job: Job, job_id: str, deadline: float | None, timeout: float | None,
-                progress: Progress | None) -> GraspResult | None:  # fmt: skip
+    def _polled(
+        job: Job, job_id: str, deadline: float | None, timeout: float | None, progress: Progress | None
+    ) -> GraspResult | None:
         """The result once the job ended (or its error raised), else None to poll again."""
         if progress is not None and job.progress is not None:
             progress(job.progress, job)
@@ -122,8 +123,9 @@ def _grpc_class(cls: type, base: type, grpc_class: type) -> type:
         return cls
     if cls is base:
         return grpc_class
-    raise TypeError(f"{cls.__name__} subclasses {base.__name__}, which is HTTP; for gRPC subclass "
-                    f"{grpc_class.__name__}")  # fmt: skip
+    raise TypeError(
+        f"{cls.__name__} subclasses {base.__name__}, which is HTTP; for gRPC subclass {grpc_class.__name__}"
+    )
 
 
 class GraspClient(_Base):
@@ -132,19 +134,35 @@ class GraspClient(_Base):
     below it); transport: "http" (the default), "grpc" (needs the grpc extra), or an httpx
     transport (tests, proxies). Both transports return the same results and raise the same errors."""
 
-    def __new__(cls, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                retry: RetryPolicy | None = None, transport: httpx.BaseTransport | str | None = "http"):  # fmt: skip
+    def __new__(
+        cls,
+        url: str = "http://127.0.0.1:8000",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: httpx.BaseTransport | str | None = "http",
+    ):
         if _transport_kind(transport) == "grpc":
             from .grpc_client import GrpcGraspClient
 
             cls = _grpc_class(cls, GraspClient, GrpcGraspClient)
         return super().__new__(cls)
 
-    def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None, transport: httpx.BaseTransport | str | None = "http"):  # fmt: skip
+    def __init__(
+        self,
+        url: str = "http://127.0.0.1:8000",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: httpx.BaseTransport | str | None = "http",
+    ):
         super().__init__(url, api_key, timeout, retry)
-        self._http = httpx.Client(base_url=self.url, headers=self._headers, timeout=timeout,
-                                  transport=None if isinstance(transport, str) else transport)  # fmt: skip
+        self._http = httpx.Client(
+            base_url=self.url,
+            headers=self._headers,
+            timeout=timeout,
+            transport=None if isinstance(transport, str) else transport,
+        )
 
     def close(self) -> None:
         self._http.close()
@@ -195,15 +213,17 @@ class GraspClient(_Base):
     def cancel(self, job_id: str) -> Job:
         return Job.from_json(self._send("DELETE", f"/jobs/{job_id}").json())
 
-    def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
-               poll_s: float = 0.5) -> GraspResult:  # fmt: skip
+    def result(
+        self, job_id: str, timeout: float | None = None, progress: Progress | None = None, poll_s: float = 0.5
+    ) -> GraspResult:
         """Wait for the job and return its grasp; JobFailed / JobCancelled / GraspTimeout otherwise.
         With ``progress`` it polls every ``poll_s`` to report; without, it long-polls."""
         deadline = self._deadline(timeout)
         while True:
             left, wait = self._poll(deadline, progress)
-            job = Job.from_json(self._send("GET", f"/jobs/{job_id}", params={"wait": wait},
-                                           timeout=self._timeout + wait).json())  # fmt: skip
+            job = Job.from_json(
+                self._send("GET", f"/jobs/{job_id}", params={"wait": wait}, timeout=self._timeout + wait).json()
+            )
             result = self._polled(job, job_id, deadline, timeout, progress)
             if result is not None:
                 return result
@@ -222,21 +242,35 @@ class GraspClient(_Base):
 class AsyncGraspClient(_Base):
     """GraspClient's methods as coroutines (``transport="grpc"`` too)."""
 
-    def __new__(cls, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                retry: RetryPolicy | None = None,
-                transport: httpx.AsyncBaseTransport | str | None = "http"):  # fmt: skip
+    def __new__(
+        cls,
+        url: str = "http://127.0.0.1:8000",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: httpx.AsyncBaseTransport | str | None = "http",
+    ):
         if _transport_kind(transport) == "grpc":
             from .grpc_client import AsyncGrpcGraspClient
 
             cls = _grpc_class(cls, AsyncGraspClient, AsyncGrpcGraspClient)
         return super().__new__(cls)
 
-    def __init__(self, url: str = "http://127.0.0.1:8000", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None,
-                 transport: httpx.AsyncBaseTransport | str | None = "http"):  # fmt: skip
+    def __init__(
+        self,
+        url: str = "http://127.0.0.1:8000",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: httpx.AsyncBaseTransport | str | None = "http",
+    ):
         super().__init__(url, api_key, timeout, retry)
-        self._http = httpx.AsyncClient(base_url=self.url, headers=self._headers, timeout=timeout,
-                                       transport=None if isinstance(transport, str) else transport)  # fmt: skip
+        self._http = httpx.AsyncClient(
+            base_url=self.url,
+            headers=self._headers,
+            timeout=timeout,
+            transport=None if isinstance(transport, str) else transport,
+        )
 
     async def aclose(self) -> None:
         await self._http.aclose()
@@ -285,8 +319,9 @@ class AsyncGraspClient(_Base):
     async def cancel(self, job_id: str) -> Job:
         return Job.from_json((await self._send("DELETE", f"/jobs/{job_id}")).json())
 
-    async def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
-                     poll_s: float = 0.5) -> GraspResult:  # fmt: skip
+    async def result(
+        self, job_id: str, timeout: float | None = None, progress: Progress | None = None, poll_s: float = 0.5
+    ) -> GraspResult:
         deadline = self._deadline(timeout)
         while True:
             left, wait = self._poll(deadline, progress)
@@ -297,8 +332,9 @@ class AsyncGraspClient(_Base):
             if progress is not None:
                 await asyncio.sleep(min(poll_s, left))
 
-    async def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None,
-                    **options) -> GraspResult:  # fmt: skip
+    async def grasp(
+        self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options
+    ) -> GraspResult:
         job = await self.submit(cloud, **options)
         return await self.result(job.id, timeout=timeout, progress=progress)
 

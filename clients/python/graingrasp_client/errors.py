@@ -82,8 +82,16 @@ class GraspTimeout(GraspClientError, TimeoutError):
         super().__init__(f"job {job_id} did not end within {seconds:g} s; it is still on the server")
 
 
-_BY_STATUS = {401: Unauthorized, 404: NotFound, 409: Conflict, 413: InvalidInput, 415: InvalidInput,
-              422: InvalidInput, 503: Unavailable, 504: CallTimeout}  # fmt: skip
+_BY_STATUS = {
+    401: Unauthorized,
+    404: NotFound,
+    409: Conflict,
+    413: InvalidInput,
+    415: InvalidInput,
+    422: InvalidInput,
+    503: Unavailable,
+    504: CallTimeout,
+}
 
 
 def problem_error(status: int, body, retry_after: float | None = None) -> ProblemError:

@@ -24,10 +24,13 @@ pb = gt.pb
 #: pings every 20 s or more). Reconnection backs off to 5 s at most, not grpc's 120 s, so a
 #: restarted service is found again within seconds.
 CHANNEL_OPTIONS = (
-    ("grpc.max_receive_message_length", 256 * 2**20), ("grpc.max_send_message_length", 256 * 2**20),
-    ("grpc.keepalive_time_ms", 60_000), ("grpc.keepalive_timeout_ms", 20_000),
-    ("grpc.initial_reconnect_backoff_ms", 500), ("grpc.max_reconnect_backoff_ms", 5_000),
-)  # fmt: skip
+    ("grpc.max_receive_message_length", 256 * 2**20),
+    ("grpc.max_send_message_length", 256 * 2**20),
+    ("grpc.keepalive_time_ms", 60_000),
+    ("grpc.keepalive_timeout_ms", 20_000),
+    ("grpc.initial_reconnect_backoff_ms", 500),
+    ("grpc.max_reconnect_backoff_ms", 5_000),
+)
 HEALTH_CHECK = "/grpc.health.v1.Health/Check"
 #: A serialized grpc.health.v1.HealthCheckResponse{status: SERVING}.
 SERVING = b"\x08\x01"
@@ -58,8 +61,11 @@ class _Grpc:
         self._ensure_channel()
         response_type, streams = gt.METHODS[name]
         make = self._channel.unary_stream if streams else self._channel.unary_unary
-        return make(gt.SERVICE + name, request_serializer=type(request).SerializeToString,
-                    response_deserializer=response_type.FromString)  # fmt: skip
+        return make(
+            gt.SERVICE + name,
+            request_serializer=type(request).SerializeToString,
+            response_deserializer=response_type.FromString,
+        )
 
     def _health(self):
         self._ensure_channel()
@@ -109,8 +115,14 @@ class _Grpc:
 class GrpcGraspClient(_Grpc, GraspClient):
     """GraspClient over gRPC; ``url`` is the service's gRPC ``host:port`` (or ``grpc://host:port``)."""
 
-    def __init__(self, url: str = "127.0.0.1:50051", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None, transport: str = "grpc"):  # fmt: skip
+    def __init__(
+        self,
+        url: str = "127.0.0.1:50051",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: str = "grpc",
+    ):
         _Base.__init__(self, url, api_key, timeout, retry)
         self._open(url, api_key)
 
@@ -155,8 +167,9 @@ class GrpcGraspClient(_Grpc, GraspClient):
     def cancel(self, job_id: str) -> Job:
         return Job.from_json(gt.job_json(self._call("CancelJob", pb.JobRef(id=job_id))))
 
-    def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
-               poll_s: float = 0.5) -> GraspResult:  # fmt: skip
+    def result(
+        self, job_id: str, timeout: float | None = None, progress: Progress | None = None, poll_s: float = 0.5
+    ) -> GraspResult:
         """Wait for the job (following its WatchJob stream) and return its grasp; JobFailed /
         JobCancelled / GraspTimeout otherwise. ``poll_s`` is unused: the stream reports every change.
         A watch that breaks off is opened again; the retry policy's attempts count breaks in a row."""
@@ -189,8 +202,14 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
     """AsyncGraspClient over gRPC (grpc.aio). Its channel is made on the first call, inside the event
     loop that uses it (an aio channel belongs to the loop it was made in)."""
 
-    def __init__(self, url: str = "127.0.0.1:50051", api_key: str | None = None, timeout: float = 60.0,
-                 retry: RetryPolicy | None = None, transport: str = "grpc"):  # fmt: skip
+    def __init__(
+        self,
+        url: str = "127.0.0.1:50051",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+        transport: str = "grpc",
+    ):
         _Base.__init__(self, url, api_key, timeout, retry)
         self._open(url, api_key)
 
@@ -245,8 +264,9 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
     async def cancel(self, job_id: str) -> Job:
         return Job.from_json(gt.job_json(await self._call("CancelJob", pb.JobRef(id=job_id))))
 
-    async def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None,
-                     poll_s: float = 0.5) -> GraspResult:  # fmt: skip
+    async def result(
+        self, job_id: str, timeout: float | None = None, progress: Progress | None = None, poll_s: float = 0.5
+    ) -> GraspResult:
         deadline = self._deadline(timeout)
         ref = pb.JobRef(id=job_id)
         watch = self._method("WatchJob", ref)

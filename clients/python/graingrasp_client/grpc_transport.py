@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GraspClientError, ProblemError, problem_error
-from .inputs import cloud_source
+from .inputs import FINGER_ORDER, cloud_source
 
 try:
     import grpc
@@ -31,21 +31,29 @@ SERVICE = "/graingrasp.v1.GraspService/"
 KEY_METADATA = "x-api-key"
 #: (response type, streams?) of each method.
 METHODS = {
-    "ContactMaps": (pb.ContactMapsResponse, False), "SubmitGrasp": (pb.Job, False), "GetJob": (pb.Job, False),
-    "CancelJob": (pb.Job, False), "WatchJob": (pb.Job, True),
-}  # fmt: skip
+    "ContactMaps": (pb.ContactMapsResponse, False),
+    "SubmitGrasp": (pb.Job, False),
+    "GetJob": (pb.Job, False),
+    "CancelJob": (pb.Job, False),
+    "WatchJob": (pb.Job, True),
+}
 #: A status code -> the HTTP status whose typed error it becomes. CANCELLED comes from a server that
 #: is stopping (the client never cancels a call itself), so it is as unavailable as a 503.
 HTTP_STATUS = {
-    grpc.StatusCode.INVALID_ARGUMENT: 422, grpc.StatusCode.NOT_FOUND: 404, grpc.StatusCode.FAILED_PRECONDITION: 409,
-    grpc.StatusCode.UNAUTHENTICATED: 401, grpc.StatusCode.UNAVAILABLE: 503, grpc.StatusCode.CANCELLED: 503,
-    grpc.StatusCode.DEADLINE_EXCEEDED: 504, grpc.StatusCode.UNIMPLEMENTED: 501,
-}  # fmt: skip
+    grpc.StatusCode.INVALID_ARGUMENT: 422,
+    grpc.StatusCode.NOT_FOUND: 404,
+    grpc.StatusCode.FAILED_PRECONDITION: 409,
+    grpc.StatusCode.UNAUTHENTICATED: 401,
+    grpc.StatusCode.UNAVAILABLE: 503,
+    grpc.StatusCode.CANCELLED: 503,
+    grpc.StatusCode.DEADLINE_EXCEEDED: 504,
+    grpc.StatusCode.UNIMPLEMENTED: 501,
+}
 #: Methods that change nothing on the server, so a call that may have reached it can be sent again.
 IDEMPOTENT = frozenset({"ContactMaps", "GetJob", "CancelJob", "WatchJob"})
-STATES = {pb.Job.State.Value(f"STATE_{s.upper()}"): s for s in ("queued", "running", "succeeded", "failed",
-                                                                 "cancelled")}  # fmt: skip
-FINGERS = ("thumb", "index", "middle", "ring", "pinky")
+STATES = {
+    pb.Job.State.Value(f"STATE_{s.upper()}"): s for s in ("queued", "running", "succeeded", "failed", "cancelled")
+}
 
 
 def target_of(url: str) -> str:
@@ -93,9 +101,9 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
         if name in body:
             _put(req, name, body[name])
     if "finger_weights" in body:
-        unknown = set(body["finger_weights"]) - set(FINGERS)
+        unknown = set(body["finger_weights"]) - set(FINGER_ORDER)
         if unknown:
-            raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGERS)}")
+            raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}")
         req.finger_weights.CopyFrom(pb.FingerWeights(**body["finger_weights"]))
     req.returns.CopyFrom(pb.ReturnFields(**body.get("return", {})))
     return req
@@ -103,29 +111,42 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
 
 # ---------------------------------------------------------------- answers, as the HTTP API's JSON
 def contact_maps_json(r: pb.ContactMapsResponse) -> dict:
-    return {"labels": [list(m.labels) for m in r.maps], "fingers": list(r.fingers), "source": r.source,
-            "seed": r.seed, "notes": list(r.notes), "hand_model": {"name": r.hand_model.name,
-                                                                    "hash": r.hand_model.hash}}  # fmt: skip
+    return {
+        "labels": [list(m.labels) for m in r.maps],
+        "fingers": list(r.fingers),
+        "source": r.source,
+        "seed": r.seed,
+        "notes": list(r.notes),
+        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash},
+    }
 
 
 def _mano(m: pb.Mano) -> dict:
-    return {"global_orient": list(m.global_orient), "hand_pose": list(m.hand_pose), "betas": list(m.betas),
-            "transl": list(m.transl)}  # fmt: skip
+    return {
+        "global_orient": list(m.global_orient),
+        "hand_pose": list(m.hand_pose),
+        "betas": list(m.betas),
+        "transl": list(m.transl),
+    }
 
 
 def _fingers(p: pb.PerFinger) -> dict:
-    return {f: getattr(p, f) for f in FINGERS}
+    return {f: getattr(p, f) for f in FINGER_ORDER}
 
 
 def _candidate(c: pb.Candidate) -> dict:
     e = c.energies
     return {
-        "rank": c.rank, "sample": c.sample, "direction": c.direction, "mano": _mano(c.mano),
+        "rank": c.rank,
+        "sample": c.sample,
+        "direction": c.direction,
+        "mano": _mano(c.mano),
         "energies": {k: getattr(e, k) for k in ("dis", "dct", "dcf", "net", "pen", "limit")},
         "classifier_probability": c.classifier_probability if c.HasField("classifier_probability") else None,
         "hold_probability": c.hold_probability if c.HasField("hold_probability") else None,
-        "penetrating_points": c.penetrating_points, "tip_distance_mm": _fingers(c.tip_distance_mm),
-    }  # fmt: skip
+        "penetrating_points": c.penetrating_points,
+        "tip_distance_mm": _fingers(c.tip_distance_mm),
+    }
 
 
 def result_json(r: pb.GraspResult) -> dict:
@@ -134,33 +155,47 @@ def result_json(r: pb.GraspResult) -> dict:
 
     t = r.trajectory
     return {
-        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash}, "units": r.units,
-        "mano_units": r.mano_units, "mano": _mano(r.mano),
+        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash},
+        "units": r.units,
+        "mano_units": r.mano_units,
+        "mano": _mano(r.mano),
         "chosen": {"sample": r.chosen.sample, "direction": r.chosen.direction},
         "candidates": [_candidate(c) for c in r.candidates],
-        "contact_map": {"labels": list(r.contact_map.labels), "source": r.contact_map.source,
-                        "sample": r.contact_map.sample},
+        "contact_map": {
+            "labels": list(r.contact_map.labels),
+            "source": r.contact_map.source,
+            "sample": r.contact_map.sample,
+        },
         "contact_maps": [list(m.labels) for m in r.contact_maps] or None,
-        "finger_weights": _fingers(r.finger_weights), "timings": dict(r.timings), "notes": list(r.notes),
-        "vertices": rows(r.vertices, 3, np.float64), "faces": rows(r.faces, 3, np.int64),
+        "finger_weights": _fingers(r.finger_weights),
+        "timings": dict(r.timings),
+        "notes": list(r.notes),
+        "vertices": rows(r.vertices, 3, np.float64),
+        "faces": rows(r.faces, 3, np.int64),
         "joints": rows(r.joints, 3, np.float64),
         "trajectory": np.asarray(t.xyz, dtype=np.float32).reshape(t.steps, t.vertices, 3).tolist()
-        if r.HasField("trajectory") else None,
-    }  # fmt: skip
+        if r.HasField("trajectory")
+        else None,
+    }
 
 
 def job_json(j: pb.Job) -> dict:
     p, e = j.progress, j.error
     return {
-        "id": j.id, "kind": j.kind, "state": STATES.get(j.state, "unknown"), "created_at": j.created_at,
+        "id": j.id,
+        "kind": j.kind,
+        "state": STATES.get(j.state, "unknown"),
+        "created_at": j.created_at,
         "started_at": j.started_at if j.HasField("started_at") else None,
-        "finished_at": j.finished_at if j.HasField("finished_at") else None, "attempts": j.attempts,
+        "finished_at": j.finished_at if j.HasField("finished_at") else None,
+        "attempts": j.attempts,
         "progress": {"done": p.done, "total": p.total, "fraction": p.fraction} if j.HasField("progress") else None,
         "cancel_requested": j.cancel_requested,
         "error": {"type": e.type, "detail": e.detail, "field": e.field if e.HasField("field") else None}
-        if j.HasField("error") else None,
+        if j.HasField("error")
+        else None,
         "result": result_json(j.result) if j.HasField("result") else None,
-    }  # fmt: skip
+    }
 
 
 # ---------------------------------------------------------------- errors

@@ -13,13 +13,24 @@ MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb")
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
 
 
-def options_body(units: str = "m", contact_map=None, n_samples: int | None = None, finger_weights=None,
-                 directions: int | None = None, iterations: int | None = None, seed: int | None = None,
-                 vertices: bool = True, faces: bool = True, joints: bool = False,
-                 trajectory: bool = False) -> dict:  # fmt: skip
+def options_body(
+    units: str = "m",
+    contact_map=None,
+    n_samples: int | None = None,
+    finger_weights=None,
+    directions: int | None = None,
+    iterations: int | None = None,
+    seed: int | None = None,
+    vertices: bool = True,
+    faces: bool = True,
+    joints: bool = False,
+    trajectory: bool = False,
+) -> dict:
     """The grasp options as the service's JSON fields (None: the server's default)."""
-    body: dict = {"units": units, "return": {"vertices": vertices, "faces": faces, "joints": joints,
-                                             "trajectory": trajectory}}  # fmt: skip
+    body: dict = {
+        "units": units,
+        "return": {"vertices": vertices, "faces": faces, "joints": joints, "trajectory": trajectory},
+    }
     for k, v in (("n_samples", n_samples), ("directions", directions), ("iterations", iterations), ("seed", seed)):
         if v is not None:
             body[k] = int(v)
@@ -62,5 +73,7 @@ def request_parts(cloud, options: dict) -> dict:
 
 
 def _upload(name: str, data: bytes, options: dict) -> dict:
-    return {"files": {"file": (name, data, "application/octet-stream")},
-            "data": {k: json.dumps(v) if not isinstance(v, str) else v for k, v in options.items()}}  # fmt: skip
+    return {
+        "files": {"file": (name, data, "application/octet-stream")},
+        "data": {k: json.dumps(v) if not isinstance(v, str) else v for k, v in options.items()},
+    }

@@ -62,23 +62,47 @@ class GraspResult:
         m = r["mano"]
         return cls(
             job_id=job_id,
-            global_orient=_arr(m["global_orient"]), hand_pose=_arr(m["hand_pose"]), transl=_arr(m["transl"]),
-            betas=_arr(m["betas"]), hand_model=dict(r["hand_model"]), units=r["units"],
-            contact_map=_arr(r["contact_map"]["labels"], np.int64), contact_source=r["contact_map"]["source"],
-            candidates=[Candidate(c["rank"], c["sample"], c["direction"], {k: _arr(v) for k, v in c["mano"].items()},
-                                  c["energies"], c.get("classifier_probability"), c["penetrating_points"],
-                                  c["tip_distance_mm"], c.get("hold_probability")) for c in r["candidates"]],
-            timings=dict(r.get("timings", {})), notes=list(r.get("notes", [])),
-            finger_weights=dict(r.get("finger_weights", {})), vertices=_arr(r.get("vertices")),
-            faces=_arr(r.get("faces"), np.int64), joints=_arr(r.get("joints")),
-            trajectory=_arr(r.get("trajectory"), np.float32), raw=r,
-        )  # fmt: skip
+            global_orient=_arr(m["global_orient"]),
+            hand_pose=_arr(m["hand_pose"]),
+            transl=_arr(m["transl"]),
+            betas=_arr(m["betas"]),
+            hand_model=dict(r["hand_model"]),
+            units=r["units"],
+            contact_map=_arr(r["contact_map"]["labels"], np.int64),
+            contact_source=r["contact_map"]["source"],
+            candidates=[
+                Candidate(
+                    c["rank"],
+                    c["sample"],
+                    c["direction"],
+                    {k: _arr(v) for k, v in c["mano"].items()},
+                    c["energies"],
+                    c.get("classifier_probability"),
+                    c["penetrating_points"],
+                    c["tip_distance_mm"],
+                    c.get("hold_probability"),
+                )
+                for c in r["candidates"]
+            ],
+            timings=dict(r.get("timings", {})),
+            notes=list(r.get("notes", [])),
+            finger_weights=dict(r.get("finger_weights", {})),
+            vertices=_arr(r.get("vertices")),
+            faces=_arr(r.get("faces"), np.int64),
+            joints=_arr(r.get("joints")),
+            trajectory=_arr(r.get("trajectory"), np.float32),
+            raw=r,
+        )
 
     @property
     def mano(self) -> dict[str, np.ndarray]:
         """The four MANO inputs, ready for any MANO layer of this hand model."""
-        return {"global_orient": self.global_orient, "hand_pose": self.hand_pose, "betas": self.betas,
-                "transl": self.transl}  # fmt: skip
+        return {
+            "global_orient": self.global_orient,
+            "hand_pose": self.hand_pose,
+            "betas": self.betas,
+            "transl": self.transl,
+        }
 
     def to_dict(self) -> dict:
         """The service's result as JSON-ready values, with the job id."""
@@ -93,8 +117,9 @@ class GraspResult:
         """The chosen hand as Wavefront OBJ text (needs vertices and faces: the default grasp() asks)."""
         if self.vertices is None or self.faces is None:
             raise ValueError("this result has no vertices or faces: ask for them (vertices=True, faces=True)")
-        lines = [f"# GrainGrasp hand, model {self.hand_model.get('name')} {self.hand_model.get('hash')}, "
-                 f"units {self.units}"]  # fmt: skip
+        lines = [
+            f"# GrainGrasp hand, model {self.hand_model.get('name')} {self.hand_model.get('hash')}, units {self.units}"
+        ]
         lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in self.vertices]
         lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in self.faces]
         return "\n".join(lines) + "\n"
@@ -119,8 +144,14 @@ class ContactMaps:
 
     @classmethod
     def from_json(cls, r: dict) -> ContactMaps:
-        return cls(np.asarray(r["labels"], dtype=np.int64), r["source"], r["seed"], list(r.get("notes", [])),
-                   dict(r.get("hand_model", {})), tuple(r.get("fingers", FINGERS)))  # fmt: skip
+        return cls(
+            np.asarray(r["labels"], dtype=np.int64),
+            r["source"],
+            r["seed"],
+            list(r.get("notes", [])),
+            dict(r.get("hand_model", {})),
+            tuple(r.get("fingers", FINGERS)),
+        )
 
 
 @dataclass
@@ -137,8 +168,9 @@ class Job:
     @classmethod
     def from_json(cls, j: dict) -> Job:
         p = j.get("progress")
-        return cls(j["id"], j["state"], j.get("attempts", 0), None if p is None else p.get("fraction"), j.get("error"),
-                   j)  # fmt: skip
+        return cls(
+            j["id"], j["state"], j.get("attempts", 0), None if p is None else p.get("fraction"), j.get("error"), j
+        )
 
     @property
     def done(self) -> bool:

@@ -186,8 +186,15 @@ def run_task(task, job_id: str) -> dict:
     named = (r.hget(k.job(job_id), "worker") or b"").decode()
     verdict, attempts = _state.scripts["claim"](
         keys=[k.job(job_id), k.queued, k.running, k.redeliveries],
-        args=[job_id, time.time(), s.max_attempts, s.job_timeout_s + HARD_LIMIT_GRACE_S,
-              _this_process(), named, "1" if named and worker_alive(named) else "0"],
+        args=[
+            job_id,
+            time.time(),
+            s.max_attempts,
+            s.job_timeout_s + HARD_LIMIT_GRACE_S,
+            _this_process(),
+            named,
+            "1" if named and worker_alive(named) else "0",
+        ],
     )
     verdict = verdict.decode() if isinstance(verdict, bytes) else verdict
     if verdict == "skip":
@@ -200,8 +207,12 @@ def run_task(task, job_id: str) -> dict:
         _finish(job_id, "failed", "error", timeout_error(s.job_timeout_s))
         return {"state": "failed"}
     if attempts > 1:
-        log.warning("job re-delivered after its worker died; attempt %d of %d", attempts, s.max_attempts,
-                    extra={"job_id": job_id})  # fmt: skip
+        log.warning(
+            "job re-delivered after its worker died; attempt %d of %d",
+            attempts,
+            s.max_attempts,
+            extra={"job_id": job_id},
+        )
     log.info("job started", extra={"job_id": job_id, "attempt": attempts})
     rec = decode(r.hgetall(k.job(job_id)))
     last, missed = [0.0], [0]
@@ -244,4 +255,3 @@ def run_task(task, job_id: str) -> dict:
     result.setdefault("timings", {})["queued_s"] = started - rec["created"]
     _finish(job_id, "succeeded", "result", result)
     return {"state": "succeeded"}
-

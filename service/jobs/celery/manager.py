@@ -94,15 +94,24 @@ class CeleryJobManager:
         job_id = secrets.token_hex(8)
         points, cmap = spec.arrays()
         now = time.time()
-        fields = {"kind": "grasp", "state": "queued", "options": spec.options_json(), "points": points,
-                  "owner": owner or "", "created": now, "attempts": 0, "published": "0"}  # fmt: skip
+        fields = {
+            "kind": "grasp",
+            "state": "queued",
+            "options": spec.options_json(),
+            "points": points,
+            "owner": owner or "",
+            "created": now,
+            "attempts": 0,
+            "published": "0",
+        }
         if cmap is not None:
             fields["contact_map"] = cmap
         flat = [x for kv in fields.items() for x in kv]
         try:
-            ok = await self._accept(keys=[self.keys.job(job_id), self.keys.queued, f"{self.keys.queued}:{owner or ''}"],
-                                    args=[self.settings.queue_depth, now, job_id,
-                                          self.settings.max_queued_per_key if owner else 0, *flat])  # fmt: skip
+            ok = await self._accept(
+                keys=[self.keys.job(job_id), self.keys.queued, f"{self.keys.queued}:{owner or ''}"],
+                args=[self.settings.queue_depth, now, job_id, self.settings.max_queued_per_key if owner else 0, *flat],
+            )
         except Exception as exc:
             raise _broker_down(exc) from None
         if ok != 1:
@@ -127,8 +136,10 @@ class CeleryJobManager:
     async def cancel(self, job_id: str, owner: str | None = None) -> JobView:
         await self.get(job_id, owner)
         err = json.dumps({"type": "Cancelled", "detail": "cancelled while queued", "field": None})
-        outcome = await self._cancel(keys=[self.keys.job(job_id), self.keys.queued, self.keys.finished],
-                                     args=[job_id, time.time(), self.settings.result_ttl_s, err])  # fmt: skip
+        outcome = await self._cancel(
+            keys=[self.keys.job(job_id), self.keys.queued, self.keys.finished],
+            args=[job_id, time.time(), self.settings.result_ttl_s, err],
+        )
         if outcome in (b"cancelled", "cancelled"):
             # Workers drop a revoked message unseen; the claim would skip it anyway.
             await asyncio.to_thread(self.app.control.revoke, job_id)
@@ -169,9 +180,13 @@ class CeleryJobManager:
         queued, running, redeliveries, *ended = await pipe.execute()
         jobs = {"queued": int(queued), "running": int(running)}
         jobs.update({s: int(n or 0) for s, n in zip(TERMINAL, ended, strict=True)})
-        return BackendStats(queue_depth=int(queued), running=int(running), jobs={s: jobs[s] for s in STATES},
-                            workers_alive=await self._workers_alive(),
-                            worker_restarts=int(redeliveries or 0))  # fmt: skip
+        return BackendStats(
+            queue_depth=int(queued),
+            running=int(running),
+            jobs={s: jobs[s] for s in STATES},
+            workers_alive=await self._workers_alive(),
+            worker_restarts=int(redeliveries or 0),
+        )
 
     async def retry_after_s(self) -> int:
         """About one job time per worker for the first slot to free up (no history shared here)."""
@@ -236,8 +251,16 @@ def _view(job_id: str, rec: dict) -> JobView:
     if state == "succeeded":
         progress = (GraspSpec.total_iterations_from(rec["options"]),) * 2
     return JobView(
-        id=job_id, kind=rec.get("kind", "grasp"), state=state, created=rec["created"], started=rec.get("started"),
-        finished=rec.get("finished"), attempts=rec.get("attempts", 0), progress=progress,
-        cancel_requested=rec.get("cancel") == "1", returns=returns, result=rec.get("result"),
+        id=job_id,
+        kind=rec.get("kind", "grasp"),
+        state=state,
+        created=rec["created"],
+        started=rec.get("started"),
+        finished=rec.get("finished"),
+        attempts=rec.get("attempts", 0),
+        progress=progress,
+        cancel_requested=rec.get("cancel") == "1",
+        returns=returns,
+        result=rec.get("result"),
         error=rec.get("error"),
-    )  # fmt: skip
+    )

@@ -22,8 +22,20 @@ from __future__ import annotations
 
 import json
 
-FIELDS = ("kind", "state", "options", "owner", "created", "started", "finished", "attempts", "progress_done",
-          "progress_total", "cancel", "error")  # fmt: skip
+FIELDS = (
+    "kind",
+    "state",
+    "options",
+    "owner",
+    "created",
+    "started",
+    "finished",
+    "attempts",
+    "progress_done",
+    "progress_total",
+    "cancel",
+    "error",
+)
 HEARTBEAT_TTL_S = 15
 
 #: KEYS: job, queued, the owner's queued set. ARGV: depth, created, id, per-key depth (0: none),

@@ -10,7 +10,8 @@ import torch
 from model.classifier.dataset import build_examples
 from model.classifier.inputs import farthest_point_ids, hand_point_ids, object_point_ids
 from model.classifier.network import ClassifierConfig
-from model.classifier.train import TrainConfig, load_weights, roc_auc, train_classifier
+from model.classifier.train import TrainConfig, roc_auc, train_classifier
+from model.classifier.weights import load_weights
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
@@ -35,11 +36,15 @@ def _write(d, n_objects=6, n=300):
             pts = 0.03 * pts / np.linalg.norm(pts, axis=1, keepdims=True)
             sub = "grasps" if ok else "negatives"
             np.savez(
-                d / sub / f"o{o}_{k}.npz", points=pts.astype(np.float32), global_orient=np.zeros(3, np.float32),
-                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32), betas=np.zeros(10, np.float32),
-                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32), object_id=np.array(f"obj{o}"),
+                d / sub / f"o{o}_{k}.npz",
+                points=pts.astype(np.float32),
+                global_orient=np.zeros(3, np.float32),
+                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32),
+                betas=np.zeros(10, np.float32),
+                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32),
+                object_id=np.array(f"obj{o}"),
                 success=np.array(ok),
-            )  # fmt: skip
+            )
 
 
 def test_point_subsets(hand):
@@ -99,8 +104,17 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     asset, _ = hand
     data, out = tmp_path / "data", tmp_path / "run"
     _write(data, n_objects=12)
-    cfg = TrainConfig(data_dir=str(data), out_dir=str(out), epochs=2, batch_size=8, hand_points=48,
-                      object_points=64, threads=1, network=SMALL, val_fraction=0.3)  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=str(data),
+        out_dir=str(out),
+        epochs=2,
+        batch_size=8,
+        hand_points=48,
+        object_points=64,
+        threads=1,
+        network=SMALL,
+        val_fraction=0.3,
+    )
     m = train_classifier(cfg)
     lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [x["epoch"] for x in lines] == [1, 2] and m["epoch"] == 2
@@ -134,8 +148,15 @@ def test_one_class_data_is_refused(tmp_path):
     _write(data, n_objects=8)
     for f in (data / "negatives").glob("*.npz"):
         f.unlink()
-    cfg = TrainConfig(data_dir=str(data), out_dir=str(tmp_path / "r"), epochs=1, perturbed_per_positive=0,
-                      network=SMALL, threads=1, val_fraction=0.3)  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=str(data),
+        out_dir=str(tmp_path / "r"),
+        epochs=1,
+        perturbed_per_positive=0,
+        network=SMALL,
+        threads=1,
+        val_fraction=0.3,
+    )
     with pytest.raises(InputError, match="only one class"):
         train_classifier(cfg)
 
@@ -160,13 +181,19 @@ def _write_holds(d, n_objects=12, n=300, in_file=True):
             name = f"{sub}/o{o}_{k}.npz"
             extra = {"strict_success": np.int8(hold)} if in_file else {}
             np.savez(
-                d / name, points=pts.astype(np.float32), global_orient=np.zeros(3, np.float32),
-                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32), betas=np.zeros(10, np.float32),
-                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32), object_id=np.array(f"obj{o}"),
-                success=np.array(ok), **extra,
-            )  # fmt: skip
-            cands.append({"file": name, "success": ok, "strict_success": bool(hold),
-                          "force_closure": None if k == 4 else k < 2})  # fmt: skip
+                d / name,
+                points=pts.astype(np.float32),
+                global_orient=np.zeros(3, np.float32),
+                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32),
+                betas=np.zeros(10, np.float32),
+                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32),
+                object_id=np.array(f"obj{o}"),
+                success=np.array(ok),
+                **extra,
+            )
+            cands.append(
+                {"file": name, "success": ok, "strict_success": bool(hold), "force_closure": None if k == 4 else k < 2}
+            )
         log.append({"key": f"obj{o}#0", "candidates": cands})
     (d / "attempts.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log) + '{"key": "cut sho')
 
@@ -194,7 +221,7 @@ def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
 
 
 def test_the_closure_target_reads_force_closure_from_the_log(tmp_path, hand):
-    """"strict_closure" labels a grasp 1 only where it holds and is in force closure; files carry
+    """ "strict_closure" labels a grasp 1 only where it holds and is in force closure; files carry
     only strict success, so even with it in the file the label comes from the log."""
     from model.data.engine import hold_labels
 
@@ -205,8 +232,9 @@ def test_the_closure_target_reads_force_closure_from_the_log(tmp_path, hand):
     by_name = {Path(k).name: v for k, v in holds.items()}
     assert [by_name[f"o0_{k}.npz"] for k in range(5)] == [1, 0, 0, 0, -1]  # o0_2 holds but does not close
     files = sorted((d / "grasps").glob("*.npz")) + sorted((d / "negatives").glob("*.npz"))
-    ex = build_examples(files, layer, hand_point_ids(asset.v_template, 32), 0, holds=holds,
-                        hold_target="strict_closure")  # fmt: skip
+    ex = build_examples(
+        files, layer, hand_point_ids(asset.v_template, 32), 0, holds=holds, hold_target="strict_closure"
+    )
     assert [e.hold for e in ex] == [by_name[f.name] for f in files]
     with pytest.raises(InputError, match="hold target must be"):
         hold_labels(d, "closure")
@@ -231,8 +259,18 @@ def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
     data, out = tmp_path / "data", tmp_path / "run"
     _write_holds(data, n_objects=16)
     net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = TrainConfig(data_dir=str(data), out_dir=str(out), epochs=8, batch_size=8, hand_points=48,
-                      object_points=64, threads=1, network=net, val_fraction=0.3, perturbed_per_positive=0)  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=str(data),
+        out_dir=str(out),
+        epochs=8,
+        batch_size=8,
+        hand_points=48,
+        object_points=64,
+        threads=1,
+        network=net,
+        val_fraction=0.3,
+        perturbed_per_positive=0,
+    )
     m = train_classifier(cfg)
     assert m["val_hold_examples"] > 0 and m["val_hold_auc_judged"] > 0.9, m
     t = load_weights(out / "classifier.pt")
@@ -247,7 +285,7 @@ def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
 def test_weights_without_the_hold_head_still_load(tmp_path):
     """Weights saved before the hold head existed name no hold_head in their config."""
     from model.classifier.network import GraspClassifier
-    from model.classifier.train import save_weights
+    from model.classifier.weights import save_weights
     from model.io.weights import read_blob, save_blob
 
     save_weights(tmp_path / "c.pt", GraspClassifier(SMALL), np.arange(8), 16, {"name": "builtin", "hash": "x"})
@@ -271,9 +309,18 @@ def test_training_pools_several_runs(tmp_path):
     assert len(grasp_files([a, b])) == len(grasp_files(a)) + len(grasp_files(b)) == 6 * 4 + 6 * 2
     assert len(hold_labels([a, b])) == 30  # b has no log: its labels are unknown, not guessed
     net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = TrainConfig(data_dir=[str(a), str(b)], out_dir=str(tmp_path / "run"), epochs=1, batch_size=8,
-                      hand_points=48, object_points=64, threads=1, network=net, val_fraction=0.3,
-                      hold_target="strict_closure")  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=[str(a), str(b)],
+        out_dir=str(tmp_path / "run"),
+        epochs=1,
+        batch_size=8,
+        hand_points=48,
+        object_points=64,
+        threads=1,
+        network=net,
+        val_fraction=0.3,
+        hold_target="strict_closure",
+    )
     m = train_classifier(cfg)
     assert load_weights(tmp_path / "run" / "classifier.pt").hold_target == "strict_closure"
     assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
@@ -317,8 +364,17 @@ def test_ranking_batches_hold_whole_attempts(tmp_path, hand):
     for b in batches:
         in_batch = set(ds.groups[b].tolist())
         assert all(set(np.flatnonzero(ds.groups == gid).tolist()) <= set(b) for gid in in_batch)  # whole groups
-    cfg = TrainConfig(data_dir=str(tmp_path), out_dir=str(tmp_path / "run"), epochs=1, batch_size=8,
-                      hand_points=16, object_points=32, threads=1, val_fraction=0.3, rank_weight=1.0,
-                      network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True))  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=str(tmp_path),
+        out_dir=str(tmp_path / "run"),
+        epochs=1,
+        batch_size=8,
+        hand_points=16,
+        object_points=32,
+        threads=1,
+        val_fraction=0.3,
+        rank_weight=1.0,
+        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
+    )
     m = train_classifier(cfg)
     assert np.isfinite(m["train_loss"]) and m["val_sibling_groups"] >= 1 and 0 <= m["val_sibling_top1"] <= 1

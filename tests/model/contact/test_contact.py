@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from model.contact.annotate import annotate_contacts, scaled_k
 from model.contact.proposer import propose_contacts
-from model.hand.asset import FINGERS
+from model.hand.topology import FINGERS
 
 
 def test_scaled_k():
@@ -114,9 +114,11 @@ def test_styles_change_the_layout_as_they_say():
 def test_every_random_style_gives_every_finger_points():
     from model.contact.proposer import random_style
 
-    clouds = [_box_cloud(1000), np.asarray(trimesh.sample.sample_surface(trimesh.creation.icosphere(3, radius=0.006),
-                                                                         500, seed=0)[0]),  # fmt: skip
-              np.asarray(trimesh.sample.sample_surface(trimesh.creation.cylinder(0.03, 0.2), 1500, seed=0)[0])]
+    clouds = [
+        _box_cloud(1000),
+        np.asarray(trimesh.sample.sample_surface(trimesh.creation.icosphere(3, radius=0.006), 500, seed=0)[0]),
+        np.asarray(trimesh.sample.sample_surface(trimesh.creation.cylinder(0.03, 0.2), 1500, seed=0)[0]),
+    ]
     rng = np.random.default_rng(0)
     for pts in clouds:
         for s in range(25):

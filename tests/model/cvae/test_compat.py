@@ -7,7 +7,7 @@ import torch.nn.functional as F
 
 from model.cvae.compat import config_from_graingrasp, from_graingrasp
 from model.cvae.network import CVAEConfig
-from model.cvae.train import load_weights
+from model.cvae.weights import load_weights
 from model.errors import InputError
 
 

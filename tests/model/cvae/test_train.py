@@ -8,7 +8,8 @@ import torch
 
 from model.cvae.metrics import per_class_scores
 from model.cvae.network import CVAEConfig
-from model.cvae.train import TrainConfig, load_weights, train_cvae
+from model.cvae.train import TrainConfig, train_cvae
+from model.cvae.weights import load_weights
 from model.errors import InputError
 
 SMALL = CVAEConfig(
@@ -31,8 +32,15 @@ def _write_grasps(d, n_objects=6, per_object=2, n=256):
 
 def test_two_epochs_then_resume(tmp_path):
     _write_grasps(tmp_path / "data")
-    cfg = TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=2, batch_size=4,
-                      threads=1, network=SMALL, val_fraction=0.3)  # fmt: skip
+    cfg = TrainConfig(
+        data_dir=str(tmp_path / "data"),
+        out_dir=str(tmp_path / "run"),
+        epochs=2,
+        batch_size=4,
+        threads=1,
+        network=SMALL,
+        val_fraction=0.3,
+    )
     m = train_cvae(cfg)
     assert m["epoch"] == 2 and np.isfinite(m["train_loss"])
     lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
@@ -57,8 +65,18 @@ def test_val_limit_scores_that_many_validation_grasps(tmp_path):
 
 def test_keep_every_writes_loadable_epoch_weights(tmp_path):
     _write_grasps(tmp_path / "data")
-    train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=3, batch_size=4,
-                           threads=1, network=SMALL, val_fraction=0.3, keep_every=2))  # fmt: skip
+    train_cvae(
+        TrainConfig(
+            data_dir=str(tmp_path / "data"),
+            out_dir=str(tmp_path / "run"),
+            epochs=3,
+            batch_size=4,
+            threads=1,
+            network=SMALL,
+            val_fraction=0.3,
+            keep_every=2,
+        )
+    )
     kept = sorted(p.name for p in (tmp_path / "run").glob("epoch_*.pt"))
     assert kept == ["epoch_002.pt"]
     blob = torch.load(tmp_path / "run" / "epoch_002.pt", weights_only=True)
@@ -77,8 +95,18 @@ def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
             np.savez(f, **arrays, strict_success=np.int8(1 if i % 4 == 0 else 0))
     kept = holding_files(files, tmp_path / "data")
     assert kept == [f for i, f in enumerate(files) if i % 4 == 0]
-    m = train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(tmp_path / "run"), epochs=1, batch_size=2,
-                               threads=1, network=SMALL, val_fraction=0.3, holding_only=True))  # fmt: skip
+    m = train_cvae(
+        TrainConfig(
+            data_dir=str(tmp_path / "data"),
+            out_dir=str(tmp_path / "run"),
+            epochs=1,
+            batch_size=2,
+            threads=1,
+            network=SMALL,
+            val_fraction=0.3,
+            holding_only=True,
+        )
+    )
     assert 0 < m["grasps"] < len(kept)
     for f in files:
         with np.load(f) as z:
@@ -129,7 +157,7 @@ def test_weights_errors(tmp_path):
     with pytest.raises(InputError, match="not a GrainGrasp CVAE"):
         load_weights(tmp_path / "other.pt")
     from model.cvae.network import ContactCVAE
-    from model.cvae.train import save_weights
+    from model.cvae.weights import save_weights
 
     net = ContactCVAE(SMALL)
     save_weights(tmp_path / "ok.pt", net)
@@ -161,8 +189,19 @@ def test_two_epochs_on_a_tiny_engine_generated_dataset(tmp_path):
     card = make_data(train_objs + val_objs, cfg, tmp_path / "data")
     assert card["kept"] >= 2
     run = tmp_path / "run"
-    train_cvae(TrainConfig(data_dir=str(tmp_path / "data"), out_dir=str(run), epochs=2, batch_size=4, threads=2,
-                           val_fraction=0.5, train_points=200, val_samples=2, network=SMALL))  # fmt: skip
+    train_cvae(
+        TrainConfig(
+            data_dir=str(tmp_path / "data"),
+            out_dir=str(run),
+            epochs=2,
+            batch_size=4,
+            threads=2,
+            val_fraction=0.5,
+            train_points=200,
+            val_samples=2,
+            network=SMALL,
+        )
+    )
     lines = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     assert [m["epoch"] for m in lines] == [1, 2] and all(np.isfinite(m["train_loss"]) for m in lines)
     model = load_weights(run / "cvae.pt")

@@ -30,8 +30,9 @@ def test_make_data_resumes_and_writes_card(tmp_path):
     assert recs[0]["style"] != recs[1]["style"]
     _, pts, _, _ = posed_object(ids[0], recs[0]["seed"], 1000)
     z0 = np.load(tmp_path / recs[0]["candidates"][0]["file"])
-    np.testing.assert_array_equal(z0["proposal"], propose_contacts(pts - pts.mean(0), recs[0]["seed"],
-                                                                   style=GraspStyle(**recs[0]["style"])))  # fmt: skip
+    np.testing.assert_array_equal(
+        z0["proposal"], propose_contacts(pts - pts.mean(0), recs[0]["seed"], style=GraspStyle(**recs[0]["style"]))
+    )
     assert EngineConfig(styles="plain").styles == "plain" and attempt_style(3, "plain") is None
     cands = [c for r in recs for c in r["candidates"]]
     assert [c["rank"] for c in recs[0]["candidates"]] == [0, 1]  # every DCoG candidate is judged
@@ -93,7 +94,7 @@ def test_self_training_attempts_use_cvae_maps_and_regenerate_from_the_log(tmp_pa
     import torch
 
     from model.cvae.network import ContactCVAE, CVAEConfig
-    from model.cvae.train import save_weights
+    from model.cvae.weights import save_weights
     from model.data.compact import expand_log, pack_run, read_compact
     from model.data.engine import map_from_record
     from model.errors import InputError
@@ -103,8 +104,9 @@ def test_self_training_attempts_use_cvae_maps_and_regenerate_from_the_log(tmp_pa
     save_weights(weights, ContactCVAE(CVAEConfig(encoder_dims=(32,), decoder_dims=(32,), latent=8, emb_dim=8)))
     ids = [i for i in object_ids("train") if i.startswith("prim/box")][:1]
     dcog = DCoGConfig(iterations=30, directions=2)
-    cfg = EngineConfig(attempts_per_object=1, points=800, dcog=dcog, threads=1, proposer="cvae",
-                       cvae_weights=str(weights))  # fmt: skip
+    cfg = EngineConfig(
+        attempts_per_object=1, points=800, dcog=dcog, threads=1, proposer="cvae", cvae_weights=str(weights)
+    )
     run = tmp_path / "run"
     make_data(ids, cfg, run)
     (rec,) = [json.loads(line) for line in (run / LOG_NAME).read_text().splitlines()]

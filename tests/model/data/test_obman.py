@@ -30,7 +30,7 @@ from model.data.obman import (
     write_obman_examples,
 )
 from model.errors import InputError, UnsafePickleError
-from model.hand.asset import FINGERS
+from model.hand.topology import FINGERS
 
 #: A synthetic tip-region mapping over MANO's 778 vertex ids: 10 vertices per finger.
 TIPS = {f: np.arange(10 * i, 10 * i + 10) for i, f in enumerate(FINGERS)}
@@ -152,8 +152,10 @@ def write_fake_obman(root: Path) -> SimpleNamespace:
     box_dir.mkdir(parents=True)
     (box_dir / "model_normalized.obj").write_text(box_text)
     cyl = trimesh.creation.cylinder(radius=0.3, height=0.9, sections=24)
-    _dump(shapenet / "03797390" / "4d5e6f" / "models" / "model_normalized.pkl",
-          {"vertices": np.asarray(cyl.vertices, np.float32), "faces": np.asarray(cyl.faces)})  # fmt: skip
+    _dump(
+        shapenet / "03797390" / "4d5e6f" / "models" / "model_normalized.pkl",
+        {"vertices": np.asarray(cyl.vertices, np.float32), "faces": np.asarray(cyl.faces)},
+    )
     cyl_v = np.asarray(cyl.vertices, np.float32).astype(np.float64)
     specs = {
         # index: (class, sample, vertices, faces (None: the cylinder's), obj_scale, rotation, translation,
@@ -175,8 +177,16 @@ def write_fake_obman(root: Path) -> SimpleNamespace:
         _dump(obman / "train" / "meta" / f"{idx}.pkl", _meta(class_id, sample_id, affine, scale, hand))
         (obman / "train" / "rgb" / f"{idx}.jpg").write_bytes(b"")
         hand32 = (hand @ CAM_EXTR.T).astype(np.float32).astype(np.float64) @ CAM_EXTR.T
-        expected[idx] = SimpleNamespace(vertices=scene, faces=faces, raw=v, hand=hand32, contacts=contacts, scale=scale,
-                                        class_id=class_id, sample_id=sample_id)  # fmt: skip
+        expected[idx] = SimpleNamespace(
+            vertices=scene,
+            faces=faces,
+            raw=v,
+            hand=hand32,
+            contacts=contacts,
+            scale=scale,
+            class_id=class_id,
+            sample_id=sample_id,
+        )
     return SimpleNamespace(obman=obman, shapenet=shapenet, expected=expected)
 
 
@@ -206,8 +216,9 @@ def test_samples_in_index_order_and_the_hands_frame(fake):
         # metres, OpenCV camera frame: object in front of the camera (z > 0), hand-sized
         assert 0.5 < s.object_vertices[:, 2].mean() < 0.8
         assert 0.05 < np.ptp(s.object_vertices, axis=0).max() < 0.3
-        gap = trimesh.proximity.closest_point(trimesh.Trimesh(s.object_vertices, s.object_faces, process=False),
-                                              s.hand_vertices[TIPS["thumb"]])[1]  # fmt: skip
+        gap = trimesh.proximity.closest_point(
+            trimesh.Trimesh(s.object_vertices, s.object_faces, process=False), s.hand_vertices[TIPS["thumb"]]
+        )[1]
         assert np.all(gap < 0.004)  # the fake thumb rests on the object: frames agree
     box, cyl = samples[0], samples[1]
     assert box.mesh_path.name == "model_normalized.obj" and cyl.mesh_path.name == "model_normalized.pkl"

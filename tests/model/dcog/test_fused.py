@@ -76,8 +76,7 @@ def _plain(
 def test_values_and_gradients_match_the_plain_energies(seed, p):
     *args, u = _case(seed)
     u = u if p > 0 else None
-    weights = torch.tensor([[0.7], [1.3], [0.4], [2.1]], dtype=D) * torch.linspace(0.5, 1.5, args[0].shape[0],
-                                                                                  dtype=D)  # fmt: skip
+    weights = torch.tensor([[0.7], [1.3], [0.4], [2.1]], dtype=D) * torch.linspace(0.5, 1.5, args[0].shape[0], dtype=D)
     grads = []
     outs = []
     for f in (contact_energies, _plain):

@@ -97,8 +97,16 @@ def test_optimization_pulls_tips_onto_contacts(hand, obj):
     short = generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=1))
     d0 = np.mean(list(short.best.tip_distance_mm.values()))
     # One seed's 120 iterations end anywhere from 8 to 17 mm: judge the mean of three.
-    d1 = [np.mean(list(generate_grasp(layer, regions, pts, lab, config=CFG.with_(iterations=120, seed=s))
-                       .best.tip_distance_mm.values())) for s in (7, 8, 9)]  # fmt: skip
+    d1 = [
+        np.mean(
+            list(
+                generate_grasp(
+                    layer, regions, pts, lab, config=CFG.with_(iterations=120, seed=s)
+                ).best.tip_distance_mm.values()
+            )
+        )
+        for s in (7, 8, 9)
+    ]
     assert max(d1) < 0.5 * d0 and np.mean(d1) < 15.0
 
 

@@ -36,8 +36,11 @@ def test_figures_are_deterministic(hand, config):
     b = evaluate_grasp(hv.copy(), hf.copy(), box.vertices.copy(), box.faces.copy(), config=config)
     assert b.vhacd_cache_hit
     assert (a.volume_cm3, a.depth_cm, a.displacement_cm, a.success) == (
-        b.volume_cm3, b.depth_cm, b.displacement_cm, b.success
-    )  # fmt: skip
+        b.volume_cm3,
+        b.depth_cm,
+        b.displacement_cm,
+        b.success,
+    )
     assert a.volume_cm3 > 0 and a.depth_cm > 0
 
 

@@ -102,8 +102,9 @@ def test_a_passing_grasp_still_gets_all_six_drops_without_hold_failures(config):
             centre[axis] = sign * (0.0123 + 0.0025)
             plates.append(trimesh.creation.box(extent, trimesh.transformations.translation_matrix(centre)))
     cage = trimesh.util.concatenate(plates)
-    m = evaluate_grasp(cage.vertices, cage.faces, box.vertices, box.faces,
-                       config=replace(config, hold_test=True, hold_failures=False))  # fmt: skip
+    m = evaluate_grasp(
+        cage.vertices, cage.faces, box.vertices, box.faces, config=replace(config, hold_test=True, hold_failures=False)
+    )
     assert m.success and m.strict_success is True and m.hold_directions == 6
     assert len(m.hold_displacements_cm) == 6
 
@@ -115,6 +116,7 @@ def test_an_off_axis_protocol_drop_does_not_decide_the_hold(hand, config):
     box = palm_box(hv, 0.2)
     g = 9.8 / np.sqrt(2)
     sim = replace(config.simulation, gravity_m_s2=(0.0, g, g))
-    m = evaluate_grasp(hv, hf, box.vertices, box.faces,
-                       config=replace(config, simulation=sim, hold_test=True, hold_failures=False))  # fmt: skip
+    m = evaluate_grasp(
+        hv, hf, box.vertices, box.faces, config=replace(config, simulation=sim, hold_test=True, hold_failures=False)
+    )
     assert not m.success and m.hold_directions == 0 and m.strict_success is False

@@ -55,9 +55,14 @@ def test_without_friction_the_pinch_slips(vhacd_cache):
     cube = trimesh.creation.box((0.0424, 0.0424, 0.0424))
     hand = plates(0.0202)
     r, _ = simulation_displacement(
-        hand.vertices, hand.faces, cube.vertices, cube.faces, SimulationParams(lateral_friction=0.0),
-        VhacdParams(), vhacd_cache,
-    )  # fmt: skip
+        hand.vertices,
+        hand.faces,
+        cube.vertices,
+        cube.faces,
+        SimulationParams(lateral_friction=0.0),
+        VhacdParams(),
+        vhacd_cache,
+    )
     assert r.displacement_cm > 5
 
 

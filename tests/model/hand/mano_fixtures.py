@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from model.hand.asset import MANO_PARENTS
+from model.hand.topology import MANO_PARENTS
 
 V_MANO = 778
 

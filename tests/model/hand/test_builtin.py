@@ -9,7 +9,7 @@ import trimesh
 
 from model.errors import HandModelError
 from model.hand import builtin_generator as gen
-from model.hand.asset import FINGER_JOINTS, FINGERS, MANO_PARENTS, load_hand_asset
+from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 from model.hand.limits import (
     anatomical_frames,
@@ -24,6 +24,7 @@ from model.hand.measure import measure_hand
 from model.hand.poses import fist_pose, pregrasp_pose
 from model.hand.regions import hand_regions, rest_vertex_normals
 from model.hand.self_contact import self_penetration
+from model.hand.topology import FINGER_JOINTS, FINGERS, MANO_PARENTS
 
 
 @pytest.fixture(scope="module")

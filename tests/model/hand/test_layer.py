@@ -5,10 +5,11 @@ import pytest
 import torch
 
 from model.errors import InputError
-from model.hand.asset import FINGERS, MANO_TIP_VERTEX_IDS, load_hand_asset
+from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 from model.hand.lbs import vertex_normals
 from model.hand.rotations import axis_angle_to_matrix
+from model.hand.topology import FINGERS, MANO_TIP_VERTEX_IDS
 
 smplx = pytest.importorskip("smplx")
 

@@ -11,8 +11,9 @@ import pytest
 import scipy.sparse as sp
 
 from model.errors import HandModelError, UnsafePickleError
-from model.hand.asset import MANO_PARENTS, asset_from_arrays, load_hand_asset
+from model.hand.asset import asset_from_arrays, load_hand_asset
 from model.hand.mano_pickle import load_mano_pickle
+from model.hand.topology import MANO_PARENTS
 
 from .conftest import npz_arrays
 from .mano_fixtures import _FakeModules, write_plain_pickle

@@ -7,12 +7,12 @@ import pytest
 
 from model.classifier.network import ClassifierConfig
 from model.classifier.train import TrainConfig as ClfConfig
-from model.classifier.train import load_weights as load_classifier
 from model.classifier.train import train_classifier
+from model.classifier.weights import load_weights as load_classifier
 from model.cvae.network import CVAEConfig
 from model.cvae.train import TrainConfig as CvaeConfig
-from model.cvae.train import load_weights as load_cvae
 from model.cvae.train import train_cvae
+from model.cvae.weights import load_weights as load_cvae
 from model.data.engine import LOG_NAME, EngineConfig, write_card
 from model.errors import InputError
 from model.weights import shipped_weights
@@ -35,13 +35,29 @@ def _data_run(d, n_objects=10, n=200, cfg=None):
             sub = "grasps" if ok else "negatives"
             (d / sub).mkdir(parents=True, exist_ok=True)
             name = f"{sub}/o{o}_{k}.npz"
-            np.savez(d / name, points=pts.astype(np.float32), labels=lab, global_orient=np.zeros(3, np.float32),
-                     hand_pose=np.zeros(45, np.float32), betas=np.zeros(10, np.float32),
-                     transl=np.array([0, 0, 0.03 if ok else 0.15], np.float32), object_id=np.array(f"obj{o}"),
-                     success=np.array(ok))  # fmt: skip
-            cands.append({"rank": k, "success": ok, "volume_cm3": 1.0, "depth_cm": 0.1, "displacement_cm": 0.5,
-                          "label_counts": np.bincount(lab, minlength=6).tolist(), "file": name,
-                          "strict_success": ok and o % 2 == 0})  # fmt: skip
+            np.savez(
+                d / name,
+                points=pts.astype(np.float32),
+                labels=lab,
+                global_orient=np.zeros(3, np.float32),
+                hand_pose=np.zeros(45, np.float32),
+                betas=np.zeros(10, np.float32),
+                transl=np.array([0, 0, 0.03 if ok else 0.15], np.float32),
+                object_id=np.array(f"obj{o}"),
+                success=np.array(ok),
+            )
+            cands.append(
+                {
+                    "rank": k,
+                    "success": ok,
+                    "volume_cm3": 1.0,
+                    "depth_cm": 0.1,
+                    "displacement_cm": 0.5,
+                    "label_counts": np.bincount(lab, minlength=6).tolist(),
+                    "file": name,
+                    "strict_success": ok and o % 2 == 0,
+                }
+            )
         recs.append({"key": f"obj{o}#0", "object_id": f"obj{o}", "candidates": cands, "seconds": 1.0})
     (d / LOG_NAME).write_text("".join(json.dumps(r) + "\n" for r in recs))
     write_card(d, cfg or EngineConfig(points=n))
@@ -50,10 +66,19 @@ def _data_run(d, n_objects=10, n=200, cfg=None):
 def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
     data, cv, kl, dest = tmp_path / "data", tmp_path / "cvae", tmp_path / "clf", tmp_path / "weights"
     _data_run(data)
-    ccfg = CvaeConfig(data_dir=str(data), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
-                      train_points=100, val_samples=2,
-                      network=CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,),
-                                         latent=4, decoder_dims=(16,)))  # fmt: skip
+    ccfg = CvaeConfig(
+        data_dir=str(data),
+        out_dir=str(cv),
+        epochs=1,
+        batch_size=4,
+        threads=1,
+        val_fraction=0.3,
+        train_points=100,
+        val_samples=2,
+        network=CVAEConfig(
+            point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
+        ),
+    )
     train_cvae(ccfg)
     kcfg = ClfConfig(
         data_dir=str(data),
@@ -71,8 +96,12 @@ def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
     def read(p):
         return json.loads(p.read_text())
 
-    cmds = reproduce_commands([read(data / "data_card.json")], read(cv / "config.json"), read(kl / "config.json"),
-                              ["data/synthetic/attempts.jsonl.gz"])  # fmt: skip
+    cmds = reproduce_commands(
+        [read(data / "data_card.json")],
+        read(cv / "config.json"),
+        read(kl / "config.json"),
+        ["data/synthetic/attempts.jsonl.gz"],
+    )
     card_path = publish(data, cv, kl, cmds, dest)
     card = card_path.read_text()
     val = json.loads((cv / "metrics.jsonl").read_text().splitlines()[0])
@@ -101,16 +130,46 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     geo, selft, cv, kl = tmp_path / "geo", tmp_path / "self", tmp_path / "cvae", tmp_path / "clf"
     _data_run(geo)
     net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
-    train_cvae(CvaeConfig(data_dir=str(geo), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
-                          train_points=100, val_samples=2, network=net, holding_only=True, val_limit=2,
-                          keep_every=1))  # fmt: skip
+    train_cvae(
+        CvaeConfig(
+            data_dir=str(geo),
+            out_dir=str(cv),
+            epochs=1,
+            batch_size=4,
+            threads=1,
+            val_fraction=0.3,
+            train_points=100,
+            val_samples=2,
+            network=net,
+            holding_only=True,
+            val_limit=2,
+            keep_every=1,
+        )
+    )
     _data_run(selft, cfg=EngineConfig(points=200, proposer="cvae", cvae_weights=str(cv / "cvae.pt"), seed=1))
-    train_classifier(ClfConfig(data_dir=[str(geo), str(selft)], out_dir=str(kl), epochs=1, batch_size=8, threads=1,
-                               val_fraction=0.3, hand_points=32, object_points=64,
-                               network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,))))  # fmt: skip
-    row = {"cases": 40, "success_rate": 0.925, "success_ci95": [0.80, 0.97], "strict_success_rate": 0.9,
-           "strict_success_ci95": [0.77, 0.96], "force_closure_rate": 0.725, "force_closure_ci95": [0.57, 0.84],
-           "mean_epsilon": 0.0712}  # fmt: skip
+    train_classifier(
+        ClfConfig(
+            data_dir=[str(geo), str(selft)],
+            out_dir=str(kl),
+            epochs=1,
+            batch_size=8,
+            threads=1,
+            val_fraction=0.3,
+            hand_points=32,
+            object_points=64,
+            network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
+        )
+    )
+    row = {
+        "cases": 40,
+        "success_rate": 0.925,
+        "success_ci95": [0.80, 0.97],
+        "strict_success_rate": 0.9,
+        "strict_success_ci95": [0.77, 0.96],
+        "force_closure_rate": 0.725,
+        "force_closure_ci95": [0.57, 0.84],
+        "mean_epsilon": 0.0712,
+    }
     results = tmp_path / "results.json"
     results.write_text(json.dumps({"table": {"complete": row}}))
     rounds = [{"round": "0", "data": "geo", "results": str(results), "row": "complete"}]
@@ -135,8 +194,9 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
         publish([geo], cv, kl, cmds, tmp_path / "w2", rounds=[{**rounds[0], "row": "w/o E_net"}])
     # Told the runs' folders, the commands and the card say which data each network saw; an epoch
     # chosen by grasping is shipped (and named) instead of the best by Dice.
-    cmds = reproduce_commands(cards, read(cv / "config.json"), read(kl / "config.json"), ["logs/geo.gz", None],
-                              [geo, selft], cvae_epoch=1)  # fmt: skip
+    cmds = reproduce_commands(
+        cards, read(cv / "config.json"), read(kl / "config.json"), ["logs/geo.gz", None], [geo, selft], cvae_epoch=1
+    )
     joined = "\n".join(cmds)
     assert "train cvae --data DATA_1 --out runs/cvae" in joined and "--keep-every 1" in joined
     assert "train classifier --data DATA_1 DATA_2 --out" in joined and cmds[-1].endswith("--cvae-epoch 1")

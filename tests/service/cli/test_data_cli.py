@@ -13,8 +13,20 @@ def test_data_obman_writes_examples_and_refuses_a_non_mano_hand(tmp_path):
     fake = write_fake_obman(tmp_path / "src")
     mano = write_plain_pickle(tmp_path / "MANO_RIGHT.pkl", synthetic_mano_arrays())
     out = tmp_path / "out"
-    r = run_cli("data", "obman", "--obman", str(fake.obman), "--shapenet", str(fake.shapenet), "--out", str(out),
-                "--model", str(mano), "--points", "500")  # fmt: skip
+    r = run_cli(
+        "data",
+        "obman",
+        "--obman",
+        str(fake.obman),
+        "--shapenet",
+        str(fake.shapenet),
+        "--out",
+        str(out),
+        "--model",
+        str(mano),
+        "--points",
+        "500",
+    )
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout[r.stdout.index("{") :])
     assert report["total"] == 3 and report["written"] == 3
@@ -22,16 +34,45 @@ def test_data_obman_writes_examples_and_refuses_a_non_mano_hand(tmp_path):
     assert len(files) == 3
     z = np.load(files[0])
     assert z["points"].shape == (500, 3) and z["labels"].shape == (500,) and str(z["object_id"]).startswith("obman/")
-    bad = run_cli("data", "obman", "--obman", str(fake.obman), "--shapenet", str(fake.shapenet), "--out", str(out),
-                  "--model", "builtin")  # fmt: skip
+    bad = run_cli(
+        "data",
+        "obman",
+        "--obman",
+        str(fake.obman),
+        "--shapenet",
+        str(fake.shapenet),
+        "--out",
+        str(out),
+        "--model",
+        "builtin",
+    )
     assert bad.returncode != 0 and "778 vertices" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_data_make_only_runs_the_objects_of_that_prefix(tmp_path):
     out = tmp_path / "run"
-    r = run_cli("data", "make", "--out", str(out), "--only", "prim/torus", "--objects", "1",
-                "--attempts-per-object", "1", "--iterations", "20", "--directions", "1", "--points", "400",
-                "--workers", "1", "--threads", "1")  # fmt: skip
+    r = run_cli(
+        "data",
+        "make",
+        "--out",
+        str(out),
+        "--only",
+        "prim/torus",
+        "--objects",
+        "1",
+        "--attempts-per-object",
+        "1",
+        "--iterations",
+        "20",
+        "--directions",
+        "1",
+        "--points",
+        "400",
+        "--workers",
+        "1",
+        "--threads",
+        "1",
+    )
     assert r.returncode == 0, r.stderr
     recs = [json.loads(x) for x in (out / "attempts.jsonl").read_text().splitlines()]
     assert len(recs) == 1 and recs[0]["object_id"].startswith("prim/torus")

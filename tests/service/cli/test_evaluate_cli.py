@@ -52,9 +52,15 @@ def _run(capsys, *argv):
 def test_json_report(files, tmp_path, capsys):
     d = files["dir"]
     out = _run(
-        capsys, "--object", str(d / "box_away_m.obj"), "--hand", str(d / "hand_m.ply"), "--json",
-        "--cache-dir", str(tmp_path),
-    )  # fmt: skip
+        capsys,
+        "--object",
+        str(d / "box_away_m.obj"),
+        "--hand",
+        str(d / "hand_m.ply"),
+        "--json",
+        "--cache-dir",
+        str(tmp_path),
+    )
     r = json.loads(out)
     assert r["success"] is False and r["volume_cm3"] == 0 and r["depth_cm"] == 0
     assert r["displacement_cm"] == pytest.approx(10.684157, abs=1e-5)
@@ -70,17 +76,30 @@ def test_units_and_text_output_with_spread(files, tmp_path, capsys):
     m = json.loads(_run(capsys, "--object", str(d / "box_pushed_m.obj"), "--hand", str(d / "hand_m.ply"), *common))
     mm = json.loads(
         _run(
-            capsys, "--object", str(d / "box_pushed_mm.obj"), "--hand", str(d / "hand_mm.ply"), "--units", "mm",
+            capsys,
+            "--object",
+            str(d / "box_pushed_mm.obj"),
+            "--hand",
+            str(d / "hand_mm.ply"),
+            "--units",
+            "mm",
             *common,
         )
-    )  # fmt: skip
+    )
     assert m["volume_cm3"] > 5 and m["success"] is False
     for k in ("volume_cm3", "depth_cm"):
         assert mm[k] == pytest.approx(m[k], abs=1e-6)
     text = _run(
-        capsys, "--object", str(d / "box_pushed_m.obj"), "--hand", str(d / "hand_m.ply"), "--spread", "2",
-        "--cache-dir", str(tmp_path),
-    )  # fmt: skip
+        capsys,
+        "--object",
+        str(d / "box_pushed_m.obj"),
+        "--hand",
+        str(d / "hand_m.ply"),
+        "--spread",
+        "2",
+        "--cache-dir",
+        str(tmp_path),
+    )
     lines = dict(line.strip().split(": ", 1) for line in text.strip().splitlines())
     assert set(lines) == {"volume_cm3", "depth_cm", "displacement_cm", "spread", "success", "epsilon"}
     assert float(lines["volume_cm3"]) == pytest.approx(m["volume_cm3"], abs=1e-3)

@@ -44,8 +44,9 @@ def test_grasp_with_geometric_maps_and_no_classifier(tmp_path):
     pts, _ = trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 1000, seed=0)
     np.save(tmp_path / "cloud.npy", np.asarray(pts, dtype=np.float32))
     out = tmp_path / "r.json"
-    r = run_cli("grasp", str(tmp_path / "cloud.npy"), "--maps", "geometric", "--classifier", "none", *FAST,
-                "--out", str(out))  # fmt: skip
+    r = run_cli(
+        "grasp", str(tmp_path / "cloud.npy"), "--maps", "geometric", "--classifier", "none", *FAST, "--out", str(out)
+    )
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
     assert res["contact_map"]["source"] == "geometric" and res["candidates"][0]["energies"]["net"] == 0
@@ -64,9 +65,16 @@ def test_grasp_npy_with_contact_map_and_weights(tmp_path):
     np.save(tmp_path / "labels.npy", lab)
     out = tmp_path / "r.json"
     r = run_cli(
-        "grasp", str(tmp_path / "cloud.npy"), "--contact-map", str(tmp_path / "labels.npy"),
-        "--finger-weights", "1,1,1,1,0", *FAST, "--out", str(out),
-    )  # fmt: skip
+        "grasp",
+        str(tmp_path / "cloud.npy"),
+        "--contact-map",
+        str(tmp_path / "labels.npy"),
+        "--finger-weights",
+        "1,1,1,1,0",
+        *FAST,
+        "--out",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
     assert res["contact_map"]["source"] == "given"
@@ -117,8 +125,9 @@ def test_server_mode_writes_the_same_file(tmp_path, start_service):
     # contact-maps, both ways.
     for extra in ([], ["--server", s.base]):
         out = tmp_path / f"maps{len(extra)}.json"
-        r = run_cli("contact-maps", str(src), "--units", "mm", "--n-samples", "2", "--seed", "4", "--out", str(out),
-                    *extra)  # fmt: skip
+        r = run_cli(
+            "contact-maps", str(src), "--units", "mm", "--n-samples", "2", "--seed", "4", "--out", str(out), *extra
+        )
         assert r.returncode == 0, r.stderr
     m0, m2 = json.loads((tmp_path / "maps0.json").read_text()), json.loads((tmp_path / "maps2.json").read_text())
     assert m0["labels"] == m2["labels"] and m0["fingers"][1] == "thumb" and len(m0["labels"]) == 2
@@ -138,18 +147,42 @@ def test_server_mode_over_grpc_writes_the_same_file(tmp_path, start_service):
     files = {}
     for name, server in (("http", s.base), ("grpc", f"grpc://{s.grpc_target}")):
         files[name] = tmp_path / f"{name}.json"
-        r = run_cli("grasp", *common, "--server", server, "--out", str(files[name]), "--hand-obj",
-                    str(tmp_path / f"{name}.obj"))  # fmt: skip
+        r = run_cli(
+            "grasp", *common, "--server", server, "--out", str(files[name]), "--hand-obj", str(tmp_path / f"{name}.obj")
+        )
         assert r.returncode == 0, r.stderr
     a, b = json.loads(files["http"].read_text()), json.loads(files["grpc"].read_text())
     assert set(a) == set(b) and "faces" not in b
     assert a["contact_map"] == b["contact_map"] and a["mano"] == b["mano"] and a["candidates"] == b["candidates"]
-    np.testing.assert_allclose(trimesh.load(tmp_path / "grpc.obj", process=False).vertices,
-                               trimesh.load(tmp_path / "http.obj", process=False).vertices, atol=1e-5)  # fmt: skip
-    r = run_cli("contact-maps", str(src), "--units", "mm", "--seed", "4", "--out", str(tmp_path / "m.json"),
-                "--server", f"grpc://{s.grpc_target}")  # fmt: skip
+    np.testing.assert_allclose(
+        trimesh.load(tmp_path / "grpc.obj", process=False).vertices,
+        trimesh.load(tmp_path / "http.obj", process=False).vertices,
+        atol=1e-5,
+    )
+    r = run_cli(
+        "contact-maps",
+        str(src),
+        "--units",
+        "mm",
+        "--seed",
+        "4",
+        "--out",
+        str(tmp_path / "m.json"),
+        "--server",
+        f"grpc://{s.grpc_target}",
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads((tmp_path / "m.json").read_text())["fingers"][1] == "thumb"
-    r = run_cli("grasp", str(src), "--units", "mm", "--server", f"grpc://{s.grpc_target}", "--iterations", "0",
-                "--out", str(tmp_path / "x.json"))  # fmt: skip
+    r = run_cli(
+        "grasp",
+        str(src),
+        "--units",
+        "mm",
+        "--server",
+        f"grpc://{s.grpc_target}",
+        "--iterations",
+        "0",
+        "--out",
+        str(tmp_path / "x.json"),
+    )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "iterations" in r.stderr

@@ -5,7 +5,8 @@ import json
 import numpy as np
 from PIL import Image
 
-from model.hand.asset import FINGERS, load_hand_asset
+from model.hand.asset import load_hand_asset
+from model.hand.topology import FINGERS
 from tests.conftest import run_cli
 from tests.model.hand.mano_fixtures import synthetic_mano_arrays, write_chumpy_pickle
 

@@ -20,8 +20,10 @@ def _err(spec, settings=None) -> InputError:
 
 
 def test_check_normalises_and_keeps_options(cloud):
-    spec = check_grasp(GraspSpec(points=cloud.astype(np.float32) * 100, units="cm", iterations=50, seed=4),
-                       Settings(job_store=":memory:"))  # fmt: skip
+    spec = check_grasp(
+        GraspSpec(points=cloud.astype(np.float32) * 100, units="cm", iterations=50, seed=4),
+        Settings(job_store=":memory:"),
+    )
     assert spec.points.dtype == np.float64 and spec.units == "cm" and spec.iterations == 50 and spec.seed == 4
     back = GraspSpec.from_stored(spec.options_json(), *spec.arrays())
     assert np.array_equal(back.points, spec.points) and back.config() == spec.config()
@@ -45,8 +47,9 @@ def test_contact_map_checks(cloud):
     no_pinky = np.where(lab == 5, 0, lab)
     assert "pinky" in str(_err(GraspSpec(points=cloud, contact_map=no_pinky)))
     fw = finger_weights_from({"pinky": 0})
-    assert check_grasp(GraspSpec(points=cloud, contact_map=no_pinky, finger_weights=fw),
-                       Settings(job_store=":memory:")).finger_weights == (1, 1, 1, 1, 0)  # fmt: skip
+    assert check_grasp(
+        GraspSpec(points=cloud, contact_map=no_pinky, finger_weights=fw), Settings(job_store=":memory:")
+    ).finger_weights == (1, 1, 1, 1, 0)
     with pytest.raises(InputError, match="unknown finger"):
         finger_weights_from({"toe": 1})
 

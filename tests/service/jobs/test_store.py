@@ -11,8 +11,16 @@ from service.jobs.store import JobStore, StoredJob
 def _job(i: int, created: float) -> StoredJob:
     spec = GraspSpec(points=np.full((70, 3), float(i)), n_samples=2, returns=ReturnOptions(vertices=True))
     pts, cmap = spec.arrays()
-    return StoredJob(id=f"job{i}", kind="grasp", state="queued", options=spec.options_json(), points=pts,
-                     contact_map=cmap, owner=None, created=created)  # fmt: skip
+    return StoredJob(
+        id=f"job{i}",
+        kind="grasp",
+        state="queued",
+        options=spec.options_json(),
+        points=pts,
+        contact_map=cmap,
+        owner=None,
+        created=created,
+    )
 
 
 def test_round_trip_survives_reopening(tmp_path):
