@@ -12,7 +12,8 @@ import numpy as np
 from model.hand.asset import HandAsset
 from model.pipeline import ContactMaps, GraspPipeline
 
-from .jobs.backend import JobBackend, make_backend
+from .jobs.base import JobBackend
+from .jobs.local import LocalJobManager
 from .jobs.spec import check_points
 from .learned import WeightsInfo, load_pipeline
 from .metrics import ServiceMetrics
@@ -57,3 +58,13 @@ class Runtime:
 
         async with self._maps_lock:
             return await asyncio.to_thread(run)
+
+
+def make_backend(settings: Settings, metrics=None) -> JobBackend:
+    """Celery when a broker URL is set, else the local pool."""
+    if settings.broker_url:
+        # Celery and its Redis client load only where a broker is configured.
+        from .jobs.celery.manager import CeleryJobManager
+
+        return CeleryJobManager(settings, metrics=metrics)
+    return LocalJobManager(settings, metrics=metrics)

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from model.errors import InputError
 from model.hand.topology import FINGERS
 
-from ..jobs.backend import JobView
+from ..jobs.base import JobView
 from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from
 
 FINGER_NAMES = ("none", *FINGERS)

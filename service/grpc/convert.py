@@ -3,7 +3,7 @@
 Inbound, a request becomes what the HTTP API builds from its body: an (N, 3) float64 cloud in the
 request's units and a :class:`~service.jobs.spec.GraspSpec` (checked afterwards by the same
 :func:`~service.jobs.spec.check_grasp`). Unset ``optional`` fields take the HTTP API's defaults.
-Outbound, a :class:`~service.jobs.backend.JobView` becomes a ``Job`` whose result is trimmed to what
+Outbound, a :class:`~service.jobs.base.JobView` becomes a ``Job`` whose result is trimmed to what
 the request asked for, as :func:`service.api.schemas.job_out` does.
 
 Errors the conversion finds are :class:`~model.errors.InputError` naming the proto field
@@ -21,7 +21,7 @@ from model.hand.topology import FINGERS
 from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
 from model.pipeline import ContactMaps
 
-from ..jobs.backend import JobView
+from ..jobs.base import JobView
 from ..jobs.spec import GraspSpec, ReturnOptions
 from ..settings import Settings
 from . import graingrasp_pb2 as pb

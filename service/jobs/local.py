@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from ..errors import JobNotFound, NotReady, QueueFull
 from ..settings import Settings
-from .backend import BackendStats, JobView
+from .base import BackendStats, JobView
 from .pool import WorkerPool
 from .spec import GraspSpec, ReturnOptions
 from .store import TERMINAL, JobStore, StoredJob

@@ -22,7 +22,7 @@ from redis.exceptions import RedisError
 
 from ...errors import JobNotFound, NotReady, QueueFull, StartupError
 from ...settings import Settings
-from ..backend import BackendStats, JobView
+from ..base import BackendStats, JobView
 from ..spec import GraspSpec
 from ..store import STATES, TERMINAL
 from .app import TASK_NAME, celery_app

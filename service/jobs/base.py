@@ -1,6 +1,6 @@
 """What a job backend is, whichever runs the jobs: the local worker pool (one machine, the
 default) or Celery workers on a Redis broker (many machines). Both HTTP and gRPC program against
-:class:`JobBackend`; :func:`make_backend` picks one from the settings."""
+:class:`JobBackend`; :func:`service.runtime.make_backend` picks one from the settings."""
 
 from __future__ import annotations
 
@@ -60,14 +60,3 @@ class JobBackend(Protocol):
     async def wait(self, job_id: str, timeout: float, owner: str | None = None) -> JobView: ...
     def watch(self, job_id: str, owner: str | None = None) -> AsyncIterator[JobView]: ...
     async def stats(self) -> BackendStats: ...
-
-
-def make_backend(settings: Settings, metrics=None) -> JobBackend:
-    """Celery when a broker URL is set, else the local pool."""
-    if settings.broker_url:
-        from .celery.manager import CeleryJobManager
-
-        return CeleryJobManager(settings, metrics=metrics)
-    from .local import LocalJobManager
-
-    return LocalJobManager(settings, metrics=metrics)
