@@ -37,8 +37,6 @@ from .evaluation.grasp import GraspMetrics
 from .evaluation.summary import paired_difference, summarize, wilson_interval
 from .ranking import DEFAULT_ANSWER, DEFAULT_RULE
 
-MAP_SOURCES = ("cvae", "heldout", "geometric")
-
 
 @dataclass(frozen=True)
 class Variant:

@@ -226,7 +226,7 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         start, best = state["epoch"], state["best"]
     g = torch.Generator().manual_seed(cfg.seed)
     val_loader = DataLoader(val_set, batch_size=64)
-    hand_model = {"name": asset.name, "hash": asset.hash}
+    hand_model = asset.identity()
     metrics: dict = {}
     for epoch in range(start, cfg.epochs):
         t0 = time.perf_counter()

@@ -141,7 +141,7 @@ def generate_grasp(
         )
     total = time.perf_counter() - t_start
     return GraspResult(
-        hand_model={"name": layer.name, "hash": layer.hash},
+        hand_model=layer.identity(),
         units=units,
         contact_map=labels,
         contact_source=source,

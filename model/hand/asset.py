@@ -7,6 +7,7 @@ frame, metres. :func:`load_hand_asset` reads ``"builtin"`` (the open hand shippe
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from dataclasses import dataclass, field
@@ -58,9 +59,10 @@ class HandAsset:
     def num_joints(self) -> int:
         return int(self.J_regressor.shape[0])
 
-    @property
+    @functools.cached_property
     def hash(self) -> str:
-        """A content hash (16 hex digits) of every array that changes the hand's geometry."""
+        """A content hash (16 hex digits) of every array that changes the hand's geometry, computed
+        once (the arrays of a loaded hand do not change)."""
         h = hashlib.sha256()
         for a in (
             self.v_template,
@@ -77,6 +79,10 @@ class HandAsset:
             h.update(str(arr.shape).encode())
             h.update(arr.tobytes())
         return h.hexdigest()[:16]
+
+    def identity(self) -> dict[str, str]:
+        """``{"name", "hash"}``: how results, weights files and the API name this hand."""
+        return {"name": self.name, "hash": self.hash}
 
     def rest_joints(self) -> np.ndarray:
         """(J, 3) joints of the mean-shape rest hand, metres."""

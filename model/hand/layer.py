@@ -84,6 +84,7 @@ class HandLayer(nn.Module):
         self.asset = asset
         self.name = asset.name
         self.hash = asset.hash
+        self.identity = asset.identity
         V = asset.num_vertices
         P = asset.posedirs.shape[-1]
 

@@ -1,4 +1,5 @@
-"""Checks of the random blobs that need their built surfaces (minutes for all 1000, so run by hand).
+"""Checks of the random blobs that need their built surfaces (minutes for all 1000, so run by hand:
+``graingrasp data audit-blobs``).
 
 ``scan_random_urdfs`` (in pybullet_source) finds what the files alone show: broken vertices and
 sizes out of range. What only the merged surface shows is found here: blobs whose hulls form
@@ -12,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from .clean import bodies
 from .load import convex_union_mesh
@@ -37,11 +39,13 @@ def audit_random_blob(number: str, root: Path | None = None) -> str | None:
     return None
 
 
-def audit_random_blobs(numbers: list[str] | None = None, root: Path | None = None) -> dict[str, str]:
+def audit_random_blobs(
+    numbers: list[str] | None = None, root: Path | None = None, progress: bool = False
+) -> dict[str, str]:
     """{number: reason} for every blob (or those given) that is not one graspable object."""
     numbers = numbers if numbers is not None else [f"{i:03d}" for i in range(RANDOM_COUNT)]
     out = {}
-    for n in numbers:
+    for n in tqdm(numbers, desc="blobs", unit="blob", disable=not progress):
         reason = audit_random_blob(n, root)
         if reason is not None:
             out[n] = reason

@@ -36,5 +36,5 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
         source=maps.source,
         seed=maps.seed,
         notes=maps.notes,
-        hand_model={"name": rt.hand.name, "hash": rt.hand.hash},
+        hand_model=rt.hand.identity(),
     )

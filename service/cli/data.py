@@ -57,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--out", required=True, help="output directory (grasps/, negatives/, attempts.jsonl)")
     e.add_argument("--points", type=int, default=3000, help="cloud size of the run (its data card's config)")
     e.set_defaults(func=cmd_expand)
+    a = dsub.add_parser("audit-blobs", help="re-check the random blobs' exclusions on their built surfaces (minutes)")
+    a.add_argument("numbers", nargs="*", help="blob numbers (NNN); none: all 1000")
+    a.set_defaults(func=cmd_audit_blobs)
     o = dsub.add_parser("obman", help="CVAE training examples from ObMan + ShapeNetCore (for users who have them)")
     o.add_argument("--obman", required=True, help="ObMan root (holds train/ val/ test/)")
     o.add_argument("--shapenet", required=True, help="ShapeNetCore.v2 root (holds <class_id>/<sample_id>/models/)")
@@ -67,6 +70,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--points", type=int, default=3000)
     o.add_argument("--seed", type=int, default=0)
     o.set_defaults(func=cmd_obman)
+
+
+def cmd_audit_blobs(args: argparse.Namespace) -> int:
+    """Prints each blob the audit rejects; exits 1 where the audit and EXCLUDED_RANDOM disagree on a
+    separate-bodies exclusion (the file scan's reasons are a test's to check)."""
+    from model.objects.audit import audit_random_blobs
+    from model.objects.pybullet_source import EXCLUDED_RANDOM, RANDOM_COUNT
+
+    numbers = args.numbers or [f"{i:03d}" for i in range(RANDOM_COUNT)]
+    found = audit_random_blobs(numbers, progress=True)
+    for n, why in sorted(found.items()):
+        print(f"{n}: {why}")
+    listed = {n for n in numbers if "separate bodies" in EXCLUDED_RANDOM.get(n, "")}
+    bodies = {n for n, why in found.items() if "separate bodies" in why}
+    if bodies == listed:
+        print(f"{len(numbers)} blobs audited; the separate-bodies exclusions agree")
+        return 0
+    for n in sorted(bodies - listed):
+        print(f"{n}: found here, missing from EXCLUDED_RANDOM")
+    for n in sorted(listed - bodies):
+        print(f"{n}: in EXCLUDED_RANDOM as separate bodies, but the audit finds one body")
+    return 1
 
 
 def cmd_pack(args: argparse.Namespace) -> int:

@@ -274,7 +274,7 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         path = resolve_weights(args.cvae, "cvae")
         pipe = GraspPipeline(asset, None if path is None else load_cvae(path, settings.device), device=settings.device)
         maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed)
-        hand = {"name": asset.name, "hash": asset.hash}
+        hand = asset.identity()
         out = {
             "labels": maps.labels.astype(int).tolist(),
             "fingers": ["none", *FINGERS],

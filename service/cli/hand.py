@@ -55,8 +55,7 @@ def hand_info(asset: HandAsset, regions: HandRegions, self_pen: bool = False) ->
     m = measure_hand(asset)
     lim = joint_limits_deg()
     info = {
-        "name": asset.name,
-        "hash": asset.hash,
+        **asset.identity(),
         "source": asset.source,
         "vertices": asset.num_vertices,
         "faces": int(len(asset.faces)),

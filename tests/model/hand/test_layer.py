@@ -300,3 +300,9 @@ def test_empty_batch(layer64):
         return
     assert o.vertices.shape == (0, 778, 3)
     assert o.keypoints.shape == (0, 21, 3)
+
+
+def test_the_hash_is_computed_once_and_names_the_hand():
+    asset = load_hand_asset("builtin")
+    assert asset.hash is asset.hash and len(asset.hash) == 16
+    assert asset.identity() == {"name": "builtin", "hash": asset.hash}

@@ -78,3 +78,11 @@ def test_data_make_only_runs_the_objects_of_that_prefix(tmp_path):
     assert len(recs) == 1 and recs[0]["object_id"].startswith("prim/torus")
     bad = run_cli("data", "make", "--out", str(tmp_path / "none"), "--only", "mug/")
     assert bad.returncode != 0 and "starts with 'mug/'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_data_audit_blobs_agrees_with_the_exclusion_list():
+    # 232 is excluded as two bodies, 072 carries free specks that loading drops, 000 is one body.
+    r = run_cli("data", "audit-blobs", "232", "072", "000", timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.splitlines()[0].startswith("232: 2 separate bodies")
+    assert "3 blobs audited; the separate-bodies exclusions agree" in r.stdout
