@@ -10,11 +10,8 @@ import torch
 
 from model.benchmark import BenchmarkCase
 from model.benchmark_cases import load_case_list
-from model.classifier.weights import load_weights as load_classifier
-from model.cvae.weights import load_weights as load_cvae
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline
-from model.weights import shipped_weights
 
 
 def add_case_options(ap: argparse.ArgumentParser, cases: int, out: str) -> None:
@@ -30,9 +27,5 @@ def add_case_options(ap: argparse.ArgumentParser, cases: int, out: str) -> None:
 def pipeline_and_cases(args: argparse.Namespace) -> tuple[GraspPipeline, list[BenchmarkCase]]:
     """The built-in hand with the chosen weights, and the first ``args.cases`` committed cases."""
     torch.set_num_threads(args.threads)
-    pipe = GraspPipeline(
-        load_hand_asset("builtin"),
-        load_cvae(args.cvae or shipped_weights("cvae")),
-        load_classifier(args.classifier or shipped_weights("classifier")),
-    )
+    pipe = GraspPipeline.from_weights(load_hand_asset("builtin"), args.cvae or "shipped", args.classifier or "shipped")
     return pipe, [BenchmarkCase(oid, seed) for oid, seed in load_case_list()[: args.cases]]

@@ -45,16 +45,18 @@ def clouds(cases: list[tuple[str, int]], points: int = 3000) -> list[np.ndarray]
 
 
 def pipeline():
-    from model.classifier.weights import load_weights as load_classifier
-    from model.cvae.weights import load_weights as load_cvae
     from model.hand.asset import load_hand_asset
     from model.pipeline import GraspPipeline
-    from model.weights import resolve_weights
 
     asset = load_hand_asset("builtin")
-    return GraspPipeline(
-        asset, load_cvae(resolve_weights("shipped", "cvae")), load_classifier(resolve_weights("shipped", "classifier"))
-    )
+    if hasattr(GraspPipeline, "from_weights"):
+        return GraspPipeline.from_weights(asset)
+    # A --compare checkout from before the one constructor.
+    from model.classifier.train import load_weights as load_classifier
+    from model.cvae.train import load_weights as load_cvae
+    from model.weights import shipped_weights
+
+    return GraspPipeline(asset, load_cvae(shipped_weights("cvae")), load_classifier(shipped_weights("classifier")))
 
 
 def job_seconds(pipe, pts: np.ndarray) -> float:

@@ -29,7 +29,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import torch
 from case_runs import add_case_options, pipeline_and_cases
 from tqdm import tqdm
 
@@ -43,14 +42,13 @@ from model.dcog.grasp import GraspResult
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
 from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map
-from model.ranking import DEFAULT_RULE, best_of
 
 
 def _result(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig) -> GraspResult | None:
     fw, _ = weights_for_map(labels, cfg.finger_weights)
     if sum(fw) == 0:
         return None
-    return pipe.grasp(pts, config=cfg.with_(finger_weights=fw), contact_map=labels)
+    return pipe.run(pts, config=cfg.with_(finger_weights=fw), contact_map=labels)
 
 
 def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig):
@@ -61,15 +59,8 @@ def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGCo
 def _describe(pipe: GraspPipeline, pts: np.ndarray, res: GraspResult | None):
     if res is None:
         return None, None, None
-    m = res.best.mano
-    with torch.no_grad():
-        params = {
-            k: torch.as_tensor(getattr(m, k), dtype=torch.float32)[None]
-            for k in ("global_orient", "hand_pose", "betas", "transl")
-        }
-        out = pipe.layer(**params, return_normals=False)
     v = res.best.vertices
-    return v[pipe.asset.tip_vertex_ids], out.keypoints[0].numpy().astype(np.float64) - pts.mean(0), v
+    return v[pipe.asset.tip_vertex_ids], pipe.joints(res.best.mano) - pts.mean(0), v
 
 
 METHODS = ("cvae", "geometric", "geometric varied")
@@ -88,8 +79,7 @@ def _row_grasps(pipe: GraspPipeline, pts: np.ndarray, method: str, samples: int,
             draws = pipe.contact_maps(pts, n_samples=4, seed=4 * s).labels
             runs = [(d, _result(pipe, pts, d, cfg.with_(seed=4 * s + j))) for j, d in enumerate(draws)]
             runs = [(d, r) for d, r in runs if r is not None]
-            order, _ = best_of([r for _, r in runs], DEFAULT_RULE, pipe.classifier, pts, seed=4 * s)
-            labels, res = runs[order[0]]
+            labels, res = runs[pipe.pool([r for _, r in runs], pts, seed=4 * s).best.sample]
         else:
             geo = _result(pipe, pts, propose_contacts(pts - pts.mean(0), seed=s), cfg.with_(seed=s))
             tips = pipe.regions.tips

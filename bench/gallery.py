@@ -67,7 +67,7 @@ def main() -> None:
         map_rows.append((pts, np.concatenate([maps, geo[None]]), case.object_id))
         row = []
         for name, labels in (("complete", maps[0]), ("geometric", geo)):
-            res = pipe.grasp(pts, config=DCoGConfig(iterations=args.iterations, seed=0), contact_map=labels)
+            res = pipe.run(pts, config=DCoGConfig(iterations=args.iterations, seed=0), contact_map=labels)
             m = evaluate_grasp(res.best.vertices, asset.faces, mesh.vertices, mesh.faces, config=ecfg)
             verdict = "success" if m.success else "failure"
             row.append((res.best.vertices, f"{name}: {verdict}, holds {m.hold_directions}/6, ε {m.epsilon:.3f}"))

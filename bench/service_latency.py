@@ -128,7 +128,6 @@ def _pcts(xs) -> dict:
 def direct_times(clouds, iterations: int, seed: int) -> list[float]:
     import torch
 
-    from service.hand_models import cached_hand_asset
     from service.jobs.execute import run_grasp_job
     from service.jobs.spec import GraspSpec
     from service.learned import load_pipeline
@@ -136,7 +135,7 @@ def direct_times(clouds, iterations: int, seed: int) -> list[float]:
 
     torch.set_num_threads(1)
     settings = Settings()
-    pipe, _ = load_pipeline(settings, cached_hand_asset("builtin"))
+    pipe = load_pipeline(settings.model_copy(update={"mano_model": "builtin"}))
     times = []
     for pts in clouds:
         spec = GraspSpec(points=pts, iterations=iterations, seed=seed)

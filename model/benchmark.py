@@ -193,17 +193,12 @@ _STATE: dict = {}
 def _init_worker(cfg: BenchmarkConfig) -> None:
     import torch
 
-    from .classifier.weights import load_weights as load_classifier
-    from .cvae.weights import load_weights as load_cvae
     from .hand.asset import load_hand_asset
     from .pipeline import GraspPipeline
-    from .weights import resolve_weights
 
     torch.set_num_threads(cfg.threads)
-    cvae = resolve_weights(cfg.cvae_weights, "cvae")
-    clf = resolve_weights(cfg.classifier_weights, "classifier")
     asset = load_hand_asset(cfg.hand_model)
-    pipe = GraspPipeline(asset, load_cvae(cvae) if cvae else None, load_classifier(clf) if clf else None)
+    pipe = GraspPipeline.from_weights(asset, cfg.cvae_weights, cfg.classifier_weights)
     _STATE.update(asset=asset, pipeline=pipe)
 
 
@@ -225,7 +220,6 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     from .data.engine import ANNOTATION_MAX_DISTANCE_M
     from .evaluation.grasp import evaluate_grasp
     from .pipeline import fingers_present, weights_for_map
-    from .ranking import best_of, choose_answer
 
     case, cfg = args
     pipe = _STATE["pipeline"]
@@ -244,7 +238,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             else:
                 t0 = time.perf_counter()
                 cfg_fw = dcfg.with_(finger_weights=fw)
-                res = pipe.grasp(pts, config=cfg_fw, contact_map=labels, answer="dcog")
+                res = pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog")
                 grasps[name, s] = (res, fw, time.perf_counter() - t0)
         return grasps[name, s]
 
@@ -279,13 +273,13 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             labels, used = source_map(v.source, s)
             res, fw, secs = grasp(v.of or name, labels, s)
             if res is not None:
-                res = choose_answer(res, v.answer, pipe.classifier, pts, cfg.dcog.seed + s)[0]
+                res = pipe.answer(res, v.answer, pts, cfg.dcog.seed + s)[0]
             runs.append((res, fw, secs, labels, used))
         done = [r for r in runs if r[0] is not None]
         if not done:
             continue
-        order, _ = best_of([r[0] for r in done], v.rank, pipe.classifier, pts, cfg.dcog.pen_threshold, cfg.seed)
-        res, fw, _, labels, used = done[order[0]]
+        pooled = pipe.pool([r[0] for r in done], pts, v.rank, cfg.dcog.pen_threshold, cfg.seed)
+        res, fw, _, labels, used = done[pooled.best.sample]
         m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         out.append(
             GraspRecord(

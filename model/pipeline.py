@@ -1,32 +1,44 @@
-"""GrainGrasp end to end: contact maps from the CVAE, then DCoG with E_net from the classifier.
+"""GrainGrasp end to end: contact maps from the CVAE, DCoG onto each, and one ranked answer.
 
 A :class:`GraspPipeline` holds the state that is loaded once (the hand layer, its regions, the
-CVAE, the classifier) and offers the two operations of the service: per-fingertip contact maps
-for a cloud, and grasps. Clouds cross this boundary in the caller's frame and units (``units``);
-inside, everything is metres in a frame centred at the cloud's centroid, which is the frame the
-networks were trained in.
+CVAE, the classifier; :meth:`GraspPipeline.from_weights` builds it) and offers the operations of
+the service: per-fingertip contact maps for a cloud (:meth:`~GraspPipeline.contact_maps`), and
+grasps (:meth:`~GraspPipeline.grasp`: n maps drawn, DCoG onto each, their candidates pooled and
+ranked into a :class:`~model.result.Grasp`). :meth:`~GraspPipeline.run` (one DCoG run on one map)
+and :meth:`~GraspPipeline.pool` (runs ranked into a Grasp) are its two steps, for callers such as
+the benchmark that share runs between rankings. Clouds cross this boundary in the caller's frame
+and units (``units``); inside, everything is metres in a frame centred at the cloud's centroid,
+which is the frame the networks were trained in.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from .classifier.weights import TrainedClassifier
+from .classifier.weights import load_weights as load_classifier
 from .contact.proposer import propose_contacts
 from .cvae.network import ContactCVAE
+from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import validate_cloud
 from .dcog.object_size import object_size, size_notes
+from .dcog.optimizer import Progress
 from .errors import InputError
 from .hand.asset import HandAsset
 from .hand.layer import HandLayer
 from .hand.regions import hand_regions
 from .hand.topology import FINGERS
-from .ranking import DEFAULT_ANSWER, choose_answer
+from .ranking import DEFAULT_ANSWER, DEFAULT_RULE, best_of, candidate_probabilities, choose_answer
+from .result import Grasp, RankedCandidate
+from .weights import WeightsInfo, describe_weights, resolve_weights
 
 MAP_SOURCES = ("cvae", "geometric")
 MAX_MAP_SAMPLES = 32
@@ -86,6 +98,33 @@ class GraspPipeline:
             self.classifier = None
         if self.classifier is not None:
             self.classifier.model.to(device)
+        #: What :meth:`from_weights` loaded (empty for a pipeline built from modules).
+        self.weights: list[WeightsInfo] = []
+
+    @classmethod
+    def from_weights(
+        cls,
+        hand: HandAsset,
+        cvae: str | Path | None = "shipped",
+        classifier: str | Path | None = "shipped",
+        device: str = "cpu",
+        dtype: torch.dtype = torch.float32,
+    ) -> GraspPipeline:
+        """The pipeline of a hand and two weights files, each 'shipped' (this package's), a path,
+        or 'none' / None (geometric maps; no classifier). Raises the loaders' InputError for a
+        missing or bad file."""
+        loaded: dict[str, object] = {}
+        weights = []
+        for part, spec, load in (("cvae", cvae, load_cvae), ("classifier", classifier, load_classifier)):
+            path = resolve_weights(None if spec is None else str(spec), part)
+            if path is None:
+                continue
+            loaded[part] = load(path, device)
+            module = loaded[part] if part == "cvae" else loaded[part].model
+            weights.append(describe_weights(part, str(spec), path, module))
+        pipe = cls(hand, loaded.get("cvae"), loaded.get("classifier"), device=device, dtype=dtype)
+        pipe.weights = weights
+        return pipe
 
     def contact_maps(
         self,
@@ -128,7 +167,7 @@ class GraspPipeline:
         labels = labels.cpu().numpy()
         return ContactMaps(labels.astype(np.int64), "cvae", seed, notes)
 
-    def grasp(
+    def run(
         self,
         points: np.ndarray,
         units: str = "m",
@@ -136,10 +175,10 @@ class GraspPipeline:
         contact_map: np.ndarray | None = None,
         source: str = "cvae",
         use_net: bool = True,
-        progress=None,
+        progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
     ) -> GraspResult:
-        """One grasp: the given map, or one sampled from ``source`` with ``config.seed`` that gives
+        """One DCoG run: the given map, or one sampled from ``source`` with ``config.seed`` that gives
         every finger with a non-zero weight its points; E_net when a classifier for this hand is
         loaded and ``use_net``; the answer among DCoG's candidates chosen by ``answer``
         (:func:`model.ranking.choose_answer`: "hold", the classifier's hold head, or "dcog")."""
@@ -157,10 +196,100 @@ class GraspPipeline:
         res = generate_grasp(
             self.layer, self.regions, points, labels, config=config, units=units, net_energy=net, progress=progress
         )
-        res, answer_notes = choose_answer(res, answer, self.classifier, points, config.seed)
+        res, answer_notes = self.answer(res, answer, points, config.seed)
         notes += answer_notes
         res.contact_source = map_source
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
         res.notes = list(dict.fromkeys(notes + res.notes))  # the size notes come from both steps
         return res
+
+    def answer(self, run: GraspResult, rule: str, points: np.ndarray, seed: int = 0) -> tuple[GraspResult, list[str]]:
+        """The run with its candidates in ``rule``'s order, with this pipeline's classifier
+        (:func:`model.ranking.choose_answer`) -> (run, notes). points: (N, 3), the run's frame
+        and units."""
+        return choose_answer(run, rule, self.classifier, points, seed)
+
+    def grasp(
+        self,
+        points: np.ndarray,
+        units: str = "m",
+        config: DCoGConfig | None = None,
+        n_samples: int = 1,
+        contact_map: np.ndarray | None = None,
+        source: str = "cvae",
+        progress: Progress | None = None,
+        answer: str = DEFAULT_ANSWER,
+        rank: str = DEFAULT_RULE,
+    ) -> Grasp:
+        """Grasps of ``n_samples`` contact maps (the given one each time, or draws from ``source``,
+        sample s with seed ``config.seed + s`` for its map and its DCoG run), pooled into one
+        ranked :class:`~model.result.Grasp`; ``answer`` chooses within each run
+        (:meth:`run`), ``rank`` among the runs (:meth:`pool`). points: (N, 3) in ``units``.
+        progress(done, total) counts DCoG iterations over all samples."""
+        config = config or DCoGConfig()
+        if not 1 <= n_samples <= MAX_MAP_SAMPLES:
+            raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
+        t0 = time.perf_counter()
+        runs = []
+        for s in range(n_samples):
+
+            def step(i: int, n: int, s: int = s) -> None:
+                if progress is not None:
+                    progress(s * n + i, n_samples * n)
+
+            cfg = config.with_(seed=config.seed + s)
+            runs.append(self.run(points, units, cfg, contact_map, source, progress=step, answer=answer))
+        return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0)
+
+    def pool(
+        self,
+        runs: Sequence[GraspResult],
+        points: np.ndarray,
+        rank: str = DEFAULT_RULE,
+        pen_threshold: float = 0.0,
+        seed: int = 0,
+        started: float | None = None,
+    ) -> Grasp:
+        """The runs' candidates in one list: the runs ranked by ``rank``
+        (:func:`model.ranking.best_of`), then each run's candidates in its own order, with the
+        classifier's p(good) and p(holds) of every candidate. points: (N, 3) the cloud the runs
+        were grasped on, in their frame and units; started: ``time.perf_counter()`` when the work
+        began (for ``timings["total_s"]``; default: now)."""
+        t0 = time.perf_counter() if started is None else started
+        order, notes = best_of(runs, rank, self.classifier, points, pen_threshold, seed)
+        probs = [self._probabilities(points, r, "success", seed) for r in runs]
+        holds = [self._probabilities(points, r, "hold", seed) for r in runs]
+        pooled = [(int(s), *x) for s in order for x in zip(runs[s].candidates, probs[s], holds[s], strict=True)]
+        candidates = [RankedCandidate(rank, s, c, p, h) for rank, (s, c, p, h) in enumerate(pooled)]
+        for s, r in enumerate(runs):
+            notes += [f"sample {s}: {n}" if len(runs) > 1 else n for n in r.notes]
+        best = candidates[0]
+        return Grasp(
+            hand_model=dict(runs[best.sample].hand_model),
+            units=runs[best.sample].units,
+            candidates=candidates,
+            runs=list(runs),
+            joints=self.joints(best.candidate.mano) / runs[best.sample].frame.scale,
+            timings={"total_s": time.perf_counter() - t0, "optimize_s": sum(r.timings["optimize_s"] for r in runs)},
+            notes=notes,
+        )
+
+    def joints(self, mano) -> np.ndarray:
+        """mano: :class:`~model.dcog.grasp.ManoParams` -> (21, 3) float64 metres: the 16 MANO
+        joints then the 5 fingertips."""
+        with torch.no_grad():
+            out = self.layer(
+                global_orient=torch.as_tensor(mano.global_orient)[None],
+                hand_pose=torch.as_tensor(mano.hand_pose)[None],
+                betas=torch.as_tensor(mano.betas)[None],
+                transl=torch.as_tensor(mano.transl)[None],
+                return_normals=False,
+            )
+        return out.keypoints[0].cpu().numpy().astype(np.float64)
+
+    def _probabilities(self, points: np.ndarray, run: GraspResult, head: str, seed: int) -> list[float | None]:
+        clf = self.classifier
+        if clf is None or (head == "hold" and not clf.model.cfg.hold_head):
+            return [None] * len(run.candidates)
+        return candidate_probabilities(clf, points, run, seed, head).tolist()

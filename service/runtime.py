@@ -11,11 +11,12 @@ import numpy as np
 
 from model.hand.asset import HandAsset
 from model.pipeline import ContactMaps, GraspPipeline
+from model.weights import WeightsInfo
 
 from .jobs.base import JobBackend
 from .jobs.local import LocalJobManager
 from .jobs.spec import check_points
-from .learned import WeightsInfo, load_pipeline
+from .learned import load_pipeline
 from .metrics import ServiceMetrics
 from .settings import Settings
 
@@ -33,12 +34,9 @@ class Runtime:
     @classmethod
     def load(cls, settings: Settings) -> Runtime:
         """Load the models in this process (raises for a bad hand or weights file); workers not started."""
-        from .hand_models import cached_hand_asset
-
-        hand = cached_hand_asset(settings.mano_model)
-        pipeline, weights = load_pipeline(settings, hand)
+        pipeline = load_pipeline(settings)
         metrics = ServiceMetrics()
-        return cls(settings, hand, pipeline, weights, make_backend(settings, metrics), metrics)
+        return cls(settings, pipeline.asset, pipeline, pipeline.weights, make_backend(settings, metrics), metrics)
 
     async def start(self) -> None:
         await self.manager.start()

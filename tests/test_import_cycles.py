@@ -20,9 +20,6 @@ ROOTS = {
     "graingrasp_client": REPO / "clients" / "python" / "graingrasp_client",
     "bench": REPO / "bench",
 }
-#: Cycles known and scheduled to go (issue 15 splits the SDK's HTTP and gRPC clients into
-#: siblings); each entry must still be a cycle, so the list can only shrink.
-KNOWN_CYCLES = [{"graingrasp_client.client", "graingrasp_client.grpc_client"}]
 
 
 def project_modules() -> dict[str, Path]:
@@ -122,10 +119,7 @@ def test_the_project_has_no_import_cycles():
     mods = project_modules()
     assert len(mods) > 150 and "model.hand.topology" in mods
     found = cycles(import_graph(mods))
-    new = [sorted(c) for c in found if c not in KNOWN_CYCLES]
-    gone = [sorted(c) for c in KNOWN_CYCLES if c not in found]
-    assert not new, f"import cycles: {new}"
-    assert not gone, f"no longer cycles, take them off KNOWN_CYCLES: {gone}"
+    assert not found, f"import cycles: {[sorted(c) for c in found]}"
 
 
 def test_model_never_imports_the_service_and_the_sdk_imports_neither():

@@ -3,12 +3,32 @@ says which, on what data, with what validation figures). Nothing is downloaded a
 
 from __future__ import annotations
 
+import hashlib
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
 
 WEIGHTS_DIR = Path(__file__).parent
 SHIPPED = {"cvae": "cvae.pt", "classifier": "classifier.pt"}
+
+
+@dataclass(frozen=True)
+class WeightsInfo:
+    """One loaded weights file. part: 'cvae' or 'classifier'; source: 'shipped' or the path given;
+    file: its name; sha256: the first 16 hex digits of its bytes; parameters: the network's count."""
+
+    part: str
+    source: str
+    file: str
+    sha256: str
+    parameters: int
+
+
+def describe_weights(part: str, source: str, path: Path, module) -> WeightsInfo:
+    """module: the torch module loaded from ``path`` (its parameters are counted)."""
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return WeightsInfo(part, source, Path(path).name, digest, sum(p.numel() for p in module.parameters()))
 
 
 def resolve_weights(spec: str | None, part: str) -> Path | None:

@@ -220,14 +220,7 @@ class JobOut(BaseModel):
 
 def job_out(view: JobView, faces: np.ndarray) -> dict:
     """The public form of a job: the result trimmed to what the request asked for."""
-    result = None
-    if view.result is not None:
-        result = dict(view.result)
-        r = view.returns
-        for name, wanted in (("vertices", r.vertices), ("joints", r.joints), ("trajectory", r.trajectory)):
-            if not wanted:
-                result[name] = None
-        result["faces"] = faces.astype(int).tolist() if r.faces else None
+    result = None if view.result is None else view.returns.trim(view.result, faces)
     prog = None
     if view.progress is not None:
         d, t = view.progress

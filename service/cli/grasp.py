@@ -143,12 +143,9 @@ def _grasp_local(args, fw, labels, update):
     import torch
     import trimesh
 
-    from model.classifier.weights import load_weights as load_classifier
     from model.compute import DCOG_THREADS, free_threads
-    from model.cvae.weights import load_weights as load_cvae
     from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
-    from model.weights import resolve_weights
 
     from ..hand_models import cached_hand_asset
     from ..jobs.execute import run_grasp_job
@@ -170,11 +167,8 @@ def _grasp_local(args, fw, labels, update):
     )
     spec.config()  # option errors before any model loads
     asset = cached_hand_asset(args.model or settings.mano_model)
-    cvae_path = resolve_weights(args.cvae, "cvae") if args.maps == "cvae" and labels is None else None
-    cvae = None if cvae_path is None else load_cvae(cvae_path, settings.device)
-    clf_path = resolve_weights(args.classifier, "classifier")
-    clf = None if clf_path is None else load_classifier(clf_path, settings.device)
-    pipe = GraspPipeline(asset, cvae, clf, device=settings.device)
+    cvae = args.cvae if args.maps == "cvae" and labels is None else None
+    pipe = GraspPipeline.from_weights(asset, cvae, args.classifier, device=settings.device)
     result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), source=args.maps)
 
     def obj() -> bytes:
@@ -260,19 +254,16 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
             "hand_model": maps.hand_model,
         }
     else:
-        from model.cvae.weights import load_weights as load_cvae
         from model.hand.topology import FINGERS
         from model.io.cloud import load_cloud_file
         from model.pipeline import GraspPipeline
-        from model.weights import resolve_weights
 
         from ..hand_models import cached_hand_asset
 
         settings = Settings()
         points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
         asset = cached_hand_asset(settings.mano_model)
-        path = resolve_weights(args.cvae, "cvae")
-        pipe = GraspPipeline(asset, None if path is None else load_cvae(path, settings.device), device=settings.device)
+        pipe = GraspPipeline.from_weights(asset, args.cvae, None, device=settings.device)
         maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed)
         hand = asset.identity()
         out = {

@@ -180,7 +180,7 @@ def job_message(view: JobView, faces: np.ndarray) -> pb.Job:
         e = view.error
         job.error.CopyFrom(pb.JobError(type=e["type"], detail=e["detail"], field=proto_field(e.get("field"))))
     if view.result is not None:
-        job.result.CopyFrom(_result_message(view.result, view.returns, faces))
+        job.result.CopyFrom(_result_message(view.returns.trim(view.result, faces)))
     return job
 
 
@@ -209,8 +209,8 @@ def _flat(values, dtype) -> list:
     return np.asarray(values, dtype=dtype).ravel().tolist()
 
 
-def _result_message(r: dict, returns: ReturnOptions, faces: np.ndarray) -> pb.GraspResult:
-    """The stored result dict (service.jobs.execute) as a message, with only the asked-for arrays."""
+def _result_message(r: dict) -> pb.GraspResult:
+    """A trimmed result (:meth:`service.jobs.spec.ReturnOptions.trim`) as a message."""
     cmap = r["contact_map"]
     msg = pb.GraspResult(
         hand_model=pb.HandModel(**r["hand_model"]),
@@ -225,13 +225,13 @@ def _result_message(r: dict, returns: ReturnOptions, faces: np.ndarray) -> pb.Gr
         timings=r["timings"],
         notes=r["notes"],
     )
-    if returns.vertices:
+    if r["vertices"] is not None:
         msg.vertices.extend(_flat(r["vertices"], np.float64))
-    if returns.joints:
+    if r["joints"] is not None:
         msg.joints.extend(_flat(r["joints"], np.float64))
-    if returns.faces:
-        msg.faces.extend(_flat(faces, np.int64))
-    if returns.trajectory and r["trajectory"] is not None:
+    if r["faces"] is not None:
+        msg.faces.extend(_flat(r["faces"], np.int64))
+    if r["trajectory"] is not None:
         t = np.asarray(r["trajectory"], dtype=np.float32)
         msg.trajectory.CopyFrom(pb.Trajectory(steps=t.shape[0], vertices=t.shape[1], xyz=t.ravel().tolist()))
     return msg

@@ -35,6 +35,17 @@ class ReturnOptions:
     joints: bool = False
     trajectory: bool = False
 
+    def trim(self, result: dict, faces: np.ndarray) -> dict:
+        """A stored result (:func:`service.jobs.execute.result_dict`) with only the asked-for
+        arrays: the others None, and ``faces`` (F, 3) the hand's when asked for. Every adapter
+        sends this form."""
+        out = dict(result)
+        for name in ("vertices", "joints", "trajectory"):
+            if not getattr(self, name):
+                out[name] = None
+        out["faces"] = np.asarray(faces).astype(int).tolist() if self.faces else None
+        return out
+
 
 @dataclass(frozen=True)
 class GraspSpec:

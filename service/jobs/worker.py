@@ -43,7 +43,6 @@ def worker_main(conn, settings_dict: dict) -> None:
     try:
         import torch
 
-        from ..hand_models import cached_hand_asset
         from ..learned import load_pipeline
         from ..settings import Settings
 
@@ -51,7 +50,7 @@ def worker_main(conn, settings_dict: dict) -> None:
         # Before any torch op: workers x threads <= cores (oversubscription was measured ~20x slower).
         torch.set_num_threads(settings.torch_threads)
         torch.set_num_interop_threads(1)
-        pipeline, _ = load_pipeline(settings, cached_hand_asset(settings.mano_model))
+        pipeline = load_pipeline(settings)
     except Exception as exc:  # a bad weights file or hand model: the parent reports it and stops
         conn.send(("fatal", f"{type(exc).__name__}: {exc}"))
         return

@@ -15,10 +15,13 @@ import pytest
 import trimesh
 from graingrasp_client import (
     AsyncGraspClient,
+    AsyncHttpGraspClient,
     CallTimeout,
+    ClientBase,
     GraspClient,
     GraspClientError,
     GraspTimeout,
+    HttpGraspClient,
     InvalidInput,
     JobCancelled,
     NotFound,
@@ -61,12 +64,15 @@ def test_transport_picks_the_class_and_refuses_unknown_ones(svc):
     assert isinstance(AsyncGraspClient(svc.grpc_target, transport="grpc"), AsyncGrpcGraspClient)
     with pytest.raises(ValueError, match="transport must be"):
         GraspClient(svc.base, transport="carrier pigeon")
+    with GraspClient(svc.base) as http:
+        assert isinstance(http, HttpGraspClient) and isinstance(http, ClientBase) and http.ready()
+    assert isinstance(AsyncGraspClient(svc.base), AsyncHttpGraspClient)
 
-    class Mine(GraspClient):
+    class Mine(GrpcGraspClient):  # a subclass of one transport's client is an ordinary subclass
         pass
 
-    with pytest.raises(TypeError, match="subclass GrpcGraspClient"):
-        Mine(svc.grpc_target, transport="grpc")
+    with Mine(svc.grpc_target) as mine:
+        assert mine.ready()
 
 
 class _Failed(grpc.RpcError):

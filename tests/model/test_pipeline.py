@@ -86,7 +86,7 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
     pipe = GraspPipeline(asset, _cvae(), clf)
     cfg = DCoGConfig(iterations=8, directions=2, seed=5, weights=EnergyWeights(net=PAPER_NET_WEIGHT))
-    res = pipe.grasp(cloud, config=cfg)
+    res = pipe.run(cloud, config=cfg)
     assert res.contact_source == "cvae" and res.contact_map.shape == (800,)
     np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(cloud, seed=5).labels[0])
     present = fingers_present(res.contact_map)
@@ -95,16 +95,16 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     assert res.best.energies["net"] > 0  # the classifier ran
     assert res.finger_weights == tuple(1.0 if p else 0.0 for p in present)
     with pytest.raises(InputError, match="finger weight is non-zero"):
-        pipe.grasp(cloud, config=cfg, contact_map=np.zeros(800, dtype=int) + 1)  # a given map is checked
-    given = pipe.grasp(
+        pipe.run(cloud, config=cfg, contact_map=np.zeros(800, dtype=int) + 1)  # a given map is checked
+    given = pipe.run(
         cloud, config=cfg.with_(finger_weights=res.finger_weights), contact_map=res.contact_map, use_net=False
     )
     assert given.contact_source == "given" and given.best.energies["net"] == 0
     # E_net is off by default: the classifier is there for ranking, DCoG runs without it.
-    plain = pipe.grasp(cloud, config=DCoGConfig(iterations=8, directions=2, seed=5))
+    plain = pipe.run(cloud, config=DCoGConfig(iterations=8, directions=2, seed=5))
     assert plain.best.energies["net"] == 0 and not any("E_net" in n for n in plain.notes)
     # Asked for without a classifier, it says it is off.
-    alone = GraspPipeline(asset, _cvae()).grasp(cloud, config=cfg)
+    alone = GraspPipeline(asset, _cvae()).run(cloud, config=cfg)
     assert alone.best.energies["net"] == 0 and "E_net is off: no classifier loaded" in alone.notes
 
 
@@ -126,8 +126,51 @@ def test_every_weighted_finger_gets_points_in_every_draw(asset):
     assert [fingers_present(m) for m in no_ring] == [(True, True, True, False, True)] * 8
     geo = pipe.contact_maps(pts, n_samples=2, source="geometric", finger_weights=(1.0, 0.0, 0.0, 0.0, 1.0)).labels
     assert [fingers_present(m) for m in geo] == [(True, False, False, False, True)] * 2
-    res = pipe.grasp(pts, config=DCoGConfig(iterations=4, directions=1, seed=3, finger_weights=(1, 1, 1, 0, 0)))
+    res = pipe.run(pts, config=DCoGConfig(iterations=4, directions=1, seed=3, finger_weights=(1, 1, 1, 0, 0)))
     assert fingers_present(res.contact_map) == (True, True, True, False, False)
     assert res.finger_weights == (1.0, 1.0, 1.0, 0.0, 0.0)
     with pytest.raises(InputError, match="all 0"):
         pipe.contact_maps(pts, finger_weights=(0.0,) * 5)
+
+
+def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    pipe = GraspPipeline(asset, _cvae(), clf)
+    cfg = DCoGConfig(iterations=6, directions=2, seed=3)
+    steps = []
+    g = pipe.grasp(cloud * 1000.0, "mm", cfg, n_samples=3, progress=lambda d, n: steps.append((d, n)))
+    assert len(g.runs) == 3 and len(g.candidates) == 6
+    assert [c.rank for c in g.candidates] == list(range(6))
+    # Each sample's candidates stay together, the samples in the hold head's order.
+    samples = [c.sample for c in g.candidates]
+    assert sorted(set(samples)) == [0, 1, 2] and samples == sorted(samples, key=samples.index)
+    order = list(dict.fromkeys(samples))
+    answers = [g.candidates[samples.index(s)].hold_probability for s in order]
+    assert answers == sorted(answers, reverse=True)
+    assert all(0 < c.classifier_probability <= 1 and 0 < c.hold_probability < 1 for c in g.candidates)
+    # Sample s is the single run with seed + s, and the answer is its run's first candidate.
+    s1 = pipe.run(cloud * 1000.0, "mm", cfg.with_(seed=4))
+    np.testing.assert_array_equal(g.runs[1].contact_map, s1.contact_map)
+    np.testing.assert_allclose(g.runs[1].best.vertices, s1.best.vertices, atol=1e-3)  # mm
+    assert g.best.candidate is g.run.candidates[0] and g.contact_map is g.run.contact_map
+    assert g.units == "mm" and g.vertices.shape == (len(asset.v_template), 3)
+    # Joints in the cloud's units: its fingertips lie on the answer's tip vertices.
+    np.testing.assert_allclose(g.joints[16:], g.vertices[asset.tip_vertex_ids], atol=1e-3)
+    assert steps[-1] == (18, 18) and steps == sorted(steps)
+    assert g.timings["total_s"] >= g.timings["optimize_s"] > 0
+    with pytest.raises(InputError, match="n_samples"):
+        pipe.grasp(cloud, config=cfg, n_samples=0)
+
+
+def test_from_weights_is_the_one_constructor(asset, tmp_path):
+    shipped = GraspPipeline.from_weights(asset)
+    assert shipped.cvae is not None and shipped.classifier is not None
+    assert [w.part for w in shipped.weights] == ["cvae", "classifier"]
+    assert all(len(w.sha256) == 16 and w.parameters > 1000 and w.source == "shipped" for w in shipped.weights)
+    bare = GraspPipeline.from_weights(asset, None, "none")
+    assert bare.cvae is None and bare.classifier is None and bare.weights == []
+    bad = tmp_path / "cvae.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError):
+        GraspPipeline.from_weights(asset, bad, None)

@@ -24,7 +24,7 @@ def runs():
     pts = np.asarray(trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 800, seed=0)[0])
     pts_mm = pts * 1000 + [40.0, -10.0, 5.0]  # the caller's frame and units, not the classifier's
     results = [
-        pipe.grasp(pts_mm, units="mm", config=DCoGConfig(iterations=6, directions=2, seed=s), source="geometric")
+        pipe.run(pts_mm, units="mm", config=DCoGConfig(iterations=6, directions=2, seed=s), source="geometric")
         for s in range(4)
     ]
     return pipe, clf, pts_mm, results
@@ -109,7 +109,7 @@ def test_the_hold_head_chooses_among_the_survivors_and_the_path_follows_it(runs)
     cfg = DCoGConfig(iterations=6, directions=4, prune=((3, 2),), trajectory_every=2)
     moved = 0
     for seed in range(3):
-        raw = pipe.grasp(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric", answer="dcog")
+        raw = pipe.run(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric", answer="dcog")
         assert raw.answer_rule == "dcog"
         chosen, notes = choose_answer(raw, "hold", held, pts_mm, seed)
         assert notes == [] and chosen.answer_rule == "hold"
@@ -125,7 +125,7 @@ def test_the_hold_head_chooses_among_the_survivors_and_the_path_follows_it(runs)
         np.testing.assert_allclose(chosen.trajectory[-1], chosen.best.vertices, atol=1e-3)
         # The pipeline's default does the same.
         live_pipe = GraspPipeline(pipe.asset, None, held)
-        live = live_pipe.grasp(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric")
+        live = live_pipe.run(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric")
         assert [c.direction for c in live.candidates] == [c.direction for c in chosen.candidates]
     assert moved >= 1  # with these seeds the head overrules DCoG at least once, so the test sees a change
     same, notes = choose_answer(raw, "hold", clf, pts_mm)  # no hold head: DCoG's answer, and a note

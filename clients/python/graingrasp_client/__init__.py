@@ -1,7 +1,8 @@
 """Python client of the GrainGrasp service, over HTTP or (``transport="grpc"``, the grpc extra)
 gRPC. Needs httpx and numpy, never torch."""
 
-from .client import AsyncGraspClient, GraspClient, RetryPolicy
+from ._base import ClientBase, RetryPolicy
+from .client import AsyncGraspClient, GraspClient
 from .errors import (
     CallTimeout,
     Conflict,
@@ -17,19 +18,23 @@ from .errors import (
     Unauthorized,
     Unavailable,
 )
+from .http_client import AsyncHttpGraspClient, HttpGraspClient
 from .results import Candidate, ContactMaps, GraspResult, Job
 
 __version__ = "0.1.0"
 __all__ = [
     "AsyncGraspClient",
+    "AsyncHttpGraspClient",
     "CallTimeout",
     "Candidate",
+    "ClientBase",
     "Conflict",
     "ContactMaps",
     "GraspClient",
     "GraspClientError",
     "GraspResult",
     "GraspTimeout",
+    "HttpGraspClient",
     "InvalidInput",
     "Job",
     "JobCancelled",

@@ -1,4 +1,5 @@
-"""GraspClient and AsyncGraspClient over gRPC: what ``transport="grpc"`` makes.
+"""The service over gRPC: :class:`GrpcGraspClient` and its asyncio twin (``GraspClient(url,
+transport="grpc")`` makes them).
 
 The same methods, results and errors as over HTTP. Waiting for a job follows its ``WatchJob``
 stream (progress comes with every change, no polling); a stream the server drops (a restart) is
@@ -12,7 +13,7 @@ import asyncio
 import time
 
 from . import grpc_transport as gt
-from .client import AsyncGraspClient, GraspClient, Progress, RetryPolicy, _Base, _finished
+from ._base import ClientBase, Progress, RetryPolicy, finished
 from .errors import GraspClientError, GraspTimeout
 from .inputs import options_body
 from .results import ContactMaps, GraspResult, Job
@@ -83,7 +84,7 @@ class _Grpc:
         job = Job.from_json(gt.job_json(message))
         if progress is not None and job.progress is not None:
             progress(job.progress, job)
-        return _finished(job) if job.done else None
+        return finished(job) if job.done else None
 
     @staticmethod
     def _left(deadline: float | None) -> float | None:
@@ -112,8 +113,8 @@ class _Grpc:
         return self.retry.pause(breaks, None)
 
 
-class GrpcGraspClient(_Grpc, GraspClient):
-    """GraspClient over gRPC; ``url`` is the service's gRPC ``host:port`` (or ``grpc://host:port``)."""
+class GrpcGraspClient(_Grpc, ClientBase):
+    """HttpGraspClient's methods over gRPC; ``url`` is the service's gRPC ``host:port`` (or ``grpc://host:port``)."""
 
     def __init__(
         self,
@@ -121,9 +122,8 @@ class GrpcGraspClient(_Grpc, GraspClient):
         api_key: str | None = None,
         timeout: float = 60.0,
         retry: RetryPolicy | None = None,
-        transport: str = "grpc",
     ):
-        _Base.__init__(self, url, api_key, timeout, retry)
+        super().__init__(url, api_key, timeout, retry)
         self._open(url, api_key)
 
     def _make_channel(self):
@@ -132,6 +132,12 @@ class GrpcGraspClient(_Grpc, GraspClient):
     def close(self) -> None:
         if self._channel is not None:
             self._channel.close()
+
+    def __enter__(self) -> GrpcGraspClient:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def _call(self, name: str, request):
         call = self._method(name, request)
@@ -194,13 +200,17 @@ class GrpcGraspClient(_Grpc, GraspClient):
             time.sleep(pause)
             breaks += 1
 
+    def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options) -> GraspResult:
+        """Submit and wait: one grasp for a cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh."""
+        return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
+
     def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")
 
 
-class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
-    """AsyncGraspClient over gRPC (grpc.aio). Its channel is made on the first call, inside the event
-    loop that uses it (an aio channel belongs to the loop it was made in)."""
+class AsyncGrpcGraspClient(_Grpc, ClientBase):
+    """GrpcGraspClient's methods as coroutines, over grpc.aio. Its channel is made on the first
+    call, inside the event loop that uses it (an aio channel belongs to the loop it was made in)."""
 
     def __init__(
         self,
@@ -208,9 +218,8 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
         api_key: str | None = None,
         timeout: float = 60.0,
         retry: RetryPolicy | None = None,
-        transport: str = "grpc",
     ):
-        _Base.__init__(self, url, api_key, timeout, retry)
+        super().__init__(url, api_key, timeout, retry)
         self._open(url, api_key)
 
     _loop = None
@@ -228,6 +237,12 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
         if self._channel is not None:
             await self._channel.close()
             self._channel = None
+
+    async def __aenter__(self) -> AsyncGrpcGraspClient:
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.aclose()
 
     async def _call(self, name: str, request):
         call = self._method(name, request)
@@ -287,6 +302,12 @@ class AsyncGrpcGraspClient(_Grpc, AsyncGraspClient):
                 pause = self._rewatch(breaks, job_id, timeout)
             await asyncio.sleep(pause)
             breaks += 1
+
+    async def grasp(
+        self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options
+    ) -> GraspResult:
+        job = await self.submit(cloud, **options)
+        return await self.result(job.id, timeout=timeout, progress=progress)
 
     async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")

@@ -104,7 +104,6 @@ def load_worker(settings: Settings) -> None:
     import redis
     import torch
 
-    from ...hand_models import cached_hand_asset
     from ...learned import load_pipeline
 
     torch.set_num_threads(settings.torch_threads)
@@ -112,7 +111,7 @@ def load_worker(settings: Settings) -> None:
     _state.redis = redis.Redis.from_url(settings.broker_url)
     _state.keys = Keys(settings.redis_prefix)
     _state.scripts = {n: _state.redis.register_script(s) for n, s in (("claim", CLAIM), ("finish", FINISH))}
-    _state.pipeline, _ = load_pipeline(settings, cached_hand_asset(settings.mano_model))
+    _state.pipeline = load_pipeline(settings)
     key = _state.keys.worker(_this_process())
 
     def beat():

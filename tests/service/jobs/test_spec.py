@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from model.errors import InputError
-from service.jobs.spec import GraspSpec, check_grasp, finger_weights_from
+from service.jobs.spec import GraspSpec, ReturnOptions, check_grasp, finger_weights_from
 from service.settings import Settings
 
 
@@ -60,3 +60,15 @@ def test_bad_values(cloud):
     assert "NaN" in str(_err(GraspSpec(points=bad)))
     assert _err(GraspSpec(points=cloud, finger_weights=(0, 0, 0, 0, 0))).field == "finger_weights"
     assert _err(GraspSpec(points=cloud, units="inch")).field == "units"
+
+
+def test_return_options_trim_the_stored_result_for_every_adapter():
+    stored = {"mano": {"transl": [0.0, 0.0, 0.1]}, "vertices": [[0.0, 1.0, 2.0]], "joints": [[1.0, 1.0, 1.0]]}
+    stored["trajectory"] = [[[0.0, 0.0, 0.0]]]
+    faces = np.array([[0, 1, 2], [2, 1, 3]])
+    bare = ReturnOptions().trim(stored, faces)
+    assert bare == {"mano": stored["mano"], "vertices": None, "joints": None, "trajectory": None, "faces": None}
+    full = ReturnOptions(vertices=True, faces=True, joints=True, trajectory=True).trim(stored, faces)
+    assert full["faces"] == [[0, 1, 2], [2, 1, 3]] and full["vertices"] == stored["vertices"]
+    assert full["trajectory"] == stored["trajectory"] and stored["vertices"] is not None  # the stored form stays
+    assert ReturnOptions(joints=True).trim(stored, faces)["joints"] == [[1.0, 1.0, 1.0]]
