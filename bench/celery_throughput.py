@@ -22,67 +22,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from service_latency import _pcts, _post, serve, throughput
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from service_latency import REPO, Service, _free_port, _pcts, _post, throughput  # noqa: E402
-
-
-def _redis(tmp: Path, port: int | None = None) -> tuple[subprocess.Popen, str]:
-    """redis-server (AOF on) with its files in ``tmp``, on ``port`` (a restart) or a free one."""
-    import redis
-
-    port = port or _free_port()
-    proc = subprocess.Popen(
-        ["redis-server", "--port", str(port), "--dir", str(tmp), "--appendonly", "yes", "--save", ""],
-        stdout=subprocess.DEVNULL,
-    )
-    client = redis.Redis(port=port)
-    for _ in range(100):
-        try:
-            client.ping()
-            break
-        except redis.ConnectionError:
-            time.sleep(0.05)
-    return proc, f"redis://127.0.0.1:{port}/0"
+from service.harness import CeleryWorker, RedisServer, ServiceProcess
 
 
-def _worker(broker: str, n: int, log: Path) -> subprocess.Popen:
-    import redis
-
-    exe = Path(sys.executable).parent / "graingrasp"
-    proc = subprocess.Popen(
-        [str(exe), "worker", "--concurrency", str(n), "--threads", "1"],
-        cwd=REPO,
-        env=dict(os.environ, GRAINGRASP_BROKER_URL=broker),
-        stdout=open(log, "wb"),
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    client = redis.Redis.from_url(broker)
-    while len(list(client.scan_iter(match="graingrasp:worker:*"))) < n:
-        time.sleep(0.2)
-    return proc
-
-
-def _stop_worker(proc: subprocess.Popen, broker: str) -> None:
-    import redis
-
-    os.killpg(proc.pid, signal.SIGTERM)
-    proc.wait(60)
-    client = redis.Redis.from_url(broker)
-    for k in client.scan_iter(match="graingrasp:worker:*"):
-        client.delete(k)
-
-
-def sequential(svc: Service, clouds, iterations: int, n: int) -> dict:
+def sequential(svc: ServiceProcess, clouds, iterations: int, n: int) -> dict:
     lat, work = [], []
     for p in clouds[:n]:
         t = time.perf_counter()
@@ -94,7 +45,7 @@ def sequential(svc: Service, clouds, iterations: int, n: int) -> dict:
     return {"latency_s": _pcts(lat), "overhead_s": _pcts(over)}
 
 
-def paired(local: Service, celery: Service, clouds, iterations: int, n: int) -> dict:
+def paired(local: ServiceProcess, celery: ServiceProcess, clouds, iterations: int, n: int) -> dict:
     """n jobs per backend, one at a time, in ABBA order over the clouds; per job the worker's own
     time and the latency. Returns medians and the per-pair ratio Celery / local."""
     from tqdm import tqdm
@@ -122,21 +73,20 @@ def main_paired(args, clouds) -> int:
     out = Path(args.out)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        redis_proc, broker = _redis(tmp)
+        broker = RedisServer(tmp / "redis").start()
         local = celery = w = None
         try:
-            local = Service(1, tmp / "local.sqlite3")
-            w = _worker(broker, 1, tmp / "worker.log")
-            celery = Service(1, tmp / "celery.sqlite3", env={"GRAINGRASP_BROKER_URL": broker})
+            local = serve(tmp / "local", 1)
+            w = CeleryWorker(tmp / "worker", broker.url, 1).start()
+            celery = serve(tmp / "celery", 1, env={"GRAINGRASP_BROKER_URL": broker.url})
             res = paired(local, celery, clouds, args.iterations, args.paired)
         finally:
             for svc in (local, celery):
                 if svc is not None:
                     svc.stop()
             if w is not None:
-                _stop_worker(w, broker)
-            redis_proc.terminate()
-            redis_proc.wait(10)
+                w.stop()
+            broker.stop()
     res.update(iterations=args.iterations, cpu=os.cpu_count())
     (out / "paired.json").write_text(json.dumps(res, indent=1))
     lw, cw, r = res["local"]["work_s"], res["celery"]["work_s"], res["work_ratio_celery_over_local"]
@@ -184,7 +134,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         print("local pool, 1 worker...", flush=True)
-        svc = Service(1, tmp / "local.sqlite3")
+        svc = serve(tmp / "local", 1)
         try:
             res["local_1"] = {
                 "throughput": throughput(svc, clouds, args.iterations, 0),
@@ -192,28 +142,27 @@ def main() -> int:
             }
         finally:
             svc.stop()
-        redis_proc, broker = _redis(tmp)
+        broker = RedisServer(tmp / "redis").start()
         try:
             svc = None
             try:
                 for n in (1, 2):
                     print(f"celery, {n} worker process(es)...", flush=True)
-                    w = _worker(broker, n, tmp / f"worker{n}.log")
+                    w = CeleryWorker(tmp / f"worker{n}", broker.url, n).start()
                     try:
                         # The API is ready once a worker is: started after the first one.
-                        svc = svc or Service(1, tmp / "celery.sqlite3", env={"GRAINGRASP_BROKER_URL": broker})
+                        svc = svc or serve(tmp / "celery", 1, env={"GRAINGRASP_BROKER_URL": broker.url})
                         entry = {"throughput": throughput(svc, clouds, args.iterations, 0)}
                         if n == 1:
                             entry.update(sequential(svc, clouds, args.iterations, args.sequential))
                         res[f"celery_{n}"] = entry
                     finally:
-                        _stop_worker(w, broker)
+                        w.stop()
             finally:
                 if svc is not None:
                     svc.stop()
         finally:
-            redis_proc.terminate()
-            redis_proc.wait(10)
+            broker.stop()
     c1, c2, l1 = (res[k]["throughput"]["grasps_per_min"] for k in ("celery_1", "celery_2", "local_1"))
     res["scaling_celery_2_over_1"] = c2 / c1
     res["celery_1_over_local_1"] = c1 / l1

@@ -25,6 +25,7 @@ from model.contact.render import render_contact_maps
 from model.dcog.config import DCoGConfig
 from model.evaluation.config import EvaluationConfig
 from model.evaluation.grasp import evaluate_grasp
+from model.geometry.mesh import face_normals
 from model.hand.render import SKIN
 
 OBJECT_COLOR = (0.45, 0.6, 0.9)
@@ -35,8 +36,7 @@ def _panel(ax, hand: np.ndarray, hand_faces: np.ndarray, mesh, title: str) -> No
 
     for v, f, c in ((mesh.vertices, mesh.faces, OBJECT_COLOR), (hand, hand_faces, SKIN)):
         tri = v[f]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        n = face_normals(v, f)
         shade = 0.45 + 0.55 * np.abs(n @ np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]))
         ax.add_collection3d(Poly3DCollection(tri, facecolors=np.asarray(c)[None] * shade[:, None], linewidths=0))
     allv = np.concatenate([hand, mesh.vertices])

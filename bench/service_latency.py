@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -27,8 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from service.harness import ServiceProcess
 
 
 def _post(url: str, body: dict, timeout: float = 900) -> tuple[int, dict]:
@@ -45,73 +43,9 @@ def _get(url: str, timeout: float = 900) -> dict:
         return json.loads(r.read())
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Service:
-    """``graingrasp serve`` on a free port, started at once; ``env`` adds settings (a broker URL,
-    say). ``stop()`` then ``start()`` restarts it on the same port and job store."""
-
-    def __init__(self, workers: int, store: Path, env: dict | None = None, queue_depth: int = 1000):
-        self.port = _free_port()
-        self.base = f"http://127.0.0.1:{self.port}"
-        self.store, self.starts = store, 0
-        exe = Path(sys.executable).parent / "graingrasp"
-        self.cmd = [
-            str(exe),
-            "serve",
-            "--port",
-            str(self.port),
-            "--grpc-port",
-            "0",
-            "--workers",
-            str(workers),
-            "--threads",
-            "1",
-            "--job-store",
-            str(store),
-            "--queue-depth",
-            str(queue_depth),
-        ]
-        self.env = dict(os.environ, GRAINGRASP_JSON_LOGS="true", **(env or {}))
-        self.start()
-
-    def start(self) -> None:
-        self.log = open(self.store.with_suffix(f".{self.starts}.log"), "wb")
-        self.starts += 1
-        self.proc = subprocess.Popen(
-            self.cmd, cwd=REPO, stdout=self.log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
-        )
-        deadline = time.time() + 120
-        while time.time() < deadline:
-            try:
-                if _get(self.base + "/readyz", 2)["status"] == "ready":
-                    return
-            except OSError:
-                time.sleep(0.2)
-        raise RuntimeError("service did not start")
-
-    def stop(self) -> None:
-        self.proc.terminate()
-        self.proc.wait(60)
-        self.log.close()
-
-    def worker_pids(self) -> list[int]:
-        """The spawned worker processes (children running multiprocessing's spawn main)."""
-        out = subprocess.run(["pgrep", "-P", str(self.proc.pid)], capture_output=True, text=True).stdout.split()
-        pids = []
-        for p in out:
-            try:
-                if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes():
-                    pids.append(int(p))
-            except OSError:  # it ended between pgrep and the read (the soak kills workers)
-                pass
-        return pids
+def serve(tmp: Path, workers: int, env: dict | None = None, queue_depth: int = 1000) -> ServiceProcess:
+    """A started ``graingrasp serve`` (HTTP only) whose store and logs are in ``tmp``."""
+    return ServiceProcess(tmp, workers=workers, grpc=False, env=env, queue_depth=queue_depth).start()
 
 
 def _pcts(xs) -> dict:
@@ -145,7 +79,7 @@ def direct_times(clouds, iterations: int, seed: int) -> list[float]:
     return times
 
 
-def throughput(svc: Service, clouds, iterations: int, seed: int) -> dict:
+def throughput(svc: ServiceProcess, clouds, iterations: int, seed: int) -> dict:
     t0 = time.perf_counter()
     ids = [
         _post(svc.base + "/grasp", {"points": p.tolist(), "iterations": iterations, "seed": seed})[1]["id"]
@@ -192,7 +126,7 @@ def main() -> int:
     print("direct (before)...", flush=True)
     before = direct_times(clouds, args.iterations, args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        svc = Service(1, Path(tmp) / "one.sqlite3")
+        svc = serve(Path(tmp) / "one", 1)
         try:
             maps = []
             for i in tqdm(range(50), desc="/contact_maps"):
@@ -213,7 +147,7 @@ def main() -> int:
             one = throughput(svc, clouds, args.iterations, args.seed)
         finally:
             svc.stop()
-        svc = Service(2, Path(tmp) / "two.sqlite3")
+        svc = serve(Path(tmp) / "two", 2)
         try:
             print("throughput, 2 workers...", flush=True)
             two = throughput(svc, clouds, args.iterations, args.seed)

@@ -38,10 +38,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from service_latency import direct_times, serve
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from celery_throughput import _redis, _stop_worker, _worker  # noqa: E402
-from service_latency import Service, direct_times  # noqa: E402
+from service.harness import CeleryWorker, RedisServer, ServiceProcess
 
 JOB = {"iterations": 100, "directions": 6}
 
@@ -56,19 +55,19 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
-async def sample_memory_once(server: Service, into: list, t0: float) -> None:
+async def sample_memory_once(server: ServiceProcess, into: list, t0: float) -> None:
     api = rss_mb(server.proc.pid)
     workers = [rss_mb(p) for p in server.worker_pids()]
     into.append({"t": time.monotonic() - t0, "api_mb": api, "workers_mb": [w for w in workers if w]})
 
 
-async def sample_memory(server: Service, into: list, stop: asyncio.Event, t0: float) -> None:
+async def sample_memory(server: ServiceProcess, into: list, stop: asyncio.Event, t0: float) -> None:
     while not stop.is_set():
         await sample_memory_once(server, into, t0)
         await asyncio.sleep(1.0)
 
 
-async def load_level(server: Service, clouds, clients: int, seconds: float) -> dict:
+async def load_level(server: ServiceProcess, clouds, clients: int, seconds: float) -> dict:
     import httpx
 
     latencies, rejected, done, errors, mem = [], 0, 0, 0, []
@@ -116,7 +115,7 @@ async def load_level(server: Service, clouds, clients: int, seconds: float) -> d
     }
 
 
-async def soak(server: Service, clouds, minutes: float, workers: int, broker=None) -> dict:
+async def soak(server: ServiceProcess, clouds, minutes: float, workers: int, broker=None) -> dict:
     import httpx
 
     accepted: set[str] = set()
@@ -164,14 +163,14 @@ async def soak(server: Service, clouds, minutes: float, workers: int, broker=Non
             await asyncio.sleep(40)
             if broker is not None and not broker_restarts and time.monotonic() > t0 + 45 * minutes:
                 broker_restart_times.append((time.monotonic() - t0) / 60)
-                await asyncio.to_thread(broker.restart)
+                await asyncio.to_thread(broker.restart, 2.0)
                 broker_restarts += 1
                 continue
             if not restarted and time.monotonic() > t0 + 30 * minutes:
                 restart_times.append((time.monotonic() - t0) / 60)
                 api_up.clear()
                 await asyncio.to_thread(server.stop)
-                await asyncio.to_thread(server.start)
+                await asyncio.to_thread(server.start, keep_ports=True)  # clients reconnect to the same port
                 restarts += 1
                 restarted = True
                 api_up.set()
@@ -225,51 +224,6 @@ async def soak(server: Service, clouds, minutes: float, workers: int, broker=Non
     }
 
 
-class Broker:
-    """A redis-server of the report's own (AOF on) on a free port; restart() is a 2 s outage."""
-
-    def __init__(self, tmp: Path):
-        self.tmp = tmp
-        self.proc, self.url = _redis(tmp)
-        self.port = int(self.url.rsplit(":", 1)[1].split("/")[0])
-
-    def restart(self) -> None:
-        self.proc.terminate()
-        self.proc.wait(10)
-        time.sleep(2.0)
-        self.proc, _ = _redis(self.tmp, self.port)
-
-    def stop(self) -> None:
-        self.proc.terminate()
-        self.proc.wait(10)
-
-
-class CeleryService(Service):
-    """The API on the Celery backend; its workers are the Celery pool's processes on this host,
-    found by their heartbeats in Redis."""
-
-    def __init__(self, store: Path, broker: Broker, queue_depth: int):
-        self.broker = broker
-        super().__init__(1, store, env={"GRAINGRASP_BROKER_URL": broker.url}, queue_depth=queue_depth)
-
-    def worker_pids(self) -> list[int]:
-        import socket
-
-        import redis
-
-        host = socket.gethostname()
-        pids = []
-        try:
-            keys = list(redis.Redis.from_url(self.broker.url).scan_iter(match="graingrasp:worker:*"))
-        except redis.RedisError:
-            return []
-        for k in keys:
-            h, _, pid = k.decode().removeprefix("graingrasp:worker:").rpartition(":")
-            if h == host and pid.isdigit() and Path(f"/proc/{pid}").exists():
-                pids.append(int(pid))
-        return pids
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -300,11 +254,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         broker = worker = None
         if args.backend == "celery":
-            broker = Broker(Path(tmp))
-            worker = _worker(broker.url, args.workers, Path(tmp) / "worker.log")
-            server = CeleryService(Path(tmp) / "jobs.sqlite3", broker, queue_depth=2 * args.workers)
+            broker = RedisServer(Path(tmp) / "redis").start()
+            worker = CeleryWorker(Path(tmp) / "worker", broker.url, args.workers).start()
+            env = {"GRAINGRASP_BROKER_URL": broker.url}
+            server = serve(Path(tmp) / "api", 1, env=env, queue_depth=2 * args.workers)
         else:
-            server = Service(args.workers, Path(tmp) / "jobs.sqlite3", queue_depth=2 * args.workers)
+            server = serve(Path(tmp) / "api", args.workers, queue_depth=2 * args.workers)
         try:
             if args.only != "soak":
                 # The host's own pace, so the load figures can be read against what 2 workers could do.
@@ -319,7 +274,7 @@ def main() -> int:
         finally:
             server.stop()
             if worker is not None:
-                _stop_worker(worker, broker.url)
+                worker.stop()
                 broker.stop()
     (out / "results.json").write_text(json.dumps(res, indent=1))
     _report(res, out)

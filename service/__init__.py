@@ -1,1 +1,1 @@
-"""The GrainGrasp service: HTTP/gRPC adapters, job manager and CLI over the ``model`` package."""
+"""The GrainGrasp service: HTTP/gRPC adapters, job backend and CLI over the ``model`` package."""

@@ -1,6 +1,6 @@
 """Prometheus metrics of one service process (its own registry, so apps in one process don't clash).
 
-Workers report through the job manager over their pipes, so no multiprocess mode is needed.
+Workers report through the job backend over their pipes, so no multiprocess mode is needed.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """What one service process holds while it runs: settings, the hand and learned parts (for
-/contact_maps and /info), the job manager with its workers, and metrics. Both the HTTP app and
+/contact_maps and /info), the job backend with its workers, and metrics. Both the HTTP app and
 the gRPC server are given the same Runtime."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from model.pipeline import ContactMaps, GraspPipeline
 from model.weights import WeightsInfo
 
 from .jobs.base import JobBackend
-from .jobs.local import LocalJobManager
+from .jobs.local import LocalBackend
 from .jobs.spec import check_points
 from .learned import load_pipeline
 from .metrics import ServiceMetrics
@@ -27,7 +27,7 @@ class Runtime:
     hand: HandAsset
     pipeline: GraspPipeline
     weights: list[WeightsInfo]
-    manager: JobBackend
+    backend: JobBackend
     metrics: ServiceMetrics
     _maps_lock: asyncio.Lock = field(default_factory=asyncio.Lock)
 
@@ -39,10 +39,10 @@ class Runtime:
         return cls(settings, pipeline.asset, pipeline, pipeline.weights, make_backend(settings, metrics), metrics)
 
     async def start(self) -> None:
-        await self.manager.start()
+        await self.backend.start()
 
     async def stop(self) -> None:
-        await self.manager.stop()
+        await self.backend.stop()
 
     async def contact_maps(self, points: np.ndarray, units: str, n_samples: int, seed: int) -> ContactMaps:
         """CVAE samples in this process (milliseconds), one request at a time, off the event loop."""
@@ -62,7 +62,7 @@ def make_backend(settings: Settings, metrics=None) -> JobBackend:
     """Celery when a broker URL is set, else the local pool."""
     if settings.broker_url:
         # Celery and its Redis client load only where a broker is configured.
-        from .jobs.celery.manager import CeleryJobManager
+        from .jobs.celery.manager import CeleryBackend
 
-        return CeleryJobManager(settings, metrics=metrics)
-    return LocalJobManager(settings, metrics=metrics)
+        return CeleryBackend(settings, metrics=metrics)
+    return LocalBackend(settings, metrics=metrics)

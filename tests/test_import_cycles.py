@@ -12,7 +12,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from tests.conftest import REPO
+from service.harness import REPO
 
 ROOTS = {
     "model": REPO / "model",

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.mesh import face_normals
+
 CONTACT_DISTANCE_M = 0.003
 MERGE_CELL_M = 0.008
 FRICTION = 0.5
@@ -77,9 +79,7 @@ def grasp_contacts(
     cp, face = np.asarray(cp)[keep], np.asarray(face)[keep]
     if len(cp) == 0:
         return Contacts(np.zeros((0, 3)), np.zeros((0, 3)))
-    tri = mesh.triangles[face]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    inward = -fn / np.linalg.norm(fn, axis=1, keepdims=True).clip(1e-30)
+    inward = -face_normals(mesh.vertices, np.asarray(mesh.faces)[face])
     cells = np.floor(cp / cell_m).astype(np.int64)
     _, group = np.unique(cells, axis=0, return_inverse=True)
     group = group.reshape(-1)

@@ -18,6 +18,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from ..errors import InputError
 from ..geometry.closure import boundary_loops, close_boundaries
+from ..geometry.mesh import face_areas, signed_volume
 
 #: Vertices closer than about this (metres) are one vertex: exact copies in double-sided files,
 #: and still far below any real feature.
@@ -75,7 +76,7 @@ def merge_vertices(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
 def _degenerate(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F,) bool: repeated indices or no area."""
     a, b, c = (vertices[faces[:, k]] for k in range(3))
-    cross = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    cross = 2 * face_areas(vertices, faces)
     longest = np.max([((b - a) ** 2).sum(1), ((c - b) ** 2).sum(1), ((a - c) ** 2).sum(1)], axis=0)
     repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])
     return repeated | (cross <= DEGENERATE_REL_AREA * longest)
@@ -205,7 +206,6 @@ def prepare_hand_mesh(vertices: np.ndarray, faces: np.ndarray) -> ClosedHand:
     loops = len(boundary_loops(f))
     if loops:
         v, f = close_boundaries(v, f)
-    t = v[f] - v.mean(0)
-    if np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() < 0:
+    if signed_volume(v, f) < 0:
         f = f[:, ::-1]
     return ClosedHand(np.ascontiguousarray(v), np.ascontiguousarray(f), loops, merged)

@@ -14,10 +14,10 @@ import torch
 from torch import Tensor, nn
 
 from ..errors import InputError
+from ..geometry.mesh import vertex_normals, vertex_normals_torch
 from .asset import HandAsset
 from .kinematics import chain_transforms
-from .lbs import lbs, lbs_fixed_shape, skinned_normals, vertex_normals
-from .regions import rest_vertex_normals
+from .lbs import lbs, lbs_fixed_shape, skinned_normals
 from .topology import FINGERS
 
 
@@ -100,7 +100,7 @@ class HandLayer(nn.Module):
         buf("hands_mean", asset.hands_mean)
         buf("faces", asset.faces, torch.int64)
         buf("tip_vertex_ids", asset.tip_vertex_ids, torch.int64)
-        buf("rest_normals", rest_vertex_normals(asset.v_template, asset.faces))
+        buf("rest_normals", vertex_normals(asset.v_template, asset.faces))
         self.parents = [int(p) for p in asset.parents]
         self.num_betas = int(asset.shapedirs.shape[-1])
         self.finger_names = FINGERS
@@ -221,5 +221,5 @@ class HandLayer(nn.Module):
         keypoints = torch.cat([joints, verts[:, self.tip_vertex_ids]], dim=1)
         n = None
         if return_normals:
-            n = vertex_normals(verts, self.faces) if normals == "mesh" else skinned_normals(T, self.rest_normals)
+            n = vertex_normals_torch(verts, self.faces) if normals == "mesh" else skinned_normals(T, self.rest_normals)
         return HandOutput(verts, joints, keypoints, n, full_pose)

@@ -116,29 +116,12 @@ def lbs(
     return verts, joints
 
 
-def vertex_normals(vertices: Tensor, faces: Tensor) -> Tensor:
-    """Area-weighted unit vertex normals, differentiable.
-
-    vertices: (B, V, 3); faces: (F, 3) int64 -> (B, V, 3) unit vectors (outward for an
-    outward-oriented mesh). A vertex with no incident area gets a zero vector.
-    """
-    v0 = vertices[:, faces[:, 0]]
-    v1 = vertices[:, faces[:, 1]]
-    v2 = vertices[:, faces[:, 2]]
-    fn = torch.cross(v1 - v0, v2 - v0, dim=-1)  # (B, F, 3), length = 2 * area
-    n = torch.zeros_like(vertices)
-    for k in range(3):
-        n = n.index_add(1, faces[:, k], fn)
-    norm = n.norm(dim=-1, keepdim=True)
-    return n / norm.clamp_min(1e-12)
-
-
 def skinned_normals(transforms: Tensor, rest_normals: Tensor) -> Tensor:
     """Rest normals carried by the blended skinning rotations, renormalised.
 
     transforms: (B, V, 3, 4) from :func:`lbs`; rest_normals: (V, 3) -> (B, V, 3) unit vectors. Exact
     on rigidly moving parts, an approximation in blend zones and under pose correctives; several
-    times cheaper than :func:`vertex_normals` with its gradient.
+    times cheaper than :func:`model.geometry.mesh.vertex_normals_torch` with its gradient.
     """
     n = (transforms[..., :3] * rest_normals[:, None, :]).sum(-1)
     return n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HandModelError
+from ..geometry.mesh import vertex_normals
 from .asset import HandAsset
 from .limits import anatomical_frames
 from .topology import FINGER_JOINTS, FINGERS
@@ -48,20 +49,11 @@ class HandRegions:
         return lab
 
 
-def rest_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) area-weighted unit normals of a rest mesh (numpy twin of ``lbs.vertex_normals``)."""
-    fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    n = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(n, faces[:, k], fn)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-
-
 def auto_regions(asset: HandAsset) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Fingertip pads and palmar finger regions from skinning weights and rest geometry."""
     v = asset.v_template
     J = asset.rest_joints()
-    normals = rest_vertex_normals(v, asset.faces)
+    normals = vertex_normals(v, asset.faces)
     frames = anatomical_frames(J)
     dominant = asset.weights.argmax(1)
     cos_tip = np.cos(np.deg2rad(TIP_MAX_ANGLE_DEG))

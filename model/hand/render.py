@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..geometry.mesh import face_normals
 from .topology import FINGERS
 
 #: The paper's finger colours: thumb red, index green, middle blue, ring yellow, pinky magenta.
@@ -54,8 +55,7 @@ def render_mesh(
     if vertex_colors is None:
         vertex_colors = np.tile(np.asarray(SKIN), (len(v), 1))
     tri = v[f]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-12)
+    fn = face_normals(v, f)
     base = vertex_colors[f].mean(1)
     lo, hi = v.min(0), v.max(0)
     ctr, half = (lo + hi) / 2, (hi - lo).max() / 2

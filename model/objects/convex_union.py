@@ -19,6 +19,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, cKDTree
 
 from model.errors import InputError
+from model.geometry.mesh import face_areas, face_normals, signed_volume
 
 #: Two face planes whose unit normals' dot product exceeds this count as parallel.
 PARALLEL = 0.9999
@@ -41,8 +42,7 @@ class Hull:
         remap[used] = np.arange(len(used))
         self.vertices = points[used]
         faces = remap[qh.simplices]
-        tri = self.vertices[faces]
-        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        cross = face_normals(self.vertices, faces, unit=False)
         flip = np.einsum("fk,fk->f", cross, qh.equations[:, :3]) < 0  # qhull does not orient simplices
         faces[flip] = faces[flip][:, ::-1]
         self.faces = faces
@@ -65,8 +65,7 @@ def grown(hull: Hull, distance: float) -> Hull:
     exactly convex again. Offsetting the planes instead would split every corner where more than
     three nearly coplanar faces meet into a spray of slivers.
     """
-    tri = hull.vertices[hull.faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 * area: the weight
+    n = face_normals(hull.vertices, hull.faces, unit=False)  # length = 2 * area: the weight
     area = np.linalg.norm(n, axis=1, keepdims=True)
     unit = n / np.maximum(area, 1e-300)
     gram = np.zeros((len(hull.vertices), 3, 3))
@@ -213,7 +212,7 @@ def _split_open_edges(vertices: np.ndarray, faces: np.ndarray, tol: float) -> tu
 def _drop_slivers(vertices: np.ndarray, faces: np.ndarray, tol: float) -> np.ndarray:
     """Faces (F', 3) without those whose smallest altitude is below tol (needles and flat caps)."""
     tri = vertices[faces]
-    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    area2 = 2 * face_areas(vertices, faces)
     longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(1)
     return faces[area2 > tol * longest]
 
@@ -276,8 +275,7 @@ def union_surface(
     for i, (v, f) in enumerate(pieces):
         v, f = np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)
         hull = Hull(v)
-        tri = v[f]
-        volume = np.einsum("fk,fk->f", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6
+        volume = signed_volume(v, f)
         if abs(volume - hull.volume) > 1e-4 * hull.volume:
             raise InputError(
                 f"piece {i} of {len(pieces)} is not a closed convex polyhedron "
@@ -289,8 +287,7 @@ def union_surface(
     polygons: list[np.ndarray] = []
     for i, hi_ in enumerate(hulls):
         tri = hi_.vertices[hi_.faces]
-        tn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        tn /= np.maximum(np.linalg.norm(tn, axis=1, keepdims=True), 1e-300)
+        tn = face_normals(hi_.vertices, hi_.faces)
         parts: list[list[np.ndarray]] = [[t] for t in tri]
         alive = np.ones(len(tri), bool)
         tlo, thi = tri.min(1), tri.max(1)

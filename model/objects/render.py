@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..geometry.mesh import face_normals
+
 COLOURS = {"pybullet_random": (0.55, 0.70, 0.90), "pybullet_named": (0.95, 0.65, 0.35), "primitive": (0.60, 0.85, 0.60)}
 #: Faces drawn per object at most; a bigger mesh draws a uniform subset (holes show in the picture).
 MAX_FACES = 60000
@@ -57,8 +59,7 @@ def render_contact_sheet(object_ids: list[str], path: str | Path, columns: int =
         if len(faces) > MAX_FACES:
             faces = faces[np.linspace(0, len(faces) - 1, MAX_FACES).astype(int)]
         tri = np.asarray(mesh.vertices)[faces]
-        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+        normal = face_normals(mesh.vertices, faces)
         shade = 0.35 + 0.65 * np.clip(normal @ light, 0, 1)
         colour = np.clip(np.asarray(COLOURS[spec.source]) * shade[:, None], 0, 1)
         ax = fig.add_subplot(rows, columns, k + 1, projection="3d")

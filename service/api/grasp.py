@@ -65,9 +65,9 @@ async def grasp(
     wait = _wait_limit(request, wait)
     body, points, labels = await read_body(request, GraspRequest, GraspOptions, rt.settings)
     spec = await asyncio.to_thread(_checked, body, points, labels, rt.settings)
-    view = await rt.manager.submit(spec, owner)
+    view = await rt.backend.submit(spec, owner)
     if wait > 0:
-        view = await rt.manager.wait(view.id, wait)
+        view = await rt.backend.wait(view.id, wait)
     return _job_response(request, view, 200 if view.done else 202)
 
 
@@ -80,7 +80,7 @@ async def get_job(
 ):
     rt = request.app.state.runtime
     wait = _wait_limit(request, wait)
-    view = await rt.manager.wait(job_id, wait, owner) if wait > 0 else await rt.manager.get(job_id, owner)
+    view = await rt.backend.wait(job_id, wait, owner) if wait > 0 else await rt.backend.get(job_id, owner)
     return _job_response(request, view, 200)
 
 
@@ -88,7 +88,7 @@ async def get_job(
 async def cancel_job(request: Request, job_id: str, owner: str | None = Depends(require_key)):
     """A queued job is cancelled at once; a running one stops at its next iteration (its state turns
     'cancelled' then; `cancel_requested` is true meanwhile). A finished job is left as it is."""
-    view = await request.app.state.runtime.manager.cancel(job_id, owner)
+    view = await request.app.state.runtime.backend.cancel(job_id, owner)
     return _job_response(request, view, 200)
 
 
@@ -103,7 +103,7 @@ async def hand_mesh(
     import trimesh
 
     rt = request.app.state.runtime
-    view = await rt.manager.get(job_id, owner)
+    view = await rt.backend.get(job_id, owner)
     if view.state != "succeeded":
         raise JobNotDone(job_id, view.state)
     mesh = trimesh.Trimesh(view.result["vertices"], rt.hand.faces, process=False)

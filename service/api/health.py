@@ -66,9 +66,9 @@ def healthz() -> dict[str, str]:
 @router.get("/readyz", summary="Readiness: models loaded, workers up (and the broker reachable)")
 async def readyz(request: Request):
     rt = getattr(request.app.state, "runtime", None)
-    ready = rt is not None and await rt.manager.is_ready()
+    ready = rt is not None and await rt.backend.is_ready()
     try:
-        alive = 0 if rt is None else (await rt.manager.stats()).workers_alive
+        alive = 0 if rt is None else (await rt.backend.stats()).workers_alive
     except NotReady:  # the broker is away
         alive = 0
     if not ready:
@@ -81,7 +81,7 @@ async def readyz(request: Request):
 @router.get("/metrics", summary="Prometheus metrics", response_class=Response)
 async def metrics(request: Request) -> Response:
     rt = request.app.state.runtime
-    return Response(rt.metrics.render(await rt.manager.stats()), media_type=CONTENT_TYPE_LATEST)
+    return Response(rt.metrics.render(await rt.backend.stats()), media_type=CONTENT_TYPE_LATEST)
 
 
 @router.get("/info", response_model=InfoPublic, summary="Version, hand model, weights and limits")

@@ -1,4 +1,4 @@
-"""``graingrasp serve``: HTTP (uvicorn) and gRPC from one process over one job manager."""
+"""``graingrasp serve``: HTTP (uvicorn) and gRPC from one process over one job backend."""
 
 from __future__ import annotations
 

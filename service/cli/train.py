@@ -4,6 +4,39 @@ from __future__ import annotations
 
 import argparse
 import json
+from argparse import SUPPRESS
+
+DEFAULT = "default: the training config's"
+#: The options that map one to one onto TrainConfig fields (argparse's dest names).
+CVAE_FIELDS = (
+    "epochs",
+    "batch_size",
+    "lr",
+    "seed",
+    "threads",
+    "train_points",
+    "val_limit",
+    "holding_only",
+    "keep_every",
+    "target",
+)
+CLASSIFIER_FIELDS = (
+    "epochs",
+    "batch_size",
+    "lr",
+    "hand_points",
+    "object_points",
+    "seed",
+    "threads",
+    "hand_model",
+    "rank_weight",
+    "hold_target",
+)
+
+
+def _given(args: argparse.Namespace, fields: tuple[str, ...]) -> dict:
+    """The options the user gave, as TrainConfig keyword arguments."""
+    return {f: getattr(args, f) for f in fields if hasattr(args, f)}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -12,30 +45,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     c = tsub.add_parser("cvae", help="the per-fingertip contact-map CVAE")
     c.add_argument("--data", required=True, nargs="+", help="`graingrasp data make` output directories (pooled)")
     c.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    c.add_argument("--epochs", type=int, default=40)
-    c.add_argument("--batch-size", type=int, default=16)
-    c.add_argument("--lr", type=float, default=5e-4)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--threads", type=int, default=2)
-    c.add_argument("--train-points", type=int, default=512, help="points per training example (0: all)")
+    # Options left out keep model.cvae.train.TrainConfig's defaults (the one place they are set).
+    c.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
+    c.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
+    c.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
+    c.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
+    c.add_argument("--threads", type=int, default=SUPPRESS, help=DEFAULT)
+    c.add_argument("--train-points", type=int, default=SUPPRESS, help="points per training example (0: all)")
     c.add_argument(
-        "--val-limit", type=int, default=None, help="score at most this many validation grasps per epoch (default: all)"
+        "--val-limit", type=int, default=SUPPRESS, help="score at most this many validation grasps per epoch"
     )
     c.add_argument(
         "--keep-every",
         type=int,
-        default=0,
+        default=SUPPRESS,
         help="also keep every Nth epoch's weights (epoch_NNN.pt), to choose by grasping",
     )
     c.add_argument(
-        "--holding-only", action="store_true", help="train on the kept grasps that hold in all six directions only"
+        "--holding-only",
+        action="store_true",
+        default=SUPPRESS,
+        help="train on the kept grasps that hold in all six directions only",
     )
     c.add_argument(
         "--target",
         choices=("contacts", "proposal"),
-        default="contacts",
-        help="contacts: each grasp's annotated fingertip contacts (the paper); proposal: the map DCoG "
-        "was given, one per attempt (its answer's)",
+        default=SUPPRESS,
+        help="contacts: each grasp's annotated fingertip contacts (the paper, the default); proposal: the map "
+        "DCoG was given, one per attempt (its answer's)",
     )
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
@@ -46,20 +83,28 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)",
     )
     k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    k.add_argument("--epochs", type=int, default=20)
-    k.add_argument("--batch-size", type=int, default=32)
-    k.add_argument("--lr", type=float, default=1e-3)
-    k.add_argument("--hand-points", type=int, default=256)
-    k.add_argument("--object-points", type=int, default=512)
-    k.add_argument("--width", type=int, default=32, help="point MLP widths w, 2w, 4w (bench/classifier_cost.py)")
-    k.add_argument("--seed", type=int, default=0)
-    k.add_argument("--threads", type=int, default=2)
-    k.add_argument("--model", default="builtin", help="hand model the grasps were made with")
+    # As for the CVAE: options left out keep model.classifier.train.TrainConfig's defaults.
+    k.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
+    k.add_argument("--hand-points", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument("--object-points", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument(
+        "--width",
+        type=int,
+        default=None,
+        help="point MLP widths w, 2w, 4w (bench/classifier_cost.py; default: ClassifierConfig's)",
+    )
+    k.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument("--threads", type=int, default=SUPPRESS, help=DEFAULT)
+    k.add_argument(
+        "--model", dest="hand_model", default=SUPPRESS, help="hand model the grasps were made with (default: builtin)"
+    )
     k.add_argument(
         "--rank-weight",
         type=float,
-        default=0.0,
-        help="weight of the ranking loss among each attempt's grasps (0: none)",
+        default=SUPPRESS,
+        help="weight of the ranking loss among each attempt's grasps (default 0: none)",
     )
     k.add_argument(
         "--no-hold-head",
@@ -70,8 +115,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument(
         "--hold-target",
         choices=("strict", "strict_closure"),
-        default="strict",
-        help="what the hold head learns: strict success, or that and force closure",
+        default=SUPPRESS,
+        help="what the hold head learns: strict success (the default), or that and force closure",
     )
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
@@ -219,22 +264,8 @@ def cmd_classifier(args: argparse.Namespace) -> int:
             hold_head=args.hold_head,
         )
     )
-    cfg = TrainConfig(
-        data_dir=_data(args),
-        out_dir=args.out,
-        epochs=args.epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        hand_points=args.hand_points,
-        object_points=args.object_points,
-        seed=args.seed,
-        threads=args.threads,
-        hand_model=args.model,
-        network=net,
-        rank_weight=args.rank_weight,
-        hold_target=args.hold_target,
-    )
-    bar, progress = _epoch_bar(args.epochs)
+    cfg = TrainConfig(data_dir=_data(args), out_dir=args.out, network=net, **_given(args, CLASSIFIER_FIELDS))
+    bar, progress = _epoch_bar(cfg.epochs)
     with bar:
         m = train_classifier(cfg, progress)
     keys = (
@@ -259,21 +290,11 @@ def cmd_classifier(args: argparse.Namespace) -> int:
 def cmd_cvae(args: argparse.Namespace) -> int:
     from model.cvae.train import TrainConfig, train_cvae
 
-    cfg = TrainConfig(
-        data_dir=_data(args),
-        out_dir=args.out,
-        epochs=args.epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        seed=args.seed,
-        threads=args.threads,
-        train_points=args.train_points or None,
-        val_limit=args.val_limit,
-        holding_only=args.holding_only,
-        keep_every=args.keep_every,
-        target=args.target,
-    )
-    bar, progress = _epoch_bar(args.epochs)
+    given = _given(args, CVAE_FIELDS)
+    if given.get("train_points") == 0:
+        given["train_points"] = None  # 0 on the command line: every point
+    cfg = TrainConfig(data_dir=_data(args), out_dir=args.out, **given)
+    bar, progress = _epoch_bar(cfg.epochs)
     with bar:
         m = train_cvae(cfg, progress)
     keys = ("epoch", "train_loss", "val_loss", "prior_mean_contact_dice", "recon_mean_contact_dice")

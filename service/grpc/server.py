@@ -1,8 +1,8 @@
 """The gRPC server: ``graingrasp.v1.GraspService`` over the process's :class:`~service.runtime.Runtime`
-(the HTTP API's job manager, hand and limits), plus standard health checking and reflection.
+(the HTTP API's job backend, hand and limits), plus standard health checking and reflection.
 
 It runs on the event loop of ``graingrasp serve`` beside uvicorn, so servicer methods may touch the
-job manager directly (it is single-threaded by design); only cloud decoding and mesh sampling go
+job backend directly (it is single-threaded by design); only cloud decoding and mesh sampling go
 to a thread.
 
 Every GraspService method goes through :func:`_rpc`, the one place that checks the API key, maps
@@ -197,31 +197,31 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
     async def Grasp(self, request, context, owner):
         wait = convert.wait_of(request, self.settings)
         spec = await asyncio.to_thread(self._checked_spec, request)
-        view = await self.rt.manager.submit(spec, owner)
+        view = await self.rt.backend.submit(spec, owner)
         # Sent before the wait: a caller whose deadline passes first still learns which job is its.
         await context.send_initial_metadata(((JOB_ID_METADATA, view.id),))
-        return self._job(await self.rt.manager.wait(view.id, wait, owner))
+        return self._job(await self.rt.backend.wait(view.id, wait, owner))
 
     @_rpc
     async def SubmitGrasp(self, request, context, owner):
         if request.HasField("wait_s"):
             raise InputError("SubmitGrasp answers at once; wait_s is for Grasp", "wait_s")
         spec = await asyncio.to_thread(self._checked_spec, request)
-        return self._job(await self.rt.manager.submit(spec, owner))
+        return self._job(await self.rt.backend.submit(spec, owner))
 
     @_rpc
     async def GetJob(self, request, context, owner):
-        return self._job(await self.rt.manager.get(request.id, owner))
+        return self._job(await self.rt.backend.get(request.id, owner))
 
     @_rpc
     async def CancelJob(self, request, context, owner):
-        return self._job(await self.rt.manager.cancel(request.id, owner))
+        return self._job(await self.rt.backend.cancel(request.id, owner))
 
     @_rpc
     async def WatchJob(self, request, context, owner):
         view = None
-        # aclosing: a client that cancels mid-stream leaves no watcher behind in the manager.
-        async with contextlib.aclosing(self.rt.manager.watch(request.id, owner)) as views:
+        # aclosing: a client that cancels mid-stream leaves no watcher behind in the backend.
+        async with contextlib.aclosing(self.rt.backend.watch(request.id, owner)) as views:
             async for view in views:
                 yield self._job(view)
 
@@ -279,12 +279,12 @@ def _add_servicer(servicer: GraspServicer, server: grpc.aio.Server) -> None:
 
 
 async def _follow_readiness(servicer, runtime: Runtime, period_s: float = 1.0) -> None:
-    """Health says SERVING while the job manager is ready (a worker is up), NOT_SERVING otherwise."""
+    """Health says SERVING while the job backend is ready (a worker is up), NOT_SERVING otherwise."""
     last = None
     while True:
         status = (
             health_pb2.HealthCheckResponse.SERVING
-            if await runtime.manager.is_ready()
+            if await runtime.backend.is_ready()
             else health_pb2.HealthCheckResponse.NOT_SERVING
         )
         if status != last:

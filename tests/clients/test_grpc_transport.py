@@ -33,7 +33,7 @@ from graingrasp_client import (
 from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
 
-from tests.service.conftest import ServiceProcess, http_json
+from service.harness import ServiceProcess, http_json
 
 SMALL = {"iterations": 30, "directions": 2}
 LONG = {"iterations": 2000, "directions": 6}

@@ -28,8 +28,7 @@ from graingrasp_client import (
     Unauthorized,
 )
 
-from tests.conftest import REPO
-from tests.service.conftest import ServiceProcess
+from service.harness import REPO, ServiceProcess
 
 SMALL = {"iterations": 30, "directions": 2}
 LONG = {"iterations": 2000, "directions": 6}

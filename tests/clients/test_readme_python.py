@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import trimesh
 
-from tests.conftest import REPO
+from service.harness import REPO
 
 
 def _quickstart() -> str:

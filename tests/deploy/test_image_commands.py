@@ -22,9 +22,8 @@ import pytest
 import yaml
 
 from model.weights import shipped_weights
+from service.harness import REPO, RedisServer, free_port, http_json
 from service.settings import Settings
-from tests.conftest import REPO, free_port
-from tests.service.conftest import RedisServer, http_json
 from tests.system_tools import require
 
 DOCKERFILE = (REPO / "Dockerfile").read_text()

@@ -16,7 +16,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 
-from tests.service.conftest import http_json, service_on
+from service.harness import http_json
+from tests.service.conftest import service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
 SEEN: dict[int, int] = {}

@@ -22,7 +22,8 @@ from hypothesis import strategies as st
 
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
-from tests.service.conftest import http_json, service_on
+from service.harness import http_json
+from tests.service.conftest import service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
 BLAMES_CALLER = {
@@ -52,7 +53,7 @@ BOX_STL = _BOX.export(file_type="stl")
 @pytest.fixture(scope="module", params=["local", "celery"])
 def fuzz_service(request, tmp_path_factory):
     """The service on the local pool, then on a Celery worker (one process) over a Redis of its own:
-    the servicer is shared, the job manager behind it differs."""
+    the servicer is shared, the job backend behind it differs."""
     tmp = tmp_path_factory.mktemp(f"fuzz_grpc_{request.param}")
     # Small limits so generated jobs stay short and Grasp can't hold a call for long.
     env = {

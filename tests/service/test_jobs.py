@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from tests.service.conftest import http_json
+from service.harness import http_json
 
 #: Long enough to be caught running (about 50 s with 6 directions on one core).
 LONG = {"iterations": 5000, "directions": 6}  # about 35 s on one idle core

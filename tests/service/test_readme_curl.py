@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import trimesh
 
-from tests.conftest import REPO
+from service.harness import REPO
 
 README = (REPO / "README.md").read_text()
 

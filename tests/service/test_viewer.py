@@ -20,8 +20,7 @@ import pytest
 from model.hand.asset import load_hand_asset
 from model.io.cloud import load_mesh, sample_mesh
 from service.api.viewer import EXAMPLES, plotly_js_path
-from tests.conftest import REPO
-from tests.service.conftest import ServiceProcess, http_json
+from service.harness import REPO, ServiceProcess, http_json
 from tests.service.test_api import multipart
 from tests.system_tools import require
 

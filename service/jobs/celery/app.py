@@ -178,8 +178,8 @@ def run_task(task, job_id: str) -> dict:
     """Claim the job, run it, record how it ended. Returns a small summary for Celery's backend."""
     import redis
 
+    from ..base import JobState, cancelled_error, error_body, timeout_error, worker_lost_error
     from ..execute import JobCancelled, run_grasp_job
-    from ..worker import error_body, timeout_error
 
     k, s, r = _state.keys, _state.settings, _state.redis
     named = (r.hget(k.job(job_id), "worker") or b"").decode()
@@ -200,10 +200,10 @@ def run_task(task, job_id: str) -> dict:
         return {"state": "skipped"}
     if verdict == "exhausted":
         detail = f"its worker process died while running it (started {attempts} time(s))"
-        _finish(job_id, "failed", "error", {"type": "WorkerLost", "detail": detail, "field": None})
+        _finish(job_id, JobState.FAILED, "error", worker_lost_error(detail))
         return {"state": "failed"}
     if verdict == "overdue":
-        _finish(job_id, "failed", "error", timeout_error(s.job_timeout_s))
+        _finish(job_id, JobState.FAILED, "error", timeout_error(s.job_timeout_s))
         return {"state": "failed"}
     if attempts > 1:
         log.warning(
@@ -240,17 +240,17 @@ def run_task(task, job_id: str) -> dict:
         spec = GraspSpec.from_stored(rec["options"], rec["points"], rec.get("contact_map"))
         result = run_grasp_job(_state.pipeline, spec, progress)
     except JobCancelled as c:
-        _finish(job_id, "cancelled", "error", {"type": "Cancelled", "detail": c.reason, "field": None})
+        _finish(job_id, JobState.CANCELLED, "error", cancelled_error(c.reason))
         return {"state": "cancelled"}
     except SoftTimeLimitExceeded:
-        _finish(job_id, "failed", "error", timeout_error(s.job_timeout_s))
+        _finish(job_id, JobState.FAILED, "error", timeout_error(s.job_timeout_s))
         return {"state": "failed"}
     except Exception as exc:
         if not hasattr(exc, "field"):
             log.exception("job raised", extra={"job_id": job_id})
-        _finish(job_id, "failed", "error", error_body(exc))
+        _finish(job_id, JobState.FAILED, "error", error_body(exc))
         return {"state": "failed"}
     started = rec.get("started") or time.time()
     result.setdefault("timings", {})["queued_s"] = started - rec["created"]
-    _finish(job_id, "succeeded", "result", result)
+    _finish(job_id, JobState.SUCCEEDED, "result", result)
     return {"state": "succeeded"}

@@ -13,7 +13,6 @@ import asyncio
 import functools
 import json
 import logging
-import math
 import secrets
 import time
 from collections.abc import AsyncIterator
@@ -22,9 +21,18 @@ from redis.exceptions import RedisError
 
 from ...errors import JobNotFound, NotReady, QueueFull, StartupError
 from ...settings import Settings
-from ..base import BackendStats, JobView
+from ..base import (
+    DEFAULT_JOB_S,
+    STATES,
+    TERMINAL,
+    BackendStats,
+    JobState,
+    JobView,
+    cancelled_error,
+    retry_after_s,
+    view_progress,
+)
 from ..spec import GraspSpec
-from ..store import STATES, TERMINAL
 from .app import TASK_NAME, celery_app
 from .records import ACCEPT, CANCEL, FIELDS, Keys, decode
 
@@ -54,7 +62,7 @@ def _needs_broker(method):
     return wrapped
 
 
-class CeleryJobManager:
+class CeleryBackend:
     def __init__(self, settings: Settings, metrics=None):
         self.settings = settings
         self.metrics = metrics
@@ -96,7 +104,7 @@ class CeleryJobManager:
         now = time.time()
         fields = {
             "kind": "grasp",
-            "state": "queued",
+            "state": JobState.QUEUED,
             "options": spec.options_json(),
             "points": points,
             "owner": owner or "",
@@ -135,12 +143,12 @@ class CeleryJobManager:
     @_needs_broker
     async def cancel(self, job_id: str, owner: str | None = None) -> JobView:
         await self.get(job_id, owner)
-        err = json.dumps({"type": "Cancelled", "detail": "cancelled while queued", "field": None})
+        err = json.dumps(cancelled_error("cancelled while queued"))
         outcome = await self._cancel(
             keys=[self.keys.job(job_id), self.keys.queued, self.keys.finished],
             args=[job_id, time.time(), self.settings.result_ttl_s, err],
         )
-        if outcome in (b"cancelled", "cancelled"):
+        if outcome in (JobState.CANCELLED.encode(), JobState.CANCELLED):
             # Workers drop a revoked message unseen; the claim would skip it anyway.
             await asyncio.to_thread(self.app.control.revoke, job_id)
             log.info("job cancelled", extra={"job_id": job_id})
@@ -178,7 +186,7 @@ class CeleryJobManager:
         for s in TERMINAL:
             pipe.get(k.finished + s)
         queued, running, redeliveries, *ended = await pipe.execute()
-        jobs = {"queued": int(queued), "running": int(running)}
+        jobs = {JobState.QUEUED: int(queued), JobState.RUNNING: int(running)}
         jobs.update({s: int(n or 0) for s, n in zip(TERMINAL, ended, strict=True)})
         return BackendStats(
             queue_depth=int(queued),
@@ -190,8 +198,7 @@ class CeleryJobManager:
 
     async def retry_after_s(self) -> int:
         """About one job time per worker for the first slot to free up (no history shared here)."""
-        workers = max(1, await self._workers_alive())
-        return int(min(3600, max(1, math.ceil(15.0 * self.settings.queue_depth / workers / 4))))
+        return retry_after_s(DEFAULT_JOB_S * self.settings.queue_depth / 4, 1, await self._workers_alive())
 
     # --- internals ---
     async def _workers_alive(self) -> int:
@@ -246,10 +253,7 @@ class CeleryJobManager:
 def _view(job_id: str, rec: dict) -> JobView:
     returns = GraspSpec.returns_from(rec["options"])
     state = rec["state"]
-    total = rec.get("progress_total") or 0
-    progress = (rec.get("progress_done", 0), total) if state == "running" and total else None
-    if state == "succeeded":
-        progress = (GraspSpec.total_iterations_from(rec["options"]),) * 2
+    progress = view_progress(state, rec.get("progress_done"), GraspSpec.total_iterations_from(rec["options"]))
     return JobView(
         id=job_id,
         kind=rec.get("kind", "grasp"),

@@ -8,6 +8,7 @@ import torch
 import trimesh
 
 from model.errors import HandModelError
+from model.geometry.mesh import vertex_normals
 from model.hand import builtin_generator as gen
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
@@ -22,7 +23,7 @@ from model.hand.limits import (
 )
 from model.hand.measure import measure_hand
 from model.hand.poses import fist_pose, pregrasp_pose
-from model.hand.regions import hand_regions, rest_vertex_normals
+from model.hand.regions import hand_regions
 from model.hand.self_contact import self_penetration
 from model.hand.topology import FINGER_JOINTS, FINGERS, MANO_PARENTS
 
@@ -94,7 +95,7 @@ def test_regions_nonempty_and_palmar(asset):
     r = hand_regions(asset)
     J = asset.rest_joints()
     frames = anatomical_frames(J)
-    normals = rest_vertex_normals(asset.v_template, asset.faces)
+    normals = vertex_normals(asset.v_template, asset.faces)
     for f in FINGERS:
         j3 = FINGER_JOINTS[f][2]
         palmar = frames[j3 - 1][1]

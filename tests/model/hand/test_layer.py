@@ -5,9 +5,9 @@ import pytest
 import torch
 
 from model.errors import InputError
+from model.geometry.mesh import vertex_normals_torch
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
-from model.hand.lbs import vertex_normals
 from model.hand.rotations import axis_angle_to_matrix
 from model.hand.topology import FINGERS, MANO_TIP_VERTEX_IDS
 
@@ -174,13 +174,13 @@ def test_vertex_normals_point_outward_on_a_sphere():
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.7)
     v = torch.as_tensor(np.asarray(sphere.vertices) + [0.1, -0.2, 0.3], dtype=F64)
     f = torch.as_tensor(np.asarray(sphere.faces), dtype=torch.int64)
-    n = vertex_normals(v[None], f)[0]
+    n = vertex_normals_torch(v[None], f)[0]
     radial = v - torch.tensor([0.1, -0.2, 0.3], dtype=F64)
     radial = radial / radial.norm(dim=-1, keepdim=True)
     torch.testing.assert_close(n.norm(dim=-1), torch.ones(len(v), dtype=F64), rtol=0, atol=1e-12)
     assert (n - radial).norm(dim=-1).max() < 0.05
     # Flipping the winding flips every normal.
-    n_in = vertex_normals(v[None], f[:, [0, 2, 1]])[0]
+    n_in = vertex_normals_torch(v[None], f[:, [0, 2, 1]])[0]
     torch.testing.assert_close(n_in, -n, rtol=0, atol=1e-12)
 
 

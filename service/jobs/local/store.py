@@ -1,7 +1,7 @@
 """The durable job store: every accepted job, its state and its result, in one SQLite file.
 
 A job is written (and committed) before the service answers 202, so a crash or restart after
-that loses nothing: on start the manager re-queues what was queued or running. WAL mode keeps a
+that loses nothing: on start the backend re-queues what was queued or running. WAL mode keeps a
 committed job safe from a killed process. The store is used from one thread (the event loop).
 """
 
@@ -12,8 +12,7 @@ import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 
-TERMINAL = ("succeeded", "failed", "cancelled")
-STATES = ("queued", "running", *TERMINAL)
+from ..base import STATES, TERMINAL
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (

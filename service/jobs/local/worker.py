@@ -17,23 +17,12 @@ import traceback
 
 from model.errors import GrainGraspError
 
-from .execute import JobCancelled, run_grasp_job
-from .spec import GraspSpec
+from ..base import error_body
+from ..execute import JobCancelled, run_grasp_job
+from ..spec import GraspSpec
 
 PROGRESS_EVERY_S = 0.2
 log = logging.getLogger("graingrasp.worker")
-
-
-def error_body(exc: BaseException) -> dict:
-    """The stored form of a job's error: type, one-line detail and the offending field if known."""
-    if isinstance(exc, GrainGraspError):
-        return {"type": type(exc).__name__, "detail": str(exc), "field": getattr(exc, "field", None)}
-    return {"type": "InternalError", "detail": f"{type(exc).__name__}: {exc}", "field": None}
-
-
-def timeout_error(limit_s: float) -> dict:
-    """The stored error of a job stopped for running past the job time limit."""
-    return {"type": "JobTimeout", "detail": f"the job ran longer than the limit of {limit_s:g} s", "field": None}
 
 
 def worker_main(conn, settings_dict: dict) -> None:
@@ -43,8 +32,8 @@ def worker_main(conn, settings_dict: dict) -> None:
     try:
         import torch
 
-        from ..learned import load_pipeline
-        from ..settings import Settings
+        from ...learned import load_pipeline
+        from ...settings import Settings
 
         settings = Settings(**settings_dict)
         # Before any torch op: workers x threads <= cores (oversubscription was measured ~20x slower).

@@ -5,7 +5,7 @@ and fails every job in it, and a running call can't be cancelled. Here each work
 its own (its pipe and its process sentinel are registered with the event loop), so a worker that
 dies takes only its own job with it and is replaced, and a running job is cancelled by a message
 it reads between optimizer iterations. The pool knows nothing of job states: it reports events to
-its :class:`PoolEvents` (the job manager), which decides.
+its :class:`PoolEvents` (the job backend), which decides.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from ..errors import NotReady
-from ..settings import Settings
-from .worker import timeout_error, worker_main
+from ...errors import NotReady
+from ...settings import Settings
+from ..base import timeout_error
+from .worker import worker_main
 
 log = logging.getLogger("graingrasp.pool")
 

@@ -4,8 +4,8 @@ import sqlite3
 
 import numpy as np
 
+from service.jobs.local.store import JobStore, StoredJob
 from service.jobs.spec import GraspSpec, ReturnOptions
-from service.jobs.store import JobStore, StoredJob
 
 
 def _job(i: int, created: float) -> StoredJob:

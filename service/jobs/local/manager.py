@@ -11,19 +11,28 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import math
 import secrets
 import time
 from collections import deque
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 
-from ..errors import JobNotFound, NotReady, QueueFull
-from ..settings import Settings
-from .base import BackendStats, JobView
+from ...errors import JobNotFound, NotReady, QueueFull
+from ...settings import Settings
+from ..base import (
+    DEFAULT_JOB_S,
+    TERMINAL,
+    BackendStats,
+    JobState,
+    JobView,
+    cancelled_error,
+    retry_after_s,
+    view_progress,
+    worker_lost_error,
+)
+from ..spec import GraspSpec, ReturnOptions
 from .pool import WorkerPool
-from .spec import GraspSpec, ReturnOptions
-from .store import TERMINAL, JobStore, StoredJob
+from .store import JobStore, StoredJob
 
 log = logging.getLogger("graingrasp.jobs")
 
@@ -39,7 +48,9 @@ class _Live:
     watchers: list[asyncio.Queue] = field(default_factory=list)
 
 
-class LocalJobManager:
+class LocalBackend:
+    """The job backend of one machine (see the module's docstring); the pool reports to it."""
+
     def __init__(self, settings: Settings, store: JobStore | None = None, metrics=None):
         self.settings = settings
         self.store = store or JobStore(settings.job_store)
@@ -56,11 +67,11 @@ class LocalJobManager:
         """Re-queue what a previous run left unfinished, start the workers, sweep expired results."""
         recovered = 0
         for job in self.store.unfinished():
-            if job.state == "running":
+            if job.state == JobState.RUNNING:
                 # The service stopped under it, not the job's fault: that start does not count.
                 job.attempts = max(0, job.attempts - 1)
                 self.store.requeued(job.id, job.attempts)
-                job.state, job.started = "queued", None
+                job.state, job.started = JobState.QUEUED, None
             self._live[job.id] = _Live(job, GraspSpec.returns_from(job.options))
             self._queue.append(job.id)
             recovered += 1
@@ -104,7 +115,7 @@ class LocalJobManager:
         job = StoredJob(
             id=secrets.token_hex(8),
             kind="grasp",
-            state="queued",
+            state=JobState.QUEUED,
             options=spec.options_json(),
             points=points,
             contact_map=cmap,
@@ -138,11 +149,9 @@ class LocalJobManager:
         if live is None or live.stored.state in TERMINAL:
             return self._get(job_id)
         live.cancel_requested = True
-        if live.stored.state == "queued":
+        if live.stored.state == JobState.QUEUED:
             self._queue.remove(job_id)
-            self._finish(
-                job_id, "cancelled", error={"type": "Cancelled", "detail": "cancelled while queued", "field": None}
-            )
+            self._finish(job_id, JobState.CANCELLED, error=cancelled_error("cancelled while queued"))
         else:
             self.pool.cancel(job_id)
             self._changed(live)
@@ -189,7 +198,7 @@ class LocalJobManager:
     async def stats(self) -> BackendStats:
         return BackendStats(
             queue_depth=len(self._queue),
-            running=sum(1 for v in self._live.values() if v.stored.state == "running"),
+            running=sum(1 for v in self._live.values() if v.stored.state == JobState.RUNNING),
             jobs=self.store.counts(),
             workers_alive=self.pool.alive,
             worker_restarts=self.pool.restarts,
@@ -200,9 +209,8 @@ class LocalJobManager:
 
     def retry_after_s(self) -> int:
         """Seconds until a queue slot is likely free: recent job time x jobs ahead / workers."""
-        per_job = sorted(self._durations)[len(self._durations) // 2] if self._durations else 15.0
-        ahead = len(self._queue) - self.settings.queue_depth + 1
-        return int(min(3600, max(1, math.ceil(per_job * max(1, ahead) / self.settings.workers))))
+        per_job = sorted(self._durations)[len(self._durations) // 2] if self._durations else DEFAULT_JOB_S
+        return retry_after_s(per_job, len(self._queue) - self.settings.queue_depth + 1, self.settings.workers)
 
     # --- pool events ---
     def on_idle(self) -> None:
@@ -218,13 +226,13 @@ class LocalJobManager:
         live = self._live.get(job_id)
         if live is not None and live.stored.started is not None:
             result.setdefault("timings", {})["queued_s"] = live.stored.started - live.stored.created
-        self._finish(job_id, "succeeded", result=result)
+        self._finish(job_id, JobState.SUCCEEDED, result=result)
 
     def on_failed(self, job_id: str, error: dict) -> None:
-        self._finish(job_id, "failed", error=error)
+        self._finish(job_id, JobState.FAILED, error=error)
 
     def on_cancelled(self, job_id: str, reason: str) -> None:
-        self._finish(job_id, "cancelled", error={"type": "Cancelled", "detail": reason, "field": None})
+        self._finish(job_id, JobState.CANCELLED, error=cancelled_error(reason))
 
     def on_lost(self, job_id: str, detail: str) -> None:
         """Its worker died: run it again if attempts are left, else fail it saying why."""
@@ -240,16 +248,14 @@ class LocalJobManager:
                 self.settings.max_attempts,
                 extra={"job_id": job_id},
             )
-            job.state, job.started, live.progress = "queued", None, None
+            job.state, job.started, live.progress = JobState.QUEUED, None, None
             self.store.requeued(job_id, job.attempts)
             self._queue.appendleft(job_id)
             self._changed(live)
             self._pump()
             return
         tries = f"{job.attempts} time(s)" if job.attempts > 1 else "once"
-        self._finish(
-            job_id, "failed", error={"type": "WorkerLost", "detail": f"{detail} (started {tries})", "field": None}
-        )
+        self._finish(job_id, JobState.FAILED, error=worker_lost_error(f"{detail} (started {tries})"))
 
     # --- internals ---
     def _pump(self) -> None:
@@ -258,7 +264,7 @@ class LocalJobManager:
             live = self._live[job_id]
             job = live.stored
             job.attempts += 1
-            job.state, job.started = "running", time.time()
+            job.state, job.started = JobState.RUNNING, time.time()
             self.store.started(job_id, job.started, job.attempts)
             self.pool.dispatch(job_id, (job.options, job.points, job.contact_map))
             log.info("job started", extra={"job_id": job_id, "attempt": job.attempts})
@@ -271,7 +277,7 @@ class LocalJobManager:
         job = live.stored
         job.state, job.finished, job.result, job.error = state, time.time(), result, error
         self.store.finished(job_id, state, job.finished, result, error)
-        if state == "succeeded" and job.started is not None:
+        if state == JobState.SUCCEEDED and job.started is not None:
             self._durations.append(job.finished - job.started)
         if self.metrics:
             self.metrics.job_finished(state, None if job.started is None else job.finished - job.started)
@@ -286,9 +292,8 @@ class LocalJobManager:
 
     def _view(self, job: StoredJob, live: _Live | None) -> JobView:
         returns = live.returns if live is not None else GraspSpec.returns_from(job.options)
-        progress = None if live is None else live.progress
-        if job.state == "succeeded":
-            progress = (GraspSpec.total_iterations_from(job.options),) * 2
+        done = None if live is None or live.progress is None else live.progress[0]
+        progress = view_progress(job.state, done, GraspSpec.total_iterations_from(job.options))
         return JobView(
             id=job.id,
             kind=job.kind,
@@ -298,7 +303,7 @@ class LocalJobManager:
             finished=job.finished,
             attempts=job.attempts,
             progress=progress,
-            cancel_requested=job.state == "cancelled" or (live is not None and live.cancel_requested),
+            cancel_requested=job.state == JobState.CANCELLED or (live is not None and live.cancel_requested),
             returns=returns,
             result=job.result,
             error=job.error,

@@ -1,0 +1,30 @@
+"""`graingrasp train`: options left out keep the training configs' defaults, given ones reach them."""
+
+import argparse
+
+from model.classifier.train import TrainConfig as ClassifierTrain
+from model.cvae.train import TrainConfig as CVAETrain
+from service.cli import train
+
+
+def _parse(*argv: str) -> argparse.Namespace:
+    ap = argparse.ArgumentParser()
+    train.register(ap.add_subparsers(dest="command"))
+    return ap.parse_args(["train", *argv])
+
+
+def test_left_out_options_keep_the_config_defaults():
+    args = _parse("cvae", "--data", "d1", "d2", "--out", "runs/c")
+    assert train._given(args, train.CVAE_FIELDS) == {}
+    args = _parse("classifier", "--data", "d", "--out", "runs/k")
+    assert train._given(args, train.CLASSIFIER_FIELDS) == {} and args.hold_head and args.width is None
+
+
+def test_given_options_reach_the_configs():
+    args = _parse("cvae", "--data", "d", "--out", "o", "--epochs", "3", "--holding-only", "--target", "proposal")
+    cfg = CVAETrain(data_dir="d", out_dir="o", **train._given(args, train.CVAE_FIELDS))
+    assert (cfg.epochs, cfg.holding_only, cfg.target) == (3, True, "proposal")
+    assert cfg.batch_size == CVAETrain("d", "o").batch_size  # the rest as the config has them
+    args = _parse("classifier", "--data", "d", "--out", "o", "--model", "mano", "--hold-target", "strict_closure")
+    cfg = ClassifierTrain(data_dir="d", out_dir="o", **train._given(args, train.CLASSIFIER_FIELDS))
+    assert (cfg.hand_model, cfg.hold_target, cfg.epochs) == ("mano", "strict_closure", ClassifierTrain("d", "o").epochs)
