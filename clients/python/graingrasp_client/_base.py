@@ -84,3 +84,44 @@ class ClientBase:
         if deadline is not None and time.monotonic() >= deadline:
             raise GraspTimeout(job_id, timeout)
         return None
+
+
+class SyncClient(ClientBase):
+    """What a blocking client adds over its transport's ``submit``, ``result`` and ``close``:
+    submit-and-wait, and ``with``."""
+
+    def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options) -> GraspResult:
+        """Submit and wait: one grasp for a cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh;
+        options as in :func:`graingrasp_client.inputs.options_body`."""
+        return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class AsyncClient(ClientBase):
+    """SyncClient's additions as coroutines, and ``async with``."""
+
+    async def submit(self, cloud, **options) -> Job:
+        raise NotImplementedError
+
+    async def result(self, job_id: str, timeout: float | None = None, progress: Progress | None = None) -> GraspResult:
+        raise NotImplementedError
+
+    async def aclose(self) -> None:
+        raise NotImplementedError
+
+    async def grasp(
+        self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options
+    ) -> GraspResult:
+        job = await self.submit(cloud, **options)
+        return await self.result(job.id, timeout=timeout, progress=progress)
+
+    async def __aenter__(self):
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.aclose()

@@ -13,7 +13,7 @@ import asyncio
 import time
 
 from . import grpc_transport as gt
-from ._base import ClientBase, Progress, RetryPolicy, finished
+from ._base import AsyncClient, Progress, RetryPolicy, SyncClient, finished
 from .errors import GraspClientError, GraspTimeout
 from .inputs import options_body
 from .results import ContactMaps, GraspResult, Job
@@ -113,7 +113,7 @@ class _Grpc:
         return self.retry.pause(breaks, None)
 
 
-class GrpcGraspClient(_Grpc, ClientBase):
+class GrpcGraspClient(_Grpc, SyncClient):
     """HttpGraspClient's methods over gRPC; ``url`` is the service's gRPC ``host:port`` (or ``grpc://host:port``)."""
 
     def __init__(
@@ -132,12 +132,6 @@ class GrpcGraspClient(_Grpc, ClientBase):
     def close(self) -> None:
         if self._channel is not None:
             self._channel.close()
-
-    def __enter__(self) -> GrpcGraspClient:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def _call(self, name: str, request):
         call = self._method(name, request)
@@ -200,15 +194,11 @@ class GrpcGraspClient(_Grpc, ClientBase):
             time.sleep(pause)
             breaks += 1
 
-    def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options) -> GraspResult:
-        """Submit and wait: one grasp for a cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh."""
-        return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
-
     def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")
 
 
-class AsyncGrpcGraspClient(_Grpc, ClientBase):
+class AsyncGrpcGraspClient(_Grpc, AsyncClient):
     """GrpcGraspClient's methods as coroutines, over grpc.aio. Its channel is made on the first
     call, inside the event loop that uses it (an aio channel belongs to the loop it was made in)."""
 
@@ -237,12 +227,6 @@ class AsyncGrpcGraspClient(_Grpc, ClientBase):
         if self._channel is not None:
             await self._channel.close()
             self._channel = None
-
-    async def __aenter__(self) -> AsyncGrpcGraspClient:
-        return self
-
-    async def __aexit__(self, *exc) -> None:
-        await self.aclose()
 
     async def _call(self, name: str, request):
         call = self._method(name, request)
@@ -302,12 +286,6 @@ class AsyncGrpcGraspClient(_Grpc, ClientBase):
                 pause = self._rewatch(breaks, job_id, timeout)
             await asyncio.sleep(pause)
             breaks += 1
-
-    async def grasp(
-        self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options
-    ) -> GraspResult:
-        job = await self.submit(cloud, **options)
-        return await self.result(job.id, timeout=timeout, progress=progress)
 
     async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         raise _no_route("hand_mesh()")

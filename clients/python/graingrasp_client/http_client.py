@@ -12,7 +12,7 @@ import time
 
 import httpx
 
-from ._base import ClientBase, Progress, RetryPolicy
+from ._base import AsyncClient, Progress, RetryPolicy, SyncClient
 from .errors import problem_error
 from .inputs import options_body, request_parts
 from .results import ContactMaps, GraspResult, Job
@@ -35,7 +35,7 @@ def _check(r: httpx.Response):
     return r
 
 
-class HttpGraspClient(ClientBase):
+class HttpGraspClient(SyncClient):
     """url: the service (``http://host:8000``); api_key: sent as X-API-Key; timeout: seconds per
     request (a job's wait is split into long polls below it); transport: an httpx transport (tests,
     proxies) or None for httpx's own."""
@@ -58,12 +58,6 @@ class HttpGraspClient(ClientBase):
 
     def close(self) -> None:
         self._http.close()
-
-    def __enter__(self) -> HttpGraspClient:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def _send(self, method: str, path: str, **kw) -> httpx.Response:
         for attempt in range(self.retry.attempts):
@@ -122,16 +116,12 @@ class HttpGraspClient(ClientBase):
             if progress is not None:
                 time.sleep(min(poll_s, left))
 
-    def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options) -> GraspResult:
-        """Submit and wait: one grasp for a cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh."""
-        return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
-
     def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         """The chosen hand as OBJ, PLY or GLB bytes (request frame and units)."""
         return self._send("GET", f"/jobs/{job_id}/hand.{fmt}").content
 
 
-class AsyncHttpGraspClient(ClientBase):
+class AsyncHttpGraspClient(AsyncClient):
     """HttpGraspClient's methods as coroutines."""
 
     def __init__(
@@ -152,12 +142,6 @@ class AsyncHttpGraspClient(ClientBase):
 
     async def aclose(self) -> None:
         await self._http.aclose()
-
-    async def __aenter__(self) -> AsyncHttpGraspClient:
-        return self
-
-    async def __aexit__(self, *exc) -> None:
-        await self.aclose()
 
     async def _send(self, method: str, path: str, **kw) -> httpx.Response:
         for attempt in range(self.retry.attempts):
@@ -209,12 +193,6 @@ class AsyncHttpGraspClient(ClientBase):
                 return result
             if progress is not None:
                 await asyncio.sleep(min(poll_s, left))
-
-    async def grasp(
-        self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options
-    ) -> GraspResult:
-        job = await self.submit(cloud, **options)
-        return await self.result(job.id, timeout=timeout, progress=progress)
 
     async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
         return (await self._send("GET", f"/jobs/{job_id}/hand.{fmt}")).content
