@@ -20,7 +20,7 @@ from model.dcog.energies import (
     tip_energies,
     total_energy,
 )
-from model.hand.lbs import vertex_normals
+from model.geometry.mesh import vertex_normals_torch
 
 D = torch.float64
 
@@ -176,7 +176,7 @@ def cube_hand():
     m = trimesh.creation.icosphere(subdivisions=3, radius=0.02)
     v = torch.as_tensor(m.vertices, dtype=D)[None]
     f = torch.as_tensor(m.faces)
-    return v, vertex_normals(v, f)
+    return v, vertex_normals_torch(v, f)
 
 
 def _pen(points, v, n):
