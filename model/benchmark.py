@@ -45,7 +45,8 @@ class Variant:
     the answer chosen by ``rank`` (:func:`model.ranking.best_of`); answer: how each run's answer is
     chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
     variant whose runs are pooled (shared with that row when both run); by_default: whether a run
-    without --variants includes it."""
+    without --variants includes it; view: what the grasp is made from (:data:`VIEWS`), always
+    scored against the whole mesh."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
@@ -54,6 +55,14 @@ class Variant:
     answer: str = DEFAULT_ANSWER
     of: str | None = None
     by_default: bool = True
+    view: str = "full"
+
+
+#: What a grasp can be made from: the whole surface; one random camera's view without telling
+#: DCoG where the camera was, and with it; that view with 1-2 mm of depth noise and 3 % stray
+#: points; the object resting on a table (z = 0, the plane passed in; the points the table hides,
+#: under 2 mm, left out).
+VIEWS = ("full", "partial", "partial camera", "partial noisy", "table")
 
 
 #: The paper's Table 1 rows ("complete", "only opt.") and Table 2 ablation, plus our baselines.
@@ -72,6 +81,10 @@ VARIANTS: dict[str, Variant] = {
     "complete best-of-4": Variant("cvae", samples=4, rank=DEFAULT_RULE, of="complete"),
     "complete best-of-4 by success": Variant("cvae", samples=4, rank="classifier", of="complete"),
     "complete best-of-4 by E_pen": Variant("cvae", samples=4, rank="dcog", of="complete"),
+    "partial view (no camera)": Variant("cvae", view="partial", by_default=False),
+    "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
+    "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
+    "on a table (plane given)": Variant("cvae", view="table", by_default=False),
 }
 #: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
 #: rows cost n grasps a case and, like the extra geometric ablation, are asked for by name).
@@ -140,6 +153,9 @@ class GraspRecord:
     map_fingers: list[bool] = field(default_factory=list)
     #: (V, 3) metres, the chosen hand; kept for pictures, not written to JSON.
     hand_vertices: np.ndarray | None = field(default=None, repr=False)
+    #: What the grasp was made from (:data:`VIEWS`), and for a view what it showed and held.
+    view: str = "full"
+    view_facts: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -202,6 +218,30 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
     _STATE.update(asset=asset, pipeline=pipe)
 
 
+def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
+    """(mesh to score against, cloud (N, 3), scene or None, facts) for one case seen as ``view``."""
+    from .dcog.scene import Scene, SupportPlane
+    from .io.cloud import sample_mesh
+    from .objects.views import camera_view, resting_on_table
+
+    mesh, pts = case_object(case, cfg)
+    if view == "full":
+        return mesh, pts, None, {}
+    seed = (cfg.seed * 7919 + (case.seed or 0)) % 2**31
+    if view == "table":
+        rest = resting_on_table(mesh)
+        dense = sample_mesh(rest, 2 * cfg.points, seed)
+        shown = dense[dense[:, 2] >= 0.002][: cfg.points]
+        plane = SupportPlane.of([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+        return rest, shown, Scene(support_plane=plane), {"points": len(shown)}
+    noisy = view == "partial noisy"
+    noise = (0.001, 0.002) if noisy else (0.0, 0.0)
+    v = camera_view(mesh, cfg.points, seed, noise_m=noise, outlier_fraction=0.03 if noisy else 0.0)
+    scene = None if view == "partial" else Scene.of(camera=v.camera)
+    facts = {"visible_fraction": v.visible_fraction, "outliers": int(v.outliers.sum())}
+    return mesh, v.points, scene, facts
+
+
 def case_object(case: BenchmarkCase, cfg: BenchmarkConfig):
     from .data.engine import posed_object
     from .io.cloud import sample_mesh
@@ -223,14 +263,22 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
 
     case, cfg = args
     pipe = _STATE["pipeline"]
-    mesh, pts = case_object(case, cfg)
-    maps: dict[tuple[str, int], tuple[np.ndarray, str]] = {}  # per (source, sample): (labels, where they came from)
+    views: dict[str, tuple] = {}  # per view: (mesh to score against, cloud, scene, facts)
+
+    def seen(view: str):
+        if view not in views:
+            views[view] = case_view(case, cfg, view)
+        return views[view]
+
+    # per (cloud, source, sample): (labels, where they came from); "partial camera" is "partial"'s cloud.
+    maps: dict[tuple[str, str, int], tuple[np.ndarray, str]] = {}
     # per (variant, sample), run once: (result with DCoG's own answer, finger weights, seconds); each
     # row then chooses its answer among the candidates, so rows differing only in that share the run.
     grasps: dict[tuple[str, int], tuple[GraspResult | None, tuple[float, ...], float]] = {}
 
     def grasp(name: str, labels: np.ndarray, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
         if (name, s) not in grasps:
+            _, pts, scene, _ = seen(VARIANTS[name].view)
             dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
             if sum(fw) == 0:
@@ -238,28 +286,32 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             else:
                 t0 = time.perf_counter()
                 cfg_fw = dcfg.with_(finger_weights=fw)
-                res = pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog")
+                res = pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog", scene=scene)
                 grasps[name, s] = (res, fw, time.perf_counter() - t0)
         return grasps[name, s]
 
-    def source_map(source: str, s: int = 0) -> tuple[np.ndarray, str]:
-        if (source, s) not in maps:
-            maps[source, s] = _source_map(source, s)
-        return maps[source, s]
+    def source_map(source: str, view: str, s: int = 0) -> tuple[np.ndarray, str]:
+        key = (view.replace(" camera", ""), source, s)
+        if key not in maps:
+            maps[key] = _source_map(source, view, s)
+        return maps[key]
 
-    def _source_map(source: str, s: int) -> tuple[np.ndarray, str]:
+    def _source_map(source: str, view: str, s: int) -> tuple[np.ndarray, str]:
+        pts = seen(view)[1]
         if source == "cvae":
             return pipe.contact_maps(pts, seed=cfg.seed + s).labels[0], source
         if source == "geometric":
             return propose_contacts(pts - pts.mean(0), seed=cfg.seed + s), source
         if s:
             raise InputError("held-out maps have one sample per case", "variants")
+        if view != "full":
+            raise InputError("held-out maps are of the whole surface: 'only opt.' has no other view", "variants")
         if case.heldout_labels is not None:
             if len(case.heldout_labels) != len(pts):
                 raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
             return case.heldout_labels, source
         # No held-out grasp: annotate the geometric proposer's grasp on this very cloud.
-        geo = grasp("geometric maps", source_map("geometric")[0])[0]
+        geo = grasp("geometric maps", source_map("geometric", "full")[0])[0]
         if geo is None:
             return np.zeros(len(pts), dtype=np.int64), "annotated"
         labels = annotate_contacts(pts, geo.best.vertices, pipe.regions.tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
@@ -268,9 +320,10 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     out = []
     for name in cfg.variants:
         v = VARIANTS[name]
+        mesh, pts, _, facts = seen(v.view)
         runs = []  # per sample: (result, finger weights, seconds, labels, map source)
         for s in range(v.samples):
-            labels, used = source_map(v.source, s)
+            labels, used = source_map(v.source, v.view, s)
             res, fw, secs = grasp(v.of or name, labels, s)
             if res is not None:
                 res = pipe.answer(res, v.answer, pts, cfg.dcog.seed + s)[0]
@@ -298,6 +351,8 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 energies=res.best.energies,
                 map_fingers=list(fingers_present(labels)),
                 hand_vertices=res.best.vertices.astype(np.float32),
+                view=v.view,
+                view_facts=dict(facts, plane_clearance_m=res.best.plane_clearance),
             )
         )
     return out

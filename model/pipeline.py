@@ -31,7 +31,9 @@ from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .dcog.optimizer import Progress
+from .dcog.scene import Scene
 from .errors import InputError
+from .geometry.outliers import outlier_mask
 from .hand.asset import HandAsset
 from .hand.layer import HandLayer
 from .hand.regions import hand_regions
@@ -54,6 +56,28 @@ class ContactMaps:
     source: str
     seed: int
     notes: list[str] = field(default_factory=list)
+
+
+def kept_points(points: np.ndarray, units: str, remove_outliers: bool = True) -> tuple[np.ndarray, list[str]]:
+    """(N,) bool, the points a cloud is grasped on (all but its statistical outliers, or all), and a
+    note when some are dropped. Raises the cloud checks' InputError first."""
+    validate_cloud(points, units)
+    p = np.asarray(points, dtype=np.float64)
+    if not remove_outliers:
+        return np.ones(len(p), dtype=bool), []
+    out = outlier_mask(p)
+    if not out.any():
+        return ~out, []
+    return ~out, [f"{int(out.sum())} of {len(p)} points were dropped as outliers (far from every other point)"]
+
+
+def _spread(labels: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """(S, K) labels of the kept points -> (S, N) over every input point, 0 at the dropped ones."""
+    if kept.all():
+        return labels
+    full = np.zeros((*labels.shape[:-1], len(kept)), dtype=labels.dtype)
+    full[..., kept] = labels
+    return full
 
 
 def fingers_present(labels: np.ndarray) -> tuple[bool, ...]:
@@ -135,10 +159,12 @@ class GraspPipeline:
         source: str = "cvae",
         finger_weights: tuple[float, ...] = ALL_FINGERS,
         temperature: float = 1.0,
+        remove_outliers: bool = True,
     ) -> ContactMaps:
         """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of
         z ~ N(0, temperature² I). Every finger with a non-zero weight (thumb..pinky) gets points in
-        every map, the others none."""
+        every map, the others none. Outliers (:mod:`model.geometry.outliers`) are left out unless
+        ``remove_outliers`` is False; they get label 0 and a note says how many."""
         if source not in MAP_SOURCES:
             raise InputError(f"map source must be one of {MAP_SOURCES}, got {source!r}", "source")
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
@@ -151,21 +177,22 @@ class GraspPipeline:
             raise InputError(f"temperature must be finite and >= 0, got {temperature}", "temperature")
         if not any(w > 0 for w in finger_weights):
             raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
-        pts, _ = validate_cloud(points, units)
-        notes = size_notes(object_size(pts))
+        kept, notes = kept_points(points, units, remove_outliers)
+        pts, _ = validate_cloud(np.asarray(points, dtype=np.float64)[kept], units)
+        notes += size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
             notes += [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
             labels = np.stack([propose_contacts(pts, seed=seed + s) for s in range(n_samples)])
             for c, w in enumerate(finger_weights, start=1):
                 if w <= 0:
                     labels[labels == c] = 0
-            return ContactMaps(labels, "geometric", seed, notes)
+            return ContactMaps(_spread(labels, kept), "geometric", seed, notes)
         dtype = next(self.cvae.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
         labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature)
         labels = labels.cpu().numpy()
-        return ContactMaps(labels.astype(np.int64), "cvae", seed, notes)
+        return ContactMaps(_spread(labels.astype(np.int64), kept), "cvae", seed, notes)
 
     def run(
         self,
@@ -177,28 +204,59 @@ class GraspPipeline:
         use_net: bool = True,
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
+        scene: Scene | None = None,
+        remove_outliers: bool = True,
     ) -> GraspResult:
         """One DCoG run: the given map, or one sampled from ``source`` with ``config.seed`` that gives
         every finger with a non-zero weight its points; E_net when a classifier for this hand is
         loaded and ``use_net``; the answer among DCoG's candidates chosen by ``answer``
-        (:func:`model.ranking.choose_answer`: "hold", the classifier's hold head, or "dcog")."""
+        (:func:`model.ranking.choose_answer`: "hold", the classifier's hold head, or "dcog");
+        scene: a support plane and camera in the points' frame and units (E_scene), or None; with a
+        camera the cloud is taken as what it saw, and its mirror image through the silhouette's
+        rim is added as the unseen back (:meth:`model.dcog.scene.Scene.completed`) for the map
+        and DCoG. Statistical outliers are left out unless ``remove_outliers`` is False. The map
+        in the result keeps one label per input point (0 at outliers); ``result.cloud`` is what
+        DCoG ran on when that is not the input."""
         config = config or DCoGConfig()
         notes = list(self.notes)
+        kept, clean_notes = kept_points(points, units, remove_outliers)
+        notes += clean_notes
+        scene = scene or Scene()
+        pts, scene = scene.completed(np.asarray(points, dtype=np.float64)[kept])
+        if scene.seen is not None:
+            notes.append(f"the camera saw one side: {len(scene.seen)} mirrored points stand in for the unseen back")
         if contact_map is None:
-            maps = self.contact_maps(points, units, 1, config.seed, source, config.finger_weights)
+            maps = self.contact_maps(pts, units, 1, config.seed, source, config.finger_weights, 1.0, False)
             labels, map_source = maps.labels[0], maps.source
             notes += maps.notes
         else:
-            labels, map_source = contact_map, "given"
+            map_source = "given"
+            given = np.asarray(contact_map)
+            if given.ndim != 1 or len(given) != len(kept):
+                raise InputError(
+                    f"contact_map has {len(given)} labels but the cloud has {len(kept)} points", "contact_map"
+                )
+            labels = np.concatenate([given[kept], np.zeros(len(pts) - int(kept.sum()), dtype=given.dtype)])
         net = None
         if use_net and self.classifier is not None and config.weights.net > 0:
             net = self.classifier.energy(len(labels), seed=config.seed)
         res = generate_grasp(
-            self.layer, self.regions, points, labels, config=config, units=units, net_energy=net, progress=progress
+            self.layer,
+            self.regions,
+            pts,
+            labels,
+            config=config,
+            units=units,
+            net_energy=net,
+            progress=progress,
+            scene=scene,
         )
-        res, answer_notes = self.answer(res, answer, points, config.seed)
+        res, answer_notes = self.answer(res, answer, pts, config.seed)
         notes += answer_notes
         res.contact_source = map_source
+        if not kept.all() or len(pts) > len(kept):
+            res.contact_map = _spread(res.contact_map[: int(kept.sum())], kept)
+            res.kept, res.cloud = kept, pts
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
         res.notes = list(dict.fromkeys(notes + res.notes))  # the size notes come from both steps
@@ -221,11 +279,14 @@ class GraspPipeline:
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
         rank: str = DEFAULT_RULE,
+        scene: Scene | None = None,
+        remove_outliers: bool = True,
     ) -> Grasp:
         """Grasps of ``n_samples`` contact maps (the given one each time, or draws from ``source``,
         sample s with seed ``config.seed + s`` for its map and its DCoG run), pooled into one
         ranked :class:`~model.result.Grasp`; ``answer`` chooses within each run
-        (:meth:`run`), ``rank`` among the runs (:meth:`pool`). points: (N, 3) in ``units``.
+        (:meth:`run`), ``rank`` among the runs (:meth:`pool`); scene and remove_outliers as in
+        :meth:`run`. points: (N, 3) in ``units``.
         progress(done, total) counts DCoG iterations over all samples."""
         config = config or DCoGConfig()
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
@@ -239,7 +300,19 @@ class GraspPipeline:
                     progress(s * n + i, n_samples * n)
 
             cfg = config.with_(seed=config.seed + s)
-            runs.append(self.run(points, units, cfg, contact_map, source, progress=step, answer=answer))
+            runs.append(
+                self.run(
+                    points,
+                    units,
+                    cfg,
+                    contact_map,
+                    source,
+                    progress=step,
+                    answer=answer,
+                    scene=scene,
+                    remove_outliers=remove_outliers,
+                )
+            )
         return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0)
 
     def pool(
@@ -257,6 +330,8 @@ class GraspPipeline:
         were grasped on, in their frame and units; started: ``time.perf_counter()`` when the work
         began (for ``timings["total_s"]``; default: now)."""
         t0 = time.perf_counter() if started is None else started
+        if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
+            points = runs[0].cloud
         order, notes = best_of(runs, rank, self.classifier, points, pen_threshold, seed)
         probs = [self._probabilities(points, r, "success", seed) for r in runs]
         holds = [self._probabilities(points, r, "hold", seed) for r in runs]

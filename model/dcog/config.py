@@ -16,7 +16,10 @@ class EnergyWeights:
     except λ_net, 0 by default.
 
     E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
-    Setting a weight to 0 removes that term (the ablations of Table 2).
+        + scene·E_scene
+    Setting a weight to 0 removes that term (the ablations of Table 2). E_scene (ours) keeps the
+    hand above a support plane and out of the space behind a camera's visible surface
+    (:mod:`model.dcog.scene`); it is 0 for a cloud given without either.
 
     E_net is off by default because the benchmark says it does not pay: on the 78 validation cases
     the shipped classifier as E_net cost the CVAE's grasps 12.8 points of six-direction strict
@@ -32,6 +35,7 @@ class EnergyWeights:
     net: float = 0.0
     pen: float = 10.0
     limit: float = 10.0
+    scene: float = 10.0
 
 
 @dataclass(frozen=True)

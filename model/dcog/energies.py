@@ -136,8 +136,8 @@ def penetration_energy(
 
 class Energies(NamedTuple):
     """Every DCoG term per candidate, (B,) each: E_dis, E_dct, E_dcf, E_net (0 when not computed),
-    E_pen, the joint-limit penalty; and for reports inside (B,) the penetrating object points and
-    tip_sq_dist (B, 5) the mean squared tip distances, m²."""
+    E_pen, the joint-limit penalty, E_scene (0 without a scene); and for reports inside (B,) the
+    penetrating object points and tip_sq_dist (B, 5) the mean squared tip distances, m²."""
 
     dis: Tensor
     dct: Tensor
@@ -145,19 +145,20 @@ class Energies(NamedTuple):
     net: Tensor
     pen: Tensor
     limit: Tensor
+    scene: Tensor
     inside: Tensor
     tip_sq_dist: Tensor
 
 
 #: The terms of :class:`Energies` that enter the total (and candidates' reports), in order.
-TERMS = ("dis", "dct", "dcf", "net", "pen", "limit")
+TERMS = ("dis", "dct", "dcf", "net", "pen", "limit", "scene")
 
 
 def total_energy(e: Energies, w: EnergyWeights, i: int, iterations: int) -> Tensor:
     """The paper's Eq. (E) with its adaptive schedule, per candidate (B,).
 
     E = i·λ_dis·E_dis + (i_s − i + 1)·λ_dc·(λ_dct·E_dct + λ_dcf·E_dcf) + λ_net·E_net + λ_pen·E_pen
-        + λ_limit·E_limit
+        + λ_limit·E_limit + λ_scene·E_scene
 
     i: the iteration, 1..i_s (the paper's i_c; +1 so that E_dc keeps a weight at the last step).
     E_net may be its linearisation about the last point the classifier was evaluated at (see
@@ -169,4 +170,5 @@ def total_energy(e: Energies, w: EnergyWeights, i: int, iterations: int) -> Tens
         + w.net * e.net
         + w.pen * e.pen
         + w.limit * e.limit
+        + w.scene * e.scene
     )

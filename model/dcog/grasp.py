@@ -22,6 +22,7 @@ from .config import DCoGConfig
 from .inputs import ObjectFrame, validate_cloud, validate_contact_map
 from .object_size import object_size, size_notes
 from .optimizer import NetEnergy, Progress, run_dcog
+from .scene import Scene
 
 
 @dataclass
@@ -52,6 +53,8 @@ class GraspCandidate:
     tip_distance_mm: dict[str, float]
     #: The iteration successive halving stopped this direction at (None: it ran to the end).
     pruned_at: int | None = None
+    #: The lowest vertex's height above the support plane, caller units (None without a plane).
+    plane_clearance: float | None = None
 
 
 @dataclass
@@ -75,6 +78,11 @@ class GraspResult:
     #: The per-finger weights DCoG ran with (thumb .. pinky).
     finger_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0)
     answer_rule: str = "dcog"
+    #: (N,) bool over the caller's points: those DCoG ran on, the others being outliers (None: all).
+    kept: np.ndarray | None = None
+    #: (M, 3) the cloud DCoG ran on, caller frame and units, when it is not the caller's: without
+    #: outliers, and with a camera's guessed back (None: the caller's points).
+    cloud: np.ndarray | None = None
 
     @property
     def best(self) -> GraspCandidate:
@@ -96,11 +104,13 @@ def generate_grasp(
     units: str = "m",
     net_energy: NetEnergy | None = None,
     progress: Progress | None = None,
+    scene: Scene | None = None,
 ) -> GraspResult:
     """Validate, normalise, optimize and map back.
 
     points: (N, 3) in ``units``; contact_map: (N,) labels 0..5, or None for the geometric proposer
-    (seeded by ``config.seed``). Raises :class:`~model.errors.InputError` on bad input, an object
+    (seeded by ``config.seed``); scene: a support plane and the camera, in the points' frame and
+    units (:mod:`model.dcog.scene`), or None. Raises :class:`~model.errors.InputError` on bad input, an object
     under 5 mm included; sizes at the edge of a hand's range get a note
     (:mod:`model.dcog.object_size`).
     """
@@ -113,8 +123,9 @@ def generate_grasp(
     else:
         source = "given"
     labels = validate_contact_map(contact_map, len(pts), config.finger_weights)
-    run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress)
     dtype, device = layer.v_template.dtype, layer.v_template.device
+    terms = None if scene is None or scene.empty else scene.terms(pts, frame, dtype, device)
+    run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress, scene=terms)
     root = layer.root_joint(batch_size=1)
     candidates = []
     for rank, c in enumerate(run.candidates):
@@ -137,6 +148,7 @@ def generate_grasp(
                 penetrating_points=c.penetrating_points,
                 tip_distance_mm=c.tip_distance_mm,
                 pruned_at=c.pruned_at,
+                plane_clearance=None if c.plane_clearance_m is None else c.plane_clearance_m / frame.scale,
             )
         )
     total = time.perf_counter() - t_start

@@ -60,6 +60,7 @@ def energies(
     frames: Tensor,
     limits: Tensor,
     net: Tensor,
+    scene: Tensor,
     drop_p: float,
     u: Tensor | None,
 ) -> Energies:
@@ -71,7 +72,7 @@ def energies(
     nearest object point of each of those vertices; pen_points / pen_nearest / pen_valid: (B, M', 3)
     object points near each hand, (B, M') their nearest vertex (positions in S), validity; frames
     (15, 3, 3) / limits (15, 3, 2): the joint-limit term's; net: (B,) E_net (or its linearisation,
-    or zeros); u: (B, 10 T + M) uniform samples for Drop (None: no Drop).
+    or zeros); scene: (B,) E_scene (or zeros); u: (B, 10 T + M) uniform samples for Drop (None: no Drop).
     """
     c = contact_energies(
         v,
@@ -90,7 +91,7 @@ def energies(
         u,
     )
     limit = limit_penalty(pose, frames, limits)
-    return Energies(c.dis, c.dct, c.dcf, net, c.pen, limit, c.inside, c.tip_sq_dist)
+    return Energies(c.dis, c.dct, c.dcf, net, c.pen, limit, scene, c.inside, c.tip_sq_dist)
 
 
 def drop_samples(generator: torch.Generator, B: int, T: int, M: int, like: Tensor) -> Tensor:

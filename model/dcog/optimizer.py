@@ -23,9 +23,10 @@ from ..hand.topology import FINGERS
 from .adam import RowAdam
 from .config import DCoGConfig
 from .energies import TERMS, Energies, total_energy
-from .objective import POSE, drop_samples, energies, posed
+from .objective import POSE, SHIFT, drop_samples, energies, posed
 from .problem import DCoGProblem, HandView, build_problem
 from .proximity import PenetrationCandidates, nearest_object_points
+from .scene import PLANE_TOLERANCE_M, SceneTerms
 
 ENERGY_NAMES = TERMS
 Progress = Callable[[int, int], None]
@@ -48,7 +49,8 @@ class Candidate:
     axis-angle; vertices: (V, 3); energies: final values without Drop; penetrating_points: object
     points inside the hand by E_pen's test; direction: which initial palm direction it came from;
     pruned_at: the iteration its optimisation stopped at because others had a lower energy (None:
-    it ran every iteration).
+    it ran every iteration); plane_clearance_m: the lowest vertex's height above the support plane
+    (None without one).
     """
 
     direction: int
@@ -60,6 +62,7 @@ class Candidate:
     penetrating_points: int
     tip_distance_mm: dict[str, float]
     pruned_at: int | None = None
+    plane_clearance_m: float | None = None
 
 
 @dataclass
@@ -138,6 +141,7 @@ class DCoGStep:
                 self.net_at = (p0.detach(), e0.detach(), g)
             p0, e0, g = self.net_at
             net = e0 + (g * (hp - p0)).sum((1, 2))
+        scene = v.new_zeros(v.shape[0]) if pb.scene is None else pb.scene.energy(v)
         e = energies(
             v,
             n,
@@ -155,6 +159,7 @@ class DCoGStep:
             pb.frames,
             pb.limits,
             net,
+            scene,
             drop_p,
             u,
         )
@@ -170,14 +175,16 @@ def run_dcog(
     *,
     net_energy: NetEnergy | None = None,
     progress: Progress | None = None,
+    scene: SceneTerms | None = None,
 ) -> DCoGRun:
     """Optimize ``config.directions`` hands onto a contact map.
 
     points: (N, 3) float, metres, internal frame (centred); labels: (N,) int64 validated contact
-    map. The layer's dtype and device are used throughout.
+    map; scene: a support plane and camera view in this frame (E_scene), or None. The layer's
+    dtype and device are used throughout.
     """
     net_ids = None if net_energy is None else np.asarray(net_energy.hand_ids.cpu())
-    problem = build_problem(layer, regions, points, labels, config, net_ids)
+    problem = build_problem(layer, regions, points, labels, config, net_ids, scene)
     B, iters, w = problem.directions, config.iterations, config.weights
     gen = torch.Generator(device=problem.R0.device).manual_seed(config.seed)
     x_all = torch.cat([problem.pose0.repeat(B, 1), problem.pose0.new_zeros(B, 6)], dim=1)
@@ -220,6 +227,8 @@ def run_dcog(
     optimize_s = time.perf_counter() - t0
 
     with torch.no_grad():
+        if problem.scene is not None and problem.scene.plane is not None:
+            _lift_onto_plane(problem, x_all)
         e, v, R, T = DCoGStep(problem, problem.full, config, net_energy)(x_all, 0.0, None, True, True)
     ev = {k: getattr(e, k).cpu().numpy() for k in ENERGY_NAMES}
     alive = np.array([p is None for p in pruned_at])
@@ -229,6 +238,8 @@ def run_dcog(
     vn, pn = v.cpu().numpy(), x_all[:, POSE].cpu().numpy()
     inside = e.inside.cpu().numpy()
     tip_mm = np.sqrt(e.tip_sq_dist.cpu().numpy()) * 1e3
+    has_plane = problem.scene is not None and problem.scene.plane is not None
+    clear = problem.scene.clearance(v).min(1).values.cpu().numpy() if has_plane else None
     cands = [
         Candidate(
             direction=int(b),
@@ -240,8 +251,20 @@ def run_dcog(
             penetrating_points=int(inside[b]),
             tip_distance_mm={f: float(tip_mm[b, c]) for c, f in enumerate(FINGERS)},
             pruned_at=pruned_at[b],
+            plane_clearance_m=None if clear is None else float(clear[b]),
         )
         for b in order
     ]
     trajectory = np.stack(traj) if traj else None
     return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory, history=hist.numpy())
+
+
+def _lift_onto_plane(problem: DCoGProblem, x: Tensor) -> None:
+    """Move each hand whose lowest vertex lies more than PLANE_TOLERANCE_M below the support plane
+    up along its normal until it touches it, in place on x (B, 51): the answer may lose a contact,
+    never go through the table. T = T0 + R0 δ, so a world shift s·n is δ += R0ᵀ s·n."""
+    v = posed(x, problem.R0, problem.T0, problem.pivot, problem.full.skin)[0]
+    low = problem.scene.clearance(v).min(1).values
+    lift = torch.where(low < -PLANE_TOLERANCE_M, -low, torch.zeros_like(low))
+    n = problem.scene.plane[0]
+    x[:, SHIFT] += (problem.R0.transpose(1, 2) @ (lift[:, None] * n)[..., None])[..., 0]

@@ -29,8 +29,12 @@ from ..hand.poses import pregrasp_pose
 from ..hand.regions import HandRegions
 from ..hand.topology import FINGERS
 from .config import DCoGConfig
-from .initialization import initial_hands
+from .initialization import InitialHands, initial_hands
 from .proximity import ObjectIndex, neighbour_table
+from .scene import SceneTerms
+
+#: With a scene, initial placements are drawn this many times over and the freest kept.
+SCENE_OVERDRAW = 3
 
 #: MANO's vertex count: the density E_dcf reads finger regions at during the loop.
 MANO_VERTICES = 778
@@ -94,7 +98,7 @@ class DCoGProblem:
     finger_weights: (5,); frames (15, 3, 3) and limits (15, 3, 2) radians of the joint-limit term;
     pose0: (45,) the pregrasp articulation every candidate starts from; R0: (B, 3, 3), T0: (B, 3)
     and pivot: (3,) the initial placements (metres); neighbours: (V, D) the mesh's one-ring table
-    E_pen's nearest vertices walk over.
+    E_pen's nearest vertices walk over; scene: the support plane and camera terms, or None.
     """
 
     obj: ObjectIndex
@@ -108,6 +112,7 @@ class DCoGProblem:
     T0: Tensor
     pivot: Tensor
     neighbours: Tensor
+    scene: SceneTerms | None = None
 
     @property
     def directions(self) -> int:
@@ -121,27 +126,33 @@ def build_problem(
     labels: np.ndarray,
     config: DCoGConfig,
     net_ids: np.ndarray | None = None,
+    scene: SceneTerms | None = None,
 ) -> DCoGProblem:
     """points: (N, 3) float, metres, internal frame (centred); labels: (N,) int64 validated contact
-    map; net_ids: the hand vertex ids E_net reads (None without it). The layer's dtype and device
-    are used throughout."""
+    map; net_ids: the hand vertex ids E_net reads (None without it); scene: its terms in this
+    frame, or None. The layer's dtype and device are used throughout."""
     dtype, device = layer.v_template.dtype, layer.v_template.device
     asset = layer.asset
     obj = ObjectIndex.build(points, labels, dtype, device)
     pose0 = pregrasp_pose(asset)
     with torch.no_grad():
         art = layer(hand_pose=torch.as_tensor(pose0, dtype=dtype, device=device)[None], return_normals=False)
-    init = initial_hands(
-        points,
-        labels,
-        art.vertices[0].cpu().numpy(),
-        art.joints[0].cpu().numpy(),
-        regions.fingers["middle"],
-        int(asset.tip_vertex_ids[FINGERS.index("thumb")]),
-        config.directions,
-        config.approach_offset_m,
-        config.init_strategy,
-    )
+    rest = art.vertices[0].cpu().numpy()
+
+    def place(directions: int) -> InitialHands:
+        return initial_hands(
+            points,
+            labels,
+            rest,
+            art.joints[0].cpu().numpy(),
+            regions.fingers["middle"],
+            int(asset.tip_vertex_ids[FINGERS.index("thumb")]),
+            directions,
+            config.approach_offset_m,
+            config.init_strategy,
+        )
+
+    init = place(config.directions) if scene is None else _free_start(place, config.directions, rest, scene)
 
     per_hand = _per_hand(layer)
 
@@ -160,7 +171,26 @@ def build_problem(
         T0=t(init.T0),
         pivot=t(init.pivot),
         neighbours=per_hand.neighbours,
+        scene=scene,
     )
+
+
+def _free_start(place, directions: int, rest: np.ndarray, scene: SceneTerms) -> InitialHands:
+    """The ``directions`` initial placements, of SCENE_OVERDRAW x as many, that the scene leaves
+    freest (the lowest E_scene of the pregrasp hand). Every SCENE_OVERDRAW-th of the finer spread
+    is the usual spread, so where the scene blocks nothing the usual placements are kept.
+    place(n) -> n placements; rest: (V, 3) the pregrasp hand's vertices."""
+    many = place(SCENE_OVERDRAW * directions)
+    like = scene.plane[0] if scene.plane is not None else scene.occlusion.depth
+    v = np.einsum("bij,vj->bvi", many.R0, rest - many.pivot) + many.T0[:, None]
+    cost = scene.energy(torch.as_tensor(v, dtype=like.dtype, device=like.device)).cpu().numpy()
+    blocked = cost > 1e-9
+
+    def order(i: int):
+        return (bool(blocked[i]), float(cost[i]) if blocked[i] else 0.0, i % SCENE_OVERDRAW != 0, i)
+
+    keep = np.sort(np.asarray(sorted(range(len(cost)), key=order)[:directions]))
+    return InitialHands(many.R0[keep], many.T0[keep], many.pivot, many.approach[keep])
 
 
 @dataclass(frozen=True)

@@ -174,3 +174,33 @@ def test_from_weights_is_the_one_constructor(asset, tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(InputError):
         GraspPipeline.from_weights(asset, bad, None)
+
+
+def test_outliers_are_dropped_and_the_map_keeps_every_input_point(asset, cloud):
+    pipe = GraspPipeline(asset, _cvae())
+    rng = np.random.default_rng(0)
+    lo, hi = cloud.min(0), cloud.max(0)
+    strays = (lo + hi) / 2 + (rng.random((40, 3)) - 0.5) * 2 * (hi - lo)
+    noisy = np.concatenate([cloud, strays])
+    maps = pipe.contact_maps(noisy, n_samples=2)
+    assert maps.labels.shape == (2, 840) and any("dropped as outliers" in n for n in maps.notes)
+    res = pipe.run(noisy, config=DCoGConfig(iterations=4, directions=1))
+    assert len(res.contact_map) == 840 and res.kept is not None and res.kept[:800].all()
+    assert (res.contact_map[~res.kept] == 0).all() and len(res.cloud) == res.kept.sum()
+    kept_all = pipe.contact_maps(noisy, n_samples=1, remove_outliers=False)
+    assert not any("outliers" in n for n in kept_all.notes)
+    clean = pipe.run(cloud, config=DCoGConfig(iterations=4, directions=1))
+    assert clean.kept is None and clean.cloud is None  # a clean cloud is grasped as given
+
+
+def test_a_camera_adds_the_guessed_back_and_keeps_the_map_to_the_seen_points(asset):
+    from model.dcog.scene import Scene
+    from model.objects.views import camera_view
+
+    view = camera_view(trimesh.creation.cylinder(0.03, 0.1), 600, seed=2, camera=np.array([0.3, 0.1, 0.05]))
+    pipe = GraspPipeline(asset, _cvae())
+    g = pipe.grasp(view.points, config=DCoGConfig(iterations=6, directions=2), scene=Scene.of(camera=view.camera))
+    run = g.run
+    assert run.contact_map.shape == (600,) and run.cloud.shape == (1200, 3)
+    assert any("mirrored points stand in for the unseen back" in n for n in g.notes)
+    assert np.allclose(run.cloud[:600], view.points)

@@ -200,20 +200,22 @@ class Mano(_message.Message):
     def __init__(self, global_orient: _Optional[_Iterable[float]] = ..., hand_pose: _Optional[_Iterable[float]] = ..., betas: _Optional[_Iterable[float]] = ..., transl: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class Energies(_message.Message):
-    __slots__ = ("dis", "dct", "dcf", "net", "pen", "limit")
+    __slots__ = ("dis", "dct", "dcf", "net", "pen", "limit", "scene")
     DIS_FIELD_NUMBER: _ClassVar[int]
     DCT_FIELD_NUMBER: _ClassVar[int]
     DCF_FIELD_NUMBER: _ClassVar[int]
     NET_FIELD_NUMBER: _ClassVar[int]
     PEN_FIELD_NUMBER: _ClassVar[int]
     LIMIT_FIELD_NUMBER: _ClassVar[int]
+    SCENE_FIELD_NUMBER: _ClassVar[int]
     dis: float
     dct: float
     dcf: float
     net: float
     pen: float
     limit: float
-    def __init__(self, dis: _Optional[float] = ..., dct: _Optional[float] = ..., dcf: _Optional[float] = ..., net: _Optional[float] = ..., pen: _Optional[float] = ..., limit: _Optional[float] = ...) -> None: ...
+    scene: float
+    def __init__(self, dis: _Optional[float] = ..., dct: _Optional[float] = ..., dcf: _Optional[float] = ..., net: _Optional[float] = ..., pen: _Optional[float] = ..., limit: _Optional[float] = ..., scene: _Optional[float] = ...) -> None: ...
 
 class PerFinger(_message.Message):
     __slots__ = ("thumb", "index", "middle", "ring", "pinky")

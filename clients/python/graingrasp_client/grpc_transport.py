@@ -141,7 +141,7 @@ def _candidate(c: pb.Candidate) -> dict:
         "sample": c.sample,
         "direction": c.direction,
         "mano": _mano(c.mano),
-        "energies": {k: getattr(e, k) for k in ("dis", "dct", "dcf", "net", "pen", "limit")},
+        "energies": {k: getattr(e, k) for k in ("dis", "dct", "dcf", "net", "pen", "limit", "scene")},
         "classifier_probability": c.classifier_probability if c.HasField("classifier_probability") else None,
         "hold_probability": c.hold_probability if c.HasField("hold_probability") else None,
         "penetrating_points": c.penetrating_points,

@@ -130,7 +130,7 @@ def test_tip_energies_gradcheck():
 
 def test_total_energy_is_the_papers_schedule():
     """E = i·λ_dis·E_dis + (i_s − i + 1)·λ_dc·(λ_dct·E_dct + λ_dcf·E_dcf) + λ_net·E_net + λ_pen·E_pen
-    + λ_limit·E_limit, written out with the paper's λ values."""
+    + λ_limit·E_limit + λ_scene·E_scene, written out with the paper's λ values (and ours)."""
     vals = {k: torch.tensor([0.3 + j, 2.0 * j], dtype=D) for j, k in enumerate(TERMS)}
     e = Energies(**vals, inside=torch.zeros(2), tip_sq_dist=torch.zeros(2, 5))
     assert EnergyWeights().net == 0.0  # E_net is off by default (it did not pay on the benchmark)
@@ -143,6 +143,7 @@ def test_total_energy_is_the_papers_schedule():
             + 0.6 * vals["net"]
             + 10.0 * vals["pen"]
             + 10.0 * vals["limit"]
+            + 10.0 * vals["scene"]
         )
         assert torch.allclose(total_energy(e, w, i, 300), want)
     no_dc = EnergyWeights(dc=0.0, net=PAPER_NET_WEIGHT)

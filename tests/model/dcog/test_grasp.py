@@ -88,7 +88,8 @@ def test_ranked_by_penetration_and_all_candidates_returned(hand, obj):
     pens = [c.energies["pen"] for c in res.candidates]
     positive = [p for p in pens if p > 0]
     assert pens[: len(positive)] == sorted(positive)
-    assert set(res.best.energies) == {"dis", "dct", "dcf", "net", "pen", "limit"}
+    assert set(res.best.energies) == {"dis", "dct", "dcf", "net", "pen", "limit", "scene"}
+    assert res.best.energies["scene"] == 0 and res.best.plane_clearance is None  # no scene given
 
 
 def test_optimization_pulls_tips_onto_contacts(hand, obj):

@@ -1,0 +1,135 @@
+"""What surrounds the object: a support plane it stands on, the camera it was seen from.
+
+:class:`Scene` is the caller's description (their frame and units). DCoG turns it into
+:class:`SceneTerms` in its internal frame: E_scene keeps the hand above the plane and out of the
+space behind the visible surface (:mod:`model.dcog.occlusion`), initial hands start where they
+are free, and a finished hand that still dips below the plane is lifted onto it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from ..errors import InputError
+from .energies import PEN_SCALE
+from .inputs import ObjectFrame
+from .occlusion import OcclusionGrid, mirror_completion, occluded_depth
+
+#: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
+#: an object point 1 mm inside the hand does.
+SCENE_SCALE = PEN_SCALE
+#: No hand vertex of an answer lies further than this below the support plane (metres).
+PLANE_TOLERANCE_M = 0.002
+#: A plane with more of the object than this below it (beyond 5 mm) is taken to be the wrong way up.
+MAX_BELOW_FRACTION = 0.1
+
+
+def _vector(value, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be 3 numbers, got {value!r}", name) from None
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise InputError(f"{name} must be 3 finite numbers, got {np.asarray(value).tolist()}", name)
+    return a
+
+
+@dataclass(frozen=True)
+class SupportPlane:
+    """normal: (3,) unit, pointing to the side the object is on; point: (3,) on the plane, in the
+    caller's frame and units."""
+
+    normal: np.ndarray
+    point: np.ndarray
+
+    @classmethod
+    def of(cls, normal, point) -> SupportPlane:
+        n = _vector(normal, "support_plane.normal")
+        length = float(np.linalg.norm(n))
+        if length < 1e-9:
+            raise InputError(
+                "support_plane.normal has zero length: give the table's up direction", "support_plane.normal"
+            )
+        return cls(n / length, _vector(point, "support_plane.point"))
+
+    def clearance(self, x: np.ndarray) -> np.ndarray:
+        """(..., 3) caller frame and units -> (...) signed height above the plane, caller units."""
+        return (np.asarray(x) - self.point) @ self.normal
+
+
+@dataclass(frozen=True)
+class Scene:
+    """support_plane: the surface the object stands on, or None; camera: (3,) where the cloud was
+    seen from (caller frame and units), or None for a cloud of the whole surface; seen: (N, 3) the
+    points the camera saw, when the cloud DCoG gets also holds a guessed back
+    (:meth:`completed`); None: the whole cloud is what it saw."""
+
+    support_plane: SupportPlane | None = None
+    camera: np.ndarray | None = None
+    seen: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
+        return cls(support_plane, None if camera is None else _vector(camera, "camera"))
+
+    @property
+    def empty(self) -> bool:
+        return self.support_plane is None and self.camera is None
+
+    def completed(self, points: np.ndarray) -> tuple[np.ndarray, Scene]:
+        """points: (N, 3) what the camera saw (caller frame and units) -> ((2N, 3) those points then
+        their mirror images, the guessed back (:func:`model.dcog.occlusion.mirror_completion`),
+        this scene knowing which points were seen). Without a camera: (points, self)."""
+        if self.camera is None:
+            return points, self
+        p = np.asarray(points, dtype=np.float64)
+        return np.concatenate([p, mirror_completion(p, self.camera)]), replace(self, seen=p)
+
+    def terms(self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu") -> SceneTerms:
+        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred). Raises
+        InputError for a plane the object is mostly below, or a camera that cannot see the cloud."""
+        plane = occ = None
+        if self.support_plane is not None:
+            n = self.support_plane.normal
+            d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
+            below = float(((points_m @ n - d) < -0.005).mean())
+            if below > MAX_BELOW_FRACTION:
+                raise InputError(
+                    f"{below:.0%} of the object lies more than 5 mm below the support plane: the normal must "
+                    "point to the object's side",
+                    "support_plane.normal",
+                )
+            plane = (torch.as_tensor(n, dtype=dtype, device=device), d)
+        if self.camera is not None:
+            c = self.camera * frame.scale - frame.centroid_m
+            seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
+            occ = OcclusionGrid.build(seen, c, dtype, device)
+        return SceneTerms(plane, occ)
+
+
+@dataclass(frozen=True)
+class SceneTerms:
+    """plane: (unit normal (3,), offset d) with the free side n·x > d, metres; occlusion: the
+    camera's occupied slab; either may be None."""
+
+    plane: tuple[Tensor, float] | None
+    occlusion: OcclusionGrid | None
+
+    def clearance(self, v: Tensor) -> Tensor:
+        """v: (B, V, 3) -> (B, V) height above the plane, metres (the plane must exist)."""
+        n, d = self.plane
+        return v @ n - d
+
+    def energy(self, v: Tensor) -> Tensor:
+        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i²) over the vertices v (B, V, 3):
+        h the height above the plane, o the depth inside the occupied slab."""
+        e = v.new_zeros(v.shape[0])
+        if self.plane is not None:
+            e = e + (torch.relu(-self.clearance(v)) ** 2).sum(1)
+        if self.occlusion is not None:
+            e = e + (occluded_depth(v, self.occlusion) ** 2).sum(1)
+        return SCENE_SCALE * e
