@@ -16,8 +16,8 @@ from torch import Tensor
 
 from ..errors import InputError
 from .energies import PEN_SCALE
-from .inputs import ObjectFrame
-from .occlusion import OcclusionGrid, mirror_completion, occluded_depth
+from .inputs import UNIT_SCALE, ObjectFrame
+from .occlusion import OcclusionGrid, camera_frame, mirror_completion, occluded_depth
 
 #: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
 #: an object point 1 mm inside the hand does.
@@ -36,6 +36,17 @@ def _vector(value, name: str) -> np.ndarray:
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise InputError(f"{name} must be 3 finite numbers, got {np.asarray(value).tolist()}", name)
     return a
+
+
+def _check_side(height_m: np.ndarray) -> None:
+    """height_m: (N,) the points' heights above the plane, metres."""
+    below = float((height_m < -0.005).mean())
+    if below > MAX_BELOW_FRACTION:
+        raise InputError(
+            f"{below:.0%} of the object lies more than 5 mm below the support plane: the normal must point "
+            "to the object's side",
+            "support_plane.normal",
+        )
 
 
 @dataclass(frozen=True)
@@ -89,6 +100,28 @@ class Scene:
         p = np.asarray(points, dtype=np.float64)
         return np.concatenate([p, mirror_completion(p, self.camera)]), replace(self, seen=p)
 
+    def check(self, points: np.ndarray, units: str) -> None:
+        """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
+        an object mostly below its support plane, a camera that cannot see every point."""
+        if self.support_plane is not None:
+            _check_side(self.support_plane.clearance(points) * UNIT_SCALE.get(units, 1.0))
+        if self.camera is not None:
+            camera_frame(np.asarray(points, dtype=np.float64), self.camera)
+
+    def to_json(self) -> dict:
+        """The stored form: {"camera": [x, y, z] | None, "support_plane": {"normal", "point"} | None}."""
+        p = self.support_plane
+        return {
+            "camera": None if self.camera is None else self.camera.tolist(),
+            "support_plane": None if p is None else {"normal": p.normal.tolist(), "point": p.point.tolist()},
+        }
+
+    @classmethod
+    def from_json(cls, d: dict | None) -> Scene:
+        d = d or {}
+        plane = d.get("support_plane")
+        return cls.of(None if plane is None else SupportPlane.of(plane["normal"], plane["point"]), d.get("camera"))
+
     def terms(self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu") -> SceneTerms:
         """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred). Raises
         InputError for a plane the object is mostly below, or a camera that cannot see the cloud."""
@@ -96,13 +129,7 @@ class Scene:
         if self.support_plane is not None:
             n = self.support_plane.normal
             d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
-            below = float(((points_m @ n - d) < -0.005).mean())
-            if below > MAX_BELOW_FRACTION:
-                raise InputError(
-                    f"{below:.0%} of the object lies more than 5 mm below the support plane: the normal must "
-                    "point to the object's side",
-                    "support_plane.normal",
-                )
+            _check_side(points_m @ n - d)
             plane = (torch.as_tensor(n, dtype=dtype, device=device), d)
         if self.camera is not None:
             c = self.camera * frame.scale - frame.centroid_m
