@@ -160,11 +160,14 @@ class GraspPipeline:
         finger_weights: tuple[float, ...] = ALL_FINGERS,
         temperature: float = 1.0,
         remove_outliers: bool = True,
+        camera=None,
     ) -> ContactMaps:
         """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of
         z ~ N(0, temperature² I). Every finger with a non-zero weight (thumb..pinky) gets points in
         every map, the others none. Outliers (:mod:`model.geometry.outliers`) are left out unless
-        ``remove_outliers`` is False; they get label 0 and a note says how many."""
+        ``remove_outliers`` is False; they get label 0 and a note says how many. camera: (3,) where
+        a one-sided cloud was seen from (its frame and units): the maps are drawn on the cloud with
+        its guessed back (:meth:`model.dcog.scene.Scene.completed`) and returned for its points."""
         if source not in MAP_SOURCES:
             raise InputError(f"map source must be one of {MAP_SOURCES}, got {source!r}", "source")
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
@@ -178,7 +181,9 @@ class GraspPipeline:
         if not any(w > 0 for w in finger_weights):
             raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
         kept, notes = kept_points(points, units, remove_outliers)
-        pts, _ = validate_cloud(np.asarray(points, dtype=np.float64)[kept], units)
+        seen = np.asarray(points, dtype=np.float64)[kept]
+        shown, _ = Scene.of(camera=camera).completed(seen)
+        pts, _ = validate_cloud(shown, units)
         notes += size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
             notes += [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
@@ -186,13 +191,13 @@ class GraspPipeline:
             for c, w in enumerate(finger_weights, start=1):
                 if w <= 0:
                     labels[labels == c] = 0
-            return ContactMaps(_spread(labels, kept), "geometric", seed, notes)
+            return ContactMaps(_spread(labels[:, : len(seen)], kept), "geometric", seed, notes)
         dtype = next(self.cvae.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
         labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature)
         labels = labels.cpu().numpy()
-        return ContactMaps(_spread(labels.astype(np.int64), kept), "cvae", seed, notes)
+        return ContactMaps(_spread(labels[:, : len(seen)].astype(np.int64), kept), "cvae", seed, notes)
 
     def run(
         self,

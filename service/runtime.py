@@ -15,7 +15,7 @@ from model.weights import WeightsInfo
 
 from .jobs.base import JobBackend
 from .jobs.local import LocalBackend
-from .jobs.spec import check_points
+from .jobs.spec import check_points, scene_from
 from .learned import load_pipeline
 from .metrics import ServiceMetrics
 from .settings import Settings
@@ -44,7 +44,15 @@ class Runtime:
     async def stop(self) -> None:
         await self.backend.stop()
 
-    async def contact_maps(self, points: np.ndarray, units: str, n_samples: int, seed: int) -> ContactMaps:
+    async def contact_maps(
+        self,
+        points: np.ndarray,
+        units: str,
+        n_samples: int,
+        seed: int,
+        camera=None,
+        remove_outliers: bool = True,
+    ) -> ContactMaps:
         """CVAE samples in this process (milliseconds), one request at a time, off the event loop."""
         from model.errors import InputError
 
@@ -52,7 +60,11 @@ class Runtime:
             raise InputError(f"n_samples must be in 1..{self.settings.max_samples}, got {n_samples}", "n_samples")
 
         def run() -> ContactMaps:
-            return self.pipeline.contact_maps(check_points(points, units, self.settings), units, n_samples, seed)
+            pts = check_points(points, units, self.settings)
+            scene_from(camera).check(pts, units)
+            return self.pipeline.contact_maps(
+                pts, units, n_samples, seed, remove_outliers=remove_outliers, camera=camera
+            )
 
         async with self._maps_lock:
             return await asyncio.to_thread(run)

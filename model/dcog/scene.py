@@ -92,13 +92,17 @@ class Scene:
         return self.support_plane is None and self.camera is None
 
     def completed(self, points: np.ndarray) -> tuple[np.ndarray, Scene]:
-        """points: (N, 3) what the camera saw (caller frame and units) -> ((2N, 3) those points then
-        their mirror images, the guessed back (:func:`model.dcog.occlusion.mirror_completion`),
-        this scene knowing which points were seen). Without a camera: (points, self)."""
+        """points: (N, 3) what the camera saw (caller frame and units) -> ((N + M, 3) those points
+        then their mirror images, the guessed back (:func:`model.dcog.occlusion.mirror_completion`;
+        those under a support plane left out), this scene knowing which points were seen).
+        Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
-        return np.concatenate([p, mirror_completion(p, self.camera)]), replace(self, seen=p)
+        back = mirror_completion(p, self.camera)
+        if self.support_plane is not None:  # nothing of the object lies under its table
+            back = back[self.support_plane.clearance(back) >= 0]
+        return np.concatenate([p, back]), replace(self, seen=p)
 
     def check(self, points: np.ndarray, units: str) -> None:
         """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
@@ -129,7 +133,8 @@ class Scene:
         if self.support_plane is not None:
             n = self.support_plane.normal
             d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
-            _check_side(points_m @ n - d)
+            seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
+            _check_side(seen @ n - d)
             plane = (torch.as_tensor(n, dtype=dtype, device=device), d)
         if self.camera is not None:
             c = self.camera * frame.scale - frame.centroid_m

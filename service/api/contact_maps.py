@@ -29,7 +29,7 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
     rt = request.app.state.runtime
     body, points, _ = await read_body(request, ContactMapsRequest, ContactMapsOptions, rt.settings)
     pts = body.cloud() if points is None else points
-    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed)
+    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed, body.camera, body.remove_outliers)
     return ContactMapsResponse(
         labels=maps.labels.astype(int).tolist(),
         fingers=list(FINGER_NAMES),

@@ -18,7 +18,7 @@ from model.errors import InputError
 from model.hand.topology import FINGERS
 
 from ..jobs.base import JobView
-from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from
+from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from, scene_from
 
 FINGER_NAMES = ("none", *FINGERS)
 Units = Literal["m", "cm", "mm"]
@@ -68,12 +68,22 @@ def labels_array(values: list[int]) -> np.ndarray:
         raise InputError("contact_map labels must be integers 0..5", "contact_map") from None
 
 
+Vec3 = tuple[float, float, float]
+CAMERA_DOC = (
+    "where a one-sided cloud was seen from, in its frame and units: the unseen back is guessed by "
+    "symmetry and the space behind the seen surface is kept free of the hand"
+)
+OUTLIERS_DOC = "drop stray points (statistical outlier removal; the notes say how many)"
+
+
 class ContactMapsOptions(_Strict):
     """What a contact-map request asks besides its cloud (an upload's form fields)."""
 
     units: Units = "m"
     n_samples: int = Field(default=1, ge=1, le=32, description="CVAE draws of z, one map each")
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    camera: Vec3 | None = Field(default=None, description=CAMERA_DOC, examples=[[0.0, -0.4, 0.3]])
+    remove_outliers: bool = Field(default=True, description=OUTLIERS_DOC)
 
 
 class ContactMapsRequest(ContactMapsOptions, _Cloud):
@@ -99,6 +109,14 @@ class FingerWeights(_Strict):
     pinky: float = Field(default=1.0, ge=0, le=100)
 
 
+class SupportPlaneIn(_Strict):
+    """A table the object stands on, in the cloud's frame and units; the object is on the side the
+    normal points to."""
+
+    normal: Vec3 = Field(examples=[[0.0, 0.0, 1.0]])
+    point: Vec3 = Field(description="any point of the plane", examples=[[0.0, 0.0, 0.0]])
+
+
 class ReturnFields(_Strict):
     vertices: bool = Field(default=False, description="the chosen hand's vertices (V, 3), caller units")
     faces: bool = Field(default=False, description="the hand's triangles (F, 3)")
@@ -120,6 +138,12 @@ class GraspOptions(_Strict):
     directions: int = Field(default=6, ge=1, le=64, description="initial palm directions")
     iterations: int = Field(default=300, ge=1, le=5000)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    camera: Vec3 | None = Field(default=None, description=CAMERA_DOC, examples=[[0.0, -0.4, 0.3]])
+    support_plane: SupportPlaneIn | None = Field(
+        default=None,
+        description="keeps every hand vertex above it (at most 2 mm below); candidates start above it",
+    )
+    remove_outliers: bool = Field(default=True, description=OUTLIERS_DOC)
     return_: ReturnFields = Field(default_factory=ReturnFields, alias="return")
 
     def spec(self, points: np.ndarray, contact_map: np.ndarray | None = None) -> GraspSpec:
@@ -136,6 +160,8 @@ class GraspOptions(_Strict):
             iterations=self.iterations,
             seed=self.seed,
             returns=ReturnOptions(**self.return_.model_dump()),
+            scene=scene_from(self.camera, None if self.support_plane is None else self.support_plane.model_dump()),
+            remove_outliers=self.remove_outliers,
         )
 
 
@@ -165,6 +191,9 @@ class Candidate(BaseModel):
     )
     penetrating_points: int
     tip_distance_mm: dict[str, float]
+    plane_clearance: float | None = Field(
+        default=None, description="the lowest vertex's height above the support plane, request units"
+    )
 
 
 class ContactMapUsed(BaseModel):
@@ -183,6 +212,9 @@ class GraspResultOut(BaseModel):
     contact_map: ContactMapUsed
     contact_maps: list[list[int]] | None = Field(default=None, description="every sample's map (n_samples > 1)")
     finger_weights: dict[str, float]
+    plane_clearance: float | None = Field(
+        default=None, description="the answer's lowest vertex above the support plane, request units (null: none)"
+    )
     timings: dict[str, float]
     notes: list[str]
     vertices: list[list[float]] | None = None

@@ -47,6 +47,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
     p.add_argument("--out", required=True, help="result JSON path")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
+    _scene_flags(p)
+    p.add_argument(
+        "--support-plane",
+        default=None,
+        help="nx,ny,nz,px,py,pz: the table the object stands on (normal towards the object), input units",
+    )
     _remote_flags(p)
     p.set_defaults(func=cmd_grasp)
 
@@ -58,8 +64,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--points", type=int, default=3000, help="surface samples taken from a mesh")
     m.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     m.add_argument("--out", required=True, help="JSON path: labels (n_samples, N), fingers, source, seed, notes")
+    _scene_flags(m)
     _remote_flags(m)
     m.set_defaults(func=cmd_contact_maps)
+
+
+def _scene_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--camera", default=None, help="x,y,z: where a one-sided cloud was seen from (its frame and units)")
+    p.add_argument(
+        "--keep-outliers",
+        dest="remove_outliers",
+        action="store_false",
+        help="grasp every point (by default stray points are dropped, and a note says how many)",
+    )
+
+
+def parse_numbers(text: str | None, count: int, option: str, field: str) -> list[float] | None:
+    """'a,b,c' -> [a, b, c] (None for None); InputError naming ``field`` otherwise."""
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(f"{option} must be {count} comma-separated numbers, got {text!r}", field) from None
+    if len(vals) != count:
+        raise InputError(f"{option} needs {count} numbers, got {len(vals)}", field)
+    return vals
+
+
+def scene_options(args: argparse.Namespace) -> tuple[list[float] | None, dict | None]:
+    """(camera, support plane {"normal", "point"}) from --camera and --support-plane."""
+    camera = parse_numbers(args.camera, 3, "--camera", "camera")
+    plane = parse_numbers(getattr(args, "support_plane", None), 6, "--support-plane", "support_plane")
+    return camera, None if plane is None else {"normal": plane[:3], "point": plane[3:]}
 
 
 def _remote_flags(p: argparse.ArgumentParser) -> None:
@@ -149,7 +186,7 @@ def _grasp_local(args, fw, labels, update):
 
     from ..hand_models import cached_hand_asset
     from ..jobs.execute import run_grasp_job
-    from ..jobs.spec import GraspSpec, ReturnOptions
+    from ..jobs.spec import GraspSpec, ReturnOptions, scene_from
 
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
@@ -164,8 +201,11 @@ def _grasp_local(args, fw, labels, update):
         iterations=args.iterations,
         seed=args.seed,
         returns=ReturnOptions(vertices=True, joints=True),
+        scene=scene_from(*scene_options(args)),
+        remove_outliers=args.remove_outliers,
     )
     spec.config()  # option errors before any model loads
+    spec.scene.check(spec.points, spec.units)
     asset = cached_hand_asset(args.model or settings.mano_model)
     cvae = args.cvae if args.maps == "cvae" and labels is None else None
     pipe = GraspPipeline.from_weights(asset, cvae, args.classifier, device=settings.device)
@@ -208,6 +248,7 @@ def _remote(call):
 def _grasp_remote(args, fw, labels, update):
     if args.maps != "cvae" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
+    camera, plane = scene_options(args)
     gc = _client(args)
     with gc:
         res = _remote(
@@ -223,6 +264,9 @@ def _grasp_remote(args, fw, labels, update):
                 vertices=True,
                 faces=_over_grpc(args),
                 joints=True,
+                camera=camera,
+                support_plane=plane,
+                remove_outliers=args.remove_outliers,
                 timeout=args.timeout,
                 progress=lambda f, job: update(f),
             )
@@ -239,11 +283,19 @@ def _grasp_remote(args, fw, labels, update):
 
 
 def cmd_contact_maps(args: argparse.Namespace) -> int:
+    camera, _ = scene_options(args)
     if args.server:
         gc = _client(args)
         with gc:
             maps = _remote(
-                lambda: gc.contact_maps(Path(args.input), n_samples=args.n_samples, seed=args.seed, units=args.units)
+                lambda: gc.contact_maps(
+                    Path(args.input),
+                    n_samples=args.n_samples,
+                    seed=args.seed,
+                    units=args.units,
+                    camera=camera,
+                    remove_outliers=args.remove_outliers,
+                )
             )
         out = {
             "labels": maps.labels.tolist(),
@@ -259,12 +311,16 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         from model.pipeline import GraspPipeline
 
         from ..hand_models import cached_hand_asset
+        from ..jobs.spec import scene_from
 
         settings = Settings()
         points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
         asset = cached_hand_asset(settings.mano_model)
         pipe = GraspPipeline.from_weights(asset, args.cvae, None, device=settings.device)
-        maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed)
+        scene_from(camera).check(points, args.units)
+        maps = pipe.contact_maps(
+            points, args.units, args.n_samples, args.seed, remove_outliers=args.remove_outliers, camera=camera
+        )
         hand = asset.identity()
         out = {
             "labels": maps.labels.astype(int).tolist(),

@@ -16,13 +16,14 @@ import math
 
 import numpy as np
 
+from model.dcog.scene import Scene
 from model.errors import InputError
 from model.hand.topology import FINGERS
 from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
 from model.pipeline import ContactMaps
 
 from ..jobs.base import JobView
-from ..jobs.spec import GraspSpec, ReturnOptions
+from ..jobs.spec import GraspSpec, ReturnOptions, scene_from
 from ..settings import Settings
 from . import graingrasp_pb2 as pb
 
@@ -100,11 +101,24 @@ def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
     return sample_mesh(mesh, settings.mesh_samples, seed)
 
 
-def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[np.ndarray, str, int, int]:
-    """(points (N, 3), units, n_samples, seed) for :meth:`Runtime.contact_maps`, which checks them."""
+def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple:
+    """(points (N, 3), units, n_samples, seed, camera or None, remove_outliers) for
+    :meth:`Runtime.contact_maps`, which checks them."""
     seed = seed_of(req)
     points, units = cloud_points(req.cloud, settings, seed)
-    return points, units, _opt(req, "n_samples", 1), seed
+    return points, units, _opt(req, "n_samples", 1), seed, _camera(req), _opt(req, "remove_outliers", True)
+
+
+def _camera(req) -> list[float] | None:
+    return list(req.camera) if len(req.camera) else None
+
+
+def scene_of(req: pb.GraspRequest) -> Scene:
+    """The request's camera and support plane (unset: none); InputError naming the field."""
+    plane = None
+    if req.HasField("support_plane"):
+        plane = {"normal": list(req.support_plane.normal), "point": list(req.support_plane.point)}
+    return scene_from(_camera(req), plane)
 
 
 def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, float]:
@@ -136,6 +150,8 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
         iterations=_opt(req, "iterations", 300),
         seed=seed,
         returns=ReturnOptions(vertices=r.vertices, faces=r.faces, joints=r.joints, trajectory=r.trajectory),
+        scene=scene_of(req),
+        remove_outliers=_opt(req, "remove_outliers", True),
     )
 
 
@@ -202,6 +218,8 @@ def _candidate(c: dict) -> pb.Candidate:
         msg.classifier_probability = c["classifier_probability"]
     if c.get("hold_probability") is not None:
         msg.hold_probability = c["hold_probability"]
+    if c.get("plane_clearance") is not None:
+        msg.plane_clearance = c["plane_clearance"]
     return msg
 
 
@@ -225,6 +243,8 @@ def _result_message(r: dict) -> pb.GraspResult:
         timings=r["timings"],
         notes=r["notes"],
     )
+    if r.get("plane_clearance") is not None:
+        msg.plane_clearance = r["plane_clearance"]
     if r["vertices"] is not None:
         msg.vertices.extend(_flat(r["vertices"], np.float64))
     if r["joints"] is not None:

@@ -33,15 +33,27 @@ class Cloud(_message.Message):
     units: str
     def __init__(self, points: _Optional[_Union[Points, _Mapping]] = ..., f32le: _Optional[bytes] = ..., file: _Optional[_Union[MeshFile, _Mapping]] = ..., units: _Optional[str] = ...) -> None: ...
 
+class SupportPlane(_message.Message):
+    __slots__ = ("normal", "point")
+    NORMAL_FIELD_NUMBER: _ClassVar[int]
+    POINT_FIELD_NUMBER: _ClassVar[int]
+    normal: _containers.RepeatedScalarFieldContainer[float]
+    point: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, normal: _Optional[_Iterable[float]] = ..., point: _Optional[_Iterable[float]] = ...) -> None: ...
+
 class ContactMapsRequest(_message.Message):
-    __slots__ = ("cloud", "n_samples", "seed")
+    __slots__ = ("cloud", "n_samples", "seed", "camera", "remove_outliers")
     CLOUD_FIELD_NUMBER: _ClassVar[int]
     N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
     SEED_FIELD_NUMBER: _ClassVar[int]
+    CAMERA_FIELD_NUMBER: _ClassVar[int]
+    REMOVE_OUTLIERS_FIELD_NUMBER: _ClassVar[int]
     cloud: Cloud
     n_samples: int
     seed: int
-    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., n_samples: _Optional[int] = ..., seed: _Optional[int] = ...) -> None: ...
+    camera: _containers.RepeatedScalarFieldContainer[float]
+    remove_outliers: bool
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., n_samples: _Optional[int] = ..., seed: _Optional[int] = ..., camera: _Optional[_Iterable[float]] = ..., remove_outliers: _Optional[bool] = ...) -> None: ...
 
 class LabelMap(_message.Message):
     __slots__ = ("labels",)
@@ -100,7 +112,7 @@ class ReturnFields(_message.Message):
     def __init__(self, vertices: _Optional[bool] = ..., faces: _Optional[bool] = ..., joints: _Optional[bool] = ..., trajectory: _Optional[bool] = ...) -> None: ...
 
 class GraspRequest(_message.Message):
-    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s")
+    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s", "camera", "support_plane", "remove_outliers")
     CLOUD_FIELD_NUMBER: _ClassVar[int]
     CONTACT_MAP_FIELD_NUMBER: _ClassVar[int]
     N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
@@ -110,6 +122,9 @@ class GraspRequest(_message.Message):
     SEED_FIELD_NUMBER: _ClassVar[int]
     RETURNS_FIELD_NUMBER: _ClassVar[int]
     WAIT_S_FIELD_NUMBER: _ClassVar[int]
+    CAMERA_FIELD_NUMBER: _ClassVar[int]
+    SUPPORT_PLANE_FIELD_NUMBER: _ClassVar[int]
+    REMOVE_OUTLIERS_FIELD_NUMBER: _ClassVar[int]
     cloud: Cloud
     contact_map: _containers.RepeatedScalarFieldContainer[int]
     n_samples: int
@@ -119,7 +134,10 @@ class GraspRequest(_message.Message):
     seed: int
     returns: ReturnFields
     wait_s: float
-    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ...) -> None: ...
+    camera: _containers.RepeatedScalarFieldContainer[float]
+    support_plane: SupportPlane
+    remove_outliers: bool
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ..., camera: _Optional[_Iterable[float]] = ..., support_plane: _Optional[_Union[SupportPlane, _Mapping]] = ..., remove_outliers: _Optional[bool] = ...) -> None: ...
 
 class JobRef(_message.Message):
     __slots__ = ("id",)
@@ -232,7 +250,7 @@ class PerFinger(_message.Message):
     def __init__(self, thumb: _Optional[float] = ..., index: _Optional[float] = ..., middle: _Optional[float] = ..., ring: _Optional[float] = ..., pinky: _Optional[float] = ...) -> None: ...
 
 class Candidate(_message.Message):
-    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm", "hold_probability")
+    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm", "hold_probability", "plane_clearance")
     RANK_FIELD_NUMBER: _ClassVar[int]
     SAMPLE_FIELD_NUMBER: _ClassVar[int]
     DIRECTION_FIELD_NUMBER: _ClassVar[int]
@@ -242,6 +260,7 @@ class Candidate(_message.Message):
     PENETRATING_POINTS_FIELD_NUMBER: _ClassVar[int]
     TIP_DISTANCE_MM_FIELD_NUMBER: _ClassVar[int]
     HOLD_PROBABILITY_FIELD_NUMBER: _ClassVar[int]
+    PLANE_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     rank: int
     sample: int
     direction: int
@@ -251,7 +270,8 @@ class Candidate(_message.Message):
     penetrating_points: int
     tip_distance_mm: PerFinger
     hold_probability: float
-    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ...) -> None: ...
+    plane_clearance: float
+    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ..., plane_clearance: _Optional[float] = ...) -> None: ...
 
 class Chosen(_message.Message):
     __slots__ = ("sample", "direction")
@@ -282,7 +302,7 @@ class Trajectory(_message.Message):
     def __init__(self, steps: _Optional[int] = ..., vertices: _Optional[int] = ..., xyz: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class GraspResult(_message.Message):
-    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory")
+    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory", "plane_clearance")
     class TimingsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -305,6 +325,7 @@ class GraspResult(_message.Message):
     FACES_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
+    PLANE_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     hand_model: HandModel
     units: str
     mano_units: str
@@ -320,4 +341,5 @@ class GraspResult(_message.Message):
     faces: _containers.RepeatedScalarFieldContainer[int]
     joints: _containers.RepeatedScalarFieldContainer[float]
     trajectory: Trajectory
-    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ...) -> None: ...
+    plane_clearance: float
+    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., plane_clearance: _Optional[float] = ...) -> None: ...

@@ -189,8 +189,8 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
     # --- the methods ---
     @_rpc
     async def ContactMaps(self, request, context, owner):
-        points, units, n_samples, seed = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
-        maps = await self.rt.contact_maps(points, units, n_samples, seed)
+        args = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
+        maps = await self.rt.contact_maps(*args)
         return convert.contact_maps_message(maps, self.rt.hand.name, self.rt.hand.hash)
 
     @_rpc

@@ -43,6 +43,7 @@ def _candidate(c: RankedCandidate) -> dict:
         "hold_probability": c.hold_probability,
         "penetrating_points": d.penetrating_points,
         "tip_distance_mm": d.tip_distance_mm,
+        "plane_clearance": d.plane_clearance,
         "rank": c.rank,
     }
 
@@ -63,6 +64,7 @@ def result_dict(g: Grasp, n_samples: int) -> dict:
         },
         "contact_maps": [r.contact_map.astype(int).tolist() for r in g.runs] if n_samples > 1 else None,
         "finger_weights": dict(zip(FINGERS, g.finger_weights, strict=True)),
+        "plane_clearance": g.best.candidate.plane_clearance,
         "timings": dict(g.timings),
         "notes": list(g.notes),
         "vertices": np.asarray(g.vertices, dtype=np.float64).tolist(),
@@ -87,5 +89,7 @@ def run_grasp_job(
         contact_map=spec.contact_map,
         source=source,
         progress=progress,
+        scene=None if spec.scene.empty else spec.scene,
+        remove_outliers=spec.remove_outliers,
     )
     return result_dict(g, spec.n_samples)

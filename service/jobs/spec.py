@@ -16,6 +16,7 @@ import numpy as np
 from model.dcog.config import DCoGConfig
 from model.dcog.inputs import validate_cloud, validate_contact_map
 from model.dcog.object_size import object_size, size_notes
+from model.dcog.scene import Scene, SupportPlane
 from model.errors import InputError
 from model.hand.topology import FINGERS
 
@@ -51,7 +52,9 @@ class ReturnOptions:
 class GraspSpec:
     """points: (N, 3) float64, caller frame and ``units``; contact_map: (N,) int64 labels 0..5
     (optimization only) or None (maps drawn from the CVAE, ``n_samples`` of them, each optimized);
-    finger_weights: thumb..pinky factors on E_dis."""
+    finger_weights: thumb..pinky factors on E_dis; scene: a support plane and the camera, in the
+    points' frame and units (:class:`model.dcog.scene.Scene`); remove_outliers: drop statistical
+    outliers before grasping."""
 
     points: np.ndarray
     units: str = "m"
@@ -62,6 +65,8 @@ class GraspSpec:
     iterations: int = 300
     seed: int = 0
     returns: ReturnOptions = field(default_factory=ReturnOptions)
+    scene: Scene = field(default_factory=Scene)
+    remove_outliers: bool = True
 
     def config(self) -> DCoGConfig:
         """DCoG's options; raises InputError for out-of-range values."""
@@ -78,6 +83,8 @@ class GraspSpec:
         opts = {k: getattr(self, k) for k in ("units", "n_samples", "directions", "iterations", "seed")}
         opts["finger_weights"] = list(self.finger_weights)
         opts["returns"] = asdict(self.returns)
+        opts["scene"] = self.scene.to_json()
+        opts["remove_outliers"] = self.remove_outliers
         return json.dumps(opts)
 
     def arrays(self) -> tuple[bytes, bytes | None]:
@@ -110,6 +117,9 @@ class GraspSpec:
             iterations=o["iterations"],
             seed=o["seed"],
             returns=ReturnOptions(**o["returns"]),
+            # Jobs stored before these options existed had neither.
+            scene=Scene.from_json(o.get("scene")),
+            remove_outliers=o.get("remove_outliers", True),
         )
 
 
@@ -152,6 +162,7 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         if spec.n_samples != 1:
             raise InputError("n_samples draws maps from the CVAE: with a given contact_map it must be 1", "n_samples")
         labels = validate_contact_map(spec.contact_map, len(pts), config.finger_weights)
+    spec.scene.check(pts, spec.units)
     return GraspSpec(
         points=pts,
         units=spec.units,
@@ -162,6 +173,8 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         iterations=spec.iterations,
         seed=spec.seed,
         returns=spec.returns,
+        scene=spec.scene,
+        remove_outliers=spec.remove_outliers,
     )
 
 
@@ -171,3 +184,10 @@ def finger_weights_from(mapping: dict[str, float]) -> tuple[float, float, float,
     if unknown:
         raise InputError(f"unknown finger(s) {sorted(unknown)}; expected {', '.join(FINGERS)}", "finger_weights")
     return tuple(float(mapping.get(f, 1.0)) for f in FINGERS)  # type: ignore[return-value]
+
+
+def scene_from(camera=None, support_plane: dict | None = None) -> Scene:
+    """A request's camera [x, y, z] and support plane {"normal", "point"} as a Scene (either may be
+    None); InputError naming the field for a zero normal or a non-finite value."""
+    plane = None if support_plane is None else SupportPlane.of(support_plane["normal"], support_plane["point"])
+    return Scene.of(plane, camera)

@@ -32,6 +32,7 @@ from graingrasp_client import (
 )
 from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
+from graingrasp_client.inputs import options_body
 
 from service.harness import ServiceProcess, http_json
 
@@ -126,6 +127,26 @@ def test_the_same_grasp_and_maps_over_both_transports(svc, box_cloud, tmp_path):
         ma, mb = http.contact_maps(box_cloud, n_samples=2, seed=9), rpc.contact_maps(box_cloud, n_samples=2, seed=9)
         np.testing.assert_array_equal(mb.labels, ma.labels)
         assert mb.labels.shape == (2, 500) and mb.fingers == ma.fingers and mb.seed == 9
+
+
+def test_a_camera_and_a_table_over_both_transports(svc, box_cloud):
+    """The same scene options reach DCoG over HTTP and gRPC, and give the same grasp."""
+    seen = box_cloud[box_cloud[:, 0] > 0.0]
+    scene = dict(camera=[0.5, 0.0, 0.1], support_plane=([0, 0, 1], [0, 0, -0.04]), remove_outliers=False)
+    with GraspClient(svc.base) as http, GraspClient(svc.grpc_target, transport="grpc") as rpc:
+        a, b = (c.grasp(seen, seed=2, **scene, **SMALL) for c in (http, rpc))
+        assert a.plane_clearance is not None and a.plane_clearance >= -0.002 - 1e-9
+        assert b.plane_clearance == pytest.approx(a.plane_clearance, abs=1e-9)
+        assert [c.plane_clearance for c in b.candidates] == pytest.approx([c.plane_clearance for c in a.candidates])
+        np.testing.assert_allclose(b.transl, a.transl, atol=1e-9)
+        ma, mb = (c.contact_maps(seen, seed=1, camera=scene["camera"]) for c in (http, rpc))
+        np.testing.assert_array_equal(mb.labels, ma.labels)
+        assert ma.labels.shape == (1, len(seen))
+        with pytest.raises(InvalidInput) as e:
+            rpc.grasp(seen, support_plane=([0, 0, 0], [0, 0, 0]), **SMALL)
+        assert e.value.field == "support_plane.normal"
+    with pytest.raises(ValueError, match="camera needs 3 numbers"):
+        options_body(camera=[1.0, 2.0])
 
 
 def _same(x, y) -> bool:

@@ -231,3 +231,29 @@ def test_api_keys(start_service, box_cloud):
     st, _, _ = http_json("GET", s.url("/jobs/0123456789abcdef"))
     assert st == 401
     assert http_json("GET", s.url("/healthz"))[0] == 200 and http_json("GET", s.url("/info"))[2]["api_keys"] is True
+
+
+def test_a_table_and_a_camera_in_millimetres(svc, box_cloud):
+    """The box stands on z = -40 mm and was seen from above one side: every hand vertex stays
+    above the table, and the map keeps one label per point sent."""
+    seen = box_cloud[box_cloud[:, 1] < 0.0] * 1000.0  # the half a camera at -y sees
+    req = {
+        "points": seen.tolist(),
+        "units": "mm",
+        **SMALL,
+        "camera": [0.0, -300.0, 100.0],
+        "support_plane": {"normal": [0, 0, 1], "point": [0, 0, -40.0]},
+        "return": {"vertices": True},
+    }
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), req)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    lowest = np.array(r["vertices"])[:, 2].min() + 40.0
+    assert r["plane_clearance"] == pytest.approx(lowest, abs=1e-3) and lowest >= -2.0 - 1e-3  # mm
+    assert all(c["plane_clearance"] >= -2.0 - 1e-3 for c in r["candidates"])
+    assert len(r["contact_map"]["labels"]) == len(seen) and "scene" in r["candidates"][0]["energies"]
+    assert any("unseen back" in n for n in r["notes"])
+    st, _, maps = http_json(
+        "POST", svc.url("/contact_maps"), {"points": seen.tolist(), "units": "mm", "camera": [0, -300, 100]}
+    )
+    assert st == 200 and len(maps["labels"][0]) == len(seen)

@@ -15,7 +15,7 @@ import time
 from . import grpc_transport as gt
 from ._base import AsyncClient, Progress, RetryPolicy, SyncClient, finished
 from .errors import GraspClientError, GraspTimeout
-from .inputs import options_body
+from .inputs import maps_body, options_body
 from .results import ContactMaps, GraspResult, Job
 
 grpc = gt.grpc
@@ -154,8 +154,11 @@ class GrpcGraspClient(_Grpc, SyncClient):
         except grpc.RpcError:
             return False
 
-    def contact_maps(self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m") -> ContactMaps:
-        r = self._call("ContactMaps", gt.contact_maps_request(cloud, units, n_samples, seed))
+    def contact_maps(
+        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+    ) -> ContactMaps:
+        request = gt.contact_maps_request(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        r = self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 
     def submit(self, cloud, **options) -> Job:
@@ -249,8 +252,11 @@ class AsyncGrpcGraspClient(_Grpc, AsyncClient):
         except grpc.RpcError:
             return False
 
-    async def contact_maps(self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m") -> ContactMaps:
-        r = await self._call("ContactMaps", gt.contact_maps_request(cloud, units, n_samples, seed))
+    async def contact_maps(
+        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+    ) -> ContactMaps:
+        request = gt.contact_maps_request(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        r = await self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 
     async def submit(self, cloud, **options) -> Job:

@@ -87,10 +87,12 @@ def _put(req, name: str, value) -> None:
         raise ValueError(f"{name}: {exc} (the proto field is 32 or 64 bits)") from None
 
 
-def contact_maps_request(cloud, units: str, n_samples: int, seed: int) -> pb.ContactMapsRequest:
-    req = pb.ContactMapsRequest(cloud=cloud_message(cloud, units))
-    _put(req, "n_samples", int(n_samples))
-    _put(req, "seed", int(seed))
+def contact_maps_request(cloud, body: dict) -> pb.ContactMapsRequest:
+    """The request for ``maps_body(...)``'s fields."""
+    req = pb.ContactMapsRequest(cloud=cloud_message(cloud, body.get("units", "m")))
+    for name in ("n_samples", "seed", "camera", "remove_outliers"):
+        if name in body:
+            _put(req, name, body[name])
     return req
 
 
@@ -105,6 +107,11 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
         if unknown:
             raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}")
         req.finger_weights.CopyFrom(pb.FingerWeights(**body["finger_weights"]))
+    for name in ("camera", "remove_outliers"):
+        if name in body:
+            _put(req, name, body[name])
+    if "support_plane" in body:
+        req.support_plane.CopyFrom(pb.SupportPlane(**body["support_plane"]))
     req.returns.CopyFrom(pb.ReturnFields(**body.get("return", {})))
     return req
 
@@ -146,6 +153,7 @@ def _candidate(c: pb.Candidate) -> dict:
         "hold_probability": c.hold_probability if c.HasField("hold_probability") else None,
         "penetrating_points": c.penetrating_points,
         "tip_distance_mm": _fingers(c.tip_distance_mm),
+        "plane_clearance": c.plane_clearance if c.HasField("plane_clearance") else None,
     }
 
 
@@ -168,6 +176,7 @@ def result_json(r: pb.GraspResult) -> dict:
         },
         "contact_maps": [list(m.labels) for m in r.contact_maps] or None,
         "finger_weights": _fingers(r.finger_weights),
+        "plane_clearance": r.plane_clearance if r.HasField("plane_clearance") else None,
         "timings": dict(r.timings),
         "notes": list(r.notes),
         "vertices": rows(r.vertices, 3, np.float64),

@@ -14,7 +14,7 @@ import httpx
 
 from ._base import AsyncClient, Progress, RetryPolicy, SyncClient
 from .errors import problem_error
-from .inputs import options_body, request_parts
+from .inputs import maps_body, options_body, request_parts
 from .results import ContactMaps, GraspResult, Job
 
 
@@ -84,9 +84,12 @@ class HttpGraspClient(SyncClient):
         except httpx.HTTPError:
             return False
 
-    def contact_maps(self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m") -> ContactMaps:
-        """Per-fingertip contact maps of a cloud (or mesh file): (n_samples, N) labels."""
-        parts = request_parts(cloud, {"units": units, "n_samples": n_samples, "seed": seed})
+    def contact_maps(
+        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+    ) -> ContactMaps:
+        """Per-fingertip contact maps of a cloud (or mesh file): (n_samples, N) labels; camera:
+        where a one-sided cloud was seen from (its frame and units)."""
+        parts = request_parts(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
         return ContactMaps.from_json(self._send("POST", "/contact_maps", **parts).json())
 
     def submit(self, cloud, **options) -> Job:
@@ -167,8 +170,10 @@ class AsyncHttpGraspClient(AsyncClient):
         except httpx.HTTPError:
             return False
 
-    async def contact_maps(self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m") -> ContactMaps:
-        parts = request_parts(cloud, {"units": units, "n_samples": n_samples, "seed": seed})
+    async def contact_maps(
+        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+    ) -> ContactMaps:
+        parts = request_parts(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
         return ContactMaps.from_json((await self._send("POST", "/contact_maps", **parts)).json())
 
     async def submit(self, cloud, **options) -> Job:

@@ -25,8 +25,13 @@ def options_body(
     faces: bool = True,
     joints: bool = False,
     trajectory: bool = False,
+    camera=None,
+    support_plane=None,
+    remove_outliers: bool | None = None,
 ) -> dict:
-    """The grasp options as the service's JSON fields (None: the server's default)."""
+    """The grasp options as the service's JSON fields (None: the server's default). camera:
+    (x, y, z) where a one-sided cloud was seen from; support_plane: {"normal", "point"} or a
+    (normal, point) pair, the table the object stands on; both in the cloud's frame and units."""
     body: dict = {
         "units": units,
         "return": {"vertices": vertices, "faces": faces, "joints": joints, "trajectory": trajectory},
@@ -43,7 +48,37 @@ def options_body(
         body["finger_weights"] = {k: float(v) for k, v in finger_weights.items()}
     if contact_map is not None:
         body["contact_map"] = np.asarray(contact_map).astype(int).tolist()
+    body.update(_scene(camera, support_plane, remove_outliers))
     return body
+
+
+def maps_body(units: str, n_samples: int, seed: int, camera=None, remove_outliers: bool | None = None) -> dict:
+    """The contact-map options as the service's JSON fields."""
+    return {"units": units, "n_samples": int(n_samples), "seed": int(seed), **_scene(camera, None, remove_outliers)}
+
+
+def _vec3(value, name: str) -> list[float]:
+    v = np.asarray(value, dtype=np.float64).ravel()
+    if v.shape != (3,):
+        raise ValueError(f"{name} needs 3 numbers (x, y, z), got {v.size}")
+    return v.tolist()
+
+
+def _scene(camera, support_plane, remove_outliers) -> dict:
+    out: dict = {}
+    if camera is not None:
+        out["camera"] = _vec3(camera, "camera")
+    if support_plane is not None:
+        normal, point = (
+            (support_plane["normal"], support_plane["point"]) if isinstance(support_plane, dict) else support_plane
+        )
+        out["support_plane"] = {
+            "normal": _vec3(normal, "support_plane.normal"),
+            "point": _vec3(point, "support_plane.point"),
+        }
+    if remove_outliers is not None:
+        out["remove_outliers"] = bool(remove_outliers)
+    return out
 
 
 def cloud_source(cloud) -> tuple[str, object]:

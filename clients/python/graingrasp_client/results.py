@@ -31,6 +31,8 @@ class Candidate:
     tip_distance_mm: dict[str, float]
     #: p(holds in all six directions) from the service's hold head (None without one).
     hold_probability: float | None = None
+    #: The lowest vertex's height above the support plane, request units (None without one).
+    plane_clearance: float | None = None
 
 
 @dataclass
@@ -55,6 +57,8 @@ class GraspResult:
     faces: np.ndarray | None = None
     joints: np.ndarray | None = None
     trajectory: np.ndarray | None = None
+    #: The answer's lowest vertex above the support plane, request units (None without one).
+    plane_clearance: float | None = None
     raw: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -81,6 +85,7 @@ class GraspResult:
                     c["penetrating_points"],
                     c["tip_distance_mm"],
                     c.get("hold_probability"),
+                    c.get("plane_clearance"),
                 )
                 for c in r["candidates"]
             ],
@@ -91,6 +96,7 @@ class GraspResult:
             faces=_arr(r.get("faces"), np.int64),
             joints=_arr(r.get("joints")),
             trajectory=_arr(r.get("trajectory"), np.float32),
+            plane_clearance=r.get("plane_clearance"),
             raw=r,
         )
 
