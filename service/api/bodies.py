@@ -1,10 +1,12 @@
 """Reading request bodies: JSON (points or base64 float32) or multipart uploads (a .npy cloud or
 a mesh, sampled to a cloud with trimesh, plus options as form fields).
 
-Multipart fields: ``file`` (required: ``.npy`` or ``.obj .ply .stl .glb``, told apart by the file
-name's suffix), optionally ``contact_map`` (a ``.npy`` file or a JSON list), and any option of the
-JSON body either one field each (``units=mm``, ``n_samples=2``, ``finger_weights={"pinky": 0}``)
-or all together as ``options`` (a JSON object).
+Multipart fields: ``file`` (``.npy`` or ``.obj .ply .stl .glb``, told apart by the file name's
+suffix) or ``depth`` (a 16-bit ``.png`` in millimetres or a float32 ``.npy`` in metres, with the
+``intrinsics`` option and optionally a ``mask`` file: :mod:`model.io.depth`), optionally
+``contact_map`` (a ``.npy`` file or a JSON list), and any option of the JSON body either one field
+each (``units=mm``, ``n_samples=2``, ``finger_weights={"pinky": 0}``) or all together as
+``options`` (a JSON object).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import json
 from pathlib import PurePath
+from typing import NamedTuple
 
 import numpy as np
 from fastapi import Request
@@ -20,6 +23,7 @@ from starlette.datastructures import UploadFile
 
 from model.errors import InputError
 from model.io.cloud import MESH_SUFFIXES, load_labels, load_mesh, load_npy, sample_mesh
+from model.io.depth import DepthObject, Intrinsics, object_from_depth, read_depth, read_mask
 
 from ..errors import UnsupportedMediaType
 from ..settings import Settings
@@ -49,13 +53,31 @@ def _validated(raw: bytes, model: type[BaseModel]) -> BaseModel:
     return model.model_validate(data)
 
 
-async def read_body(request: Request, json_model: type[BaseModel], upload_model: type[BaseModel], settings: Settings):
-    """(model instance, points or None, contact map or None). Points come back only for uploads."""
+class Body(NamedTuple):
+    """options: the validated model; points: (N, 3) for uploads (None: in the JSON body);
+    labels: an uploaded contact map; depth: the object found in an uploaded depth image (its
+    points are ``points``, camera frame, metres), or None."""
+
+    options: BaseModel
+    points: np.ndarray | None = None
+    labels: np.ndarray | None = None
+    depth: DepthObject | None = None
+
+
+async def read_body(
+    request: Request, json_model: type[BaseModel], upload_model: type[BaseModel], settings: Settings
+) -> Body:
     ctype = _content_type(request)
     if ctype in JSON_TYPES:
         raw = await request.body()
         # Parsing 50,000 points takes tens of ms: off the event loop, which serves everyone.
-        return await asyncio.to_thread(_validated, raw, json_model), None, None
+        opts = await asyncio.to_thread(_validated, raw, json_model)
+        for name in ("intrinsics", "depth_units"):
+            if getattr(opts, name, None) is not None:
+                raise InputError(
+                    f"{name} goes with a depth image, which is uploaded as the multipart field 'depth'", name
+                )
+        return Body(opts)
     if ctype == "multipart/form-data":
         return await _read_upload(request, upload_model, settings)
     raise UnsupportedMediaType(
@@ -64,14 +86,18 @@ async def read_body(request: Request, json_model: type[BaseModel], upload_model:
 
 
 async def _read_upload(request: Request, model: type[BaseModel], settings: Settings):
-    form = await request.form(max_files=2, max_fields=32, max_part_size=settings.max_body_bytes)
+    form = await request.form(max_files=3, max_fields=32, max_part_size=settings.max_body_bytes)
     options: dict = {}
-    upload, cmap_part = None, None
+    upload, cmap_part, depth_part, mask_part = None, None, None, None
     for key, value in form.multi_items():
         if key == "file":
             if upload is not None:
                 raise InputError("send one file", "file")
             upload = value
+        elif key == "depth" and isinstance(value, UploadFile):
+            depth_part = value
+        elif key == "mask" and isinstance(value, UploadFile):
+            mask_part = value
         elif key == "contact_map":
             cmap_part = value
         elif key == "options":
@@ -88,9 +114,19 @@ async def _read_upload(request: Request, model: type[BaseModel], settings: Setti
             raise InputError(f"unexpected file field {key!r}; the cloud or mesh goes in 'file'", key)
         else:
             options[key] = _form_value(value)
-    if not isinstance(upload, UploadFile):
-        raise InputError("a multipart request needs the cloud or mesh as the 'file' field", "file")
     opts = model.model_validate(options)
+    if depth_part is not None:
+        if upload is not None:
+            raise InputError("send a cloud or mesh ('file') or a depth image ('depth'), not both", "depth")
+        depth = await _depth_object(depth_part, mask_part, opts)
+        labels = None if cmap_part is None else await _labels_from_part(cmap_part)
+        return Body(opts, depth.points, labels, depth)
+    if mask_part is not None:
+        raise InputError("a mask goes with a depth image ('depth')", "mask")
+    if getattr(opts, "intrinsics", None) is not None:
+        raise InputError("intrinsics go with a depth image ('depth')", "intrinsics")
+    if not isinstance(upload, UploadFile):
+        raise InputError("a multipart request needs the cloud or mesh as the 'file' field, or a 'depth' image", "file")
     data = await upload.read()
     suffix = PurePath(upload.filename or "").suffix.lower()
     if suffix not in UPLOAD_SUFFIXES:
@@ -102,7 +138,24 @@ async def _read_upload(request: Request, model: type[BaseModel], settings: Setti
     labels = None
     if cmap_part is not None:
         labels = await _labels_from_part(cmap_part)
-    return opts, points, labels
+    return Body(opts, points, labels)
+
+
+async def _depth_object(depth_part: UploadFile, mask_part: UploadFile | None, opts) -> DepthObject:
+    if getattr(opts, "intrinsics", None) is None:
+        raise InputError("a depth image needs the camera's intrinsics: {fx, fy, cx, cy} in pixels", "intrinsics")
+    if getattr(opts, "units", "m") != "m":
+        raise InputError("a depth image's points are in metres in the camera's frame: leave units out", "units")
+    data = await depth_part.read()
+    mask_data = None if mask_part is None else await mask_part.read()
+    k = Intrinsics.of(opts.intrinsics.model_dump())
+
+    def find() -> DepthObject:
+        depth = read_depth(data, depth_part.filename or "", opts.depth_units)
+        mask = None if mask_data is None else read_mask(mask_data, mask_part.filename or "", depth.shape)
+        return object_from_depth(depth, k, mask, seed=int(getattr(opts, "seed", 0)))
+
+    return await asyncio.to_thread(find)
 
 
 def _form_value(text: str):
@@ -142,13 +195,19 @@ def upload_schema(options_model: type[BaseModel]) -> dict:
     """The multipart form as OpenAPI describes it."""
     return {
         "type": "object",
-        "required": ["file"],
         "properties": {
             "file": {
                 "type": "string",
                 "format": "binary",
-                "description": f"the cloud (.npy, N x 3) or a mesh ({' '.join(MESH_SUFFIXES)})",
+                "description": f"the cloud (.npy, N x 3) or a mesh ({' '.join(MESH_SUFFIXES)}); or send 'depth'",
             },
+            "depth": {
+                "type": "string",
+                "format": "binary",
+                "description": "a depth image instead of 'file': a 16-bit .png in millimetres or a float32 .npy in "
+                "metres, with the 'intrinsics' option; the result is in the camera's frame, metres",
+            },
+            "mask": {"type": "string", "format": "binary", "description": "optional, with 'depth': non-zero = object"},
             "contact_map": {"type": "string", "format": "binary", "description": "optional .npy of N labels"},
             "options": {"type": "string", "description": f"JSON object with fields of {options_model.__name__}"},
         },

@@ -27,14 +27,17 @@ router = APIRouter(tags=["contact maps"])
 )
 async def contact_maps(request: Request, owner: str | None = Depends(require_key)) -> ContactMapsResponse:
     rt = request.app.state.runtime
-    body, points, _ = await read_body(request, ContactMapsRequest, ContactMapsOptions, rt.settings)
-    pts = body.cloud() if points is None else points
-    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed, body.camera, body.remove_outliers)
+    got = await read_body(request, ContactMapsRequest, ContactMapsOptions, rt.settings)
+    body = got.options
+    pts = body.cloud() if got.points is None else got.points
+    camera = body.camera if body.camera is not None or got.depth is None else (0.0, 0.0, 0.0)
+    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed, camera, body.remove_outliers)
+    notes = ([] if got.depth is None else got.depth.notes) + maps.notes
     return ContactMapsResponse(
         labels=maps.labels.astype(int).tolist(),
         fingers=list(FINGER_NAMES),
         source=maps.source,
         seed=maps.seed,
-        notes=maps.notes,
+        notes=notes,
         hand_model=rt.hand.identity(),
     )

@@ -12,7 +12,7 @@ from model.errors import InputError
 
 from ..errors import JobNotDone
 from ..jobs.spec import check_grasp
-from .bodies import read_body, upload_schema
+from .bodies import Body, read_body, upload_schema
 from .schemas import GraspOptions, GraspRequest, JobOut, job_out
 from .security import require_key
 
@@ -33,9 +33,10 @@ def _job_response(request: Request, view, status: int) -> JSONResponse:
     return JSONResponse(body, status_code=status, headers={"Location": f"/jobs/{view.id}"})
 
 
-def _checked(body: GraspOptions, points, labels, settings):
+def _checked(got: Body, settings):
     """The job, checked whole (decoding, the cloud's checks): blocking, run in a thread."""
-    return check_grasp(body.spec(body.cloud() if points is None else points, labels), settings)
+    body = got.options
+    return check_grasp(body.spec(body.cloud() if got.points is None else got.points, got.labels, got.depth), settings)
 
 
 @router.post(
@@ -63,8 +64,8 @@ async def grasp(
 ):
     rt = request.app.state.runtime
     wait = _wait_limit(request, wait)
-    body, points, labels = await read_body(request, GraspRequest, GraspOptions, rt.settings)
-    spec = await asyncio.to_thread(_checked, body, points, labels, rt.settings)
+    got = await read_body(request, GraspRequest, GraspOptions, rt.settings)
+    spec = await asyncio.to_thread(_checked, got, rt.settings)
     view = await rt.backend.submit(spec, owner)
     if wait > 0:
         view = await rt.backend.wait(view.id, wait)

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from model.errors import InputError
 from model.hand.topology import FINGERS
+from model.io.depth import DepthObject
 
 from ..jobs.base import JobView
 from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from, scene_from
@@ -76,7 +77,25 @@ CAMERA_DOC = (
 OUTLIERS_DOC = "drop stray points (statistical outlier removal; the notes say how many)"
 
 
-class ContactMapsOptions(_Strict):
+class IntrinsicsIn(_Strict):
+    """A depth camera's pinhole intrinsics, pixels."""
+
+    fx: float = Field(gt=0)
+    fy: float = Field(gt=0)
+    cx: float
+    cy: float
+
+
+class _DepthOptions(_Strict):
+    """Options that go with an uploaded depth image (multipart field 'depth')."""
+
+    intrinsics: IntrinsicsIn | None = Field(default=None, description="with a depth image: {fx, fy, cx, cy}, pixels")
+    depth_units: Literal["mm", "m"] | None = Field(
+        default=None, description="the depth image's units (default: mm for a PNG, m for a .npy)"
+    )
+
+
+class ContactMapsOptions(_DepthOptions):
     """What a contact-map request asks besides its cloud (an upload's form fields)."""
 
     units: Units = "m"
@@ -124,7 +143,7 @@ class ReturnFields(_Strict):
     trajectory: bool = Field(default=False, description="the chosen hand's vertices every 10 iterations")
 
 
-class GraspOptions(_Strict):
+class GraspOptions(_DepthOptions):
     """What a grasp request asks besides its cloud (an upload's form fields)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
@@ -146,10 +165,19 @@ class GraspOptions(_Strict):
     remove_outliers: bool = Field(default=True, description=OUTLIERS_DOC)
     return_: ReturnFields = Field(default_factory=ReturnFields, alias="return")
 
-    def spec(self, points: np.ndarray, contact_map: np.ndarray | None = None) -> GraspSpec:
-        """The job for ``points`` (N, 3) in ``units``; an uploaded ``contact_map`` wins over the field."""
+    def spec(
+        self, points: np.ndarray, contact_map: np.ndarray | None = None, depth: DepthObject | None = None
+    ) -> GraspSpec:
+        """The job for ``points`` (N, 3) in ``units``; an uploaded ``contact_map`` wins over the field.
+        depth: the object an uploaded depth image showed: its camera (the origin) and table plane
+        are the job's unless the request gives its own."""
         if contact_map is None and self.contact_map is not None:
             contact_map = labels_array(self.contact_map)
+        camera, plane = self.camera, None if self.support_plane is None else self.support_plane.model_dump()
+        if depth is not None:
+            camera = camera if camera is not None else (0.0, 0.0, 0.0)
+            if plane is None and depth.plane is not None:
+                plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
         return GraspSpec(
             points=points,
             units=self.units,
@@ -160,7 +188,8 @@ class GraspOptions(_Strict):
             iterations=self.iterations,
             seed=self.seed,
             returns=ReturnOptions(**self.return_.model_dump()),
-            scene=scene_from(self.camera, None if self.support_plane is None else self.support_plane.model_dump()),
+            scene=scene_from(camera, plane),
+            notes=() if depth is None else tuple(depth.notes),
             remove_outliers=self.remove_outliers,
         )
 

@@ -92,4 +92,6 @@ def run_grasp_job(
         scene=None if spec.scene.empty else spec.scene,
         remove_outliers=spec.remove_outliers,
     )
-    return result_dict(g, spec.n_samples)
+    out = result_dict(g, spec.n_samples)
+    out["notes"] = list(spec.notes) + out["notes"]
+    return out

@@ -67,6 +67,8 @@ class GraspSpec:
     returns: ReturnOptions = field(default_factory=ReturnOptions)
     scene: Scene = field(default_factory=Scene)
     remove_outliers: bool = True
+    #: What reading the input found (a depth image's table and object), for the result's notes.
+    notes: tuple[str, ...] = ()
 
     def config(self) -> DCoGConfig:
         """DCoG's options; raises InputError for out-of-range values."""
@@ -85,6 +87,7 @@ class GraspSpec:
         opts["returns"] = asdict(self.returns)
         opts["scene"] = self.scene.to_json()
         opts["remove_outliers"] = self.remove_outliers
+        opts["notes"] = list(self.notes)
         return json.dumps(opts)
 
     def arrays(self) -> tuple[bytes, bytes | None]:
@@ -120,6 +123,7 @@ class GraspSpec:
             # Jobs stored before these options existed had neither.
             scene=Scene.from_json(o.get("scene")),
             remove_outliers=o.get("remove_outliers", True),
+            notes=tuple(o.get("notes", ())),
         )
 
 
@@ -175,6 +179,7 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         returns=spec.returns,
         scene=spec.scene,
         remove_outliers=spec.remove_outliers,
+        notes=spec.notes,
     )
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import io
+import json
 import time
 
 import numpy as np
@@ -257,3 +258,68 @@ def test_a_table_and_a_camera_in_millimetres(svc, box_cloud):
         "POST", svc.url("/contact_maps"), {"points": seen.tolist(), "units": "mm", "camera": [0, -300, 100]}
     )
     assert st == 200 and len(maps["labels"][0]) == len(seen)
+
+
+def _png16(depth_m: np.ndarray) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.round(depth_m * 1000).astype(np.uint16)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def test_a_depth_image_of_a_box_on_a_table(svc):
+    """A 16-bit PNG in millimetres and the camera's intrinsics: the grasp is on the box, in the
+    camera's frame, above the fitted table."""
+    from tests.model.io.test_depth import K, render
+
+    lo, hi = np.array([-0.035, 0.02, 0.66]), np.array([0.035, 0.1, 0.74])  # on the table y = 0.1 (down is +y)
+    depth = render(lo, hi)
+    intr = json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy})
+    body, headers = multipart(
+        {"intrinsics": intr, "iterations": "30", "directions": "2", "return": '{"vertices": true}'},
+        {"depth": ("scene.png", _png16(depth))},
+    )
+    st, _, job = http_json("POST", svc.url("/grasp?wait=120"), body, headers)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    verts = np.array(r["vertices"])
+    near = np.linalg.norm(verts.mean(0) - (lo + hi) / 2)
+    assert near < 0.12 and r["units"] == "m"  # the hand is at the box, in the camera frame
+    assert r["plane_clearance"] >= -0.002 - 1e-6 and (verts[:, 1] <= 0.1 + 0.002 + 1e-6).all()  # above the table
+    assert any("table plane was fitted" in n for n in r["notes"]) and any(
+        "nearest the image centre" in n for n in r["notes"]
+    )
+    body, headers = multipart({"intrinsics": intr}, {"depth": ("scene.png", _png16(depth))})
+    st, _, maps = http_json("POST", svc.url("/contact_maps"), body, headers)
+    assert st == 200 and len(maps["labels"][0]) > 500 and any("table plane" in n for n in maps["notes"])
+
+
+def test_bad_depth_uploads_name_the_field(svc):
+    from PIL import Image
+
+    from tests.model.io.test_depth import K, render
+
+    good = _png16(render([-0.03, 0.03, 0.7], [0.03, 0.1, 0.76]))
+    intr = {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy}
+    eight = io.BytesIO()
+    Image.fromarray(np.full((40, 40), 9, dtype=np.uint8)).save(eight, format="PNG")
+    cases = [
+        ({}, {"depth": ("d.png", good)}, "intrinsics"),
+        ({"intrinsics": json.dumps({"fx": 500, "fy": 500})}, {"depth": ("d.png", good)}, "intrinsics.cx"),
+        ({"intrinsics": json.dumps(dict(intr, fx=0))}, {"depth": ("d.png", good)}, "intrinsics.fx"),
+        ({"intrinsics": json.dumps(intr)}, {"depth": ("d.png", eight.getvalue())}, "depth"),
+        ({"intrinsics": json.dumps(intr)}, {"depth": ("d.npy", npy_bytes(np.zeros((40, 40), np.float32)))}, "depth"),
+        (
+            {"intrinsics": json.dumps(intr)},
+            {"depth": ("d.png", good), "mask": ("m.npy", npy_bytes(np.ones((10, 10), np.uint8)))},
+            "mask",
+        ),
+        ({"intrinsics": json.dumps(intr)}, {"file": ("c.npy", npy_bytes(np.zeros((100, 3))))}, "intrinsics"),
+    ]
+    for fields, files, field in cases:
+        body, headers = multipart(fields, files)
+        st, _, p = http_json("POST", svc.url("/grasp"), body, headers)
+        assert st == 422 and p["field"] == field, (field, p)
+    st, _, p = http_json("POST", svc.url("/grasp"), {"points": [[0, 0, 0]] * 80, "intrinsics": intr})
+    assert st == 422 and p["field"] == "intrinsics"
