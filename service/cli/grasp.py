@@ -20,7 +20,11 @@ from ..settings import Settings
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("grasp", help="generate a grasp for an object mesh or .npy cloud")
-    p.add_argument("input", help="mesh (.obj .ply .stl .glb, sampled to --points) or .npy (N, 3) cloud")
+    p.add_argument(
+        "input",
+        help="mesh (.obj .ply .stl .glb, sampled to --points), .npy (N, 3) cloud, or with --intrinsics a depth "
+        "image (16-bit .png in mm, float32 .npy in m)",
+    )
     src = p.add_mutually_exclusive_group()
     src.add_argument("--contact-map", help=".npy of N labels (0 none, 1 thumb .. 5 pinky): optimization only")
     src.add_argument(
@@ -48,6 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="result JSON path")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
     _scene_flags(p)
+    _depth_flags(p)
     p.add_argument(
         "--support-plane",
         default=None,
@@ -65,6 +70,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     m.add_argument("--out", required=True, help="JSON path: labels (n_samples, N), fingers, source, seed, notes")
     _scene_flags(m)
+    _depth_flags(m)
     _remote_flags(m)
     m.set_defaults(func=cmd_contact_maps)
 
@@ -77,6 +83,26 @@ def _scene_flags(p: argparse.ArgumentParser) -> None:
         action="store_false",
         help="grasp every point (by default stray points are dropped, and a note says how many)",
     )
+
+
+def _depth_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--intrinsics",
+        default=None,
+        help="fx,fy,cx,cy (pixels): the input is a depth image; the result is in the camera's frame, metres",
+    )
+    p.add_argument("--mask", default=None, help="with --intrinsics: a .png or .npy, non-zero on the object")
+    p.add_argument("--depth-units", choices=["mm", "m"], default=None, help="default: mm for a .png, m for a .npy")
+
+
+def depth_object(args: argparse.Namespace):
+    """The object in the depth image ``args.input`` (:func:`model.io.depth.object_from_depth`)."""
+    from model.io.depth import Intrinsics, object_from_depth, read_depth, read_mask
+
+    k = Intrinsics.of(parse_numbers(args.intrinsics, 4, "--intrinsics", "intrinsics"))
+    depth = read_depth(Path(args.input).read_bytes(), args.input, args.depth_units)
+    mask = None if args.mask is None else read_mask(Path(args.mask).read_bytes(), args.mask, depth.shape)
+    return object_from_depth(depth, k, mask, seed=args.seed)
 
 
 def parse_numbers(text: str | None, count: int, option: str, field: str) -> list[float] | None:
@@ -92,11 +118,17 @@ def parse_numbers(text: str | None, count: int, option: str, field: str) -> list
     return vals
 
 
-def scene_options(args: argparse.Namespace) -> tuple[list[float] | None, dict | None]:
-    """(camera, support plane {"normal", "point"}) from --camera and --support-plane."""
+def scene_options(args: argparse.Namespace, depth=None) -> tuple[list[float] | None, dict | None]:
+    """(camera, support plane {"normal", "point"}) from --camera and --support-plane; for a depth
+    image (``depth``, its DepthObject) the camera at the origin and its table unless given."""
     camera = parse_numbers(args.camera, 3, "--camera", "camera")
     plane = parse_numbers(getattr(args, "support_plane", None), 6, "--support-plane", "support_plane")
-    return camera, None if plane is None else {"normal": plane[:3], "point": plane[3:]}
+    plane = None if plane is None else {"normal": plane[:3], "point": plane[3:]}
+    if depth is not None:
+        camera = camera if camera is not None else [0.0, 0.0, 0.0]
+        if plane is None and depth.plane is not None:
+            plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
+    return camera, plane
 
 
 def _remote_flags(p: argparse.ArgumentParser) -> None:
@@ -190,7 +222,8 @@ def _grasp_local(args, fw, labels, update):
 
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
-    points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
+    depth = depth_object(args) if args.intrinsics else None
+    points = depth.points if depth is not None else load_cloud_file(args.input, n=args.points, seed=args.seed)[0]
     spec = GraspSpec(
         points=points,
         units=args.units,
@@ -201,8 +234,9 @@ def _grasp_local(args, fw, labels, update):
         iterations=args.iterations,
         seed=args.seed,
         returns=ReturnOptions(vertices=True, joints=True),
-        scene=scene_from(*scene_options(args)),
+        scene=scene_from(*scene_options(args, depth)),
         remove_outliers=args.remove_outliers,
+        notes=() if depth is None else tuple(depth.notes),
     )
     spec.config()  # option errors before any model loads
     spec.scene.check(spec.points, spec.units)
@@ -250,10 +284,16 @@ def _grasp_remote(args, fw, labels, update):
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
     camera, plane = scene_options(args)
     gc = _client(args)
+    cloud = Path(args.input)
+    if args.intrinsics:  # the server finds the object and its table
+        from graingrasp_client.inputs import depth_input
+
+        k = parse_numbers(args.intrinsics, 4, "--intrinsics", "intrinsics")
+        cloud = depth_input(cloud, k, None if args.mask is None else Path(args.mask), args.depth_units)
     with gc:
         res = _remote(
             lambda: gc.grasp(
-                Path(args.input),
+                cloud,
                 units=args.units,
                 contact_map=labels,
                 n_samples=args.n_samples,
@@ -285,11 +325,17 @@ def _grasp_remote(args, fw, labels, update):
 def cmd_contact_maps(args: argparse.Namespace) -> int:
     camera, _ = scene_options(args)
     if args.server:
+        cloud = Path(args.input)
+        if args.intrinsics:
+            from graingrasp_client.inputs import depth_input
+
+            k = parse_numbers(args.intrinsics, 4, "--intrinsics", "intrinsics")
+            cloud = depth_input(cloud, k, None if args.mask is None else Path(args.mask), args.depth_units)
         gc = _client(args)
         with gc:
             maps = _remote(
                 lambda: gc.contact_maps(
-                    Path(args.input),
+                    cloud,
                     n_samples=args.n_samples,
                     seed=args.seed,
                     units=args.units,
@@ -314,7 +360,11 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         from ..jobs.spec import scene_from
 
         settings = Settings()
-        points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
+        depth = depth_object(args) if args.intrinsics else None
+        if depth is not None:
+            points, camera = depth.points, camera if camera is not None else [0.0, 0.0, 0.0]
+        else:
+            points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
         asset = cached_hand_asset(settings.mano_model)
         pipe = GraspPipeline.from_weights(asset, args.cvae, None, device=settings.device)
         scene_from(camera).check(points, args.units)
@@ -327,7 +377,7 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
             "fingers": ["none", *FINGERS],
             "source": maps.source,
             "seed": maps.seed,
-            "notes": maps.notes,
+            "notes": ([] if depth is None else depth.notes) + maps.notes,
             "hand_model": hand,
         }
     Path(args.out).write_text(json.dumps(out))

@@ -20,6 +20,7 @@ from model.dcog.scene import Scene
 from model.errors import InputError
 from model.hand.topology import FINGERS
 from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
+from model.io.depth import DepthObject, Intrinsics, object_from_depth, read_depth, read_mask
 from model.pipeline import ContactMaps
 
 from ..jobs.base import JobView
@@ -35,10 +36,20 @@ MAX_FINGER_WEIGHT = 100.0
 FILE_FORMATS = ("npy", *(s[1:] for s in MESH_SUFFIXES))
 
 #: Fields that the checks shared with HTTP name by their JSON names, as the proto names them.
-PROTO_FIELDS = {"points": "cloud", "points_b64": "cloud", "units": "cloud.units", "wait": "wait_s"}
+PROTO_FIELDS = {
+    "points": "cloud",
+    "points_b64": "cloud",
+    "units": "cloud.units",
+    "wait": "wait_s",
+    "depth": "cloud.depth",
+    "mask": "cloud.depth.mask",
+    "depth_units": "cloud.depth.depth_units",
+}
 
 
 def proto_field(name: str | None) -> str | None:
+    if name and name.startswith("intrinsics"):
+        return "cloud.depth." + name
     return PROTO_FIELDS.get(name, name) if name else name
 
 
@@ -64,10 +75,35 @@ def seed_of(msg) -> int:
 def cloud_points(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.ndarray, str]:
     """(points (N, 3) float64 in ``units``, units). A mesh is sampled to ``settings.mesh_samples``
     points with ``seed``, so this can take a while on a large mesh: call it off the event loop."""
+    points, units, _ = cloud_input(cloud, settings, seed)
+    return points, units
+
+
+def cloud_input(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.ndarray, str, DepthObject | None]:
+    """cloud_points, and for a depth image the object found in it (its table plane, notes)."""
     units = cloud.units or "m"
     source = cloud.WhichOneof("source")
     if source is None:
-        raise InputError("the request has no cloud: set cloud.points, cloud.f32le or cloud.file", "cloud")
+        raise InputError("the request has no cloud: set cloud.points, cloud.f32le, cloud.file or cloud.depth", "cloud")
+    if source == "depth":
+        if units != "m":
+            raise InputError("a depth image's points are in metres in the camera's frame: leave units out", "units")
+        found = _depth_object(cloud.depth, seed)
+        return found.points, units, found
+    return (*_plain_points(cloud, source, settings, seed, units), None)
+
+
+def _depth_object(d: pb.DepthImage, seed: int) -> DepthObject:
+    if not d.HasField("intrinsics"):
+        raise InputError("a depth image needs the camera's intrinsics: {fx, fy, cx, cy} in pixels", "intrinsics")
+    k = d.intrinsics
+    intr = Intrinsics.of({"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy})
+    depth = read_depth(d.data, d.format, d.depth_units or None)
+    mask = None if not d.mask else read_mask(d.mask, "mask." + (d.mask_format or "png").lstrip("."), depth.shape)
+    return object_from_depth(depth, intr, mask, seed=seed)
+
+
+def _plain_points(cloud: pb.Cloud, source: str, settings: Settings, seed: int, units: str) -> tuple[np.ndarray, str]:
     if source == "points":
         xyz = cloud.points.xyz
         if len(xyz) % 3:
@@ -105,20 +141,26 @@ def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple:
     """(points (N, 3), units, n_samples, seed, camera or None, remove_outliers) for
     :meth:`Runtime.contact_maps`, which checks them."""
     seed = seed_of(req)
-    points, units = cloud_points(req.cloud, settings, seed)
-    return points, units, _opt(req, "n_samples", 1), seed, _camera(req), _opt(req, "remove_outliers", True)
+    points, units, depth = cloud_input(req.cloud, settings, seed)
+    camera = _camera(req) if _camera(req) is not None or depth is None else [0.0, 0.0, 0.0]
+    return points, units, _opt(req, "n_samples", 1), seed, camera, _opt(req, "remove_outliers", True)
 
 
 def _camera(req) -> list[float] | None:
     return list(req.camera) if len(req.camera) else None
 
 
-def scene_of(req: pb.GraspRequest) -> Scene:
-    """The request's camera and support plane (unset: none); InputError naming the field."""
-    plane = None
+def scene_of(req: pb.GraspRequest, depth: DepthObject | None = None) -> Scene:
+    """The request's camera and support plane (unset: none; for a depth image its camera, the
+    origin, and its fitted table); InputError naming the field."""
+    plane, camera = None, _camera(req)
     if req.HasField("support_plane"):
         plane = {"normal": list(req.support_plane.normal), "point": list(req.support_plane.point)}
-    return scene_from(_camera(req), plane)
+    if depth is not None:
+        camera = camera if camera is not None else [0.0, 0.0, 0.0]
+        if plane is None and depth.plane is not None:
+            plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
+    return scene_from(camera, plane)
 
 
 def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, float]:
@@ -137,7 +179,7 @@ def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, fl
 def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
     """The job a GraspRequest asks for, unchecked (check_grasp does that). Blocking for a mesh."""
     seed = seed_of(req)
-    points, units = cloud_points(req.cloud, settings, seed)
+    points, units, depth = cloud_input(req.cloud, settings, seed)
     cmap = np.asarray(req.contact_map, dtype=np.int64) if len(req.contact_map) else None
     r = req.returns
     return GraspSpec(
@@ -150,8 +192,9 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
         iterations=_opt(req, "iterations", 300),
         seed=seed,
         returns=ReturnOptions(vertices=r.vertices, faces=r.faces, joints=r.joints, trajectory=r.trajectory),
-        scene=scene_of(req),
+        scene=scene_of(req, depth),
         remove_outliers=_opt(req, "remove_outliers", True),
+        notes=() if depth is None else tuple(depth.notes),
     )
 
 

@@ -410,3 +410,22 @@ def test_a_watch_that_keeps_ending_with_nothing_is_reported(svc, box_cloud):
                 gc.cancel(job.id)
     finally:
         proxy.close()
+
+
+def test_a_depth_image_over_both_transports(svc):
+    from tests.model.io.test_depth import K, render
+
+    lo, hi = np.array([-0.035, 0.02, 0.66]), np.array([0.035, 0.1, 0.74])
+    depth = render(lo, hi).astype(np.float32)  # metres
+    intr = (K.fx, K.fy, K.cx, K.cy)
+    with GraspClient(svc.base) as http, GraspClient(svc.grpc_target, transport="grpc") as rpc:
+        a, b = (c.grasp_depth(depth, intr, seed=1, **SMALL) for c in (http, rpc))
+        assert a.plane_clearance >= -0.002 - 1e-9 and b.plane_clearance == pytest.approx(a.plane_clearance, abs=1e-9)
+        np.testing.assert_allclose(b.transl, a.transl, atol=1e-9)
+        assert np.linalg.norm(a.transl - (lo + hi) / 2) < 0.2 and a.notes == b.notes
+        with pytest.raises(InvalidInput) as e:
+            rpc.grasp_depth(depth, (0, 500, 160, 120), **SMALL)
+        assert e.value.field == "cloud.depth.intrinsics.fx"
+        with pytest.raises(InvalidInput) as e:
+            http.grasp_depth(depth, intr, mask=np.ones((4, 4)), **SMALL)
+        assert e.value.field == "mask"

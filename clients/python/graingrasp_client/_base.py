@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .errors import GraspTimeout, JobCancelled, JobFailed
+from .inputs import depth_input
 from .results import GraspResult, Job
 
 #: progress(fraction 0..1, job) while a job runs.
@@ -95,6 +96,11 @@ class SyncClient(ClientBase):
         options as in :func:`graingrasp_client.inputs.options_body`."""
         return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
 
+    def grasp_depth(self, depth, intrinsics, mask=None, depth_units: str | None = None, **options) -> GraspResult:
+        """One grasp of the object in a depth image (:func:`graingrasp_client.inputs.depth_input`):
+        the result is in the camera's frame, metres; the fitted table is kept clear."""
+        return self.grasp(depth_input(depth, intrinsics, mask, depth_units), **options)
+
     def __enter__(self):
         return self
 
@@ -119,6 +125,9 @@ class AsyncClient(ClientBase):
     ) -> GraspResult:
         job = await self.submit(cloud, **options)
         return await self.result(job.id, timeout=timeout, progress=progress)
+
+    async def grasp_depth(self, depth, intrinsics, mask=None, depth_units: str | None = None, **options) -> GraspResult:
+        return await self.grasp(depth_input(depth, intrinsics, mask, depth_units), **options)
 
     async def __aenter__(self):
         return self

@@ -22,16 +22,46 @@ class MeshFile(_message.Message):
     def __init__(self, data: _Optional[bytes] = ..., format: _Optional[str] = ...) -> None: ...
 
 class Cloud(_message.Message):
-    __slots__ = ("points", "f32le", "file", "units")
+    __slots__ = ("points", "f32le", "file", "depth", "units")
     POINTS_FIELD_NUMBER: _ClassVar[int]
     F32LE_FIELD_NUMBER: _ClassVar[int]
     FILE_FIELD_NUMBER: _ClassVar[int]
+    DEPTH_FIELD_NUMBER: _ClassVar[int]
     UNITS_FIELD_NUMBER: _ClassVar[int]
     points: Points
     f32le: bytes
     file: MeshFile
+    depth: DepthImage
     units: str
-    def __init__(self, points: _Optional[_Union[Points, _Mapping]] = ..., f32le: _Optional[bytes] = ..., file: _Optional[_Union[MeshFile, _Mapping]] = ..., units: _Optional[str] = ...) -> None: ...
+    def __init__(self, points: _Optional[_Union[Points, _Mapping]] = ..., f32le: _Optional[bytes] = ..., file: _Optional[_Union[MeshFile, _Mapping]] = ..., depth: _Optional[_Union[DepthImage, _Mapping]] = ..., units: _Optional[str] = ...) -> None: ...
+
+class DepthImage(_message.Message):
+    __slots__ = ("data", "format", "intrinsics", "mask", "mask_format", "depth_units")
+    DATA_FIELD_NUMBER: _ClassVar[int]
+    FORMAT_FIELD_NUMBER: _ClassVar[int]
+    INTRINSICS_FIELD_NUMBER: _ClassVar[int]
+    MASK_FIELD_NUMBER: _ClassVar[int]
+    MASK_FORMAT_FIELD_NUMBER: _ClassVar[int]
+    DEPTH_UNITS_FIELD_NUMBER: _ClassVar[int]
+    data: bytes
+    format: str
+    intrinsics: Intrinsics
+    mask: bytes
+    mask_format: str
+    depth_units: str
+    def __init__(self, data: _Optional[bytes] = ..., format: _Optional[str] = ..., intrinsics: _Optional[_Union[Intrinsics, _Mapping]] = ..., mask: _Optional[bytes] = ..., mask_format: _Optional[str] = ..., depth_units: _Optional[str] = ...) -> None: ...
+
+class Intrinsics(_message.Message):
+    __slots__ = ("fx", "fy", "cx", "cy")
+    FX_FIELD_NUMBER: _ClassVar[int]
+    FY_FIELD_NUMBER: _ClassVar[int]
+    CX_FIELD_NUMBER: _ClassVar[int]
+    CY_FIELD_NUMBER: _ClassVar[int]
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    def __init__(self, fx: _Optional[float] = ..., fy: _Optional[float] = ..., cx: _Optional[float] = ..., cy: _Optional[float] = ...) -> None: ...
 
 class SupportPlane(_message.Message):
     __slots__ = ("normal", "point")

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import GraspClientError, ProblemError, problem_error
-from .inputs import FINGER_ORDER, cloud_source
+from .inputs import FINGER_ORDER, DepthInput, cloud_source
 
 try:
     import grpc
@@ -67,7 +67,14 @@ def metadata(api_key: str | None) -> tuple[tuple[str, str], ...]:
 
 # ---------------------------------------------------------------- requests
 def cloud_message(cloud, units: str) -> pb.Cloud:
-    """A cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh as a ``Cloud``."""
+    """A cloud (N, 3), a .npy or mesh path, a trimesh.Trimesh or a DepthInput as a ``Cloud``."""
+    if isinstance(cloud, DepthInput):
+        d = pb.DepthImage(data=cloud.data, format=cloud.format, intrinsics=pb.Intrinsics(**cloud.intrinsics))
+        if cloud.mask is not None:
+            d.mask, d.mask_format = cloud.mask, cloud.mask_format
+        if cloud.depth_units:
+            d.depth_units = cloud.depth_units
+        return pb.Cloud(depth=d, units=units)
     kind, value = cloud_source(cloud)
     if kind == "points":
         return pb.Cloud(f32le=value.astype("<f4").tobytes(), units=units)

@@ -4,7 +4,9 @@ meshes as multipart uploads (the server samples meshes to a cloud with its seed)
 from __future__ import annotations
 
 import base64
+import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +83,59 @@ def _scene(camera, support_plane, remove_outliers) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class DepthInput:
+    """One depth image as either transport sends it: data and format ("png": 16-bit millimetres,
+    "npy": float32 metres), the camera's intrinsics {fx, fy, cx, cy} (pixels), an optional mask
+    (bytes and format, non-zero = object) and the depth's units (None: the format's)."""
+
+    data: bytes
+    format: str
+    intrinsics: dict
+    mask: bytes | None = None
+    mask_format: str = "png"
+    depth_units: str | None = None
+
+
+def _image_bytes(image, what: str) -> tuple[bytes, str]:
+    """A .png / .npy path or an array -> (bytes, format); arrays go as .npy (integers as they are)."""
+    if isinstance(image, (str, Path)):
+        p = Path(image)
+        if not p.is_file():
+            raise FileNotFoundError(f"no such file: {p}")
+        fmt = p.suffix.lower().lstrip(".")
+        if fmt not in ("png", "npy"):
+            raise ValueError(f"{p.name}: a {what} is a .png or a .npy")
+        return p.read_bytes(), fmt
+    buf = io.BytesIO()
+    np.save(buf, np.asarray(image), allow_pickle=False)
+    return buf.getvalue(), "npy"
+
+
+def depth_input(depth, intrinsics, mask=None, depth_units: str | None = None) -> DepthInput:
+    """depth: a 16-bit .png (mm) or float32 .npy (m) path, or an (H, W) array (float: metres,
+    integers: millimetres); intrinsics: {fx, fy, cx, cy} or 4 numbers; mask: a path or an
+    (H, W) array, non-zero on the object."""
+    if not isinstance(intrinsics, dict):
+        vals = [float(x) for x in intrinsics]
+        if len(vals) != 4:
+            raise ValueError(f"intrinsics needs fx, fy, cx, cy, got {len(vals)} values")
+        intrinsics = dict(zip(("fx", "fy", "cx", "cy"), vals))  # noqa: B905 (length checked)
+    if not isinstance(depth, (str, Path)):
+        a = np.asarray(depth)
+        if a.dtype.kind in "iu":  # a raw sensor frame in millimetres
+            depth, depth_units = (a.astype(np.float32) / 1000.0), None
+        else:
+            depth = a.astype(np.float32)
+    data, fmt = _image_bytes(depth, "depth image")
+    mask_data, mask_fmt = (
+        (None, "png")
+        if mask is None
+        else _image_bytes(np.asarray(mask).astype(np.uint8) if not isinstance(mask, (str, Path)) else mask, "mask")
+    )
+    return DepthInput(data, fmt, {k: float(v) for k, v in intrinsics.items()}, mask_data, mask_fmt, depth_units)
+
+
 def cloud_source(cloud) -> tuple[str, object]:
     """("points", (N, 3) float64) for an array, or ("file", (name, bytes)) for a .npy or mesh path or
     a trimesh.Trimesh (uploaded as PLY): what either transport sends."""
@@ -100,7 +155,17 @@ def cloud_source(cloud) -> tuple[str, object]:
 
 
 def request_parts(cloud, options: dict) -> dict:
-    """httpx keyword arguments: ``json=`` for arrays, ``files=`` + ``data=`` for files and meshes."""
+    """httpx keyword arguments: ``json=`` for arrays, ``files=`` + ``data=`` for files, meshes and
+    depth images (:class:`DepthInput`)."""
+    if isinstance(cloud, DepthInput):
+        files = {"depth": (f"depth.{cloud.format}", cloud.data, "application/octet-stream")}
+        if cloud.mask is not None:
+            files["mask"] = (f"mask.{cloud.mask_format}", cloud.mask, "application/octet-stream")
+        extra = {"intrinsics": cloud.intrinsics}
+        if cloud.depth_units:
+            extra["depth_units"] = cloud.depth_units
+        data = {k: json.dumps(v) if not isinstance(v, str) else v for k, v in {**options, **extra}.items()}
+        return {"files": files, "data": data}
     kind, value = cloud_source(cloud)
     if kind == "file":
         return _upload(*value, options)

@@ -186,3 +186,39 @@ def test_server_mode_over_grpc_writes_the_same_file(tmp_path, start_service):
         str(tmp_path / "x.json"),
     )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "iterations" in r.stderr
+
+
+def test_a_depth_image_a_camera_and_a_table_from_the_command_line(tmp_path):
+    from PIL import Image
+
+    from tests.model.io.test_depth import K, render
+
+    lo, hi = np.array([-0.035, 0.02, 0.66]), np.array([0.035, 0.1, 0.74])
+    png = tmp_path / "scene.png"
+    Image.fromarray(np.round(render(lo, hi) * 1000).astype(np.uint16)).save(png)
+    out = tmp_path / "d.json"
+    intr = f"{K.fx},{K.fy},{K.cx},{K.cy}"
+    r = run_cli("grasp", str(png), "--intrinsics", intr, *FAST, "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(out.read_text())
+    assert res["plane_clearance"] >= -0.002 - 1e-6 and any("table plane was fitted" in n for n in res["notes"])
+    assert np.linalg.norm(np.mean(res["vertices"], 0) - (lo + hi) / 2) < 0.12
+    maps = tmp_path / "m.json"
+    r = run_cli("contact-maps", str(png), "--intrinsics", intr, "--out", str(maps))
+    assert r.returncode == 0, r.stderr
+    assert len(json.loads(maps.read_text())["labels"][0]) > 500
+    # A cloud with its table and camera given by hand; a bad plane and bad intrinsics are named.
+    cloud = tmp_path / "c.npy"
+    pts = np.asarray(trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.08)), 800, seed=0)[0])
+    np.save(cloud, pts[pts[:, 1] < 0] + [0, 0, 0.04])
+    r = run_cli(
+        "grasp", str(cloud), *FAST, "--camera", "0,-0.4,0.2", "--support-plane", "0,0,1,0,0,0", "--out", str(out)
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text())["plane_clearance"] >= -0.002 - 1e-6
+    for flags, field in (
+        (["--support-plane", "0,0,0,0,0,0"], "support_plane.normal"),
+        (["--intrinsics", "1,2"], "intrinsics"),
+    ):
+        r = run_cli("grasp", str(cloud if flags[0] != "--intrinsics" else png), *FAST, *flags, "--out", str(out))
+        assert r.returncode != 0 and field in r.stderr, r.stderr
