@@ -22,10 +22,19 @@ class ContactMapDataset(Dataset):
     points: a random subset of this many points per example and epoch (None: all). Training on
     512 of the 3,000 points costs a tenth of the time and the per-point network does not
     depend on the count; validation uses every point. key: the map to learn, "labels" (the grasp's
-    annotated contacts) or "proposal" (the map DCoG was given)."""
+    annotated contacts) or "proposal" (the map DCoG was given). views: per file, completed
+    one-sided views of it (:mod:`model.cvae.partial`), of which one replaces the whole cloud with
+    probability ``partial``."""
 
     def __init__(
-        self, files: list[Path], augment: bool = False, seed: int = 0, points: int | None = None, key: str = "labels"
+        self,
+        files: list[Path],
+        augment: bool = False,
+        seed: int = 0,
+        points: int | None = None,
+        key: str = "labels",
+        views: list[list[tuple[np.ndarray, np.ndarray]]] | None = None,
+        partial: float = 0.0,
     ):
         self.files = list(files)
         self.key = key
@@ -33,16 +42,21 @@ class ContactMapDataset(Dataset):
         self.augment = augment
         self.seed = seed
         self.epoch = 0
+        self.views = views
+        self.partial = partial if views is not None else 0.0
 
     def __len__(self) -> int:
         return len(self.files)
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
-        with np.load(self.files[i], allow_pickle=False) as z:
-            pts = z["points"].astype(np.float32)
-            lab = z[self.key].astype(np.int64)
-        pts = pts - pts.mean(0)
         rng = np.random.default_rng([self.seed, self.epoch, i])
+        if self.partial > 0 and self.views[i] and rng.random() < self.partial:
+            pts, lab = self.views[i][rng.integers(len(self.views[i]))]
+        else:
+            with np.load(self.files[i], allow_pickle=False) as z:
+                pts = z["points"].astype(np.float32)
+                lab = z[self.key].astype(np.int64)
+        pts = pts - pts.mean(0)
         if self.points is not None and self.points < len(pts):
             keep = rng.choice(len(pts), size=self.points, replace=False)
             pts, lab = pts[keep], lab[keep]

@@ -54,6 +54,10 @@ class TrainConfig:
     holding_only: bool = False
     keep_every: int = 0
     target: str = "contacts"
+    #: The probability that a training example is replaced by a completed one-sided view of it
+    #: (:mod:`model.cvae.partial`), of ``partial_copies`` made per example before training.
+    partial_views: float = 0.0
+    partial_copies: int = 2
     network: CVAEConfig = field(default_factory=CVAEConfig)
 
 
@@ -109,7 +113,16 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
             "data",
         )
     key = "labels" if cfg.target == "contacts" else "proposal"
-    train_set = ContactMapDataset(train_files, augment=True, seed=cfg.seed, points=cfg.train_points, key=key)
+    views = _partial_views(train_files, key, cfg, out) if cfg.partial_views > 0 else None
+    train_set = ContactMapDataset(
+        train_files,
+        augment=True,
+        seed=cfg.seed,
+        points=cfg.train_points,
+        key=key,
+        views=views,
+        partial=cfg.partial_views,
+    )
     if cfg.val_limit is not None and len(val_files) > cfg.val_limit:
         val_files = [val_files[i] for i in np.linspace(0, len(val_files) - 1, cfg.val_limit).round().astype(int)]
     val_set = ContactMapDataset(val_files, key=key)
@@ -184,3 +197,34 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
         if progress:
             progress(epoch + 1, cfg.epochs, metrics["train_loss"])
     return metrics
+
+
+def _partial_views(
+    files: list[Path], key: str, cfg: TrainConfig, out: Path
+) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """``cfg.partial_copies`` completed one-sided views of each file's cloud, made once (seeded)
+    and kept in ``out/partial_views.npz`` so that a resumed run reads them back."""
+    from tqdm import tqdm
+
+    from .partial import partial_example
+
+    cache = out / "partial_views.npz"
+    names = [f"{i}_{c}" for i in range(len(files)) for c in range(cfg.partial_copies)]
+    if cache.exists():
+        with np.load(cache, allow_pickle=False) as z:
+            if all(f"p{n}" in z for n in names):
+                return [
+                    [(z[f"p{i}_{c}"], z[f"l{i}_{c}"]) for c in range(cfg.partial_copies)] for i in range(len(files))
+                ]
+    views, arrays = [], {}
+    for i, f in enumerate(tqdm(files, desc="partial views", unit="grasp")):
+        with np.load(f, allow_pickle=False) as z:
+            pts, lab = z["points"], z[key].astype(np.int64)
+        mine = []
+        for c in range(cfg.partial_copies):
+            p, l = partial_example(pts, lab, np.random.default_rng([cfg.seed, i, c]))
+            mine.append((p, l))
+            arrays[f"p{i}_{c}"], arrays[f"l{i}_{c}"] = p, l
+        views.append(mine)
+    np.savez(cache, **arrays)
+    return views

@@ -19,6 +19,7 @@ CVAE_FIELDS = (
     "holding_only",
     "keep_every",
     "target",
+    "partial_views",
 )
 CLASSIFIER_FIELDS = (
     "epochs",
@@ -73,6 +74,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=SUPPRESS,
         help="contacts: each grasp's annotated fingertip contacts (the paper, the default); proposal: the map "
         "DCoG was given, one per attempt (its answer's)",
+    )
+    c.add_argument(
+        "--partial-views",
+        type=float,
+        default=SUPPRESS,
+        help="probability that an example is replaced by a completed one-sided view of it (default 0)",
     )
     c.set_defaults(func=cmd_cvae)
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
