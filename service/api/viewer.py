@@ -63,6 +63,20 @@ def example_points(name: str) -> np.ndarray:
     return np.round(pts, 6)
 
 
+@lru_cache(maxsize=len(EXAMPLES))
+def example_view(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(points (3000, 3), camera (3,)) metres: the example as a camera in front of it, above and to
+    one side, sees it (:func:`model.objects.views.camera_view`), the same on every call."""
+    from model.objects import load_object
+    from model.objects.views import camera_view
+
+    mesh = load_object(EXAMPLES[name][0])
+    centre, radius = mesh.bounds.mean(0), float(np.linalg.norm(mesh.extents)) / 2
+    direction = np.array([0.35, -1.0, 0.6]) / np.linalg.norm([0.35, -1.0, 0.6])
+    v = camera_view(mesh, EXAMPLE_POINTS, EXAMPLE_SEED, camera=centre + 4.0 * radius * direction)
+    return np.round(v.points, 6), np.round(v.camera, 6)
+
+
 @router.get("/", include_in_schema=False)
 async def root() -> RedirectResponse:
     return RedirectResponse("/viewer", status_code=307)
@@ -94,9 +108,25 @@ async def examples() -> list[dict[str, str]]:
     summary="An example object's cloud: 3000 points in metres",
     responses={200: {"content": {"application/json": {}, "application/octet-stream": {}}}},
 )
-async def example(name: str, format: str = Query("json", pattern="^(json|npy)$")) -> Response:
+async def example(
+    name: str,
+    format: str = Query("json", pattern="^(json|npy)$"),
+    view: str = Query("whole", pattern="^(whole|partial)$", description="partial: what one camera sees"),
+) -> Response:
     if name not in EXAMPLES:
         raise HTTPException(404, f"no example {name!r}; the examples are {', '.join(EXAMPLES)}")
+    if view == "partial":
+        pts, camera = await asyncio.to_thread(example_view, name)
+        oid, description = EXAMPLES[name]
+        body = {
+            "name": name,
+            "object_id": oid,
+            "description": f"{description}, as one camera sees it",
+            "units": "m",
+            "points": pts.tolist(),
+            "camera": camera.tolist(),
+        }
+        return Response(json.dumps(body), media_type="application/json")
     pts = await asyncio.to_thread(example_points, name)
     if format == "npy":
         buf = io.BytesIO()
@@ -115,11 +145,16 @@ async def example(name: str, format: str = Query("json", pattern="^(json|npy)$")
     "/viewer/cloud",
     summary="The cloud the service makes of an upload",
     description="Multipart: `file` (.npy or a mesh), optional `units` (echoed) and `seed` (the mesh sampling's, "
-    "as /contact_maps and /grasp use it). Answers `{points, units, seed}`; the points are in the file's units.",
+    "as /contact_maps and /grasp use it). Answers `{points, units, seed}`; the points are in the file's units. "
+    "Or `depth` (a 16-bit .png in mm or a float32 .npy in m) with `intrinsics` ({fx, fy, cx, cy}) and optionally "
+    "`mask` and `depth_units`: answers the object's points in the camera's frame (metres), the camera (the "
+    "origin), the fitted table as `support_plane` and notes.",
 )
 async def cloud(request: Request, owner: str | None = Depends(require_key)) -> Response:
     settings = request.app.state.settings
-    form = await request.form(max_files=1, max_fields=4, max_part_size=settings.max_body_bytes)
+    form = await request.form(max_files=2, max_fields=6, max_part_size=settings.max_body_bytes)
+    if isinstance(form.get("depth"), UploadFile):
+        return await _depth_cloud(form)
     upload = form.get("file")
     if not isinstance(upload, UploadFile):
         raise InputError("send the cloud or mesh as the multipart field 'file'", "file")
@@ -142,4 +177,36 @@ async def cloud(request: Request, owner: str | None = Depends(require_key)) -> R
     if not np.all(np.isfinite(pts)):
         raise InputError("the cloud has NaN or Inf coordinates", "file")
     body = {"points": pts.tolist(), "units": units, "seed": seed}
+    return Response(json.dumps(body), media_type="application/json")
+
+
+async def _depth_cloud(form) -> Response:
+    from model.io.depth import Intrinsics, object_from_depth, read_depth, read_mask
+
+    try:
+        intr = json.loads(form.get("intrinsics") or "null")
+    except json.JSONDecodeError:
+        raise InputError("intrinsics must be a JSON object {fx, fy, cx, cy}", "intrinsics") from None
+    if intr is None:
+        raise InputError("a depth image needs the camera's intrinsics: {fx, fy, cx, cy} in pixels", "intrinsics")
+    k = Intrinsics.of(intr)
+    depth_part, mask_part = form.get("depth"), form.get("mask")
+    data = await depth_part.read()
+    mask_data = await mask_part.read() if isinstance(mask_part, UploadFile) else None
+    units = form.get("depth_units") or None
+
+    def find():
+        depth = read_depth(data, depth_part.filename or "", units)
+        mask = None if mask_data is None else read_mask(mask_data, mask_part.filename or "", depth.shape)
+        return object_from_depth(depth, k, mask)
+
+    found = await asyncio.to_thread(find)
+    plane = None if found.plane is None else {"normal": found.plane[0].tolist(), "point": found.plane[1].tolist()}
+    body = {
+        "points": np.round(found.points, 6).tolist(),
+        "units": "m",
+        "camera": [0.0, 0.0, 0.0],
+        "support_plane": plane,
+        "notes": found.notes,
+    }
     return Response(json.dumps(body), media_type="application/json")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import http.client
 import io
+import json
 import os
 import re
 import shutil
@@ -302,3 +303,42 @@ def test_page_shows_the_servers_detail_for_a_bad_upload(svc, browser, tmp_path):
     text = wait_for(d, lambda d: d.find_element("id", "error").text, what="the error message")
     assert text == problem["detail"]
     assert not d.find_element("id", "maps-btn").is_enabled()
+
+
+def test_a_partial_example_and_a_depth_image_come_with_their_camera_and_table(svc):
+    st, _, whole = http_json("GET", svc.url("/viewer/examples/box"))
+    st2, _, part = http_json("GET", svc.url("/viewer/examples/box?view=partial"))
+    assert st == st2 == 200 and "camera" not in whole and len(part["points"]) == 3000
+    cam, pts = np.array(part["camera"]), np.array(part["points"])
+    # Every point faces the camera: nearer to it than the box's centre is, give or take the box.
+    assert (np.linalg.norm(pts - cam, axis=1) < np.linalg.norm(np.array(whole["points"]).mean(0) - cam) + 0.03).all()
+    from tests.model.io.test_depth import K, render
+    from tests.service.test_api import _png16, multipart
+
+    body, headers = multipart(
+        {"intrinsics": json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy})},
+        {"depth": ("scene.png", _png16(render([-0.03, 0.03, 0.7], [0.03, 0.1, 0.76])))},
+    )
+    st, _, c = http_json("POST", svc.url("/viewer/cloud"), body, headers)
+    assert st == 200 and c["camera"] == [0.0, 0.0, 0.0] and c["units"] == "m"
+    assert np.allclose(c["support_plane"]["normal"], [0, -1, 0], atol=0.01) and len(c["points"]) > 500
+    body, headers = multipart({}, {"depth": ("scene.png", b"not a png")})
+    st, _, p = http_json("POST", svc.url("/viewer/cloud"), body, headers)
+    assert st == 422 and p["field"] == "intrinsics"
+
+
+def test_page_draws_a_partial_view_with_its_camera_and_grasps_it(svc, browser):
+    d = browser
+    open_page(d, svc)
+    d.find_element("id", "partial").click()
+    choose_example(d, "cylinder")
+    wait_for(d, lambda d: any(t["name"] == "camera" for t in traces(d)), what="the camera marker")
+    assert "seen by one camera" in d.find_element("id", "object-info").text
+    set_number(d, "iterations", 30)
+    set_number(d, "directions", 2)
+    d.find_element("id", "grasp-btn").click()
+    wait_for(d, lambda d: d.find_element("id", "state").text == "succeeded", timeout=120, what="the grasp")
+    job_id = d.find_element("id", "job-id").text
+    st, _, job = http_json("GET", svc.url(f"/jobs/{job_id}"))
+    assert st == 200 and any("unseen back" in n for n in job["result"]["notes"])  # the camera reached the job
+    assert not [e for e in d.get_log("browser") if e["level"] == "SEVERE"]

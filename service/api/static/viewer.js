@@ -24,6 +24,7 @@
     camera: null,
     busy: 0, // actions in flight (picking a new object while a grasp polls makes two)
     notes: [],
+    sensor: null, // {camera: [x, y, z], support_plane: {normal, point} | null} for a one-sided view
   };
 
   class ApiError extends Error {}
@@ -98,10 +99,11 @@
   }
 
   // --- the object ---
-  function setCloud(points, name) {
+  function setCloud(points, name, sensor = null) {
     // The last object's job would only hold a worker for a hand nobody will see.
     if (jobRunning()) api('DELETE', `/jobs/${state.job.id}`).catch(() => {});
     state.points = points;
+    state.sensor = sensor;
     state.labels = null;
     state.hand = null;
     state.job = null;
@@ -121,7 +123,9 @@
     }
     const ext = hi.map((h, a) => (h - lo[a]).toPrecision(3)).join(' x ');
     // The extent in the chosen units is how a user sees a wrong units choice (a 60 m box).
-    $('object-info').textContent = `${name}: ${points.length} points, extent ${ext} (in the units above)`;
+    const seen = sensor ? ', seen by one camera (the unseen back is guessed by symmetry)' : '';
+    $('object-info').textContent = `${name}: ${points.length} points, extent ${ext} (in the units above)${seen}`;
+    if (sensor && sensor.notes) state.notes = sensor.notes;
     draw();
   }
 
@@ -140,11 +144,43 @@
     const name = $('example').value;
     if (!name) return;
     $('file').value = '';
+    const view = $('partial').checked ? 'partial' : 'whole';
     act(async () => {
-      const ex = await api('GET', `/viewer/examples/${encodeURIComponent(name)}`);
+      const ex = await api('GET', `/viewer/examples/${encodeURIComponent(name)}?view=${view}`);
       $('units').value = ex.units;
-      setCloud(ex.points, `${ex.name} (${ex.description})`);
+      const sensor = ex.camera ? { camera: ex.camera, support_plane: null } : null;
+      setCloud(ex.points, `${ex.name} (${ex.description})`, sensor);
     });
+  }
+
+  function onDepth() {
+    const f = $('depth').files[0];
+    if (!f) return;
+    $('example').value = '';
+    $('file').value = '';
+    act(async () => {
+      const k = $('intrinsics').value.split(',').map((x) => parseFloat(x));
+      if (k.length !== 4 || !k.every(Number.isFinite)) {
+        throw new ApiError('intrinsics: give fx,fy,cx,cy in pixels, e.g. 615,615,320,240');
+      }
+      const form = new FormData();
+      form.append('depth', f, f.name);
+      form.append('intrinsics', JSON.stringify({ fx: k[0], fy: k[1], cx: k[2], cy: k[3] }));
+      const m = $('mask').files[0];
+      if (m) form.append('mask', m, m.name);
+      const c = await api('POST', '/viewer/cloud', form);
+      $('units').value = 'm';
+      setCloud(c.points, `${f.name} (camera frame)`, { camera: c.camera, support_plane: c.support_plane, notes: c.notes });
+    });
+  }
+
+  // What the service needs to know of a one-sided view: where it was seen from, and the table.
+  function sensorFields() {
+    const s = state.sensor;
+    if (!s) return {};
+    const out = { camera: s.camera };
+    if (s.support_plane) out.support_plane = s.support_plane;
+    return out;
   }
 
   function onFile() {
@@ -165,7 +201,7 @@
   function onMaps() {
     act(async () => {
       const r = await api('POST', '/contact_maps', {
-        points: state.points, units: $('units').value, n_samples: 1, seed: int('seed', 0),
+        points: state.points, units: $('units').value, n_samples: 1, seed: int('seed', 0), camera: sensorFields().camera,
       });
       state.labels = r.labels[0];
       state.hand = null;
@@ -191,6 +227,7 @@
       seed: int('seed', 0),
       n_samples: 1,
       return: { vertices: true, faces: true },
+      ...sensorFields(),
     };
     if ($('use-map').checked && state.labels !== null) body.contact_map = state.labels;
     const rev = state.cloudRev;
@@ -305,6 +342,39 @@
     return traces;
   }
 
+  // The camera as a marker, and the table as a translucent square under the object.
+  function sensorTraces() {
+    const s = state.sensor;
+    if (!s) return [];
+    const out = [];
+    const c = s.camera;
+    out.push({
+      type: 'scatter3d', mode: 'markers', name: 'camera', x: [c[0]], y: [c[1]], z: [c[2]],
+      marker: { size: 6, symbol: 'diamond', color: '#333' }, hoverinfo: 'name',
+    });
+    const p = s.support_plane;
+    if (p) {
+      const n = p.normal;
+      const o = centroid(state.points);
+      const h = (o[0] - p.point[0]) * n[0] + (o[1] - p.point[1]) * n[1] + (o[2] - p.point[2]) * n[2];
+      const foot = [0, 1, 2].map((a) => o[a] - h * n[a]);
+      const helper = Math.abs(n[0]) < 0.9 ? [1, 0, 0] : [0, 1, 0];
+      const cross = (u, v) => [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+      const unit = (v) => { const l = Math.hypot(...v); return v.map((x) => x / l); };
+      const u = unit(cross(n, helper));
+      const w = cross(n, u);
+      let r = 0;
+      for (const q of state.points) r = Math.max(r, Math.hypot(q[0] - o[0], q[1] - o[1], q[2] - o[2]));
+      const corner = (a, b) => [0, 1, 2].map((k) => foot[k] + 1.5 * r * (a * u[k] + b * w[k]));
+      const sq = [corner(-1, -1), corner(1, -1), corner(1, 1), corner(-1, 1)];
+      out.push({
+        type: 'mesh3d', name: 'table', showlegend: true, x: sq.map((q) => q[0]), y: sq.map((q) => q[1]),
+        z: sq.map((q) => q[2]), i: [0, 0], j: [1, 2], k: [2, 3], color: '#8a9bb0', opacity: 0.25, hoverinfo: 'name',
+      });
+    }
+    return out;
+  }
+
   function handTrace() {
     const v = state.hand.vertices;
     const f = state.hand.faces;
@@ -342,7 +412,7 @@
   function draw() {
     const units = $('units').value;
     const axis = (t) => ({ title: { text: `${t} (${units})` }, showspikes: false });
-    const data = state.points === null ? [] : pointTraces();
+    const data = state.points === null ? [] : [...pointTraces(), ...sensorTraces()];
     if (state.hand) data.push(handTrace());
     const layout = {
       margin: { l: 0, r: 0, t: 0, b: 0 },
@@ -394,6 +464,8 @@
     buildWeights();
     $('example').addEventListener('change', onExample);
     $('file').addEventListener('change', onFile);
+    $('partial').addEventListener('change', onExample);
+    $('depth').addEventListener('change', onDepth);
     $('units').addEventListener('change', () => { if (state.points) draw(); });
     $('maps-btn').addEventListener('click', onMaps);
     $('grasp-btn').addEventListener('click', onGrasp);
