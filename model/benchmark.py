@@ -61,8 +61,9 @@ class Variant:
 #: What a grasp can be made from: the whole surface; one random camera's view without telling
 #: DCoG where the camera was, and with it; that view with 1-2 mm of depth noise and 3 % stray
 #: points; the object resting on a table (z = 0, the plane passed in; the points the table hides,
-#: under 2 mm, left out).
-VIEWS = ("full", "partial", "partial camera", "partial noisy", "table")
+#: under 2 mm, left out). "full strays": the whole surface with 5 % of its points replaced by strays
+#: uniform inside twice the object's box.
+VIEWS = ("full", "full strays", "partial", "partial camera", "partial noisy", "table")
 
 
 #: The paper's Table 1 rows ("complete", "only opt.") and Table 2 ablation, plus our baselines.
@@ -85,6 +86,7 @@ VARIANTS: dict[str, Variant] = {
     "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
     "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
     "on a table (plane given)": Variant("cvae", view="table", by_default=False),
+    "whole + 5 % strays": Variant("cvae", view="full strays", by_default=False),
 }
 #: What ``graingrasp bench grasp`` runs without --variants: the paper's rows and ablations (best-of-n
 #: rows cost n grasps a case and, like the extra geometric ablation, are asked for by name).
@@ -228,6 +230,13 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
     if view == "full":
         return mesh, pts, None, {}
     seed = (cfg.seed * 7919 + (case.seed or 0)) % 2**31
+    if view == "full strays":
+        rng = np.random.default_rng(seed)
+        lo, hi = pts.min(0), pts.max(0)
+        k = int(round(0.05 * len(pts)))
+        noisy = pts.copy()
+        noisy[rng.choice(len(pts), k, replace=False)] = (lo + hi) / 2 + (rng.random((k, 3)) - 0.5) * 2 * (hi - lo)
+        return mesh, noisy, None, {"outliers": k}
     if view == "table":
         rest = resting_on_table(mesh)
         dense = sample_mesh(rest, 2 * cfg.points, seed)
