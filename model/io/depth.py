@@ -219,6 +219,23 @@ def object_from_depth(
     return DepthObject(obj, plane, notes)
 
 
+def read_object(
+    data: bytes,
+    name: str,
+    intrinsics,
+    mask: bytes | None = None,
+    mask_name: str = "mask.png",
+    units: str | None = None,
+    seed: int = 0,
+) -> DepthObject:
+    """The object in a depth image file (:func:`read_depth`, :func:`read_mask`,
+    :func:`object_from_depth`); intrinsics: {fx, fy, cx, cy} or 4 numbers."""
+    k = Intrinsics.of(intrinsics)
+    depth = read_depth(data, name, units)
+    m = None if mask is None else read_mask(mask, mask_name, depth.shape)
+    return object_from_depth(depth, k, m, seed=seed)
+
+
 def _nearest_cluster(pts: np.ndarray, pix: np.ndarray, k: Intrinsics) -> np.ndarray:
     """The connected cluster (neighbours within 3 point spacings) whose pixels' mean lies nearest
     the principal point."""

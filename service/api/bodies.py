@@ -23,7 +23,7 @@ from starlette.datastructures import UploadFile
 
 from model.errors import InputError
 from model.io.cloud import MESH_SUFFIXES, load_labels, load_mesh, load_npy, sample_mesh
-from model.io.depth import DepthObject, Intrinsics, object_from_depth, read_depth, read_mask
+from model.io.depth import DepthObject, read_object
 
 from ..errors import UnsupportedMediaType
 from ..settings import Settings
@@ -147,15 +147,12 @@ async def _depth_object(depth_part: UploadFile, mask_part: UploadFile | None, op
     if getattr(opts, "units", "m") != "m":
         raise InputError("a depth image's points are in metres in the camera's frame: leave units out", "units")
     data = await depth_part.read()
-    mask_data = None if mask_part is None else await mask_part.read()
-    k = Intrinsics.of(opts.intrinsics.model_dump())
-
-    def find() -> DepthObject:
-        depth = read_depth(data, depth_part.filename or "", opts.depth_units)
-        mask = None if mask_data is None else read_mask(mask_data, mask_part.filename or "", depth.shape)
-        return object_from_depth(depth, k, mask, seed=int(getattr(opts, "seed", 0)))
-
-    return await asyncio.to_thread(find)
+    mask = None if mask_part is None else await mask_part.read()
+    mask_name = "" if mask_part is None else mask_part.filename or ""
+    seed = int(getattr(opts, "seed", 0))
+    intr = opts.intrinsics.model_dump()
+    name = depth_part.filename or ""
+    return await asyncio.to_thread(read_object, data, name, intr, mask, mask_name, opts.depth_units, seed)
 
 
 def _form_value(text: str):

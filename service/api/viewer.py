@@ -181,7 +181,7 @@ async def cloud(request: Request, owner: str | None = Depends(require_key)) -> R
 
 
 async def _depth_cloud(form) -> Response:
-    from model.io.depth import Intrinsics, object_from_depth, read_depth, read_mask
+    from model.io.depth import read_object
 
     try:
         intr = json.loads(form.get("intrinsics") or "null")
@@ -189,18 +189,14 @@ async def _depth_cloud(form) -> Response:
         raise InputError("intrinsics must be a JSON object {fx, fy, cx, cy}", "intrinsics") from None
     if intr is None:
         raise InputError("a depth image needs the camera's intrinsics: {fx, fy, cx, cy} in pixels", "intrinsics")
-    k = Intrinsics.of(intr)
     depth_part, mask_part = form.get("depth"), form.get("mask")
     data = await depth_part.read()
-    mask_data = await mask_part.read() if isinstance(mask_part, UploadFile) else None
+    has_mask = isinstance(mask_part, UploadFile)
+    mask = await mask_part.read() if has_mask else None
+    mask_name = (mask_part.filename or "") if has_mask else ""
     units = form.get("depth_units") or None
-
-    def find():
-        depth = read_depth(data, depth_part.filename or "", units)
-        mask = None if mask_data is None else read_mask(mask_data, mask_part.filename or "", depth.shape)
-        return object_from_depth(depth, k, mask)
-
-    found = await asyncio.to_thread(find)
+    name = depth_part.filename or ""
+    found = await asyncio.to_thread(read_object, data, name, intr, mask, mask_name, units)
     plane = None if found.plane is None else {"normal": found.plane[0].tolist(), "point": found.plane[1].tolist()}
     body = {
         "points": np.round(found.points, 6).tolist(),

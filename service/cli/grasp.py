@@ -97,12 +97,12 @@ def _depth_flags(p: argparse.ArgumentParser) -> None:
 
 def depth_object(args: argparse.Namespace):
     """The object in the depth image ``args.input`` (:func:`model.io.depth.object_from_depth`)."""
-    from model.io.depth import Intrinsics, object_from_depth, read_depth, read_mask
+    from model.io.depth import read_object
 
-    k = Intrinsics.of(parse_numbers(args.intrinsics, 4, "--intrinsics", "intrinsics"))
-    depth = read_depth(Path(args.input).read_bytes(), args.input, args.depth_units)
-    mask = None if args.mask is None else read_mask(Path(args.mask).read_bytes(), args.mask, depth.shape)
-    return object_from_depth(depth, k, mask, seed=args.seed)
+    k = parse_numbers(args.intrinsics, 4, "--intrinsics", "intrinsics")
+    mask = None if args.mask is None else Path(args.mask).read_bytes()
+    data = Path(args.input).read_bytes()
+    return read_object(data, args.input, k, mask, args.mask or "", args.depth_units, args.seed)
 
 
 def parse_numbers(text: str | None, count: int, option: str, field: str) -> list[float] | None:

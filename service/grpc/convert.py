@@ -20,7 +20,7 @@ from model.dcog.scene import Scene
 from model.errors import InputError
 from model.hand.topology import FINGERS
 from model.io.cloud import MESH_SUFFIXES, load_mesh, load_npy, sample_mesh
-from model.io.depth import DepthObject, Intrinsics, object_from_depth, read_depth, read_mask
+from model.io.depth import DepthObject, read_object
 from model.pipeline import ContactMaps
 
 from ..jobs.base import JobView
@@ -97,10 +97,9 @@ def _depth_object(d: pb.DepthImage, seed: int) -> DepthObject:
     if not d.HasField("intrinsics"):
         raise InputError("a depth image needs the camera's intrinsics: {fx, fy, cx, cy} in pixels", "intrinsics")
     k = d.intrinsics
-    intr = Intrinsics.of({"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy})
-    depth = read_depth(d.data, d.format, d.depth_units or None)
-    mask = None if not d.mask else read_mask(d.mask, "mask." + (d.mask_format or "png").lstrip("."), depth.shape)
-    return object_from_depth(depth, intr, mask, seed=seed)
+    intr = {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy}
+    mask_name = "mask." + (d.mask_format or "png").lstrip(".")
+    return read_object(d.data, d.format, intr, d.mask or None, mask_name, d.depth_units or None, seed)
 
 
 def _plain_points(cloud: pb.Cloud, source: str, settings: Settings, seed: int, units: str) -> tuple[np.ndarray, str]:
