@@ -136,13 +136,14 @@ def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
     return sample_mesh(mesh, settings.mesh_samples, seed)
 
 
-def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple:
-    """(points (N, 3), units, n_samples, seed, camera or None, remove_outliers) for
-    :meth:`Runtime.contact_maps`, which checks them."""
+def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[tuple, list[str]]:
+    """((points (N, 3), units, n_samples, seed, camera or None, remove_outliers) for
+    :meth:`Runtime.contact_maps`, which checks them; what reading a depth image found)."""
     seed = seed_of(req)
     points, units, depth = cloud_input(req.cloud, settings, seed)
     camera = _camera(req) if _camera(req) is not None or depth is None else [0.0, 0.0, 0.0]
-    return points, units, _opt(req, "n_samples", 1), seed, camera, _opt(req, "remove_outliers", True)
+    args = (points, units, _opt(req, "n_samples", 1), seed, camera, _opt(req, "remove_outliers", True))
+    return args, [] if depth is None else list(depth.notes)
 
 
 def _camera(req) -> list[float] | None:
@@ -206,13 +207,15 @@ def wait_of(req: pb.GraspRequest, settings: Settings) -> float:
 
 
 # ---------------------------------------------------------------- responses
-def contact_maps_message(maps: ContactMaps, hand_name: str, hand_hash: str) -> pb.ContactMapsResponse:
+def contact_maps_message(
+    maps: ContactMaps, hand_name: str, hand_hash: str, input_notes: list[str] = ()
+) -> pb.ContactMapsResponse:
     return pb.ContactMapsResponse(
         maps=[pb.LabelMap(labels=row.tolist()) for row in np.asarray(maps.labels, dtype=np.int64)],
         fingers=FINGER_NAMES,
         source=maps.source,
         seed=int(maps.seed),
-        notes=list(maps.notes),
+        notes=[*input_notes, *maps.notes],
         hand_model=pb.HandModel(name=hand_name, hash=hand_hash),
     )
 

@@ -189,9 +189,9 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
     # --- the methods ---
     @_rpc
     async def ContactMaps(self, request, context, owner):
-        args = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
+        args, notes = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
         maps = await self.rt.contact_maps(*args)
-        return convert.contact_maps_message(maps, self.rt.hand.name, self.rt.hand.hash)
+        return convert.contact_maps_message(maps, self.rt.hand.name, self.rt.hand.hash, notes)
 
     @_rpc
     async def Grasp(self, request, context, owner):

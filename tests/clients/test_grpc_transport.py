@@ -32,7 +32,7 @@ from graingrasp_client import (
 )
 from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
-from graingrasp_client.inputs import options_body
+from graingrasp_client.inputs import depth_input, options_body
 
 from service.harness import ServiceProcess, http_json
 
@@ -423,6 +423,9 @@ def test_a_depth_image_over_both_transports(svc):
         assert a.plane_clearance >= -0.002 - 1e-9 and b.plane_clearance == pytest.approx(a.plane_clearance, abs=1e-9)
         np.testing.assert_allclose(b.transl, a.transl, atol=1e-9)
         assert np.linalg.norm(a.transl - (lo + hi) / 2) < 0.2 and a.notes == b.notes
+        ma, mb = (c.contact_maps(depth_input(depth, intr)) for c in (http, rpc))
+        np.testing.assert_array_equal(mb.labels, ma.labels)
+        assert mb.notes == ma.notes and any("table plane was fitted" in n for n in mb.notes)
         with pytest.raises(InvalidInput) as e:
             rpc.grasp_depth(depth, (0, 500, 160, 120), **SMALL)
         assert e.value.field == "cloud.depth.intrinsics.fx"

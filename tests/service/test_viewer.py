@@ -329,6 +329,7 @@ def test_a_partial_example_and_a_depth_image_come_with_their_camera_and_table(sv
 
 def test_page_draws_a_partial_view_with_its_camera_and_grasps_it(svc, browser):
     d = browser
+    d.get_log("browser")  # what earlier tests left in the log (a refused upload is one) is theirs
     open_page(d, svc)
     d.find_element("id", "partial").click()
     choose_example(d, "cylinder")
