@@ -224,7 +224,7 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
     """(mesh to score against, cloud (N, 3), scene or None, facts) for one case seen as ``view``."""
     from .dcog.scene import Scene, SupportPlane
     from .io.cloud import sample_mesh
-    from .objects.views import camera_view, resting_on_table
+    from .objects.views import camera_view, resting_on_table, stray_points
 
     mesh, pts = case_object(case, cfg)
     if view == "full":
@@ -235,7 +235,8 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
         lo, hi = pts.min(0), pts.max(0)
         k = int(round(0.05 * len(pts)))
         noisy = pts.copy()
-        noisy[rng.choice(len(pts), k, replace=False)] = (lo + hi) / 2 + (rng.random((k, 3)) - 0.5) * 2 * (hi - lo)
+        strays = stray_points(lo, hi, k, rng)  # drawn before the indices, as the committed figures were
+        noisy[rng.choice(len(pts), k, replace=False)] = strays
         return mesh, noisy, None, {"outliers": k}
     if view == "table":
         rest = resting_on_table(mesh)

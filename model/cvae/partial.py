@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from ..dcog.occlusion import mirror_completion
 from ..errors import InputError
-from ..objects.views import visible_mask
+from ..objects.views import stray_points, visible_mask
 
 #: A mirrored point within this of a labelled true point takes its label.
 LABEL_RADIUS_M = 0.005
@@ -38,7 +38,7 @@ def partial_example(points: np.ndarray, labels: np.ndarray, rng: np.random.Gener
     ray = (vis - cam) / np.linalg.norm(vis - cam, axis=1, keepdims=True)
     vis = vis + ray * rng.normal(0.0, rng.uniform(*NOISE_M), size=(len(vis), 1))
     k = int(round(rng.uniform(*STRAY_FRACTION) * len(vis)))
-    strays = (lo + hi) / 2 + (rng.random((k, 3)) - 0.5) * 2 * (hi - lo)
+    strays = stray_points(lo, hi, k, rng)
     try:
         back = mirror_completion(vis, cam)
     except InputError:  # a degenerate view (a sliver of points): keep what was seen

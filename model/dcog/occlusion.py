@@ -207,12 +207,15 @@ class OcclusionGrid:
     back: Tensor
 
     @classmethod
-    def build(cls, points: np.ndarray, camera: np.ndarray, dtype=torch.float32, device="cpu") -> OcclusionGrid:
-        """points: (N, 3) the visible cloud; camera: (3,) where it was seen from (both internal
-        frame, metres). Raises InputError when the camera sits inside the cloud or behind part
-        of it."""
+    def build(
+        cls, points: np.ndarray, camera: np.ndarray, dtype=torch.float32, device="cpu", back: np.ndarray | None = None
+    ) -> OcclusionGrid:
+        """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
+        guessed back when already made (:func:`mirror_completion`; else it is made here), all in
+        the internal frame, metres. Raises InputError when the camera sits inside the cloud or
+        behind part of it."""
         image, q = DepthImage.of(points, camera)
-        r = 2 * symmetry_centre(image, q) - q
+        r = 2 * symmetry_centre(image, q) - q if back is None else (back - image.camera) @ image.rotation.T
         ij, inside = image.cells(r)
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])

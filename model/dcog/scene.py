@@ -77,11 +77,12 @@ class Scene:
     """support_plane: the surface the object stands on, or None; camera: (3,) where the cloud was
     seen from (caller frame and units), or None for a cloud of the whole surface; seen: (N, 3) the
     points the camera saw, when the cloud DCoG gets also holds a guessed back
-    (:meth:`completed`); None: the whole cloud is what it saw."""
+    (:meth:`completed`), and back: (M, 3) that back; None: the whole cloud is what it saw."""
 
     support_plane: SupportPlane | None = None
     camera: np.ndarray | None = None
     seen: np.ndarray | None = None
+    back: np.ndarray | None = None
 
     @classmethod
     def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
@@ -102,7 +103,7 @@ class Scene:
         back = mirror_completion(p, self.camera)
         if self.support_plane is not None:  # nothing of the object lies under its table
             back = back[self.support_plane.clearance(back) >= 0]
-        return np.concatenate([p, back]), replace(self, seen=p)
+        return np.concatenate([p, back]), replace(self, seen=p, back=back)
 
     def check(self, points: np.ndarray, units: str) -> None:
         """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
@@ -139,7 +140,8 @@ class Scene:
         if self.camera is not None:
             c = self.camera * frame.scale - frame.centroid_m
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
-            occ = OcclusionGrid.build(seen, c, dtype, device)
+            back = None if self.back is None else self.back * frame.scale - frame.centroid_m
+            occ = OcclusionGrid.build(seen, c, dtype, device, back)
         return SceneTerms(plane, occ)
 
 

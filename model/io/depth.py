@@ -185,6 +185,15 @@ class DepthObject:
     plane: tuple[np.ndarray, np.ndarray] | None
     notes: list[str] = field(default_factory=list)
 
+    def sensor(self, camera=None, support_plane: dict | None = None) -> tuple[list[float], dict | None]:
+        """(camera, support plane {"normal", "point"}): the ones a request gives, else this
+        image's: the camera at the origin of its frame and the fitted table."""
+        if camera is None:
+            camera = [0.0, 0.0, 0.0]
+        if support_plane is None and self.plane is not None:
+            support_plane = {"normal": self.plane[0].tolist(), "point": self.plane[1].tolist()}
+        return list(camera), support_plane
+
 
 def object_from_depth(
     depth: np.ndarray, k: Intrinsics, mask: np.ndarray | None = None, seed: int = 0, max_points: int = MAX_POINTS

@@ -34,6 +34,12 @@ class View:
     outliers: np.ndarray
 
 
+def stray_points(lo: np.ndarray, hi: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """(k, 3) points uniform inside twice the box lo..hi (about its centre): stray returns."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    return (lo + hi) / 2 + (rng.random((k, 3)) - 0.5) * 2 * (hi - lo)
+
+
 def visible_mask(points: np.ndarray, camera: np.ndarray, gamma: float = HPR_GAMMA) -> np.ndarray:
     """points: (N, 3); camera: (3,) -> (N,) bool, the points hidden-point removal keeps."""
     p = np.asarray(points, dtype=np.float64) - camera
@@ -83,10 +89,8 @@ def camera_view(
     out = np.zeros(len(pts), dtype=bool)
     k = int(round(outlier_fraction * len(pts)))
     if k:
-        lo, hi = mesh.bounds
-        centre, half = (lo + hi) / 2, (hi - lo)
         idx = rng.choice(len(pts), size=k, replace=False)
-        pts[idx] = centre + (rng.random((k, 3)) - 0.5) * 2 * half
+        pts[idx] = stray_points(*mesh.bounds, k, rng)
         out[idx] = True
     return View(pts, cam, float(seen.mean()), out)
 

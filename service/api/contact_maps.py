@@ -30,7 +30,7 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
     got = await read_body(request, ContactMapsRequest, ContactMapsOptions, rt.settings)
     body = got.options
     pts = body.cloud() if got.points is None else got.points
-    camera = body.camera if body.camera is not None or got.depth is None else (0.0, 0.0, 0.0)
+    camera = body.camera if got.depth is None else got.depth.sensor(body.camera)[0]
     maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed, camera, body.remove_outliers)
     notes = ([] if got.depth is None else got.depth.notes) + maps.notes
     return ContactMapsResponse(

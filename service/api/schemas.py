@@ -175,9 +175,7 @@ class GraspOptions(_DepthOptions):
             contact_map = labels_array(self.contact_map)
         camera, plane = self.camera, None if self.support_plane is None else self.support_plane.model_dump()
         if depth is not None:
-            camera = camera if camera is not None else (0.0, 0.0, 0.0)
-            if plane is None and depth.plane is not None:
-                plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
+            camera, plane = depth.sensor(camera, plane)
         return GraspSpec(
             points=points,
             units=self.units,

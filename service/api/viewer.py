@@ -197,11 +197,11 @@ async def _depth_cloud(form) -> Response:
     units = form.get("depth_units") or None
     name = depth_part.filename or ""
     found = await asyncio.to_thread(read_object, data, name, intr, mask, mask_name, units)
-    plane = None if found.plane is None else {"normal": found.plane[0].tolist(), "point": found.plane[1].tolist()}
+    camera, plane = found.sensor()
     body = {
         "points": np.round(found.points, 6).tolist(),
         "units": "m",
-        "camera": [0.0, 0.0, 0.0],
+        "camera": camera,
         "support_plane": plane,
         "notes": found.notes,
     }

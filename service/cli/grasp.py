@@ -124,11 +124,7 @@ def scene_options(args: argparse.Namespace, depth=None) -> tuple[list[float] | N
     camera = parse_numbers(args.camera, 3, "--camera", "camera")
     plane = parse_numbers(getattr(args, "support_plane", None), 6, "--support-plane", "support_plane")
     plane = None if plane is None else {"normal": plane[:3], "point": plane[3:]}
-    if depth is not None:
-        camera = camera if camera is not None else [0.0, 0.0, 0.0]
-        if plane is None and depth.plane is not None:
-            plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
-    return camera, plane
+    return (camera, plane) if depth is None else depth.sensor(camera, plane)
 
 
 def _remote_flags(p: argparse.ArgumentParser) -> None:
@@ -362,7 +358,7 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         settings = Settings()
         depth = depth_object(args) if args.intrinsics else None
         if depth is not None:
-            points, camera = depth.points, camera if camera is not None else [0.0, 0.0, 0.0]
+            points, camera = depth.points, depth.sensor(camera)[0]
         else:
             points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
         asset = cached_hand_asset(settings.mano_model)

@@ -141,7 +141,7 @@ def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[t
     :meth:`Runtime.contact_maps`, which checks them; what reading a depth image found)."""
     seed = seed_of(req)
     points, units, depth = cloud_input(req.cloud, settings, seed)
-    camera = _camera(req) if _camera(req) is not None or depth is None else [0.0, 0.0, 0.0]
+    camera = _camera(req) if depth is None else depth.sensor(_camera(req))[0]
     args = (points, units, _opt(req, "n_samples", 1), seed, camera, _opt(req, "remove_outliers", True))
     return args, [] if depth is None else list(depth.notes)
 
@@ -157,9 +157,7 @@ def scene_of(req: pb.GraspRequest, depth: DepthObject | None = None) -> Scene:
     if req.HasField("support_plane"):
         plane = {"normal": list(req.support_plane.normal), "point": list(req.support_plane.point)}
     if depth is not None:
-        camera = camera if camera is not None else [0.0, 0.0, 0.0]
-        if plane is None and depth.plane is not None:
-            plane = {"normal": depth.plane[0].tolist(), "point": depth.plane[1].tolist()}
+        camera, plane = depth.sensor(camera, plane)
     return scene_from(camera, plane)
 
 
