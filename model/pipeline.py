@@ -15,30 +15,51 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
-from .contact.proposer import propose_contacts
+from .contact.annotate import scaled_k
+from .contact.proposer import PATCH_PER_3000, propose_contacts
+from .contact.regions import (
+    AVOID_CLEARANCE_M,
+    AVOID_CONTACT_GAP_M,
+    MIN_CONTACT_POINTS,
+    PointRegion,
+    avoid_mask,
+    contact_mask,
+)
 from .cvae.network import ContactCVAE
 from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
-from .dcog.inputs import validate_cloud
+from .dcog.inputs import unit_scale, validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .dcog.optimizer import Progress
 from .dcog.scene import Scene
 from .errors import InputError
+from .evaluation.diversity import cluster_diversity, tip_spread
 from .geometry.outliers import outlier_mask
 from .hand.asset import HandAsset
 from .hand.layer import HandLayer
+from .hand.mirror import SIDES, mirror_asset, mirror_points
 from .hand.regions import hand_regions
 from .hand.topology import FINGERS
-from .ranking import DEFAULT_ANSWER, DEFAULT_RULE, best_of, candidate_probabilities, choose_answer
+from .ranking import (
+    DEFAULT_ANSWER,
+    DEFAULT_RULE,
+    MAX_GRASPS,
+    MIN_DISTINCT_M,
+    best_of,
+    candidate_probabilities,
+    choose_answer,
+    distinct_grasps,
+)
 from .result import Grasp, RankedCandidate
 from .weights import WeightsInfo, describe_weights, resolve_weights
 
@@ -80,6 +101,68 @@ def _spread(labels: np.ndarray, kept: np.ndarray) -> np.ndarray:
     return full
 
 
+def _on_cloud(region: PointRegion | None, inside: np.ndarray | None, kept: np.ndarray, cloud: np.ndarray):
+    """A region's (N,) mask over the input, carried onto the cloud DCoG runs on: the kept points
+    then any guessed back. A mask names input points only; a box or sphere also takes the back's."""
+    if region is None:
+        return None
+    if region.kind == "mask":
+        return np.concatenate([inside[kept], np.zeros(len(cloud) - int(kept.sum()), dtype=bool)])
+    return region.select(cloud)
+
+
+def _allowed(
+    contact: np.ndarray | None, avoid: np.ndarray | None, cloud: np.ndarray, scale: float
+) -> np.ndarray | None:
+    """The points a fingertip may be given: inside the contact region, and AVOID_CONTACT_GAP_M
+    from the avoid one (cloud: (M, 3) the masks' points; scale: metres per unit)."""
+    if contact is None and avoid is None:
+        return None
+    out = np.ones(len(cloud), dtype=bool)
+    if contact is not None:
+        out &= contact
+    if avoid is not None:
+        gap = cKDTree(cloud[avoid]).query(cloud, distance_upper_bound=AVOID_CONTACT_GAP_M / scale)[0]
+        out &= ~avoid & ~np.isfinite(gap)
+    if contact is not None and out.sum() < MIN_CONTACT_POINTS:
+        raise InputError(
+            f"contact_region keeps {int(out.sum())} points clear of avoid_region; a grasp needs at least "
+            f"{MIN_CONTACT_POINTS}",
+            "contact_region",
+        )
+    return out
+
+
+def _violates_avoid(c, scale: float) -> bool:
+    """c: a GraspCandidate (caller units, ``scale`` metres each); True when it comes closer than
+    AVOID_CLEARANCE_M to its avoid region."""
+    return c.avoid_clearance is not None and c.avoid_clearance * scale < AVOID_CLEARANCE_M
+
+
+def _clear_of_avoid_first(res: GraspResult) -> tuple[GraspResult, list[str]]:
+    """The run with candidates that keep clear of the avoid region ahead of those that do not,
+    each group in its order; a note when none keeps clear."""
+    bad = [_violates_avoid(c, res.frame.scale) for c in res.candidates]
+    order = [i for i, b in enumerate(bad) if not b] + [i for i, b in enumerate(bad) if b]
+    cands = [replace(res.candidates[i], rank=r) for r, i in enumerate(order)]
+    notes = []
+    if all(bad):
+        mm = res.candidates[0].avoid_clearance * res.frame.scale * 1e3
+        notes.append(
+            f"no candidate kept {AVOID_CLEARANCE_M * 1e3:.0f} mm from avoid_region: the answer comes {mm:.1f} mm"
+        )
+    return replace(res, candidates=cands), notes
+
+
+def _check_map_options(finger_weights: tuple[float, ...], temperature: float) -> None:
+    if len(finger_weights) != 5 or not all(np.isfinite(w) and w >= 0 for w in finger_weights):
+        raise InputError(f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}", "finger_weights")
+    if not (np.isfinite(temperature) and temperature >= 0):
+        raise InputError(f"temperature must be finite and >= 0, got {temperature}", "temperature")
+    if not any(w > 0 for w in finger_weights):
+        raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
+
+
 def fingers_present(labels: np.ndarray) -> tuple[bool, ...]:
     counts = np.bincount(np.asarray(labels, dtype=np.int64), minlength=6)
     return tuple(bool(counts[c] > 0) for c in range(1, 6))
@@ -105,8 +188,17 @@ class GraspPipeline:
         classifier: TrainedClassifier | None = None,
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
+        left: HandAsset | None = None,
     ):
+        if asset.side != "right":
+            raise InputError(f"the pipeline's hand must be a right hand, got a {asset.side} one", "hand")
+        if left is not None and left.side != "left":
+            raise InputError(f"left must be a left hand, got a {left.side} one", "left")
         self.asset = asset
+        #: The left hand: a user's, or this right hand mirrored (:mod:`model.hand.mirror`).
+        self.left_asset = left if left is not None else mirror_asset(asset)
+        self._left_runner: GraspPipeline | None = None if left is not None else self
+        self._dtype = dtype
         self.device = device
         self.layer = HandLayer(asset, dtype=dtype).to(device)
         self.regions = hand_regions(asset)
@@ -133,9 +225,11 @@ class GraspPipeline:
         classifier: str | Path | None = "shipped",
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
+        left: HandAsset | None = None,
     ) -> GraspPipeline:
         """The pipeline of a hand and two weights files, each 'shipped' (this package's), a path,
-        or 'none' / None (geometric maps; no classifier). Raises the loaders' InputError for a
+        or 'none' / None (geometric maps; no classifier); left: a left hand of its own (a user's
+        MANO_LEFT.pkl), or None for ``hand`` mirrored. Raises the loaders' InputError for a
         missing or bad file."""
         loaded: dict[str, object] = {}
         weights = []
@@ -146,9 +240,24 @@ class GraspPipeline:
             loaded[part] = load(path, device)
             module = loaded[part] if part == "cvae" else loaded[part].model
             weights.append(describe_weights(part, str(spec), path, module))
-        pipe = cls(hand, loaded.get("cvae"), loaded.get("classifier"), device=device, dtype=dtype)
+        pipe = cls(hand, loaded.get("cvae"), loaded.get("classifier"), device=device, dtype=dtype, left=left)
         pipe.weights = weights
         return pipe
+
+    def hand(self, side: str = "right") -> HandAsset:
+        """The hand of that side ('right' or 'left')."""
+        if side not in SIDES:
+            raise InputError(f"hand must be one of {SIDES}, got {side!r}", "hand")
+        return self.asset if side == "right" else self.left_asset
+
+    def _mirror_runner(self) -> GraspPipeline:
+        """The right-hand pipeline whose grasps, mirrored, are the left hand's: this one for a left
+        hand that is this right one mirrored, else one over the left hand's mirror image."""
+        if self._left_runner is None:
+            self._left_runner = GraspPipeline(
+                mirror_asset(self.left_asset), self.cvae, self.classifier, device=self.device, dtype=self._dtype
+            )
+        return self._left_runner
 
     def contact_maps(
         self,
@@ -161,43 +270,78 @@ class GraspPipeline:
         temperature: float = 1.0,
         remove_outliers: bool = True,
         camera=None,
+        contact_region: PointRegion | None = None,
+        avoid_region: PointRegion | None = None,
+        hand: str = "right",
     ) -> ContactMaps:
         """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of
         z ~ N(0, temperature² I). Every finger with a non-zero weight (thumb..pinky) gets points in
         every map, the others none. Outliers (:mod:`model.geometry.outliers`) are left out unless
         ``remove_outliers`` is False; they get label 0 and a note says how many. camera: (3,) where
         a one-sided cloud was seen from (its frame and units): the maps are drawn on the cloud with
-        its guessed back (:meth:`model.dcog.scene.Scene.completed`) and returned for its points."""
+        its guessed back (:meth:`model.dcog.scene.Scene.completed`) and returned for its points.
+        contact_region / avoid_region (:mod:`model.contact.regions`): fingers get points inside
+        the one and outside the other only. hand 'left': the maps of the mirrored cloud (the CVAE
+        learnt right hands), which are the left hand's point for point."""
+        if hand not in SIDES:
+            raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if source not in MAP_SOURCES:
             raise InputError(f"map source must be one of {MAP_SOURCES}, got {source!r}", "source")
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
-        if len(finger_weights) != 5 or not all(np.isfinite(w) and w >= 0 for w in finger_weights):
-            raise InputError(
-                f"finger_weights needs 5 finite values >= 0, got {tuple(finger_weights)}", "finger_weights"
-            )
-        if not (np.isfinite(temperature) and temperature >= 0):
-            raise InputError(f"temperature must be finite and >= 0, got {temperature}", "temperature")
-        if not any(w > 0 for w in finger_weights):
-            raise InputError("finger_weights are all 0: no finger would touch the object", "finger_weights")
+        _check_map_options(finger_weights, temperature)
         kept, notes = kept_points(points, units, remove_outliers)
-        seen = np.asarray(points, dtype=np.float64)[kept]
-        shown, _ = Scene.of(camera=camera).completed(seen)
-        pts, _ = validate_cloud(shown, units)
-        notes += size_notes(object_size(pts))
+        p = np.asarray(points, dtype=np.float64)
+        c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
+        scene = Scene.of(camera=camera)
+        if hand == "left":
+            p, scene = mirror_points(p), scene.mirrored()
+            contact_region = None if contact_region is None else contact_region.mirrored()
+            avoid_region = None if avoid_region is None else avoid_region.mirrored()
+        cloud, _ = scene.completed(p[kept])
+        allowed = _allowed(
+            _on_cloud(contact_region, c_in, kept, cloud),
+            _on_cloud(avoid_region, a_in, kept, cloud),
+            cloud,
+            unit_scale(units),
+        )
+        labels, used, more = self._draw(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed)
+        return ContactMaps(_spread(labels[:, : int(kept.sum())], kept), used, seed, notes + more)
+
+    def _draw(
+        self,
+        cloud: np.ndarray,
+        units: str,
+        n_samples: int,
+        seed: int,
+        source: str,
+        finger_weights: tuple[float, ...],
+        temperature: float,
+        allowed: np.ndarray | None,
+    ) -> tuple[np.ndarray, str, list[str]]:
+        """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
+        labels, the source used, notes); allowed: (M,) the points fingers may get, or None."""
+        pts, _ = validate_cloud(cloud, units)
+        notes = size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
             notes += [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
-            labels = np.stack([propose_contacts(pts, seed=seed + s) for s in range(n_samples)])
+            ids = np.arange(len(pts)) if allowed is None else np.flatnonzero(allowed)
+            labels = np.zeros((n_samples, len(pts)), dtype=np.int64)
+            # A region's patches are as large as the whole cloud's would be, up to a tenth of it.
+            k = None if allowed is None else min(scaled_k(len(pts), PATCH_PER_3000), max(1, len(ids) // 10))
+            for s in range(n_samples):
+                labels[s, ids] = propose_contacts(pts[ids], seed=seed + s, patch_k=k)
             for c, w in enumerate(finger_weights, start=1):
                 if w <= 0:
                     labels[labels == c] = 0
-            return ContactMaps(_spread(labels[:, : len(seen)], kept), "geometric", seed, notes)
+            return labels, "geometric", notes
         dtype = next(self.cvae.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
-        labels = self.cvae.sample(xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature)
-        labels = labels.cpu().numpy()
-        return ContactMaps(_spread(labels[:, : len(seen)].astype(np.int64), kept), "cvae", seed, notes)
+        labels = self.cvae.sample(
+            xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature, allowed=allowed
+        )
+        return labels.cpu().numpy().astype(np.int64), "cvae", notes
 
     def run(
         self,
@@ -211,29 +355,42 @@ class GraspPipeline:
         answer: str = DEFAULT_ANSWER,
         scene: Scene | None = None,
         remove_outliers: bool = True,
+        contact_region: PointRegion | None = None,
+        avoid_region: PointRegion | None = None,
     ) -> GraspResult:
-        """One DCoG run: the given map, or one sampled from ``source`` with ``config.seed`` that gives
-        every finger with a non-zero weight its points; E_net when a classifier for this hand is
-        loaded and ``use_net``; the answer among DCoG's candidates chosen by ``answer``
-        (:func:`model.ranking.choose_answer`: "hold", the classifier's hold head, or "dcog");
-        scene: a support plane and camera in the points' frame and units (E_scene), or None; with a
-        camera the cloud is taken as what it saw, and its mirror image through the silhouette's
-        rim is added as the unseen back (:meth:`model.dcog.scene.Scene.completed`) for the map
-        and DCoG. Statistical outliers are left out unless ``remove_outliers`` is False. The map
-        in the result keeps one label per input point (0 at outliers); ``result.cloud`` is what
-        DCoG ran on when that is not the input."""
+        """One DCoG run of the right hand: the given map, or one sampled from ``source`` with
+        ``config.seed`` that gives every finger with a non-zero weight its points; E_net when a
+        classifier for this hand is loaded and ``use_net``; the answer among DCoG's candidates
+        chosen by ``answer`` (:func:`model.ranking.choose_answer`: "hold", the classifier's hold
+        head, or "dcog"); scene: a support plane and camera in the points' frame and units
+        (E_scene), or None; with a camera the cloud is taken as what it saw, and its mirror image
+        through the silhouette's rim is added as the unseen back
+        (:meth:`model.dcog.scene.Scene.completed`) for the map and DCoG. Statistical outliers are
+        left out unless ``remove_outliers`` is False. contact_region: a drawn map gives fingers
+        points inside it only; avoid_region: none inside it, and E_scene keeps every hand vertex
+        :data:`~model.contact.regions.AVOID_CLEARANCE_M` from its points
+        (:mod:`model.contact.regions`). The map in the result keeps one label per input point (0
+        at outliers); ``result.cloud`` is what DCoG ran on when that is not the input."""
         config = config or DCoGConfig()
         notes = list(self.notes)
         kept, clean_notes = kept_points(points, units, remove_outliers)
         notes += clean_notes
+        p = np.asarray(points, dtype=np.float64)
+        c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
         scene = scene or Scene()
-        pts, scene = scene.completed(np.asarray(points, dtype=np.float64)[kept])
+        pts, scene = scene.completed(p[kept])
         if scene.seen is not None:
             notes.append(f"the camera saw one side: {len(scene.seen)} mirrored points stand in for the unseen back")
+        avoid = _on_cloud(avoid_region, a_in, kept, pts)
+        if avoid is not None:
+            scene = replace(scene, avoid=pts[avoid])
         if contact_map is None:
-            maps = self.contact_maps(pts, units, 1, config.seed, source, config.finger_weights, 1.0, False)
-            labels, map_source = maps.labels[0], maps.source
-            notes += maps.notes
+            allowed = _allowed(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
+            draws, map_source, more = self._draw(
+                pts, units, 1, config.seed, source, config.finger_weights, 1.0, allowed
+            )
+            labels = draws[0]
+            notes += more
         else:
             map_source = "given"
             given = np.asarray(contact_map)
@@ -258,6 +415,9 @@ class GraspPipeline:
         )
         res, answer_notes = self.answer(res, answer, pts, config.seed)
         notes += answer_notes
+        if scene.avoid is not None:
+            res, avoid_notes = _clear_of_avoid_first(res)
+            notes += avoid_notes
         res.contact_source = map_source
         if not kept.all() or len(pts) > len(kept):
             res.contact_map = _spread(res.contact_map[: int(kept.sum())], kept)
@@ -286,13 +446,48 @@ class GraspPipeline:
         rank: str = DEFAULT_RULE,
         scene: Scene | None = None,
         remove_outliers: bool = True,
+        contact_region: PointRegion | None = None,
+        avoid_region: PointRegion | None = None,
+        hand: str = "right",
+        n_grasps: int = 1,
     ) -> Grasp:
         """Grasps of ``n_samples`` contact maps (the given one each time, or draws from ``source``,
         sample s with seed ``config.seed + s`` for its map and its DCoG run), pooled into one
         ranked :class:`~model.result.Grasp`; ``answer`` chooses within each run
-        (:meth:`run`), ``rank`` among the runs (:meth:`pool`); scene and remove_outliers as in
-        :meth:`run`. points: (N, 3) in ``units``.
+        (:meth:`run`), ``rank`` among the runs (:meth:`pool`); scene, remove_outliers and the
+        regions as in :meth:`run`. points: (N, 3) in ``units``. hand: 'right', or 'left' for
+        the right hand's grasps of the cloud mirrored through x = 0, mirrored back
+        (:mod:`model.hand.mirror`): MANO parameters in the left hand's convention. n_grasps: how
+        many distinct grasps ``selected`` names (:meth:`pool`).
         progress(done, total) counts DCoG iterations over all samples."""
+        if hand not in SIDES:
+            raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
+        if hand == "left":
+            p = np.asarray(points, dtype=np.float64)
+            # Region masks are read on the caller's cloud first: a mask's meaning does not move.
+            contact_mask(contact_region, p, None)
+            avoid_mask(avoid_region, p, None)
+            g = self._mirror_runner().grasp(
+                mirror_points(p),
+                units,
+                config,
+                n_samples,
+                contact_map,
+                source,
+                progress,
+                answer,
+                rank,
+                None if scene is None else scene.mirrored(),
+                remove_outliers,
+                None if contact_region is None else contact_region.mirrored(),
+                None if avoid_region is None else avoid_region.mirrored(),
+                n_grasps=n_grasps,
+            )
+            notes = ["left hand: the right hand's grasp of the cloud mirrored in x, mirrored back"]
+            notes += list(self.left_asset.meta.get("notes", []))
+            out = g.mirrored(self.left_asset.identity())
+            out.notes = notes + out.notes
+            return out
         config = config or DCoGConfig()
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
@@ -316,9 +511,11 @@ class GraspPipeline:
                     answer=answer,
                     scene=scene,
                     remove_outliers=remove_outliers,
+                    contact_region=contact_region,
+                    avoid_region=avoid_region,
                 )
             )
-        return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0)
+        return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0, n_grasps=n_grasps)
 
     def pool(
         self,
@@ -328,16 +525,24 @@ class GraspPipeline:
         pen_threshold: float = 0.0,
         seed: int = 0,
         started: float | None = None,
+        n_grasps: int = 1,
     ) -> Grasp:
         """The runs' candidates in one list: the runs ranked by ``rank``
         (:func:`model.ranking.best_of`), then each run's candidates in its own order, with the
         classifier's p(good) and p(holds) of every candidate. points: (N, 3) the cloud the runs
         were grasped on, in their frame and units; started: ``time.perf_counter()`` when the work
-        began (for ``timings["total_s"]``; default: now)."""
+        began (for ``timings["total_s"]``; default: now); n_grasps: up to this many grasps whose
+        fingertips lie MIN_DISTINCT_M apart on average are named in ``selected``, best first by
+        the classifier's hold (else success) probability (:func:`model.ranking.distinct_grasps`),
+        with their diversity."""
+        if not 1 <= n_grasps <= MAX_GRASPS:
+            raise InputError(f"n_grasps must be in 1..{MAX_GRASPS}, got {n_grasps}", "n_grasps")
         t0 = time.perf_counter() if started is None else started
         if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
             points = runs[0].cloud
         order, notes = best_of(runs, rank, self.classifier, points, pen_threshold, seed)
+        # A run whose answer goes into the avoid region ranks after those whose answers keep clear.
+        order = sorted(order, key=lambda s: _violates_avoid(runs[s].best, runs[s].frame.scale))
         probs = [self._probabilities(points, r, "success", seed) for r in runs]
         holds = [self._probabilities(points, r, "hold", seed) for r in runs]
         pooled = [(int(s), *x) for s in order for x in zip(runs[s].candidates, probs[s], holds[s], strict=True)]
@@ -345,15 +550,42 @@ class GraspPipeline:
         for s, r in enumerate(runs):
             notes += [f"sample {s}: {n}" if len(runs) > 1 else n for n in r.notes]
         best = candidates[0]
+        scale = runs[best.sample].frame.scale
+        selected, diversity = [0], None
+        if n_grasps > 1:
+            tips = np.stack([c.vertices[self.asset.tip_vertex_ids] for c in candidates])
+            scores = [
+                c.hold_probability if c.hold_probability is not None else c.classifier_probability for c in candidates
+            ]
+            finished = [c.candidate.pruned_at is None for c in candidates]
+            selected = distinct_grasps(tips, scores, finished, n_grasps, MIN_DISTINCT_M / scale)
+            diversity = self._diversity([candidates[i] for i in selected], tips[selected], scale)
+            if len(selected) < n_grasps:
+                notes.append(
+                    f"{len(selected)} of the {n_grasps} grasps asked for: the other candidates' fingertips lie within "
+                    f"{MIN_DISTINCT_M * 100:.0f} cm of theirs on average (more samples give more candidates)"
+                )
         return Grasp(
             hand_model=dict(runs[best.sample].hand_model),
             units=runs[best.sample].units,
             candidates=candidates,
             runs=list(runs),
-            joints=self.joints(best.candidate.mano) / runs[best.sample].frame.scale,
+            joints=self.joints(best.candidate.mano) / scale,
             timings={"total_s": time.perf_counter() - t0, "optimize_s": sum(r.timings["optimize_s"] for r in runs)},
             notes=notes,
+            selected=selected,
+            diversity=diversity,
         )
+
+    def _diversity(self, chosen: list[RankedCandidate], tips: np.ndarray, scale: float) -> dict[str, float] | None:
+        """tips: (K, 5, 3) caller units -> tip spread (caller units) and GraspTTA's cluster
+        entropy and size over the K grasps' 21 keypoints, with ceil(K / 2) clusters (one cluster
+        per grasp would make every set maximal)."""
+        if len(chosen) < 2:
+            return None
+        keypoints = np.stack([self.joints(c.candidate.mano) for c in chosen])
+        entropy, size = cluster_diversity(keypoints, k=(len(chosen) + 1) // 2, seed=0)
+        return {"tip_spread": tip_spread(tips), "cluster_entropy": entropy, "cluster_size": size}
 
     def joints(self, mano) -> np.ndarray:
         """mano: :class:`~model.dcog.grasp.ManoParams` -> (21, 3) float64 metres: the 16 MANO

@@ -36,6 +36,9 @@ from .dcog.optimizer import rank_candidates
 from .errors import InputError
 
 RULES = ("classifier", "hold", "dcog")
+#: Two grasps are distinct when their fingertips lie this far apart on average (metres).
+MIN_DISTINCT_M = 0.02
+MAX_GRASPS = 16
 #: The rule the service's n_samples and the library use unless told otherwise: the hold head, whose
 #: pick of four CVAE draws lifted strict success on the 78 validation cases from 78.2 % (the first
 #: draw) to 89.7 % (bench/results/validation_all).
@@ -151,3 +154,30 @@ def best_of(
     pen = np.array([r.best.energies["pen"] for r in results])
     dis = np.array([r.best.energies["dis"] for r in results])
     return rank_candidates(pen, dis, pen_threshold), notes
+
+
+def distinct_grasps(
+    tips: np.ndarray, scores: Sequence[float | None], finished: Sequence[bool], k: int, min_distance: float
+) -> list[int]:
+    """Up to ``k`` pairwise distinct grasps among candidates in ranked order, the first (the
+    answer) always among them -> their indices, best first.
+
+    tips: (C, 5, 3) each candidate's fingertips; scores: (C,) the classifier's score of each
+    (None: unscored, keep the ranked order); finished: (C,) False for hands successive halving
+    stopped early, which come last; min_distance: two grasps are distinct when their mean
+    fingertip distance is at least this (tips' units). Greedy: after the answer, candidates by
+    score, best first, each taken if it is distinct from every one taken."""
+    if k < 1:
+        raise InputError(f"n_grasps must be >= 1, got {k}", "n_grasps")
+    t = np.asarray(tips, dtype=np.float64)
+    order = sorted(
+        range(1, len(t)),
+        key=lambda i: (not finished[i], -(scores[i] if scores[i] is not None else -np.inf), i),
+    )
+    chosen = [0]
+    for i in order:
+        if len(chosen) == k:
+            break
+        if all(np.linalg.norm(t[i] - t[j], axis=1).mean() >= min_distance for j in chosen):
+            chosen.append(i)
+    return chosen

@@ -8,11 +8,12 @@ parameters are metric (the hand model is in metres) in the caller's axes and ori
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .dcog.grasp import GraspCandidate, GraspResult, ManoParams
+from .hand.mirror import mirror_points
 
 #: The units of every MANO translation the pipeline returns, whatever the cloud's units.
 MANO_UNITS = "m"
@@ -50,6 +51,9 @@ class RankedCandidate:
     def energies(self) -> dict[str, float]:
         return self.candidate.energies
 
+    def mirrored(self) -> RankedCandidate:
+        return replace(self, candidate=self.candidate.mirrored())
+
 
 @dataclass
 class Grasp:
@@ -57,7 +61,11 @@ class Grasp:
     sample's candidates in its answer rule's order, so ``candidates[0]`` is the answer. runs: the
     DCoG run of each contact map, in sample order (``runs[s].contact_map`` is map s). joints:
     (21, 3) caller units, the answer's 16 MANO joints then its 5 fingertips. timings: ``total_s``
-    (maps, DCoG and ranking) and ``optimize_s`` (DCoG alone, summed over samples)."""
+    (maps, DCoG and ranking) and ``optimize_s`` (DCoG alone, summed over samples). selected:
+    indices into candidates of the distinct grasps asked for (``n_grasps``), best first, the
+    answer first (:func:`model.ranking.distinct_grasps`); diversity: how different they are
+    (``tip_spread``, caller units; ``cluster_entropy`` and ``cluster_size``,
+    :func:`model.evaluation.diversity.cluster_diversity`), None for one grasp."""
 
     hand_model: dict[str, str]
     units: str
@@ -66,6 +74,13 @@ class Grasp:
     joints: np.ndarray
     timings: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    selected: list[int] = field(default_factory=lambda: [0])
+    diversity: dict[str, float] | None = None
+
+    @property
+    def grasps(self) -> list[RankedCandidate]:
+        """The distinct grasps asked for, best first (the answer first)."""
+        return [self.candidates[i] for i in self.selected]
 
     @property
     def best(self) -> RankedCandidate:
@@ -104,3 +119,20 @@ class Grasp:
     def trajectory(self) -> np.ndarray | None:
         """(T, V, 3) the answer's path, caller frame and units (None when not asked for)."""
         return self.run.trajectory
+
+    @property
+    def side(self) -> str:
+        """'right' or 'left': the hand these grasps are for."""
+        return self.hand_model.get("side", "right")
+
+    def mirrored(self, hand_model: dict[str, str]) -> Grasp:
+        """These grasps through x = 0 of the caller's frame, for the other side's hand
+        (``hand_model``, its identity): vertices and joints mirrored, MANO parameters in that
+        hand's convention (:mod:`model.hand.mirror`)."""
+        return replace(
+            self,
+            hand_model=dict(hand_model),
+            candidates=[c.mirrored() for c in self.candidates],
+            runs=[r.mirrored(hand_model) for r in self.runs],
+            joints=mirror_points(self.joints),
+        )

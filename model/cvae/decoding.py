@@ -44,19 +44,34 @@ PATCH_RADIUS_M = 0.02
 
 
 def decode_labels(
-    logits: Tensor, xyz: Tensor, finger_weights: Sequence[float], k: int, patch_radius: float | None = None
+    logits: Tensor,
+    xyz: Tensor,
+    finger_weights: Sequence[float],
+    k: int,
+    patch_radius: float | None = None,
+    allowed: np.ndarray | None = None,
 ) -> Tensor:
     """logits: (B, 6, N) class scores; xyz: (N, 3) or (B, N, 3) the cloud (any unit);
     finger_weights: 5 values (thumb..pinky), 0 removes a finger; k: the fewest points a weighted
     finger ends with (fewer only if fewer are unlabelled); patch_radius: if given (xyz's unit), a
     finger keeps only its argmax points within this distance of its most likely one, before any
-    top-up -> labels (B, N) int64."""
+    top-up; allowed: (N,) bool, the only points a finger may get (a contact region: the network's
+    distribution is renormalised over them), or None for all -> labels (B, N) int64."""
     if logits.dim() != 3 or logits.shape[1] != 6:
         raise InputError(f"logits must be (B, 6, N), got {tuple(logits.shape)}", "logits")
     if len(finger_weights) != 5:
         raise InputError(f"finger_weights needs 5 values, got {len(finger_weights)}", "finger_weights")
     if k < 1:
         raise InputError(f"k must be >= 1, got {k}", "k")
+    if allowed is not None:
+        allowed = np.asarray(allowed, dtype=bool)
+        if allowed.shape != (logits.shape[2],):
+            raise InputError(f"allowed must be ({logits.shape[2]},) bool, got {allowed.shape}", "allowed")
+        # Outside the region only "none" is possible; inside, the fingers' scores are untouched, so
+        # each point's distribution is the network's given that it may be touched.
+        blocked = torch.as_tensor(~allowed, device=logits.device)
+        logits = logits.clone()
+        logits[:, 1:, blocked] = float("-inf")
     labels = logits.argmax(1)
     for c, w in enumerate(finger_weights, start=1):
         if w <= 0:
@@ -81,6 +96,8 @@ def decode_labels(
             if w <= 0 or count[c] >= k:
                 continue
             avail = (lab == 0) | ((lab != c) & (count[lab] > k))
+            if allowed is not None:
+                avail &= allowed
             if not avail.any():
                 continue
             seed = np.flatnonzero(avail)[np.argmax(logp[b, c, avail])]

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -205,13 +206,15 @@ class ContactCVAE(nn.Module):
         k: int | None = None,
         patch_radius_m: float | None = PATCH_RADIUS_M,
         temperature: float = 1.0,
+        allowed: np.ndarray | None = None,
     ) -> Tensor:
         """Contact maps, z ~ N(0, temperature² I): xyz (N, 3) or (1, N, 3), metres -> labels (n_samples, N) int64
         in which every finger with a non-zero weight has at least k points (default the
         annotation's K for N points), within patch_radius_m of its most likely point where the
         argmax gave it more, and the others none (:func:`model.cvae.decoding.decode_labels`;
-        patch_radius_m None keeps the argmax's regions whole)."""
+        patch_radius_m None keeps the argmax's regions whole); allowed: (N,) bool, the points
+        fingers may get (a contact region), or None for all."""
         logits = self.sample_logits(xyz, n_samples, generator, temperature)
         pts = xyz if xyz.dim() == 2 else xyz[0]
         k = scaled_k(logits.shape[2]) if k is None else k
-        return decode_labels(logits, pts, finger_weights, k, patch_radius=patch_radius_m)
+        return decode_labels(logits, pts, finger_weights, k, patch_radius=patch_radius_m, allowed=allowed)

@@ -9,13 +9,14 @@ so ``HandLayer(global_orient, hand_pose, betas, transl).vertices / scale`` repro
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
 
 from ..contact.proposer import propose_contacts
 from ..hand.layer import HandLayer
+from ..hand.mirror import mirror_axis_angle, mirror_points
 from ..hand.regions import HandRegions
 from ..hand.rigid import rigid_to_mano
 from .config import DCoGConfig
@@ -41,6 +42,15 @@ class ManoParams:
             for k in ("global_orient", "hand_pose", "betas", "transl")
         }
 
+    def mirrored(self) -> ManoParams:
+        """The same grasp for the hand of the other side, mirrored through x = 0 (:mod:`model.hand.mirror`)."""
+        return ManoParams(
+            mirror_axis_angle(self.global_orient),
+            mirror_axis_angle(self.hand_pose),
+            np.array(self.betas, copy=True),
+            mirror_points(self.transl),
+        )
+
 
 @dataclass
 class GraspCandidate:
@@ -55,6 +65,12 @@ class GraspCandidate:
     pruned_at: int | None = None
     #: The lowest vertex's height above the support plane, caller units (None without a plane).
     plane_clearance: float | None = None
+    #: The hand's distance to the nearest avoid-region point, caller units (None without one).
+    avoid_clearance: float | None = None
+
+    def mirrored(self) -> GraspCandidate:
+        """Through x = 0 of the caller's frame, MANO parameters in the other side's convention."""
+        return replace(self, mano=self.mano.mirrored(), vertices=mirror_points(self.vertices))
 
 
 @dataclass
@@ -92,6 +108,18 @@ class GraspResult:
     def trajectory(self) -> np.ndarray | None:
         """(T, V, 3) the answer's path, caller frame and units (None when not asked for)."""
         return None if self.trajectories is None else self.trajectories[:, self.best.direction]
+
+    def mirrored(self, hand_model: dict[str, str]) -> GraspResult:
+        """This run through x = 0 of the caller's frame, for the hand ``hand_model`` names (the
+        other side's): what a run of that hand on the mirrored cloud gives."""
+        return replace(
+            self,
+            hand_model=dict(hand_model),
+            candidates=[c.mirrored() for c in self.candidates],
+            frame=replace(self.frame, centroid_m=mirror_points(self.frame.centroid_m)),
+            trajectories=None if self.trajectories is None else mirror_points(self.trajectories),
+            cloud=None if self.cloud is None else mirror_points(self.cloud),
+        )
 
 
 def generate_grasp(
@@ -149,6 +177,7 @@ def generate_grasp(
                 tip_distance_mm=c.tip_distance_mm,
                 pruned_at=c.pruned_at,
                 plane_clearance=None if c.plane_clearance_m is None else c.plane_clearance_m / frame.scale,
+                avoid_clearance=None if scene is None else scene.avoid_clearance(frame.to_caller(c.vertices)),
             )
         )
     total = time.perf_counter() - t_start

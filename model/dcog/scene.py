@@ -1,9 +1,11 @@
-"""What surrounds the object: a support plane it stands on, the camera it was seen from.
+"""What surrounds the object: a support plane it stands on, the camera it was seen from, the
+part of it the hand must keep off.
 
 :class:`Scene` is the caller's description (their frame and units). DCoG turns it into
-:class:`SceneTerms` in its internal frame: E_scene keeps the hand above the plane and out of the
-space behind the visible surface (:mod:`model.dcog.occlusion`), initial hands start where they
-are free, and a finished hand that still dips below the plane is lifted onto it.
+:class:`SceneTerms` in its internal frame: E_scene keeps the hand above the plane, out of the
+space behind the visible surface (:mod:`model.dcog.occlusion`) and AVOID_CLEARANCE_M from an
+avoid region's points (:mod:`model.contact.regions`); initial hands start where they are free,
+and a finished hand that still dips below the plane is lifted onto it.
 """
 
 from __future__ import annotations
@@ -12,9 +14,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import Tensor
 
+from ..contact.regions import AVOID_CLEARANCE_M
 from ..errors import InputError
+from ..geometry.farthest import farthest_point_ids
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
 from .occlusion import OcclusionGrid, camera_frame, mirror_completion, occluded_depth
@@ -26,6 +31,13 @@ SCENE_SCALE = PEN_SCALE
 PLANE_TOLERANCE_M = 0.002
 #: A plane with more of the object than this below it (beyond 5 mm) is taken to be the wrong way up.
 MAX_BELOW_FRACTION = 0.1
+#: E_scene reads at most this many avoid points (an even farthest-point spread of them); the
+#: clearance it keeps is widened by their spacing so that no point between them comes closer.
+MAX_AVOID_POINTS = 768
+#: E_scene's avoid term is this many times the other terms' scale, and aims this far beyond the
+#: clearance: a quadratic penalty as mild as E_pen's lets contact terms pull a hand a few mm in.
+AVOID_SCALE = 10.0
+AVOID_MARGIN_M = 0.001
 
 
 def _vector(value, name: str) -> np.ndarray:
@@ -77,12 +89,15 @@ class Scene:
     """support_plane: the surface the object stands on, or None; camera: (3,) where the cloud was
     seen from (caller frame and units), or None for a cloud of the whole surface; seen: (N, 3) the
     points the camera saw, when the cloud DCoG gets also holds a guessed back
-    (:meth:`completed`), and back: (M, 3) that back; None: the whole cloud is what it saw."""
+    (:meth:`completed`), and back: (M, 3) that back; None: the whole cloud is what it saw;
+    avoid: (K, 3) points no hand vertex may come within AVOID_CLEARANCE_M of (an avoid region),
+    or None."""
 
     support_plane: SupportPlane | None = None
     camera: np.ndarray | None = None
     seen: np.ndarray | None = None
     back: np.ndarray | None = None
+    avoid: np.ndarray | None = None
 
     @classmethod
     def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
@@ -90,7 +105,14 @@ class Scene:
 
     @property
     def empty(self) -> bool:
-        return self.support_plane is None and self.camera is None
+        return self.support_plane is None and self.camera is None and self.avoid is None
+
+    def avoid_clearance(self, vertices: np.ndarray) -> float | None:
+        """vertices: (V, 3) a hand, caller frame and units -> the distance from it to the nearest
+        avoid point, caller units (None without an avoid region)."""
+        if self.avoid is None:
+            return None
+        return float(cKDTree(self.avoid).query(np.asarray(vertices, dtype=np.float64))[0].min())
 
     def completed(self, points: np.ndarray) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units) -> ((N + M, 3) those points
@@ -113,6 +135,15 @@ class Scene:
         if self.camera is not None:
             camera_frame(np.asarray(points, dtype=np.float64), self.camera)
 
+    def mirrored(self) -> Scene:
+        """The scene through x = 0 of its frame (for a left hand's mirrored cloud)."""
+        m = np.array([-1.0, 1.0, 1.0])
+        p = self.support_plane
+        return Scene(
+            None if p is None else SupportPlane(p.normal * m, p.point * m),
+            *(None if a is None else np.asarray(a) * m for a in (self.camera, self.seen, self.back, self.avoid)),
+        )
+
     def to_json(self) -> dict:
         """The stored form: {"camera": [x, y, z] | None, "support_plane": {"normal", "point"} | None}."""
         p = self.support_plane
@@ -130,7 +161,7 @@ class Scene:
     def terms(self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu") -> SceneTerms:
         """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred). Raises
         InputError for a plane the object is mostly below, or a camera that cannot see the cloud."""
-        plane = occ = None
+        plane = occ = avoid = None
         if self.support_plane is not None:
             n = self.support_plane.normal
             d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
@@ -142,16 +173,38 @@ class Scene:
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
             back = None if self.back is None else self.back * frame.scale - frame.centroid_m
             occ = OcclusionGrid.build(seen, c, dtype, device, back)
-        return SceneTerms(plane, occ)
+        if self.avoid is not None:
+            avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
+        return SceneTerms(plane, occ, avoid)
+
+
+def _avoid_terms(points_m: np.ndarray, dtype, device) -> tuple[Tensor, float]:
+    """points_m: (K, 3) avoid points, DCoG's frame -> (their spread, (≤ MAX_AVOID_POINTS, 3)), the
+    clearance to keep from it (metres)."""
+    if len(points_m) <= MAX_AVOID_POINTS:
+        return torch.as_tensor(points_m, dtype=dtype, device=device), AVOID_CLEARANCE_M
+    ids = farthest_point_ids(points_m, MAX_AVOID_POINTS)
+    # Every avoid point lies within `gap` of the spread, so clearing it by 5 mm + gap clears them all.
+    gap = float(cKDTree(points_m[ids]).query(points_m)[0].max())
+    return torch.as_tensor(points_m[ids], dtype=dtype, device=device), AVOID_CLEARANCE_M + gap
 
 
 @dataclass(frozen=True)
 class SceneTerms:
     """plane: (unit normal (3,), offset d) with the free side n·x > d, metres; occlusion: the
-    camera's occupied slab; either may be None."""
+    camera's occupied slab; avoid: (points (K, 3), clearance) the hand keeps that far from those
+    points, metres; any may be None."""
 
     plane: tuple[Tensor, float] | None
     occlusion: OcclusionGrid | None
+    avoid: tuple[Tensor, float] | None = None
+
+    @property
+    def like(self) -> Tensor:
+        """A tensor of the terms' dtype and device."""
+        if self.plane is not None:
+            return self.plane[0]
+        return self.avoid[0] if self.avoid is not None else self.occlusion.depth
 
     def clearance(self, v: Tensor) -> Tensor:
         """v: (B, V, 3) -> (B, V) height above the plane, metres (the plane must exist)."""
@@ -159,11 +212,16 @@ class SceneTerms:
         return v @ n - d
 
     def energy(self, v: Tensor) -> Tensor:
-        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i²) over the vertices v (B, V, 3):
-        h the height above the plane, o the depth inside the occupied slab."""
+        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i² + max(0, c − a_i)²) over the vertices
+        v (B, V, 3): h the height above the plane, o the depth inside the occupied slab, a the
+        distance to the nearest avoid point and c the clearance kept from them."""
         e = v.new_zeros(v.shape[0])
         if self.plane is not None:
             e = e + (torch.relu(-self.clearance(v)) ** 2).sum(1)
         if self.occlusion is not None:
             e = e + (occluded_depth(v, self.occlusion) ** 2).sum(1)
+        if self.avoid is not None:
+            pts, clearance = self.avoid
+            a = torch.cdist(v, pts.expand(v.shape[0], -1, -1)).min(-1).values
+            e = e + AVOID_SCALE * (torch.relu(clearance + AVOID_MARGIN_M - a) ** 2).sum(1)
         return SCENE_SCALE * e

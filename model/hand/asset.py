@@ -7,6 +7,7 @@ frame, metres. :func:`load_hand_asset` reads ``"builtin"`` (the open hand shippe
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import os
@@ -29,7 +30,8 @@ _REQUIRED = ("v_template", "f", "weights", "kintree_table", "J_regressor", "shap
 
 @dataclass(frozen=True, eq=False)
 class HandAsset:
-    """Arrays of a MANO-format right hand (float64, metres, canonical frame).
+    """Arrays of a MANO-format hand (float64, metres, canonical frame); side: 'right' or 'left'
+    (a left hand is a right one mirrored in x, :mod:`.mirror`).
 
     v_template: (V, 3); faces: (F, 3) int64; shapedirs: (V, 3, S); posedirs: (V, 3, 9*(J-1));
     J_regressor: (J, V) dense; weights: (V, J) rows summing to 1; parents: (J,) with parents[0] = -1;
@@ -50,6 +52,7 @@ class HandAsset:
     tip_vertex_ids: np.ndarray
     source: str = ""
     meta: dict[str, Any] = field(default_factory=dict)
+    side: str = "right"
 
     @property
     def num_vertices(self) -> int:
@@ -81,8 +84,8 @@ class HandAsset:
         return h.hexdigest()[:16]
 
     def identity(self) -> dict[str, str]:
-        """``{"name", "hash"}``: how results, weights files and the API name this hand."""
-        return {"name": self.name, "hash": self.hash}
+        """``{"name", "hash", "side"}``: how results, weights files and the API name this hand."""
+        return {"name": self.name, "hash": self.hash, "side": self.side}
 
     def rest_joints(self) -> np.ndarray:
         """(J, 3) joints of the mean-shape rest hand, metres."""
@@ -199,21 +202,43 @@ def _builtin_path() -> Path:
     return Path(str(resources.files("model.hand") / "assets" / BUILTIN_FILE))
 
 
-def load_hand_asset(spec: str | os.PathLike[str] | None = BUILTIN_NAME) -> HandAsset:
+def load_hand_asset(spec: str | os.PathLike[str] | None = BUILTIN_NAME, side: str = "right") -> HandAsset:
     """Load a hand model.
 
     spec: ``"builtin"`` (or None) for the shipped open hand, or a path to an official
-    ``MANO_RIGHT.pkl`` (chumpy objects are read without chumpy), a chumpy-free pickle, or an
-    ``.npz`` with MANO's key names. Raises :class:`HandModelError` with a one-line reason.
+    ``MANO_RIGHT.pkl`` / ``MANO_LEFT.pkl`` (chumpy objects are read without chumpy), a
+    chumpy-free pickle, or an ``.npz`` with MANO's key names; side: which hand the file holds
+    ('right' or 'left'; the built-in left hand is the built-in right one mirrored). A left file
+    whose shape directions are still the right hand's in x (the official one) is corrected, and
+    ``meta["notes"]`` says so. Raises :class:`HandModelError` with a one-line reason.
     """
+    from .mirror import SIDES, left_shapedirs_fixed, mirror_asset
+
+    if side not in SIDES:
+        raise HandModelError(f"hand side must be one of {SIDES}, got {side!r}")
     if spec is None or str(spec) == BUILTIN_NAME:
-        path = _builtin_path()
-        if not path.is_file():
-            raise HandModelError(
-                f"built-in hand asset missing at {path}; regenerate it with `python -m model.hand.builtin_generator`"
-            )
-        with np.load(path, allow_pickle=False) as z:
-            return asset_from_arrays(dict(z), BUILTIN_NAME, source=str(path))
+        right = _load_builtin()
+        return right if side == "right" else mirror_asset(right)
+    asset = _load_file(spec)
+    asset = dataclasses.replace(asset, side=side)
+    asset, fixed = left_shapedirs_fixed(asset)
+    if fixed:
+        note = "the file's shape directions were the right hand's in x (as in the official MANO_LEFT.pkl): negated"
+        asset.meta.setdefault("notes", []).append(note)
+    return asset
+
+
+def _load_builtin() -> HandAsset:
+    path = _builtin_path()
+    if not path.is_file():
+        raise HandModelError(
+            f"built-in hand asset missing at {path}; regenerate it with `python -m model.hand.builtin_generator`"
+        )
+    with np.load(path, allow_pickle=False) as z:
+        return asset_from_arrays(dict(z), BUILTIN_NAME, source=str(path))
+
+
+def _load_file(spec: str | os.PathLike[str]) -> HandAsset:
     path = Path(spec).expanduser()
     if not path.is_file():
         raise HandModelError(

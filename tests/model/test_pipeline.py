@@ -74,7 +74,7 @@ def test_contact_maps_seeded_diverse_and_frame_free(asset, cloud):
 
 def test_classifier_only_for_its_hand(asset):
     net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
-    ok = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    ok = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
     assert GraspPipeline(asset, classifier=ok).classifier is ok
     other = TrainedClassifier(net, np.arange(0, 700, 7), 128, {"name": "mano", "hash": "0123456789abcdef"})
     pipe = GraspPipeline(asset, classifier=other)
@@ -83,7 +83,7 @@ def test_classifier_only_for_its_hand(asset):
 
 def test_grasp_from_a_predicted_map(asset, cloud):
     net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
-    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
     pipe = GraspPipeline(asset, _cvae(), clf)
     cfg = DCoGConfig(iterations=8, directions=2, seed=5, weights=EnergyWeights(net=PAPER_NET_WEIGHT))
     res = pipe.run(cloud, config=cfg)
@@ -135,7 +135,7 @@ def test_every_weighted_finger_gets_points_in_every_draw(asset):
 
 def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
     net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
-    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
     pipe = GraspPipeline(asset, _cvae(), clf)
     cfg = DCoGConfig(iterations=6, directions=2, seed=3)
     steps = []

@@ -19,7 +19,7 @@ def runs():
     asset = load_hand_asset("builtin")
     torch.manual_seed(0)
     net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,)))
-    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
     pipe = GraspPipeline(asset, None, clf)
     pts = np.asarray(trimesh.sample.sample_surface(trimesh.creation.box((0.06, 0.05, 0.1)), 800, seed=0)[0])
     pts_mm = pts * 1000 + [40.0, -10.0, 5.0]  # the caller's frame and units, not the classifier's

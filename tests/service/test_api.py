@@ -60,7 +60,11 @@ def test_contact_maps_json_b64_and_upload_agree(svc, box_cloud, hand):
     labels = np.array(a["labels"])
     assert labels.shape == (3, 500) and labels.min() >= 0 and labels.max() <= 5
     assert a["fingers"] == ["none", "thumb", "index", "middle", "ring", "pinky"]
-    assert a["source"] == "cvae" and a["seed"] == 7 and a["hand_model"] == {"name": "builtin", "hash": hand.hash}
+    assert (
+        a["source"] == "cvae"
+        and a["seed"] == 7
+        and a["hand_model"] == {"name": "builtin", "hash": hand.hash, "side": "right"}
+    )
     # Samples of z differ, and fingers do touch the object.
     assert (labels > 0).sum() > 0 and not np.array_equal(labels[0], labels[1])
     st, _, again = http_json(
@@ -86,7 +90,7 @@ def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_c
     assert st == 200, job
     assert job["state"] == "succeeded" and headers["Location"] == f"/jobs/{job['id']}" and job["attempts"] == 1
     r = job["result"]
-    assert r["hand_model"] == {"name": "builtin", "hash": hand.hash} and r["units"] == "m"
+    assert r["hand_model"] == {"name": "builtin", "hash": hand.hash, "side": "right"} and r["units"] == "m"
     m = r["mano"]
     assert [len(m[k]) for k in ("global_orient", "hand_pose", "betas", "transl")] == [3, 45, 10, 3]
     # Ranked: the shipped classifier's hold head puts the hand most likely to hold first (both

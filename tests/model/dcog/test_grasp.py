@@ -64,7 +64,7 @@ def test_mano_output_reproduces_vertices(hand, obj):
             transl=torch.as_tensor(m.transl)[None],
         )
         np.testing.assert_allclose(out.vertices[0].numpy() * 1000, c.vertices, atol=1e-6)
-    assert res.hand_model == {"name": "builtin", "hash": layer.hash}
+    assert res.hand_model == {"name": "builtin", "hash": layer.hash, "side": "right"}
     assert set(res.timings) == {"total_s", "optimize_s"}
 
 

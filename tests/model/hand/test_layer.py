@@ -305,4 +305,4 @@ def test_empty_batch(layer64):
 def test_the_hash_is_computed_once_and_names_the_hand():
     asset = load_hand_asset("builtin")
     assert asset.hash is asset.hash and len(asset.hash) == 16
-    assert asset.identity() == {"name": "builtin", "hash": asset.hash}
+    assert asset.identity() == {"name": "builtin", "hash": asset.hash, "side": "right"}

@@ -22,7 +22,7 @@ def test_grasp_mesh_writes_result_and_obj(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
     asset = load_hand_asset("builtin")
-    assert res["hand_model"] == {"name": "builtin", "hash": asset.hash}
+    assert res["hand_model"] == {"name": "builtin", "hash": asset.hash, "side": "right"}
     assert res["units"] == "mm" and res["mano_units"] == "m"
     # The default map is a CVAE sample (shipped weights); DCoG ran with the fingers it touches.
     assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "cvae"
