@@ -99,7 +99,8 @@ class BenchmarkConfig:
     sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads);
     pictures: how many grasps of the first variant to draw; cvae_weights / classifier_weights:
     'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
-    classifier: E_net off in every row)."""
+    classifier: E_net off in every row); view_cvae_weights: the CVAE of views with a camera
+    (None, or 'shipped' where none is shipped: cvae_weights')."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -113,6 +114,7 @@ class BenchmarkConfig:
     hand_model: str = "builtin"
     cvae_weights: str | None = "shipped"
     classifier_weights: str | None = "shipped"
+    view_cvae_weights: str | None = "shipped"
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
@@ -216,7 +218,7 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
 
     torch.set_num_threads(cfg.threads)
     asset = load_hand_asset(cfg.hand_model)
-    pipe = GraspPipeline.from_weights(asset, cfg.cvae_weights, cfg.classifier_weights)
+    pipe = GraspPipeline.from_weights(asset, cfg.cvae_weights, cfg.classifier_weights, view_cvae=cfg.view_cvae_weights)
     _STATE.update(asset=asset, pipeline=pipe)
 
 
@@ -280,16 +282,24 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             views[view] = case_view(case, cfg, view)
         return views[view]
 
-    # per (cloud, source, sample): (labels, where they came from); "partial camera" is "partial"'s cloud.
+    # per (cloud, source, sample): (labels, where they came from); "partial camera" is "partial"'s
+    # cloud, but a CVAE row with a camera draws its map inside its run (on the completed cloud).
     maps: dict[tuple[str, str, int], tuple[np.ndarray, str]] = {}
     # per (variant, sample), run once: (result with DCoG's own answer, finger weights, seconds); each
     # row then chooses its answer among the candidates, so rows differing only in that share the run.
     grasps: dict[tuple[str, int], tuple[GraspResult | None, tuple[float, ...], float]] = {}
 
-    def grasp(name: str, labels: np.ndarray, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
+    def grasp(name: str, labels: np.ndarray | None, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
+        """labels None: the run draws its own CVAE map, on the cloud with its guessed back, as the
+        service does for a view with a camera."""
         if (name, s) not in grasps:
             _, pts, scene, _ = seen(VARIANTS[name].view)
             dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
+            if labels is None:
+                t0 = time.perf_counter()
+                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
+                grasps[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
+                return grasps[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
             if sum(fw) == 0:
                 grasps[name, s] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
@@ -333,8 +343,12 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
         mesh, pts, _, facts = seen(v.view)
         runs = []  # per sample: (result, finger weights, seconds, labels, map source)
         for s in range(v.samples):
-            labels, used = source_map(v.source, v.view, s)
-            res, fw, secs = grasp(v.of or name, labels, s)
+            if v.source == "cvae" and seen(v.view)[2] is not None and seen(v.view)[2].camera is not None:
+                res, fw, secs = grasp(v.of or name, None, s)
+                labels, used = res.contact_map, res.contact_source
+            else:
+                labels, used = source_map(v.source, v.view, s)
+                res, fw, secs = grasp(v.of or name, labels, s)
             if res is not None:
                 res = pipe.answer(res, v.answer, pts, cfg.dcog.seed + s)[0]
             runs.append((res, fw, secs, labels, used))
@@ -505,7 +519,8 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         "",
         f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
-        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
+        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
+        f"(camera views: `{cfg.view_cvae_weights}`), "
         f"classifier `{cfg.classifier_weights}` (chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
@@ -644,6 +659,7 @@ def write_outputs(
             "threads": cfg.threads,
             "hand_model": cfg.hand_model,
             "cvae_weights": cfg.cvae_weights,
+            "view_cvae_weights": cfg.view_cvae_weights,
             "classifier_weights": cfg.classifier_weights,
             "dcog": asdict(cfg.dcog),
             "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),

@@ -189,6 +189,7 @@ class GraspPipeline:
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
+        view_cvae: ContactCVAE | None = None,
     ):
         if asset.side != "right":
             raise InputError(f"the pipeline's hand must be a right hand, got a {asset.side} one", "hand")
@@ -203,6 +204,8 @@ class GraspPipeline:
         self.layer = HandLayer(asset, dtype=dtype).to(device)
         self.regions = hand_regions(asset)
         self.cvae = None if cvae is None else cvae.to(device).eval()
+        #: The CVAE for one-sided clouds with a camera (their guessed back added), or None.
+        self.view_cvae = None if view_cvae is None else view_cvae.to(device).eval()
         self.notes: list[str] = []
         self.classifier = classifier
         if classifier is not None and classifier.hand_model.get("hash") != asset.hash:
@@ -226,21 +229,35 @@ class GraspPipeline:
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
+        view_cvae: str | Path | None = "shipped",
     ) -> GraspPipeline:
-        """The pipeline of a hand and two weights files, each 'shipped' (this package's), a path,
-        or 'none' / None (geometric maps; no classifier); left: a left hand of its own (a user's
+        """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
+        or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
+        answers), view_cvae (maps of one-sided clouds seen from a known camera; None, or
+        'shipped' where none is shipped: the cvae's); left: a left hand of its own (a user's
         MANO_LEFT.pkl), or None for ``hand`` mirrored. Raises the loaders' InputError for a
         missing or bad file."""
         loaded: dict[str, object] = {}
         weights = []
-        for part, spec, load in (("cvae", cvae, load_cvae), ("classifier", classifier, load_classifier)):
+        parts = (("cvae", cvae, load_cvae), ("classifier", classifier, load_classifier))
+        if cvae is not None and cvae != "none":
+            parts += (("cvae_view", view_cvae, load_cvae),)
+        for part, spec, load in parts:
             path = resolve_weights(None if spec is None else str(spec), part)
             if path is None:
                 continue
             loaded[part] = load(path, device)
-            module = loaded[part] if part == "cvae" else loaded[part].model
+            module = loaded[part].model if part == "classifier" else loaded[part]
             weights.append(describe_weights(part, str(spec), path, module))
-        pipe = cls(hand, loaded.get("cvae"), loaded.get("classifier"), device=device, dtype=dtype, left=left)
+        pipe = cls(
+            hand,
+            loaded.get("cvae"),
+            loaded.get("classifier"),
+            device=device,
+            dtype=dtype,
+            left=left,
+            view_cvae=loaded.get("cvae_view"),
+        )
         pipe.weights = weights
         return pipe
 
@@ -255,7 +272,12 @@ class GraspPipeline:
         hand that is this right one mirrored, else one over the left hand's mirror image."""
         if self._left_runner is None:
             self._left_runner = GraspPipeline(
-                mirror_asset(self.left_asset), self.cvae, self.classifier, device=self.device, dtype=self._dtype
+                mirror_asset(self.left_asset),
+                self.cvae,
+                self.classifier,
+                device=self.device,
+                dtype=self._dtype,
+                view_cvae=self.view_cvae,
             )
         return self._left_runner
 
@@ -305,7 +327,9 @@ class GraspPipeline:
             cloud,
             unit_scale(units),
         )
-        labels, used, more = self._draw(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed)
+        labels, used, more = self._draw(
+            cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, scene.camera is not None
+        )
         return ContactMaps(_spread(labels[:, : int(kept.sum())], kept), used, seed, notes + more)
 
     def _draw(
@@ -318,9 +342,11 @@ class GraspPipeline:
         finger_weights: tuple[float, ...],
         temperature: float,
         allowed: np.ndarray | None,
+        one_sided: bool = False,
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
-        labels, the source used, notes); allowed: (M,) the points fingers may get, or None."""
+        labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
+        one_sided: the cloud is a camera's view with its guessed back (the view CVAE's, if loaded)."""
         pts, _ = validate_cloud(cloud, units)
         notes = size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
@@ -335,10 +361,11 @@ class GraspPipeline:
                 if w <= 0:
                     labels[labels == c] = 0
             return labels, "geometric", notes
-        dtype = next(self.cvae.parameters()).dtype
+        net = self.view_cvae if one_sided and self.view_cvae is not None else self.cvae
+        dtype = next(net.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
-        labels = self.cvae.sample(
+        labels = net.sample(
             xyz, n_samples, generator=g, finger_weights=finger_weights, temperature=temperature, allowed=allowed
         )
         return labels.cpu().numpy().astype(np.int64), "cvae", notes

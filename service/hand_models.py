@@ -8,5 +8,5 @@ from model.hand.asset import HandAsset, load_hand_asset
 
 
 @lru_cache(maxsize=4)
-def cached_hand_asset(spec: str) -> HandAsset:
-    return load_hand_asset(spec)
+def cached_hand_asset(spec: str, side: str = "right") -> HandAsset:
+    return load_hand_asset(spec, side=side)

@@ -17,4 +17,6 @@ def load_pipeline(settings: Settings) -> GraspPipeline:
         settings.cvae_weights,
         settings.classifier_weights,
         device=settings.device,
+        left=cached_hand_asset(settings.mano_left_model, "left") if settings.mano_left_model else None,
+        view_cvae=settings.view_cvae_weights,
     )

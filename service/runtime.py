@@ -38,6 +38,11 @@ class Runtime:
         metrics = ServiceMetrics()
         return cls(settings, pipeline.asset, pipeline, pipeline.weights, make_backend(settings, metrics), metrics)
 
+    def faces(self, result: dict | None = None) -> np.ndarray:
+        """(F, 3) the triangles of the hand a result is for (its ``hand_model.side``; right without one)."""
+        side = ((result or {}).get("hand_model") or {}).get("side", "right")
+        return self.pipeline.hand(side).faces
+
     async def start(self) -> None:
         await self.backend.start()
 
@@ -52,8 +57,12 @@ class Runtime:
         seed: int,
         camera=None,
         remove_outliers: bool = True,
+        contact_region=None,
+        avoid_region=None,
+        hand: str = "right",
     ) -> ContactMaps:
-        """CVAE samples in this process (milliseconds), one request at a time, off the event loop."""
+        """CVAE samples in this process (milliseconds), one request at a time, off the event loop.
+        Regions and hand as :meth:`model.pipeline.GraspPipeline.contact_maps` takes them."""
         from model.errors import InputError
 
         if not 1 <= n_samples <= self.settings.max_samples:
@@ -63,7 +72,15 @@ class Runtime:
             pts = check_points(points, units, self.settings)
             scene_from(camera).check(pts, units)
             return self.pipeline.contact_maps(
-                pts, units, n_samples, seed, remove_outliers=remove_outliers, camera=camera
+                pts,
+                units,
+                n_samples,
+                seed,
+                remove_outliers=remove_outliers,
+                camera=camera,
+                contact_region=contact_region,
+                avoid_region=avoid_region,
+                hand=hand,
             )
 
         async with self._maps_lock:

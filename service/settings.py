@@ -28,12 +28,17 @@ class Settings(BaseSettings):
     # --- models ---
     #: "builtin" (the open hand shipped with the package) or a path to MANO_RIGHT.pkl / .npz.
     mano_model: str = Field(default="builtin", description="hand model: 'builtin' or a MANO_RIGHT.pkl path")
+    #: The left hand: "" (the right hand mirrored) or a path to MANO_LEFT.pkl / .npz.
+    mano_left_model: str = Field(default="", description="left hand: '' (the right one mirrored) or MANO_LEFT.pkl")
     #: torch device for the models, e.g. "cpu" or "cuda" / "cuda:0".
     device: str = "cpu"
     #: CVAE weights: "shipped" (inside the package), a path, or "none" (geometric contact maps).
     cvae_weights: str = "shipped"
     #: Grasp-classifier weights behind E_net: "shipped", a path, or "none" (E_net off).
     classifier_weights: str = "shipped"
+    #: CVAE weights for one-sided clouds with a camera: "shipped" (if the package has them), a path,
+    #: or "none" (the CVAE's maps).
+    view_cvae_weights: str = "shipped"
 
     # --- network ---
     host: str = "127.0.0.1"

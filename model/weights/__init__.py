@@ -10,7 +10,10 @@ from pathlib import Path
 from ..errors import InputError
 
 WEIGHTS_DIR = Path(__file__).parent
-SHIPPED = {"cvae": "cvae.pt", "classifier": "classifier.pt"}
+#: cvae_view: the CVAE for one-sided clouds seen from a known camera (completed by central
+#: symmetry), optional: without it those clouds get the whole-cloud CVAE's maps.
+SHIPPED = {"cvae": "cvae.pt", "classifier": "classifier.pt", "cvae_view": "cvae_view.pt"}
+OPTIONAL = ("cvae_view",)
 
 
 @dataclass(frozen=True)
@@ -32,8 +35,11 @@ def describe_weights(part: str, source: str, path: Path, module) -> WeightsInfo:
 
 
 def resolve_weights(spec: str | None, part: str) -> Path | None:
-    """A weights setting as users give it: 'shipped' (this package's), a path, or 'none' / None (no weights)."""
+    """A weights setting as users give it: 'shipped' (this package's), a path, or 'none' / None (no
+    weights); 'shipped' for an optional part this install lacks is None."""
     if spec is None or spec == "none":
+        return None
+    if spec == "shipped" and part in OPTIONAL and not (WEIGHTS_DIR / SHIPPED[part]).is_file():
         return None
     return shipped_weights(part) if spec == "shipped" else Path(spec)
 

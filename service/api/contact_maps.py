@@ -31,7 +31,10 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
     body = got.options
     pts = body.cloud() if got.points is None else got.points
     camera = body.camera if got.depth is None else got.depth.sensor(body.camera)[0]
-    maps = await rt.contact_maps(pts, body.units, body.n_samples, body.seed, camera, body.remove_outliers)
+    contact, avoid = body.regions()
+    maps = await rt.contact_maps(
+        pts, body.units, body.n_samples, body.seed, camera, body.remove_outliers, contact, avoid, body.hand
+    )
     notes = ([] if got.depth is None else got.depth.notes) + maps.notes
     return ContactMapsResponse(
         labels=maps.labels.astype(int).tolist(),
@@ -39,5 +42,5 @@ async def contact_maps(request: Request, owner: str | None = Depends(require_key
         source=maps.source,
         seed=maps.seed,
         notes=notes,
-        hand_model=rt.hand.identity(),
+        hand_model=rt.pipeline.hand(body.hand).identity(),
     )

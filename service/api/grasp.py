@@ -29,7 +29,7 @@ def _wait_limit(request: Request, wait: float) -> float:
 
 
 def _job_response(request: Request, view, status: int) -> JSONResponse:
-    body = job_out(view, request.app.state.runtime.hand.faces)
+    body = job_out(view, request.app.state.runtime.faces(view.result))
     return JSONResponse(body, status_code=status, headers={"Location": f"/jobs/{view.id}"})
 
 
@@ -95,11 +95,15 @@ async def cancel_job(request: Request, job_id: str, owner: str | None = Depends(
 
 @router.get(
     "/jobs/{job_id}/hand.{fmt}",
-    summary="The chosen hand as a mesh, in the request's frame and units",
+    summary="The chosen hand (or the k-th of n_grasps) as a mesh, in the request's frame and units",
     responses={200: {"content": {m: {} for m in MESH_MEDIA.values()}}},
 )
 async def hand_mesh(
-    request: Request, job_id: str, fmt: Literal["obj", "ply", "glb"], owner: str | None = Depends(require_key)
+    request: Request,
+    job_id: str,
+    fmt: Literal["obj", "ply", "glb"],
+    grasp: int | None = Query(default=None, ge=0, description="which of the result's grasps (0: the answer)"),
+    owner: str | None = Depends(require_key),
 ):
     import trimesh
 
@@ -107,10 +111,17 @@ async def hand_mesh(
     view = await rt.backend.get(job_id, owner)
     if view.state != "succeeded":
         raise JobNotDone(job_id, view.state)
-    mesh = trimesh.Trimesh(view.result["vertices"], rt.hand.faces, process=False)
+    vertices = view.result["vertices"]
+    if grasp is not None:
+        grasps = view.result.get("grasps") or []
+        if grasp >= len(grasps):
+            raise InputError(f"grasp must be in 0..{len(grasps) - 1}: this job has {len(grasps)} grasp(s)", "grasp")
+        vertices = grasps[grasp]["vertices"]
+    mesh = trimesh.Trimesh(vertices, rt.faces(view.result), process=False)
     data = mesh.export(file_type=fmt)
     if isinstance(data, str):
         data = data.encode()
+    name = f"hand-{job_id}" if grasp is None else f"hand-{job_id}-{grasp}"
     return Response(
-        data, media_type=MESH_MEDIA[fmt], headers={"Content-Disposition": f'attachment; filename="hand-{job_id}.{fmt}"'}
+        data, media_type=MESH_MEDIA[fmt], headers={"Content-Disposition": f'attachment; filename="{name}.{fmt}"'}
     )

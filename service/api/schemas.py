@@ -19,7 +19,7 @@ from model.hand.topology import FINGERS
 from model.io.depth import DepthObject
 
 from ..jobs.base import JobView
-from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from, scene_from
+from ..jobs.spec import GraspSpec, ReturnOptions, finger_weights_from, region_from, scene_from
 
 FINGER_NAMES = ("none", *FINGERS)
 Units = Literal["m", "cm", "mm"]
@@ -77,6 +77,55 @@ CAMERA_DOC = (
 OUTLIERS_DOC = "drop stray points (statistical outlier removal; the notes say how many)"
 
 
+Hand = Literal["right", "left"]
+HAND_DOC = (
+    "which hand grasps: 'left' is the right hand mirrored (or the service's MANO_LEFT model); its MANO "
+    "parameters follow MANO's left-hand convention"
+)
+
+
+class BoxIn(_Strict):
+    min: Vec3 = Field(examples=[[-0.02, -0.02, 0.0]])
+    max: Vec3 = Field(examples=[[0.02, 0.02, 0.05]])
+
+
+class SphereIn(_Strict):
+    center: Vec3 = Field(examples=[[0.0, 0.0, 0.03]])
+    radius: float = Field(examples=[0.02])
+
+
+class RegionIn(_Strict):
+    """Part of the object, in the cloud's frame and units: exactly one of a per-point mask, an
+    axis-aligned box or a sphere."""
+
+    mask: list[bool] | None = Field(default=None, description="one boolean per point")
+    box: BoxIn | None = None
+    sphere: SphereIn | None = None
+
+    def region(self, field: str):
+        """The model's region; InputError naming ``field`` (e.g. 'contact_region.box') when bad."""
+        return region_from(self.model_dump(exclude_none=True), field)
+
+
+CONTACT_REGION_DOC = "every fingertip's contacts lie inside it (the maps are restricted to its points)"
+AVOID_REGION_DOC = "no hand vertex comes within 5 mm of its points (reported as avoid_clearance)"
+
+
+class _Controls(_Strict):
+    """Where to touch and which hand: options of both /contact_maps and /grasp."""
+
+    contact_region: RegionIn | None = Field(default=None, description=CONTACT_REGION_DOC)
+    avoid_region: RegionIn | None = Field(default=None, description=AVOID_REGION_DOC)
+    hand: Hand = Field(default="right", description=HAND_DOC)
+
+    def regions(self):
+        """(contact, avoid) as model regions, either None."""
+        return (
+            None if self.contact_region is None else self.contact_region.region("contact_region"),
+            None if self.avoid_region is None else self.avoid_region.region("avoid_region"),
+        )
+
+
 class IntrinsicsIn(_Strict):
     """A depth camera's pinhole intrinsics, pixels."""
 
@@ -95,7 +144,7 @@ class _DepthOptions(_Strict):
     )
 
 
-class ContactMapsOptions(_DepthOptions):
+class ContactMapsOptions(_Controls, _DepthOptions):
     """What a contact-map request asks besides its cloud (an upload's form fields)."""
 
     units: Units = "m"
@@ -143,7 +192,7 @@ class ReturnFields(_Strict):
     trajectory: bool = Field(default=False, description="the chosen hand's vertices every 10 iterations")
 
 
-class GraspOptions(_DepthOptions):
+class GraspOptions(_Controls, _DepthOptions):
     """What a grasp request asks besides its cloud (an upload's form fields)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
@@ -163,6 +212,13 @@ class GraspOptions(_DepthOptions):
         description="keeps every hand vertex above it (at most 2 mm below); candidates start above it",
     )
     remove_outliers: bool = Field(default=True, description=OUTLIERS_DOC)
+    n_grasps: int = Field(
+        default=1,
+        ge=1,
+        le=16,
+        description="up to this many distinct grasps (mean fingertip distance >= 2 cm), best first by the "
+        "classifier; n_samples defaults to it",
+    )
     return_: ReturnFields = Field(default_factory=ReturnFields, alias="return")
 
     def spec(
@@ -176,11 +232,14 @@ class GraspOptions(_DepthOptions):
         camera, plane = self.camera, None if self.support_plane is None else self.support_plane.model_dump()
         if depth is not None:
             camera, plane = depth.sensor(camera, plane)
+        contact, avoid = self.regions()
+        # More grasps need more candidates: one map per grasp unless the request says otherwise.
+        n_samples = self.n_samples if "n_samples" in self.model_fields_set or contact_map is not None else self.n_grasps
         return GraspSpec(
             points=points,
             units=self.units,
             contact_map=contact_map,
-            n_samples=self.n_samples,
+            n_samples=n_samples,
             finger_weights=finger_weights_from(self.finger_weights.model_dump()),
             directions=self.directions,
             iterations=self.iterations,
@@ -189,6 +248,10 @@ class GraspOptions(_DepthOptions):
             scene=scene_from(camera, plane),
             notes=() if depth is None else tuple(depth.notes),
             remove_outliers=self.remove_outliers,
+            contact_region=contact,
+            avoid_region=avoid,
+            hand=self.hand,
+            n_grasps=self.n_grasps,
         )
 
 
@@ -221,6 +284,22 @@ class Candidate(BaseModel):
     plane_clearance: float | None = Field(
         default=None, description="the lowest vertex's height above the support plane, request units"
     )
+    avoid_clearance: float | None = Field(
+        default=None, description="the hand's distance to the nearest avoid_region point, request units"
+    )
+
+
+class GraspOut(Candidate):
+    candidate: int = Field(description="its index in candidates")
+    vertices: list[list[float]] | None = Field(default=None, description="(V, 3) request units, when asked for")
+
+
+class Diversity(BaseModel):
+    tip_spread: float = Field(description="mean over grasp pairs of the mean fingertip distance, request units")
+    cluster_entropy: float = Field(
+        description="GraspTTA's entropy (nats) of k-means clusters of the grasps' 21 keypoints, k = ceil(K / 2)"
+    )
+    cluster_size: float = Field(description="mean distance to the cluster centre, whitened units")
 
 
 class ContactMapUsed(BaseModel):
@@ -242,6 +321,13 @@ class GraspResultOut(BaseModel):
     plane_clearance: float | None = Field(
         default=None, description="the answer's lowest vertex above the support plane, request units (null: none)"
     )
+    avoid_clearance: float | None = Field(
+        default=None, description="the answer's distance to the avoid region, request units (null: none)"
+    )
+    grasps: list[GraspOut] | None = Field(
+        default=None, description="the distinct grasps asked for with n_grasps, best first (the answer first)"
+    )
+    diversity: Diversity | None = Field(default=None, description="how different the grasps are (n_grasps > 1)")
     timings: dict[str, float]
     notes: list[str]
     vertices: list[list[float]] | None = None

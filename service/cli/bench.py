@@ -42,6 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
     g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
+    g.add_argument(
+        "--view-cvae",
+        default="shipped",
+        help="CVAE weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' (the CVAE's)",
+    )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
@@ -147,6 +152,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog=dcog,
         cvae_weights=cvae,
         classifier_weights=weights(args.classifier),
+        view_cvae_weights=weights(args.view_cvae),
         pictures=args.pictures,
     )
     notes: list[str] = []

@@ -36,7 +36,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     p.add_argument("--classifier", default="shipped", help="classifier weights for E_net: 'shipped', a path, or 'none'")
     p.add_argument("--finger-weights", default="1,1,1,1,1", help="T,I,M,R,P weights on E_dis (0 drops a finger)")
-    p.add_argument("--n-samples", type=int, default=1, help="contact maps drawn from the CVAE, each optimized")
+    p.add_argument(
+        "--n-samples",
+        type=int,
+        default=None,
+        help="contact maps drawn from the CVAE, each optimized (default: --n-grasps, 1)",
+    )
+    p.add_argument(
+        "--n-grasps",
+        type=int,
+        default=1,
+        help="up to K distinct grasps (mean fingertip distance >= 2 cm), best first; --hand-obj writes each",
+    )
     p.add_argument("--directions", type=int, default=6)
     p.add_argument("--iterations", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
@@ -48,11 +59,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--units", choices=["m", "cm", "mm"], default="m", help="units of the input")
     p.add_argument("--points", type=int, default=3000, help="surface samples taken from a mesh")
-    p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
+    p.add_argument(
+        "--model",
+        default=None,
+        help="hand model: 'builtin' or a MANO_RIGHT.pkl path; with --hand left a MANO_LEFT.pkl path",
+    )
     p.add_argument("--out", required=True, help="result JSON path")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
     _scene_flags(p)
     _depth_flags(p)
+    _control_flags(p)
     p.add_argument(
         "--support-plane",
         default=None,
@@ -71,6 +87,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--out", required=True, help="JSON path: labels (n_samples, N), fingers, source, seed, notes")
     _scene_flags(m)
     _depth_flags(m)
+    _control_flags(m)
     _remote_flags(m)
     m.set_defaults(func=cmd_contact_maps)
 
@@ -83,6 +100,38 @@ def _scene_flags(p: argparse.ArgumentParser) -> None:
         action="store_false",
         help="grasp every point (by default stray points are dropped, and a note says how many)",
     )
+
+
+def _control_flags(p: argparse.ArgumentParser) -> None:
+    forms = "box:x0,y0,z0,x1,y1,z1, sphere:cx,cy,cz,r or a .npy of one boolean per point (input frame and units)"
+    p.add_argument("--contact-region", default=None, help=f"fingertips touch inside it only: {forms}")
+    p.add_argument("--avoid-region", default=None, help=f"the hand keeps 5 mm from it: {forms}")
+    p.add_argument(
+        "--hand",
+        choices=["right", "left"],
+        default="right",
+        help="left: the right hand mirrored (or --model / $GRAINGRASP_MANO_LEFT_MODEL's MANO_LEFT.pkl)",
+    )
+
+
+def regions(args: argparse.Namespace):
+    """(contact, avoid) regions of the flags (:class:`model.contact.regions.PointRegion`), either None."""
+    from model.contact.regions import PointRegion
+
+    return tuple(
+        None if text is None else PointRegion.parse(text, name)
+        for text, name in ((args.contact_region, "contact_region"), (args.avoid_region, "avoid_region"))
+    )
+
+
+def pipeline_hands(args: argparse.Namespace, settings: Settings):
+    """(right hand, left hand or None for the right mirrored): --model names the hand --hand picks."""
+    from ..hand_models import cached_hand_asset
+
+    model = getattr(args, "model", None)
+    left_file = model if args.hand == "left" and model else settings.mano_left_model
+    right = cached_hand_asset(settings.mano_model if args.hand == "left" else (model or settings.mano_model))
+    return right, cached_hand_asset(left_file, "left") if left_file else None
 
 
 def _depth_flags(p: argparse.ArgumentParser) -> None:
@@ -179,8 +228,10 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     fw = parse_finger_weights(args.finger_weights)
     labels = load_labels(Path(args.contact_map).read_bytes()) if args.contact_map else None
-    if labels is not None and args.n_samples != 1:
+    if labels is not None and args.n_samples not in (None, 1):
         raise InputError("--n-samples draws maps from the CVAE: leave it out with --contact-map", "n_samples")
+    # More grasps need more candidates: one map per grasp unless told otherwise.
+    args.n_samples = args.n_samples or (1 if labels is not None else args.n_grasps)
     update, close = _bar("DCoG")
     try:
         if args.server:
@@ -193,6 +244,9 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     Path(args.out).write_text(json.dumps(result, indent=1))
     if args.hand_obj:
         Path(args.hand_obj).write_bytes(obj())
+        for k in range(1, len(result.get("grasps") or ())):
+            p = Path(args.hand_obj)
+            Path(p.with_name(f"{p.stem}-{k}{p.suffix}")).write_bytes(obj(k))
     c = result["candidates"][0]
     print(
         f"wrote {args.out}: {len(result['candidates'])} candidates, chosen direction {c['direction']}, "
@@ -212,14 +266,14 @@ def _grasp_local(args, fw, labels, update):
     from model.io.cloud import load_cloud_file
     from model.pipeline import GraspPipeline
 
-    from ..hand_models import cached_hand_asset
     from ..jobs.execute import run_grasp_job
-    from ..jobs.spec import GraspSpec, ReturnOptions, scene_from
+    from ..jobs.spec import GraspSpec, ReturnOptions, check_grasp, scene_from
 
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
     depth = depth_object(args) if args.intrinsics else None
     points = depth.points if depth is not None else load_cloud_file(args.input, n=args.points, seed=args.seed)[0]
+    contact, avoid = regions(args)
     spec = GraspSpec(
         points=points,
         units=args.units,
@@ -233,16 +287,21 @@ def _grasp_local(args, fw, labels, update):
         scene=scene_from(*scene_options(args, depth)),
         remove_outliers=args.remove_outliers,
         notes=() if depth is None else tuple(depth.notes),
+        contact_region=contact,
+        avoid_region=avoid,
+        hand=args.hand,
+        n_grasps=args.n_grasps,
     )
-    spec.config()  # option errors before any model loads
-    spec.scene.check(spec.points, spec.units)
-    asset = cached_hand_asset(args.model or settings.mano_model)
+    spec = check_grasp(spec, settings)  # option errors before any model loads
+    right, left = pipeline_hands(args, settings)
     cvae = args.cvae if args.maps == "cvae" and labels is None else None
-    pipe = GraspPipeline.from_weights(asset, cvae, args.classifier, device=settings.device)
+    pipe = GraspPipeline.from_weights(right, cvae, args.classifier, device=settings.device, left=left)
     result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), source=args.maps)
+    faces = pipe.hand(args.hand).faces
 
-    def obj() -> bytes:
-        return trimesh.Trimesh(result["vertices"], asset.faces, process=False).export(file_type="obj").encode()
+    def obj(k: int | None = None) -> bytes:
+        v = result["vertices"] if k is None else result["grasps"][k]["vertices"]
+        return trimesh.Trimesh(v, faces, process=False).export(file_type="obj").encode()
 
     return result, obj
 
@@ -279,6 +338,7 @@ def _grasp_remote(args, fw, labels, update):
     if args.maps != "cvae" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
     camera, plane = scene_options(args)
+    contact, avoid = (None if r is None else r.to_json() for r in regions(args))
     gc = _client(args)
     cloud = Path(args.input)
     if args.intrinsics:  # the server finds the object and its table
@@ -303,23 +363,28 @@ def _grasp_remote(args, fw, labels, update):
                 camera=camera,
                 support_plane=plane,
                 remove_outliers=args.remove_outliers,
+                contact_region=contact,
+                avoid_region=avoid,
+                hand=args.hand,
+                n_grasps=args.n_grasps,
                 timeout=args.timeout,
                 progress=lambda f, job: update(f),
             )
         )
-        if not args.hand_obj:
-            mesh = b""
-        elif _over_grpc(args):  # gRPC has no mesh download: the OBJ is made from the result
-            mesh = res.to_obj().encode()
-        else:
-            mesh = _remote(lambda: gc.hand_mesh(res.job_id, "obj"))
+        meshes: dict[int | None, bytes] = {}
+        for k in [None, *range(1, len(res.grasps))] if args.hand_obj else ():
+            if _over_grpc(args):  # gRPC has no mesh download: the OBJ is made from the result
+                meshes[k] = res.to_obj(k).encode()
+            else:
+                meshes[k] = _remote(lambda k=k: gc.hand_mesh(res.job_id, "obj", grasp=k))
     # The in-process file has no faces (they are the hand model's); neither has this one.
     result = {k: v for k, v in res.to_dict().items() if k != "faces"}
-    return result, lambda: mesh
+    return result, lambda k=None: meshes.get(k, b"")
 
 
 def cmd_contact_maps(args: argparse.Namespace) -> int:
     camera, _ = scene_options(args)
+    contact, avoid = regions(args)
     if args.server:
         cloud = Path(args.input)
         if args.intrinsics:
@@ -337,6 +402,9 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
                     units=args.units,
                     camera=camera,
                     remove_outliers=args.remove_outliers,
+                    contact_region=None if contact is None else contact.to_json(),
+                    avoid_region=None if avoid is None else avoid.to_json(),
+                    hand=args.hand,
                 )
             )
         out = {
@@ -352,7 +420,6 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         from model.io.cloud import load_cloud_file
         from model.pipeline import GraspPipeline
 
-        from ..hand_models import cached_hand_asset
         from ..jobs.spec import scene_from
 
         settings = Settings()
@@ -361,13 +428,21 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
             points, camera = depth.points, depth.sensor(camera)[0]
         else:
             points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
-        asset = cached_hand_asset(settings.mano_model)
-        pipe = GraspPipeline.from_weights(asset, args.cvae, None, device=settings.device)
+        right, left = pipeline_hands(args, settings)
+        pipe = GraspPipeline.from_weights(right, args.cvae, None, device=settings.device, left=left)
         scene_from(camera).check(points, args.units)
         maps = pipe.contact_maps(
-            points, args.units, args.n_samples, args.seed, remove_outliers=args.remove_outliers, camera=camera
+            points,
+            args.units,
+            args.n_samples,
+            args.seed,
+            remove_outliers=args.remove_outliers,
+            camera=camera,
+            contact_region=contact,
+            avoid_region=avoid,
+            hand=args.hand,
         )
-        hand = asset.identity()
+        hand = pipe.hand(args.hand).identity()
         out = {
             "labels": maps.labels.astype(int).tolist(),
             "fingers": ["none", *FINGERS],

@@ -24,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--job-store", default=None, help="SQLite file of accepted jobs (':memory:' keeps none)")
     p.add_argument("--broker", default=None, help="run jobs on Celery workers via this Redis URL instead of local ones")
     p.add_argument("--model", default=None, help="hand model: 'builtin' or a MANO_RIGHT.pkl path")
+    p.add_argument("--left-model", default=None, help="left hand: a MANO_LEFT.pkl path (default: the right mirrored)")
     p.add_argument("--cvae", default=None, help="CVAE weights: 'shipped' (default), a path, or 'none'")
     p.add_argument("--classifier", default=None, help="classifier weights: 'shipped' (default), a path, or 'none'")
     p.set_defaults(func=cmd_serve)
@@ -41,6 +42,7 @@ def settings_from(args: argparse.Namespace) -> Settings:
         ("job_store", args.job_store),
         ("broker_url", args.broker),
         ("mano_model", args.model),
+        ("mano_left_model", args.left_model),
         ("cvae_weights", args.cvae),
         ("classifier_weights", args.classifier),
     )

@@ -24,7 +24,7 @@ from model.io.depth import DepthObject, read_object
 from model.pipeline import ContactMaps
 
 from ..jobs.base import JobView
-from ..jobs.spec import GraspSpec, ReturnOptions, scene_from
+from ..jobs.spec import GraspSpec, ReturnOptions, region_from, scene_from
 from ..settings import Settings
 from . import graingrasp_pb2 as pb
 
@@ -137,13 +137,46 @@ def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
 
 
 def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[tuple, list[str]]:
-    """((points (N, 3), units, n_samples, seed, camera or None, remove_outliers) for
-    :meth:`Runtime.contact_maps`, which checks them; what reading a depth image found)."""
+    """((points (N, 3), units, n_samples, seed, camera or None, remove_outliers, contact region,
+    avoid region, hand) for :meth:`Runtime.contact_maps`, which checks them; what reading a depth
+    image found)."""
     seed = seed_of(req)
     points, units, depth = cloud_input(req.cloud, settings, seed)
     camera = _camera(req) if depth is None else depth.sensor(_camera(req))[0]
-    args = (points, units, _opt(req, "n_samples", 1), seed, camera, _opt(req, "remove_outliers", True))
+    args = (
+        points,
+        units,
+        _opt(req, "n_samples", 1),
+        seed,
+        camera,
+        _opt(req, "remove_outliers", True),
+        region_of(req, "contact_region"),
+        region_of(req, "avoid_region"),
+        hand_of(req),
+    )
     return args, [] if depth is None else list(depth.notes)
+
+
+def region_of(req, name: str):
+    """A request's Region field as the model's region, or None when unset."""
+    if not req.HasField(name):
+        return None
+    r = getattr(req, name)
+    shape = r.WhichOneof("shape")
+    if shape is None:
+        raise InputError(f"{name} is set but holds none of mask, box, sphere", name)
+    if shape == "mask":
+        return region_from({"mask": list(r.mask.inside)}, name)
+    if shape == "box":
+        return region_from({"box": {"min": list(r.box.min), "max": list(r.box.max)}}, name)
+    return region_from({"sphere": {"center": list(r.sphere.center), "radius": r.sphere.radius}}, name)
+
+
+def hand_of(req) -> str:
+    hand = req.hand or "right"
+    if hand not in ("right", "left"):
+        raise InputError(f"hand must be 'right' or 'left', got {req.hand!r}", "hand")
+    return hand
 
 
 def _camera(req) -> list[float] | None:
@@ -180,11 +213,13 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
     points, units, depth = cloud_input(req.cloud, settings, seed)
     cmap = np.asarray(req.contact_map, dtype=np.int64) if len(req.contact_map) else None
     r = req.returns
+    n_grasps = _opt(req, "n_grasps", 1)
     return GraspSpec(
         points=points,
         units=units,
         contact_map=cmap,
-        n_samples=_opt(req, "n_samples", 1),
+        # More grasps need more candidates: one map per grasp unless the request says otherwise.
+        n_samples=_opt(req, "n_samples", 1 if cmap is not None else n_grasps),
         finger_weights=finger_weights(req.finger_weights),
         directions=_opt(req, "directions", 6),
         iterations=_opt(req, "iterations", 300),
@@ -193,6 +228,10 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
         scene=scene_of(req, depth),
         remove_outliers=_opt(req, "remove_outliers", True),
         notes=() if depth is None else tuple(depth.notes),
+        contact_region=region_of(req, "contact_region"),
+        avoid_region=region_of(req, "avoid_region"),
+        hand=hand_of(req),
+        n_grasps=n_grasps,
     )
 
 
@@ -205,16 +244,15 @@ def wait_of(req: pb.GraspRequest, settings: Settings) -> float:
 
 
 # ---------------------------------------------------------------- responses
-def contact_maps_message(
-    maps: ContactMaps, hand_name: str, hand_hash: str, input_notes: list[str] = ()
-) -> pb.ContactMapsResponse:
+def contact_maps_message(maps: ContactMaps, hand: dict, input_notes: list[str] = ()) -> pb.ContactMapsResponse:
+    """hand: the identity {"name", "hash", "side"} of the hand the maps are for."""
     return pb.ContactMapsResponse(
         maps=[pb.LabelMap(labels=row.tolist()) for row in np.asarray(maps.labels, dtype=np.int64)],
         fingers=FINGER_NAMES,
         source=maps.source,
         seed=int(maps.seed),
         notes=[*input_notes, *maps.notes],
-        hand_model=pb.HandModel(name=hand_name, hash=hand_hash),
+        hand_model=pb.HandModel(**hand),
     )
 
 
@@ -263,6 +301,8 @@ def _candidate(c: dict) -> pb.Candidate:
         msg.hold_probability = c["hold_probability"]
     if c.get("plane_clearance") is not None:
         msg.plane_clearance = c["plane_clearance"]
+    if c.get("avoid_clearance") is not None:
+        msg.avoid_clearance = c["avoid_clearance"]
     return msg
 
 
@@ -288,6 +328,15 @@ def _result_message(r: dict) -> pb.GraspResult:
     )
     if r.get("plane_clearance") is not None:
         msg.plane_clearance = r["plane_clearance"]
+    if r.get("avoid_clearance") is not None:
+        msg.avoid_clearance = r["avoid_clearance"]
+    for g in r.get("grasps") or ():
+        d = pb.DistinctGrasp(candidate=g["candidate"], grasp=_candidate(g))
+        if g.get("vertices") is not None:
+            d.vertices.extend(_flat(g["vertices"], np.float64))
+        msg.grasps.append(d)
+    if r.get("diversity") is not None:
+        msg.diversity.CopyFrom(pb.Diversity(**r["diversity"]))
     if r["vertices"] is not None:
         msg.vertices.extend(_flat(r["vertices"], np.float64))
     if r["joints"] is not None:

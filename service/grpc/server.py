@@ -180,7 +180,7 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
         self.rt.metrics.grpc_requests.labels(method, code.name).inc()
 
     def _job(self, view) -> pb.Job:
-        return convert.job_message(view, self.rt.hand.faces)
+        return convert.job_message(view, self.rt.faces(view.result))
 
     def _checked_spec(self, request: pb.GraspRequest):
         """Blocking (mesh sampling, the cloud's SVD): run in a thread."""
@@ -191,7 +191,7 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
     async def ContactMaps(self, request, context, owner):
         args, notes = await asyncio.to_thread(convert.contact_maps_args, request, self.settings)
         maps = await self.rt.contact_maps(*args)
-        return convert.contact_maps_message(maps, self.rt.hand.name, self.rt.hand.hash, notes)
+        return convert.contact_maps_message(maps, self.rt.pipeline.hand(args[-1]).identity(), notes)
 
     @_rpc
     async def Grasp(self, request, context, owner):

@@ -44,6 +44,7 @@ def _candidate(c: RankedCandidate) -> dict:
         "penetrating_points": d.penetrating_points,
         "tip_distance_mm": d.tip_distance_mm,
         "plane_clearance": d.plane_clearance,
+        "avoid_clearance": d.avoid_clearance,
         "rank": c.rank,
     }
 
@@ -65,6 +66,12 @@ def result_dict(g: Grasp, n_samples: int) -> dict:
         "contact_maps": [r.contact_map.astype(int).tolist() for r in g.runs] if n_samples > 1 else None,
         "finger_weights": dict(zip(FINGERS, g.finger_weights, strict=True)),
         "plane_clearance": g.best.candidate.plane_clearance,
+        "avoid_clearance": g.best.candidate.avoid_clearance,
+        "grasps": [
+            {"candidate": i, **_candidate(g.candidates[i]), "vertices": np.asarray(g.candidates[i].vertices).tolist()}
+            for i in g.selected
+        ],
+        "diversity": None if g.diversity is None else dict(g.diversity),
         "timings": dict(g.timings),
         "notes": list(g.notes),
         "vertices": np.asarray(g.vertices, dtype=np.float64).tolist(),
@@ -91,6 +98,10 @@ def run_grasp_job(
         progress=progress,
         scene=None if spec.scene.empty else spec.scene,
         remove_outliers=spec.remove_outliers,
+        contact_region=spec.contact_region,
+        avoid_region=spec.avoid_region,
+        hand=spec.hand,
+        n_grasps=spec.n_grasps,
     )
     out = result_dict(g, spec.n_samples)
     out["notes"] = list(spec.notes) + out["notes"]

@@ -13,12 +13,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from model.contact.regions import PointRegion, avoid_mask, contact_mask
 from model.dcog.config import DCoGConfig
 from model.dcog.inputs import validate_cloud, validate_contact_map
 from model.dcog.object_size import object_size, size_notes
 from model.dcog.scene import Scene, SupportPlane
 from model.errors import InputError
+from model.hand.mirror import SIDES
 from model.hand.topology import FINGERS
+from model.ranking import MAX_GRASPS
 
 from ..settings import Settings
 
@@ -44,6 +47,8 @@ class ReturnOptions:
         for name in ("vertices", "joints", "trajectory"):
             if not getattr(self, name):
                 out[name] = None
+        if not self.vertices and out.get("grasps"):
+            out["grasps"] = [dict(g, vertices=None) for g in out["grasps"]]
         out["faces"] = np.asarray(faces).astype(int).tolist() if self.faces else None
         return out
 
@@ -54,7 +59,9 @@ class GraspSpec:
     (optimization only) or None (maps drawn from the CVAE, ``n_samples`` of them, each optimized);
     finger_weights: thumb..pinky factors on E_dis; scene: a support plane and the camera, in the
     points' frame and units (:class:`model.dcog.scene.Scene`); remove_outliers: drop statistical
-    outliers before grasping."""
+    outliers before grasping; contact_region / avoid_region: where fingertips must touch and what
+    the hand keeps 5 mm from (:mod:`model.contact.regions`), or None; hand: 'right' or 'left';
+    n_grasps: how many distinct grasps the result lists."""
 
     points: np.ndarray
     units: str = "m"
@@ -69,6 +76,10 @@ class GraspSpec:
     remove_outliers: bool = True
     #: What reading the input found (a depth image's table and object), for the result's notes.
     notes: tuple[str, ...] = ()
+    contact_region: PointRegion | None = None
+    avoid_region: PointRegion | None = None
+    hand: str = "right"
+    n_grasps: int = 1
 
     def config(self) -> DCoGConfig:
         """DCoG's options; raises InputError for out-of-range values."""
@@ -88,6 +99,10 @@ class GraspSpec:
         opts["scene"] = self.scene.to_json()
         opts["remove_outliers"] = self.remove_outliers
         opts["notes"] = list(self.notes)
+        for name in ("contact_region", "avoid_region"):
+            region = getattr(self, name)
+            opts[name] = None if region is None else region.to_json()
+        opts["hand"], opts["n_grasps"] = self.hand, self.n_grasps
         return json.dumps(opts)
 
     def arrays(self) -> tuple[bytes, bytes | None]:
@@ -124,6 +139,10 @@ class GraspSpec:
             scene=Scene.from_json(o.get("scene")),
             remove_outliers=o.get("remove_outliers", True),
             notes=tuple(o.get("notes", ())),
+            contact_region=region_from(o.get("contact_region"), "contact_region"),
+            avoid_region=region_from(o.get("avoid_region"), "avoid_region"),
+            hand=o.get("hand", "right"),
+            n_grasps=o.get("n_grasps", 1),
         )
 
 
@@ -167,6 +186,12 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
             raise InputError("n_samples draws maps from the CVAE: with a given contact_map it must be 1", "n_samples")
         labels = validate_contact_map(spec.contact_map, len(pts), config.finger_weights)
     spec.scene.check(pts, spec.units)
+    if spec.hand not in SIDES:
+        raise InputError(f"hand must be one of {SIDES}, got {spec.hand!r}", "hand")
+    if not 1 <= spec.n_grasps <= MAX_GRASPS:
+        raise InputError(f"n_grasps must be in 1..{MAX_GRASPS}, got {spec.n_grasps}", "n_grasps")
+    contact_mask(spec.contact_region, pts)
+    avoid_mask(spec.avoid_region, pts)
     return GraspSpec(
         points=pts,
         units=spec.units,
@@ -180,7 +205,16 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         scene=spec.scene,
         remove_outliers=spec.remove_outliers,
         notes=spec.notes,
+        contact_region=spec.contact_region,
+        avoid_region=spec.avoid_region,
+        hand=spec.hand,
+        n_grasps=spec.n_grasps,
     )
+
+
+def region_from(value: dict | None, field: str) -> PointRegion | None:
+    """A request's region ({"mask"}, {"box"} or {"sphere"}) or None; InputError naming the field."""
+    return None if value is None else PointRegion.of(value, field)
 
 
 def finger_weights_from(mapping: dict[str, float]) -> tuple[float, float, float, float, float]:

@@ -71,19 +71,54 @@ class SupportPlane(_message.Message):
     point: _containers.RepeatedScalarFieldContainer[float]
     def __init__(self, normal: _Optional[_Iterable[float]] = ..., point: _Optional[_Iterable[float]] = ...) -> None: ...
 
+class Region(_message.Message):
+    __slots__ = ("mask", "box", "sphere")
+    class Box(_message.Message):
+        __slots__ = ("min", "max")
+        MIN_FIELD_NUMBER: _ClassVar[int]
+        MAX_FIELD_NUMBER: _ClassVar[int]
+        min: _containers.RepeatedScalarFieldContainer[float]
+        max: _containers.RepeatedScalarFieldContainer[float]
+        def __init__(self, min: _Optional[_Iterable[float]] = ..., max: _Optional[_Iterable[float]] = ...) -> None: ...
+    class Sphere(_message.Message):
+        __slots__ = ("center", "radius")
+        CENTER_FIELD_NUMBER: _ClassVar[int]
+        RADIUS_FIELD_NUMBER: _ClassVar[int]
+        center: _containers.RepeatedScalarFieldContainer[float]
+        radius: float
+        def __init__(self, center: _Optional[_Iterable[float]] = ..., radius: _Optional[float] = ...) -> None: ...
+    class Mask(_message.Message):
+        __slots__ = ("inside",)
+        INSIDE_FIELD_NUMBER: _ClassVar[int]
+        inside: _containers.RepeatedScalarFieldContainer[bool]
+        def __init__(self, inside: _Optional[_Iterable[bool]] = ...) -> None: ...
+    MASK_FIELD_NUMBER: _ClassVar[int]
+    BOX_FIELD_NUMBER: _ClassVar[int]
+    SPHERE_FIELD_NUMBER: _ClassVar[int]
+    mask: Region.Mask
+    box: Region.Box
+    sphere: Region.Sphere
+    def __init__(self, mask: _Optional[_Union[Region.Mask, _Mapping]] = ..., box: _Optional[_Union[Region.Box, _Mapping]] = ..., sphere: _Optional[_Union[Region.Sphere, _Mapping]] = ...) -> None: ...
+
 class ContactMapsRequest(_message.Message):
-    __slots__ = ("cloud", "n_samples", "seed", "camera", "remove_outliers")
+    __slots__ = ("cloud", "n_samples", "seed", "camera", "remove_outliers", "contact_region", "avoid_region", "hand")
     CLOUD_FIELD_NUMBER: _ClassVar[int]
     N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
     SEED_FIELD_NUMBER: _ClassVar[int]
     CAMERA_FIELD_NUMBER: _ClassVar[int]
     REMOVE_OUTLIERS_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_REGION_FIELD_NUMBER: _ClassVar[int]
+    AVOID_REGION_FIELD_NUMBER: _ClassVar[int]
+    HAND_FIELD_NUMBER: _ClassVar[int]
     cloud: Cloud
     n_samples: int
     seed: int
     camera: _containers.RepeatedScalarFieldContainer[float]
     remove_outliers: bool
-    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., n_samples: _Optional[int] = ..., seed: _Optional[int] = ..., camera: _Optional[_Iterable[float]] = ..., remove_outliers: _Optional[bool] = ...) -> None: ...
+    contact_region: Region
+    avoid_region: Region
+    hand: str
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., n_samples: _Optional[int] = ..., seed: _Optional[int] = ..., camera: _Optional[_Iterable[float]] = ..., remove_outliers: _Optional[bool] = ..., contact_region: _Optional[_Union[Region, _Mapping]] = ..., avoid_region: _Optional[_Union[Region, _Mapping]] = ..., hand: _Optional[str] = ...) -> None: ...
 
 class LabelMap(_message.Message):
     __slots__ = ("labels",)
@@ -92,12 +127,14 @@ class LabelMap(_message.Message):
     def __init__(self, labels: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class HandModel(_message.Message):
-    __slots__ = ("name", "hash")
+    __slots__ = ("name", "hash", "side")
     NAME_FIELD_NUMBER: _ClassVar[int]
     HASH_FIELD_NUMBER: _ClassVar[int]
+    SIDE_FIELD_NUMBER: _ClassVar[int]
     name: str
     hash: str
-    def __init__(self, name: _Optional[str] = ..., hash: _Optional[str] = ...) -> None: ...
+    side: str
+    def __init__(self, name: _Optional[str] = ..., hash: _Optional[str] = ..., side: _Optional[str] = ...) -> None: ...
 
 class ContactMapsResponse(_message.Message):
     __slots__ = ("maps", "fingers", "source", "seed", "notes", "hand_model")
@@ -142,7 +179,7 @@ class ReturnFields(_message.Message):
     def __init__(self, vertices: _Optional[bool] = ..., faces: _Optional[bool] = ..., joints: _Optional[bool] = ..., trajectory: _Optional[bool] = ...) -> None: ...
 
 class GraspRequest(_message.Message):
-    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s", "camera", "support_plane", "remove_outliers")
+    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s", "camera", "support_plane", "remove_outliers", "contact_region", "avoid_region", "hand", "n_grasps")
     CLOUD_FIELD_NUMBER: _ClassVar[int]
     CONTACT_MAP_FIELD_NUMBER: _ClassVar[int]
     N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
@@ -155,6 +192,10 @@ class GraspRequest(_message.Message):
     CAMERA_FIELD_NUMBER: _ClassVar[int]
     SUPPORT_PLANE_FIELD_NUMBER: _ClassVar[int]
     REMOVE_OUTLIERS_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_REGION_FIELD_NUMBER: _ClassVar[int]
+    AVOID_REGION_FIELD_NUMBER: _ClassVar[int]
+    HAND_FIELD_NUMBER: _ClassVar[int]
+    N_GRASPS_FIELD_NUMBER: _ClassVar[int]
     cloud: Cloud
     contact_map: _containers.RepeatedScalarFieldContainer[int]
     n_samples: int
@@ -167,7 +208,11 @@ class GraspRequest(_message.Message):
     camera: _containers.RepeatedScalarFieldContainer[float]
     support_plane: SupportPlane
     remove_outliers: bool
-    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ..., camera: _Optional[_Iterable[float]] = ..., support_plane: _Optional[_Union[SupportPlane, _Mapping]] = ..., remove_outliers: _Optional[bool] = ...) -> None: ...
+    contact_region: Region
+    avoid_region: Region
+    hand: str
+    n_grasps: int
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ..., camera: _Optional[_Iterable[float]] = ..., support_plane: _Optional[_Union[SupportPlane, _Mapping]] = ..., remove_outliers: _Optional[bool] = ..., contact_region: _Optional[_Union[Region, _Mapping]] = ..., avoid_region: _Optional[_Union[Region, _Mapping]] = ..., hand: _Optional[str] = ..., n_grasps: _Optional[int] = ...) -> None: ...
 
 class JobRef(_message.Message):
     __slots__ = ("id",)
@@ -280,7 +325,7 @@ class PerFinger(_message.Message):
     def __init__(self, thumb: _Optional[float] = ..., index: _Optional[float] = ..., middle: _Optional[float] = ..., ring: _Optional[float] = ..., pinky: _Optional[float] = ...) -> None: ...
 
 class Candidate(_message.Message):
-    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm", "hold_probability", "plane_clearance")
+    __slots__ = ("rank", "sample", "direction", "mano", "energies", "classifier_probability", "penetrating_points", "tip_distance_mm", "hold_probability", "plane_clearance", "avoid_clearance")
     RANK_FIELD_NUMBER: _ClassVar[int]
     SAMPLE_FIELD_NUMBER: _ClassVar[int]
     DIRECTION_FIELD_NUMBER: _ClassVar[int]
@@ -291,6 +336,7 @@ class Candidate(_message.Message):
     TIP_DISTANCE_MM_FIELD_NUMBER: _ClassVar[int]
     HOLD_PROBABILITY_FIELD_NUMBER: _ClassVar[int]
     PLANE_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
+    AVOID_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     rank: int
     sample: int
     direction: int
@@ -301,7 +347,28 @@ class Candidate(_message.Message):
     tip_distance_mm: PerFinger
     hold_probability: float
     plane_clearance: float
-    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ..., plane_clearance: _Optional[float] = ...) -> None: ...
+    avoid_clearance: float
+    def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ..., plane_clearance: _Optional[float] = ..., avoid_clearance: _Optional[float] = ...) -> None: ...
+
+class DistinctGrasp(_message.Message):
+    __slots__ = ("candidate", "grasp", "vertices")
+    CANDIDATE_FIELD_NUMBER: _ClassVar[int]
+    GRASP_FIELD_NUMBER: _ClassVar[int]
+    VERTICES_FIELD_NUMBER: _ClassVar[int]
+    candidate: int
+    grasp: Candidate
+    vertices: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, candidate: _Optional[int] = ..., grasp: _Optional[_Union[Candidate, _Mapping]] = ..., vertices: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Diversity(_message.Message):
+    __slots__ = ("tip_spread", "cluster_entropy", "cluster_size")
+    TIP_SPREAD_FIELD_NUMBER: _ClassVar[int]
+    CLUSTER_ENTROPY_FIELD_NUMBER: _ClassVar[int]
+    CLUSTER_SIZE_FIELD_NUMBER: _ClassVar[int]
+    tip_spread: float
+    cluster_entropy: float
+    cluster_size: float
+    def __init__(self, tip_spread: _Optional[float] = ..., cluster_entropy: _Optional[float] = ..., cluster_size: _Optional[float] = ...) -> None: ...
 
 class Chosen(_message.Message):
     __slots__ = ("sample", "direction")
@@ -332,7 +399,7 @@ class Trajectory(_message.Message):
     def __init__(self, steps: _Optional[int] = ..., vertices: _Optional[int] = ..., xyz: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class GraspResult(_message.Message):
-    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory", "plane_clearance")
+    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory", "plane_clearance", "avoid_clearance", "grasps", "diversity")
     class TimingsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -356,6 +423,9 @@ class GraspResult(_message.Message):
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
     PLANE_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
+    AVOID_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
+    GRASPS_FIELD_NUMBER: _ClassVar[int]
+    DIVERSITY_FIELD_NUMBER: _ClassVar[int]
     hand_model: HandModel
     units: str
     mano_units: str
@@ -372,4 +442,7 @@ class GraspResult(_message.Message):
     joints: _containers.RepeatedScalarFieldContainer[float]
     trajectory: Trajectory
     plane_clearance: float
-    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., plane_clearance: _Optional[float] = ...) -> None: ...
+    avoid_clearance: float
+    grasps: _containers.RepeatedCompositeFieldContainer[DistinctGrasp]
+    diversity: Diversity
+    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., plane_clearance: _Optional[float] = ..., avoid_clearance: _Optional[float] = ..., grasps: _Optional[_Iterable[_Union[DistinctGrasp, _Mapping]]] = ..., diversity: _Optional[_Union[Diversity, _Mapping]] = ...) -> None: ...

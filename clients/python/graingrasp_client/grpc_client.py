@@ -155,9 +155,20 @@ class GrpcGraspClient(_Grpc, SyncClient):
             return False
 
     def contact_maps(
-        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+        self,
+        cloud,
+        n_samples: int = 1,
+        seed: int = 0,
+        units: str = "m",
+        camera=None,
+        remove_outliers=None,
+        contact_region=None,
+        avoid_region=None,
+        hand=None,
     ) -> ContactMaps:
-        request = gt.contact_maps_request(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        request = gt.contact_maps_request(
+            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
+        )
         r = self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 
@@ -253,9 +264,20 @@ class AsyncGrpcGraspClient(_Grpc, AsyncClient):
             return False
 
     async def contact_maps(
-        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+        self,
+        cloud,
+        n_samples: int = 1,
+        seed: int = 0,
+        units: str = "m",
+        camera=None,
+        remove_outliers=None,
+        contact_region=None,
+        avoid_region=None,
+        hand=None,
     ) -> ContactMaps:
-        request = gt.contact_maps_request(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        request = gt.contact_maps_request(
+            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
+        )
         r = await self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 

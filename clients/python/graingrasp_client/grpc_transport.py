@@ -97,10 +97,25 @@ def _put(req, name: str, value) -> None:
 def contact_maps_request(cloud, body: dict) -> pb.ContactMapsRequest:
     """The request for ``maps_body(...)``'s fields."""
     req = pb.ContactMapsRequest(cloud=cloud_message(cloud, body.get("units", "m")))
-    for name in ("n_samples", "seed", "camera", "remove_outliers"):
+    for name in ("n_samples", "seed", "camera", "remove_outliers", "hand"):
         if name in body:
             _put(req, name, body[name])
+    _regions(req, body)
     return req
+
+
+def _regions(req, body: dict) -> None:
+    for name in ("contact_region", "avoid_region"):
+        if name not in body:
+            continue
+        kind, value = next(iter(body[name].items()))
+        msg = getattr(req, name)
+        if kind == "mask":
+            msg.mask.inside.extend(value)
+        elif kind == "box":
+            msg.box.CopyFrom(pb.Region.Box(min=value["min"], max=value["max"]))
+        else:
+            msg.sphere.CopyFrom(pb.Region.Sphere(center=value["center"], radius=value["radius"]))
 
 
 def grasp_request(cloud, body: dict) -> pb.GraspRequest:
@@ -114,9 +129,10 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
         if unknown:
             raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}")
         req.finger_weights.CopyFrom(pb.FingerWeights(**body["finger_weights"]))
-    for name in ("camera", "remove_outliers"):
+    for name in ("camera", "remove_outliers", "hand", "n_grasps"):
         if name in body:
             _put(req, name, body[name])
+    _regions(req, body)
     if "support_plane" in body:
         req.support_plane.CopyFrom(pb.SupportPlane(**body["support_plane"]))
     req.returns.CopyFrom(pb.ReturnFields(**body.get("return", {})))
@@ -131,8 +147,12 @@ def contact_maps_json(r: pb.ContactMapsResponse) -> dict:
         "source": r.source,
         "seed": r.seed,
         "notes": list(r.notes),
-        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash},
+        "hand_model": _hand(r.hand_model),
     }
+
+
+def _hand(h: pb.HandModel) -> dict:
+    return {"name": h.name, "hash": h.hash, "side": h.side or "right"}
 
 
 def _mano(m: pb.Mano) -> dict:
@@ -161,6 +181,7 @@ def _candidate(c: pb.Candidate) -> dict:
         "penetrating_points": c.penetrating_points,
         "tip_distance_mm": _fingers(c.tip_distance_mm),
         "plane_clearance": c.plane_clearance if c.HasField("plane_clearance") else None,
+        "avoid_clearance": c.avoid_clearance if c.HasField("avoid_clearance") else None,
     }
 
 
@@ -170,7 +191,7 @@ def result_json(r: pb.GraspResult) -> dict:
 
     t = r.trajectory
     return {
-        "hand_model": {"name": r.hand_model.name, "hash": r.hand_model.hash},
+        "hand_model": _hand(r.hand_model),
         "units": r.units,
         "mano_units": r.mano_units,
         "mano": _mano(r.mano),
@@ -184,6 +205,14 @@ def result_json(r: pb.GraspResult) -> dict:
         "contact_maps": [list(m.labels) for m in r.contact_maps] or None,
         "finger_weights": _fingers(r.finger_weights),
         "plane_clearance": r.plane_clearance if r.HasField("plane_clearance") else None,
+        "avoid_clearance": r.avoid_clearance if r.HasField("avoid_clearance") else None,
+        "grasps": [
+            dict(_candidate(g.grasp), candidate=g.candidate, vertices=rows(g.vertices, 3, np.float64)) for g in r.grasps
+        ]
+        or None,
+        "diversity": {k: getattr(r.diversity, k) for k in ("tip_spread", "cluster_entropy", "cluster_size")}
+        if r.HasField("diversity")
+        else None,
         "timings": dict(r.timings),
         "notes": list(r.notes),
         "vertices": rows(r.vertices, 3, np.float64),

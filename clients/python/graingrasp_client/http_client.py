@@ -85,11 +85,23 @@ class HttpGraspClient(SyncClient):
             return False
 
     def contact_maps(
-        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+        self,
+        cloud,
+        n_samples: int = 1,
+        seed: int = 0,
+        units: str = "m",
+        camera=None,
+        remove_outliers=None,
+        contact_region=None,
+        avoid_region=None,
+        hand=None,
     ) -> ContactMaps:
         """Per-fingertip contact maps of a cloud (or mesh file): (n_samples, N) labels; camera:
-        where a one-sided cloud was seen from (its frame and units)."""
-        parts = request_parts(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        where a one-sided cloud was seen from (its frame and units); contact_region /
+        avoid_region / hand as for grasp()."""
+        parts = request_parts(
+            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
+        )
         return ContactMaps.from_json(self._send("POST", "/contact_maps", **parts).json())
 
     def submit(self, cloud, **options) -> Job:
@@ -119,9 +131,11 @@ class HttpGraspClient(SyncClient):
             if progress is not None:
                 time.sleep(min(poll_s, left))
 
-    def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
-        """The chosen hand as OBJ, PLY or GLB bytes (request frame and units)."""
-        return self._send("GET", f"/jobs/{job_id}/hand.{fmt}").content
+    def hand_mesh(self, job_id: str, fmt: str = "obj", grasp: int | None = None) -> bytes:
+        """The chosen hand (or the grasp-th of ``n_grasps``, 0 the answer) as OBJ, PLY or GLB bytes
+        (request frame and units)."""
+        query = "" if grasp is None else f"?grasp={int(grasp)}"
+        return self._send("GET", f"/jobs/{job_id}/hand.{fmt}{query}").content
 
 
 class AsyncHttpGraspClient(AsyncClient):
@@ -171,9 +185,20 @@ class AsyncHttpGraspClient(AsyncClient):
             return False
 
     async def contact_maps(
-        self, cloud, n_samples: int = 1, seed: int = 0, units: str = "m", camera=None, remove_outliers=None
+        self,
+        cloud,
+        n_samples: int = 1,
+        seed: int = 0,
+        units: str = "m",
+        camera=None,
+        remove_outliers=None,
+        contact_region=None,
+        avoid_region=None,
+        hand=None,
     ) -> ContactMaps:
-        parts = request_parts(cloud, maps_body(units, n_samples, seed, camera, remove_outliers))
+        parts = request_parts(
+            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
+        )
         return ContactMaps.from_json((await self._send("POST", "/contact_maps", **parts)).json())
 
     async def submit(self, cloud, **options) -> Job:
@@ -199,5 +224,6 @@ class AsyncHttpGraspClient(AsyncClient):
             if progress is not None:
                 await asyncio.sleep(min(poll_s, left))
 
-    async def hand_mesh(self, job_id: str, fmt: str = "obj") -> bytes:
-        return (await self._send("GET", f"/jobs/{job_id}/hand.{fmt}")).content
+    async def hand_mesh(self, job_id: str, fmt: str = "obj", grasp: int | None = None) -> bytes:
+        query = "" if grasp is None else f"?grasp={int(grasp)}"
+        return (await self._send("GET", f"/jobs/{job_id}/hand.{fmt}{query}")).content

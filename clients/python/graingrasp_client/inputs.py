@@ -30,10 +30,17 @@ def options_body(
     camera=None,
     support_plane=None,
     remove_outliers: bool | None = None,
+    contact_region=None,
+    avoid_region=None,
+    hand: str | None = None,
+    n_grasps: int | None = None,
 ) -> dict:
     """The grasp options as the service's JSON fields (None: the server's default). camera:
     (x, y, z) where a one-sided cloud was seen from; support_plane: {"normal", "point"} or a
-    (normal, point) pair, the table the object stands on; both in the cloud's frame and units."""
+    (normal, point) pair, the table the object stands on; both in the cloud's frame and units.
+    contact_region / avoid_region: :func:`region` forms (a boolean mask per point, a box
+    {"min", "max"}, a sphere {"center", "radius"}, or the JSON form itself); hand: "right" or
+    "left"; n_grasps: up to this many distinct grasps (``GraspResult.grasps``)."""
     body: dict = {
         "units": units,
         "return": {"vertices": vertices, "faces": faces, "joints": joints, "trajectory": trajectory},
@@ -51,12 +58,62 @@ def options_body(
     if contact_map is not None:
         body["contact_map"] = np.asarray(contact_map).astype(int).tolist()
     body.update(_scene(camera, support_plane, remove_outliers))
+    body.update(_controls(contact_region, avoid_region, hand))
+    if n_grasps is not None:
+        body["n_grasps"] = int(n_grasps)
     return body
 
 
-def maps_body(units: str, n_samples: int, seed: int, camera=None, remove_outliers: bool | None = None) -> dict:
+def maps_body(
+    units: str,
+    n_samples: int,
+    seed: int,
+    camera=None,
+    remove_outliers: bool | None = None,
+    contact_region=None,
+    avoid_region=None,
+    hand: str | None = None,
+) -> dict:
     """The contact-map options as the service's JSON fields."""
-    return {"units": units, "n_samples": int(n_samples), "seed": int(seed), **_scene(camera, None, remove_outliers)}
+    return {
+        "units": units,
+        "n_samples": int(n_samples),
+        "seed": int(seed),
+        **_scene(camera, None, remove_outliers),
+        **_controls(contact_region, avoid_region, hand),
+    }
+
+
+def region(value) -> dict:
+    """A region as the service's JSON form: a boolean array (one per point), {"min", "max"} (a
+    box), {"center", "radius"} (a sphere), or already {"mask"|"box"|"sphere": ...}; in the
+    cloud's frame and units."""
+    if isinstance(value, dict):
+        if set(value) <= {"mask", "box", "sphere"} and len(value) == 1:
+            key, body = next(iter(value.items()))
+            return {"mask": [bool(x) for x in np.asarray(body).ravel()]} if key == "mask" else {key: body}
+        if set(value) == {"min", "max"}:
+            return {"box": {"min": _vec3(value["min"], "box.min"), "max": _vec3(value["max"], "box.max")}}
+        if set(value) == {"center", "radius"}:
+            return {"sphere": {"center": _vec3(value["center"], "sphere.center"), "radius": float(value["radius"])}}
+        raise ValueError(f"a region is a mask, {{min, max}} or {{center, radius}}; got keys {sorted(value)}")
+    m = np.asarray(value)
+    if m.ndim != 1 or m.dtype != bool:
+        raise ValueError(f"a region given as an array is one boolean per point, got {m.dtype} {m.shape}")
+    return {"mask": m.tolist()}
+
+
+def _controls(contact_region, avoid_region, hand) -> dict:
+    out: dict = {}
+    if contact_region is not None:
+        out["contact_region"] = region(contact_region)
+    if avoid_region is not None:
+        out["avoid_region"] = region(avoid_region)
+    if hand is not None:
+        if hand not in ("right", "left"):
+            raise ValueError(f"hand is 'right' or 'left', got {hand!r}")
+        out["hand"] = hand
+    return out
 
 
 def _vec3(value, name: str) -> list[float]:

@@ -33,12 +33,38 @@ class Candidate:
     hold_probability: float | None = None
     #: The lowest vertex's height above the support plane, request units (None without one).
     plane_clearance: float | None = None
+    #: The hand's distance to the avoid region, request units (None without one).
+    avoid_clearance: float | None = None
+    #: (V, 3) request units: a distinct grasp's vertices, when they were asked for.
+    vertices: np.ndarray | None = None
+    #: Its index among the candidates (distinct grasps only).
+    index: int | None = None
+
+    @classmethod
+    def from_json(cls, c: dict) -> Candidate:
+        return cls(
+            c["rank"],
+            c["sample"],
+            c["direction"],
+            {k: _arr(v) for k, v in c["mano"].items()},
+            c["energies"],
+            c.get("classifier_probability"),
+            c["penetrating_points"],
+            c["tip_distance_mm"],
+            c.get("hold_probability"),
+            c.get("plane_clearance"),
+            c.get("avoid_clearance"),
+            _arr(c.get("vertices")),
+            c.get("candidate"),
+        )
 
 
 @dataclass
 class GraspResult:
     """global_orient (3,), hand_pose (45,) axis-angle, transl (3,) metres, betas (10,);
-    vertices (V, 3), faces (F, 3), joints (21, 3) when asked; contact_map (N,) labels 0..5."""
+    vertices (V, 3), faces (F, 3), joints (21, 3) when asked; contact_map (N,) labels 0..5;
+    grasps: the distinct grasps asked for with n_grasps, best first; diversity: how different
+    they are (tip_spread, cluster_entropy, cluster_size); hand_model["side"]: "right" or "left"."""
 
     job_id: str
     global_orient: np.ndarray
@@ -59,6 +85,9 @@ class GraspResult:
     trajectory: np.ndarray | None = None
     #: The answer's lowest vertex above the support plane, request units (None without one).
     plane_clearance: float | None = None
+    avoid_clearance: float | None = None
+    grasps: list[Candidate] = field(default_factory=list)
+    diversity: dict[str, float] | None = None
     raw: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -74,21 +103,7 @@ class GraspResult:
             units=r["units"],
             contact_map=_arr(r["contact_map"]["labels"], np.int64),
             contact_source=r["contact_map"]["source"],
-            candidates=[
-                Candidate(
-                    c["rank"],
-                    c["sample"],
-                    c["direction"],
-                    {k: _arr(v) for k, v in c["mano"].items()},
-                    c["energies"],
-                    c.get("classifier_probability"),
-                    c["penetrating_points"],
-                    c["tip_distance_mm"],
-                    c.get("hold_probability"),
-                    c.get("plane_clearance"),
-                )
-                for c in r["candidates"]
-            ],
+            candidates=[Candidate.from_json(c) for c in r["candidates"]],
             timings=dict(r.get("timings", {})),
             notes=list(r.get("notes", [])),
             finger_weights=dict(r.get("finger_weights", {})),
@@ -97,8 +112,16 @@ class GraspResult:
             joints=_arr(r.get("joints")),
             trajectory=_arr(r.get("trajectory"), np.float32),
             plane_clearance=r.get("plane_clearance"),
+            avoid_clearance=r.get("avoid_clearance"),
+            grasps=[Candidate.from_json(g) for g in r.get("grasps") or ()],
+            diversity=r.get("diversity"),
             raw=r,
         )
+
+    @property
+    def side(self) -> str:
+        """'right' or 'left': the hand these grasps are for."""
+        return self.hand_model.get("side", "right")
 
     @property
     def mano(self) -> dict[str, np.ndarray]:
@@ -119,14 +142,17 @@ class GraspResult:
         p.write_text(json.dumps(self.to_dict(), indent=1))
         return p
 
-    def to_obj(self) -> str:
-        """The chosen hand as Wavefront OBJ text (needs vertices and faces: the default grasp() asks)."""
-        if self.vertices is None or self.faces is None:
+    def to_obj(self, grasp: int | None = None) -> str:
+        """The chosen hand (or ``grasps[grasp]``) as Wavefront OBJ text (needs vertices and faces:
+        the default grasp() asks)."""
+        vertices = self.vertices if grasp is None else self.grasps[grasp].vertices
+        if vertices is None or self.faces is None:
             raise ValueError("this result has no vertices or faces: ask for them (vertices=True, faces=True)")
         lines = [
-            f"# GrainGrasp hand, model {self.hand_model.get('name')} {self.hand_model.get('hash')}, units {self.units}"
+            f"# GrainGrasp hand, model {self.hand_model.get('name')} {self.hand_model.get('hash')}, "
+            f"{self.side}, units {self.units}"
         ]
-        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in self.vertices]
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
         lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in self.faces]
         return "\n".join(lines) + "\n"
 
