@@ -27,6 +27,7 @@ from graingrasp_client import (
     RetryPolicy,
     Unauthorized,
 )
+from graingrasp_client.inputs import options_body
 
 from service.harness import REPO, ServiceProcess
 
@@ -191,3 +192,27 @@ def test_the_client_package_needs_no_torch_and_no_server_code():
     code = "import sys, graingrasp_client; print(sorted(m for m in ('torch', 'model', 'service') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=Path("/"), check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_regions_hand_and_n_grasps(svc, box_cloud):
+    with GraspClient(svc.base) as gc:
+        res = gc.grasp(
+            box_cloud,
+            iterations=30,
+            directions=2,
+            hand="left",
+            contact_region={"min": [-1, -1, 0.0], "max": [1, 1, 1]},
+            avoid_region=box_cloud[:, 2] < -0.03,
+            n_grasps=2,
+        )
+        assert res.side == "left" and 1 <= len(res.grasps) <= 2 and res.grasps[0].index == 0
+        np.testing.assert_allclose(res.grasps[0].vertices, res.vertices)
+        assert res.avoid_clearance >= 0.005 and np.all(res.contact_map[box_cloud[:, 2] < 0] == 0)
+        assert res.to_obj(0).count("\nf ") == len(res.faces)
+        mesh = gc.hand_mesh(res.job_id, "obj", grasp=0)
+        assert mesh.count(b"\nv ") == len(res.vertices)
+        maps = gc.contact_maps(box_cloud, contact_region={"center": [0, 0, 0.04], "radius": 0.05}, hand="left")
+        far = np.linalg.norm(box_cloud - [0, 0, 0.04], axis=1) > 0.05
+        assert maps.hand_model["side"] == "left" and np.all(maps.labels[:, far] == 0)
+    with pytest.raises(ValueError):
+        options_body(contact_region=[0.1, 0.2])  # numbers are neither a mask nor a shape

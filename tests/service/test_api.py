@@ -327,3 +327,37 @@ def test_bad_depth_uploads_name_the_field(svc):
         assert st == 422 and p["field"] == field, (field, p)
     st, _, p = http_json("POST", svc.url("/grasp"), {"points": [[0, 0, 0]] * 80, "intrinsics": intr})
     assert st == 422 and p["field"] == "intrinsics"
+
+
+def test_left_hand_regions_and_distinct_grasps(svc, box_cloud):
+    """A left hand, fingertips on the box's top half, the bottom 2 cm kept clear, three distinct
+    grasps: each downloadable, the left hand's faces wound outwards."""
+    req = {
+        "points": box_cloud.tolist(),
+        **SMALL,
+        "hand": "left",
+        "contact_region": {"box": {"min": [-1, -1, 0.0], "max": [1, 1, 1]}},
+        "avoid_region": {"box": {"min": [-1, -1, -1], "max": [1, 1, -0.02]}},
+        "n_grasps": 3,
+        "return": {"vertices": True, "faces": True},
+    }
+    st, _, job = http_json("POST", svc.url("/grasp?wait=180"), req)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    assert r["hand_model"]["side"] == "left" and r["hand_model"]["name"] == "builtin"
+    labels = np.array(r["contact_map"]["labels"])
+    assert np.all(labels[box_cloud[:, 2] < 0.0] == 0) and set(labels[labels > 0]) == {1, 2, 3, 4, 5}
+    assert r["avoid_clearance"] >= 0.005 and r["avoid_clearance"] == r["candidates"][0]["avoid_clearance"]
+    grasps = r["grasps"]
+    assert 1 <= len(grasps) <= 3 and grasps[0]["candidate"] == 0 and grasps[0]["mano"] == r["mano"]
+    assert len(grasps) == 1 or set(r["diversity"]) == {"tip_spread", "cluster_entropy", "cluster_size"}
+    mesh = trimesh.Trimesh(np.array(r["vertices"]), np.array(r["faces"]), process=False)
+    assert mesh.volume > 0  # outward normals: the mirrored hand's faces were re-wound
+    for k, g in enumerate(grasps):
+        st, h, data = http_json("GET", svc.url(f"/jobs/{job['id']}/hand.obj?grasp={k}"))
+        got = trimesh.load(io.BytesIO(data), file_type="obj", process=False)
+        np.testing.assert_allclose(got.vertices, g["vertices"], atol=1e-5)
+    st, _, p = http_json("GET", svc.url(f"/jobs/{job['id']}/hand.obj?grasp={len(grasps)}"))
+    assert st == 422 and p["field"] == "grasp"
+    st, _, maps = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "hand": "left"})
+    assert st == 200 and maps["hand_model"]["side"] == "left"

@@ -403,3 +403,35 @@ def test_limits_full_queue_and_message_size_are_resource_exhausted(start_service
         assert stub.CancelJob(pb.JobRef(id=queued.id), timeout=30).state == State.STATE_CANCELLED
         stub.CancelJob(pb.JobRef(id=running.id), timeout=30)
         assert wait_until(stub, running.id, {State.STATE_CANCELLED}).state == State.STATE_CANCELLED
+
+
+def test_left_hand_regions_and_distinct_grasps(stub, box_cloud):
+    top = pb.Region(box=pb.Region.Box(min=[-1, -1, 0.0], max=[1, 1, 1]))
+    req = grasp_request(
+        box_cloud,
+        iterations=30,
+        directions=2,
+        hand="left",
+        contact_region=top,
+        n_grasps=2,
+        returns=pb.ReturnFields(vertices=True),
+    )
+    job = stub.Grasp(req, timeout=180)
+    assert job.state == State.STATE_SUCCEEDED, job.error
+    r = job.result
+    assert r.hand_model.side == "left" and 1 <= len(r.grasps) <= 2 and r.grasps[0].candidate == 0
+    assert len(r.grasps[0].vertices) == len(r.vertices) and list(r.grasps[0].vertices) == list(r.vertices)
+    labels = np.array(r.contact_map.labels)
+    assert np.all(labels[box_cloud[:, 2] < 0] == 0)
+    maps = stub.ContactMaps(pb.ContactMapsRequest(cloud=cloud(box_cloud), hand="left", contact_region=top), timeout=60)
+    assert maps.hand_model.side == "left" and np.all(np.array(maps.maps[0].labels)[box_cloud[:, 2] < 0] == 0)
+    for bad, field in (
+        (grasp_request(box_cloud, hand="both"), "hand"),
+        (grasp_request(box_cloud, avoid_region=pb.Region()), "avoid_region"),
+        (
+            grasp_request(box_cloud, contact_region=pb.Region(sphere=pb.Region.Sphere(center=[1, 1, 1], radius=0.01))),
+            "contact_region",
+        ),
+    ):
+        err = rpc_error(stub.SubmitGrasp, bad)
+        assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == field

@@ -222,3 +222,28 @@ def test_a_depth_image_a_camera_and_a_table_from_the_command_line(tmp_path):
     ):
         r = run_cli("grasp", str(cloud if flags[0] != "--intrinsics" else png), *FAST, *flags, "--out", str(out))
         assert r.returncode != 0 and field in r.stderr, r.stderr
+
+
+def test_left_hand_regions_and_k_grasps(tmp_path):
+    mesh = trimesh.creation.cylinder(radius=30.0, height=120.0)  # millimetres
+    src = tmp_path / "can.stl"
+    mesh.export(src)
+    out, obj = tmp_path / "r.json", tmp_path / "hand.obj"
+    args = ["grasp", str(src), *FAST, "--units", "mm", "--hand", "left", "--n-grasps", "2"]
+    args += ["--contact-region", "box:-100,-100,0,100,100,100", "--avoid-region", "sphere:0,0,-60,25"]
+    r = run_cli(*args, "--out", str(out), "--hand-obj", str(obj))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(out.read_text())
+    assert res["hand_model"]["side"] == "left" and res["hand_model"]["hash"] == load_hand_asset(side="left").hash
+    assert len(res["candidates"]) == 4  # two maps (one per grasp asked for), two directions each
+    assert 1 <= len(res["grasps"]) <= 2 and res["avoid_clearance"] is not None
+    for k in range(len(res["grasps"])):
+        hand = trimesh.load(obj if k == 0 else tmp_path / f"hand-{k}.obj", process=False)
+        np.testing.assert_allclose(hand.vertices, res["grasps"][k]["vertices"], atol=1e-3)
+    for flag, text, words in (
+        ("--contact-region", "box:1,2,3", "6 numbers"),
+        ("--contact-region", "sphere:500,500,500,1", "contact_region holds 0"),
+        ("--avoid-region", "cube:1", "avoid_region must be"),
+    ):
+        r = run_cli("grasp", str(src), *FAST, "--units", "mm", flag, text, "--out", str(out))
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and words in r.stderr, r.stderr
