@@ -62,6 +62,8 @@ class Body(NamedTuple):
     points: np.ndarray | None = None
     labels: np.ndarray | None = None
     depth: DepthObject | None = None
+    #: An uploaded mesh: (vertices (V, 3) float64, faces (F, 3) int64), request units; else None.
+    mesh: tuple[np.ndarray, np.ndarray] | None = None
 
 
 async def read_body(
@@ -134,11 +136,11 @@ async def _read_upload(request: Request, model: type[BaseModel], settings: Setti
             f"file {upload.filename!r}: name it with one of {', '.join(UPLOAD_SUFFIXES)} so its type is known", "file"
         )
     seed = int(getattr(opts, "seed", 0))
-    points = await asyncio.to_thread(_cloud_from_upload, data, suffix, settings, seed)
+    points, mesh = await asyncio.to_thread(_cloud_from_upload, data, suffix, settings, seed)
     labels = None
     if cmap_part is not None:
         labels = await _labels_from_part(cmap_part)
-    return Body(opts, points, labels)
+    return Body(opts, points, labels, mesh=mesh)
 
 
 async def _depth_object(depth_part: UploadFile, mask_part: UploadFile | None, opts) -> DepthObject:
@@ -175,17 +177,19 @@ async def _labels_from_part(part) -> np.ndarray:
     return labels_array(values)
 
 
-def _cloud_from_upload(data: bytes, suffix: str, settings: Settings, seed: int) -> np.ndarray:
+def _cloud_from_upload(data: bytes, suffix: str, settings: Settings, seed: int):
+    """(points (N, 3), the mesh's (vertices, faces) or None for a cloud)."""
     if not data:
         raise InputError("the uploaded file is empty", "file")
     if suffix == ".npy":
-        return load_npy(data, field="file")
+        return load_npy(data, field="file"), None
     mesh = load_mesh(data, suffix, field="file")
     if len(mesh.faces) > settings.max_mesh_faces:
         raise InputError(
             f"the mesh has {len(mesh.faces)} faces; this service takes at most {settings.max_mesh_faces}", "file"
         )
-    return sample_mesh(mesh, settings.mesh_samples, seed)
+    surface = (np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64))
+    return sample_mesh(mesh, settings.mesh_samples, seed), surface
 
 
 def upload_schema(options_model: type[BaseModel]) -> dict:

@@ -36,7 +36,8 @@ def _job_response(request: Request, view, status: int) -> JSONResponse:
 def _checked(got: Body, settings):
     """The job, checked whole (decoding, the cloud's checks): blocking, run in a thread."""
     body = got.options
-    return check_grasp(body.spec(body.cloud() if got.points is None else got.points, got.labels, got.depth), settings)
+    points = body.cloud() if got.points is None else got.points
+    return check_grasp(body.spec(points, got.labels, got.depth, got.mesh), settings)
 
 
 @router.post(

@@ -219,14 +219,24 @@ class GraspOptions(_Controls, _DepthOptions):
         description="up to this many distinct grasps (mean fingertip distance >= 2 cm), best first by the "
         "classifier; n_samples defaults to it",
     )
+    evaluate: bool = Field(
+        default=False,
+        description="with a mesh upload: the paper's metrics, the six-direction hold test and force closure of "
+        "every grasp returned, run in the worker (a few seconds each)",
+    )
     return_: ReturnFields = Field(default_factory=ReturnFields, alias="return")
 
     def spec(
-        self, points: np.ndarray, contact_map: np.ndarray | None = None, depth: DepthObject | None = None
+        self,
+        points: np.ndarray,
+        contact_map: np.ndarray | None = None,
+        depth: DepthObject | None = None,
+        mesh: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> GraspSpec:
         """The job for ``points`` (N, 3) in ``units``; an uploaded ``contact_map`` wins over the field.
         depth: the object an uploaded depth image showed: its camera (the origin) and table plane
-        are the job's unless the request gives its own."""
+        are the job's unless the request gives its own; mesh: an uploaded mesh (vertices, faces),
+        request units, which ``evaluate`` scores against."""
         if contact_map is None and self.contact_map is not None:
             contact_map = labels_array(self.contact_map)
         camera, plane = self.camera, None if self.support_plane is None else self.support_plane.model_dump()
@@ -252,6 +262,8 @@ class GraspOptions(_Controls, _DepthOptions):
             avoid_region=avoid,
             hand=self.hand,
             n_grasps=self.n_grasps,
+            evaluate=self.evaluate,
+            mesh=mesh if self.evaluate else None,
         )
 
 
@@ -292,6 +304,7 @@ class Candidate(BaseModel):
 class GraspOut(Candidate):
     candidate: int = Field(description="its index in candidates")
     vertices: list[list[float]] | None = Field(default=None, description="(V, 3) request units, when asked for")
+    evaluation: dict | None = Field(default=None, description="with evaluate: its figures, as the result's")
 
 
 class Diversity(BaseModel):
@@ -328,6 +341,12 @@ class GraspResultOut(BaseModel):
         default=None, description="the distinct grasps asked for with n_grasps, best first (the answer first)"
     )
     diversity: Diversity | None = Field(default=None, description="how different the grasps are (n_grasps > 1)")
+    evaluation: dict | None = Field(
+        default=None,
+        description="with evaluate: the answer's figures under the paper's protocol (success, volume_cm3, "
+        "depth_cm, displacement_cm), the six-direction hold test (hold_directions, strict_success, "
+        "hold_displacements_cm) and force closure (epsilon, force_closure); each of grasps carries its own",
+    )
     timings: dict[str, float]
     notes: list[str]
     vertices: list[list[float]] | None = None

@@ -66,6 +66,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, help="result JSON path")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
+    p.add_argument(
+        "--evaluate",
+        action="store_true",
+        help="with a mesh input: the paper's metrics, the six-direction hold test and force closure of each grasp",
+    )
     _scene_flags(p)
     _depth_flags(p)
     _control_flags(p)
@@ -253,12 +258,21 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         f"E_pen {c['energies']['pen']:.3g}, optimize {result['timings']['optimize_s']:.1f} s, "
         f"map {result['contact_map']['source']}" + (f", job {result['job_id']} on {args.server}" if args.server else "")
     )
+    for k, g in enumerate(result.get("grasps") or ()):
+        e = g.get("evaluation")
+        if e is not None:
+            print(
+                f"grasp {k}: success {e['success']} (volume {e['volume_cm3']:.2f} cm3, displacement "
+                f"{e['displacement_cm']:.2f} cm), holds in {e['hold_directions']}/6 directions, strict "
+                f"{e['strict_success']}, epsilon {e['epsilon']:.3f}"
+            )
     for note in result["notes"]:
         print(f"note: {note}")
     return 0
 
 
 def _grasp_local(args, fw, labels, update):
+    import numpy as np
     import torch
     import trimesh
 
@@ -272,7 +286,13 @@ def _grasp_local(args, fw, labels, update):
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
     depth = depth_object(args) if args.intrinsics else None
-    points = depth.points if depth is not None else load_cloud_file(args.input, n=args.points, seed=args.seed)[0]
+    mesh = None
+    if depth is not None:
+        points = depth.points
+    else:
+        points, surface = load_cloud_file(args.input, n=args.points, seed=args.seed)
+        if surface is not None:
+            mesh = (np.asarray(surface.vertices, dtype=np.float64), np.asarray(surface.faces, dtype=np.int64))
     contact, avoid = regions(args)
     spec = GraspSpec(
         points=points,
@@ -291,6 +311,8 @@ def _grasp_local(args, fw, labels, update):
         avoid_region=avoid,
         hand=args.hand,
         n_grasps=args.n_grasps,
+        evaluate=args.evaluate,
+        mesh=mesh if args.evaluate else None,
     )
     spec = check_grasp(spec, settings)  # option errors before any model loads
     right, left = pipeline_hands(args, settings)
@@ -367,6 +389,7 @@ def _grasp_remote(args, fw, labels, update):
                 avoid_region=avoid,
                 hand=args.hand,
                 n_grasps=args.n_grasps,
+                evaluate=args.evaluate or None,
                 timeout=args.timeout,
                 progress=lambda f, job: update(f),
             )

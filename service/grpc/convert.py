@@ -81,6 +81,12 @@ def cloud_points(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.nda
 
 def cloud_input(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.ndarray, str, DepthObject | None]:
     """cloud_points, and for a depth image the object found in it (its table plane, notes)."""
+    points, units, depth, _ = cloud_input_mesh(cloud, settings, seed)
+    return points, units, depth
+
+
+def cloud_input_mesh(cloud: pb.Cloud, settings: Settings, seed: int):
+    """cloud_input, and for a mesh file its (vertices, faces) in the cloud's units (else None)."""
     units = cloud.units or "m"
     source = cloud.WhichOneof("source")
     if source is None:
@@ -89,8 +95,11 @@ def cloud_input(cloud: pb.Cloud, settings: Settings, seed: int) -> tuple[np.ndar
         if units != "m":
             raise InputError("a depth image's points are in metres in the camera's frame: leave units out", "units")
         found = _depth_object(cloud.depth, seed)
-        return found.points, units, found
-    return (*_plain_points(cloud, source, settings, seed, units), None)
+        return found.points, units, found, None
+    if source == "file":
+        points, mesh = _file_points(cloud.file, settings, seed)
+        return points, units, None, mesh
+    return (*_plain_points(cloud, source, settings, seed, units), None, None)
 
 
 def _depth_object(d: pb.DepthImage, seed: int) -> DepthObject:
@@ -115,10 +124,11 @@ def _plain_points(cloud: pb.Cloud, source: str, settings: Settings, seed: int, u
                 f"cloud.f32le holds {len(raw)} bytes, not a multiple of 12 (3 float32 per point)", "cloud.f32le"
             )
         return np.frombuffer(raw, dtype="<f4").reshape(-1, 3).astype(np.float64), units
-    return _file_points(cloud.file, settings, seed), units
+    raise AssertionError(f"unhandled cloud source {source}")
 
 
-def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
+def _file_points(f: pb.MeshFile, settings: Settings, seed: int):
+    """(points (N, 3), the mesh's (vertices, faces) or None for a .npy)."""
     fmt = f.format.lower().lstrip(".")
     if fmt not in FILE_FORMATS:
         raise InputError(
@@ -127,13 +137,14 @@ def _file_points(f: pb.MeshFile, settings: Settings, seed: int) -> np.ndarray:
     if not f.data:
         raise InputError("cloud.file.data is empty", "cloud.file")
     if fmt == "npy":
-        return load_npy(f.data, field="cloud.file")
+        return load_npy(f.data, field="cloud.file"), None
     mesh = load_mesh(f.data, "." + fmt, field="cloud.file")
     if len(mesh.faces) > settings.max_mesh_faces:
         raise InputError(
             f"the mesh has {len(mesh.faces)} faces; this service takes at most {settings.max_mesh_faces}", "cloud.file"
         )
-    return sample_mesh(mesh, settings.mesh_samples, seed)
+    surface = (np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64))
+    return sample_mesh(mesh, settings.mesh_samples, seed), surface
 
 
 def contact_maps_args(req: pb.ContactMapsRequest, settings: Settings) -> tuple[tuple, list[str]]:
@@ -210,7 +221,7 @@ def finger_weights(fw: pb.FingerWeights) -> tuple[float, float, float, float, fl
 def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
     """The job a GraspRequest asks for, unchecked (check_grasp does that). Blocking for a mesh."""
     seed = seed_of(req)
-    points, units, depth = cloud_input(req.cloud, settings, seed)
+    points, units, depth, mesh = cloud_input_mesh(req.cloud, settings, seed)
     cmap = np.asarray(req.contact_map, dtype=np.int64) if len(req.contact_map) else None
     r = req.returns
     n_grasps = _opt(req, "n_grasps", 1)
@@ -232,6 +243,8 @@ def grasp_spec(req: pb.GraspRequest, settings: Settings) -> GraspSpec:
         avoid_region=region_of(req, "avoid_region"),
         hand=hand_of(req),
         n_grasps=n_grasps,
+        evaluate=req.evaluate,
+        mesh=mesh if req.evaluate else None,
     )
 
 
@@ -306,6 +319,10 @@ def _candidate(c: dict) -> pb.Candidate:
     return msg
 
 
+def _evaluation(e: dict) -> pb.Evaluation:
+    return pb.Evaluation(**{k: v for k, v in e.items() if k != "protocol"})
+
+
 def _flat(values, dtype) -> list:
     return np.asarray(values, dtype=dtype).ravel().tolist()
 
@@ -334,7 +351,11 @@ def _result_message(r: dict) -> pb.GraspResult:
         d = pb.DistinctGrasp(candidate=g["candidate"], grasp=_candidate(g))
         if g.get("vertices") is not None:
             d.vertices.extend(_flat(g["vertices"], np.float64))
+        if g.get("evaluation") is not None:
+            d.evaluation.CopyFrom(_evaluation(g["evaluation"]))
         msg.grasps.append(d)
+    if r.get("evaluation") is not None:
+        msg.evaluation.CopyFrom(_evaluation(r["evaluation"]))
     if r.get("diversity") is not None:
         msg.diversity.CopyFrom(pb.Diversity(**r["diversity"]))
     if r["vertices"] is not None:

@@ -179,7 +179,7 @@ class ReturnFields(_message.Message):
     def __init__(self, vertices: _Optional[bool] = ..., faces: _Optional[bool] = ..., joints: _Optional[bool] = ..., trajectory: _Optional[bool] = ...) -> None: ...
 
 class GraspRequest(_message.Message):
-    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s", "camera", "support_plane", "remove_outliers", "contact_region", "avoid_region", "hand", "n_grasps")
+    __slots__ = ("cloud", "contact_map", "n_samples", "finger_weights", "directions", "iterations", "seed", "returns", "wait_s", "camera", "support_plane", "remove_outliers", "contact_region", "avoid_region", "hand", "n_grasps", "evaluate")
     CLOUD_FIELD_NUMBER: _ClassVar[int]
     CONTACT_MAP_FIELD_NUMBER: _ClassVar[int]
     N_SAMPLES_FIELD_NUMBER: _ClassVar[int]
@@ -196,6 +196,7 @@ class GraspRequest(_message.Message):
     AVOID_REGION_FIELD_NUMBER: _ClassVar[int]
     HAND_FIELD_NUMBER: _ClassVar[int]
     N_GRASPS_FIELD_NUMBER: _ClassVar[int]
+    EVALUATE_FIELD_NUMBER: _ClassVar[int]
     cloud: Cloud
     contact_map: _containers.RepeatedScalarFieldContainer[int]
     n_samples: int
@@ -212,7 +213,8 @@ class GraspRequest(_message.Message):
     avoid_region: Region
     hand: str
     n_grasps: int
-    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ..., camera: _Optional[_Iterable[float]] = ..., support_plane: _Optional[_Union[SupportPlane, _Mapping]] = ..., remove_outliers: _Optional[bool] = ..., contact_region: _Optional[_Union[Region, _Mapping]] = ..., avoid_region: _Optional[_Union[Region, _Mapping]] = ..., hand: _Optional[str] = ..., n_grasps: _Optional[int] = ...) -> None: ...
+    evaluate: bool
+    def __init__(self, cloud: _Optional[_Union[Cloud, _Mapping]] = ..., contact_map: _Optional[_Iterable[int]] = ..., n_samples: _Optional[int] = ..., finger_weights: _Optional[_Union[FingerWeights, _Mapping]] = ..., directions: _Optional[int] = ..., iterations: _Optional[int] = ..., seed: _Optional[int] = ..., returns: _Optional[_Union[ReturnFields, _Mapping]] = ..., wait_s: _Optional[float] = ..., camera: _Optional[_Iterable[float]] = ..., support_plane: _Optional[_Union[SupportPlane, _Mapping]] = ..., remove_outliers: _Optional[bool] = ..., contact_region: _Optional[_Union[Region, _Mapping]] = ..., avoid_region: _Optional[_Union[Region, _Mapping]] = ..., hand: _Optional[str] = ..., n_grasps: _Optional[int] = ..., evaluate: _Optional[bool] = ...) -> None: ...
 
 class JobRef(_message.Message):
     __slots__ = ("id",)
@@ -350,15 +352,46 @@ class Candidate(_message.Message):
     avoid_clearance: float
     def __init__(self, rank: _Optional[int] = ..., sample: _Optional[int] = ..., direction: _Optional[int] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., energies: _Optional[_Union[Energies, _Mapping]] = ..., classifier_probability: _Optional[float] = ..., penetrating_points: _Optional[int] = ..., tip_distance_mm: _Optional[_Union[PerFinger, _Mapping]] = ..., hold_probability: _Optional[float] = ..., plane_clearance: _Optional[float] = ..., avoid_clearance: _Optional[float] = ...) -> None: ...
 
+class Evaluation(_message.Message):
+    __slots__ = ("success", "volume_cm3", "depth_cm", "displacement_cm", "strict_success", "hold_directions", "hold_displacements_cm", "epsilon", "force_closure")
+    class HoldDisplacementsCmEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    SUCCESS_FIELD_NUMBER: _ClassVar[int]
+    VOLUME_CM3_FIELD_NUMBER: _ClassVar[int]
+    DEPTH_CM_FIELD_NUMBER: _ClassVar[int]
+    DISPLACEMENT_CM_FIELD_NUMBER: _ClassVar[int]
+    STRICT_SUCCESS_FIELD_NUMBER: _ClassVar[int]
+    HOLD_DIRECTIONS_FIELD_NUMBER: _ClassVar[int]
+    HOLD_DISPLACEMENTS_CM_FIELD_NUMBER: _ClassVar[int]
+    EPSILON_FIELD_NUMBER: _ClassVar[int]
+    FORCE_CLOSURE_FIELD_NUMBER: _ClassVar[int]
+    success: bool
+    volume_cm3: float
+    depth_cm: float
+    displacement_cm: float
+    strict_success: bool
+    hold_directions: int
+    hold_displacements_cm: _containers.ScalarMap[str, float]
+    epsilon: float
+    force_closure: bool
+    def __init__(self, success: _Optional[bool] = ..., volume_cm3: _Optional[float] = ..., depth_cm: _Optional[float] = ..., displacement_cm: _Optional[float] = ..., strict_success: _Optional[bool] = ..., hold_directions: _Optional[int] = ..., hold_displacements_cm: _Optional[_Mapping[str, float]] = ..., epsilon: _Optional[float] = ..., force_closure: _Optional[bool] = ...) -> None: ...
+
 class DistinctGrasp(_message.Message):
-    __slots__ = ("candidate", "grasp", "vertices")
+    __slots__ = ("candidate", "grasp", "vertices", "evaluation")
     CANDIDATE_FIELD_NUMBER: _ClassVar[int]
     GRASP_FIELD_NUMBER: _ClassVar[int]
     VERTICES_FIELD_NUMBER: _ClassVar[int]
+    EVALUATION_FIELD_NUMBER: _ClassVar[int]
     candidate: int
     grasp: Candidate
     vertices: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, candidate: _Optional[int] = ..., grasp: _Optional[_Union[Candidate, _Mapping]] = ..., vertices: _Optional[_Iterable[float]] = ...) -> None: ...
+    evaluation: Evaluation
+    def __init__(self, candidate: _Optional[int] = ..., grasp: _Optional[_Union[Candidate, _Mapping]] = ..., vertices: _Optional[_Iterable[float]] = ..., evaluation: _Optional[_Union[Evaluation, _Mapping]] = ...) -> None: ...
 
 class Diversity(_message.Message):
     __slots__ = ("tip_spread", "cluster_entropy", "cluster_size")
@@ -399,7 +432,7 @@ class Trajectory(_message.Message):
     def __init__(self, steps: _Optional[int] = ..., vertices: _Optional[int] = ..., xyz: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class GraspResult(_message.Message):
-    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory", "plane_clearance", "avoid_clearance", "grasps", "diversity")
+    __slots__ = ("hand_model", "units", "mano_units", "mano", "chosen", "candidates", "contact_map", "contact_maps", "finger_weights", "timings", "notes", "vertices", "faces", "joints", "trajectory", "plane_clearance", "avoid_clearance", "grasps", "diversity", "evaluation")
     class TimingsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -426,6 +459,7 @@ class GraspResult(_message.Message):
     AVOID_CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     GRASPS_FIELD_NUMBER: _ClassVar[int]
     DIVERSITY_FIELD_NUMBER: _ClassVar[int]
+    EVALUATION_FIELD_NUMBER: _ClassVar[int]
     hand_model: HandModel
     units: str
     mano_units: str
@@ -445,4 +479,5 @@ class GraspResult(_message.Message):
     avoid_clearance: float
     grasps: _containers.RepeatedCompositeFieldContainer[DistinctGrasp]
     diversity: Diversity
-    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., plane_clearance: _Optional[float] = ..., avoid_clearance: _Optional[float] = ..., grasps: _Optional[_Iterable[_Union[DistinctGrasp, _Mapping]]] = ..., diversity: _Optional[_Union[Diversity, _Mapping]] = ...) -> None: ...
+    evaluation: Evaluation
+    def __init__(self, hand_model: _Optional[_Union[HandModel, _Mapping]] = ..., units: _Optional[str] = ..., mano_units: _Optional[str] = ..., mano: _Optional[_Union[Mano, _Mapping]] = ..., chosen: _Optional[_Union[Chosen, _Mapping]] = ..., candidates: _Optional[_Iterable[_Union[Candidate, _Mapping]]] = ..., contact_map: _Optional[_Union[ContactMapUsed, _Mapping]] = ..., contact_maps: _Optional[_Iterable[_Union[LabelMap, _Mapping]]] = ..., finger_weights: _Optional[_Union[PerFinger, _Mapping]] = ..., timings: _Optional[_Mapping[str, float]] = ..., notes: _Optional[_Iterable[str]] = ..., vertices: _Optional[_Iterable[float]] = ..., faces: _Optional[_Iterable[int]] = ..., joints: _Optional[_Iterable[float]] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., plane_clearance: _Optional[float] = ..., avoid_clearance: _Optional[float] = ..., grasps: _Optional[_Iterable[_Union[DistinctGrasp, _Mapping]]] = ..., diversity: _Optional[_Union[Diversity, _Mapping]] = ..., evaluation: _Optional[_Union[Evaluation, _Mapping]] = ...) -> None: ...

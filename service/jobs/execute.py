@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from model.dcog.inputs import unit_scale
 from model.hand.topology import FINGERS
 from model.pipeline import GraspPipeline
 from model.result import MANO_UNITS, Grasp, RankedCandidate
@@ -105,4 +106,33 @@ def run_grasp_job(
     )
     out = result_dict(g, spec.n_samples)
     out["notes"] = list(spec.notes) + out["notes"]
+    if spec.evaluate:
+        faces = pipeline.hand(spec.hand).faces
+        scale = unit_scale(spec.units)
+        for k, i in enumerate(g.selected):
+            figures = evaluation_dict(g.candidates[i].vertices * scale, faces, spec.mesh[0] * scale, spec.mesh[1])
+            out["grasps"][k]["evaluation"] = figures
+        out["evaluation"] = out["grasps"][0]["evaluation"]
     return out
+
+
+def evaluation_dict(hand_m: np.ndarray, hand_faces: np.ndarray, obj_m: np.ndarray, obj_faces: np.ndarray) -> dict:
+    """The paper's metrics, the six-direction hold test and force closure of one hand (V, 3) on the
+    object mesh, both metres in the request's axes (gravity of the paper's drop along +y)."""
+    from model.evaluation import EvaluationConfig, evaluate_grasp
+    from model.evaluation.hold import HOLD_DIRECTIONS
+
+    config = EvaluationConfig(hold_test=True)
+    m = evaluate_grasp(hand_m, hand_faces, obj_m, obj_faces, config=config)
+    return {
+        "success": m.success,
+        "volume_cm3": m.volume_cm3,
+        "depth_cm": m.depth_cm,
+        "displacement_cm": m.displacement_cm,
+        "strict_success": m.strict_success,
+        "hold_directions": m.hold_directions,
+        "hold_displacements_cm": dict(zip(HOLD_DIRECTIONS, m.hold_displacements_cm or (), strict=True)),
+        "epsilon": m.epsilon,
+        "force_closure": m.force_closure,
+        "protocol": config.protocol(),
+    }

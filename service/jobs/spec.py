@@ -15,10 +15,11 @@ import numpy as np
 
 from model.contact.regions import PointRegion, avoid_mask, contact_mask
 from model.dcog.config import DCoGConfig
-from model.dcog.inputs import validate_cloud, validate_contact_map
+from model.dcog.inputs import unit_scale, validate_cloud, validate_contact_map
 from model.dcog.object_size import object_size, size_notes
 from model.dcog.scene import Scene, SupportPlane
 from model.errors import InputError
+from model.evaluation.inputs import validate_mesh
 from model.hand.mirror import SIDES
 from model.hand.topology import FINGERS
 from model.ranking import MAX_GRASPS
@@ -80,6 +81,9 @@ class GraspSpec:
     avoid_region: PointRegion | None = None
     hand: str = "right"
     n_grasps: int = 1
+    #: Score the grasps against ``mesh`` (vertices (V, 3) in ``units``, faces (F, 3)) in the worker.
+    evaluate: bool = False
+    mesh: tuple[np.ndarray, np.ndarray] | None = None
 
     def config(self) -> DCoGConfig:
         """DCoG's options; raises InputError for out-of-range values."""
@@ -102,11 +106,18 @@ class GraspSpec:
         for name in ("contact_region", "avoid_region"):
             region = getattr(self, name)
             opts[name] = None if region is None else region.to_json()
-        opts["hand"], opts["n_grasps"] = self.hand, self.n_grasps
+        opts["hand"], opts["n_grasps"], opts["evaluate"] = self.hand, self.n_grasps, self.evaluate
         return json.dumps(opts)
 
     def arrays(self) -> tuple[bytes, bytes | None]:
-        return _npy(self.points.astype(np.float64)), None if self.contact_map is None else _npy(self.contact_map)
+        """(the points as .npy bytes, or .npz with the mesh to evaluate against beside them; the
+        contact map as .npy or None): the stored form every backend keeps."""
+        cmap = None if self.contact_map is None else _npy(self.contact_map)
+        if self.mesh is None:
+            return _npy(self.points.astype(np.float64)), cmap
+        buf = io.BytesIO()
+        np.savez(buf, points=self.points.astype(np.float64), mesh_vertices=self.mesh[0], mesh_faces=self.mesh[1])
+        return buf.getvalue(), cmap
 
     @property
     def total_iterations(self) -> int:
@@ -125,8 +136,15 @@ class GraspSpec:
     @classmethod
     def from_stored(cls, options: str, points: bytes, contact_map: bytes | None) -> GraspSpec:
         o = json.loads(options)
+        stored = np.load(io.BytesIO(points), allow_pickle=False)
+        mesh = None
+        if isinstance(stored, np.lib.npyio.NpzFile):
+            with stored:
+                stored, mesh = stored["points"], (stored["mesh_vertices"], stored["mesh_faces"])
         return cls(
-            points=np.load(io.BytesIO(points), allow_pickle=False),
+            points=stored,
+            mesh=mesh,
+            evaluate=o.get("evaluate", False),
             contact_map=None if contact_map is None else np.load(io.BytesIO(contact_map), allow_pickle=False),
             units=o["units"],
             n_samples=o["n_samples"],
@@ -192,6 +210,16 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         raise InputError(f"n_grasps must be in 1..{MAX_GRASPS}, got {spec.n_grasps}", "n_grasps")
     contact_mask(spec.contact_region, pts)
     avoid_mask(spec.avoid_region, pts)
+    mesh = None
+    if spec.evaluate:
+        if spec.mesh is None:
+            raise InputError(
+                "evaluate needs a mesh input (a .obj .ply .stl .glb file): a cloud has no surface to measure "
+                "penetration on or to drop in simulation",
+                "evaluate",
+            )
+        v, f = validate_mesh(np.asarray(spec.mesh[0]) * unit_scale(spec.units), spec.mesh[1], "file")
+        mesh = (v / unit_scale(spec.units), f)
     return GraspSpec(
         points=pts,
         units=spec.units,
@@ -209,6 +237,8 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         avoid_region=spec.avoid_region,
         hand=spec.hand,
         n_grasps=spec.n_grasps,
+        evaluate=spec.evaluate,
+        mesh=mesh,
     )
 
 

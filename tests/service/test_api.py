@@ -361,3 +361,31 @@ def test_left_hand_regions_and_distinct_grasps(svc, box_cloud):
     assert st == 422 and p["field"] == "grasp"
     st, _, maps = http_json("POST", svc.url("/contact_maps"), {"points": box_cloud.tolist(), "hand": "left"})
     assert st == 200 and maps["hand_model"]["side"] == "left"
+
+
+def test_evaluate_a_mesh_upload(svc, box_stl):
+    """evaluate: true on a mesh runs the protocol, the hold test and force closure in the worker:
+    the figures the evaluation library gives for the same hand and mesh."""
+    from model.evaluation import EvaluationConfig, evaluate_grasp
+
+    body, headers = multipart(
+        {"units": "mm", "iterations": "60", "directions": "2", "evaluate": "true", "return": '{"vertices": true}'},
+        {"file": ("box.stl", box_stl)},
+    )
+    st, _, job = http_json("POST", svc.url("/grasp?wait=180"), body, headers)
+    assert st == 200 and job["state"] == "succeeded", job
+    r = job["result"]
+    e = r["evaluation"]
+    assert r["grasps"][0]["evaluation"] == e and e["protocol"]["hold_test"] is True
+    assert set(e["hold_displacements_cm"]) == {"+x", "-x", "+y", "-y", "+z", "-z"}
+    box = trimesh.load(io.BytesIO(box_stl), file_type="stl")
+    hand = load_hand_asset("builtin")
+    m = evaluate_grasp(
+        np.array(r["vertices"]) / 1000,
+        hand.faces,
+        box.vertices / 1000,
+        box.faces,
+        config=EvaluationConfig(hold_test=True),
+    )
+    assert e["success"] == m.success and e["hold_directions"] == m.hold_directions
+    assert e["volume_cm3"] == pytest.approx(m.volume_cm3, abs=1e-6) and e["epsilon"] == pytest.approx(m.epsilon)

@@ -200,6 +200,7 @@ JSON_CASES = [
         422,
         "avoid_region",
     ),
+    ("evaluate-without-a-mesh", "/grasp", lambda c: {"points": c, "evaluate": True}, 422, "evaluate"),
     ("hand-unknown", "/grasp", lambda c: {"points": c, "hand": "middle"}, 422, "hand"),
     ("hand-unknown-maps", "/contact_maps", lambda c: {"points": c, "hand": "both"}, 422, "hand"),
     ("n-grasps-zero", "/grasp", lambda c: {"points": c, "n_grasps": 0}, 422, "n_grasps"),

@@ -435,3 +435,19 @@ def test_left_hand_regions_and_distinct_grasps(stub, box_cloud):
     ):
         err = rpc_error(stub.SubmitGrasp, bad)
         assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == field
+
+
+def test_evaluate_a_mesh_file(stub, box_stl, box_cloud):
+    req = pb.GraspRequest(
+        cloud=pb.Cloud(file=pb.MeshFile(data=box_stl, format="stl"), units="mm"),
+        iterations=40,
+        directions=2,
+        evaluate=True,
+    )
+    job = stub.Grasp(req, timeout=180)
+    assert job.state == State.STATE_SUCCEEDED, job.error
+    e = job.result.evaluation
+    assert job.result.HasField("evaluation") and job.result.grasps[0].evaluation == e
+    assert set(e.hold_displacements_cm) == {"+x", "-x", "+y", "-y", "+z", "-z"} and 0 <= e.hold_directions <= 6
+    err = rpc_error(stub.SubmitGrasp, grasp_request(box_cloud, evaluate=True))
+    assert err.code() == grpc.StatusCode.INVALID_ARGUMENT and dict(err.trailing_metadata())["field"] == "evaluate"

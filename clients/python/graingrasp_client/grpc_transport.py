@@ -129,7 +129,7 @@ def grasp_request(cloud, body: dict) -> pb.GraspRequest:
         if unknown:
             raise ValueError(f"finger_weights: unknown fingers {sorted(unknown)}; expected {', '.join(FINGER_ORDER)}")
         req.finger_weights.CopyFrom(pb.FingerWeights(**body["finger_weights"]))
-    for name in ("camera", "remove_outliers", "hand", "n_grasps"):
+    for name in ("camera", "remove_outliers", "hand", "n_grasps", "evaluate"):
         if name in body:
             _put(req, name, body[name])
     _regions(req, body)
@@ -149,6 +149,13 @@ def contact_maps_json(r: pb.ContactMapsResponse) -> dict:
         "notes": list(r.notes),
         "hand_model": _hand(r.hand_model),
     }
+
+
+def _evaluation(e: pb.Evaluation) -> dict:
+    names = ("success", "volume_cm3", "depth_cm", "displacement_cm", "strict_success", "hold_directions")
+    out = {k: getattr(e, k) for k in names}
+    out.update(hold_displacements_cm=dict(e.hold_displacements_cm), epsilon=e.epsilon, force_closure=e.force_closure)
+    return out
 
 
 def _hand(h: pb.HandModel) -> dict:

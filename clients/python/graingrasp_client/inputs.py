@@ -34,13 +34,15 @@ def options_body(
     avoid_region=None,
     hand: str | None = None,
     n_grasps: int | None = None,
+    evaluate: bool | None = None,
 ) -> dict:
     """The grasp options as the service's JSON fields (None: the server's default). camera:
     (x, y, z) where a one-sided cloud was seen from; support_plane: {"normal", "point"} or a
     (normal, point) pair, the table the object stands on; both in the cloud's frame and units.
     contact_region / avoid_region: :func:`region` forms (a boolean mask per point, a box
     {"min", "max"}, a sphere {"center", "radius"}, or the JSON form itself); hand: "right" or
-    "left"; n_grasps: up to this many distinct grasps (``GraspResult.grasps``)."""
+    "left"; n_grasps: up to this many distinct grasps (``GraspResult.grasps``); evaluate: with a
+    mesh, the paper's metrics, the six-direction hold test and force closure of each grasp."""
     body: dict = {
         "units": units,
         "return": {"vertices": vertices, "faces": faces, "joints": joints, "trajectory": trajectory},
@@ -61,6 +63,8 @@ def options_body(
     body.update(_controls(contact_region, avoid_region, hand))
     if n_grasps is not None:
         body["n_grasps"] = int(n_grasps)
+    if evaluate is not None:
+        body["evaluate"] = bool(evaluate)
     return body
 
 

@@ -39,6 +39,8 @@ class Candidate:
     vertices: np.ndarray | None = None
     #: Its index among the candidates (distinct grasps only).
     index: int | None = None
+    #: With evaluate: its figures (success, volume_cm3, strict_success, hold_directions, epsilon, ...).
+    evaluation: dict | None = None
 
     @classmethod
     def from_json(cls, c: dict) -> Candidate:
@@ -56,6 +58,7 @@ class Candidate:
             c.get("avoid_clearance"),
             _arr(c.get("vertices")),
             c.get("candidate"),
+            c.get("evaluation"),
         )
 
 
@@ -88,6 +91,8 @@ class GraspResult:
     avoid_clearance: float | None = None
     grasps: list[Candidate] = field(default_factory=list)
     diversity: dict[str, float] | None = None
+    #: With evaluate: the answer's figures under the paper's protocol, the hold test and force closure.
+    evaluation: dict | None = None
     raw: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -115,6 +120,7 @@ class GraspResult:
             avoid_clearance=r.get("avoid_clearance"),
             grasps=[Candidate.from_json(g) for g in r.get("grasps") or ()],
             diversity=r.get("diversity"),
+            evaluation=r.get("evaluation"),
             raw=r,
         )
 
