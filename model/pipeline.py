@@ -413,9 +413,9 @@ class GraspPipeline:
             scene = replace(scene, avoid=pts[avoid])
         if contact_map is None:
             allowed = _allowed(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
-            draws, map_source, more = self._draw(
-                pts, units, 1, config.seed, source, config.finger_weights, 1.0, allowed
-            )
+            one_sided = scene.seen is not None
+            fw = config.finger_weights
+            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, one_sided)
             labels = draws[0]
             notes += more
         else:

@@ -204,3 +204,26 @@ def test_a_camera_adds_the_guessed_back_and_keeps_the_map_to_the_seen_points(ass
     assert run.contact_map.shape == (600,) and run.cloud.shape == (1200, 3)
     assert any("mirrored points stand in for the unseen back" in n for n in g.notes)
     assert np.allclose(run.cloud[:600], view.points)
+
+
+def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):
+    """With a camera the maps come from the view CVAE (on the cloud with its guessed back), in
+    contact_maps and in a run alike; whole clouds keep the whole-cloud CVAE."""
+    whole, view = _cvae(0), _cvae(1)
+    pipe = GraspPipeline(asset, whole, view_cvae=view)
+    only_view = GraspPipeline(asset, view)
+    seen = cloud[cloud[:, 1] < cloud[:, 1].mean()]
+    camera = seen.mean(0) + [0.0, -0.4, 0.1]
+    a = pipe.contact_maps(seen, n_samples=2, seed=4, camera=camera).labels
+    np.testing.assert_array_equal(a, only_view.contact_maps(seen, n_samples=2, seed=4, camera=camera).labels)
+    np.testing.assert_array_equal(
+        pipe.contact_maps(cloud, n_samples=2, seed=4).labels,
+        GraspPipeline(asset, whole).contact_maps(cloud, n_samples=2, seed=4).labels,
+    )
+    assert not np.array_equal(
+        a, GraspPipeline(asset, whole).contact_maps(seen, n_samples=2, seed=4, camera=camera).labels
+    )
+    from model.dcog.scene import Scene
+
+    res = pipe.run(seen, config=DCoGConfig(iterations=2, directions=1, seed=4), scene=Scene.of(camera=camera))
+    np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(seen, seed=4, camera=camera).labels[0])
