@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "input",
         help="mesh (.obj .ply .stl .glb, sampled to --points), .npy (N, 3) cloud, or with --intrinsics a depth "
-        "image (16-bit .png in mm, float32 .npy in m)",
+        "image (16-bit .png in mm, float32 .npy in m); a folder or a glob grasps every mesh and .npy in it, "
+        "--out naming the results' folder (resumable: inputs with a result are skipped)",
     )
     src = p.add_mutually_exclusive_group()
     src.add_argument("--contact-map", help=".npy of N labels (0 none, 1 thumb .. 5 pinky): optimization only")
@@ -64,8 +65,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="hand model: 'builtin' or a MANO_RIGHT.pkl path; with --hand left a MANO_LEFT.pkl path",
     )
-    p.add_argument("--out", required=True, help="result JSON path")
+    p.add_argument("--out", required=True, help="result JSON path (with a folder or glob: the results' folder)")
     p.add_argument("--hand-obj", default=None, help="also write the chosen hand as an OBJ (input units)")
+    p.add_argument(
+        "--format",
+        choices=["json", "npz"],
+        default="json",
+        help="with a folder or glob: npz also writes each input's MANO parameters as smplx/manopth load them",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="with a folder or glob: parallel grasps (local processes, default one per core; with --server 2)",
+    )
     p.add_argument(
         "--evaluate",
         action="store_true",
@@ -237,6 +250,10 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         raise InputError("--n-samples draws maps from the CVAE: leave it out with --contact-map", "n_samples")
     # More grasps need more candidates: one map per grasp unless told otherwise.
     args.n_samples = args.n_samples or (1 if labels is not None else args.n_grasps)
+    from .batch import is_batch, run_batch
+
+    if is_batch(args.input):
+        return run_batch(args)
     update, close = _bar("DCoG")
     try:
         if args.server:
@@ -272,25 +289,42 @@ def cmd_grasp(args: argparse.Namespace) -> int:
 
 
 def _grasp_local(args, fw, labels, update):
-    import numpy as np
     import torch
     import trimesh
 
     from model.compute import DCOG_THREADS, free_threads
-    from model.io.cloud import load_cloud_file
-    from model.pipeline import GraspPipeline
 
     from ..jobs.execute import run_grasp_job
-    from ..jobs.spec import GraspSpec, ReturnOptions, check_grasp, scene_from
 
     settings = Settings()
     torch.set_num_threads(args.threads or free_threads(most=DCOG_THREADS))
     depth = depth_object(args) if args.intrinsics else None
+    spec = local_spec(args, args.input, fw, labels, settings, depth)  # option errors before any model loads
+    pipe = local_pipeline(args, settings, labels)
+    result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), source=args.maps)
+    faces = pipe.hand(args.hand).faces
+
+    def obj(k: int | None = None) -> bytes:
+        v = result["vertices"] if k is None else result["grasps"][k]["vertices"]
+        return trimesh.Trimesh(v, faces, process=False).export(file_type="obj").encode()
+
+    return result, obj
+
+
+def local_spec(args, path, fw, labels, settings: Settings, depth=None):
+    """The checked job for one input file (a mesh, a .npy, or the object of a depth image) with
+    the command's options."""
+    import numpy as np
+
+    from model.io.cloud import load_cloud_file
+
+    from ..jobs.spec import GraspSpec, ReturnOptions, check_grasp, scene_from
+
     mesh = None
     if depth is not None:
         points = depth.points
     else:
-        points, surface = load_cloud_file(args.input, n=args.points, seed=args.seed)
+        points, surface = load_cloud_file(path, n=args.points, seed=args.seed)
         if surface is not None:
             mesh = (np.asarray(surface.vertices, dtype=np.float64), np.asarray(surface.faces, dtype=np.int64))
     contact, avoid = regions(args)
@@ -314,18 +348,16 @@ def _grasp_local(args, fw, labels, update):
         evaluate=args.evaluate,
         mesh=mesh if args.evaluate else None,
     )
-    spec = check_grasp(spec, settings)  # option errors before any model loads
+    return check_grasp(spec, settings)
+
+
+def local_pipeline(args, settings: Settings, labels=None):
+    """The pipeline the command's --model, --cvae, --classifier and --maps name."""
+    from model.pipeline import GraspPipeline
+
     right, left = pipeline_hands(args, settings)
     cvae = args.cvae if args.maps == "cvae" and labels is None else None
-    pipe = GraspPipeline.from_weights(right, cvae, args.classifier, device=settings.device, left=left)
-    result = run_grasp_job(pipe, spec, lambda d, n: update(d / n), source=args.maps)
-    faces = pipe.hand(args.hand).faces
-
-    def obj(k: int | None = None) -> bytes:
-        v = result["vertices"] if k is None else result["grasps"][k]["vertices"]
-        return trimesh.Trimesh(v, faces, process=False).export(file_type="obj").encode()
-
-    return result, obj
+    return GraspPipeline.from_weights(right, cvae, args.classifier, device=settings.device, left=left)
 
 
 def _client(args):
