@@ -173,7 +173,7 @@ async def cloud(request: Request, owner: str | None = Depends(require_key)) -> R
             f"file {upload.filename!r}: name it with one of {', '.join(UPLOAD_SUFFIXES)} so its type is known", "file"
         )
     data = await upload.read()
-    pts = await asyncio.to_thread(_cloud_from_upload, data, suffix, settings, seed)
+    pts, _ = await asyncio.to_thread(_cloud_from_upload, data, suffix, settings, seed)
     if not np.all(np.isfinite(pts)):
         raise InputError("the cloud has NaN or Inf coordinates", "file")
     body = {"points": pts.tolist(), "units": units, "seed": seed}

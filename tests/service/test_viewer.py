@@ -343,3 +343,34 @@ def test_page_draws_a_partial_view_with_its_camera_and_grasps_it(svc, browser):
     st, _, job = http_json("GET", svc.url(f"/jobs/{job_id}"))
     assert st == 200 and any("unseen back" in n for n in job["result"]["notes"])  # the camera reached the job
     assert not [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def test_page_sends_regions_and_the_hand_and_steps_through_the_grasps(svc, browser):
+    from selenium.webdriver.support.ui import Select
+
+    d = browser
+    d.get_log("browser")
+    open_page(d, svc)
+    choose_example(d, "cylinder")
+    d.find_element("id", "regions-box").click()
+    d.find_element("id", "contact-on").click()  # the top of the object, a box half its size
+    wait_for(d, lambda d: any(t["name"] == "contact region" for t in traces(d)), what="the contact region")
+    Select(d.find_element("id", "hand")).select_by_value("left")
+    set_number(d, "n-grasps", 2)
+    set_number(d, "iterations", 30)
+    set_number(d, "directions", 2)
+    d.find_element("id", "grasp-btn").click()
+    wait_for(d, lambda d: d.find_element("id", "state").text == "succeeded", timeout=120, what="the grasp")
+    st, _, job = http_json("GET", svc.url(f"/jobs/{d.find_element('id', 'job-id').text}"))
+    r = job["result"]
+    assert st == 200 and r["hand_model"]["side"] == "left"
+    labels = np.array(r["contact_map"]["labels"])
+    assert labels.max() > 0 and (labels > 0).sum() < len(labels) / 2  # the region held the contacts
+    assert len(r["grasps"]) == 2  # two maps, two directions each: two hands 2 cm apart among four
+    first_x = "return document.getElementById('plot').data.find(t => t.name === 'hand').x[0]"
+    first = d.execute_script(first_x)
+    assert first == pytest.approx(r["grasps"][0]["vertices"][0][0])
+    d.find_element("id", "next-grasp").click()
+    wait_for(d, lambda d: "grasp 2 of 2" in d.find_element("id", "grasp-index").text, what="the second grasp")
+    assert d.execute_script(first_x) == pytest.approx(r["grasps"][1]["vertices"][0][0])
+    assert not [e for e in d.get_log("browser") if e["level"] == "SEVERE"]

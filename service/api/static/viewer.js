@@ -25,7 +25,13 @@
     busy: 0, // actions in flight (picking a new object while a grasp polls makes two)
     notes: [],
     sensor: null, // {camera: [x, y, z], support_plane: {normal, point} | null} for a one-sided view
+    grasps: [], // the result's distinct grasps: [{vertices, ...}], best first
+    graspIndex: 0,
+    faces: null,
+    box: null, // the object's bounds {lo, hi}, which the region sliders span
   };
+  // Regions are edited as a centre and a size, in the cloud's units, and sent as a box or a sphere.
+  const REGIONS = { contact: { colour: '#2ca25f', label: 'contact' }, avoid: { colour: '#d7301f', label: 'avoid' } };
 
   class ApiError extends Error {}
 
@@ -121,6 +127,10 @@
         hi[a] = Math.max(hi[a], p[a]);
       }
     }
+    state.box = { lo, hi };
+    state.grasps = [];
+    state.graspIndex = 0;
+    resetRegions();
     const ext = hi.map((h, a) => (h - lo[a]).toPrecision(3)).join(' x ');
     // The extent in the chosen units is how a user sees a wrong units choice (a 60 m box).
     const seen = sensor ? ', seen by one camera (the unseen back is guessed by symmetry)' : '';
@@ -202,6 +212,7 @@
     act(async () => {
       const r = await api('POST', '/contact_maps', {
         points: state.points, units: $('units').value, n_samples: 1, seed: int('seed', 0), camera: sensorFields().camera,
+        hand: $('hand').value, ...regionFields(),
       });
       state.labels = r.labels[0];
       state.hand = null;
@@ -225,10 +236,13 @@
       iterations: int('iterations', 300),
       directions: int('directions', 6),
       seed: int('seed', 0),
-      n_samples: 1,
+      hand: $('hand').value,
+      n_grasps: Math.max(1, Math.min(8, int('n-grasps', 1))),
       return: { vertices: true, faces: true },
       ...sensorFields(),
+      ...regionFields(),
     };
+    if (body.n_grasps === 1) body.n_samples = 1;
     if ($('use-map').checked && state.labels !== null) body.contact_map = state.labels;
     const rev = state.cloudRev;
     act(async () => {
@@ -246,6 +260,10 @@
         const r = job.result;
         state.labels = r.contact_map.labels;
         state.hand = { vertices: r.vertices, faces: r.faces };
+        state.faces = r.faces;
+        state.grasps = r.grasps || [];
+        state.graspIndex = 0;
+        showCarousel();
         state.camera = cameraBeside(state.points, r.vertices);
         state.viewRev += 1;
         state.notes = [summary(r), ...r.notes];
@@ -304,14 +322,15 @@
     const id = state.job.id;
     // fetch, not a plain link, so an API key header goes with it.
     act(async () => {
-      const res = await fetch(`/jobs/${id}/hand.obj`, { headers: headers() });
+      const k = state.grasps.length > 1 ? `?grasp=${state.graspIndex}` : '';
+      const res = await fetch(`/jobs/${id}/hand.obj${k}`, { headers: headers() });
       if (!res.ok) {
         const text = await res.text();
         let data = null;
         try { data = JSON.parse(text); } catch (e) { data = null; }
         throw new ApiError(problemMessage(res, data, text));
       }
-      save(await res.blob(), `hand-${id}.obj`);
+      save(await res.blob(), state.grasps.length > 1 ? `hand-${id}-${state.graspIndex}.obj` : `hand-${id}.obj`);
     });
   }
 
@@ -412,7 +431,7 @@
   function draw() {
     const units = $('units').value;
     const axis = (t) => ({ title: { text: `${t} (${units})` }, showspikes: false });
-    const data = state.points === null ? [] : [...pointTraces(), ...sensorTraces()];
+    const data = state.points === null ? [] : [...pointTraces(), ...sensorTraces(), ...regionTraces()];
     if (state.hand) data.push(handTrace());
     const layout = {
       margin: { l: 0, r: 0, t: 0, b: 0 },
@@ -440,6 +459,128 @@
     Plotly.Plots.resize($('plot'));
   }
 
+  // --- regions ---
+  function buildRegions() {
+    const box = $('regions');
+    for (const [kind, r] of Object.entries(REGIONS)) {
+      const div = document.createElement('div');
+      div.className = 'region';
+      div.innerHTML =
+        `<label><input type="checkbox" id="${kind}-on"> <span class="swatch" style="background:${r.colour}"></span> ` +
+        `${r.label} region <select id="${kind}-shape"><option value="box">box</option>` +
+        `<option value="sphere">sphere</option></select></label>` +
+        ['x', 'y', 'z', 'size'].map((a) => `<div class="axis"><span>${a === 'size' ? 'size' : 'centre ' + a}</span>` +
+          `<input type="range" id="${kind}-${a}" min="0" max="1" step="0.01" value="0.5">` +
+          `<span id="${kind}-${a}-value"></span></div>`).join('');
+      box.appendChild(div);
+      for (const id of ['on', 'shape', 'x', 'y', 'z', 'size']) {
+        $(`${kind}-${id}`).addEventListener('input', () => { showRegionValues(); if (state.points) draw(); });
+      }
+    }
+  }
+
+  function resetRegions() {
+    for (const kind of Object.keys(REGIONS)) {
+      for (const a of ['x', 'y', 'z']) $(`${kind}-${a}`).value = 0.5;
+      $(`${kind}-z`).value = kind === 'contact' ? 0.75 : 0.15;
+      $(`${kind}-size`).value = 0.3;
+    }
+    showRegionValues();
+  }
+
+  // A region as the cloud's units: its centre within the object's bounds, its size (box: its
+  // side along each axis; sphere: its radius) a fraction of the object's largest extent.
+  function regionOf(kind) {
+    if (!$(`${kind}-on`).checked || !state.box) return null;
+    const { lo, hi } = state.box;
+    const c = ['x', 'y', 'z'].map((a, i) => lo[i] + parseFloat($(`${kind}-${a}`).value) * (hi[i] - lo[i]));
+    const ext = Math.max(...hi.map((h, i) => h - lo[i]));
+    const size = parseFloat($(`${kind}-size`).value) * ext;
+    if ($(`${kind}-shape`).value === 'sphere') return { sphere: { center: c, radius: size } };
+    return { box: { min: c.map((x) => x - size / 2), max: c.map((x) => x + size / 2) } };
+  }
+
+  function showRegionValues() {
+    for (const kind of Object.keys(REGIONS)) {
+      const r = regionOf(kind);
+      for (const a of ['x', 'y', 'z', 'size']) {
+        const el = $(`${kind}-${a}-value`);
+        if (!r) { el.textContent = ''; continue; }
+        const c = r.sphere ? r.sphere.center : r.box.min.map((m, i) => (m + r.box.max[i]) / 2);
+        const size = r.sphere ? r.sphere.radius : r.box.max[0] - r.box.min[0];
+        el.textContent = (a === 'size' ? size : c['xyz'.indexOf(a)]).toPrecision(3);
+      }
+    }
+  }
+
+  function regionFields() {
+    const out = {};
+    const contact = regionOf('contact');
+    const avoid = regionOf('avoid');
+    if (contact) out.contact_region = contact;
+    if (avoid) out.avoid_region = avoid;
+    return out;
+  }
+
+  function regionTraces() {
+    const out = [];
+    for (const [kind, r] of Object.entries(REGIONS)) {
+      const g = regionOf(kind);
+      if (!g) continue;
+      let x, y, z, i, j, k;
+      if (g.box) {
+        const [a, b] = [g.box.min, g.box.max];
+        x = [a[0], b[0], b[0], a[0], a[0], b[0], b[0], a[0]];
+        y = [a[1], a[1], b[1], b[1], a[1], a[1], b[1], b[1]];
+        z = [a[2], a[2], a[2], a[2], b[2], b[2], b[2], b[2]];
+        i = [0, 0, 4, 4, 0, 0, 1, 1, 2, 2, 3, 3];
+        j = [1, 2, 5, 6, 1, 5, 2, 6, 3, 7, 0, 4];
+        k = [2, 3, 6, 7, 5, 4, 6, 5, 7, 6, 4, 7];
+      } else {
+        ({ x, y, z } = sphereMesh(g.sphere.center, g.sphere.radius));
+      }
+      out.push({
+        type: 'mesh3d', name: `${r.label} region`, showlegend: true, x, y, z, i, j, k,
+        alphahull: g.box ? undefined : 0, color: r.colour, opacity: 0.18, hoverinfo: 'name',
+      });
+    }
+    return out;
+  }
+
+  function sphereMesh(c, r) {
+    const x = [], y = [], z = [];
+    for (let a = 0; a <= 12; a++) {
+      for (let b = 0; b < 16; b++) {
+        const t = (Math.PI * a) / 12, p = (2 * Math.PI * b) / 16;
+        x.push(c[0] + r * Math.sin(t) * Math.cos(p));
+        y.push(c[1] + r * Math.sin(t) * Math.sin(p));
+        z.push(c[2] + r * Math.cos(t));
+      }
+    }
+    return { x, y, z };
+  }
+
+  // --- the k grasps ---
+  function showCarousel() {
+    const n = state.grasps.length;
+    $('carousel').hidden = n < 2;
+    if (n < 2) return;
+    const g = state.grasps[state.graspIndex];
+    const p = g.hold_probability === null || g.hold_probability === undefined ? '' :
+      `, p(holds) ${g.hold_probability.toFixed(2)}`;
+    $('grasp-index').textContent = `grasp ${state.graspIndex + 1} of ${n}${p}`;
+  }
+
+  function stepGrasp(d) {
+    const n = state.grasps.length;
+    if (n < 2) return;
+    state.graspIndex = (state.graspIndex + d + n) % n;
+    const g = state.grasps[state.graspIndex];
+    if (g.vertices) state.hand = { vertices: g.vertices, faces: state.faces };
+    showCarousel();
+    draw();
+  }
+
   // --- the controls ---
   function buildWeights() {
     const box = $('weights');
@@ -462,6 +603,9 @@
 
   function init() {
     buildWeights();
+    buildRegions();
+    $('prev-grasp').addEventListener('click', () => stepGrasp(-1));
+    $('next-grasp').addEventListener('click', () => stepGrasp(1));
     $('example').addEventListener('change', onExample);
     $('file').addEventListener('change', onFile);
     $('partial').addEventListener('change', onExample);
