@@ -327,8 +327,9 @@ class GraspPipeline:
             cloud,
             unit_scale(units),
         )
+        seen = int(kept.sum()) if scene.camera is not None else None
         labels, used, more = self._draw(
-            cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, scene.camera is not None
+            cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, seen
         )
         return ContactMaps(_spread(labels[:, : int(kept.sum())], kept), used, seed, notes + more)
 
@@ -342,11 +343,16 @@ class GraspPipeline:
         finger_weights: tuple[float, ...],
         temperature: float,
         allowed: np.ndarray | None,
-        one_sided: bool = False,
+        seen: int | None = None,
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
         labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
-        one_sided: the cloud is a camera's view with its guessed back (the view CVAE's, if loaded)."""
+        seen: the cloud's first ``seen`` points are what a camera saw and the rest its guessed
+        back: fingers get seen points only (a contact on a guessed surface is a guess), and the
+        view CVAE, if loaded, draws the map."""
+        if seen is not None:
+            allowed = np.ones(len(cloud), dtype=bool) if allowed is None else allowed.copy()
+            allowed[seen:] = False
         pts, _ = validate_cloud(cloud, units)
         notes = size_notes(object_size(pts))
         if source == "geometric" or self.cvae is None:
@@ -361,7 +367,7 @@ class GraspPipeline:
                 if w <= 0:
                     labels[labels == c] = 0
             return labels, "geometric", notes
-        net = self.view_cvae if one_sided and self.view_cvae is not None else self.cvae
+        net = self.view_cvae if seen is not None and self.view_cvae is not None else self.cvae
         dtype = next(net.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
@@ -413,9 +419,9 @@ class GraspPipeline:
             scene = replace(scene, avoid=pts[avoid])
         if contact_map is None:
             allowed = _allowed(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
-            one_sided = scene.seen is not None
+            seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
-            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, one_sided)
+            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, seen)
             labels = draws[0]
             notes += more
         else:
