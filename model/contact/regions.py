@@ -31,7 +31,8 @@ AVOID_CLEARANCE_M = 0.005
 AVOID_CONTACT_GAP_M = 0.01
 
 
-def _vector(value, name: str) -> np.ndarray:
+def vector3(value, name: str) -> np.ndarray:
+    """(3,) float64 of a caller's 3 finite numbers; InputError naming ``name`` otherwise."""
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -73,7 +74,7 @@ class PointRegion:
             for key in ("min", "max"):
                 if key not in body:
                     raise InputError(f"{field}.box needs 'min' and 'max'", f"{field}.box.{key}")
-            lo, hi = _vector(body["min"], f"{field}.box.min"), _vector(body["max"], f"{field}.box.max")
+            lo, hi = vector3(body["min"], f"{field}.box.min"), vector3(body["max"], f"{field}.box.max")
             if np.any(hi <= lo):
                 raise InputError(
                     f"{field}.box is empty: max must exceed min on every axis, got min {lo.tolist()} max {hi.tolist()}",
@@ -83,7 +84,7 @@ class PointRegion:
         for key in ("center", "radius"):
             if key not in body:
                 raise InputError(f"{field}.sphere needs 'center' and 'radius'", f"{field}.sphere.{key}")
-        c = _vector(body["center"], f"{field}.sphere.center")
+        c = vector3(body["center"], f"{field}.sphere.center")
         try:
             r = float(body["radius"])
         except (TypeError, ValueError):

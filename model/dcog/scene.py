@@ -17,7 +17,7 @@ import torch
 from scipy.spatial import cKDTree
 from torch import Tensor
 
-from ..contact.regions import AVOID_CLEARANCE_M
+from ..contact.regions import AVOID_CLEARANCE_M, vector3
 from ..errors import InputError
 from ..geometry.farthest import farthest_point_ids
 from .energies import PEN_SCALE
@@ -38,16 +38,6 @@ MAX_AVOID_POINTS = 768
 #: clearance: a quadratic penalty as mild as E_pen's lets contact terms pull a hand a few mm in.
 AVOID_SCALE = 10.0
 AVOID_MARGIN_M = 0.001
-
-
-def _vector(value, name: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be 3 numbers, got {value!r}", name) from None
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be 3 finite numbers, got {np.asarray(value).tolist()}", name)
-    return a
 
 
 def _check_side(height_m: np.ndarray) -> None:
@@ -71,13 +61,13 @@ class SupportPlane:
 
     @classmethod
     def of(cls, normal, point) -> SupportPlane:
-        n = _vector(normal, "support_plane.normal")
+        n = vector3(normal, "support_plane.normal")
         length = float(np.linalg.norm(n))
         if length < 1e-9:
             raise InputError(
                 "support_plane.normal has zero length: give the table's up direction", "support_plane.normal"
             )
-        return cls(n / length, _vector(point, "support_plane.point"))
+        return cls(n / length, vector3(point, "support_plane.point"))
 
     def clearance(self, x: np.ndarray) -> np.ndarray:
         """(..., 3) caller frame and units -> (...) signed height above the plane, caller units."""
@@ -101,7 +91,7 @@ class Scene:
 
     @classmethod
     def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
-        return cls(support_plane, None if camera is None else _vector(camera, "camera"))
+        return cls(support_plane, None if camera is None else vector3(camera, "camera"))
 
     @property
     def empty(self) -> bool:
