@@ -496,12 +496,9 @@ class GraspPipeline:
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if hand == "left":
-            p = np.asarray(points, dtype=np.float64)
-            # Region masks are read on the caller's cloud first: a mask's meaning does not move.
-            contact_mask(contact_region, p, None)
-            avoid_mask(avoid_region, p, None)
+            # A mask names points by their order, which mirroring keeps; boxes and spheres move.
             g = self._mirror_runner().grasp(
-                mirror_points(p),
+                mirror_points(np.asarray(points, dtype=np.float64)),
                 units,
                 config,
                 n_samples,
