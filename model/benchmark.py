@@ -46,7 +46,8 @@ class Variant:
     chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
     variant whose runs are pooled (shared with that row when both run); by_default: whether a run
     without --variants includes it; view: what the grasp is made from (:data:`VIEWS`), always
-    scored against the whole mesh."""
+    scored against the whole mesh; seen_maps: with a camera, the CVAE reads the seen points alone
+    (not the cloud with its guessed back, as the service does), a comparison row."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
@@ -56,6 +57,7 @@ class Variant:
     of: str | None = None
     by_default: bool = True
     view: str = "full"
+    seen_maps: bool = False
 
 
 #: What a grasp can be made from: the whole surface; one random camera's view without telling
@@ -85,6 +87,9 @@ VARIANTS: dict[str, Variant] = {
     "partial view (no camera)": Variant("cvae", view="partial", by_default=False),
     "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
     "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
+    "partial view + camera (maps of the seen points)": Variant(
+        "cvae", view="partial camera", by_default=False, seen_maps=True
+    ),
     "on a table (plane given)": Variant("cvae", view="table", by_default=False),
     "whole + 5 % strays": Variant("cvae", view="full strays", by_default=False),
 }
@@ -343,7 +348,8 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
         mesh, pts, _, facts = seen(v.view)
         runs = []  # per sample: (result, finger weights, seconds, labels, map source)
         for s in range(v.samples):
-            if v.source == "cvae" and seen(v.view)[2] is not None and seen(v.view)[2].camera is not None:
+            camera = seen(v.view)[2] is not None and seen(v.view)[2].camera is not None
+            if v.source == "cvae" and camera and not v.seen_maps:
                 res, fw, secs = grasp(v.of or name, None, s)
                 labels, used = res.contact_map, res.contact_source
             else:
