@@ -133,3 +133,19 @@ def test_the_hold_head_chooses_among_the_survivors_and_the_path_follows_it(runs)
     assert choose_answer(raw, "dcog", held, pts_mm) == (raw, [])
     with pytest.raises(InputError, match="answer rule must be"):
         choose_answer(raw, "vote", held, pts_mm)
+
+
+def test_distinct_grasps_take_the_answer_then_the_best_scored_far_enough_apart():
+    from model.ranking import distinct_grasps
+
+    base = np.zeros((5, 3))
+    tips = np.stack([base, base + [0.01, 0, 0], base + [0.05, 0, 0], base + [0.03, 0, 0], base + [0.1, 0, 0]])
+    scores = [0.2, 0.99, 0.5, 0.7, 0.6]
+    finished = [True, True, True, True, False]
+    # 1 is 1 cm from the answer (not distinct); 3 (0.7) is 3 cm off, then 2 (0.5) is 2 cm from 3.
+    assert distinct_grasps(tips, scores, finished, 4, 0.02) == [0, 3, 2, 4]
+    assert distinct_grasps(tips, scores, finished, 2, 0.02) == [0, 3]
+    assert distinct_grasps(tips, scores, finished, 4, 0.2) == [0]  # none is 20 cm away
+    assert distinct_grasps(tips, [None] * 5, finished, 3, 0.02) == [0, 2, 3]  # unscored: ranked order
+    with pytest.raises(InputError):
+        distinct_grasps(tips, scores, finished, 0, 0.02)

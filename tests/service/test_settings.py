@@ -23,3 +23,33 @@ def test_docs_list_every_setting():
     doc = (REPO / "docs" / "service.md").read_text()
     missing = [name for name in Settings.model_fields if f"| `{name}` |" not in doc]
     assert not missing, f"docs/service.md lacks settings {missing}"
+
+
+def test_a_left_hand_file_is_the_services_left_hand(tmp_path):
+    import dataclasses
+
+    import numpy as np
+
+    from model.hand.asset import load_hand_asset
+    from model.hand.mirror import mirror_asset
+    from service.learned import load_pipeline
+
+    right = load_hand_asset("builtin")
+    # A left hand of its own: the mirrored built-in hand, a little larger.
+    left = mirror_asset(dataclasses.replace(right, v_template=right.v_template * 1.05))
+    arrays = {
+        "v_template": left.v_template, "f": left.faces, "weights": left.weights,
+        "kintree_table": np.stack([np.r_[-1, left.parents[1:]], np.arange(16)]),
+        "J_regressor": left.J_regressor, "shapedirs": left.shapedirs, "posedirs": left.posedirs,
+    }  # fmt: skip
+    np.savez(tmp_path / "MANO_LEFT.npz", **arrays)
+    pipe = load_pipeline(Settings(mano_left_model=str(tmp_path / "MANO_LEFT.npz"), cvae_weights="none"))
+    assert (
+        pipe.left_asset.side == "left"
+        and pipe.left_asset.hash == load_hand_asset(tmp_path / "MANO_LEFT.npz", side="left").hash
+    )
+    assert pipe.hand("left").hash != mirror_asset(right).hash and pipe.hand("right").hash == right.hash
+    assert (
+        Settings().mano_left_model == ""
+        and load_pipeline(Settings(cvae_weights="none")).left_asset.hash == mirror_asset(right).hash
+    )

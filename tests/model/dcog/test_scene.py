@@ -117,3 +117,14 @@ def test_the_unseen_back_of_symmetric_objects_is_guessed():
         assert (
             np.linalg.norm(back - view.camera, axis=1) > np.linalg.norm(view.points - view.camera, axis=1).min()
         ).all()
+
+
+def test_a_mirrored_scene_is_the_scene_through_x_0():
+    s = Scene.of(SupportPlane.of([0.3, 0, 1], [0.1, 0.2, -0.05]), camera=[0.4, -0.3, 0.2])
+    s = s.completed(np.array([[0.05, 0.0, 0.0], [0.04, 0.01, 0.0], [0.05, 0.02, 0.01], [0.06, 0.0, 0.02]] * 20))[1]
+    m = s.mirrored()
+    np.testing.assert_allclose(m.camera, [-0.4, -0.3, 0.2])
+    np.testing.assert_allclose(m.support_plane.normal, s.support_plane.normal * [-1, 1, 1])
+    np.testing.assert_allclose(m.support_plane.point, [-0.1, 0.2, -0.05])
+    np.testing.assert_allclose(m.seen, s.seen * [-1, 1, 1])
+    assert m.mirrored().camera.tolist() == s.camera.tolist()
