@@ -20,20 +20,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
 from .contact.annotate import scaled_k
 from .contact.proposer import PATCH_PER_3000, propose_contacts
-from .contact.regions import (
-    AVOID_CLEARANCE_M,
-    AVOID_CONTACT_GAP_M,
-    MIN_CONTACT_POINTS,
-    PointRegion,
-    avoid_mask,
-    contact_mask,
-)
+from .contact.regions import AVOID_CLEARANCE_M, PointRegion, allowed_points, avoid_mask, contact_mask
 from .cvae.network import ContactCVAE
 from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
@@ -109,28 +101,6 @@ def _on_cloud(region: PointRegion | None, inside: np.ndarray | None, kept: np.nd
     if region.kind == "mask":
         return np.concatenate([inside[kept], np.zeros(len(cloud) - int(kept.sum()), dtype=bool)])
     return region.select(cloud)
-
-
-def _allowed(
-    contact: np.ndarray | None, avoid: np.ndarray | None, cloud: np.ndarray, scale: float
-) -> np.ndarray | None:
-    """The points a fingertip may be given: inside the contact region, and AVOID_CONTACT_GAP_M
-    from the avoid one (cloud: (M, 3) the masks' points; scale: metres per unit)."""
-    if contact is None and avoid is None:
-        return None
-    out = np.ones(len(cloud), dtype=bool)
-    if contact is not None:
-        out &= contact
-    if avoid is not None:
-        gap = cKDTree(cloud[avoid]).query(cloud, distance_upper_bound=AVOID_CONTACT_GAP_M / scale)[0]
-        out &= ~avoid & ~np.isfinite(gap)
-    if contact is not None and out.sum() < MIN_CONTACT_POINTS:
-        raise InputError(
-            f"contact_region keeps {int(out.sum())} points clear of avoid_region; a grasp needs at least "
-            f"{MIN_CONTACT_POINTS}",
-            "contact_region",
-        )
-    return out
 
 
 def _violates_avoid(c, scale: float) -> bool:
@@ -321,7 +291,7 @@ class GraspPipeline:
             contact_region = None if contact_region is None else contact_region.mirrored()
             avoid_region = None if avoid_region is None else avoid_region.mirrored()
         cloud, _ = scene.completed(p[kept])
-        allowed = _allowed(
+        allowed = allowed_points(
             _on_cloud(contact_region, c_in, kept, cloud),
             _on_cloud(avoid_region, a_in, kept, cloud),
             cloud,
@@ -418,7 +388,7 @@ class GraspPipeline:
         if avoid is not None:
             scene = replace(scene, avoid=pts[avoid])
         if contact_map is None:
-            allowed = _allowed(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
+            allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
             seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
             draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, seen)

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 
@@ -188,3 +189,29 @@ def avoid_mask(region: PointRegion | None, points: np.ndarray, kept: np.ndarray 
             region.field,
         )
     return inside
+
+
+def allowed_points(
+    contact: np.ndarray | None, avoid: np.ndarray | None, cloud: np.ndarray, scale: float
+) -> np.ndarray | None:
+    """(M,) bool, the points a fingertip may be given: inside the contact region and
+    AVOID_CONTACT_GAP_M from the avoid one, or None for no region. contact / avoid: (M,) masks
+    over ``cloud`` (M, 3); scale: metres per unit of the cloud. Raises InputError naming the
+    region when fewer than MIN_CONTACT_POINTS are left."""
+    if contact is None and avoid is None:
+        return None
+    out = np.ones(len(cloud), dtype=bool)
+    if contact is not None:
+        out &= contact
+    if avoid is not None:
+        gap = cKDTree(cloud[avoid]).query(cloud, distance_upper_bound=AVOID_CONTACT_GAP_M / scale)[0]
+        out &= ~avoid & ~np.isfinite(gap)
+    if out.sum() < MIN_CONTACT_POINTS:
+        field = "contact_region" if contact is not None else "avoid_region"
+        where = "inside contact_region and " if contact is not None else ""
+        raise InputError(
+            f"{int(out.sum())} points lie {where}{AVOID_CONTACT_GAP_M * 100:.0f} cm clear of avoid_region; a grasp "
+            f"needs at least {MIN_CONTACT_POINTS} to touch",
+            field,
+        )
+    return out

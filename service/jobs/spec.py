@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from model.contact.regions import PointRegion, avoid_mask, contact_mask
+from model.contact.regions import PointRegion, allowed_points, avoid_mask, contact_mask
 from model.dcog.config import DCoGConfig
 from model.dcog.inputs import unit_scale, validate_cloud, validate_contact_map
 from model.dcog.object_size import object_size, size_notes
@@ -208,8 +208,9 @@ def check_grasp(spec: GraspSpec, settings: Settings) -> GraspSpec:
         raise InputError(f"hand must be one of {SIDES}, got {spec.hand!r}", "hand")
     if not 1 <= spec.n_grasps <= MAX_GRASPS:
         raise InputError(f"n_grasps must be in 1..{MAX_GRASPS}, got {spec.n_grasps}", "n_grasps")
-    contact_mask(spec.contact_region, pts)
-    avoid_mask(spec.avoid_region, pts)
+    allowed_points(
+        contact_mask(spec.contact_region, pts), avoid_mask(spec.avoid_region, pts), pts, unit_scale(spec.units)
+    )
     mesh = None
     if spec.evaluate:
         if spec.mesh is None:

@@ -201,6 +201,17 @@ JSON_CASES = [
         "avoid_region",
     ),
     ("evaluate-without-a-mesh", "/grasp", lambda c: {"points": c, "evaluate": True}, 422, "evaluate"),
+    (
+        "contact-region-inside-the-avoid-region",
+        "/grasp",
+        lambda c: {
+            "points": c,
+            "contact_region": {"box": {"min": [-1, -1, 0.0], "max": [1, 1, 1]}},
+            "avoid_region": {"box": {"min": [-1, -1, -0.005], "max": [1, 1, 1]}},
+        },
+        422,
+        "contact_region",
+    ),
     ("hand-unknown", "/grasp", lambda c: {"points": c, "hand": "middle"}, 422, "hand"),
     ("hand-unknown-maps", "/contact_maps", lambda c: {"points": c, "hand": "both"}, 422, "hand"),
     ("n-grasps-zero", "/grasp", lambda c: {"points": c, "n_grasps": 0}, 422, "n_grasps"),
