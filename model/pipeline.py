@@ -318,14 +318,35 @@ class GraspPipeline:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
         labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
         seen: the cloud's first ``seen`` points are what a camera saw and the rest its guessed
-        back: fingers get seen points only (a contact on a guessed surface is a guess), and the
-        view CVAE, if loaded, draws the map."""
-        if seen is not None:
-            allowed = np.ones(len(cloud), dtype=bool) if allowed is None else allowed.copy()
-            allowed[seen:] = False
+        back. Such a map is drawn on the seen points alone (by the view CVAE, if loaded) and the
+        back gets none: on the 78 validation cases (bench/results/partial_cvae_v2) reading the
+        back too cost 7.7 points of protocol success and contacts on it 22 more."""
+        if seen is None:
+            return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, self.cvae)
+        sub = None if allowed is None else allowed[:seen]
+        net = self.view_cvae if self.view_cvae is not None else self.cvae
+        labels, used, notes = self._draw_on(
+            cloud[:seen], units, n_samples, seed, source, finger_weights, temperature, sub, net
+        )
+        back = np.zeros((len(labels), len(cloud) - seen), dtype=labels.dtype)
+        return np.concatenate([labels, back], axis=1), used, notes
+
+    def _draw_on(
+        self,
+        cloud: np.ndarray,
+        units: str,
+        n_samples: int,
+        seed: int,
+        source: str,
+        finger_weights: tuple[float, ...],
+        temperature: float,
+        allowed: np.ndarray | None,
+        net: ContactCVAE | None,
+    ) -> tuple[np.ndarray, str, list[str]]:
+        """_draw's maps on the whole of ``cloud``, from ``net`` (None: the geometric proposer)."""
         pts, _ = validate_cloud(cloud, units)
         notes = size_notes(object_size(pts))
-        if source == "geometric" or self.cvae is None:
+        if source == "geometric" or net is None:
             notes += [] if source == "geometric" else ["no CVAE loaded: geometric contact proposer"]
             ids = np.arange(len(pts)) if allowed is None else np.flatnonzero(allowed)
             labels = np.zeros((n_samples, len(pts)), dtype=np.int64)
@@ -337,7 +358,6 @@ class GraspPipeline:
                 if w <= 0:
                     labels[labels == c] = 0
             return labels, "geometric", notes
-        net = self.view_cvae if seen is not None and self.view_cvae is not None else self.cvae
         dtype = next(net.parameters()).dtype
         xyz = torch.as_tensor(pts, dtype=dtype, device=self.device)
         g = torch.Generator(device=self.device).manual_seed(seed)
