@@ -19,11 +19,14 @@ cloud and its map is the left hand's map point for point.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import HandModelError
-from .asset import HandAsset
+
+if TYPE_CHECKING:  # asset.py loads left hands through this module
+    from .asset import HandAsset
 
 SIDES = ("right", "left")
 MIRROR = np.array([-1.0, 1.0, 1.0])

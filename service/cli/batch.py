@@ -125,7 +125,7 @@ _WORKER: dict = {}
 def _init_local(args: argparse.Namespace, threads: int) -> None:
     import torch
 
-    from .grasp import local_pipeline, parse_finger_weights
+    from .options import local_pipeline, parse_finger_weights
 
     torch.set_num_threads(threads)
     settings = Settings()
@@ -137,7 +137,7 @@ def _init_local(args: argparse.Namespace, threads: int) -> None:
 def _grasp_local(job: tuple[str, str, str]) -> tuple[str, str | None]:
     """(input path, result name, out dir) -> (name, error or None); writes the result itself."""
     from ..jobs.execute import run_grasp_job
-    from .grasp import local_spec
+    from .options import local_spec
 
     path, name, out = job
     w = _WORKER
@@ -158,13 +158,13 @@ def _grasp_local(job: tuple[str, str, str]) -> tuple[str, str | None]:
 def _grasp_remote(args: argparse.Namespace, path: Path, name: str, out: Path) -> tuple[str, str | None]:
     from graingrasp_client import GraspClientError
 
-    from .grasp import _client, parse_finger_weights, regions, scene_options
+    from .options import client, parse_finger_weights, regions, scene_options
 
     contact, avoid = (None if r is None else r.to_json() for r in regions(args))
     camera, plane = scene_options(args)
     t0 = time.perf_counter()
     try:
-        with _client(args) as gc:
+        with client(args) as gc:
             res = gc.grasp(
                 path,
                 units=args.units,

@@ -288,8 +288,9 @@ def test_a_depth_image_of_a_box_on_a_table(svc):
     assert st == 200 and job["state"] == "succeeded", job
     r = job["result"]
     verts = np.array(r["vertices"])
-    near = np.linalg.norm(verts.mean(0) - (lo + hi) / 2)
-    assert near < 0.12 and r["units"] == "m"  # the hand is at the box, in the camera frame
+    # The hand is at the box, in the camera frame: some of it within 1 cm of the box.
+    gap = np.linalg.norm(np.maximum(lo - verts, 0) + np.maximum(verts - hi, 0), axis=1).min()
+    assert gap < 0.01 and r["units"] == "m"
     assert r["plane_clearance"] >= -0.002 - 1e-6 and (verts[:, 1] <= 0.1 + 0.002 + 1e-6).all()  # above the table
     assert any("table plane was fitted" in n for n in r["notes"]) and any(
         "nearest the image centre" in n for n in r["notes"]
