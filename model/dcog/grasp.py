@@ -155,6 +155,8 @@ def generate_grasp(
     terms = None if scene is None or scene.empty else scene.terms(pts, frame, dtype, device)
     run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress, scene=terms)
     root = layer.root_joint(batch_size=1)
+    hands = [frame.to_caller(c.vertices) for c in run.candidates]
+    clearances = (scene or Scene()).avoid_clearances(hands)
     candidates = []
     for rank, c in enumerate(run.candidates):
         R = torch.as_tensor(c.R, dtype=dtype, device=device)[None]
@@ -171,13 +173,13 @@ def generate_grasp(
                 rank=rank,
                 direction=c.direction,
                 mano=mano,
-                vertices=frame.to_caller(c.vertices),
+                vertices=hands[rank],
                 energies=c.energies,
                 penetrating_points=c.penetrating_points,
                 tip_distance_mm=c.tip_distance_mm,
                 pruned_at=c.pruned_at,
                 plane_clearance=None if c.plane_clearance_m is None else c.plane_clearance_m / frame.scale,
-                avoid_clearance=None if scene is None else scene.avoid_clearance(frame.to_caller(c.vertices)),
+                avoid_clearance=clearances[rank],
             )
         )
     total = time.perf_counter() - t_start

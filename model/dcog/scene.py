@@ -97,12 +97,13 @@ class Scene:
     def empty(self) -> bool:
         return self.support_plane is None and self.camera is None and self.avoid is None
 
-    def avoid_clearance(self, vertices: np.ndarray) -> float | None:
-        """vertices: (V, 3) a hand, caller frame and units -> the distance from it to the nearest
-        avoid point, caller units (None without an avoid region)."""
+    def avoid_clearances(self, hands: np.ndarray) -> list[float | None]:
+        """hands: (C, V, 3) caller frame and units -> each hand's distance to the nearest avoid
+        point, caller units (None each without an avoid region)."""
         if self.avoid is None:
-            return None
-        return float(cKDTree(self.avoid).query(np.asarray(vertices, dtype=np.float64))[0].min())
+            return [None] * len(hands)
+        tree = cKDTree(self.avoid)
+        return [float(tree.query(np.asarray(v, dtype=np.float64))[0].min()) for v in hands]
 
     def completed(self, points: np.ndarray) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units) -> ((N + M, 3) those points
