@@ -46,8 +46,9 @@ class Variant:
     chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
     variant whose runs are pooled (shared with that row when both run); by_default: whether a run
     without --variants includes it; view: what the grasp is made from (:data:`VIEWS`), always
-    scored against the whole mesh; seen_maps: with a camera, the CVAE reads the seen points alone
-    (not the cloud with its guessed back, as the service does), a comparison row."""
+    scored against the whole mesh; seen_contacts: with a camera, the map is drawn on the seen
+    points alone and no finger goes to the guessed back (the service reads the cloud with its
+    back and may), a comparison row."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
@@ -57,7 +58,7 @@ class Variant:
     of: str | None = None
     by_default: bool = True
     view: str = "full"
-    seen_maps: bool = False
+    seen_contacts: bool = False
 
 
 #: What a grasp can be made from: the whole surface; one random camera's view without telling
@@ -87,8 +88,8 @@ VARIANTS: dict[str, Variant] = {
     "partial view (no camera)": Variant("cvae", view="partial", by_default=False),
     "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
     "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
-    "partial view + camera (maps of the seen points)": Variant(
-        "cvae", view="partial camera", by_default=False, seen_maps=True
+    "partial view + camera (contacts on the seen points only)": Variant(
+        "cvae", view="partial camera", by_default=False, seen_contacts=True
     ),
     "on a table (plane given)": Variant("cvae", view="table", by_default=False),
     "whole + 5 % strays": Variant("cvae", view="full strays", by_default=False),
@@ -302,7 +303,8 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
             if labels is None:
                 t0 = time.perf_counter()
-                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
+                back = not VARIANTS[name].seen_contacts
+                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene, back_contacts=back)
                 grasps[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
                 return grasps[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
@@ -349,7 +351,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
         runs = []  # per sample: (result, finger weights, seconds, labels, map source)
         for s in range(v.samples):
             camera = seen(v.view)[2] is not None and seen(v.view)[2].camera is not None
-            if v.source == "cvae" and camera and not v.seen_maps:
+            if v.source == "cvae" and camera:
                 res, fw, secs = grasp(v.of or name, None, s)
                 labels, used = res.contact_map, res.contact_source
             else:

@@ -174,7 +174,7 @@ class GraspPipeline:
         self.layer = HandLayer(asset, dtype=dtype).to(device)
         self.regions = hand_regions(asset)
         self.cvae = None if cvae is None else cvae.to(device).eval()
-        #: The CVAE for one-sided clouds with a camera (their guessed back added), or None.
+        #: The CVAE for one-sided clouds seen from a known camera, or None.
         self.view_cvae = None if view_cvae is None else view_cvae.to(device).eval()
         self.notes: list[str] = []
         self.classifier = classifier
@@ -290,7 +290,7 @@ class GraspPipeline:
             p, scene = mirror_points(p), scene.mirrored()
             contact_region = None if contact_region is None else contact_region.mirrored()
             avoid_region = None if avoid_region is None else avoid_region.mirrored()
-        cloud, _ = scene.completed(p[kept])
+        cloud, _ = scene.completed(p[kept], unit_scale(units))
         allowed = allowed_points(
             _on_cloud(contact_region, c_in, kept, cloud),
             _on_cloud(avoid_region, a_in, kept, cloud),
@@ -314,17 +314,22 @@ class GraspPipeline:
         temperature: float,
         allowed: np.ndarray | None,
         seen: int | None = None,
+        back_contacts: bool = True,
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
         labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
         seen: the cloud's first ``seen`` points are what a camera saw and the rest its guessed
-        back. Such a map is drawn on the seen points alone (by the view CVAE, if loaded) and the
-        back gets none: on the 78 validation cases (bench/results/partial_cvae_v2) reading the
-        back too cost 7.7 points of protocol success and contacts on it 22 more."""
+        back, or None for a whole cloud. A view's maps come from the view CVAE, if loaded, and
+        read the back too unless ``back_contacts`` is False: then they are drawn on the seen
+        points alone and the back gets none. On the 78 validation cases
+        (bench/results/partial_views_v3) contacts on the back guessed along each ray gained 11.5
+        points of protocol success over the seen points alone."""
         if seen is None:
             return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, self.cvae)
-        sub = None if allowed is None else allowed[:seen]
         net = self.view_cvae if self.view_cvae is not None else self.cvae
+        if back_contacts:
+            return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, net)
+        sub = None if allowed is None else allowed[:seen]
         labels, used, notes = self._draw_on(
             cloud[:seen], units, n_samples, seed, source, finger_weights, temperature, sub, net
         )
@@ -380,19 +385,22 @@ class GraspPipeline:
         remove_outliers: bool = True,
         contact_region: PointRegion | None = None,
         avoid_region: PointRegion | None = None,
+        back_contacts: bool = True,
     ) -> GraspResult:
         """One DCoG run of the right hand: the given map, or one sampled from ``source`` with
         ``config.seed`` that gives every finger with a non-zero weight its points; E_net when a
         classifier for this hand is loaded and ``use_net``; the answer among DCoG's candidates
         chosen by ``answer`` (:func:`model.ranking.choose_answer`: "hold", the classifier's hold
         head, or "dcog"); scene: a support plane and camera in the points' frame and units
-        (E_scene), or None; with a camera the cloud is taken as what it saw, and its mirror image
-        through the silhouette's rim is added as the unseen back
+        (E_scene), or None; with a camera the cloud is taken as what it saw, and its reflection
+        along each ray through the silhouette's rim is added as the unseen back
         (:meth:`model.dcog.scene.Scene.completed`) for the map and DCoG. Statistical outliers are
         left out unless ``remove_outliers`` is False. contact_region: a drawn map gives fingers
         points inside it only; avoid_region: none inside it, and E_scene keeps every hand vertex
         :data:`~model.contact.regions.AVOID_CLEARANCE_M` from its points
-        (:mod:`model.contact.regions`). The map in the result keeps one label per input point (0
+        (:mod:`model.contact.regions`); back_contacts: with a camera, a drawn map reads the cloud
+        with its guessed back and may put fingers on it (False: the seen points alone, by the
+        view CVAE if one is loaded). The map in the result keeps one label per input point (0
         at outliers); ``result.cloud`` is what DCoG ran on when that is not the input."""
         config = config or DCoGConfig()
         notes = list(self.notes)
@@ -401,9 +409,10 @@ class GraspPipeline:
         p = np.asarray(points, dtype=np.float64)
         c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
         scene = scene or Scene()
-        pts, scene = scene.completed(p[kept])
+        pts, scene = scene.completed(p[kept], unit_scale(units))
         if scene.seen is not None:
-            notes.append(f"the camera saw one side: {len(scene.seen)} mirrored points stand in for the unseen back")
+            n = len(scene.seen)
+            notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")
         avoid = _on_cloud(avoid_region, a_in, kept, pts)
         if avoid is not None:
             scene = replace(scene, avoid=pts[avoid])
@@ -411,7 +420,9 @@ class GraspPipeline:
             allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
             seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
-            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, seen)
+            draws, map_source, more = self._draw(
+                pts, units, 1, config.seed, source, fw, 1.0, allowed, seen, back_contacts
+            )
             labels = draws[0]
             notes += more
         else:

@@ -1,15 +1,16 @@
 """What a single camera view says about the object's unseen back, and the space behind it.
 
 A cloud seen from one camera is the object's near side. Most objects people grasp (cans,
-bottles, boxes, balls, many tools) are close to symmetric about their centre: the hidden side is
-the seen side turned about that point. :func:`mirror_completion` finds the centre and reflects
-the visible points through it, a guess at the back that gives the contact maps and DCoG a far
-side to put fingers on (Bohg et al., "Mind the gap", 2011, complete clouds by symmetry for
-grippers). The centre is the one that explains the view best: a reflected point can never lie in
-front of the surface the camera saw, nor outside its silhouette, so of the centres behind the
-silhouette's middle the shallowest that keeps the reflection hidden is taken (for a convex,
-centrally symmetric object, its true centre). A single flat face seen square on says nothing of
-depth; the object is then taken to be as deep as the face is narrow.
+bottles, boxes, balls, many tools) are close to symmetric about the surface where the camera's
+rays graze them, the silhouette's rim: a can seen from the side is as deep behind its rim as in
+front of it. :func:`back_depths` fits a plane to the rim's points (tilted with the object) and
+reflects each seen point along its own ray through that plane (Bohg et al., "Mind the gap",
+2011, complete clouds by symmetry for grippers). A near camera sees the rim in front of a round
+object's middle (its rays graze it early), so the plane is moved back by the perspective share
+of the object's bulge in front of it, from the silhouette's angular size (exact for a sphere).
+A single flat face seen square on says nothing of depth; the object is then taken to be as deep
+as the face is narrow. :func:`ray_completion` turns the depths into points, a guessed back that
+gives DCoG a far side.
 
 Between the visible surface and the guessed back lies object. :class:`OcclusionGrid` is a depth
 image of the view (a pinhole looking at the cloud's centroid, one cell per point spacing, small
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy import ndimage
 from scipy.spatial import cKDTree
 from torch import Tensor
 
@@ -37,18 +39,12 @@ from ..errors import InputError
 SURFACE_TOLERANCE_M = 0.003
 #: The slab behind a visible point is at least this deep (a thin rim still has some body).
 MIN_THICKNESS_M = 0.005
-#: A reflected point counts as seen (so the centre is wrong) this far in front of the surface.
-SEEN_TOLERANCE_M = 0.004
+#: The silhouette is drawn on cells this many point spacings wide, so that no cell inside it is empty.
+SILHOUETTE_CELL_SPACINGS = 3.0
+#: The rim plane is refitted without points further from it than this many median residuals.
+RIM_TRIM = 3.0
 MAX_CELLS = 256
 NEIGHBOURS = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
-#: The centre search: depths behind the silhouette's middle, and sideways shifts (a share of its width).
-DEPTH_STEPS = 48
-SHIFTS = np.linspace(-0.2, 0.2, 7)
-#: A reflected point may fall this many cells outside the silhouette (its rim is ragged).
-SILHOUETTE_SLACK_CELLS = 2
-#: Centres whose reflection is contradicted by at most this much more than the best one's count as
-#: consistent.
-CONSISTENCY_SLACK = 0.02
 #: A view whose points spread less than this across their plane (third over second principal
 #: extent) is one flat face.
 FLAT_VIEW = 0.05
@@ -142,61 +138,68 @@ def _spread_back(back: np.ndarray, seen: np.ndarray, passes: int = 4) -> np.ndar
     return b
 
 
-def _grown(mask: np.ndarray, cells: int) -> np.ndarray:
-    """The mask grown by ``cells`` in every direction (a square structuring element)."""
-    out = mask.copy()
-    for _ in range(cells):
-        pad = np.pad(out, 1)
-        H, W = out.shape
-        out = np.logical_or.reduce([pad[1 + i : 1 + i + H, 1 + j : 1 + j + W] for i, j in [(0, 0), *NEIGHBOURS]])
-    return out
+def rim_points(q: np.ndarray) -> np.ndarray:
+    """q: (N, 3) seen points, camera frame -> (R,) indices of the rim of the silhouette: in each
+    cell of its outline (holes inside it filled), the deepest point, the one nearest where the
+    camera's rays graze a convex surface."""
+    ab = q[:, :2] / q[:, 2:]
+    gaps = cKDTree(ab).query(ab, k=4)[0][:, 1:].ravel()
+    gaps = gaps[gaps > 0]
+    cell = SILHOUETTE_CELL_SPACINGS * float(np.median(gaps)) if len(gaps) else 1.0
+    ij = np.floor((ab - ab.min(0)) / cell).astype(int) + 1
+    occupied = np.zeros(tuple(ij.max(0) + 2), dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    solid = ndimage.binary_fill_holes(occupied)
+    outline = solid & ~ndimage.binary_erosion(solid)
+    on = np.flatnonzero(outline[ij[:, 0], ij[:, 1]])
+    key = ij[on, 0] * occupied.shape[1] + ij[on, 1]
+    order = np.lexsort((-q[on, 2], key))  # by cell, deepest first
+    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    return on[order][first]
 
 
-def symmetry_centre(image: DepthImage, q: np.ndarray) -> np.ndarray:
-    """q: (N, 3) the seen points in the camera frame -> (3,) the centre (camera frame) whose
-    reflection of them the view contradicts least: fewest reflected points in front of the seen
-    surface or outside the silhouette; among equals, the shallowest."""
-    lo, hi = q.min(0), q.max(0)
-    mid, size = (lo + hi) / 2, hi - lo
-    depths = np.linspace(np.median(q[:, 2]), hi[2] + size[:2].max(), DEPTH_STEPS)
-    sub = q[:: max(1, len(q) // 1000)]
-    near = _grown(np.isfinite(image.depth), SILHOUETTE_SLACK_CELLS)
-    centres, bad = [], []
-    for dx in SHIFTS * size[0]:
-        for dy in SHIFTS * size[1]:
-            c = np.stack([np.full_like(depths, mid[0] + dx), np.full_like(depths, mid[1] + dy), depths], 1)
-            r = 2 * c[:, None] - sub[None]  # (depths, n, 3)
-            ij, inside = image.cells(r)
-            d = image.depth[ij[..., 0], ij[..., 1]]
-            centres.append(c)
-            outside = ~inside | ~near[ij[..., 0], ij[..., 1]]
-            seen = np.isfinite(d) & (r[..., 2] < d - SEEN_TOLERANCE_M)
-            bad.append((outside | seen).mean(1))
-    centres, bad = np.concatenate(centres), np.concatenate(bad)
-    # A centre deeper than the true one also hides its reflection: take the shallowest that is
-    # about as consistent as the best.
-    ok = bad <= bad.min() + CONSISTENCY_SLACK
-    centre = centres[ok][np.argmin(centres[ok, 2])]
+def back_depths(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+    """q: (N, 3) the seen points in the camera frame (caller units, ``unit_m`` metres each) ->
+    (N,) how far from the camera each point's ray leaves the object: the point reflected through
+    the middle of the ray's chord, at least MIN_THICKNESS_M behind it.
+
+    A ray along the unit direction d meets a sphere of centre c in a chord whose middle lies at
+    distance d . c; a ray grazing the rim is a chord of length 0 at the rim point. So c is fitted
+    to the rim (d_i . c = |r_i|, least squares, trimmed) and every chord's middle read off it:
+    exact for a sphere, close for cans, boxes and bottles, whose rims curve less."""
+    dist = np.linalg.norm(q, axis=1)
+    d = q / dist[:, None]
+    rim = rim_points(q)
+    if len(rim) < 3:
+        rim = np.arange(len(q))
+    keep = np.ones(len(rim), dtype=bool)
+    for _ in range(2):  # the rim of a can's lid is off the surface of its sides: trim and refit
+        c = np.linalg.lstsq(d[rim][keep], dist[rim][keep], rcond=None)[0]
+        res = np.abs(d[rim] @ c - dist[rim])
+        keep = res <= max(RIM_TRIM * float(np.median(res)), 1e-9)
+    middle = d @ c
     sv = np.linalg.svd(q - q.mean(0), compute_uv=False)
     if sv[2] < FLAT_VIEW * sv[1]:
         # One flat face seen square on says nothing of depth: take the object as deep as the face
         # is narrow (a box's face, a can's lid).
-        centre[2] = max(centre[2], float(np.median(q[:, 2])) + float(np.ptp(q[:, :2], axis=0).min()) / 2)
-    return centre
+        middle = np.maximum(middle, dist + float(np.ptp(q[:, :2], axis=0).min()) / 2)
+    return np.maximum(2 * middle - dist, dist + MIN_THICKNESS_M / unit_m)
 
 
-def mirror_completion(points: np.ndarray, camera: np.ndarray) -> np.ndarray:
-    """points: (N, 3) what one camera saw; camera: (3,) (same frame and units) -> (N, 3) their
-    reflections through the object's estimated centre (:func:`symmetry_centre`): the guessed back."""
-    image, q = DepthImage.of(points, camera)
-    return (2 * symmetry_centre(image, q) - q) @ image.rotation + image.camera
+def ray_completion(points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+    """points: (N, 3) what one camera saw; camera: (3,) (same frame and units, ``unit_m`` metres
+    each) -> (N, 3) each point moved along its ray to where the ray leaves the object
+    (:func:`back_depths`): the guessed back."""
+    c = np.asarray(camera, dtype=np.float64)
+    rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
+    return (q * (back_depths(q, unit_m) / np.linalg.norm(q, axis=1))[:, None]) @ rot + c
 
 
 @dataclass(frozen=True)
 class OcclusionGrid:
     """The depth image as tensors, with the occupied slab behind each cell. camera: (3,);
     rotation: (3, 3); origin: (2,); cell; depth: (H, W) as :class:`DepthImage`; back: (H, W) the
-    depth where the slab ends: the deepest reflected point of the cell (the guessed back), at
+    depth where the slab ends: the deepest back point of the cell (the guessed back), at
     least MIN_THICKNESS_M behind the seen surface."""
 
     camera: Tensor
@@ -211,11 +214,14 @@ class OcclusionGrid:
         cls, points: np.ndarray, camera: np.ndarray, dtype=torch.float32, device="cpu", back: np.ndarray | None = None
     ) -> OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
-        guessed back when already made (:func:`mirror_completion`; else it is made here), all in
+        guessed back when already made (:func:`ray_completion`; else it is made here), all in
         the internal frame, metres. Raises InputError when the camera sits inside the cloud or
         behind part of it."""
         image, q = DepthImage.of(points, camera)
-        r = 2 * symmetry_centre(image, q) - q if back is None else (back - image.camera) @ image.rotation.T
+        if back is None:
+            r = q * (back_depths(q) / np.linalg.norm(q, axis=1))[:, None]
+        else:
+            r = (back - image.camera) @ image.rotation.T
         ij, inside = image.cells(r)
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])

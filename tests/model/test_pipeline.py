@@ -202,7 +202,7 @@ def test_a_camera_adds_the_guessed_back_and_keeps_the_map_to_the_seen_points(ass
     g = pipe.grasp(view.points, config=DCoGConfig(iterations=6, directions=2), scene=Scene.of(camera=view.camera))
     run = g.run
     assert run.contact_map.shape == (600,) and run.cloud.shape == (1200, 3)
-    assert any("mirrored points stand in for the unseen back" in n for n in g.notes)
+    assert any("points on a guessed far side stand in for the unseen back" in n for n in g.notes)
     assert np.allclose(run.cloud[:600], view.points)
 
 

@@ -10,7 +10,7 @@ from model.contact.proposer import propose_contacts
 from model.dcog.config import DCoGConfig
 from model.dcog.grasp import generate_grasp
 from model.dcog.inputs import validate_cloud
-from model.dcog.occlusion import SURFACE_TOLERANCE_M, OcclusionGrid, mirror_completion, occluded_depth
+from model.dcog.occlusion import SURFACE_TOLERANCE_M, OcclusionGrid, occluded_depth, ray_completion
 from model.dcog.scene import PLANE_TOLERANCE_M, Scene, SupportPlane
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
@@ -105,18 +105,52 @@ def test_a_grasp_on_a_table_stays_above_it(hand):
     assert all(c.plane_clearance is None and c.energies["scene"] == 0 for c in bare.candidates)
 
 
-def test_the_unseen_back_of_symmetric_objects_is_guessed():
-    for mesh, camera in (
-        (trimesh.creation.box((0.09, 0.05, 0.03)), [0.3, 0.25, 0.2]),
-        (trimesh.creation.cylinder(0.025, 0.12), [0.4, 0.05, 0.1]),
+def _exit_depth(mesh: trimesh.Trimesh, camera: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N,) how far from the camera each point's ray leaves the mesh (NaN where it misses)."""
+    d = points - camera
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    hits, ray, _ = mesh.ray.intersects_location(np.repeat(camera[None], len(d), 0), d)
+    far = np.full(len(d), np.nan)
+    np.fmax.at(far, ray, np.einsum("ij,ij->i", hits - camera, d[ray]))
+    return far
+
+
+def test_the_unseen_back_of_symmetric_objects_is_guessed_along_each_ray():
+    tilt = trimesh.transformations.rotation_matrix(0.7, [1, 0.3, 0])
+    for mesh, camera, tolerance in (
+        (trimesh.creation.icosphere(3, 0.045), [0.1, 0.12, -0.16], 0.003),  # near: the rim well in front
+        (trimesh.creation.box((0.09, 0.05, 0.03)), [0.3, 0.25, 0.2], 0.01),
+        (trimesh.creation.cylinder(0.025, 0.12), [0.4, 0.05, 0.1], 0.01),
+        (trimesh.creation.cylinder(0.03, 0.16).apply_transform(tilt), [-0.1, 0.3, 0.2], 0.01),
     ):
-        view = camera_view(mesh, 2000, seed=1, camera=np.array(camera))
-        back = mirror_completion(view.points, view.camera)
-        _, gap, _ = trimesh.proximity.closest_point(mesh, back)
-        assert np.median(gap) < 0.004  # on the true surface
-        assert (
-            np.linalg.norm(back - view.camera, axis=1) > np.linalg.norm(view.points - view.camera, axis=1).min()
-        ).all()
+        camera = np.array(camera)
+        view = camera_view(mesh, 2000, seed=1, camera=camera)
+        back = ray_completion(view.points, camera)
+        ray = view.points - camera
+        np.testing.assert_allclose(np.cross(back - camera, ray), 0, atol=1e-9)  # on the point's own ray
+        assert (np.linalg.norm(back - camera, axis=1) > np.linalg.norm(ray, axis=1)).all()
+        err = np.linalg.norm(back[::10] - camera, axis=1) - _exit_depth(mesh, camera, view.points[::10])
+        assert np.nanmedian(np.abs(err)) < tolerance
+        assert abs(np.nanmedian(err)) < 0.006  # neither too shallow nor too deep on the whole
+        # in mm the same points get the same back
+        np.testing.assert_allclose(ray_completion(view.points * 1000, camera * 1000, 0.001), back * 1000, atol=1e-6)
+
+
+def test_the_guessed_back_of_an_unsymmetric_object_stays_near_it():
+    ell = trimesh.util.concatenate(
+        [
+            trimesh.creation.box((0.12, 0.03, 0.03)),
+            trimesh.creation.box((0.03, 0.03, 0.09), [[1, 0, 0, 0.045], [0, 1, 0, 0], [0, 0, 1, 0.045], [0, 0, 0, 1]]),
+        ]
+    )
+    for camera in ([0.3, 0.2, 0.1], [-0.1, 0.35, -0.2], [0.05, -0.1, 0.4]):
+        camera = np.array(camera)
+        view = camera_view(ell, 2000, seed=2, camera=camera)
+        back = ray_completion(view.points, camera)
+        centre = ell.bounds.mean(0)
+        radius = np.linalg.norm(ell.extents) / 2
+        # a guess, but a bounded one: a reflection through a badly placed centre lands 25-31 cm out
+        assert np.linalg.norm(back - centre, axis=1).max() < radius + 0.04
 
 
 def test_a_mirrored_scene_is_the_scene_through_x_0():
