@@ -88,6 +88,9 @@ VARIANTS: dict[str, Variant] = {
     "partial view (no camera)": Variant("cvae", view="partial", by_default=False),
     "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
     "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
+    "partial view + camera (DCoG answer)": Variant(
+        "cvae", view="partial camera", answer="dcog", of="partial view + camera", by_default=False
+    ),
     "partial view + camera (contacts on the seen points only)": Variant(
         "cvae", view="partial camera", by_default=False, seen_contacts=True
     ),
