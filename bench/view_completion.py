@@ -23,23 +23,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 RAYS = 300
 
 
-def exit_distances(mesh, camera: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) how far from the camera each point's ray leaves the mesh, metres (NaN: it misses)."""
-    d = points - camera
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    hits, ray, _ = mesh.ray.intersects_location(np.repeat(camera[None], len(d), 0), d)
-    far = np.full(len(d), np.nan)
-    np.fmax.at(far, ray, np.einsum("ij,ij->i", hits - camera, d[ray]))
-    return far
-
-
 def main() -> None:
     from tqdm import tqdm
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
     from model.benchmark_cases import CASES_PATH, load_case_list
     from model.dcog.occlusion import ray_completion
-    from model.objects.views import camera_view
+    from model.objects.views import camera_view, exit_distances
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=str(CASES_PATH))

@@ -95,6 +95,17 @@ def camera_view(
     return View(pts, cam, float(seen.mean()), out)
 
 
+def exit_distances(mesh: trimesh.Trimesh, camera: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """points: (N, 3) seen from camera (3,) -> (N,) how far from the camera each point's ray
+    leaves the mesh, the mesh's units (NaN where it misses): the truth a guessed back is judged by."""
+    d = np.asarray(points, dtype=np.float64) - camera
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    hits, ray, _ = mesh.ray.intersects_location(np.repeat(np.asarray(camera, dtype=np.float64)[None], len(d), 0), d)
+    far = np.full(len(d), np.nan)
+    np.fmax.at(far, ray, np.einsum("ij,ij->i", hits - camera, d[ray]))
+    return far
+
+
 def resting_on_table(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """The mesh in its most probable stable resting pose on the plane z = 0 (lowest point at 0),
     centred over the origin in x and y."""

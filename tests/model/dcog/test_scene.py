@@ -16,7 +16,7 @@ from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 from model.hand.regions import hand_regions
-from model.objects.views import camera_view
+from model.objects.views import camera_view, exit_distances
 
 D = torch.float64
 
@@ -105,16 +105,6 @@ def test_a_grasp_on_a_table_stays_above_it(hand):
     assert all(c.plane_clearance is None and c.energies["scene"] == 0 for c in bare.candidates)
 
 
-def _exit_depth(mesh: trimesh.Trimesh, camera: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) how far from the camera each point's ray leaves the mesh (NaN where it misses)."""
-    d = points - camera
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    hits, ray, _ = mesh.ray.intersects_location(np.repeat(camera[None], len(d), 0), d)
-    far = np.full(len(d), np.nan)
-    np.fmax.at(far, ray, np.einsum("ij,ij->i", hits - camera, d[ray]))
-    return far
-
-
 def test_the_unseen_back_of_symmetric_objects_is_guessed_along_each_ray():
     tilt = trimesh.transformations.rotation_matrix(0.7, [1, 0.3, 0])
     for mesh, camera, tolerance in (
@@ -129,7 +119,7 @@ def test_the_unseen_back_of_symmetric_objects_is_guessed_along_each_ray():
         ray = view.points - camera
         np.testing.assert_allclose(np.cross(back - camera, ray), 0, atol=1e-9)  # on the point's own ray
         assert (np.linalg.norm(back - camera, axis=1) > np.linalg.norm(ray, axis=1)).all()
-        err = np.linalg.norm(back[::10] - camera, axis=1) - _exit_depth(mesh, camera, view.points[::10])
+        err = np.linalg.norm(back[::10] - camera, axis=1) - exit_distances(mesh, camera, view.points[::10])
         assert np.nanmedian(np.abs(err)) < tolerance
         assert abs(np.nanmedian(err)) < 0.006  # neither too shallow nor too deep on the whole
         # in mm the same points get the same back
