@@ -322,8 +322,8 @@ class GraspPipeline:
         back, or None for a whole cloud. A view's maps come from the view CVAE, if loaded, and
         read the back too unless ``back_contacts`` is False: then they are drawn on the seen
         points alone and the back gets none. On the 78 validation cases
-        (bench/results/partial_views_v3) contacts on the back guessed along each ray gained 11.5
-        points of protocol success over the seen points alone."""
+        (bench/results/partial_views_v3) contacts on the back guessed along each ray gave 79.5 %
+        protocol success against 67.9 % on the seen points alone (+11.5, −2 to +25)."""
         if seen is None:
             return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, self.cvae)
         net = self.view_cvae if self.view_cvae is not None else self.cvae
