@@ -26,10 +26,10 @@ RAYS = 300
 def main() -> None:
     from tqdm import tqdm
 
-    from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
+    from model.benchmark import BenchmarkCase, BenchmarkConfig, case_view
     from model.benchmark_cases import CASES_PATH, load_case_list
     from model.dcog.occlusion import ray_completion
-    from model.objects.views import camera_view, exit_distances
+    from model.objects.views import exit_distances
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=str(CASES_PATH))
@@ -38,11 +38,11 @@ def main() -> None:
     cfg = BenchmarkConfig()
     per_case, errors = [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):
-        mesh, _ = case_object(BenchmarkCase(object_id, seed), cfg)
-        view = camera_view(mesh, cfg.points, (cfg.seed * 7919 + seed) % 2**31)  # the benchmark's camera
-        pick = np.random.default_rng(0).choice(len(view.points), RAYS, replace=False)
-        back = ray_completion(view.points, view.camera)[pick]
-        e = np.linalg.norm(back - view.camera, axis=1) - exit_distances(mesh, view.camera, view.points[pick])
+        mesh, points, scene, _ = case_view(BenchmarkCase(object_id, seed), cfg, "partial camera")
+        camera = scene.camera
+        pick = np.random.default_rng(0).choice(len(points), RAYS, replace=False)
+        back = ray_completion(points, camera)[pick]
+        e = np.linalg.norm(back - camera, axis=1) - exit_distances(mesh, camera, points[pick])
         e = e[np.isfinite(e)] * 1000
         errors.append(e)
         per_case.append(

@@ -392,8 +392,8 @@ class GraspPipeline:
         classifier for this hand is loaded and ``use_net``; the answer among DCoG's candidates
         chosen by ``answer`` (:func:`model.ranking.choose_answer`: "hold", the classifier's hold
         head, or "dcog"); scene: a support plane and camera in the points' frame and units
-        (E_scene), or None; with a camera the cloud is taken as what it saw, and its reflection
-        along each ray through the silhouette's rim is added as the unseen back
+        (E_scene), or None; with a camera the cloud is taken as what it saw, and each point moved
+        along its ray to where the ray is guessed to leave the object is added as the unseen back
         (:meth:`model.dcog.scene.Scene.completed`) for the map and DCoG. Statistical outliers are
         left out unless ``remove_outliers`` is False. contact_region: a drawn map gives fingers
         points inside it only; avoid_region: none inside it, and E_scene keeps every hand vertex

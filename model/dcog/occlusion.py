@@ -3,14 +3,13 @@
 A cloud seen from one camera is the object's near side. Most objects people grasp (cans,
 bottles, boxes, balls, many tools) are close to symmetric about the surface where the camera's
 rays graze them, the silhouette's rim: a can seen from the side is as deep behind its rim as in
-front of it. :func:`back_depths` fits a plane to the rim's points (tilted with the object) and
-reflects each seen point along its own ray through that plane (Bohg et al., "Mind the gap",
-2011, complete clouds by symmetry for grippers). A near camera sees the rim in front of a round
-object's middle (its rays graze it early), so the plane is moved back by the perspective share
-of the object's bulge in front of it, from the silhouette's angular size (exact for a sphere).
-A single flat face seen square on says nothing of depth; the object is then taken to be as deep
-as the face is narrow. :func:`ray_completion` turns the depths into points, a guessed back that
-gives DCoG a far side.
+front of it (Bohg et al., "Mind the gap", 2011, complete clouds by symmetry for grippers).
+:func:`back_depths` reflects each seen point along its own ray through the middle of the ray's
+chord, read off a sphere fitted to the rim (a grazing ray is a chord of length 0 at its rim
+point); this holds under perspective, where a near camera sees the rim well in front of a round
+object's middle. A single flat face seen square on says nothing of depth; the object is then
+taken to be as deep as the face is narrow. :func:`ray_completion` turns the depths into points,
+a guessed back that gives DCoG a far side.
 
 Between the visible surface and the guessed back lies object. :class:`OcclusionGrid` is a depth
 image of the view (a pinhole looking at the cloud's centroid, one cell per point spacing, small
@@ -41,7 +40,7 @@ SURFACE_TOLERANCE_M = 0.003
 MIN_THICKNESS_M = 0.005
 #: The silhouette is drawn on cells this many point spacings wide, so that no cell inside it is empty.
 SILHOUETTE_CELL_SPACINGS = 3.0
-#: The rim plane is refitted without points further from it than this many median residuals.
+#: The rim's sphere is refitted without points further from it than this many median residuals.
 RIM_TRIM = 3.0
 MAX_CELLS = 256
 NEIGHBOURS = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
@@ -186,13 +185,19 @@ def back_depths(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
     return np.maximum(2 * middle - dist, dist + MIN_THICKNESS_M / unit_m)
 
 
+def _backs(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+    """q: (N, 3) seen points, camera frame -> (N, 3) each moved along its ray to
+    :func:`back_depths`, camera frame."""
+    return q * (back_depths(q, unit_m) / np.linalg.norm(q, axis=1))[:, None]
+
+
 def ray_completion(points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
     """points: (N, 3) what one camera saw; camera: (3,) (same frame and units, ``unit_m`` metres
     each) -> (N, 3) each point moved along its ray to where the ray leaves the object
     (:func:`back_depths`): the guessed back."""
     c = np.asarray(camera, dtype=np.float64)
     rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
-    return (q * (back_depths(q, unit_m) / np.linalg.norm(q, axis=1))[:, None]) @ rot + c
+    return _backs(q, unit_m) @ rot + c
 
 
 @dataclass(frozen=True)
@@ -218,10 +223,7 @@ class OcclusionGrid:
         the internal frame, metres. Raises InputError when the camera sits inside the cloud or
         behind part of it."""
         image, q = DepthImage.of(points, camera)
-        if back is None:
-            r = q * (back_depths(q) / np.linalg.norm(q, axis=1))[:, None]
-        else:
-            r = (back - image.camera) @ image.rotation.T
+        r = _backs(q) if back is None else (back - image.camera) @ image.rotation.T
         ij, inside = image.cells(r)
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])
