@@ -131,9 +131,21 @@ class GraspDataset(Dataset):
     """examples -> (hand (H, 3), object (O, 3), label float32, hold label float32 (-1 unknown),
     group index int64 (examples of one attempt share it: :attr:`groups`));
     augment: a random rotation of the whole grasp and a fresh random subset of O object points per
-    epoch."""
+    epoch; views: per group index, completed one-sided views of its object (:func:`group_views`),
+    of which one replaces the whole cloud with probability ``partial``, the same one for every
+    grasp of the attempt in an epoch (so that they are compared on one view), hand and view
+    re-centred at the view's centroid as the service centres them. The labels stay: they are the
+    grasp's outcome on the real object, which a view only shows less of."""
 
-    def __init__(self, examples: list[Example], object_points: int, augment: bool = False, seed: int = 0):
+    def __init__(
+        self,
+        examples: list[Example],
+        object_points: int,
+        augment: bool = False,
+        seed: int = 0,
+        views: dict[int, list[np.ndarray]] | None = None,
+        partial: float = 0.0,
+    ):
         self.examples = examples
         self.object_points = object_points
         self.augment = augment
@@ -141,15 +153,26 @@ class GraspDataset(Dataset):
         self.epoch = 0
         ids: dict[str, int] = {}
         self.groups = np.array([ids.setdefault(e.group, len(ids)) for e in examples], dtype=np.int64)
+        self.views = views
+        self.partial = partial if views is not None else 0.0
 
     def __len__(self) -> int:
         return len(self.examples)
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, ...]:
         e = self.examples[i]
-        rng = np.random.default_rng([self.seed, self.epoch if self.augment else 0, i])
-        ids = rng.choice(len(e.points), size=min(self.object_points, len(e.points)), replace=False)
-        hand, obj = e.hand, e.points[ids]
+        epoch = self.epoch if self.augment else 0
+        rng = np.random.default_rng([self.seed, epoch, i])
+        hand, points = e.hand, e.points
+        g = int(self.groups[i])
+        if self.partial > 0 and self.views.get(g):
+            pick = np.random.default_rng([self.seed, epoch, VIEW_STREAM, g])
+            if pick.random() < self.partial:
+                view = self.views[g][pick.integers(len(self.views[g]))]
+                c = view.mean(0)
+                hand, points = hand - c, view - c
+        ids = rng.choice(len(points), size=min(self.object_points, len(points)), replace=False)
+        obj = points[ids]
         if self.augment:
             R = random_rotation(rng).astype(np.float32)
             hand, obj = hand @ R.T, obj @ R.T
@@ -160,6 +183,28 @@ class GraspDataset(Dataset):
             torch.tensor(float(e.hold)),
             torch.tensor(int(self.groups[i])),
         )
+
+
+#: Seeds the per-attempt choice of view apart from the per-example subset and rotation.
+VIEW_STREAM = 7_100_003
+
+
+def group_views(examples: list[Example], groups: np.ndarray, copies: int, seed: int) -> dict[int, list[np.ndarray]]:
+    """``copies`` completed one-sided views of each attempt's object (:func:`model.cvae.partial.
+    partial_example`: what a random camera sees, with depth noise and strays, and the back guessed
+    along its rays), seeded by the attempt's group index -> {group index: [(M, 3) float32, ...]},
+    in the examples' frame (centred at the whole cloud's centroid)."""
+    from ..cvae.partial import partial_example
+
+    first: dict[int, int] = {}
+    for i, g in enumerate(groups.tolist()):
+        first.setdefault(g, i)
+    out: dict[int, list[np.ndarray]] = {}
+    for g, i in tqdm(sorted(first.items()), desc="partial views", unit="attempt"):
+        pts = examples[i].points
+        blank = np.zeros(len(pts), dtype=np.int64)
+        out[g] = [partial_example(pts, blank, np.random.default_rng([seed, g, c]))[0] for c in range(copies)]
+    return out
 
 
 class GroupBatchSampler:

@@ -28,7 +28,7 @@ from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
-from .dataset import GraspDataset, GroupBatchSampler, build_examples
+from .dataset import GraspDataset, GroupBatchSampler, build_examples, group_views
 from .inputs import hand_point_ids
 from .network import ClassifierConfig, GraspClassifier
 from .weights import save_weights
@@ -59,8 +59,20 @@ class TrainConfig:
     hand_model: str = "builtin"
     network: ClassifierConfig = field(default_factory=lambda: ClassifierConfig(hold_head=True))
     hold_target: str = "strict"
+    #: Probability that an attempt's grasps are judged on a completed one-sided view of its object
+    #: in an epoch (:func:`~model.classifier.dataset.group_views`), of ``partial_copies`` made per
+    #: attempt (seeded, remade on resumption); with it, the validation grasps are also judged on
+    #: views, and the kept epoch is chosen on both.
+    partial_views: float = 0.0
+    partial_copies: int = 2
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.partial_views <= 1.0:
+            raise InputError(f"partial_views is a probability in [0, 1], got {self.partial_views}", "partial_views")
+        if self.partial_views > 0 and self.partial_copies < 1:
+            raise InputError(
+                f"partial_copies must be >= 1 with partial views, got {self.partial_copies}", "partial_copies"
+            )
         if self.hold_target not in HOLD_TARGETS:
             raise InputError(f"hold_target must be one of {HOLD_TARGETS}, got {self.hold_target!r}", "hold_target")
 
@@ -159,8 +171,12 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
 
 def selection_score(metrics: dict) -> float:
     """What picks the kept epoch: the success head's validation AUC, averaged with the hold head's
-    where it has one (NaN counts as 0)."""
-    aucs = [metrics["val_auc"]] + ([metrics["val_hold_auc"]] if "val_hold_auc" in metrics else [])
+    where it has one, and with the same on one-sided views where they were judged (``view_``
+    keys; NaN counts as 0)."""
+    aucs = []
+    for prefix in ("", "view_") if "view_val_auc" in metrics else ("",):
+        aucs += [metrics[f"{prefix}val_auc"]]
+        aucs += [metrics[f"{prefix}val_hold_auc"]] if f"{prefix}val_hold_auc" in metrics else []
     return float(np.mean([0.0 if np.isnan(a) else a for a in aucs]))
 
 
@@ -205,6 +221,13 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
     val_set = GraspDataset(val_ex, cfg.object_points, seed=cfg.seed)
+    view_loader = None
+    if cfg.partial_views > 0:
+        views = group_views(train_ex, train_set.groups, cfg.partial_copies, cfg.seed)
+        train_set = GraspDataset(train_ex, cfg.object_points, True, cfg.seed, views, cfg.partial_views)
+        val_views = group_views(val_ex, val_set.groups, 1, cfg.seed + 1)
+        view_set = GraspDataset(val_ex, cfg.object_points, seed=cfg.seed, views=val_views, partial=1.0)
+        view_loader = DataLoader(view_set, batch_size=64)
     n_pos = sum(e.label for e in train_ex)
     pos_weight = torch.tensor((len(train_ex) - n_pos) / max(1, n_pos))
     known = [e.hold for e in train_ex if e.hold >= 0]
@@ -258,6 +281,9 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
             "val_examples": len(val_ex),
         }
         metrics.update(_evaluate(model, val_loader, [e.kind for e in val_ex]))
+        if view_loader is not None:
+            judged = _evaluate(model, view_loader, [e.kind for e in val_ex])
+            metrics.update({f"view_{k}": v for k, v in judged.items()})
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")

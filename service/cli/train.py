@@ -32,6 +32,7 @@ CLASSIFIER_FIELDS = (
     "hand_model",
     "rank_weight",
     "hold_target",
+    "partial_views",
 )
 
 
@@ -125,6 +126,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=SUPPRESS,
         help="what the hold head learns: strict success (the default), or that and force closure",
     )
+    k.add_argument(
+        "--partial-views",
+        type=float,
+        default=SUPPRESS,
+        help="probability that an attempt's grasps are judged on a completed one-sided view of its object (default 0)",
+    )
     k.set_defaults(func=cmd_classifier)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
@@ -197,13 +204,15 @@ def reproduce_commands(
         + (f" --val-limit {ccfg['val_limit']}" if ccfg.get("val_limit") else "")
         + (f" --keep-every {ccfg['keep_every']}" if ccfg.get("keep_every") else "")
         + (" --holding-only" if ccfg.get("holding_only") else "")
-        + (f" --target {ccfg['target']}" if ccfg.get("target", "contacts") != "contacts" else ""),
+        + (f" --target {ccfg['target']}" if ccfg.get("target", "contacts") != "contacts" else "")
+        + (f" --partial-views {ccfg['partial_views']}" if ccfg.get("partial_views") else ""),
         f"graingrasp train classifier --data {data_of(kcfg)} --out runs/classifier --epochs {kcfg['epochs']} "
         f"--batch-size {kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
         f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
         + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
         + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else "")
-        + (f" --hold-target {kcfg['hold_target']}" if kcfg.get("hold_target", "strict") != "strict" else ""),
+        + (f" --hold-target {kcfg['hold_target']}" if kcfg.get("hold_target", "strict") != "strict" else "")
+        + (f" --partial-views {kcfg['partial_views']}" if kcfg.get("partial_views") else ""),
         f"graingrasp train publish --data {data_args} --cvae-run runs/cvae --classifier-run runs/classifier"
         + (f" --compact {compact_args}" if compact_args else "")
         + (f" --cvae-epoch {cvae_epoch}" if cvae_epoch is not None else ""),

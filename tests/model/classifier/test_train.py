@@ -378,3 +378,56 @@ def test_ranking_batches_hold_whole_attempts(tmp_path, hand):
     )
     m = train_classifier(cfg)
     assert np.isfinite(m["train_loss"]) and m["val_sibling_groups"] >= 1 and 0 <= m["val_sibling_top1"] <= 1
+
+
+def test_partial_views_judge_an_attempt_on_one_completed_view(tmp_path, hand):
+    """With partial views, an attempt's grasps are shown a one-sided view of their object and its
+    guessed back, the same view for every grasp of the attempt in an epoch, hand and view centred
+    at the view's centroid; labels do not change; training logs the view metrics and picks the
+    epoch on both."""
+    from model.classifier.dataset import GraspDataset, group_views
+
+    asset, layer = hand
+    _write_holds(tmp_path, n_objects=3)
+    files = sorted((tmp_path / "grasps").glob("*.npz")) + sorted((tmp_path / "negatives").glob("*.npz"))
+    ex = build_examples(files, layer, hand_point_ids(asset.v_template, 16), perturbed_per_positive=1, seed=0)
+    whole = GraspDataset(ex, 64)
+    views = group_views(ex, whole.groups, copies=2, seed=0)
+    assert set(views) == set(whole.groups.tolist()) and all(len(v) == 2 for v in views.values())
+    g0 = int(whole.groups[0])
+    v = views[g0][0]
+    # A view is the near side (fewer points than the 300 of the sphere) and as many guessed back points,
+    # most on the sphere the cloud came from (a few are the view's strays).
+    assert len(v) < 2 * 300 and len(v) % 2 == 0
+    radius = float(np.median(np.linalg.norm(ex[0].points, axis=1)))
+    assert np.median(np.abs(np.linalg.norm(v, axis=1) - radius)) < 0.004  # 1-2 mm of depth noise
+    ds = GraspDataset(ex, 64, augment=False, views=views, partial=1.0)
+    siblings = np.flatnonzero(ds.groups == g0)
+    assert len(siblings) >= 2
+    items = [ds[i] for i in siblings]
+    for i, (h, _, y, hold, _) in zip(siblings, items, strict=True):
+        shift = ex[i].hand - h.numpy()
+        assert np.allclose(shift, shift[0], atol=1e-6)  # the hand only re-centred
+        c = shift[0]
+        assert any(np.allclose(c, w.mean(0), atol=1e-6) for w in views[g0])  # at the view's centroid
+        assert y.item() == ex[i].label and hold.item() == ex[i].hold
+    assert np.allclose(items[0][0].numpy() - ex[siblings[0]].hand, items[1][0].numpy() - ex[siblings[1]].hand)
+    # partial 0 leaves the whole cloud.
+    h, o, *_ = GraspDataset(ex, 64, views=views, partial=0.0)[siblings[0]]
+    assert np.allclose(h.numpy(), ex[siblings[0]].hand)
+    cfg = TrainConfig(
+        data_dir=str(tmp_path),
+        out_dir=str(tmp_path / "run"),
+        epochs=1,
+        batch_size=8,
+        hand_points=16,
+        object_points=32,
+        threads=1,
+        val_fraction=0.34,
+        partial_views=0.5,
+        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
+    )
+    m = train_classifier(cfg)
+    assert 0 <= m["view_val_accuracy"] <= 1 and "view_val_hold_auc" in m
+    with pytest.raises(InputError, match="partial_views"):
+        TrainConfig(data_dir="d", out_dir="o", partial_views=1.5)
