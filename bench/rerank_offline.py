@@ -15,6 +15,11 @@ it with the classifier, and compares the picks:
 - random: the mean over an attempt's candidates; any: whether some candidate would do.
 
 Rates over attempts with 95 % Wilson intervals, and the head's paired difference to the rule.
+With ``--view``, the heads judge each attempt's candidates on what one camera would have seen of
+its object (the benchmark's random camera, seeded by the attempt) with the back guessed along
+the rays, as the service reads a view with a camera; the outcomes stay those on the whole object.
+The candidates were made on the whole cloud, so this isolates the choosing from the view's
+effect on DCoG.
 
     python bench/rerank_offline.py --data /work/data/synthetic_v3 --classifier /work/runs/clf/best.pt
 """
@@ -36,12 +41,14 @@ def main() -> None:
     ap.add_argument("--classifier", required=True, help="classifier weights with the hold head")
     ap.add_argument("--val-fraction", type=float, default=0.1)
     ap.add_argument("--survivors", type=int, default=3, help="how many directions ran to the end (prune keep)")
+    ap.add_argument("--view", action="store_true", help="judge on one camera's completed view of each object")
     ap.add_argument("--out", default=None, help="write the table and figures as JSON here")
     args = ap.parse_args()
     torch.set_num_threads(1)
     from model.classifier.weights import load_weights
     from model.data.engine import posed_object, read_log
     from model.data.splits import is_validation_object
+    from model.dcog.occlusion import ray_completion
     from model.evaluation.summary import paired_difference, wilson_interval
     from model.hand.asset import load_hand_asset
     from model.hand.layer import HandLayer
@@ -59,7 +66,12 @@ def main() -> None:
     rand = {k: [] for k in keys}
     anyc = {k: [] for k in keys}
     for r in tqdm(recs, desc="attempts", unit="attempt"):
-        _, pts, _, _ = posed_object(r["object_id"], r["seed"], 3000)
+        mesh, pts, _, _ = posed_object(r["object_id"], r["seed"], 3000)
+        if args.view:
+            from model.objects.views import camera_view
+
+            v = camera_view(mesh, 3000, r["seed"])
+            pts = np.concatenate([v.points, ray_completion(v.points, v.camera)])
         cs = r["candidates"]
         mano = {k: torch.tensor(np.array([c["mano"][k] for c in cs]), dtype=torch.float32) for k in cs[0]["mano"]}
         with torch.no_grad():

@@ -108,8 +108,9 @@ class BenchmarkConfig:
     sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads);
     pictures: how many grasps of the first variant to draw; cvae_weights / classifier_weights:
     'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
-    classifier: E_net off in every row); view_cvae_weights: the CVAE of views with a camera
-    (None, or 'shipped' where none is shipped: cvae_weights')."""
+    classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
+    the classifier of views with a camera (None, or 'shipped' where none is shipped:
+    cvae_weights' / classifier_weights')."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -124,6 +125,7 @@ class BenchmarkConfig:
     cvae_weights: str | None = "shipped"
     classifier_weights: str | None = "shipped"
     view_cvae_weights: str | None = "shipped"
+    view_classifier_weights: str | None = "shipped"
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
@@ -227,7 +229,13 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
 
     torch.set_num_threads(cfg.threads)
     asset = load_hand_asset(cfg.hand_model)
-    pipe = GraspPipeline.from_weights(asset, cfg.cvae_weights, cfg.classifier_weights, view_cvae=cfg.view_cvae_weights)
+    pipe = GraspPipeline.from_weights(
+        asset,
+        cfg.cvae_weights,
+        cfg.classifier_weights,
+        view_cvae=cfg.view_cvae_weights,
+        view_classifier=cfg.view_classifier_weights,
+    )
     _STATE.update(asset=asset, pipeline=pipe)
 
 
@@ -532,7 +540,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
         f"(camera views: `{cfg.view_cvae_weights}`), "
-        f"classifier `{cfg.classifier_weights}` (chooses each run's answer, except in 'DCoG answer' rows, "
+        f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
         f"Protocol: surface voxels at {cfg.evaluation.voxel_pitch_m * 100:.1f} cm, pybullet drop "
@@ -671,6 +679,7 @@ def write_outputs(
             "hand_model": cfg.hand_model,
             "cvae_weights": cfg.cvae_weights,
             "view_cvae_weights": cfg.view_cvae_weights,
+            "view_classifier_weights": cfg.view_classifier_weights,
             "classifier_weights": cfg.classifier_weights,
             "dcog": asdict(cfg.dcog),
             "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),

@@ -160,6 +160,7 @@ class GraspPipeline:
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
         view_cvae: ContactCVAE | None = None,
+        view_classifier: TrainedClassifier | None = None,
     ):
         if asset.side != "right":
             raise InputError(f"the pipeline's hand must be a right hand, got a {asset.side} one", "hand")
@@ -177,18 +178,32 @@ class GraspPipeline:
         #: The CVAE for one-sided clouds seen from a known camera, or None.
         self.view_cvae = None if view_cvae is None else view_cvae.to(device).eval()
         self.notes: list[str] = []
-        self.classifier = classifier
-        if classifier is not None and classifier.hand_model.get("hash") != asset.hash:
+        self.classifier = self._for_this_hand(classifier, device)
+        #: The classifier for one-sided clouds seen from a known camera, or None (the classifier's).
+        self.view_classifier = self._for_this_hand(view_classifier, device)
+        #: What :meth:`from_weights` loaded (empty for a pipeline built from modules).
+        self.weights: list[WeightsInfo] = []
+
+    def _for_this_hand(self, classifier: TrainedClassifier | None, device: str) -> TrainedClassifier | None:
+        """The classifier on ``device``, or None (with a note) when it was trained for another hand."""
+        if classifier is None:
+            return None
+        if classifier.hand_model.get("hash") != self.asset.hash:
             # Its input is a fixed set of hand vertex ids: meaningless on another mesh.
             self.notes.append(
                 f"E_net is off: the classifier was trained for hand {classifier.hand_model.get('name')!r} "
-                f"({classifier.hand_model.get('hash')}), this is {asset.name!r} ({asset.hash})"
+                f"({classifier.hand_model.get('hash')}), this is {self.asset.name!r} ({self.asset.hash})"
             )
-            self.classifier = None
-        if self.classifier is not None:
-            self.classifier.model.to(device)
-        #: What :meth:`from_weights` loaded (empty for a pipeline built from modules).
-        self.weights: list[WeightsInfo] = []
+            return None
+        classifier.model.to(device)
+        return classifier
+
+    def judge(self, camera_view: bool) -> TrainedClassifier | None:
+        """The classifier that scores grasps of a cloud: the view classifier for one camera's
+        completed view (``camera_view``) when one is loaded, else the classifier."""
+        if camera_view and self.view_classifier is not None:
+            return self.view_classifier
+        return self.classifier
 
     @classmethod
     def from_weights(
@@ -200,11 +215,13 @@ class GraspPipeline:
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
         view_cvae: str | Path | None = "shipped",
+        view_classifier: str | Path | None = "shipped",
     ) -> GraspPipeline:
         """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
         or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
-        answers), view_cvae (maps of one-sided clouds seen from a known camera; None, or
-        'shipped' where none is shipped: the cvae's); left: a left hand of its own (a user's
+        answers), view_cvae and view_classifier (maps and scores of one-sided clouds seen from a
+        known camera; None, or 'shipped' where none is shipped: the cvae's and the
+        classifier's); left: a left hand of its own (a user's
         MANO_LEFT.pkl), or None for ``hand`` mirrored. Raises the loaders' InputError for a
         missing or bad file."""
         loaded: dict[str, object] = {}
@@ -212,12 +229,14 @@ class GraspPipeline:
         parts = (("cvae", cvae, load_cvae), ("classifier", classifier, load_classifier))
         if cvae is not None and cvae != "none":
             parts += (("cvae_view", view_cvae, load_cvae),)
+        if classifier is not None and classifier != "none":
+            parts += (("classifier_view", view_classifier, load_classifier),)
         for part, spec, load in parts:
             path = resolve_weights(None if spec is None else str(spec), part)
             if path is None:
                 continue
             loaded[part] = load(path, device)
-            module = loaded[part].model if part == "classifier" else loaded[part]
+            module = loaded[part].model if part.startswith("classifier") else loaded[part]
             weights.append(describe_weights(part, str(spec), path, module))
         pipe = cls(
             hand,
@@ -227,6 +246,7 @@ class GraspPipeline:
             dtype=dtype,
             left=left,
             view_cvae=loaded.get("cvae_view"),
+            view_classifier=loaded.get("classifier_view"),
         )
         pipe.weights = weights
         return pipe
@@ -248,6 +268,7 @@ class GraspPipeline:
                 device=self.device,
                 dtype=self._dtype,
                 view_cvae=self.view_cvae,
+                view_classifier=self.view_classifier,
             )
         return self._left_runner
 
@@ -434,8 +455,9 @@ class GraspPipeline:
                 )
             labels = np.concatenate([given[kept], np.zeros(len(pts) - int(kept.sum()), dtype=given.dtype)])
         net = None
-        if use_net and self.classifier is not None and config.weights.net > 0:
-            net = self.classifier.energy(len(labels), seed=config.seed)
+        judge = self.judge(scene.seen is not None)
+        if use_net and judge is not None and config.weights.net > 0:
+            net = judge.energy(len(labels), seed=config.seed)
         res = generate_grasp(
             self.layer,
             self.regions,
@@ -447,6 +469,7 @@ class GraspPipeline:
             progress=progress,
             scene=scene,
         )
+        res.seen = None if scene.seen is None else len(scene.seen)
         res, answer_notes = self.answer(res, answer, pts, config.seed)
         notes += answer_notes
         if scene.avoid is not None:
@@ -464,8 +487,10 @@ class GraspPipeline:
     def answer(self, run: GraspResult, rule: str, points: np.ndarray, seed: int = 0) -> tuple[GraspResult, list[str]]:
         """The run with its candidates in ``rule``'s order, with this pipeline's classifier
         (:func:`model.ranking.choose_answer`) -> (run, notes). points: (N, 3), the run's frame
-        and units."""
-        return choose_answer(run, rule, self.classifier, points, seed)
+        and units: the caller's cloud, read as the run's own (``run.cloud``) where DCoG ran on
+        it cleaned or completed; a camera view's run is scored by :meth:`judge`'s classifier."""
+        cloud = points if run.cloud is None else run.cloud
+        return choose_answer(run, rule, self.judge(run.seen is not None), cloud, seed)
 
     def grasp(
         self,
@@ -571,7 +596,7 @@ class GraspPipeline:
         t0 = time.perf_counter() if started is None else started
         if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
             points = runs[0].cloud
-        order, notes = best_of(runs, rank, self.classifier, points, pen_threshold, seed)
+        order, notes = best_of(runs, rank, self.judge(runs[0].seen is not None), points, pen_threshold, seed)
         # A run whose answer goes into the avoid region ranks after those whose answers keep clear.
         order = sorted(order, key=lambda s: _violates_avoid(runs[s].best, runs[s].frame.scale))
         probs = [self._probabilities(points, r, "success", seed) for r in runs]
@@ -632,7 +657,7 @@ class GraspPipeline:
         return out.keypoints[0].cpu().numpy().astype(np.float64)
 
     def _probabilities(self, points: np.ndarray, run: GraspResult, head: str, seed: int) -> list[float | None]:
-        clf = self.classifier
+        clf = self.judge(run.seen is not None)
         if clf is None or (head == "hold" and not clf.model.cfg.hold_head):
             return [None] * len(run.candidates)
         return candidate_probabilities(clf, points, run, seed, head).tolist()

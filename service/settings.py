@@ -39,6 +39,9 @@ class Settings(BaseSettings):
     #: CVAE weights for one-sided clouds with a camera: "shipped" (if the package has them), a path,
     #: or "none" (the CVAE's maps).
     view_cvae_weights: str = "shipped"
+    #: Classifier weights for one-sided clouds with a camera: "shipped" (if the package has them),
+    #: a path, or "none" (the classifier's).
+    view_classifier_weights: str = "shipped"
 
     # --- network ---
     host: str = "127.0.0.1"

@@ -10,10 +10,15 @@ from pathlib import Path
 from ..errors import InputError
 
 WEIGHTS_DIR = Path(__file__).parent
-#: cvae_view: the CVAE for one-sided clouds seen from a known camera (completed by central
-#: symmetry), optional: without it those clouds get the whole-cloud CVAE's maps.
-SHIPPED = {"cvae": "cvae.pt", "classifier": "classifier.pt", "cvae_view": "cvae_view.pt"}
-OPTIONAL = ("cvae_view",)
+#: cvae_view / classifier_view: the CVAE and the classifier for one-sided clouds seen from a known
+#: camera (completed along its rays), optional: without them those clouds get the whole-cloud ones.
+SHIPPED = {
+    "cvae": "cvae.pt",
+    "classifier": "classifier.pt",
+    "cvae_view": "cvae_view.pt",
+    "classifier_view": "classifier_view.pt",
+}
+OPTIONAL = ("cvae_view", "classifier_view")
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="shipped",
         help="CVAE weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' (the CVAE's)",
     )
+    g.add_argument(
+        "--view-classifier",
+        default="shipped",
+        help="classifier weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' "
+        "(the classifier's)",
+    )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
@@ -153,6 +159,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         cvae_weights=cvae,
         classifier_weights=weights(args.classifier),
         view_cvae_weights=weights(args.view_cvae),
+        view_classifier_weights=weights(args.view_classifier),
         pictures=args.pictures,
     )
     notes: list[str] = []
