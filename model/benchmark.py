@@ -540,7 +540,8 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
         f"(camera views: `{cfg.view_cvae_weights}`), "
-        f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; chooses each run's answer, except in 'DCoG answer' rows, "
+        f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
+        "chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
         f"Protocol: surface voxels at {cfg.evaluation.voxel_pitch_m * 100:.1f} cm, pybullet drop "

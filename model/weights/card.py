@@ -165,6 +165,33 @@ def rounds_table(rounds: list[dict]) -> list[str]:
     return lines
 
 
+def _view_classifier_lines(run: Path, dirs: Sequence[Path]) -> list[str]:
+    """The card's section on the classifier of camera views, from its training run."""
+    cfg, metrics = read_json(run / "config.json"), _metrics(run)
+    best = _kept_epoch(run / "classifier.pt", metrics)
+    return [
+        "## Classifier for camera views",
+        "",
+        *_trained_on_line(cfg, dirs),
+        "The classifier's recipe, with each attempt's grasps judged, with probability "
+        f"{cfg['partial_views']} per epoch, on one of {cfg['partial_copies']} completed one-sided views of its object "
+        "(`--partial-views`; model.cvae.partial: what a random camera 3-6 bounding radii away sees, 1-2 mm of depth "
+        "noise, up to 3 % strays, the back guessed along the rays), the same view for every grasp of the attempt, "
+        "labels unchanged (a grasp's outcome is on the real object). It scores the grasps of clouds that come with "
+        "a camera. Kept: the best epoch by the mean validation ROC AUC of both heads on the whole clouds and on one "
+        f"view of each validation attempt, {best['epoch']} (training took "
+        f"{sum(m['seconds'] for m in metrics) / 60:.0f} min).",
+        "",
+        f"Validation ({best['val_examples']} examples), whole clouds / one view each: ROC AUC {best['val_auc']:.3f} / "
+        f"{best['view_val_auc']:.3f}; hold head {best['val_hold_auc']:.3f} / {best['view_val_hold_auc']:.3f}, on the "
+        f"grasps DCoG made {best['val_hold_auc_judged']:.3f} / {best['view_val_hold_auc_judged']:.3f}; its pick among "
+        f"an attempt's grasps holds {best['val_hold_sibling_top1'] * 100:.1f} / "
+        f"{best['view_val_hold_sibling_top1'] * 100:.1f} % of the time (a random pick "
+        f"{best['val_hold_sibling_random'] * 100:.1f} %).",
+        "",
+    ]
+
+
 def model_card(
     data_dirs: Path | Sequence[Path],
     cvae_run: Path,
@@ -173,10 +200,12 @@ def model_card(
     notes: list[str] | None = None,
     rounds: list[dict] | None = None,
     cvae_epoch: int | None = None,
+    view_classifier_run: Path | None = None,
 ) -> str:
     """The card's markdown. data_dirs: the data-engine runs both parts trained on (pooled);
     rounds: the self-training table's rows (:func:`rounds_table`); cvae_epoch: the CVAE's epoch
-    when it was chosen by grasping among the run's kept epochs (``epoch_NNN.pt``), not by Dice."""
+    when it was chosen by grasping among the run's kept epochs (``epoch_NNN.pt``), not by Dice;
+    view_classifier_run: the training run of the classifier for camera views, if one ships."""
     dirs = [Path(data_dirs)] if isinstance(data_dirs, (str, Path)) else [Path(d) for d in data_dirs]
     datas = [read_json(d / "data_card.json") for d in dirs]
     ccfg, kcfg = read_json(cvae_run / "config.json"), read_json(classifier_run / "config.json")
@@ -208,6 +237,15 @@ def model_card(
         f"{_params(classifier_run / 'classifier.pt'):,} parameters, config `{json.dumps(kcfg['network'])}`; it reads "
         f"{kcfg['hand_points']} fixed vertices of the hand model `{kcfg['hand_model']}` and {kcfg['object_points']} "
         "object points, so it serves that hand only (the service turns E_net off for another).",
+        *(
+            [
+                f"- `classifier_view.pt`: the same network trained also on one-sided views, "
+                f"{_params(view_classifier_run / 'classifier.pt'):,} parameters: it scores the grasps of a cloud "
+                "seen from a known camera."
+            ]
+            if view_classifier_run is not None
+            else []
+        ),
         "",
         "## Data",
         "",
@@ -264,6 +302,7 @@ def model_card(
         ),
         "",
         *_hold_lines(kbest),
+        *([] if view_classifier_run is None else _view_classifier_lines(view_classifier_run, dirs)),
         *(["## Notes on these runs", "", *[f"- {n}" for n in notes], ""] if notes else []),
         "## Reproduce",
         "",
@@ -307,12 +346,19 @@ def publish(
     notes: list[str] | None = None,
     rounds: list[dict] | None = None,
     cvae_epoch: int | None = None,
+    view_classifier_run: Path | None = None,
 ) -> Path:
-    """Copy the chosen weights of both runs into ``dest`` and write ``MODEL_CARD.md`` there
-    (cvae_epoch: see :func:`model_card`)."""
-    card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds, cvae_epoch)
+    """Copy the chosen weights of the runs into ``dest`` and write ``MODEL_CARD.md`` there
+    (cvae_epoch, view_classifier_run: see :func:`model_card`; without a view classifier, one
+    shipped before is removed, so that the card names every file)."""
+    card = model_card(data_dirs, cvae_run, classifier_run, commands, notes, rounds, cvae_epoch, view_classifier_run)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(cvae_file(cvae_run, cvae_epoch), dest / SHIPPED["cvae"])
     shutil.copyfile(classifier_run / "classifier.pt", dest / SHIPPED["classifier"])
+    view = dest / SHIPPED["classifier_view"]
+    if view_classifier_run is not None:
+        shutil.copyfile(view_classifier_run / "classifier.pt", view)
+    elif view.exists():
+        view.unlink()
     (dest / "MODEL_CARD.md").write_text(card)
     return dest / "MODEL_CARD.md"

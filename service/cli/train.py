@@ -152,6 +152,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="ship this kept epoch (epoch_NNN.pt, chosen by grasping), not the best by Dice",
     )
     pub.add_argument("--classifier-run", required=True)
+    pub.add_argument(
+        "--view-classifier-run", default=None, help="a classifier run trained with --partial-views, for camera views"
+    )
     pub.add_argument("--dest", default=None, help="default: the package's model/weights/")
     pub.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
     pub.set_defaults(func=cmd_publish)
@@ -164,11 +167,13 @@ def reproduce_commands(
     compacts: list[str | None],
     dirs: list | None = None,
     cvae_epoch: int | None = None,
+    vcfg: dict | None = None,
 ) -> list[str]:
     """The command lines that remake the data, both trainings and the card, from the runs' own
     configs. datas: each data run's data card, in training order; compacts: where each run's compact
     log is committed (None: not committed); dirs: the data runs' folders, which tell which of them
-    each network's config names (None: both trained on all); cvae_epoch: the CVAE epoch shipped."""
+    each network's config names (None: both trained on all); cvae_epoch: the CVAE epoch shipped;
+    vcfg: the config of the classifier for camera views, when one ships."""
     from model.weights.card import trained_on
 
     names = ["DATA"] if len(datas) == 1 else [f"DATA_{i + 1}" for i in range(len(datas))]
@@ -196,6 +201,17 @@ def reproduce_commands(
         used = trained_on(cfg, dirs)
         return " ".join(n for n, d in zip(names, dirs, strict=True) if d in used)
 
+    def classifier(cfg: dict, out: str) -> str:
+        return (
+            f"graingrasp train classifier --data {data_of(cfg)} --out {out} --epochs {cfg['epochs']} "
+            f"--batch-size {cfg['batch_size']} --lr {cfg['lr']} --hand-points {cfg['hand_points']} --object-points "
+            f"{cfg['object_points']} --width {cfg['network']['point_dims'][0]} --seed {cfg['seed']}"
+            + ("" if cfg["network"].get("hold_head") else " --no-hold-head")
+            + (f" --rank-weight {cfg['rank_weight']}" if cfg.get("rank_weight") else "")
+            + (f" --hold-target {cfg['hold_target']}" if cfg.get("hold_target", "strict") != "strict" else "")
+            + (f" --partial-views {cfg['partial_views']}" if cfg.get("partial_views") else "")
+        )
+
     data_args = " ".join(names)
     compact_args = " ".join(c for c in compacts if c)
     lines += [
@@ -206,14 +222,10 @@ def reproduce_commands(
         + (" --holding-only" if ccfg.get("holding_only") else "")
         + (f" --target {ccfg['target']}" if ccfg.get("target", "contacts") != "contacts" else "")
         + (f" --partial-views {ccfg['partial_views']}" if ccfg.get("partial_views") else ""),
-        f"graingrasp train classifier --data {data_of(kcfg)} --out runs/classifier --epochs {kcfg['epochs']} "
-        f"--batch-size {kcfg['batch_size']} --lr {kcfg['lr']} --hand-points {kcfg['hand_points']} --object-points "
-        f"{kcfg['object_points']} --width {kcfg['network']['point_dims'][0]} --seed {kcfg['seed']}"
-        + ("" if kcfg["network"].get("hold_head") else " --no-hold-head")
-        + (f" --rank-weight {kcfg['rank_weight']}" if kcfg.get("rank_weight") else "")
-        + (f" --hold-target {kcfg['hold_target']}" if kcfg.get("hold_target", "strict") != "strict" else "")
-        + (f" --partial-views {kcfg['partial_views']}" if kcfg.get("partial_views") else ""),
+        classifier(kcfg, "runs/classifier"),
+        *([] if vcfg is None else [classifier(vcfg, "runs/classifier_view")]),
         f"graingrasp train publish --data {data_args} --cvae-run runs/cvae --classifier-run runs/classifier"
+        + ("" if vcfg is None else " --view-classifier-run runs/classifier_view")
         + (f" --compact {compact_args}" if compact_args else "")
         + (f" --cvae-epoch {cvae_epoch}" if cvae_epoch is not None else ""),
     ]
@@ -234,6 +246,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
             f"--compact names {len(compacts)} logs for {len(data)} --data runs: give one per run", "compact"
         )
     cvae_run, clf_run = Path(args.cvae_run), Path(args.classifier_run)
+    view_run = Path(args.view_classifier_run) if args.view_classifier_run else None
     cmds = reproduce_commands(
         [read_json(d / "data_card.json") for d in data],
         read_json(cvae_run / "config.json"),
@@ -241,10 +254,11 @@ def cmd_publish(args: argparse.Namespace) -> int:
         compacts,
         data,
         args.cvae_epoch,
+        None if view_run is None else read_json(view_run / "config.json"),
     )
     rounds = read_json(Path(args.rounds)) if args.rounds else None
     dest = Path(args.dest) if args.dest else WEIGHTS_DIR
-    card = publish(data, cvae_run, clf_run, cmds, dest, args.note, rounds, args.cvae_epoch)
+    card = publish(data, cvae_run, clf_run, cmds, dest, args.note, rounds, args.cvae_epoch, view_run)
     print(f"wrote {card}")
     return 0
 

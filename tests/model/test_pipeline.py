@@ -227,3 +227,39 @@ def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):
 
     res = pipe.run(seen, config=DCoGConfig(iterations=2, directions=1, seed=4), scene=Scene.of(camera=camera))
     np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(seen, seed=4, camera=camera).labels[0])
+
+
+def test_a_view_classifier_scores_the_grasps_of_one_sided_clouds(asset, cloud):
+    """With a camera, the answer and every candidate's probabilities come from the view classifier,
+    read on the cloud with its guessed back (also when the caller passes the seen points back);
+    whole clouds keep the whole-cloud classifier."""
+    from model.dcog.scene import Scene
+    from model.ranking import candidate_probabilities
+
+    def clf(seed):
+        torch.manual_seed(seed)
+        net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+        return TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash})
+
+    whole, view = clf(0), clf(1)
+    pipe = GraspPipeline(asset, _cvae(), classifier=whole, view_classifier=view)
+    assert pipe.judge(True) is view and pipe.judge(False) is whole
+    assert GraspPipeline(asset, classifier=whole).judge(True) is whole
+    seen = cloud[cloud[:, 1] < cloud[:, 1].mean()]
+    camera = seen.mean(0) + [0.0, -0.4, 0.1]
+    cfg = DCoGConfig(iterations=4, directions=3, seed=1)
+    g = pipe.grasp(seen, config=cfg, scene=Scene.of(camera=camera))
+    run = g.runs[0]
+    assert run.seen == len(seen) and len(run.cloud) == 2 * len(seen)
+    p = candidate_probabilities(view, run.cloud, run, cfg.seed, "hold")
+    assert np.allclose([c.hold_probability for c in g.candidates], p)
+    assert not np.allclose(p, candidate_probabilities(whole, run.cloud, run, cfg.seed, "hold"))
+    # The hold rule's order is the view classifier's on the completed cloud, whatever cloud is passed.
+    again, _ = pipe.answer(run, "hold", seen, cfg.seed)
+    alive = [c for c in run.candidates if c.pruned_at is None]
+    best = max(alive, key=lambda c: p[run.candidates.index(c)])
+    assert again.best.direction == best.direction
+    plain = pipe.grasp(cloud, config=cfg)
+    assert plain.runs[0].seen is None
+    q = candidate_probabilities(whole, cloud, plain.runs[0], cfg.seed, "hold")
+    assert np.allclose([c.hold_probability for c in plain.candidates], q)

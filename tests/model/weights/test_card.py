@@ -207,3 +207,51 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     assert (tmp_path / "w3" / "cvae.pt").read_bytes() == (cv / "epoch_001.pt").read_bytes()
     with pytest.raises(InputError, match="kept.*epoch_001.pt"):
         publish([geo, selft], cv, kl, cmds, tmp_path / "w4", cvae_epoch=7)
+
+
+def test_publish_ships_a_classifier_for_camera_views_and_names_it(tmp_path):
+    """A classifier run trained with partial views ships as classifier_view.pt, with its own card
+    section (whole and view validation figures) and its command; publishing without it removes a
+    view classifier shipped before."""
+    data, cv, kl, kv, dest = (tmp_path / n for n in ("data", "cvae", "clf", "clf_view", "weights"))
+    _data_run(data)
+    tiny = CVAEConfig(
+        point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
+    )
+    train_cvae(
+        CvaeConfig(
+            data_dir=str(data), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
+            train_points=100, val_samples=2, network=tiny,
+        )
+    )  # fmt: skip
+    small = {
+        "data_dir": str(data),
+        "epochs": 1,
+        "batch_size": 8,
+        "threads": 1,
+        "val_fraction": 0.3,
+        "hand_points": 32,
+        "object_points": 64,
+        "network": ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True),
+    }
+    train_classifier(ClfConfig(out_dir=str(kl), **small))
+    train_classifier(ClfConfig(out_dir=str(kv), partial_views=0.5, **small))
+
+    def read(p):
+        return json.loads(p.read_text())
+
+    cmds = reproduce_commands(
+        [read(data / "data_card.json")], read(cv / "config.json"), read(kl / "config.json"), [None],
+        vcfg=read(kv / "config.json"),
+    )  # fmt: skip
+    assert any("--out runs/classifier_view" in c and c.endswith("--partial-views 0.5") for c in cmds)
+    assert "--view-classifier-run runs/classifier_view" in cmds[-1]
+    card = publish(data, cv, kl, cmds, dest, view_classifier_run=kv).read_text()
+    m = [json.loads(x) for x in (kv / "metrics.jsonl").read_text().splitlines()][-1]
+    assert "## Classifier for camera views" in card and "`classifier_view.pt`" in card
+    assert f"ROC AUC {m['val_auc']:.3f} / {m['view_val_auc']:.3f}" in card
+    assert len(load_classifier(dest / "classifier_view.pt").hand_ids) == 32
+    cards = [read(data / "data_card.json")]
+    plain = reproduce_commands(cards, read(cv / "config.json"), read(kl / "config.json"), [None])
+    card = publish(data, cv, kl, plain, dest).read_text()
+    assert not (dest / "classifier_view.pt").exists() and "camera views" not in card and "classifier_view" not in card
