@@ -166,7 +166,8 @@ def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
 def test_from_weights_is_the_one_constructor(asset, tmp_path):
     shipped = GraspPipeline.from_weights(asset)
     assert shipped.cvae is not None and shipped.classifier is not None
-    assert [w.part for w in shipped.weights] == ["cvae", "classifier"]
+    assert [w.part for w in shipped.weights] == ["cvae", "classifier", "classifier_view"]
+    assert shipped.view_classifier is not None and shipped.view_cvae is None
     assert all(len(w.sha256) == 16 and w.parameters > 1000 and w.source == "shipped" for w in shipped.weights)
     bare = GraspPipeline.from_weights(asset, None, "none")
     assert bare.cvae is None and bare.classifier is None and bare.weights == []
