@@ -345,6 +345,21 @@ def test_sibling_top1_and_the_ranking_loss():
     assert sibling_rank_loss(z, torch.tensor([1.0, 1.0, 0.0, 0.0]), torch.tensor([0, 0, 1, 1])).item() == 0.0
 
 
+def _one_epoch(data, **kw) -> TrainConfig:
+    """One epoch of a tiny classifier with the hold head on the run in ``data`` (into data/run)."""
+    return TrainConfig(
+        data_dir=str(data),
+        out_dir=str(data / "run"),
+        epochs=1,
+        batch_size=8,
+        hand_points=16,
+        object_points=32,
+        threads=1,
+        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
+        **kw,
+    )
+
+
 def test_ranking_batches_hold_whole_attempts(tmp_path, hand):
     from model.classifier.dataset import GraspDataset, GroupBatchSampler
 
@@ -364,19 +379,7 @@ def test_ranking_batches_hold_whole_attempts(tmp_path, hand):
     for b in batches:
         in_batch = set(ds.groups[b].tolist())
         assert all(set(np.flatnonzero(ds.groups == gid).tolist()) <= set(b) for gid in in_batch)  # whole groups
-    cfg = TrainConfig(
-        data_dir=str(tmp_path),
-        out_dir=str(tmp_path / "run"),
-        epochs=1,
-        batch_size=8,
-        hand_points=16,
-        object_points=32,
-        threads=1,
-        val_fraction=0.3,
-        rank_weight=1.0,
-        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
-    )
-    m = train_classifier(cfg)
+    m = train_classifier(_one_epoch(tmp_path, val_fraction=0.3, rank_weight=1.0))
     assert np.isfinite(m["train_loss"]) and m["val_sibling_groups"] >= 1 and 0 <= m["val_sibling_top1"] <= 1
 
 
@@ -415,19 +418,7 @@ def test_partial_views_judge_an_attempt_on_one_completed_view(tmp_path, hand):
     # partial 0 leaves the whole cloud.
     h, o, *_ = GraspDataset(ex, 64, views=views, partial=0.0)[siblings[0]]
     assert np.allclose(h.numpy(), ex[siblings[0]].hand)
-    cfg = TrainConfig(
-        data_dir=str(tmp_path),
-        out_dir=str(tmp_path / "run"),
-        epochs=1,
-        batch_size=8,
-        hand_points=16,
-        object_points=32,
-        threads=1,
-        val_fraction=0.34,
-        partial_views=0.5,
-        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
-    )
-    m = train_classifier(cfg)
+    m = train_classifier(_one_epoch(tmp_path, val_fraction=0.34, partial_views=0.5))
     assert 0 <= m["view_val_accuracy"] <= 1 and "view_val_hold_auc" in m
     with pytest.raises(InputError, match="partial_views"):
         TrainConfig(data_dir="d", out_dir="o", partial_views=1.5)
