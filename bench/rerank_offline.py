@@ -52,6 +52,7 @@ def main() -> None:
     from model.evaluation.summary import paired_difference, wilson_interval
     from model.hand.asset import load_hand_asset
     from model.hand.layer import HandLayer
+    from model.objects.views import camera_view
 
     clf = load_weights(args.classifier)
     if not clf.model.cfg.hold_head:
@@ -68,8 +69,6 @@ def main() -> None:
     for r in tqdm(recs, desc="attempts", unit="attempt"):
         mesh, pts, _, _ = posed_object(r["object_id"], r["seed"], 3000)
         if args.view:
-            from model.objects.views import camera_view
-
             v = camera_view(mesh, 3000, r["seed"])
             pts = np.concatenate([v.points, ray_completion(v.points, v.camera)])
         cs = r["candidates"]
