@@ -168,7 +168,7 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
     r, w, api = stack
     s = api()
     # Two maps' runs: well beyond the 20 s the shutdown grants, however fast this host runs one.
-    j = submit(s, box_cloud, **LONG, n_samples=2)
+    j = submit(s, box_cloud, **{**LONG, "n_samples": 2})
     until(s, j, running_with_progress)
     t0 = time.time()
     w.stop()
@@ -182,7 +182,7 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
 def test_a_job_over_the_time_limit_fails_with_the_reason(stack, box_cloud, tmp_path):
     r, w, api = stack
     w.stop()
-    # Between SHORT (a few seconds) and LONG (about 35 s), with room both ways on a slow host.
+    # Between SHORT (a few seconds) and LONG (minutes), with room both ways on a slow host.
     strict = CeleryWorker(tmp_path, r.url, concurrency=1, env={"GRAINGRASP_JOB_TIMEOUT_S": "15"}).start()
     try:
         s = api()

@@ -23,7 +23,7 @@ from service.harness import http_json
 
 SMALL = {"iterations": 30, "directions": 2}
 #: A job that would run for minutes: only ever cancelled.
-LONG = {"iterations": 5000, "directions": 4}
+LONG = {"iterations": 5000, "directions": 6, "n_samples": 4}
 State = pb.Job.State
 
 

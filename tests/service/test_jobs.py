@@ -13,8 +13,10 @@ import pytest
 
 from service.harness import http_json
 
-#: Long enough to be caught running (about 50 s with 6 directions on one core).
-LONG = {"iterations": 5000, "directions": 6}  # about 35 s on one idle core
+#: Long enough to be caught running, and never finished by a test: four maps' runs of six directions,
+#: minutes on one core here and still over a minute on a host several times faster (one map's run
+#: once finished inside a 15 s limit on CI).
+LONG = {"iterations": 5000, "directions": 6, "n_samples": 4}
 #: A few seconds on one core.
 SHORT = {"iterations": 120, "directions": 2}
 
@@ -163,7 +165,7 @@ def test_results_expire(start_service, box_cloud):
 
 
 def test_a_job_over_the_time_limit_fails_and_its_worker_stays(start_service, box_cloud):
-    # The limit sits between SHORT (a few seconds) and LONG (about 50 s) with room both ways:
+    # The limit sits between SHORT (a few seconds) and LONG (minutes) with room both ways:
     # a 2 s limit once failed the SHORT job too on a slower CI host.
     s = start_service(grpc=False, env={"GRAINGRASP_JOB_TIMEOUT_S": "15"})
     pids = s.worker_pids()
