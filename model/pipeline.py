@@ -477,6 +477,7 @@ class GraspPipeline:
             notes += avoid_notes
         res.contact_source = map_source
         if not kept.all() or len(pts) > len(kept):
+            res.cloud_map = res.contact_map
             res.contact_map = _spread(res.contact_map[: int(kept.sum())], kept)
             res.kept, res.cloud = kept, pts
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:

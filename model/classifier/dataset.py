@@ -39,7 +39,9 @@ class Example:
     """hand: (H, 3) float32; points: (N, 3) float32, both centred at the cloud's centroid; label 1
     for success; kind: 'kept', 'failed' or a perturbation name; object_id; hold: 1 / 0 for
     six-direction strict success, -1 unknown; group: the attempt it came from (its candidates
-    and their perturbed copies share one posed object), from the file name."""
+    and their perturbed copies share one posed object), from the file name; camera: the grasp
+    was made on one camera's view of the object (``points`` is that view with its guessed back,
+    :mod:`model.data.engine` view "camera"), so it is shown as it is, never viewed again."""
 
     hand: np.ndarray
     points: np.ndarray
@@ -48,6 +50,7 @@ class Example:
     object_id: str
     hold: int = -1
     group: str = ""
+    camera: bool = False
 
 
 def attempt_group(path: Path) -> str:
@@ -88,6 +91,7 @@ def build_examples(
             mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
             ok, oid = bool(z["success"]), str(z["object_id"])
             hold = grasp_hold_label(z, f, holds, hold_target)
+            camera = "camera" in z.files
         c = pts.mean(0)
         poses = [mano["hand_pose"]]
         kinds = ["kept" if ok else "failed"]
@@ -122,6 +126,7 @@ def build_examples(
                     oid,
                     hold if kind in ("kept", "failed") else 0,
                     attempt_group(f),
+                    camera,
                 )
             )
     return out
@@ -193,12 +198,14 @@ def group_views(examples: list[Example], groups: np.ndarray, copies: int, seed: 
     """``copies`` completed one-sided views of each attempt's object (:func:`model.cvae.partial.
     partial_example`: what a random camera sees, with depth noise and strays, and the back guessed
     along its rays), seeded by the attempt's group index -> {group index: [(M, 3) float32, ...]},
-    in the examples' frame (centred at the whole cloud's centroid)."""
+    in the examples' frame (centred at the whole cloud's centroid). Attempts made on a camera's
+    view already are one (``Example.camera``) and get none."""
     from ..cvae.partial import partial_example
 
     first: dict[int, int] = {}
     for i, g in enumerate(groups.tolist()):
-        first.setdefault(g, i)
+        if not examples[i].camera:
+            first.setdefault(g, i)
     out: dict[int, list[np.ndarray]] = {}
     for g, i in tqdm(sorted(first.items()), desc="partial views", unit="attempt"):
         pts = examples[i].points

@@ -172,9 +172,10 @@ def _evaluate(model: GraspClassifier, loader: DataLoader, kinds: list[str]) -> d
 def selection_score(metrics: dict) -> float:
     """What picks the kept epoch: the success head's validation AUC, averaged with the hold head's
     where it has one, and with the same on one-sided views where they were judged (``view_``
-    keys; NaN counts as 0)."""
+    keys) and on the grasps made on camera views where there are some (``camera_`` keys); NaN
+    counts as 0."""
     aucs = []
-    for prefix in ("", "view_") if "view_val_auc" in metrics else ("",):
+    for prefix in [p for p in ("", "view_", "camera_") if f"{p}val_auc" in metrics]:
         aucs += [metrics[f"{prefix}val_auc"]]
         aucs += [metrics[f"{prefix}val_hold_auc"]] if f"{prefix}val_hold_auc" in metrics else []
     return float(np.mean([0.0 if np.isnan(a) else a for a in aucs]))
@@ -228,6 +229,11 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         val_views = group_views(val_ex, val_set.groups, 1, cfg.seed + 1)
         view_set = GraspDataset(val_ex, cfg.object_points, seed=cfg.seed, views=val_views, partial=1.0)
         view_loader = DataLoader(view_set, batch_size=64)
+    # Grasps made on camera views, as the service makes them: the figures the view classifier is for.
+    camera_val = [e for e in val_ex if e.camera]
+    camera_loader = None
+    if camera_val and len(camera_val) < len(val_ex):
+        camera_loader = DataLoader(GraspDataset(camera_val, cfg.object_points, seed=cfg.seed), batch_size=64)
     n_pos = sum(e.label for e in train_ex)
     pos_weight = torch.tensor((len(train_ex) - n_pos) / max(1, n_pos))
     known = [e.hold for e in train_ex if e.hold >= 0]
@@ -284,6 +290,9 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         if view_loader is not None:
             judged = _evaluate(model, view_loader, [e.kind for e in val_ex])
             metrics.update({f"view_{k}": v for k, v in judged.items()})
+        if camera_loader is not None:
+            judged = _evaluate(model, camera_loader, [e.kind for e in val_ex if e.camera])
+            metrics.update({f"camera_{k}": v for k, v in judged.items()})
         metrics["seconds"] = time.perf_counter() - t0
         with open(out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(metrics) + "\n")

@@ -18,7 +18,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .engine import ANNOTATION_MAX_DISTANCE_M, CARD_NAME, LOG_NAME, map_from_record, posed_object, read_log, save_grasp
+from .engine import (
+    ANNOTATION_MAX_DISTANCE_M,
+    CARD_NAME,
+    LOG_NAME,
+    attempt_view,
+    completed_view,
+    map_from_record,
+    posed_object,
+    read_log,
+    save_grasp,
+)
 
 COMPACT_LOG = "attempts.jsonl.gz"
 
@@ -73,6 +83,10 @@ def expand_log(
         todo = [c for c in r["candidates"] if not (out / c["file"]).exists()]
         if todo:
             mesh, pts, pose, scale = posed_object(r["object_id"], r["seed"], points)
+            camera = None
+            if "view" in r:  # one camera's view, grasped with its guessed back: that cloud replays too
+                v = attempt_view(mesh, r["seed"], points)[0]
+                pts, camera = completed_view(v.points, v.camera), v.camera
             if "map" in r:  # a map no rule remakes (a CVAE draw): the log has its points
                 proposal = map_from_record(r["map"]["points"], len(pts))
             else:
@@ -97,6 +111,7 @@ def expand_log(
                 hand_model=r.get("hand_model", {}),
                 rank=c["rank"],
                 candidate=c,
+                camera=camera,
             )
             written += 1
         if progress:

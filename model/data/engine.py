@@ -28,6 +28,13 @@ from ..io.weights import file_hash
 
 LOG_NAME = "attempts.jsonl"
 PROPOSERS = ("geometric", "cvae")
+#: What an attempt's DCoG run sees of its object: "whole", the surface cloud; "camera", what one
+#: random camera sees of it (:func:`attempt_view`), grasped as the service grasps a cloud that comes
+#: with its camera, and judged against the whole mesh.
+VIEWS = ("whole", "camera")
+#: With view "camera", the attempts whose camera has 1-2 mm of depth noise and 3 % strays (the
+#: benchmark's noisy view); the others see the surface exactly.
+NOISY_VIEW_SHARE = 0.5
 CARD_NAME = "data_card.json"
 #: A fingertip further than this from the object claims no points: fingers off the object leave no labels.
 ANNOTATION_MAX_DISTANCE_M = 0.01
@@ -56,8 +63,16 @@ class EngineConfig:
     #: "cvae" (a draw of the CVAE at ``cvae_weights``, seeded by the attempt: self-training).
     proposer: str = "geometric"
     cvae_weights: str | None = None
+    #: One of :data:`VIEWS`. "camera" takes the CVAE proposer: the map is drawn inside the
+    #: pipeline's run on the view with its guessed back, with the shipped classifier's E_net, as the
+    #: service does for a cloud that comes with a camera.
+    view: str = "whole"
 
     def __post_init__(self):
+        if self.view not in VIEWS:
+            raise InputError(f"view must be one of {VIEWS}, got {self.view!r}", "view")
+        if self.view == "camera" and self.proposer != "cvae":
+            raise InputError("camera views draw their maps with the CVAE: give cvae_weights", "view")
         if self.styles not in ("varied", "plain"):
             raise InputError(f"styles must be 'varied' or 'plain', got {self.styles!r}", "styles")
         if self.proposer not in PROPOSERS:
@@ -104,7 +119,7 @@ def attempt_seed(base: int, object_id: str, k: int) -> int:
 _STATE: dict = {}
 
 
-def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None) -> None:
+def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None, view: str = "whole") -> None:
     import torch
 
     from ..hand.asset import load_hand_asset
@@ -118,6 +133,38 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None)
         from ..cvae.weights import load_weights
 
         _STATE.update(cvae=load_weights(cvae_weights), cvae_hash=file_hash(cvae_weights))
+    if view == "camera":
+        from ..pipeline import GraspPipeline
+
+        pipe = GraspPipeline.from_weights(asset, cvae_weights, "shipped", view_cvae=cvae_weights)
+        _STATE.update(pipeline=pipe)
+
+
+def attempt_view(mesh, seed: int, points: int):
+    """What one random camera sees of an attempt's posed mesh (metres), drawn from the attempt's
+    seed: (:class:`~model.objects.views.View`, noisy: whether the camera has depth noise and strays)."""
+    from ..objects.views import camera_view
+
+    rng = np.random.default_rng([seed, 1])
+    noisy = bool(rng.random() < NOISY_VIEW_SHARE)
+    v = camera_view(
+        mesh,
+        points,
+        int(rng.integers(2**31)),
+        noise_m=(0.001, 0.002) if noisy else (0.0, 0.0),
+        outlier_fraction=0.03 if noisy else 0.0,
+    )
+    return v, noisy
+
+
+def completed_view(points: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    """points: (N, 3) what a camera at camera (3,) saw, metres -> (M, 3) the cloud a camera view's
+    run grasps: the points that are not statistical outliers, then their guessed back."""
+    from ..dcog.scene import Scene
+    from ..pipeline import kept_points
+
+    kept, _ = kept_points(points, "m")
+    return Scene.of(camera=camera).completed(np.asarray(points, dtype=np.float64)[kept])[0]
 
 
 def attempt_map(pts: np.ndarray, seed: int, cfg: EngineConfig):
@@ -156,8 +203,24 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     t0 = time.perf_counter()
     seed = attempt_seed(cfg.seed, object_id, k)
     mesh, pts, pose, scale = posed_object(object_id, seed, cfg.points)
-    proposal, style = attempt_map(pts, seed, cfg)
-    res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
+    view, camera = None, None
+    if cfg.view == "camera":
+        from ..dcog.scene import Scene
+
+        v, noisy = attempt_view(mesh, seed, cfg.points)
+        res = _STATE["pipeline"].run(
+            v.points, config=cfg.dcog.with_(seed=seed), source="cvae", answer="dcog", scene=Scene.of(camera=v.camera)
+        )
+        pts, proposal, style, camera = res.cloud, res.cloud_map, None, v.camera
+        view = {
+            "camera": _round(v.camera),
+            "noisy": noisy,
+            "visible_fraction": round(v.visible_fraction, 4),
+            "points": len(pts),
+        }
+    else:
+        proposal, style = attempt_map(pts, seed, cfg)
+        res = generate_grasp(_STATE["layer"], _STATE["regions"], pts, proposal, config=cfg.dcog.with_(seed=seed))
     record: dict = {
         "key": attempt_key(object_id, k),
         "object_id": object_id,
@@ -170,6 +233,8 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     }
     if cfg.proposer == "cvae":
         record["map"] = {"source": "cvae", "weights": _STATE["cvae_hash"], "points": map_record(proposal)}
+    if view is not None:
+        record["view"] = view
     for cand in res.candidates:
         m = evaluate_grasp(cand.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
         labels = annotate_contacts(pts, cand.vertices, _STATE["regions"].tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
@@ -203,6 +268,7 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
             hand_model=res.hand_model,
             rank=cand.rank,
             candidate=c,
+            camera=camera,
         )
         c["file"] = str(path.relative_to(out_dir))
         record["candidates"].append(c)
@@ -225,12 +291,14 @@ def save_grasp(
     hand_model: dict,
     rank: int,
     candidate: dict,
+    camera: np.ndarray | None = None,
 ) -> None:
     """Write one judged grasp's ``.npz`` atomically (a killed run leaves no half-written grasp).
 
     points: (N, 3) metres, the posed cloud; labels / proposal: (N,) classes 0..5; mano: the MANO
     parameters; candidate: its log entry, whose protocol figures go in too. strict_success is -1
-    where the run had no hold test.
+    where the run had no hold test. camera: (3,) metres, for an attempt that saw one camera's view
+    (points is then that view with its guessed back), else None.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     strict = candidate.get("strict_success")
@@ -251,6 +319,7 @@ def save_grasp(
         volume_cm3=candidate["volume_cm3"],
         displacement_cm=candidate["displacement_cm"],
         strict_success=np.int8(-1 if strict is None else int(strict)),
+        **({} if camera is None else {"camera": np.asarray(camera, dtype=np.float64)}),
     )
     tmp.replace(path)
 
@@ -304,14 +373,14 @@ def make_data(
                 progress(i, len(jobs))
 
         if cfg.workers <= 1:
-            _init_worker(cfg.hand_model, cfg.threads, cfg.cvae_weights)
+            _init_worker(cfg.hand_model, cfg.threads, cfg.cvae_weights, cfg.view)
             for i, job in enumerate(jobs, start=1):
                 record(_run_job(job), i)
         else:
             import multiprocessing as mp
 
             ctx = mp.get_context("spawn")
-            init = (cfg.hand_model, cfg.threads, cfg.cvae_weights)
+            init = (cfg.hand_model, cfg.threads, cfg.cvae_weights, cfg.view)
             with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=init) as pool:
                 for i, r in enumerate(pool.imap_unordered(_run_job, jobs), start=1):
                     record(r, i)
@@ -411,6 +480,7 @@ def write_card(out_dir: Path, cfg: EngineConfig, session_s: float = 0.0) -> dict
             "proposer": cfg.proposer,
             "cvae_weights": cfg.cvae_weights,
             "cvae_weights_hash": None if cfg.cvae_weights is None else file_hash(cfg.cvae_weights),
+            "view": cfg.view,
             "annotation": {"k_per_3000": 50, "max_distance_m": ANNOTATION_MAX_DISTANCE_M},
         },
     }

@@ -99,6 +99,9 @@ class GraspResult:
     #: (M, 3) the cloud DCoG ran on, caller frame and units, when it is not the caller's: without
     #: outliers, and with a camera's guessed back (None: the caller's points).
     cloud: np.ndarray | None = None
+    #: (M,) the map DCoG ran with, over ``cloud`` where that is set (``contact_map`` is over the
+    #: caller's points: 0 at outliers, nothing of a guessed back); None: ``contact_map``.
+    cloud_map: np.ndarray | None = None
     #: With a camera: the cloud's first ``seen`` points are what it saw, the rest their guessed
     #: back (None: a cloud of the whole surface).
     seen: int | None = None

@@ -47,6 +47,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="self-training: each attempt's map is one draw of these CVAE weights, every finger "
         "(default: the geometric proposer)",
     )
+    m.add_argument(
+        "--view",
+        choices=["whole", "camera"],
+        default="whole",
+        help="whole: grasp the object's surface cloud; camera: what one random camera sees of it (half "
+        "the attempts with depth noise and strays), grasped as the service grasps a view with its camera "
+        "(needs --cvae: the run draws its map), judged against the whole mesh",
+    )
     m.set_defaults(func=cmd_make)
     k = dsub.add_parser("pack", help="the compact form of a run: its gzip-compressed log and data card")
     k.add_argument("run", help="a `graingrasp data make` output directory")
@@ -180,6 +188,7 @@ def cmd_make(args: argparse.Namespace) -> int:
         styles=args.styles or ("varied" if args.split == "train" else "plain"),
         proposer="cvae" if args.cvae else "geometric",
         cvae_weights=args.cvae,
+        view=args.view,
     )
     if args.split == "train":
         ids = [i for i in object_ids("train") if args.only is None or i.startswith(args.only)][: args.objects]

@@ -123,3 +123,72 @@ def test_self_training_attempts_use_cvae_maps_and_regenerate_from_the_log(tmp_pa
         EngineConfig(proposer="cvae")
     with pytest.raises(InputError, match="not found"):
         EngineConfig(proposer="cvae", cvae_weights=str(tmp_path / "missing.pt"))
+
+
+def test_camera_view_attempts_grasp_what_one_camera_saw_and_regenerate_from_the_log(tmp_path):
+    """With view "camera" an attempt grasps one random camera's view of the posed object with its
+    guessed back, as the service grasps a cloud that comes with a camera; each file holds that
+    cloud and the camera, its labels are judged on the whole mesh, and the log regenerates it."""
+    import pytest
+    import torch
+
+    from model.classifier.dataset import build_examples, group_views
+    from model.cvae.network import ContactCVAE, CVAEConfig
+    from model.cvae.weights import save_weights
+    from model.data.compact import expand_log, pack_run, read_compact
+    from model.data.engine import attempt_view, completed_view, map_from_record, posed_object
+    from model.errors import InputError
+    from model.hand.asset import load_hand_asset
+    from model.hand.layer import HandLayer
+
+    torch.manual_seed(0)
+    weights = tmp_path / "cvae.pt"
+    save_weights(weights, ContactCVAE(CVAEConfig(encoder_dims=(32,), decoder_dims=(32,), latent=8, emb_dim=8)))
+    ids = [i for i in object_ids("train") if i.startswith("prim/box")][:1]
+    cfg = EngineConfig(
+        attempts_per_object=1,
+        points=800,
+        dcog=DCoGConfig(iterations=30, directions=2),
+        threads=1,
+        proposer="cvae",
+        cvae_weights=str(weights),
+        view="camera",
+    )
+    run = tmp_path / "run"
+    make_data(ids, cfg, run)
+    (rec,) = [json.loads(line) for line in (run / LOG_NAME).read_text().splitlines()]
+    mesh, whole, _, _ = posed_object(ids[0], rec["seed"], 800)
+    v, noisy = attempt_view(mesh, rec["seed"], 800)
+    assert rec["view"]["noisy"] == noisy and np.allclose(rec["view"]["camera"], v.camera, atol=1e-6)
+    cloud = completed_view(v.points, v.camera)
+    # The seen points (less any outliers) then as many guessed behind them, further from the camera.
+    n = len(cloud) // 2
+    assert len(cloud) == rec["view"]["points"] and len(cloud) == 2 * n and n <= 800
+    near, far = (np.linalg.norm(cloud[s] - v.camera, axis=1) for s in (slice(0, n), slice(n, None)))
+    assert np.all(far > near)
+    assert near.mean() < np.linalg.norm(whole - v.camera, axis=1).mean()  # the camera's side, not all round
+    proposal = map_from_record(rec["map"]["points"], len(cloud))
+    for c in rec["candidates"]:
+        z = np.load(run / c["file"])
+        np.testing.assert_array_equal(z["points"], cloud.astype(np.float32))
+        np.testing.assert_array_equal(z["proposal"], proposal)
+        np.testing.assert_allclose(z["camera"], v.camera)
+        assert z["labels"].shape == (len(cloud),) and c["volume_cm3"] >= 0
+    pack_run(run, tmp_path / "packed")
+    again = tmp_path / "again"
+    assert expand_log(read_compact(tmp_path / "packed" / "attempts.jsonl.gz"), again, points=800) == 2
+    for c in rec["candidates"]:
+        a, b = np.load(run / c["file"]), np.load(again / c["file"])
+        np.testing.assert_array_equal(a["points"], b["points"])
+        np.testing.assert_array_equal(a["proposal"], b["proposal"])
+        np.testing.assert_array_equal(a["camera"], b["camera"])
+    # The classifier shows these grasps as they were made: their attempt gets no view of its own.
+    asset = load_hand_asset("builtin")
+    files = sorted(run.glob("*/*.npz"))
+    ex = build_examples(files, HandLayer(asset), np.arange(0, 778, 7), perturbed_per_positive=0)
+    assert all(e.camera for e in ex)
+    assert group_views(ex, np.zeros(len(ex), dtype=np.int64), 1, 0) == {}
+    with pytest.raises(InputError, match="with the CVAE"):
+        EngineConfig(view="camera")
+    with pytest.raises(InputError, match="view must be"):
+        EngineConfig(view="side")
