@@ -19,7 +19,9 @@ With ``--view``, the heads judge each attempt's candidates on what one camera wo
 its object (the benchmark's random camera, seeded by the attempt) with the back guessed along
 the rays, as the service reads a view with a camera; the outcomes stay those on the whole object.
 The candidates were made on the whole cloud, so this isolates the choosing from the view's
-effect on DCoG.
+effect on DCoG. Attempts made on a camera's view (``graingrasp data make --view camera``) are
+judged on the very cloud their run grasped, that view with its guessed back, with or without
+``--view``.
 
     python bench/rerank_offline.py --data /work/data/synthetic_v3 --classifier /work/runs/clf/best.pt
 """
@@ -46,7 +48,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     from model.classifier.weights import load_weights
-    from model.data.engine import posed_object, read_log
+    from model.data.engine import attempt_view, completed_view, posed_object, read_log
     from model.data.splits import is_validation_object
     from model.dcog.occlusion import ray_completion
     from model.evaluation.summary import paired_difference, wilson_interval
@@ -68,7 +70,10 @@ def main() -> None:
     anyc = {k: [] for k in keys}
     for r in tqdm(recs, desc="attempts", unit="attempt"):
         mesh, pts, _, _ = posed_object(r["object_id"], r["seed"], 3000)
-        if args.view:
+        if "view" in r:
+            v = attempt_view(mesh, r["seed"], 3000)[0]
+            pts = completed_view(v.points, v.camera)
+        elif args.view:
             v = camera_view(mesh, 3000, r["seed"])
             pts = np.concatenate([v.points, ray_completion(v.points, v.camera)])
         cs = r["candidates"]
