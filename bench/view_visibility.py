@@ -33,7 +33,7 @@ def main() -> None:
     import trimesh
     from tqdm import tqdm
 
-    from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
+    from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object, view_seed
     from model.benchmark_cases import CASES_PATH, load_case_list
     from model.objects.views import OVERSAMPLE, random_camera, visible_mask
 
@@ -49,7 +49,7 @@ def main() -> None:
         case = BenchmarkCase(object_id, seed)
         mesh, _ = case_object(case, cfg)
         # The same draws, in the same order, as model.objects.views.camera_view.
-        rng = np.random.default_rng((cfg.seed * 7919 + (case.seed or 0)) % 2**31)
+        rng = np.random.default_rng(view_seed(cfg, case.seed))
         cam = random_camera(mesh, rng)
         dense, face = trimesh.sample.sample_surface(mesh, OVERSAMPLE * cfg.points, seed=int(rng.integers(2**31)))
         normal = mesh.face_normals[face]

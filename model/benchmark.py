@@ -239,6 +239,18 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
     _STATE.update(asset=asset, pipeline=pipe)
 
 
+#: Views (camera, strays, the table's sample) draw from a stream of their own. Seeded with the
+#: case's seed alone, as posed_object seeds the object's pose, the camera's direction would follow
+#: the pose (bench/view_seed_independence.py).
+VIEW_STREAM = 31_337
+
+
+def view_seed(cfg: BenchmarkConfig, case_seed: int | None) -> int:
+    """The seed of a case's view under benchmark seed ``cfg.seed``: independent of the streams that
+    pose the object and sample its surface."""
+    return int(np.random.default_rng([cfg.seed, case_seed or 0, VIEW_STREAM]).integers(2**31))
+
+
 def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
     """(mesh to score against, cloud (N, 3), scene or None, facts) for one case seen as ``view``."""
     from .dcog.scene import Scene, SupportPlane
@@ -248,7 +260,7 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
     mesh, pts = case_object(case, cfg)
     if view == "full":
         return mesh, pts, None, {}
-    seed = (cfg.seed * 7919 + (case.seed or 0)) % 2**31
+    seed = view_seed(cfg, case.seed)
     if view == "full strays":
         rng = np.random.default_rng(seed)
         lo, hi = pts.min(0), pts.max(0)
