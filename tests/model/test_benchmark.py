@@ -214,3 +214,19 @@ def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
     assert "| five-finger maps % |" in report_markdown(table, cfg, 1)
     with pytest.raises(InputError, match="unknown variants"):
         BenchmarkConfig(variants=("complete best-of-4, by E_pen",))
+
+
+def test_a_cases_view_draws_from_a_stream_of_its_own():
+    """The camera must not reuse the numbers that posed the object (posed_object seeds its pose
+    with the case's seed): at every benchmark seed the view's seed differs from the case's, and
+    seeds differ between benchmark seeds and cases."""
+    import numpy as np
+
+    from model.benchmark import BenchmarkConfig, view_seed
+
+    seeds = {(b, c): view_seed(BenchmarkConfig(seed=b), c) for b in (0, 1, 2) for c in (0, 7, 171511853)}
+    assert len(set(seeds.values())) == len(seeds)
+    for (_, c), s in seeds.items():
+        assert s != c and 0 <= s < 2**31
+        assert not np.allclose(np.random.default_rng(s).normal(size=3), np.random.default_rng(c).normal(size=3))
+    assert view_seed(BenchmarkConfig(seed=1), 7) == seeds[1, 7]  # a pure function of the two seeds
