@@ -255,7 +255,7 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
     """(mesh to score against, cloud (N, 3), scene or None, facts) for one case seen as ``view``."""
     from .dcog.scene import Scene, SupportPlane
     from .io.cloud import sample_mesh
-    from .objects.views import camera_view, resting_on_table, stray_points
+    from .objects.views import SENSOR_NOISE_M, SENSOR_STRAY_FRACTION, camera_view, resting_on_table, stray_points
 
     mesh, pts = case_object(case, cfg)
     if view == "full":
@@ -276,8 +276,8 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
         plane = SupportPlane.of([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
         return rest, shown, Scene(support_plane=plane), {"points": len(shown)}
     noisy = view == "partial noisy"
-    noise = (0.001, 0.002) if noisy else (0.0, 0.0)
-    v = camera_view(mesh, cfg.points, seed, noise_m=noise, outlier_fraction=0.03 if noisy else 0.0)
+    noise = SENSOR_NOISE_M if noisy else (0.0, 0.0)
+    v = camera_view(mesh, cfg.points, seed, noise_m=noise, outlier_fraction=SENSOR_STRAY_FRACTION if noisy else 0.0)
     scene = None if view == "partial" else Scene.of(camera=v.camera)
     facts = {"visible_fraction": v.visible_fraction, "outliers": int(v.outliers.sum())}
     return mesh, v.points, scene, facts

@@ -16,10 +16,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..dcog.occlusion import ray_completion
-from ..objects.views import stray_points, visible_mask
+from ..objects.views import SENSOR_NOISE_M, SENSOR_STRAY_FRACTION, stray_points, visible_mask
 
-NOISE_M = (0.001, 0.002)
-STRAY_FRACTION = (0.0, 0.03)
+NOISE_M = SENSOR_NOISE_M
+STRAY_FRACTION = (0.0, SENSOR_STRAY_FRACTION)
 #: The camera's distance, in bounding radii of the cloud.
 DISTANCE = (3.0, 6.0)
 #: A guessed back point this close to the whole cloud takes its nearest point's label.

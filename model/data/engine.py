@@ -130,20 +130,22 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None,
     asset = load_hand_asset(hand_model)
     _STATE.update(asset=asset, layer=HandLayer(asset), regions=hand_regions(asset), cvae=None)
     if cvae_weights is not None:
-        from ..cvae.weights import load_weights
-
-        _STATE.update(cvae=load_weights(cvae_weights), cvae_hash=file_hash(cvae_weights))
-    if view == "camera":
+        _STATE.update(cvae_hash=file_hash(cvae_weights))
+    if view == "camera":  # the pipeline's run draws the map: it holds the CVAE
         from ..pipeline import GraspPipeline
 
         pipe = GraspPipeline.from_weights(asset, cvae_weights, "shipped", view_cvae=cvae_weights)
         _STATE.update(pipeline=pipe)
+    elif cvae_weights is not None:
+        from ..cvae.weights import load_weights
+
+        _STATE.update(cvae=load_weights(cvae_weights))
 
 
 def attempt_view(mesh, seed: int, points: int):
     """What one random camera sees of an attempt's posed mesh (metres), drawn from the attempt's
     seed: (:class:`~model.objects.views.View`, noisy: whether the camera has depth noise and strays)."""
-    from ..objects.views import camera_view
+    from ..objects.views import SENSOR_NOISE_M, SENSOR_STRAY_FRACTION, camera_view
 
     rng = np.random.default_rng([seed, 1])
     noisy = bool(rng.random() < NOISY_VIEW_SHARE)
@@ -151,8 +153,8 @@ def attempt_view(mesh, seed: int, points: int):
         mesh,
         points,
         int(rng.integers(2**31)),
-        noise_m=(0.001, 0.002) if noisy else (0.0, 0.0),
-        outlier_fraction=0.03 if noisy else 0.0,
+        noise_m=SENSOR_NOISE_M if noisy else (0.0, 0.0),
+        outlier_fraction=SENSOR_STRAY_FRACTION if noisy else 0.0,
     )
     return v, noisy
 

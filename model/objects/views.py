@@ -21,6 +21,10 @@ from scipy.spatial import ConvexHull
 OVERSAMPLE = 6
 #: The HPR sphere's radius as a power of ten of the farthest point's distance (Katz et al.'s γ).
 HPR_GAMMA = 2.5
+#: A depth sensor's noise: σ along each ray drawn from this range, metres; and the share of its
+#: points that are strays. The benchmark's noisy view and the data engine's noisy views use both.
+SENSOR_NOISE_M = (0.001, 0.002)
+SENSOR_STRAY_FRACTION = 0.03
 
 
 @dataclass(frozen=True)
