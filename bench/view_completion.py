@@ -2,7 +2,11 @@
 exit depth (:func:`model.dcog.occlusion.ray_completion`) minus where the ray really leaves the
 mesh, over a committed case list's views (the benchmark's own cameras, no noise).
 
-    python bench/view_completion.py --cases bench/results/validation_all/cases.json --out DIR
+    python bench/view_completion.py --cases bench/results/validation_all/cases.json --out DIR \
+        [--completion model/weights/completion.pt]
+
+With ``--completion``, the learned guess (:class:`model.completion.weights.LearnedCompletion`) is
+measured beside the rim sphere's, on the same rays, with their paired difference per view.
 
 Positive errors are a back guessed too deep (fingers put on it float), negative ones too shallow
 (fingers on it sink into the object). 300 rays per view, seeded; a ray that misses the mesh
@@ -34,36 +38,52 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=str(CASES_PATH))
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--completion", default=None, help="weights of a learned completion to measure beside it")
+    ap.add_argument("--seed", type=int, default=0, help="the benchmark seed whose views are measured")
     args = ap.parse_args()
-    cfg = BenchmarkConfig()
-    per_case, errors = [], []
+    learned = None
+    if args.completion:
+        from model.completion.weights import LearnedCompletion
+
+        learned = LearnedCompletion.load(args.completion)
+    cfg = BenchmarkConfig(seed=args.seed)
+    per_case, errors, learned_errors = [], [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):
         mesh, points, scene, _ = case_view(BenchmarkCase(object_id, seed), cfg, "partial camera")
         camera = scene.camera
         pick = np.random.default_rng(0).choice(len(points), RAYS, replace=False)
-        back = ray_completion(points, camera)[pick]
-        e = np.linalg.norm(back - camera, axis=1) - exit_distances(mesh, camera, points[pick])
-        e = e[np.isfinite(e)] * 1000
-        errors.append(e)
-        per_case.append(
+        far = exit_distances(mesh, camera, points[pick])
+        known = np.isfinite(far)
+        row = {"object_id": object_id, "seed": seed}
+        for name, guess, out in (("", None, errors), ("learned_", learned, learned_errors)):
+            if name and guess is None:
+                continue
+            back = ray_completion(points, camera, guess=guess)[pick]
+            e = (np.linalg.norm(back - camera, axis=1) - far)[known] * 1000
+            out.append(e)
+            row.update({f"{name}median_mm": float(np.median(e)), f"{name}abs_median_mm": float(np.median(np.abs(e)))})
+        per_case.append(row)
+    summary = {"cases": len(per_case)}
+    for name, errs in (("", errors), ("learned_", learned_errors)):
+        if not errs:
+            continue
+        e = np.concatenate(errs)
+        summary.update(
             {
-                "object_id": object_id,
-                "seed": seed,
-                "median_mm": float(np.median(e)),
-                "abs_median_mm": float(np.median(np.abs(e))),
+                f"{name}rays": int(len(e)),
+                f"{name}median_mm": float(np.median(e)),
+                f"{name}abs_median_mm": float(np.median(np.abs(e))),
+                f"{name}mean_abs_mm": float(np.mean(np.abs(e))),
+                f"{name}p10_mm": float(np.percentile(e, 10)),
+                f"{name}p90_mm": float(np.percentile(e, 90)),
+                f"{name}within_5mm": float((np.abs(e) < 5).mean()),
+                f"{name}shallow_over_5mm": float((e < -5).mean()),
+                f"{name}case_abs_median_mm_median": float(np.median([c[f"{name}abs_median_mm"] for c in per_case])),
             }
         )
-    e = np.concatenate(errors)
-    summary = {
-        "cases": len(per_case),
-        "rays": int(len(e)),
-        "median_mm": float(np.median(e)),
-        "abs_median_mm": float(np.median(np.abs(e))),
-        "p10_mm": float(np.percentile(e, 10)),
-        "p90_mm": float(np.percentile(e, 90)),
-        "within_5mm": float((np.abs(e) < 5).mean()),
-        "case_abs_median_mm_median": float(np.median([c["abs_median_mm"] for c in per_case])),
-    }
+    if learned_errors:
+        better = [c["learned_abs_median_mm"] < c["abs_median_mm"] for c in per_case]
+        summary["views_learned_better"] = int(sum(better))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "completion.json").write_text(json.dumps({"summary": summary, "cases": per_case}, indent=1))
     print(json.dumps(summary, indent=1))

@@ -110,7 +110,8 @@ class BenchmarkConfig:
     'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
     classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
     the classifier of views with a camera (None, or 'shipped' where none is shipped:
-    cvae_weights' / classifier_weights')."""
+    cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
+    back ('shipped', a path, or None: the rim-sphere guess)."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -126,6 +127,7 @@ class BenchmarkConfig:
     classifier_weights: str | None = "shipped"
     view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
+    completion_weights: str | None = "shipped"
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
@@ -235,6 +237,7 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
         cfg.classifier_weights,
         view_cvae=cfg.view_cvae_weights,
         view_classifier=cfg.view_classifier_weights,
+        completion=cfg.completion_weights,
     )
     _STATE.update(asset=asset, pipeline=pipe)
 
@@ -553,6 +556,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
         f"(camera views: `{cfg.view_cvae_weights}`), "
         f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
+        f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`; "
         "chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
@@ -693,6 +697,7 @@ def write_outputs(
             "cvae_weights": cfg.cvae_weights,
             "view_cvae_weights": cfg.view_cvae_weights,
             "view_classifier_weights": cfg.view_classifier_weights,
+            "completion_weights": cfg.completion_weights,
             "classifier_weights": cfg.classifier_weights,
             "dcog": asdict(cfg.dcog),
             "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),

@@ -23,6 +23,7 @@ import torch
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
+from .completion.weights import LearnedCompletion
 from .contact.annotate import scaled_k
 from .contact.proposer import PATCH_PER_3000, propose_contacts
 from .contact.regions import AVOID_CLEARANCE_M, PointRegion, allowed_points, avoid_mask, contact_mask
@@ -161,6 +162,7 @@ class GraspPipeline:
         left: HandAsset | None = None,
         view_cvae: ContactCVAE | None = None,
         view_classifier: TrainedClassifier | None = None,
+        completion: LearnedCompletion | None = None,
     ):
         if asset.side != "right":
             raise InputError(f"the pipeline's hand must be a right hand, got a {asset.side} one", "hand")
@@ -181,6 +183,8 @@ class GraspPipeline:
         self.classifier = self._for_this_hand(classifier, device)
         #: The classifier for one-sided clouds seen from a known camera, or None (the classifier's).
         self.view_classifier = self._for_this_hand(view_classifier, device)
+        #: The learned guess of a camera view's unseen back, or None (the rim-sphere guess).
+        self.completion = completion
         #: What :meth:`from_weights` loaded (empty for a pipeline built from modules).
         self.weights: list[WeightsInfo] = []
 
@@ -216,17 +220,23 @@ class GraspPipeline:
         left: HandAsset | None = None,
         view_cvae: str | Path | None = "shipped",
         view_classifier: str | Path | None = "shipped",
+        completion: str | Path | None = "shipped",
     ) -> GraspPipeline:
         """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
         or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
         answers), view_cvae and view_classifier (maps and scores of one-sided clouds seen from a
         known camera; None, or 'shipped' where none is shipped: the cvae's and the
-        classifier's); left: a left hand of its own (a user's
+        classifier's), completion (the guess of such a cloud's unseen back; None, or 'shipped'
+        where none is shipped: the rim-sphere guess); left: a left hand of its own (a user's
         MANO_LEFT.pkl), or None for ``hand`` mirrored. Raises the loaders' InputError for a
         missing or bad file."""
         loaded: dict[str, object] = {}
         weights = []
-        parts = (("cvae", cvae, load_cvae), ("classifier", classifier, load_classifier))
+        parts = (
+            ("cvae", cvae, load_cvae),
+            ("classifier", classifier, load_classifier),
+            ("completion", completion, LearnedCompletion.load),
+        )
         if cvae is not None and cvae != "none":
             parts += (("cvae_view", view_cvae, load_cvae),)
         if classifier is not None and classifier != "none":
@@ -236,7 +246,7 @@ class GraspPipeline:
             if path is None:
                 continue
             loaded[part] = load(path, device)
-            module = loaded[part].model if part.startswith("classifier") else loaded[part]
+            module = loaded[part].model if part.startswith(("classifier", "completion")) else loaded[part]
             weights.append(describe_weights(part, str(spec), path, module))
         pipe = cls(
             hand,
@@ -247,6 +257,7 @@ class GraspPipeline:
             left=left,
             view_cvae=loaded.get("cvae_view"),
             view_classifier=loaded.get("classifier_view"),
+            completion=loaded.get("completion"),
         )
         pipe.weights = weights
         return pipe
@@ -269,6 +280,7 @@ class GraspPipeline:
                 dtype=self._dtype,
                 view_cvae=self.view_cvae,
                 view_classifier=self.view_classifier,
+                completion=self.completion,
             )
         return self._left_runner
 
@@ -311,7 +323,7 @@ class GraspPipeline:
             p, scene = mirror_points(p), scene.mirrored()
             contact_region = None if contact_region is None else contact_region.mirrored()
             avoid_region = None if avoid_region is None else avoid_region.mirrored()
-        cloud, _ = scene.completed(p[kept], unit_scale(units))
+        cloud, _ = scene.completed(p[kept], unit_scale(units), self.completion)
         allowed = allowed_points(
             _on_cloud(contact_region, c_in, kept, cloud),
             _on_cloud(avoid_region, a_in, kept, cloud),
@@ -430,7 +442,7 @@ class GraspPipeline:
         p = np.asarray(points, dtype=np.float64)
         c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
         scene = scene or Scene()
-        pts, scene = scene.completed(p[kept], unit_scale(units))
+        pts, scene = scene.completed(p[kept], unit_scale(units), self.completion)
         if scene.seen is not None:
             n = len(scene.seen)
             notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")

@@ -20,4 +20,5 @@ def load_pipeline(settings: Settings) -> GraspPipeline:
         left=cached_hand_asset(settings.mano_left_model, "left") if settings.mano_left_model else None,
         view_cvae=settings.view_cvae_weights,
         view_classifier=settings.view_classifier_weights,
+        completion=settings.completion_weights,
     )

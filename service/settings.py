@@ -42,6 +42,9 @@ class Settings(BaseSettings):
     #: Classifier weights for one-sided clouds with a camera: "shipped" (if the package has them),
     #: a path, or "none" (the classifier's).
     view_classifier_weights: str = "shipped"
+    #: The guess of a camera view's unseen back: "shipped" (if the package has it), a path, or
+    #: "none" (the rim-sphere guess).
+    completion_weights: str = "shipped"
 
     # --- network ---
     host: str = "127.0.0.1"

@@ -134,7 +134,8 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None,
     if view == "camera":  # the pipeline's run draws the map: it holds the CVAE
         from ..pipeline import GraspPipeline
 
-        pipe = GraspPipeline.from_weights(asset, cvae_weights, "shipped", view_cvae=cvae_weights)
+        # The rim-sphere back, as completed_view makes it: the logged runs replay on that cloud.
+        pipe = GraspPipeline.from_weights(asset, cvae_weights, "shipped", view_cvae=cvae_weights, completion=None)
         _STATE.update(pipeline=pipe)
     elif cvae_weights is not None:
         from ..cvae.weights import load_weights

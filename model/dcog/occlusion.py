@@ -25,6 +25,7 @@ function says otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -142,9 +143,14 @@ def rim_points(q: np.ndarray) -> np.ndarray:
     cell of its outline (holes inside it filled), the deepest point, the one nearest where the
     camera's rays graze a convex surface."""
     ab = q[:, :2] / q[:, 2:]
-    gaps = cKDTree(ab).query(ab, k=4)[0][:, 1:].ravel()
+    extent = max(float(np.ptp(ab, axis=0).max()), 1e-12)
+    # Points on one ray (a noisy sensor's repeated returns) lie 0 apart in the image: the spacing
+    # is read between distinct image positions.
+    distinct = np.unique(np.round(ab / (1e-6 * extent)), axis=0) * (1e-6 * extent)
+    gaps = cKDTree(distinct).query(distinct, k=min(4, len(distinct)))[0][:, 1:].ravel()
     gaps = gaps[gaps > 0]
-    cell = SILHOUETTE_CELL_SPACINGS * float(np.median(gaps)) if len(gaps) else 1.0
+    cell = SILHOUETTE_CELL_SPACINGS * float(np.median(gaps)) if len(gaps) else extent
+    cell = max(cell, extent / MAX_CELLS)
     ij = np.floor((ab - ab.min(0)) / cell).astype(int) + 1
     occupied = np.zeros(tuple(ij.max(0) + 2), dtype=bool)
     occupied[ij[:, 0], ij[:, 1]] = True
@@ -185,19 +191,30 @@ def back_depths(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
     return np.maximum(2 * middle - dist, dist + MIN_THICKNESS_M / unit_m)
 
 
-def _backs(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
-    """q: (N, 3) seen points, camera frame -> (N, 3) each moved along its ray to
-    :func:`back_depths`, camera frame."""
-    return q * (back_depths(q, unit_m) / np.linalg.norm(q, axis=1))[:, None]
+class BackGuess(Protocol):
+    """Anything that guesses a view's back as :func:`back_depths` does (a learned one:
+    :class:`model.completion.weights.LearnedCompletion`)."""
+
+    def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray: ...
 
 
-def ray_completion(points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+def _backs(q: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None) -> np.ndarray:
+    """q: (N, 3) seen points, camera frame -> (N, 3) each moved along its ray to its back depth
+    (``guess``'s, or :func:`back_depths`'s when None), camera frame."""
+    depth = back_depths(q, unit_m) if guess is None else guess.back_depths(q, unit_m)
+    return q * (depth / np.linalg.norm(q, axis=1))[:, None]
+
+
+def ray_completion(
+    points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
+) -> np.ndarray:
     """points: (N, 3) what one camera saw; camera: (3,) (same frame and units, ``unit_m`` metres
-    each) -> (N, 3) each point moved along its ray to where the ray leaves the object
-    (:func:`back_depths`): the guessed back."""
+    each) -> (N, 3) each point moved along its ray to where the ray leaves the object, as
+    ``guess`` (a learned completion) says, or the rim sphere (:func:`back_depths`) when None: the
+    guessed back."""
     c = np.asarray(camera, dtype=np.float64)
     rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
-    return _backs(q, unit_m) @ rot + c
+    return _backs(q, unit_m, guess) @ rot + c
 
 
 @dataclass(frozen=True)

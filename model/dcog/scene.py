@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..geometry.farthest import farthest_point_ids
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
-from .occlusion import OcclusionGrid, camera_frame, occluded_depth, ray_completion
+from .occlusion import BackGuess, OcclusionGrid, camera_frame, occluded_depth, ray_completion
 
 #: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
 #: an object point 1 mm inside the hand does.
@@ -105,16 +105,18 @@ class Scene:
         tree = cKDTree(self.avoid)
         return [float(tree.query(np.asarray(v, dtype=np.float64))[0].min()) for v in hands]
 
-    def completed(self, points: np.ndarray, unit_m: float = 1.0) -> tuple[np.ndarray, Scene]:
+    def completed(
+        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
+    ) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
-        the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`; those under a
-        support plane left out), this scene knowing which points were seen). Without a camera:
-        (points, self)."""
+        the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
+        the rim sphere; those under a support plane left out), this scene knowing which points
+        were seen). Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
-        back = ray_completion(p, self.camera, unit_m)
+        back = ray_completion(p, self.camera, unit_m, guess)
         if self.support_plane is not None:  # nothing of the object lies under its table
             back = back[self.support_plane.clearance(back) >= 0]
         return np.concatenate([p, back]), replace(self, seen=p, back=back)

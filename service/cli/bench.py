@@ -53,6 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="classifier weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' "
         "(the classifier's)",
     )
+    g.add_argument(
+        "--completion",
+        default="shipped",
+        help="the guess of a camera view's unseen back: 'shipped' (if any), a path, or 'none' (the rim sphere)",
+    )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
@@ -160,6 +165,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         classifier_weights=weights(args.classifier),
         view_cvae_weights=weights(args.view_cvae),
         view_classifier_weights=weights(args.view_classifier),
+        completion_weights=weights(args.completion),
         pictures=args.pictures,
     )
     notes: list[str] = []

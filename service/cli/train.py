@@ -1,4 +1,5 @@
-"""``graingrasp train cvae|classifier``: train the learned parts on a data-engine run (resumable)."""
+"""``graingrasp train cvae|classifier``: train the learned parts on a data-engine run (resumable);
+``graingrasp train completion-views|completion``: the guess of a camera view's unseen back."""
 
 from __future__ import annotations
 
@@ -133,6 +134,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="probability that an attempt's grasps are judged on a completed one-sided view of its object (default 0)",
     )
     k.set_defaults(func=cmd_classifier)
+    v = tsub.add_parser("completion-views", help="ray-cast views of the training objects for the back-depth network")
+    v.add_argument("--out", required=True, help="output folder (resumes: views already there are kept)")
+    v.add_argument("--views-per-object", type=int, default=3)
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--workers", type=int, default=1, help="processes (each one torch thread)")
+    v.set_defaults(func=cmd_completion_views)
+    b = tsub.add_parser("completion", help="the back-depth network that guesses a camera view's unseen back")
+    b.add_argument("--data", required=True, nargs="+", help="`train completion-views` folders (pooled)")
+    b.add_argument("--out", required=True, help="run directory (best.pt, log.jsonl, summary.json)")
+    b.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--threads", type=int, default=2, help="torch threads")
+    b.set_defaults(func=cmd_completion)
+    pc = tsub.add_parser("publish-completion", help="ship a completion run's weights with their card")
+    pc.add_argument("--views", required=True, nargs="+", help="the views folders it was trained on")
+    pc.add_argument("--run", required=True, help="the `train completion` run directory")
+    pc.add_argument("--dest", default=None, help="default: the package's model/weights/")
+    pc.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
+    pc.set_defaults(func=cmd_publish_completion)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
     pub.add_argument(
@@ -329,4 +351,50 @@ def cmd_cvae(args: argparse.Namespace) -> int:
         m = train_cvae(cfg, progress)
     keys = ("epoch", "train_loss", "val_loss", "prior_mean_contact_dice", "recon_mean_contact_dice")
     print(json.dumps({k: m.get(k) for k in keys}, indent=1))
+    return 0
+
+
+def cmd_completion_views(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from model.completion.dataset import ViewDataConfig, make_views
+    from model.objects.split import object_ids
+
+    ids = object_ids("train")
+    cfg = ViewDataConfig(views_per_object=args.views_per_object, seed=args.seed)
+    with tqdm(total=len(ids) * cfg.views_per_object, desc="views", unit="view") as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        card = make_views(ids, cfg, args.out, workers=args.workers, progress=progress)
+    print(json.dumps(card, indent=1))
+    return 0
+
+
+def cmd_completion(args: argparse.Namespace) -> int:
+    import torch
+
+    from model.completion.train import CompletionTrainConfig, train_completion
+
+    torch.set_num_threads(args.threads)
+    cfg = CompletionTrainConfig(**_given(args, ("epochs", "batch_size", "lr", "seed")))
+    bar, progress = _epoch_bar(cfg.epochs)
+    with bar:
+        summary = train_completion(
+            args.data, args.out, cfg, progress=lambda e, n, row: progress(e, n, row["val_error"])
+        )
+    print(json.dumps(summary["best"], indent=1))
+    return 0
+
+
+def cmd_publish_completion(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from model.weights import WEIGHTS_DIR
+    from model.weights.completion_card import publish_completion
+
+    card = publish_completion([Path(v) for v in args.views], Path(args.run), Path(args.dest or WEIGHTS_DIR), args.note)
+    print(card)
     return 0

@@ -207,6 +207,27 @@ def test_a_camera_adds_the_guessed_back_and_keeps_the_map_to_the_seen_points(ass
     assert np.allclose(run.cloud[:600], view.points)
 
 
+def test_a_learned_completion_guesses_the_back_a_camera_view_is_grasped_with(asset):
+    from model.completion.network import BackDepthNet, CompletionConfig
+    from model.completion.weights import LearnedCompletion
+    from model.dcog.occlusion import ray_completion
+    from model.dcog.scene import Scene
+    from model.objects.views import camera_view
+
+    torch.manual_seed(0)
+    guess = LearnedCompletion(BackDepthNet(CompletionConfig(point_dims=(8, 16), global_dims=(16,), head_dims=(16,))))
+    view = camera_view(trimesh.creation.cylinder(0.03, 0.1), 600, seed=2, camera=np.array([0.3, 0.1, 0.05]))
+    pipe = GraspPipeline(asset, _cvae(), completion=guess)
+    cfg = DCoGConfig(iterations=6, directions=2)
+    run = pipe.run(view.points, config=cfg, scene=Scene.of(camera=view.camera))
+    learned = ray_completion(view.points, view.camera, guess=guess)
+    np.testing.assert_allclose(run.cloud[600:], learned, atol=1e-9)
+    assert np.abs(learned - ray_completion(view.points, view.camera)).max() > 1e-3  # not the rim sphere's
+    # the maps of /contact_maps read the same completed cloud
+    maps = pipe.contact_maps(view.points, camera=view.camera)
+    assert maps.labels.shape == (1, 600)
+
+
 def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):
     """With a camera the maps come from the view CVAE (on the cloud with its guessed back), in
     contact_maps and in a run alike; whole clouds keep the whole-cloud CVAE."""

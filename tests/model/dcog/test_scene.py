@@ -126,6 +126,24 @@ def test_the_unseen_back_of_symmetric_objects_is_guessed_along_each_ray():
         np.testing.assert_allclose(ray_completion(view.points * 1000, camera * 1000, 0.001), back * 1000, atol=1e-6)
 
 
+def test_repeated_returns_along_one_ray_still_give_a_back():
+    # A noisy sensor that sees little of an object returns some rays several times at several
+    # depths: those points lie 0 apart in the image, which must not be read as its point spacing.
+    mesh = trimesh.creation.cylinder(0.03, 0.1)
+    camera = np.array([0.3, 0.1, 0.05])
+    view = camera_view(mesh, 1000, seed=3, camera=camera)
+    ray = view.points - camera
+    unit = ray / np.linalg.norm(ray, axis=1, keepdims=True)
+    repeated = np.concatenate([view.points + k * 0.001 * unit for k in range(4)])
+    back = ray_completion(repeated, camera)
+    assert np.isfinite(back).all()
+    assert (np.linalg.norm(back - camera, axis=1) > np.linalg.norm(repeated - camera, axis=1)).all()
+    # the back of the cloud without the repeats, but for its rim: now the deepest repeats, 3 mm
+    # further, which puts each chord's middle 3 mm and its far end 6 mm further
+    shift = np.linalg.norm(back[:1000] - ray_completion(view.points, camera), axis=1)
+    assert np.median(shift) == pytest.approx(0.006, abs=0.0005)
+
+
 def test_the_guessed_back_of_an_unsymmetric_object_stays_near_it():
     ell = trimesh.util.concatenate(
         [

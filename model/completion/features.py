@@ -1,0 +1,50 @@
+"""What the back-depth network reads of a view, and how its output turns back into depths.
+
+A view is normalised to be read the same at any size, distance and orientation: the seen points
+in the camera frame (:func:`model.dcog.occlusion.camera_frame`, z from the camera towards the
+cloud's centroid), centred on their centroid and divided by their RMS radius ``s``. Per point the
+network reads that position, its ray's direction (perspective: a near camera's rays fan out), and
+the rim-sphere guess of the object's thickness along the ray (:func:`model.dcog.occlusion.
+back_depths`), so that it learns a correction to a guess that is already right for spheres and
+cans. It answers the thickness along the ray, in units of ``s``.
+
+Frames and units: the caller's camera frame, metres (``unit_m`` converts), unless said otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dcog.occlusion import MIN_THICKNESS_M, back_depths
+
+#: Per-point inputs: centred, scaled position (3), ray direction (3), guessed thickness (1).
+N_FEATURES = 7
+
+
+@dataclass(frozen=True)
+class ViewFeatures:
+    """features: (N, N_FEATURES) float32; dist: (N,) each point's distance from the camera;
+    scale: s, the view's RMS radius (same units as dist)."""
+
+    features: np.ndarray
+    dist: np.ndarray
+    scale: float
+
+
+def view_features(q: np.ndarray, unit_m: float = 1.0) -> ViewFeatures:
+    """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each)."""
+    q = np.asarray(q, dtype=np.float64)
+    dist = np.linalg.norm(q, axis=1)
+    centred = q - q.mean(0)
+    scale = max(float(np.sqrt((centred**2).sum(1).mean())), 1e-9)
+    guess = (back_depths(q, unit_m) - dist) / scale
+    f = np.concatenate([centred / scale, q / dist[:, None], guess[:, None]], axis=1)
+    return ViewFeatures(f.astype(np.float32), dist, scale)
+
+
+def depths_from_thickness(thickness: np.ndarray, vf: ViewFeatures, unit_m: float = 1.0) -> np.ndarray:
+    """thickness: (N,) the network's answer, units of vf.scale -> (N,) back depths from the camera
+    (caller units), at least MIN_THICKNESS_M behind the seen point."""
+    return vf.dist + np.maximum(np.asarray(thickness, dtype=np.float64) * vf.scale, MIN_THICKNESS_M / unit_m)

@@ -1,0 +1,57 @@
+"""The back-depth network's weights file (``completion.pt``) and the guess it makes of a view.
+
+:class:`LearnedCompletion` holds a loaded network and answers, for one view's seen points, how far
+from the camera each point's ray leaves the object: the drop-in for the rim-sphere guess of
+:func:`model.dcog.occlusion.back_depths`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from ..io.weights import check_format, load_state, read_blob, save_blob
+from .features import depths_from_thickness, view_features
+from .network import BackDepthNet, CompletionConfig
+
+WEIGHTS_FORMAT = "graingrasp-completion-1"
+#: The view's shape is read from this many of its points (as in training), whatever its size.
+SHAPE_POINTS = 1024
+
+
+def save_weights(path: str | Path, model: BackDepthNet, extra: dict | None = None) -> None:
+    save_blob(path, WEIGHTS_FORMAT, model.cfg.to_dict(), model.state_dict(), extra)
+
+
+class LearnedCompletion:
+    """A trained back-depth network, in eval mode on ``device``."""
+
+    def __init__(self, model: BackDepthNet, device: str = "cpu"):
+        self.model = model.to(device).eval()
+        self.device = device
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "cpu") -> LearnedCompletion:
+        blob = read_blob(path, "completion network", device)
+        check_format(blob, WEIGHTS_FORMAT, path, "completion network")
+        try:
+            model = BackDepthNet(CompletionConfig.from_dict(blob["config"]))
+        except TypeError as exc:
+            raise InputError(f"{Path(path).name} has an unknown completion config: {exc}", "weights") from None
+        load_state(model, blob["state_dict"], path, "completion network")
+        return cls(model, device)
+
+    def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+        """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> (N,)
+        how far from the camera each point's ray leaves the object, at least MIN_THICKNESS_M
+        behind the point."""
+        vf = view_features(q, unit_m)
+        x = torch.as_tensor(vf.features, device=self.device)[None]
+        # A fixed spread of points reads the shape, so the answer is the same on every call.
+        ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
+        with torch.no_grad():
+            t = self.model(x, x[:, torch.as_tensor(ids, device=self.device)])[0].cpu().numpy()
+        return depths_from_thickness(t, vf, unit_m)

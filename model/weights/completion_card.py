@@ -1,0 +1,86 @@
+"""The card of the shipped back-depth network (``completion.pt``), written from the run that made it.
+
+Everything in it is read from files the commands wrote: the views folder's ``completion_card.json``,
+the training run's ``summary.json`` and ``log.jsonl``. It sits beside MODEL_CARD.md (which the
+CVAE and classifier publish writes) as COMPLETION_CARD.md.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..completion.dataset import CARD_NAME
+from ..errors import InputError
+from . import SHIPPED, WEIGHTS_DIR
+from .card import read_json
+
+CARD_FILE = "COMPLETION_CARD.md"
+
+
+def completion_commands(data: Sequence[dict], summary: dict) -> list[str]:
+    """The command lines that remake the views and the training from their own settings."""
+    names = ["VIEWS"] if len(data) == 1 else [f"VIEWS_{i + 1}" for i in range(len(data))]
+    lines = [
+        f"graingrasp train completion-views --out {n} --views-per-object {d['config']['views_per_object']} "
+        f"--seed {d['config']['seed']} --workers 2"
+        for n, d in zip(names, data, strict=True)
+    ]
+    c = summary["config"]
+    lines.append(
+        f"graingrasp train completion --data {' '.join(names)} --out runs/completion --epochs {c['epochs']} "
+        f"--batch-size {c['batch_size']} --lr {c['lr']} --seed {c['seed']}"
+    )
+    lines.append(f"graingrasp train publish-completion --views {' '.join(names)} --run runs/completion")
+    return lines
+
+
+def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ()) -> str:
+    data = [read_json(Path(v) / CARD_NAME) for v in views]
+    summary = read_json(run / "summary.json")
+    best = summary["best"]
+    cfg = data[0]["config"]
+    lines = [
+        "# Model card: the back-depth network (`completion.pt`)",
+        "",
+        "It guesses how deep an object runs behind each point a single depth camera saw of it, along",
+        "the camera's ray: the unseen back that DCoG keeps the hand out of and the CVAE and classifier",
+        "read, for clouds that come with a camera position. Without it the service falls back to the",
+        "rim-sphere guess (model.dcog.occlusion.back_depths), which is also one of its inputs.",
+        "",
+        f"- Network: a PointNet over the view's points (model.completion.network, "
+        f"{summary['parameters']:,} parameters): per-point features, their max over the view, a per-point head; "
+        "it answers a correction to the rim-sphere thickness.",
+        f"- Data: {sum(d['views'] for d in data):,} views of the {data[0]['objects']} training-split objects "
+        f"(pybullet_data and trimesh primitives; no test object), {cfg['views_per_object']} per object, each "
+        "posed and seen as a data-engine attempt is (random scale and pose, a random camera 3-6 bounding radii "
+        "away, half the views with 1-2 mm of depth noise and 3 % strays, statistical outliers dropped), "
+        f"{cfg['keep']} of its points kept; the truth ray-cast on the mesh (where each ray leaves it).",
+        f"- Training: L1 on the thickness in units of the view's RMS radius, views turned about the camera "
+        f"axis and mirrored; {summary['train_views']} training and {summary['val_views']} validation views "
+        "(the shared object split, model.data.splits).",
+        f"- Kept: epoch {best['epoch']} of {summary['config']['epochs']}, the lowest validation error: "
+        f"{best['val_error']:.3f} against the rim-sphere guess's {best['val_guess_error']:.3f} "
+        f"(mean |error|, RMS radii; {100 * (1 - best['val_error'] / best['val_guess_error']):.0f} % less).",
+        "",
+        "Made by:",
+        "",
+        "```sh",
+        *completion_commands(data, summary),
+        "```",
+    ]
+    if notes:
+        lines += ["", "Notes:", "", *[f"- {n}" for n in notes]]
+    return "\n".join(lines) + "\n"
+
+
+def publish_completion(views: Sequence[Path], run: Path, dest: Path = WEIGHTS_DIR, notes: Sequence[str] = ()) -> Path:
+    """Copy the run's best weights into ``dest`` as completion.pt and write COMPLETION_CARD.md there."""
+    if not (run / "best.pt").is_file():
+        raise InputError(f"{run} holds no best.pt: is it a finished `graingrasp train completion` run?", "run")
+    card = completion_card(views, run, notes)
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(run / "best.pt", dest / SHIPPED["completion"])
+    (dest / CARD_FILE).write_text(card)
+    return dest / CARD_FILE

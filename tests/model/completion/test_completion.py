@@ -1,0 +1,128 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.completion.dataset import CARD_NAME, ViewDataConfig, load_views, make_views, view_example
+from model.completion.features import depths_from_thickness, view_features
+from model.completion.network import BackDepthNet, CompletionConfig
+from model.completion.train import CompletionTrainConfig, _turn, train_completion
+from model.completion.weights import LearnedCompletion, save_weights
+from model.dcog.occlusion import MIN_THICKNESS_M, back_depths, camera_frame, ray_completion
+from model.errors import InputError
+from model.objects.views import camera_view
+from model.weights.completion_card import publish_completion
+
+SMALL = ViewDataConfig(points=600, keep=128, views_per_object=2)
+
+
+def _view(mesh, camera, n=1500, seed=1):
+    v = camera_view(mesh, n, seed=seed, camera=np.array(camera))
+    return v, camera_frame(v.points, v.camera)[1]
+
+
+def test_features_read_a_view_the_same_at_any_size_and_in_any_unit():
+    v, q = _view(trimesh.creation.cylinder(0.03, 0.1), [0.3, 0.1, 0.05])
+    a, b, mm = view_features(q), view_features(2 * q), view_features(1000 * q, 0.001)
+    np.testing.assert_allclose(a.features, mm.features, atol=1e-5)
+    # twice the size reads the same, but for the guess's 5 mm floor, which is in metres
+    np.testing.assert_allclose(a.features[:, :6], b.features[:, :6], atol=1e-5)
+    free = a.features[:, -1] * a.scale > 2 * MIN_THICKNESS_M
+    assert free.mean() > 0.5
+    np.testing.assert_allclose(a.features[free, -1], b.features[free, -1], atol=1e-5)
+    assert b.scale == pytest.approx(2 * a.scale)
+    # the last feature is the rim sphere's thickness; turned back into depths it is that guess
+    np.testing.assert_allclose(depths_from_thickness(a.features[:, -1], a), back_depths(q), atol=1e-6)
+
+
+def test_a_thickness_turns_into_a_depth_at_least_the_minimum_behind_the_point():
+    v, q = _view(trimesh.creation.icosphere(3, 0.04), [0.0, 0.2, 0.1])
+    vf = view_features(q)
+    d = depths_from_thickness(np.zeros(len(q)), vf)
+    np.testing.assert_allclose(d, vf.dist + MIN_THICKNESS_M)
+
+
+def test_a_sphere_views_truth_is_its_chord_along_each_ray():
+    ex = view_example("prim/sphere_d060mm", 7, ViewDataConfig(points=800, keep=200))
+    known = np.isfinite(ex["thickness"])
+    assert known.mean() > 0.9  # strays and misses aside, every ray has its truth
+    thickness_m = ex["thickness"][known] * float(ex["scale"])
+    # a random scale is drawn, but no chord of a sphere is longer than its diameter (scaled at most 2x)
+    assert (thickness_m >= -1e-6).all() and thickness_m.max() < 0.13
+    # on a sphere the rim-sphere guess is right wherever the camera saw the rim
+    guess = ex["features"][known, -1]
+    assert np.median(np.abs(guess - ex["thickness"][known])) < 0.15
+
+
+def test_views_are_written_once_and_a_run_resumes(tmp_path):
+    ids = ["prim/box_050x050x050mm", "prim/sphere_d040mm"]
+    card = make_views(ids, SMALL, tmp_path)
+    assert card["views"] == 4
+    first = {f.name: f.stat().st_mtime_ns for f in (tmp_path / "views").iterdir()}
+    make_views(ids, SMALL, tmp_path)  # nothing left to do
+    assert {f.name: f.stat().st_mtime_ns for f in (tmp_path / "views").iterdir()} == first
+    views = load_views(tmp_path)
+    assert {v["object_id"] for v in views} == set(ids)
+    assert all(v["features"].shape == (128, 7) for v in views)
+    # the same seed makes the same view
+    assert json.loads((tmp_path / CARD_NAME).read_text())["views"] == 4
+    np.testing.assert_array_equal(
+        view_example(ids[0], 5, SMALL)["features"], view_example(ids[0], 5, SMALL)["features"]
+    )
+    with pytest.raises(InputError, match="made with"):
+        make_views(ids, ViewDataConfig(points=600, keep=64), tmp_path)
+    with pytest.raises(InputError, match="no views"):
+        load_views(tmp_path / "empty")
+
+
+def test_turning_a_view_about_the_camera_axis_keeps_depths_and_guesses():
+    x = torch.randn(3, 50, 7)
+    y = _turn(x, torch.Generator().manual_seed(0))
+    np.testing.assert_allclose(y[..., 2], x[..., 2])
+    np.testing.assert_allclose(y[..., 5:], x[..., 5:])
+    np.testing.assert_allclose(y[..., 0:3].norm(dim=-1), x[..., 0:3].norm(dim=-1), rtol=1e-5)
+    np.testing.assert_allclose(y[..., 3:6].norm(dim=-1), x[..., 3:6].norm(dim=-1), rtol=1e-5)
+
+
+def test_training_keeps_its_best_epoch_and_the_weights_guess_a_back(tmp_path):
+    # prim/sphere_d040mm is a validation object under the shared split; the boxes train
+    ids = ["prim/box_050x050x050mm", "prim/box_060x060x060mm", "prim/sphere_d040mm"]
+    from model.data.splits import is_validation_object
+
+    assert [is_validation_object(i, 0.5) for i in ids].count(True) in (1, 2)
+    make_views(ids, SMALL, tmp_path / "views")
+    s = train_completion(
+        [tmp_path / "views"], tmp_path / "run", CompletionTrainConfig(epochs=2, batch_size=2, val_fraction=0.5)
+    )
+    log = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in log] == [1, 2]
+    assert s["best"]["val_error"] == min(r["val_error"] for r in log)
+    guess = LearnedCompletion.load(tmp_path / "run" / "best.pt")
+    v, q = _view(trimesh.creation.box((0.05, 0.04, 0.03)), [0.2, 0.15, 0.1], n=800)
+    d = guess.back_depths(q)
+    dist = np.linalg.norm(q, axis=1)
+    assert d.shape == (len(q),) and (d >= dist + MIN_THICKNESS_M - 1e-9).all()
+    np.testing.assert_allclose(guess.back_depths(q), d)  # the same answer every time
+    np.testing.assert_allclose(guess.back_depths(q * 1000, 0.001), d * 1000, rtol=1e-4)
+    back = ray_completion(v.points, v.camera, guess=guess)
+    np.testing.assert_allclose(np.linalg.norm(back - v.camera, axis=1), d, rtol=1e-6)
+    # published with a card that names how it was made and what it measured
+    card = publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest", ["a note"]).read_text()
+    assert LearnedCompletion.load(tmp_path / "dest" / "completion.pt").model.cfg == guess.model.cfg
+    assert "graingrasp train completion-views --out VIEWS --views-per-object 2 --seed 0" in card
+    assert "graingrasp train completion --data VIEWS --out runs/completion --epochs 2 --batch-size 2" in card
+    assert f"epoch {s['best']['epoch']} of 2" in card and f"{s['best']['val_error']:.3f}" in card and "- a note" in card
+    with pytest.raises(InputError, match="best.pt"):
+        publish_completion([tmp_path / "views"], tmp_path / "nothing", tmp_path / "dest")
+
+
+def test_a_foreign_or_broken_weights_file_is_refused(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError):
+        LearnedCompletion.load(bad)
+    path = tmp_path / "ok.pt"
+    save_weights(path, BackDepthNet(CompletionConfig(point_dims=(8, 16), global_dims=(16,), head_dims=(16,))))
+    assert LearnedCompletion.load(path).model.cfg.point_dims == (8, 16)
