@@ -246,6 +246,9 @@ def model_card(
             if view_classifier_run is not None
             else []
         ),
+        "- `completion.pt`, where it ships: the network that guesses a camera view's unseen back "
+        "(`model.completion`); `graingrasp train publish-completion` ships it with its own card, "
+        "`COMPLETION_CARD.md`.",
         "",
         "## Data",
         "",

@@ -7,6 +7,7 @@ CVAE and classifier publish writes) as COMPLETION_CARD.md.
 
 from __future__ import annotations
 
+import json
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +41,7 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ())
     data = [read_json(Path(v) / CARD_NAME) for v in views]
     summary = read_json(run / "summary.json")
     best = summary["best"]
+    log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines() if x.strip()]
     cfg = data[0]["config"]
     lines = [
         "# Model card: the back-depth network (`completion.pt`)",
@@ -62,7 +64,8 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ())
         "(the shared object split, model.data.splits).",
         f"- Kept: epoch {best['epoch']} of {summary['config']['epochs']}, the lowest validation error: "
         f"{best['val_error']:.3f} against the rim-sphere guess's {best['val_guess_error']:.3f} "
-        f"(mean |error|, RMS radii; {100 * (1 - best['val_error'] / best['val_guess_error']):.0f} % less).",
+        f"(mean |error|, RMS radii; {100 * (1 - best['val_error'] / best['val_guess_error']):.0f} % less); "
+        f"training took {log[-1]['seconds'] / 60:.0f} min.",
         "",
         "Made by:",
         "",

@@ -166,11 +166,15 @@ def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
 def test_from_weights_is_the_one_constructor(asset, tmp_path):
     shipped = GraspPipeline.from_weights(asset)
     assert shipped.cvae is not None and shipped.classifier is not None
-    assert [w.part for w in shipped.weights] == ["cvae", "classifier", "classifier_view"]
-    assert shipped.view_classifier is not None and shipped.view_cvae is None
+    assert [w.part for w in shipped.weights] == ["cvae", "classifier", "completion", "classifier_view"]
+    assert shipped.view_classifier is not None and shipped.view_cvae is None and shipped.completion is not None
     assert all(len(w.sha256) == 16 and w.parameters > 1000 and w.source == "shipped" for w in shipped.weights)
-    bare = GraspPipeline.from_weights(asset, None, "none")
-    assert bare.cvae is None and bare.classifier is None and bare.weights == []
+    # the learned back serves geometric maps too; each part is turned off on its own
+    geometric = GraspPipeline.from_weights(asset, None, "none")
+    assert geometric.cvae is None and geometric.classifier is None and geometric.completion is not None
+    assert [w.part for w in geometric.weights] == ["completion"]
+    bare = GraspPipeline.from_weights(asset, None, "none", completion="none")
+    assert bare.completion is None and bare.weights == []
     bad = tmp_path / "cvae.pt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(InputError):

@@ -32,7 +32,7 @@ def test_health_and_info(server):
     assert info["hand_model"] == {"name": "builtin", "hash": asset.hash, "vertices": asset.num_vertices}
     # The shipped weights, loaded once at start-up, named by content hash.
     parts = {w["part"]: w for w in info["weights"]}
-    assert set(parts) == {"cvae", "classifier", "classifier_view"} and info["contact_maps"] == "cvae"
+    assert set(parts) == {"cvae", "classifier", "completion", "classifier_view"} and info["contact_maps"] == "cvae"
     assert info["e_net"] is True
     for part, w in parts.items():
         digest = hashlib.sha256(shipped_weights(part).read_bytes()).hexdigest()[:16]

@@ -126,3 +126,34 @@ def test_a_foreign_or_broken_weights_file_is_refused(tmp_path):
     path = tmp_path / "ok.pt"
     save_weights(path, BackDepthNet(CompletionConfig(point_dims=(8, 16), global_dims=(16,), head_dims=(16,))))
     assert LearnedCompletion.load(path).model.cfg.point_dims == (8, 16)
+
+
+def test_the_shipped_network_guesses_unseen_backs_better_than_the_rim_sphere():
+    from model.objects.views import exit_distances
+    from model.weights import shipped_weights
+
+    guess = LearnedCompletion.load(shipped_weights("completion"))
+    ell = trimesh.util.concatenate(
+        [
+            trimesh.creation.box((0.12, 0.03, 0.03)),
+            trimesh.creation.box((0.03, 0.03, 0.09), [[1, 0, 0, 0.045], [0, 1, 0, 0], [0, 0, 1, 0.045], [0, 0, 0, 1]]),
+        ]
+    )
+    tilt = trimesh.transformations.rotation_matrix(0.5, [0.2, 1, 0.4])
+    shapes = [
+        (ell, [0.3, 0.2, 0.1]),
+        (ell, [-0.1, 0.35, -0.2]),
+        (trimesh.creation.box((0.14, 0.06, 0.02)).apply_transform(tilt), [0.1, 0.3, 0.25]),
+        (trimesh.creation.annulus(0.02, 0.04, 0.05), [0.25, 0.05, 0.2]),  # a ring: a hole the rim cannot see
+        (trimesh.creation.capsule(0.1, 0.025).apply_transform(tilt), [-0.3, 0.1, 0.15]),
+    ]
+    rim_err, learned_err = [], []
+    for k, (mesh, camera) in enumerate(shapes):
+        view = camera_view(mesh, 3000, seed=k, camera=np.array(camera))
+        far = exit_distances(mesh, view.camera, view.points[::5])
+        for out, g in ((rim_err, None), (learned_err, guess)):
+            back = ray_completion(view.points, view.camera, guess=g)[::5]
+            out.append(np.nanmedian(np.abs(np.linalg.norm(back - view.camera, axis=1) - far)))
+    rim_err, learned_err = np.array(rim_err), np.array(learned_err)
+    assert np.median(learned_err) < 0.75 * np.median(rim_err), (rim_err, learned_err)
+    assert (learned_err < rim_err + 0.002).all(), (rim_err, learned_err)
