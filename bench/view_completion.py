@@ -40,12 +40,13 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--completion", default=None, help="weights of a learned completion to measure beside it")
     ap.add_argument("--seed", type=int, default=0, help="the benchmark seed whose views are measured")
+    ap.add_argument("--turns", type=int, default=1, help="turned copies the learned guess averages")
     args = ap.parse_args()
     learned = None
     if args.completion:
         from model.completion.weights import LearnedCompletion
 
-        learned = LearnedCompletion.load(args.completion)
+        learned = LearnedCompletion.load(args.completion, turns=args.turns)
     cfg = BenchmarkConfig(seed=args.seed)
     per_case, errors, learned_errors = [], [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):

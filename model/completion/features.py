@@ -44,6 +44,23 @@ def view_features(q: np.ndarray, unit_m: float = 1.0) -> ViewFeatures:
     return ViewFeatures(f.astype(np.float32), dist, scale)
 
 
+def turned(x, angle, mirror):
+    """x: (B, N, N_FEATURES) torch features; angle: (B,) radians about the camera axis; mirror: (B,)
+    bool, x mirrored first -> the same views as a camera turned about its axis would read them
+    (the thickness behind each point does not change)."""
+    import torch
+
+    c, s = torch.cos(angle), torch.sin(angle)
+    flip = torch.where(mirror, -1.0, 1.0).to(x.dtype)
+    rot = torch.zeros(x.shape[0], 3, 3, dtype=x.dtype)
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c * flip, -s, s * flip, c, 1.0
+    rot = rot.to(x.device)
+    out = x.clone()
+    out[..., 0:3] = x[..., 0:3] @ rot.transpose(1, 2)
+    out[..., 3:6] = x[..., 3:6] @ rot.transpose(1, 2)
+    return out
+
+
 def depths_from_thickness(thickness: np.ndarray, vf: ViewFeatures, unit_m: float = 1.0) -> np.ndarray:
     """thickness: (N,) the network's answer, units of vf.scale -> (N,) back depths from the camera
     (caller units), at least MIN_THICKNESS_M behind the seen point."""

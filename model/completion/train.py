@@ -22,7 +22,8 @@ import torch
 from ..data.splits import is_validation_object
 from ..errors import InputError
 from .dataset import load_views
-from .network import BackDepthNet, CompletionConfig
+from .features import turned
+from .network import BackDepthNet, CompletionConfig, neighbours
 from .weights import save_weights
 
 
@@ -38,22 +39,26 @@ class CompletionTrainConfig:
 def _turn(x: torch.Tensor, g: torch.Generator) -> torch.Tensor:
     """x: (B, N, 7) features -> the same views turned about the camera axis, half mirrored in x."""
     B = x.shape[0]
-    a = torch.rand(B, generator=g) * 2 * np.pi
-    c, s = torch.cos(a), torch.sin(a)
-    flip = torch.where(torch.rand(B, generator=g) < 0.5, -1.0, 1.0)
-    rot = torch.zeros(B, 3, 3)
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c * flip, -s, s * flip, c, 1.0
-    out = x.clone()
-    out[..., 0:3] = x[..., 0:3] @ rot.transpose(1, 2)
-    out[..., 3:6] = x[..., 3:6] @ rot.transpose(1, 2)
-    return out
+    return turned(x, torch.rand(B, generator=g) * 2 * np.pi, torch.rand(B, generator=g) < 0.5)
 
 
-def _errors(model: BackDepthNet, x: torch.Tensor, t: torch.Tensor) -> tuple[float, float]:
+def _neighbourhoods(x: torch.Tensor, k: int) -> torch.Tensor | None:
+    """x: (V, N, 7) views -> (V, N, k) each point's neighbours (None when k is 0). Turning a view
+    about the camera axis keeps them, so they are found once."""
+    if not k:
+        return None
+    return torch.cat([neighbours(x[i : i + 64, :, :3], x[i : i + 64, :, :3], k) for i in range(0, len(x), 64)])
+
+
+def _errors(
+    model: BackDepthNet, x: torch.Tensor, t: torch.Tensor, nb: torch.Tensor | None = None
+) -> tuple[float, float]:
     """-> (mean |error| of the network, of the rim-sphere guess), RMS-radius units, known rays only."""
     model.eval()
     with torch.no_grad():
-        pred = torch.cat([model(x[i : i + 64]) for i in range(0, len(x), 64)])
+        pred = torch.cat(
+            [model(x[i : i + 64], nb=None if nb is None else nb[i : i + 64]) for i in range(0, len(x), 64)]
+        )
     known = torch.isfinite(t)
     return float((pred - t).abs()[known].mean()), float((x[..., -1] - t).abs()[known].mean())
 
@@ -82,6 +87,7 @@ def train_completion(
 
     xt, tt = stack(train)
     xv, tv = stack(val)
+    nbt, nbv = _neighbourhoods(xt, net.local_k), _neighbourhoods(xv, net.local_k)
     torch.manual_seed(cfg.seed)
     g = torch.Generator().manual_seed(cfg.seed)
     model = BackDepthNet(net)
@@ -100,13 +106,14 @@ def train_completion(
             idx = order[i : i + cfg.batch_size]
             x, t = _turn(xt[idx], g), tt[idx]
             known = torch.isfinite(t)
-            loss = (model(x) - t.nan_to_num()).abs()[known].mean()
+            pred = model(x, nb=None if nbt is None else nbt[idx])
+            loss = (pred - t.nan_to_num()).abs()[known].mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
             losses.append(float(loss.detach()))
         sched.step()
-        err, guess = _errors(model, xv, tv)
+        err, guess = _errors(model, xv, tv, nbv)
         row = {
             "epoch": epoch,
             "train_loss": float(np.mean(losses)),

@@ -14,7 +14,7 @@ import torch
 
 from ..errors import InputError
 from ..io.weights import check_format, load_state, read_blob, save_blob
-from .features import depths_from_thickness, view_features
+from .features import depths_from_thickness, turned, view_features
 from .network import BackDepthNet, CompletionConfig
 
 WEIGHTS_FORMAT = "graingrasp-completion-1"
@@ -27,14 +27,19 @@ def save_weights(path: str | Path, model: BackDepthNet, extra: dict | None = Non
 
 
 class LearnedCompletion:
-    """A trained back-depth network, in eval mode on ``device``."""
+    """A trained back-depth network, in eval mode on ``device``. turns: how many copies of a view,
+    turned about the camera axis (every other one mirrored), it reads and averages; the network
+    is not exactly blind to such a turn, and the mean of its answers is steadier than one."""
 
-    def __init__(self, model: BackDepthNet, device: str = "cpu"):
+    def __init__(self, model: BackDepthNet, device: str = "cpu", turns: int = 1):
+        if turns < 1:
+            raise InputError(f"turns is {turns}: the network reads a view at least once", "turns")
         self.model = model.to(device).eval()
         self.device = device
+        self.turns = turns
 
     @classmethod
-    def load(cls, path: str | Path, device: str = "cpu") -> LearnedCompletion:
+    def load(cls, path: str | Path, device: str = "cpu", turns: int = 1) -> LearnedCompletion:
         blob = read_blob(path, "completion network", device)
         check_format(blob, WEIGHTS_FORMAT, path, "completion network")
         try:
@@ -42,7 +47,7 @@ class LearnedCompletion:
         except TypeError as exc:
             raise InputError(f"{Path(path).name} has an unknown completion config: {exc}", "weights") from None
         load_state(model, blob["state_dict"], path, "completion network")
-        return cls(model, device)
+        return cls(model, device, turns)
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
         """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> (N,)
@@ -50,8 +55,10 @@ class LearnedCompletion:
         behind the point."""
         vf = view_features(q, unit_m)
         x = torch.as_tensor(vf.features, device=self.device)[None]
+        j = torch.arange(self.turns)
+        x = turned(x.expand(self.turns, -1, -1), 2 * np.pi * j / self.turns, j % 2 == 1)
         # A fixed spread of points reads the shape, so the answer is the same on every call.
         ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
         with torch.no_grad():
-            t = self.model(x, x[:, torch.as_tensor(ids, device=self.device)])[0].cpu().numpy()
+            t = self.model(x, x[:, torch.as_tensor(ids, device=self.device)]).mean(0).cpu().numpy()
         return depths_from_thickness(t, vf, unit_m)

@@ -32,6 +32,7 @@ def completion_commands(data: Sequence[dict], summary: dict) -> list[str]:
     lines.append(
         f"graingrasp train completion --data {' '.join(names)} --out runs/completion --epochs {c['epochs']} "
         f"--batch-size {c['batch_size']} --lr {c['lr']} --seed {c['seed']}"
+        + (f" --local-k {k}" if (k := summary["network"].get("local_k", 0)) else "")
     )
     lines.append(f"graingrasp train publish-completion --views {' '.join(names)} --run runs/completion")
     return lines

@@ -147,6 +147,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
     b.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
     b.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--local-k", type=int, default=0, help="neighbours each point reads (0: the view-wide shape only)")
     b.add_argument("--threads", type=int, default=2, help="torch threads")
     b.set_defaults(func=cmd_completion)
     pc = tsub.add_parser("publish-completion", help="ship a completion run's weights with their card")
@@ -376,14 +377,19 @@ def cmd_completion_views(args: argparse.Namespace) -> int:
 def cmd_completion(args: argparse.Namespace) -> int:
     import torch
 
+    from model.completion.network import CompletionConfig
     from model.completion.train import CompletionTrainConfig, train_completion
+    from model.errors import InputError
 
+    if args.local_k < 0:
+        raise InputError(f"--local-k is {args.local_k}: give 0 or more neighbours", "local_k")
     torch.set_num_threads(args.threads)
     cfg = CompletionTrainConfig(**_given(args, ("epochs", "batch_size", "lr", "seed")))
+    net = CompletionConfig(local_k=args.local_k)
     bar, progress = _epoch_bar(cfg.epochs)
     with bar:
         summary = train_completion(
-            args.data, args.out, cfg, progress=lambda e, n, row: progress(e, n, row["val_error"])
+            args.data, args.out, cfg, net, progress=lambda e, n, row: progress(e, n, row["val_error"])
         )
     print(json.dumps(summary["best"], indent=1))
     return 0

@@ -118,6 +118,64 @@ def test_training_keeps_its_best_epoch_and_the_weights_guess_a_back(tmp_path):
         publish_completion([tmp_path / "views"], tmp_path / "nothing", tmp_path / "dest")
 
 
+def test_neighbourhoods_leave_the_point_itself_out():
+    from model.completion.network import neighbours
+
+    ref = torch.tensor([[[0.0, 0, 0], [1, 0, 0], [3, 0, 0], [0, 2, 0]]])
+    idx = neighbours(ref, ref, 2)[0]
+    assert [set(r.tolist()) for r in idx] == [{1, 3}, {0, 2}, {1, 0}, {0, 1}]
+    # a query off the shape's points reads its own nearest ones
+    assert set(neighbours(torch.tensor([[[2.9, 0.0, 0]]]), ref, 2)[0, 0].tolist()) == {2, 1}
+
+
+def test_a_local_network_answers_a_shape_point_the_same_as_any_other(tmp_path):
+    torch.manual_seed(0)
+    model = BackDepthNet(CompletionConfig(local_k=8)).eval()
+    x = torch.randn(1, 300, 7)
+    with torch.no_grad():
+        alone = model(x[:, :100])
+        within = model(x, x[:, :100])[:, :100]
+        moved = model(x[:, :100] + torch.tensor([0, 0, 0, 0, 0, 0, 0.5]))  # a thicker guess
+    np.testing.assert_allclose(within, alone, atol=1e-6)
+    assert not torch.allclose(moved, alone)
+    save_weights(tmp_path / "local.pt", model)
+    loaded = LearnedCompletion.load(tmp_path / "local.pt").model
+    assert loaded.cfg.local_k == 8
+    with torch.no_grad():
+        np.testing.assert_allclose(loaded(x[:, :100]), alone, atol=1e-6)
+
+
+def test_turned_reads_of_a_view_are_averaged():
+    from model.completion.features import turned
+
+    torch.manual_seed(0)
+    model = BackDepthNet(CompletionConfig(local_k=8)).eval()
+    v, q = _view(trimesh.creation.box((0.05, 0.04, 0.03)), [0.2, 0.15, 0.1], n=400)
+    vf = view_features(q)
+    x = torch.as_tensor(vf.features)[None]
+    with torch.no_grad():
+        reads = [model(turned(x, torch.tensor([a]), torch.tensor([m])))[0] for a, m in ((0.0, False), (np.pi, True))]
+    two = LearnedCompletion(model, turns=2).back_depths(q)
+    np.testing.assert_allclose(two, depths_from_thickness(torch.stack(reads).mean(0).numpy(), vf), rtol=1e-5)
+    np.testing.assert_allclose(LearnedCompletion(model).back_depths(q), depths_from_thickness(reads[0].numpy(), vf), rtol=1e-5)
+    with pytest.raises(InputError, match="turns"):
+        LearnedCompletion(model, turns=0)
+
+
+def test_a_local_network_trains_and_its_card_names_the_neighbours(tmp_path):
+    ids = ["prim/box_050x050x050mm", "prim/box_060x060x060mm", "prim/sphere_d040mm"]
+    make_views(ids, SMALL, tmp_path / "views")
+    s = train_completion(
+        [tmp_path / "views"],
+        tmp_path / "run",
+        CompletionTrainConfig(epochs=1, batch_size=2, val_fraction=0.5),
+        CompletionConfig(local_k=6, local_dims=(16, 16)),
+    )
+    assert s["network"]["local_k"] == 6 and np.isfinite(s["best"]["val_error"])
+    card = publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest").read_text()
+    assert "--epochs 1 --batch-size 2 --lr 0.001 --seed 0 --local-k 6" in card
+
+
 def test_a_foreign_or_broken_weights_file_is_refused(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")

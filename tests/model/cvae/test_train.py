@@ -183,9 +183,12 @@ def test_two_epochs_on_a_tiny_engine_generated_dataset(tmp_path):
     from model.objects import object_ids
 
     boxes = [i for i in object_ids("train") if i.startswith("prim/box")]
-    train_objs = [i for i in boxes if not is_validation_object(i, 0.5)][:2]
+    # DCoG's outcome on a box turns on float rounding that differs between CPUs: with 60
+    # iterations one machine kept a grasp on none of two training boxes, so the run is given
+    # enough attempts to keep some on any of them.
+    train_objs = [i for i in boxes if not is_validation_object(i, 0.5)][:3]
     val_objs = [i for i in boxes if is_validation_object(i, 0.5)][:1]
-    cfg = EngineConfig(attempts_per_object=1, points=600, dcog=DCoGConfig(iterations=60, directions=3), threads=2)
+    cfg = EngineConfig(attempts_per_object=1, points=600, dcog=DCoGConfig(iterations=150, directions=3), threads=2)
     card = make_data(train_objs + val_objs, cfg, tmp_path / "data")
     assert card["kept"] >= 2
     run = tmp_path / "run"
