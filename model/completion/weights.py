@@ -39,7 +39,8 @@ class LearnedCompletion:
         self.turns = turns
 
     @classmethod
-    def load(cls, path: str | Path, device: str = "cpu", turns: int = 1) -> LearnedCompletion:
+    def load(cls, path: str | Path, device: str = "cpu", turns: int | None = None) -> LearnedCompletion:
+        """turns: None reads the file's own setting (what it was published with; 1 if none)."""
         blob = read_blob(path, "completion network", device)
         check_format(blob, WEIGHTS_FORMAT, path, "completion network")
         try:
@@ -47,7 +48,7 @@ class LearnedCompletion:
         except TypeError as exc:
             raise InputError(f"{Path(path).name} has an unknown completion config: {exc}", "weights") from None
         load_state(model, blob["state_dict"], path, "completion network")
-        return cls(model, device, turns)
+        return cls(model, device, int(blob.get("turns", 1)) if turns is None else turns)
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
         """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> (N,)

@@ -8,19 +8,19 @@ CVAE and classifier publish writes) as COMPLETION_CARD.md.
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
 from ..completion.dataset import CARD_NAME
 from ..errors import InputError
+from ..io.weights import read_blob, save_blob
 from . import SHIPPED, WEIGHTS_DIR
 from .card import read_json
 
 CARD_FILE = "COMPLETION_CARD.md"
 
 
-def completion_commands(data: Sequence[dict], summary: dict) -> list[str]:
+def completion_commands(data: Sequence[dict], summary: dict, turns: int = 1) -> list[str]:
     """The command lines that remake the views and the training from their own settings."""
     names = ["VIEWS"] if len(data) == 1 else [f"VIEWS_{i + 1}" for i in range(len(data))]
     lines = [
@@ -34,11 +34,14 @@ def completion_commands(data: Sequence[dict], summary: dict) -> list[str]:
         f"--batch-size {c['batch_size']} --lr {c['lr']} --seed {c['seed']}"
         + (f" --local-k {k}" if (k := summary["network"].get("local_k", 0)) else "")
     )
-    lines.append(f"graingrasp train publish-completion --views {' '.join(names)} --run runs/completion")
+    lines.append(
+        f"graingrasp train publish-completion --views {' '.join(names)} --run runs/completion"
+        + (f" --turns {turns}" if turns > 1 else "")
+    )
     return lines
 
 
-def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ()) -> str:
+def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = (), turns: int = 1) -> str:
     data = [read_json(Path(v) / CARD_NAME) for v in views]
     summary = read_json(run / "summary.json")
     best = summary["best"]
@@ -53,8 +56,13 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ())
         "rim-sphere guess (model.dcog.occlusion.back_depths), which is also one of its inputs.",
         "",
         f"- Network: a PointNet over the view's points (model.completion.network, "
-        f"{summary['parameters']:,} parameters): per-point features, their max over the view, a per-point head; "
-        "it answers a correction to the rim-sphere thickness.",
+        f"{summary['parameters']:,} parameters): per-point features, "
+        + (
+            f"an edge layer over each point's {k} nearest points, "
+            if (k := summary["network"].get("local_k", 0))
+            else ""
+        )
+        + "their max over the view, a per-point head; it answers a correction to the rim-sphere thickness.",
         f"- Data: {sum(d['views'] for d in data):,} views of the {data[0]['objects']} training-split objects "
         f"(pybullet_data and trimesh primitives; no test object), {cfg['views_per_object']} per object, each "
         "posed and seen as a data-engine attempt is (random scale and pose, a random camera 3-6 bounding radii "
@@ -67,11 +75,16 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ())
         f"{best['val_error']:.3f} against the rim-sphere guess's {best['val_guess_error']:.3f} "
         f"(mean |error|, RMS radii; {100 * (1 - best['val_error'] / best['val_guess_error']):.0f} % less); "
         f"training took {log[-1]['seconds'] / 60:.0f} min.",
+        *(
+            [f"- Read: each view {turns} times, turned about the camera axis (every other read mirrored), averaged."]
+            if turns > 1
+            else []
+        ),
         "",
         "Made by:",
         "",
         "```sh",
-        *completion_commands(data, summary),
+        *completion_commands(data, summary, turns),
         "```",
     ]
     if notes:
@@ -79,12 +92,20 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = ())
     return "\n".join(lines) + "\n"
 
 
-def publish_completion(views: Sequence[Path], run: Path, dest: Path = WEIGHTS_DIR, notes: Sequence[str] = ()) -> Path:
-    """Copy the run's best weights into ``dest`` as completion.pt and write COMPLETION_CARD.md there."""
+def publish_completion(
+    views: Sequence[Path], run: Path, dest: Path = WEIGHTS_DIR, notes: Sequence[str] = (), turns: int = 1
+) -> Path:
+    """Copy the run's best weights into ``dest`` as completion.pt, set to average ``turns`` turned
+    reads of a view, and write COMPLETION_CARD.md there."""
     if not (run / "best.pt").is_file():
         raise InputError(f"{run} holds no best.pt: is it a finished `graingrasp train completion` run?", "run")
-    card = completion_card(views, run, notes)
+    if turns < 1:
+        raise InputError(f"turns is {turns}: a view is read at least once", "turns")
+    card = completion_card(views, run, notes, turns)
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(run / "best.pt", dest / SHIPPED["completion"])
+    blob = read_blob(run / "best.pt", "completion network")
+    kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
+    out = dest / SHIPPED["completion"]
+    save_blob(out, blob["format"], blob["config"], blob["state_dict"], {**kept, "turns": turns})
     (dest / CARD_FILE).write_text(card)
     return dest / CARD_FILE

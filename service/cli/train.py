@@ -155,6 +155,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     pc.add_argument("--run", required=True, help="the `train completion` run directory")
     pc.add_argument("--dest", default=None, help="default: the package's model/weights/")
     pc.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
+    pc.add_argument("--turns", type=int, default=1, help="turned reads of a view the shipped guess averages")
     pc.set_defaults(func=cmd_publish_completion)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
@@ -401,6 +402,8 @@ def cmd_publish_completion(args: argparse.Namespace) -> int:
     from model.weights import WEIGHTS_DIR
     from model.weights.completion_card import publish_completion
 
-    card = publish_completion([Path(v) for v in args.views], Path(args.run), Path(args.dest or WEIGHTS_DIR), args.note)
+    card = publish_completion(
+        [Path(v) for v in args.views], Path(args.run), Path(args.dest or WEIGHTS_DIR), args.note, args.turns
+    )
     print(card)
     return 0

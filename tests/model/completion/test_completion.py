@@ -157,7 +157,8 @@ def test_turned_reads_of_a_view_are_averaged():
         reads = [model(turned(x, torch.tensor([a]), torch.tensor([m])))[0] for a, m in ((0.0, False), (np.pi, True))]
     two = LearnedCompletion(model, turns=2).back_depths(q)
     np.testing.assert_allclose(two, depths_from_thickness(torch.stack(reads).mean(0).numpy(), vf), rtol=1e-5)
-    np.testing.assert_allclose(LearnedCompletion(model).back_depths(q), depths_from_thickness(reads[0].numpy(), vf), rtol=1e-5)
+    one = LearnedCompletion(model).back_depths(q)
+    np.testing.assert_allclose(one, depths_from_thickness(reads[0].numpy(), vf), rtol=1e-5)
     with pytest.raises(InputError, match="turns"):
         LearnedCompletion(model, turns=0)
 
@@ -172,8 +173,16 @@ def test_a_local_network_trains_and_its_card_names_the_neighbours(tmp_path):
         CompletionConfig(local_k=6, local_dims=(16, 16)),
     )
     assert s["network"]["local_k"] == 6 and np.isfinite(s["best"]["val_error"])
-    card = publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest").read_text()
+    card = publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest", turns=4).read_text()
     assert "--epochs 1 --batch-size 2 --lr 0.001 --seed 0 --local-k 6" in card
+    assert "an edge layer over each point's 6 nearest points" in card and "each view 4 times" in card
+    assert "publish-completion --views VIEWS --run runs/completion --turns 4" in card
+    # the shipped file reads four turns unless told otherwise
+    assert LearnedCompletion.load(tmp_path / "dest" / "completion.pt").turns == 4
+    assert LearnedCompletion.load(tmp_path / "dest" / "completion.pt", turns=1).turns == 1
+    assert LearnedCompletion.load(tmp_path / "run" / "best.pt").turns == 1
+    with pytest.raises(InputError, match="turns"):
+        publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest", turns=0)
 
 
 def test_a_foreign_or_broken_weights_file_is_refused(tmp_path):
