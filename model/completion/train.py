@@ -1,11 +1,12 @@
 """Training the back-depth network on :mod:`.dataset`'s views.
 
-The loss is the mean absolute error of the thickness behind each point with a known truth, in
-units of the view's RMS radius: a median predictor, as wrong too deep (fingers float) as too
-shallow (fingers sink). Views are split by object with the split every model here uses
-(:func:`model.data.splits.is_validation_object`); each batch turns every view by a random angle
-about the camera's axis and mirrors half of them, which changes nothing the camera could tell.
-The kept epoch is the one of lowest validation error; ``log.jsonl`` has every epoch's figures.
+The loss is the pinball loss of the thickness behind each point with a known truth, in units of the
+view's RMS radius; at the default quantile 0.5 it is the mean absolute error, a median predictor,
+as wrong too deep (fingers float) as too shallow (fingers sink). Views are split by object with the
+split every model here uses (:func:`model.data.splits.is_validation_object`); each batch turns
+every view by a random angle about the camera's axis and mirrors half of them, which changes
+nothing the camera could tell.
+The kept epoch is the one of lowest validation loss; ``log.jsonl`` has every epoch's figures.
 """
 
 from __future__ import annotations
@@ -34,6 +35,14 @@ class CompletionTrainConfig:
     lr: float = 1e-3
     val_fraction: float = 0.1
     seed: int = 0
+    #: The quantile of the thickness the network learns (pinball loss); 0.5 is the median (L1).
+    #: Above it, a back guessed too shallow (fingertips sink into the object) costs more than one
+    #: guessed as much too deep (they float).
+    quantile: float = 0.5
+
+    def __post_init__(self):
+        if not 0.0 < self.quantile < 1.0:
+            raise InputError(f"quantile is {self.quantile}: give one strictly between 0 and 1", "quantile")
 
 
 def _turn(x: torch.Tensor, g: torch.Generator) -> torch.Tensor:
@@ -50,17 +59,28 @@ def _neighbourhoods(x: torch.Tensor, k: int) -> torch.Tensor | None:
     return torch.cat([neighbours(x[i : i + 64, :, :3], x[i : i + 64, :, :3], k) for i in range(0, len(x), 64)])
 
 
+def pinball(pred: torch.Tensor, truth: torch.Tensor, q: float) -> torch.Tensor:
+    """pred, truth: (...) thickness -> (...) the quantile-q loss, twice the usual so that q = 0.5 is |error|."""
+    r = truth - pred
+    return 2 * torch.maximum(q * r, (q - 1) * r)
+
+
 def _errors(
-    model: BackDepthNet, x: torch.Tensor, t: torch.Tensor, nb: torch.Tensor | None = None
-) -> tuple[float, float]:
-    """-> (mean |error| of the network, of the rim-sphere guess), RMS-radius units, known rays only."""
+    model: BackDepthNet, x: torch.Tensor, t: torch.Tensor, nb: torch.Tensor | None, q: float
+) -> tuple[float, float, float]:
+    """-> (mean |error| of the network, its mean loss at quantile q, mean |error| of the rim-sphere
+    guess), RMS-radius units, known rays only."""
     model.eval()
     with torch.no_grad():
         pred = torch.cat(
             [model(x[i : i + 64], nb=None if nb is None else nb[i : i + 64]) for i in range(0, len(x), 64)]
         )
     known = torch.isfinite(t)
-    return float((pred - t).abs()[known].mean()), float((x[..., -1] - t).abs()[known].mean())
+    return (
+        float((pred - t).abs()[known].mean()),
+        float(pinball(pred, t, q)[known].mean()),
+        float((x[..., -1] - t).abs()[known].mean()),
+    )
 
 
 def train_completion(
@@ -96,7 +116,7 @@ def train_completion(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     log = (out / "log.jsonl").open("w")
-    best = {"val_error": float("inf")}
+    best = {"val_loss": float("inf")}
     t0 = time.perf_counter()
     for epoch in range(1, cfg.epochs + 1):
         model.train()
@@ -107,23 +127,24 @@ def train_completion(
             x, t = _turn(xt[idx], g), tt[idx]
             known = torch.isfinite(t)
             pred = model(x, nb=None if nbt is None else nbt[idx])
-            loss = (pred - t.nan_to_num()).abs()[known].mean()
+            loss = pinball(pred, t.nan_to_num(), cfg.quantile)[known].mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
             losses.append(float(loss.detach()))
         sched.step()
-        err, guess = _errors(model, xv, tv, nbv)
+        err, val_loss, guess = _errors(model, xv, tv, nbv, cfg.quantile)
         row = {
             "epoch": epoch,
             "train_loss": float(np.mean(losses)),
             "val_error": err,
+            "val_loss": val_loss,
             "val_guess_error": guess,
             "seconds": time.perf_counter() - t0,
         }
         log.write(json.dumps(row) + "\n")
         log.flush()
-        if err < best["val_error"]:
+        if val_loss < best["val_loss"]:
             best = row
             save_weights(out / "best.pt", model, {"epoch": epoch, "val_error": err, "train": asdict(cfg)})
         if progress:

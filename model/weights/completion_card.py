@@ -32,6 +32,7 @@ def completion_commands(data: Sequence[dict], summary: dict, turns: int = 1) -> 
     lines.append(
         f"graingrasp train completion --data {' '.join(names)} --out runs/completion --epochs {c['epochs']} "
         f"--batch-size {c['batch_size']} --lr {c['lr']} --seed {c['seed']}"
+        + (f" --quantile {c['quantile']}" if c.get("quantile", 0.5) != 0.5 else "")
         + (f" --local-k {k}" if (k := summary["network"].get("local_k", 0)) else "")
     )
     lines.append(
@@ -39,6 +40,12 @@ def completion_commands(data: Sequence[dict], summary: dict, turns: int = 1) -> 
         + (f" --turns {turns}" if turns > 1 else "")
     )
     return lines
+
+
+def _loss_words(q: float) -> str:
+    if q == 0.5:
+        return "L1"
+    return f"the pinball loss at quantile {q:g} (a too-shallow back costs {q / (1 - q):.2f}x a too-deep one)"
 
 
 def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = (), turns: int = 1) -> str:
@@ -68,10 +75,11 @@ def completion_card(views: Sequence[Path], run: Path, notes: Sequence[str] = (),
         "posed and seen as a data-engine attempt is (random scale and pose, a random camera 3-6 bounding radii "
         "away, half the views with 1-2 mm of depth noise and 3 % strays, statistical outliers dropped), "
         f"{cfg['keep']} of its points kept; the truth ray-cast on the mesh (where each ray leaves it).",
-        f"- Training: L1 on the thickness in units of the view's RMS radius, views turned about the camera "
+        f"- Training: {_loss_words(summary['config'].get('quantile', 0.5))} on the thickness in units of the "
+        "view's RMS radius, views turned about the camera "
         f"axis and mirrored; {summary['train_views']} training and {summary['val_views']} validation views "
         "(the shared object split, model.data.splits).",
-        f"- Kept: epoch {best['epoch']} of {summary['config']['epochs']}, the lowest validation error: "
+        f"- Kept: epoch {best['epoch']} of {summary['config']['epochs']}, the lowest validation loss; its error "
         f"{best['val_error']:.3f} against the rim-sphere guess's {best['val_guess_error']:.3f} "
         f"(mean |error|, RMS radii; {100 * (1 - best['val_error'] / best['val_guess_error']):.0f} % less); "
         f"training took {log[-1]['seconds'] / 60:.0f} min.",

@@ -147,6 +147,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
     b.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
     b.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
+    b.add_argument("--quantile", type=float, default=SUPPRESS, help="of the thickness learned; " + DEFAULT)
     b.add_argument("--local-k", type=int, default=0, help="neighbours each point reads (0: the view-wide shape only)")
     b.add_argument("--threads", type=int, default=2, help="torch threads")
     b.set_defaults(func=cmd_completion)
@@ -385,7 +386,7 @@ def cmd_completion(args: argparse.Namespace) -> int:
     if args.local_k < 0:
         raise InputError(f"--local-k is {args.local_k}: give 0 or more neighbours", "local_k")
     torch.set_num_threads(args.threads)
-    cfg = CompletionTrainConfig(**_given(args, ("epochs", "batch_size", "lr", "seed")))
+    cfg = CompletionTrainConfig(**_given(args, ("epochs", "batch_size", "lr", "seed", "quantile")))
     net = CompletionConfig(local_k=args.local_k)
     bar, progress = _epoch_bar(cfg.epochs)
     with bar:

@@ -169,13 +169,14 @@ def test_a_local_network_trains_and_its_card_names_the_neighbours(tmp_path):
     s = train_completion(
         [tmp_path / "views"],
         tmp_path / "run",
-        CompletionTrainConfig(epochs=1, batch_size=2, val_fraction=0.5),
+        CompletionTrainConfig(epochs=1, batch_size=2, val_fraction=0.5, quantile=0.7),
         CompletionConfig(local_k=6, local_dims=(16, 16)),
     )
     assert s["network"]["local_k"] == 6 and np.isfinite(s["best"]["val_error"])
     card = publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest", turns=4).read_text()
-    assert "--epochs 1 --batch-size 2 --lr 0.001 --seed 0 --local-k 6" in card
+    assert "--epochs 1 --batch-size 2 --lr 0.001 --seed 0 --quantile 0.7 --local-k 6" in card
     assert "an edge layer over each point's 6 nearest points" in card and "each view 4 times" in card
+    assert "pinball loss at quantile 0.7 (a too-shallow back costs 2.33x a too-deep one)" in card
     assert "publish-completion --views VIEWS --run runs/completion --turns 4" in card
     # the shipped file reads four turns unless told otherwise
     assert LearnedCompletion.load(tmp_path / "dest" / "completion.pt").turns == 4
@@ -183,6 +184,22 @@ def test_a_local_network_trains_and_its_card_names_the_neighbours(tmp_path):
     assert LearnedCompletion.load(tmp_path / "run" / "best.pt").turns == 1
     with pytest.raises(InputError, match="turns"):
         publish_completion([tmp_path / "views"], tmp_path / "run", tmp_path / "dest", turns=0)
+
+
+def test_the_quantile_loss_costs_a_shallow_back_more_than_a_deep_one():
+    from model.completion.train import pinball
+
+    truth, pred = torch.tensor([1.0, 0.0, 0.3]), torch.tensor([0.0, 1.0, 0.3])
+    np.testing.assert_allclose(pinball(pred, truth, 0.5), (pred - truth).abs())
+    np.testing.assert_allclose(pinball(pred, truth, 0.7), [1.4, 0.6, 0.0], rtol=1e-6)
+    # the constant that minimises it is the quantile of the truths
+    t = torch.linspace(0, 1, 101)
+    c = torch.linspace(0, 1, 201)
+    costs = torch.stack([pinball(ci.expand_as(t), t, 0.7).mean() for ci in c])
+    assert float(c[costs.argmin()]) == pytest.approx(0.7, abs=0.01)
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(InputError, match="quantile"):
+            CompletionTrainConfig(quantile=bad)
 
 
 def test_a_foreign_or_broken_weights_file_is_refused(tmp_path):
