@@ -28,3 +28,20 @@ def test_given_options_reach_the_configs():
     args = _parse("classifier", "--data", "d", "--out", "o", "--model", "mano", "--hold-target", "strict_closure")
     cfg = ClassifierTrain(data_dir="d", out_dir="o", **train._given(args, train.CLASSIFIER_FIELDS))
     assert (cfg.hand_model, cfg.hold_target, cfg.epochs) == ("mano", "strict_closure", ClassifierTrain("d", "o").epochs)
+
+
+def test_completion_options_reach_its_configs_and_a_bad_one_is_refused(tmp_path):
+    import pytest
+
+    from model.completion.train import CompletionTrainConfig
+    from model.errors import InputError
+
+    args = _parse("completion", "--data", "v", "--out", "o")
+    assert train._given(args, ("epochs", "quantile")) == {} and args.local_k == 0
+    args = _parse("completion", "--data", "v", "--out", "o", "--quantile", "0.6", "--local-k", "16")
+    cfg = CompletionTrainConfig(**train._given(args, ("epochs", "batch_size", "lr", "seed", "quantile")))
+    assert (cfg.quantile, cfg.epochs, args.local_k) == (0.6, CompletionTrainConfig().epochs, 16)
+    with pytest.raises(InputError, match="local-k"):
+        train.cmd_completion(_parse("completion", "--data", "v", "--out", str(tmp_path / "o"), "--local-k", "-1"))
+    args = _parse("publish-completion", "--views", "v", "--run", "r", "--turns", "4")
+    assert args.turns == 4
