@@ -5,9 +5,10 @@ than 2 mm inside the whole mesh are sorted
 
 - by hand part: palm, or a finger's base, middle or tip segment (the joint that moves the
   vertex most, from the hand's skinning weights);
-- by place, in the depth image DCoG builds (:class:`model.dcog.occlusion.OcclusionGrid`):
-  ``front`` of the seen surface, inside the occupied ``slab`` (within its 3 mm tolerance),
-  ``behind the back`` the slab guesses, or ``outside the outline`` of what was seen.
+- by place, in the depth image DCoG builds (:class:`model.dcog.occlusion.OcclusionGrid`, with
+  the benchmark's guess of the back, the shipped learned one by default): ``front`` of the seen
+  surface, inside the occupied ``slab`` (within its 3 mm tolerance), ``behind the back`` the slab
+  guesses, or ``outside the outline`` of what was seen.
 
 For vertices outside the outline, the camera's ray through the vertex is cast on the mesh: how
 far its first hit lies from the nearest seen point says whether the object there was in view but
@@ -47,15 +48,16 @@ def part_names(weights: np.ndarray) -> np.ndarray:
     return np.asarray(names, dtype=object)[j]
 
 
-def places(v: np.ndarray, seen: np.ndarray, camera: np.ndarray) -> np.ndarray:
-    """v: (V, 3) hand vertices; seen: (N, 3) what the camera saw; camera: (3,), metres, one frame
-    -> (V,) each vertex's place in the occupancy DCoG reads (PLACES)."""
+def places(v: np.ndarray, seen: np.ndarray, camera: np.ndarray, back: np.ndarray | None = None) -> np.ndarray:
+    """v: (V, 3) hand vertices; seen: (N, 3) what the camera saw; camera: (3,); back: (M, 3) the
+    guessed back DCoG read (None: the rim sphere's), metres, one frame -> (V,) each vertex's place
+    in the occupancy DCoG reads (PLACES)."""
     import torch
 
     from model.dcog.occlusion import SURFACE_TOLERANCE_M, DepthImage, OcclusionGrid
 
     image, _ = DepthImage.of(seen, camera)
-    grid = OcclusionGrid.build(seen, camera, dtype=torch.float64)
+    grid = OcclusionGrid.build(seen, camera, dtype=torch.float64, back=back)
     q = (v - image.camera) @ image.rotation.T
     ij, inside = image.cells(q)
     front = np.where(inside, grid.depth.numpy()[ij[:, 0], ij[:, 1]], np.inf)
@@ -72,7 +74,10 @@ def main() -> None:
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_view, run_benchmark
     from model.benchmark_cases import CASES_PATH, load_case_list
+    from model.completion.weights import LearnedCompletion
+    from model.dcog.occlusion import ray_completion
     from model.hand.asset import load_hand_asset
+    from model.weights import resolve_weights
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=str(CASES_PATH))
@@ -84,6 +89,8 @@ def main() -> None:
     bar = tqdm(total=len(cases), desc="grasps", unit="case")
     records = run_benchmark(cases, cfg, progress=lambda done, total: bar.update(done - bar.n))
     bar.close()
+    path = resolve_weights(cfg.completion_weights, "completion")
+    guess = None if path is None else LearnedCompletion.load(path)
     parts = part_names(load_hand_asset(cfg.hand_model).weights)
     by_key = {c.key: c for c in cases}
     per_case, counts, failing = [], Counter(), Counter()
@@ -92,7 +99,7 @@ def main() -> None:
         mesh, seen, scene, _ = case_view(case, cfg, "partial camera")
         v = rec.hand_vertices.astype(np.float64)
         inside = trimesh.proximity.signed_distance(mesh, v) > INSIDE_M
-        where = places(v, seen, scene.camera)
+        where = places(v, seen, scene.camera, ray_completion(seen, scene.camera, 1.0, guess))
         c = Counter(zip(parts[inside], where[inside], strict=True))
         counts.update(c)
         fails = rec.metrics["volume_cm3"] >= cfg.evaluation.success_volume_cm3

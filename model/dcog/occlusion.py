@@ -221,8 +221,8 @@ def ray_completion(
 class OcclusionGrid:
     """The depth image as tensors, with the occupied slab behind each cell. camera: (3,);
     rotation: (3, 3); origin: (2,); cell; depth: (H, W) as :class:`DepthImage`; back: (H, W) the
-    depth where the slab ends: the deepest back point of the cell (the guessed back), at
-    least MIN_THICKNESS_M behind the seen surface."""
+    depth where the slab ends: the deepest back point of the cell (the guessed back) plus the
+    build's margin, at least MIN_THICKNESS_M behind the seen surface."""
 
     camera: Tensor
     rotation: Tensor
@@ -233,14 +233,22 @@ class OcclusionGrid:
 
     @classmethod
     def build(
-        cls, points: np.ndarray, camera: np.ndarray, dtype=torch.float32, device="cpu", back: np.ndarray | None = None
+        cls,
+        points: np.ndarray,
+        camera: np.ndarray,
+        dtype=torch.float32,
+        device="cpu",
+        back: np.ndarray | None = None,
+        margin_m: float = 0.0,
     ) -> OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
         guessed back when already made (:func:`ray_completion`; else it is made here), all in
-        the internal frame, metres. Raises InputError when the camera sits inside the cloud or
-        behind part of it."""
+        the internal frame, metres; margin_m: the slab reaches this far past the guessed back
+        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_margin_m`).
+        Raises InputError when the camera sits inside the cloud or behind part of it."""
         image, q = DepthImage.of(points, camera)
         r = _backs(q) if back is None else (back - image.camera) @ image.rotation.T
+        r = r * (1 + margin_m / np.linalg.norm(r, axis=1))[:, None]
         ij, inside = image.cells(r)
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])

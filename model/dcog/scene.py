@@ -152,9 +152,13 @@ class Scene:
         plane = d.get("support_plane")
         return cls.of(None if plane is None else SupportPlane.of(plane["normal"], plane["point"]), d.get("camera"))
 
-    def terms(self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu") -> SceneTerms:
-        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred). Raises
-        InputError for a plane the object is mostly below, or a camera that cannot see the cloud."""
+    def terms(
+        self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu", back_margin_m: float = 0.0
+    ) -> SceneTerms:
+        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred);
+        back_margin_m: how far past the guessed back the camera's occupied slab reaches (metres).
+        Raises InputError for a plane the object is mostly below, or a camera that cannot see the
+        cloud."""
         plane = occ = avoid = None
         if self.support_plane is not None:
             n = self.support_plane.normal
@@ -166,7 +170,7 @@ class Scene:
             c = self.camera * frame.scale - frame.centroid_m
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
             back = None if self.back is None else self.back * frame.scale - frame.centroid_m
-            occ = OcclusionGrid.build(seen, c, dtype, device, back)
+            occ = OcclusionGrid.build(seen, c, dtype, device, back, back_margin_m)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
         return SceneTerms(plane, occ, avoid)

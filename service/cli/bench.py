@@ -59,6 +59,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the guess of a camera view's unseen back: 'shipped' (if any), a path, or 'none' (the rim sphere)",
     )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
+    g.add_argument(
+        "--back-margin-m",
+        type=float,
+        default=None,
+        help="with a camera, how far past the guessed back the hand is kept out, metres (default: DCoG's)",
+    )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
     c = bsub.add_parser("cases", help="regenerate the committed benchmark case list (about a minute)")
@@ -152,6 +158,8 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
+    if args.back_margin_m is not None:
+        dcog = dcog.with_(back_margin_m=args.back_margin_m)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,
