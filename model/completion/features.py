@@ -16,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from ..dcog.occlusion import MIN_THICKNESS_M, back_depths
+from ..dcog.occlusion import MIN_THICKNESS_M, back_depths, rim_points
 
 #: Per-point inputs: centred, scaled position (3), ray direction (3), guessed thickness (1).
 N_FEATURES = 7
@@ -59,6 +60,21 @@ def turned(x, angle, mirror):
     out[..., 0:3] = x[..., 0:3] @ rot.transpose(1, 2)
     out[..., 3:6] = x[..., 3:6] @ rot.transpose(1, 2)
     return out
+
+
+#: The bands of :func:`radial_bands`, outermost first.
+BANDS = ("rim", "middle", "centre")
+
+
+def radial_bands(q: np.ndarray) -> np.ndarray:
+    """q: (N, 3) seen points, camera frame -> (N,) int, each point's third of the view by its
+    image-plane distance to the outline's rim points (:func:`model.dcog.occlusion.rim_points`):
+    0 the third nearest the outline, 1 the middle third, 2 the innermost (where the object is
+    thickest and its depth least known)."""
+    q = np.asarray(q, dtype=np.float64)
+    ab = q[:, :2] / q[:, 2:]
+    d = cKDTree(ab[rim_points(q)]).query(ab)[0]
+    return np.digitize(d, np.percentile(d, [100 / 3, 200 / 3]))
 
 
 def depths_from_thickness(thickness: np.ndarray, vf: ViewFeatures, unit_m: float = 1.0) -> np.ndarray:

@@ -117,3 +117,42 @@ def publish_completion(
     save_blob(out, blob["format"], blob["config"], blob["state_dict"], {**kept, "turns": turns})
     (dest / CARD_FILE).write_text(card)
     return dest / CARD_FILE
+
+
+CALIBRATED = "Calibrated:"
+
+
+def publish_calibration(weights: Path, calibration, command: str, dest: Path = WEIGHTS_DIR) -> Path:
+    """Write ``weights`` (a completion file) into ``dest`` as completion.pt carrying
+    ``calibration.shift`` (:class:`model.completion.calibration.Calibration`), and give
+    COMPLETION_CARD.md there a section saying what was measured and by which ``command`` (it
+    replaces an earlier one)."""
+    blob = read_blob(weights, "completion network")
+    kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
+    dest.mkdir(parents=True, exist_ok=True)
+    out = dest / SHIPPED["completion"]
+    shift = list(calibration.shift)
+    save_blob(out, blob["format"], blob["config"], blob["state_dict"], {**kept, "band_shift": shift})
+    card_path = dest / CARD_FILE
+    card = card_path.read_text() if card_path.is_file() else "# Model card: the back-depth network (`completion.pt`)\n"
+    card = card.split(f"\n{CALIBRATED}\n")[0].rstrip("\n") + "\n"
+    e = calibration.errors
+    card += "\n".join(
+        [
+            "",
+            CALIBRATED,
+            "",
+            f"- Its median error (guessed minus true exit depth, RMS radii) in each radial band of a view, on "
+            f"{calibration.views} clean views of validation objects made as the training views are: "
+            f"rim {e[0]:+.3f}, middle {e[1]:+.3f}, centre {e[2]:+.3f} "
+            f"({', '.join(f'{r:,}' for r in calibration.rays)} rays); the file adds "
+            f"{', '.join(f'{s:+.3f}' for s in shift)} to its answers there (model.completion.calibration).",
+            "",
+            "```sh",
+            command,
+            "```",
+            "",
+        ]
+    )
+    card_path.write_text(card)
+    return card_path
