@@ -17,13 +17,24 @@ from pathlib import Path
 
 from model.evaluation.summary import paired_difference, wilson_interval
 
-MEASURES = (("success", "success"), ("strict success", "strict_success"), ("force closure", "force_closure"))
+#: (name, the metrics that must all hold). Force closure counts the contacts of a hand sunk into
+#: the object too (docs/evaluation.md), so it is also given together with the paper's success.
+MEASURES = (
+    ("success", ("success",)),
+    ("strict success", ("strict_success",)),
+    ("force closure", ("force_closure",)),
+    ("success and force closure", ("success", "force_closure")),
+)
 
 
 def outcomes(run: str, variant: str) -> dict[str, tuple[bool, ...]]:
-    """case key -> (success, strict success, force closure) of ``variant`` in one run folder."""
+    """case key -> one bool per MEASURES entry for ``variant`` in one run folder."""
     recs = json.loads((Path(run) / "results.json").read_text())["records"]
-    out = {r["case"]: tuple(bool(r["metrics"].get(k)) for _, k in MEASURES) for r in recs if r["variant"] == variant}
+    out = {
+        r["case"]: tuple(all(bool(r["metrics"].get(k)) for k in keys) for _, keys in MEASURES)
+        for r in recs
+        if r["variant"] == variant
+    }
     if not out:
         raise SystemExit(f"{run} has no row {variant!r}")
     return out
