@@ -8,9 +8,9 @@ mesh, over a committed case list's views (the benchmark's own cameras, no noise)
 With ``--completion``, the learned guess (:class:`model.completion.weights.LearnedCompletion`) is
 measured beside the rim sphere's, on the same rays, with their paired difference per view.
 
-The errors are also given by where the ray lies in the view: the third of rays nearest the seen
-outline ("rim"), the middle third and the innermost ("centre"), by image-plane distance to the
-outline's rim points (:func:`model.dcog.occlusion.rim_points`) over the view's RMS image radius.
+The errors are also given by where the ray lies in its view: the third of the view's points
+nearest the seen outline ("rim"), the middle third and the innermost ("centre")
+(:func:`model.completion.features.radial_bands`, the bands a calibrated network shifts).
 
 Positive errors are a back guessed too deep (fingers put on it float), negative ones too shallow
 (fingers on it sink into the object). 300 rays per view, seeded; a ray that misses the mesh
@@ -32,12 +32,12 @@ RAYS = 300
 
 
 def main() -> None:
-    from scipy.spatial import cKDTree
     from tqdm import tqdm
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_view
     from model.benchmark_cases import CASES_PATH, load_case_list
-    from model.dcog.occlusion import camera_frame, ray_completion, rim_points
+    from model.completion.features import radial_bands
+    from model.dcog.occlusion import camera_frame, ray_completion
     from model.objects.views import exit_distances
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -53,17 +53,14 @@ def main() -> None:
 
         learned = LearnedCompletion.load(args.completion, turns=args.turns)
     cfg = BenchmarkConfig(seed=args.seed)
-    per_case, errors, learned_errors, rim_depth = [], [], [], []
+    per_case, errors, learned_errors, bands = [], [], [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):
         mesh, points, scene, _ = case_view(BenchmarkCase(object_id, seed), cfg, "partial camera")
         camera = scene.camera
         pick = np.random.default_rng(0).choice(len(points), RAYS, replace=False)
         far = exit_distances(mesh, camera, points[pick])
         known = np.isfinite(far)
-        _, q = camera_frame(points, camera)
-        ab = q[:, :2] / q[:, 2:]
-        rms = np.sqrt(((ab - ab.mean(0)) ** 2).sum(1).mean())
-        rim_depth.append(cKDTree(ab[rim_points(q)]).query(ab[pick][known])[0] / rms)
+        bands.append(radial_bands(camera_frame(points, camera)[1])[pick][known])
         row = {"object_id": object_id, "seed": seed}
         for name, guess, out in (("", None, errors), ("learned_", learned, learned_errors)):
             if name and guess is None:
@@ -74,9 +71,7 @@ def main() -> None:
             row.update({f"{name}median_mm": float(np.median(e)), f"{name}abs_median_mm": float(np.median(np.abs(e)))})
         per_case.append(row)
     summary = {"cases": len(per_case)}
-    inward = np.concatenate(rim_depth)
-    thirds = np.percentile(inward, [100 / 3, 200 / 3])
-    band = np.digitize(inward, thirds)  # 0 rim, 1 middle, 2 centre
+    band = np.concatenate(bands)  # 0 rim, 1 middle, 2 centre
     for name, errs in (("", errors), ("learned_", learned_errors)):
         if not errs:
             continue
