@@ -36,7 +36,7 @@ def main() -> None:
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_view
     from model.benchmark_cases import CASES_PATH, load_case_list
-    from model.completion.features import radial_bands
+    from model.completion.features import BANDS, radial_bands
     from model.dcog.occlusion import camera_frame, ray_completion
     from model.objects.views import exit_distances
 
@@ -76,7 +76,7 @@ def main() -> None:
         if not errs:
             continue
         e = np.concatenate(errs)
-        for b, where in enumerate(("rim", "middle", "centre")):
+        for b, where in enumerate(BANDS):
             eb = e[band == b]
             summary[f"{name}{where}_median_mm"] = float(np.median(eb))
             summary[f"{name}{where}_abs_median_mm"] = float(np.median(np.abs(eb)))

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .features import BANDS, radial_bands, view_features
+from .features import BANDS, radial_bands, view_scale
 from .weights import LearnedCompletion
 
 #: Rays measured per view (a fixed random subset of its points).
@@ -89,7 +89,7 @@ def calibrate(
     n = 0
     for _, mesh, seen, camera in views:
         _, q = camera_frame(seen, camera)
-        scale = view_features(q).scale
+        scale = view_scale(q)
         pick = np.random.default_rng(0).choice(len(seen), size=min(RAYS, len(seen)), replace=False)
         far = exit_distances(mesh, camera, seen[pick])
         e = (guess.back_depths(q)[pick] - far) / scale

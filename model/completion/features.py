@@ -34,12 +34,18 @@ class ViewFeatures:
     scale: float
 
 
+def view_scale(q: np.ndarray) -> float:
+    """q: (N, 3) seen points -> s, their RMS radius about their centroid (q's units)."""
+    q = np.asarray(q, dtype=np.float64)
+    return max(float(np.sqrt(((q - q.mean(0)) ** 2).sum(1).mean())), 1e-9)
+
+
 def view_features(q: np.ndarray, unit_m: float = 1.0) -> ViewFeatures:
     """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each)."""
     q = np.asarray(q, dtype=np.float64)
     dist = np.linalg.norm(q, axis=1)
     centred = q - q.mean(0)
-    scale = max(float(np.sqrt((centred**2).sum(1).mean())), 1e-9)
+    scale = view_scale(q)
     guess = (back_depths(q, unit_m) - dist) / scale
     f = np.concatenate([centred / scale, q / dist[:, None], guess[:, None]], axis=1)
     return ViewFeatures(f.astype(np.float32), dist, scale)

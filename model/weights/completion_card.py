@@ -110,13 +110,18 @@ def publish_completion(
     if turns < 1:
         raise InputError(f"turns is {turns}: a view is read at least once", "turns")
     card = completion_card(views, run, notes, turns)
-    dest.mkdir(parents=True, exist_ok=True)
-    blob = read_blob(run / "best.pt", "completion network")
-    kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
-    out = dest / SHIPPED["completion"]
-    save_blob(out, blob["format"], blob["config"], blob["state_dict"], {**kept, "turns": turns})
+    _write_weights(run / "best.pt", dest, turns=turns)
     (dest / CARD_FILE).write_text(card)
     return dest / CARD_FILE
+
+
+def _write_weights(src: Path, dest: Path, **settings) -> None:
+    """Copy the completion file ``src`` into ``dest`` as completion.pt, its reading settings
+    (turns, band_shift) updated by ``settings``."""
+    blob = read_blob(src, "completion network")
+    kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
+    dest.mkdir(parents=True, exist_ok=True)
+    save_blob(dest / SHIPPED["completion"], blob["format"], blob["config"], blob["state_dict"], {**kept, **settings})
 
 
 CALIBRATED = "Calibrated:"
@@ -127,12 +132,8 @@ def publish_calibration(weights: Path, calibration, command: str, dest: Path = W
     ``calibration.shift`` (:class:`model.completion.calibration.Calibration`), and give
     COMPLETION_CARD.md there a section saying what was measured and by which ``command`` (it
     replaces an earlier one)."""
-    blob = read_blob(weights, "completion network")
-    kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
-    dest.mkdir(parents=True, exist_ok=True)
-    out = dest / SHIPPED["completion"]
     shift = list(calibration.shift)
-    save_blob(out, blob["format"], blob["config"], blob["state_dict"], {**kept, "band_shift": shift})
+    _write_weights(weights, dest, band_shift=shift)
     card_path = dest / CARD_FILE
     card = card_path.read_text() if card_path.is_file() else "# Model card: the back-depth network (`completion.pt`)\n"
     card = card.split(f"\n{CALIBRATED}\n")[0].rstrip("\n") + "\n"
