@@ -88,6 +88,9 @@ VARIANTS: dict[str, Variant] = {
     "partial view (no camera)": Variant("cvae", view="partial", by_default=False),
     "partial view + camera": Variant("cvae", view="partial camera", by_default=False),
     "partial + noise + outliers": Variant("cvae", view="partial noisy", by_default=False),
+    "partial view + camera best-of-4": Variant(
+        "cvae", view="partial camera", samples=4, rank=DEFAULT_RULE, of="partial view + camera", by_default=False
+    ),
     "partial view + camera (DCoG answer)": Variant(
         "cvae", view="partial camera", answer="dcog", of="partial view + camera", by_default=False
     ),
