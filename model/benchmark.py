@@ -382,7 +382,9 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             camera = seen(v.view)[2] is not None and seen(v.view)[2].camera is not None
             if v.source == "cvae" and camera:
                 res, fw, secs = grasp(v.of or name, None, s)
-                labels, used = res.contact_map, res.contact_source
+                # The map on the cloud DCoG read: a view's fingers may sit on its guessed back only.
+                labels = res.contact_map if res.cloud_map is None else res.cloud_map
+                used = res.contact_source
             else:
                 labels, used = source_map(v.source, v.view, s)
                 res, fw, secs = grasp(v.of or name, labels, s)

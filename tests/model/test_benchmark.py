@@ -216,6 +216,35 @@ def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
         BenchmarkConfig(variants=("complete best-of-4, by E_pen",))
 
 
+def test_a_camera_row_counts_the_fingers_on_the_cloud_dcog_read(tmp_path):
+    """A one-camera row grasps the view with its guessed back and is scored on the whole mesh; its
+    map's fingers are counted on that completed cloud, where a finger may touch the back alone."""
+    weights = tmp_path / "cvae.pt"
+    save_weights(
+        weights,
+        ContactCVAE(
+            CVAEConfig(
+                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
+            )
+        ),
+    )
+    cfg = BenchmarkConfig(
+        variants=("partial view + camera",),
+        dcog=TINY,
+        points=600,
+        threads=1,
+        cvae_weights=str(weights),
+        classifier_weights=None,
+        view_cvae_weights=None,
+        completion_weights=None,
+    )
+    (rec,) = run_benchmark([BenchmarkCase("prim/box_090x054x036mm", seed=5)], cfg)
+    assert rec.view == "partial camera"
+    assert 0.2 < rec.view_facts["visible_fraction"] < 0.8 and rec.view_facts["outliers"] == 0
+    assert rec.map_fingers == [True] * 5
+    assert summarize_records([rec], 1)["partial view + camera"]["five_finger_rate"] == 1.0
+
+
 def test_a_cases_view_draws_from_a_stream_of_its_own():
     """The camera must not reuse the numbers that posed the object (posed_object seeds its pose
     with the case's seed): at every benchmark seed the view's seed differs from the case's, and
