@@ -21,6 +21,8 @@ from .network import BackDepthNet, CompletionConfig
 WEIGHTS_FORMAT = "graingrasp-completion-1"
 #: The view's shape is read from this many of its points (as in training), whatever its size.
 SHAPE_POINTS = 1024
+#: Turned reads of a view whose disagreement is the guess's spread.
+SPREAD_READS = 8
 
 
 def save_weights(path: str | Path, model: BackDepthNet, extra: dict | None = None) -> None:
@@ -78,19 +80,34 @@ class LearnedCompletion:
         band_shift = tuple(blob.get("band_shift", (0.0, 0.0, 0.0))) if band_shift is None else band_shift
         return cls(model, device, turns, band_shift)
 
+    def _thickness(self, q: np.ndarray, unit_m: float, reads: int):
+        """q: (N, 3) camera frame -> ((reads, N) the network's thickness (view RMS radii) on each
+        of ``reads`` copies of the view turned about the camera axis, every other one mirrored,
+        the view's features)."""
+        vf = view_features(q, unit_m)
+        x = torch.as_tensor(vf.features, device=self.device)[None]
+        j = torch.arange(reads)
+        x = turned(x.expand(reads, -1, -1), 2 * np.pi * j / reads, j % 2 == 1)
+        # A fixed spread of points reads the shape, so the answer is the same on every call.
+        ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
+        with torch.no_grad():
+            return self.model(x, x[:, torch.as_tensor(ids, device=self.device)]).cpu().numpy(), vf
+
+    def back_spread(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+        """q: (N, 3) seen points in the camera frame (caller units) -> (N,) the standard deviation
+        of each ray's back depth over SPREAD_READS turned reads of the view (caller units): where
+        the reads disagree the guess is unsure. On the 78 validation views the rays in the top
+        fifth of spread were a median 9.0 mm off, those in the lower half 3.3 mm
+        (bench/results/view_candidates_v1)."""
+        t, vf = self._thickness(q, unit_m, SPREAD_READS)
+        return np.stack([depths_from_thickness(x, vf, unit_m) for x in t]).std(0)
+
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
         """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> (N,)
         how far from the camera each point's ray leaves the object, at least MIN_THICKNESS_M
         behind the point."""
-        vf = view_features(q, unit_m)
-        x = torch.as_tensor(vf.features, device=self.device)[None]
-        j = torch.arange(self.turns)
-        x = turned(x.expand(self.turns, -1, -1), 2 * np.pi * j / self.turns, j % 2 == 1)
-        # A fixed spread of points reads the shape, so the answer is the same on every call.
-        ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
-        with torch.no_grad():
-            t = self.model(x, x[:, torch.as_tensor(ids, device=self.device)]).mean(0).cpu().numpy()
-        depth = depths_from_thickness(t, vf, unit_m)
+        t, vf = self._thickness(q, unit_m, self.turns)
+        depth = depths_from_thickness(t.mean(0), vf, unit_m)
         if any(self.band_shift):
             shifted = depth + np.asarray(self.band_shift)[radial_bands(q)] * vf.scale
             depth = np.maximum(shifted, vf.dist + MIN_THICKNESS_M / unit_m)

@@ -67,7 +67,10 @@ class DCoGConfig:
     by default: a back guessed too shallow lets the hand sink into the real one, but a margin
     leaves the fingers short of it where the guess was right; on the 78 validation views at three
     seeds 6 and 8 mm raised success by 4-5 points and cost force closure 9-11
-    (bench/results/back_margin_v1).
+    (bench/results/back_margin_v1);
+    back_spread_k: with a camera and a learned back that can read a view several times turned
+    (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
+    ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
     """
 
     iterations: int = 300
@@ -85,6 +88,7 @@ class DCoGConfig:
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
     back_margin_m: float = 0.0
+    back_spread_k: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -124,6 +128,8 @@ class DCoGConfig:
             raise InputError(
                 f"back_margin_m must be in [0, 0.1] metres, got {self.back_margin_m}", field="back_margin_m"
             )
+        if not 0.0 <= self.back_spread_k <= 10.0:
+            raise InputError(f"back_spread_k must be in [0, 10], got {self.back_spread_k}", field="back_spread_k")
 
     def with_(self, **changes) -> DCoGConfig:
         return replace(self, **changes)

@@ -198,6 +198,19 @@ class BackGuess(Protocol):
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray: ...
 
 
+def back_spread(
+    points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
+) -> np.ndarray | None:
+    """points: (N, 3) what one camera saw; camera: (3,) (same frame and units) -> (N,) how far
+    ``guess``'s depth of each point's back spreads over turned reads of the view (caller units),
+    or None for a guess that cannot say (the rim sphere)."""
+    spread = getattr(guess, "back_spread", None)
+    if spread is None:
+        return None
+    _, q = camera_frame(np.asarray(points, dtype=np.float64), np.asarray(camera, dtype=np.float64))
+    return spread(q, unit_m)
+
+
 def _backs(q: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None) -> np.ndarray:
     """q: (N, 3) seen points, camera frame -> (N, 3) each moved along its ray to its back depth
     (``guess``'s, or :func:`back_depths`'s when None), camera frame."""
@@ -239,12 +252,13 @@ class OcclusionGrid:
         dtype=torch.float32,
         device="cpu",
         back: np.ndarray | None = None,
-        margin_m: float = 0.0,
+        margin_m: float | np.ndarray = 0.0,
     ) -> OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
         guessed back when already made (:func:`ray_completion`; else it is made here), all in
         the internal frame, metres; margin_m: the slab reaches this far past the guessed back
-        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_margin_m`).
+        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_margin_m`):
+        one margin, or (M,) one per back point.
         Raises InputError when the camera sits inside the cloud or behind part of it."""
         image, q = DepthImage.of(points, camera)
         r = _backs(q) if back is None else (back - image.camera) @ image.rotation.T

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..geometry.farthest import farthest_point_ids
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
-from .occlusion import BackGuess, OcclusionGrid, camera_frame, occluded_depth, ray_completion
+from .occlusion import BackGuess, OcclusionGrid, back_spread, camera_frame, occluded_depth, ray_completion
 
 #: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
 #: an object point 1 mm inside the hand does.
@@ -80,6 +80,8 @@ class Scene:
     seen from (caller frame and units), or None for a cloud of the whole surface; seen: (N, 3) the
     points the camera saw, when the cloud DCoG gets also holds a guessed back
     (:meth:`completed`), and back: (M, 3) that back; None: the whole cloud is what it saw;
+    back_spread: (M,) how far the guess of each back point's depth spreads over turned reads of
+    the view (caller units), or None where the guess cannot say;
     avoid: (K, 3) points no hand vertex may come within AVOID_CLEARANCE_M of (an avoid region),
     or None."""
 
@@ -88,6 +90,7 @@ class Scene:
     seen: np.ndarray | None = None
     back: np.ndarray | None = None
     avoid: np.ndarray | None = None
+    back_spread: np.ndarray | None = None
 
     @classmethod
     def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
@@ -106,20 +109,23 @@ class Scene:
         return [float(tree.query(np.asarray(v, dtype=np.float64))[0].min()) for v in hands]
 
     def completed(
-        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
+        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None, spread: bool = False
     ) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
         the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
         the rim sphere; those under a support plane left out), this scene knowing which points
-        were seen). Without a camera: (points, self)."""
+        were seen; with ``spread``, also how unsure the guess is of each back point, where it can
+        say). Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
         back = ray_completion(p, self.camera, unit_m, guess)
+        spread = back_spread(p, self.camera, unit_m, guess) if spread else None
         if self.support_plane is not None:  # nothing of the object lies under its table
-            back = back[self.support_plane.clearance(back) >= 0]
-        return np.concatenate([p, back]), replace(self, seen=p, back=back)
+            kept = self.support_plane.clearance(back) >= 0
+            back, spread = back[kept], None if spread is None else spread[kept]
+        return np.concatenate([p, back]), replace(self, seen=p, back=back, back_spread=spread)
 
     def check(self, points: np.ndarray, units: str) -> None:
         """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
@@ -136,6 +142,7 @@ class Scene:
         return Scene(
             None if p is None else SupportPlane(p.normal * m, p.point * m),
             *(None if a is None else np.asarray(a) * m for a in (self.camera, self.seen, self.back, self.avoid)),
+            back_spread=self.back_spread,
         )
 
     def to_json(self) -> dict:
@@ -153,10 +160,17 @@ class Scene:
         return cls.of(None if plane is None else SupportPlane.of(plane["normal"], plane["point"]), d.get("camera"))
 
     def terms(
-        self, points_m: np.ndarray, frame: ObjectFrame, dtype=torch.float32, device="cpu", back_margin_m: float = 0.0
+        self,
+        points_m: np.ndarray,
+        frame: ObjectFrame,
+        dtype=torch.float32,
+        device="cpu",
+        back_margin_m: float = 0.0,
+        back_spread_k: float = 0.0,
     ) -> SceneTerms:
         """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred);
-        back_margin_m: how far past the guessed back the camera's occupied slab reaches (metres).
+        back_margin_m: how far past the guessed back the camera's occupied slab reaches (metres),
+        and further by back_spread_k times each back point's spread where the scene has one.
         Raises InputError for a plane the object is mostly below, or a camera that cannot see the
         cloud."""
         plane = occ = avoid = None
@@ -170,7 +184,10 @@ class Scene:
             c = self.camera * frame.scale - frame.centroid_m
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
             back = None if self.back is None else self.back * frame.scale - frame.centroid_m
-            occ = OcclusionGrid.build(seen, c, dtype, device, back, back_margin_m)
+            margin = back_margin_m
+            if back_spread_k > 0 and self.back_spread is not None and back is not None:
+                margin = back_margin_m + back_spread_k * self.back_spread * frame.scale
+            occ = OcclusionGrid.build(seen, c, dtype, device, back, margin)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
         return SceneTerms(plane, occ, avoid)

@@ -65,6 +65,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="with a camera, how far past the guessed back the hand is kept out, metres (default: DCoG's)",
     )
+    g.add_argument(
+        "--back-spread-k",
+        type=float,
+        default=None,
+        help="with a camera and a learned back, the hand is kept out a further k times each ray's spread over "
+        "turned reads (default: DCoG's)",
+    )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
     c = bsub.add_parser("cases", help="regenerate the committed benchmark case list (about a minute)")
@@ -160,6 +167,8 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog = dcog.with_(net_every=args.net_every)
     if args.back_margin_m is not None:
         dcog = dcog.with_(back_margin_m=args.back_margin_m)
+    if args.back_spread_k is not None:
+        dcog = dcog.with_(back_spread_k=args.back_spread_k)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,
