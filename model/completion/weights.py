@@ -97,8 +97,8 @@ class LearnedCompletion:
         """q: (N, 3) seen points in the camera frame (caller units) -> (N,) the standard deviation
         of each ray's back depth over SPREAD_READS turned reads of the view (caller units): where
         the reads disagree the guess is unsure. On the 78 validation views the rays in the top
-        fifth of spread were a median 9.0 mm off, those in the lower half 3.3 mm
-        (bench/results/view_candidates_v1)."""
+        fifth of spread were a median 9.0 mm off, those in the lower half 3.3 mm, but the spread
+        hardly says which way (bench/results/back_spread_v1)."""
         t, vf = self._thickness(q, unit_m, SPREAD_READS)
         return np.stack([depths_from_thickness(x, vf, unit_m) for x in t]).std(0)
 

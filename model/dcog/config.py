@@ -71,6 +71,8 @@ class DCoGConfig:
     back_spread_k: with a camera and a learned back that can read a view several times turned
     (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
     ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
+    0 by default: k = 2 on the validation views at three seeds raised success 3.4 points (−3 to
+    +10) and cost force closure 8.5 (bench/results/back_spread_v1).
     """
 
     iterations: int = 300
