@@ -31,6 +31,14 @@ from model.objects import object_ids
 TINY = DCoGConfig(iterations=10, directions=2)
 
 
+def _tiny_cvae(folder):
+    """An untrained CVAE small enough to sample in milliseconds, saved as a weights file -> its path."""
+    path = folder / "cvae.pt"
+    cfg = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
+    save_weights(path, ContactCVAE(cfg))
+    return path
+
+
 def test_variants_switch_terms_off_and_name_their_map():
     base = DCoGConfig()
     assert variant_config(base, "w/o E_dc").weights.dc == 0.0
@@ -65,15 +73,7 @@ def test_benchmark_on_heldout_cases_with_every_map_source(tmp_path):
     )
     cases = cases_from_heldout(heldout)
     assert cases and all(c.object_id == oid and c.heldout_labels.shape == (1000,) for c in cases)
-    weights = tmp_path / "cvae.pt"
-    save_weights(
-        weights,
-        ContactCVAE(
-            CVAEConfig(
-                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
-            )
-        ),
-    )
+    weights = _tiny_cvae(tmp_path)
     cfg = BenchmarkConfig(
         variants=("only opt.", "geometric maps", "complete"),
         dcog=TINY,
@@ -184,15 +184,7 @@ def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
     and answers with the one DCoG's rule ranks first; every map gives every finger points."""
     from model.dcog.optimizer import rank_candidates
 
-    weights = tmp_path / "cvae.pt"
-    save_weights(
-        weights,
-        ContactCVAE(
-            CVAEConfig(
-                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
-            )
-        ),
-    )
+    weights = _tiny_cvae(tmp_path)
     cfg = BenchmarkConfig(
         variants=("complete", "complete best-of-4 by E_pen"),
         dcog=TINY,
@@ -219,15 +211,7 @@ def test_best_of_n_rows_pool_the_single_sample_runs(tmp_path):
 def test_a_camera_row_counts_the_fingers_on_the_cloud_dcog_read(tmp_path):
     """A one-camera row grasps the view with its guessed back and is scored on the whole mesh; its
     map's fingers are counted on that completed cloud, where a finger may touch the back alone."""
-    weights = tmp_path / "cvae.pt"
-    save_weights(
-        weights,
-        ContactCVAE(
-            CVAEConfig(
-                point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
-            )
-        ),
-    )
+    weights = _tiny_cvae(tmp_path)
     cfg = BenchmarkConfig(
         variants=("partial view + camera",),
         dcog=TINY,
