@@ -109,19 +109,19 @@ class Scene:
         return [float(tree.query(np.asarray(v, dtype=np.float64))[0].min()) for v in hands]
 
     def completed(
-        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None, spread: bool = False
+        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None, with_spread: bool = False
     ) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
         the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
         the rim sphere; those under a support plane left out), this scene knowing which points
-        were seen; with ``spread``, also how unsure the guess is of each back point, where it can
+        were seen; with ``with_spread``, also how unsure the guess is of each back point, where it can
         say). Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
         back = ray_completion(p, self.camera, unit_m, guess)
-        spread = back_spread(p, self.camera, unit_m, guess) if spread else None
+        spread = back_spread(p, self.camera, unit_m, guess) if with_spread else None
         if self.support_plane is not None:  # nothing of the object lies under its table
             kept = self.support_plane.clearance(back) >= 0
             back, spread = back[kept], None if spread is None else spread[kept]

@@ -95,7 +95,7 @@ def test_calibrating_on_no_views_is_refused():
 
 def test_the_spread_is_how_far_turned_reads_of_a_view_disagree():
     from model.completion.features import depths_from_thickness, turned
-    from model.completion.weights import SPREAD_READS
+    from model.completion.weights import SHAPE_POINTS, SPREAD_READS
 
     model = _model()
     _, _, seen, camera = _views()[1]
@@ -108,7 +108,7 @@ def test_the_spread_is_how_far_turned_reads_of_a_view_disagree():
     x = torch.as_tensor(vf.features)[None]
     j = torch.arange(SPREAD_READS)
     x = turned(x.expand(SPREAD_READS, -1, -1), 2 * np.pi * j / SPREAD_READS, j % 2 == 1)
-    ids = np.random.default_rng(0).choice(len(q), size=min(1024, len(q)), replace=False)
+    ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
     with torch.no_grad():
         t = model(x, x[:, torch.as_tensor(ids)]).numpy()
     want = np.stack([depths_from_thickness(r, vf) for r in t]).std(0)

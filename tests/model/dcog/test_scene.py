@@ -108,7 +108,7 @@ def test_an_unsure_back_deepens_the_slab_by_k_spreads():
     no spread, and the slab stays."""
     box = trimesh.creation.box((0.06, 0.06, 0.06))
     view = camera_view(box, 3000, seed=0, camera=np.array([0.0, 0.0, 0.5]))
-    cloud, scene = Scene.of(camera=view.camera).completed(view.points, spread=True)
+    cloud, scene = Scene.of(camera=view.camera).completed(view.points, with_spread=True)
     assert scene.back_spread is None
     pts, frame = validate_cloud(cloud, "m")
     plain = scene.terms(pts, frame, D).occlusion
