@@ -38,7 +38,7 @@ def _case(job):
 
     case, cfg = job
     pipe = _STATE["pipeline"]
-    mesh, pts, scene, facts = case_view(case, cfg, VIEW)
+    mesh, pts, scene, _ = case_view(case, cfg, VIEW)
     res = pipe.run(pts, config=cfg.dcog, source="cvae", answer="dcog", scene=scene)
     cloud = pts if res.cloud is None else res.cloud
     judge = pipe.judge(True)
@@ -66,7 +66,7 @@ def _case(job):
         "camera": np.asarray(scene.camera, np.float64),
         "hands": np.stack([c.vertices for c in res.candidates]).astype(np.float32),
     }
-    return rows, hands, facts
+    return rows, hands
 
 
 MEASURES = ("success", "strict_success", "force_closure")
@@ -194,7 +194,7 @@ def main() -> None:
     ctx = mp.get_context("spawn")
     with ctx.Pool(args.workers, initializer=_init_worker, initargs=(cfg,)) as pool:
         jobs = [(c, cfg) for c in cases]
-        for case, (r, h, _) in tqdm(zip(cases, pool.imap(_case, jobs), strict=True), total=len(jobs), unit="case"):
+        for case, (r, h) in tqdm(zip(cases, pool.imap(_case, jobs), strict=True), total=len(jobs), unit="case"):
             rows += r
             for k, a in h.items():
                 arrays[f"{case.key}/{k}"] = a

@@ -193,7 +193,8 @@ def back_depths(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
 
 class BackGuess(Protocol):
     """Anything that guesses a view's back as :func:`back_depths` does (a learned one:
-    :class:`model.completion.weights.LearnedCompletion`)."""
+    :class:`model.completion.weights.LearnedCompletion`). One that can also say how unsure it is
+    has ``back_spread(q, unit_m) -> (N,)`` (:func:`back_spread` reads it where present)."""
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray: ...
 
