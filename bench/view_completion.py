@@ -6,7 +6,10 @@ mesh, over a committed case list's views (the benchmark's own cameras, no noise)
         [--completion model/weights/completion.pt]
 
 With ``--completion``, the learned guess (:class:`model.completion.weights.LearnedCompletion`) is
-measured beside the rim sphere's, on the same rays, with their paired difference per view.
+measured beside the rim sphere's, on the same rays, with their paired difference per view. With
+``--shape-prior`` too, the guess of :mod:`model.completion.shape_prior` (a fitted sphere,
+cylinder or box where one explains the view, the learned guess elsewhere) is measured as
+``prior_``, and each view says which shape, if any, was fitted.
 
 The errors are also given by where the ray lies in its view: the third of the view's points
 nearest the seen outline ("rim"), the middle third and the innermost ("centre")
@@ -46,14 +49,24 @@ def main() -> None:
     ap.add_argument("--completion", default=None, help="weights of a learned completion to measure beside it")
     ap.add_argument("--seed", type=int, default=0, help="the benchmark seed whose views are measured")
     ap.add_argument("--turns", type=int, default=1, help="turned copies the learned guess averages")
+    ap.add_argument(
+        "--shape-prior",
+        action="store_true",
+        help="also measure a fitted sphere, cylinder or box where one explains the view, the learned guess elsewhere",
+    )
     args = ap.parse_args()
     learned = None
     if args.completion:
         from model.completion.weights import LearnedCompletion
 
         learned = LearnedCompletion.load(args.completion, turns=args.turns)
+    prior = None
+    if args.shape_prior:
+        from model.completion.shape_prior import ShapePriorCompletion
+
+        prior = ShapePriorCompletion(learned)
     cfg = BenchmarkConfig(seed=args.seed)
-    per_case, errors, learned_errors, bands = [], [], [], []
+    per_case, errors, learned_errors, prior_errors, bands = [], [], [], [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):
         mesh, points, scene, _ = case_view(BenchmarkCase(object_id, seed), cfg, "partial camera")
         camera = scene.camera
@@ -62,17 +75,21 @@ def main() -> None:
         known = np.isfinite(far)
         bands.append(radial_bands(camera_frame(points, camera)[1])[pick][known])
         row = {"object_id": object_id, "seed": seed}
-        for name, guess, out in (("", None, errors), ("learned_", learned, learned_errors)):
+        guesses = (("", None, errors), ("learned_", learned, learned_errors), ("prior_", prior, prior_errors))
+        for name, guess, out in guesses:
             if name and guess is None:
                 continue
             back = ray_completion(points, camera, guess=guess)[pick]
             e = (np.linalg.norm(back - camera, axis=1) - far)[known] * 1000
             out.append(e)
             row.update({f"{name}median_mm": float(np.median(e)), f"{name}abs_median_mm": float(np.median(np.abs(e)))})
+        if prior is not None:
+            shape = prior.fit(camera_frame(points, camera)[1]).shape
+            row["prior_shape"] = None if shape is None else shape.kind
         per_case.append(row)
     summary = {"cases": len(per_case)}
     band = np.concatenate(bands)  # 0 rim, 1 middle, 2 centre
-    for name, errs in (("", errors), ("learned_", learned_errors)):
+    for name, errs in (("", errors), ("learned_", learned_errors), ("prior_", prior_errors)):
         if not errs:
             continue
         e = np.concatenate(errs)
@@ -97,6 +114,17 @@ def main() -> None:
     if learned_errors:
         better = [c["learned_abs_median_mm"] < c["abs_median_mm"] for c in per_case]
         summary["views_learned_better"] = int(sum(better))
+    if prior_errors:
+        fitted = [c for c in per_case if c["prior_shape"] is not None]
+        summary["views_fitted"] = {k: sum(c["prior_shape"] == k for c in fitted) for k in ("sphere", "cylinder", "box")}
+        if learned_errors and fitted:
+            summary["fitted_views_prior_better"] = int(
+                sum(c["prior_abs_median_mm"] < c["learned_abs_median_mm"] for c in fitted)
+            )
+            summary["fitted_views_learned_abs_median_mm"] = float(
+                np.median([c["learned_abs_median_mm"] for c in fitted])
+            )
+            summary["fitted_views_prior_abs_median_mm"] = float(np.median([c["prior_abs_median_mm"] for c in fitted]))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "completion.json").write_text(json.dumps({"summary": summary, "cases": per_case}, indent=1))
     print(json.dumps(summary, indent=1))

@@ -114,7 +114,8 @@ class BenchmarkConfig:
     classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
     the classifier of views with a camera (None, or 'shipped' where none is shipped:
     cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
-    back ('shipped', a path, or None: the rim-sphere guess)."""
+    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: a fitted sphere, cylinder
+    or box guesses it where one explains the view (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -131,6 +132,7 @@ class BenchmarkConfig:
     view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
     completion_weights: str | None = "shipped"
+    shape_prior: bool = False
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
@@ -241,6 +243,7 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
         view_cvae=cfg.view_cvae_weights,
         view_classifier=cfg.view_classifier_weights,
         completion=cfg.completion_weights,
+        shape_prior=cfg.shape_prior,
     )
     _STATE.update(asset=asset, pipeline=pipe)
 
@@ -561,7 +564,8 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
         f"(camera views: `{cfg.view_cvae_weights}`), "
         f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
-        f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`; "
+        f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`"
+        f"{', or a fitted sphere, cylinder or box where one explains the view' if cfg.shape_prior else ''}; "
         "chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",
@@ -703,6 +707,7 @@ def write_outputs(
             "view_cvae_weights": cfg.view_cvae_weights,
             "view_classifier_weights": cfg.view_classifier_weights,
             "completion_weights": cfg.completion_weights,
+            "shape_prior": cfg.shape_prior,
             "classifier_weights": cfg.classifier_weights,
             "dcog": asdict(cfg.dcog),
             "evaluation": json.loads(json.dumps(asdict(cfg.evaluation), default=str)),

@@ -23,6 +23,7 @@ import torch
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
+from .completion.shape_prior import ShapePriorCompletion
 from .completion.weights import LearnedCompletion
 from .contact.annotate import scaled_k
 from .contact.proposer import PATCH_PER_3000, propose_contacts
@@ -33,6 +34,7 @@ from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
 from .dcog.inputs import unit_scale, validate_cloud
 from .dcog.object_size import object_size, size_notes
+from .dcog.occlusion import BackGuess
 from .dcog.optimizer import Progress
 from .dcog.scene import Scene
 from .errors import InputError
@@ -162,7 +164,7 @@ class GraspPipeline:
         left: HandAsset | None = None,
         view_cvae: ContactCVAE | None = None,
         view_classifier: TrainedClassifier | None = None,
-        completion: LearnedCompletion | None = None,
+        completion: BackGuess | None = None,
     ):
         if asset.side != "right":
             raise InputError(f"the pipeline's hand must be a right hand, got a {asset.side} one", "hand")
@@ -221,6 +223,7 @@ class GraspPipeline:
         view_cvae: str | Path | None = "shipped",
         view_classifier: str | Path | None = "shipped",
         completion: str | Path | None = "shipped",
+        shape_prior: bool = False,
     ) -> GraspPipeline:
         """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
         or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
@@ -228,7 +231,9 @@ class GraspPipeline:
         known camera; None, or 'shipped' where none is shipped: the cvae's and the
         classifier's), completion (the guess of such a cloud's unseen back; None, or 'shipped'
         where none is shipped: the rim-sphere guess); left: a left hand of its own (a user's
-        MANO_LEFT.pkl), or None for ``hand`` mirrored. Raises the loaders' InputError for a
+        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: a sphere, cylinder or box
+        fitted to such a cloud guesses its back where one explains it, the completion elsewhere
+        (:mod:`model.completion.shape_prior`). Raises the loaders' InputError for a
         missing or bad file."""
         loaded: dict[str, object] = {}
         weights = []
@@ -257,7 +262,7 @@ class GraspPipeline:
             left=left,
             view_cvae=loaded.get("cvae_view"),
             view_classifier=loaded.get("classifier_view"),
-            completion=loaded.get("completion"),
+            completion=ShapePriorCompletion(loaded.get("completion")) if shape_prior else loaded.get("completion"),
         )
         pipe.weights = weights
         return pipe
@@ -446,6 +451,9 @@ class GraspPipeline:
         if scene.seen is not None:
             n = len(scene.seen)
             notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")
+            describe = getattr(self.completion, "describe", None)
+            if describe is not None:
+                notes.append(describe(scene.seen, scene.camera, unit_scale(units)))
         avoid = _on_cloud(avoid_region, a_in, kept, pts)
         if avoid is not None:
             scene = replace(scene, avoid=pts[avoid])

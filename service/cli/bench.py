@@ -72,6 +72,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with a camera and a learned back, the hand is kept out a further k times each ray's spread over "
         "turned reads (default: DCoG's)",
     )
+    g.add_argument(
+        "--shape-prior",
+        action="store_true",
+        help="with a camera, a sphere, cylinder or box fitted to the view guesses its back where one explains it",
+    )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
     c = bsub.add_parser("cases", help="regenerate the committed benchmark case list (about a minute)")
@@ -183,6 +188,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         view_cvae_weights=weights(args.view_cvae),
         view_classifier_weights=weights(args.view_classifier),
         completion_weights=weights(args.completion),
+        shape_prior=args.shape_prior,
         pictures=args.pictures,
     )
     notes: list[str] = []

@@ -8,6 +8,7 @@ import trimesh
 
 from model.classifier.network import ClassifierConfig, GraspClassifier
 from model.classifier.weights import TrainedClassifier
+from model.completion.weights import LearnedCompletion
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from model.errors import InputError
@@ -230,6 +231,26 @@ def test_a_learned_completion_guesses_the_back_a_camera_view_is_grasped_with(ass
     # the maps of /contact_maps read the same completed cloud
     maps = pipe.contact_maps(view.points, camera=view.camera)
     assert maps.labels.shape == (1, 600)
+
+
+def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
+    from model.completion.shape_prior import ShapePriorCompletion
+    from model.dcog.occlusion import ray_completion
+    from model.dcog.scene import Scene
+    from model.objects.views import camera_view
+
+    view = camera_view(
+        trimesh.creation.cylinder(0.03, 0.1, sections=64), 600, seed=2, camera=np.array([0.3, 0.1, 0.05])
+    )
+    pipe = GraspPipeline(asset, _cvae(), completion=ShapePriorCompletion())
+    g = pipe.grasp(view.points, config=DCoGConfig(iterations=4, directions=1), scene=Scene.of(camera=view.camera))
+    np.testing.assert_allclose(g.run.cloud[600:], ray_completion(view.points, view.camera, guess=pipe.completion))
+    fitted = [n for n in g.notes if n.startswith("the view fits a cylinder ")]
+    assert len(fitted) == 1 and abs(float(fitted[0].split()[5]) - 60.0) < 0.5, g.notes
+    wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior=True)
+    assert isinstance(wrapped.completion, ShapePriorCompletion)
+    assert isinstance(wrapped.completion.fallback, LearnedCompletion)
+    assert not isinstance(GraspPipeline.from_weights(asset, None, None).completion, ShapePriorCompletion)
 
 
 def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):

@@ -1,0 +1,77 @@
+"""The back of a view from a fitted shape where one explains the view, else from another guess.
+
+A can seen from the side shows its radius and axis; two faces of a box show all three of its
+extents. For such views a fitted primitive (:func:`model.geometry.primitive_fit.fit_primitive`)
+knows the back far better than any learned guess can: on views of training-split cylinders the
+learned network's median error along the rays was 4–14 mm, the fitted cylinder's under 1.5 mm
+(bench/results/shape_prior_v1). Where no shape explains the view (a mug, a blob, a torus) the
+guess falls back to ``fallback``, the learned network or the rim sphere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dcog.occlusion import MIN_THICKNESS_M, BackGuess, back_depths, camera_frame
+from ..geometry.primitive_fit import Box, Cylinder, PrimitiveFit, Sphere, fit_primitive
+
+
+def shape_words(shape: Sphere | Cylinder | Box) -> str:
+    """'a cylinder 52.0 mm across and 150.0 mm long', and so on."""
+    if isinstance(shape, Sphere):
+        return f"a sphere {2000 * shape.radius:.1f} mm across"
+    if isinstance(shape, Cylinder):
+        return f"a cylinder {2000 * shape.radius:.1f} mm across and {2000 * shape.half_length:.1f} mm long"
+    return "a box of " + " x ".join(f"{2000 * h:.1f}" for h in sorted(shape.half, reverse=True)) + " mm"
+
+
+class ShapePriorCompletion:
+    """A :class:`~model.dcog.occlusion.BackGuess`: the fitted shape's back where one explains the
+    view, else ``fallback``'s (None: the rim sphere). It remembers its last view's fit, so the
+    depths and the spread of one view fit it once."""
+
+    def __init__(self, fallback: BackGuess | None = None):
+        self.fallback = fallback
+        self._last: tuple[bytes, PrimitiveFit] | None = None
+
+    def fit(self, q: np.ndarray, unit_m: float = 1.0) -> PrimitiveFit:
+        """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> the
+        shape fitted to them, metres, camera frame (its shape is None where none explains them)."""
+        key = np.ascontiguousarray(q, dtype=np.float64).tobytes() + np.float64(unit_m).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, fit_primitive(np.asarray(q, dtype=np.float64) * unit_m))
+        return self._last[1]
+
+    def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+        """q: (N, 3) seen points in the camera frame (caller units) -> (N,) how far from the camera
+        each point's ray leaves the object (caller units), at least MIN_THICKNESS_M behind the
+        point. A ray that grazes past the fitted shape (noise at its rim) has the thinnest back."""
+        shape = self.fit(q, unit_m).shape
+        if shape is None:
+            return back_depths(q, unit_m) if self.fallback is None else self.fallback.back_depths(q, unit_m)
+        dist = np.linalg.norm(q, axis=1)
+        exit_m = shape.exit(q / dist[:, None])
+        thinnest = dist + MIN_THICKNESS_M / unit_m
+        return np.where(np.isfinite(exit_m), np.maximum(exit_m / unit_m, thinnest), thinnest)
+
+    def back_spread(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
+        """(N,) how unsure the guess of each ray's back is (caller units): 0 on a fitted shape,
+        the fallback's spread where it has one, else 0."""
+        spread = getattr(self.fallback, "back_spread", None)
+        if self.fit(q, unit_m).shape is not None or spread is None:
+            return np.zeros(len(q))
+        return spread(q, unit_m)
+
+    def describe(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> str:
+        """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> a note
+        saying what stands in for the view's back."""
+        fit = self.fit(
+            camera_frame(np.asarray(points, dtype=np.float64), np.asarray(camera, dtype=np.float64))[1], unit_m
+        )
+        if fit.shape is not None:
+            return (
+                f"the view fits {shape_words(fit.shape)} ({1000 * fit.residual_m:.1f} mm median off it): its back "
+                "is that shape's"
+            )
+        other = "the rim sphere" if self.fallback is None else "the learned completion"
+        return f"no sphere, cylinder or box fits the view: {other} guesses its back"
