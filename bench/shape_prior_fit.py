@@ -25,6 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 RAYS = 300
+_LEARNED = {}
 
 
 def _seed(object_id: str, noisy: bool) -> int:
@@ -61,7 +62,9 @@ def one_view(job: tuple[str, bool]) -> dict:
     )
     p = v.points[~outlier_mask(v.points)]
     _, q = camera_frame(p, v.camera)
-    learned = LearnedCompletion.load(shipped_weights("completion"))
+    if "net" not in _LEARNED:
+        _LEARNED["net"] = LearnedCompletion.load(shipped_weights("completion"))
+    learned = _LEARNED["net"]
     prior = ShapePriorCompletion(learned)
     fit = prior.fit(q)
     pick = np.random.default_rng(0).choice(len(p), RAYS, replace=False)

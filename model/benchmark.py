@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .completion.shape_prior import SHAPE_PRIORS, shape_prior_words
 from .dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from .dcog.grasp import GraspResult
 from .errors import InputError
@@ -114,8 +115,9 @@ class BenchmarkConfig:
     classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
     the classifier of views with a camera (None, or 'shipped' where none is shipped:
     cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
-    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: a fitted sphere, cylinder
-    or box guesses it where one explains the view (:mod:`model.completion.shape_prior`)."""
+    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays' or 'surface', a
+    fitted sphere, cylinder or box stands in for it where one explains the view, 'off' none
+    (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -132,12 +134,14 @@ class BenchmarkConfig:
     view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
     completion_weights: str | None = "shipped"
-    shape_prior: bool = False
+    shape_prior: str = "off"
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown:
             raise InputError(f"unknown variants {unknown}; choose from {list(VARIANTS)}", "variants")
+        if self.shape_prior not in SHAPE_PRIORS:
+            raise InputError(f"shape_prior must be one of {SHAPE_PRIORS}, got {self.shape_prior!r}", "shape_prior")
         if self.cvae_weights is None and any(VARIANTS[v].source == "cvae" for v in self.variants):
             raise InputError("variants with CVAE maps need cvae_weights", "cvae_weights")
 
@@ -565,7 +569,7 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         f"(camera views: `{cfg.view_cvae_weights}`), "
         f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
         f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`"
-        f"{', or a fitted sphere, cylinder or box where one explains the view' if cfg.shape_prior else ''}; "
+        f"{shape_prior_words(cfg.shape_prior)}; "
         "chooses each run's answer, except in 'DCoG answer' rows, "
         "and ranks best-of-n; E_net, in the rows that use it, every "
         f"{d.net_every} iteration(s), λ_net {d.weights.net if d.weights.net > 0 else PAPER_NET_WEIGHT}).",

@@ -23,7 +23,7 @@ import torch
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
-from .completion.shape_prior import ShapePriorCompletion
+from .completion.shape_prior import with_shape_prior
 from .completion.weights import LearnedCompletion
 from .contact.annotate import scaled_k
 from .contact.proposer import PATCH_PER_3000, propose_contacts
@@ -223,7 +223,7 @@ class GraspPipeline:
         view_cvae: str | Path | None = "shipped",
         view_classifier: str | Path | None = "shipped",
         completion: str | Path | None = "shipped",
-        shape_prior: bool = False,
+        shape_prior: str = "off",
     ) -> GraspPipeline:
         """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
         or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
@@ -231,10 +231,11 @@ class GraspPipeline:
         known camera; None, or 'shipped' where none is shipped: the cvae's and the
         classifier's), completion (the guess of such a cloud's unseen back; None, or 'shipped'
         where none is shipped: the rim-sphere guess); left: a left hand of its own (a user's
-        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: a sphere, cylinder or box
-        fitted to such a cloud guesses its back where one explains it, the completion elsewhere
-        (:mod:`model.completion.shape_prior`). Raises the loaders' InputError for a
-        missing or bad file."""
+        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: 'rays' or 'surface', a sphere,
+        cylinder or box fitted to such a cloud stands in for its back where one explains it (the
+        rays' exits from it, or its unseen surface), the completion elsewhere, and the hand keeps
+        out of all of it (:mod:`model.completion.shape_prior`); 'off': the completion alone. Raises
+        the loaders' InputError for a missing or bad file or shape_prior."""
         loaded: dict[str, object] = {}
         weights = []
         parts = (
@@ -262,7 +263,7 @@ class GraspPipeline:
             left=left,
             view_cvae=loaded.get("cvae_view"),
             view_classifier=loaded.get("classifier_view"),
-            completion=ShapePriorCompletion(loaded.get("completion")) if shape_prior else loaded.get("completion"),
+            completion=with_shape_prior(loaded.get("completion"), shape_prior),
         )
         pipe.weights = weights
         return pipe
@@ -449,7 +450,7 @@ class GraspPipeline:
         scene = scene or Scene()
         pts, scene = scene.completed(p[kept], unit_scale(units), self.completion, config.back_spread_k > 0)
         if scene.seen is not None:
-            n = len(scene.seen)
+            n = len(scene.back)
             notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")
             describe = getattr(self.completion, "describe", None)
             if describe is not None:

@@ -21,4 +21,5 @@ def load_pipeline(settings: Settings) -> GraspPipeline:
         view_cvae=settings.view_cvae_weights,
         view_classifier=settings.view_classifier_weights,
         completion=settings.completion_weights,
+        shape_prior=settings.shape_prior,
     )

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -45,6 +46,10 @@ class Settings(BaseSettings):
     #: The guess of a camera view's unseen back: "shipped" (if the package has it), a path, or
     #: "none" (the rim-sphere guess).
     completion_weights: str = "shipped"
+    #: With a camera, a sphere, cylinder or box fitted to the view stands in for its back where one
+    #: explains it ("rays": the rays' exits from it; "surface": its unseen surface), the completion
+    #: elsewhere (model.completion.shape_prior); "off": the completion alone.
+    shape_prior: Literal["off", "rays", "surface"] = "off"
 
     # --- network ---
     host: str = "127.0.0.1"

@@ -1,11 +1,14 @@
-"""The back of a view from a fitted shape where one explains the view, else from another guess.
+"""The back of a view from a fitted shape where one explains the view, else from another guess;
+and that shape as a solid the hand keeps out of.
 
 A can seen from the side shows its radius and axis; two faces of a box show all three of its
 extents. For such views a fitted primitive (:func:`model.geometry.primitive_fit.fit_primitive`)
 knows the back far better than any learned guess can: on views of training-split cylinders the
 learned network's median error along the rays was 4–14 mm, the fitted cylinder's under 1.5 mm
 (bench/results/shape_prior_v1). Where no shape explains the view (a mug, a blob, a torus) the
-guess falls back to ``fallback``, the learned network or the rim sphere.
+guess falls back to ``fallback``, the learned network or the rim sphere. A fitted shape also
+says where the object is beyond the seen silhouette, where fingers that wrap round it sink in
+unnoticed (:mod:`model.dcog.solid`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..dcog.occlusion import MIN_THICKNESS_M, BackGuess, back_depths, camera_frame
-from ..geometry.primitive_fit import Box, Cylinder, PrimitiveFit, Sphere, fit_primitive
+from ..errors import InputError
+from ..geometry.primitive_fit import Box, Cylinder, Primitive, PrimitiveFit, Sphere, fit_primitive
 
 
 def shape_words(shape: Sphere | Cylinder | Box) -> str:
@@ -25,13 +29,39 @@ def shape_words(shape: Sphere | Cylinder | Box) -> str:
     return "a box of " + " x ".join(f"{2000 * h:.1f}" for h in sorted(shape.half, reverse=True)) + " mm"
 
 
+#: How a fitted shape stands in for a view's unseen back: "rays", where each seen point's ray
+#: leaves it; "surface", its own surface where the camera could not see it, sampled as densely as
+#: the seen points; "off": no shape is fitted.
+SHAPE_PRIORS = ("off", "rays", "surface")
+#: The unseen surface is drawn from this many samples of the whole shape per seen point.
+UNSEEN_DRAWS = 8
+
+
+def shape_prior_words(mode: str) -> str:
+    """The benchmark report's words for a shape-prior mode."""
+    if mode == "off":
+        return ""
+    where = "the rays' exits from" if mode == "rays" else "the unseen surface of"
+    return f", or {where} a fitted sphere, cylinder or box where one explains the view"
+
+
+def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
+    """``guess`` behind a shape prior of ``mode`` (SHAPE_PRIORS), or as it is for "off". Raises
+    InputError for another mode."""
+    if mode not in SHAPE_PRIORS:
+        raise InputError(f"shape_prior must be one of {SHAPE_PRIORS}, got {mode!r}", "shape_prior")
+    return guess if mode == "off" else ShapePriorCompletion(guess, surface=mode == "surface")
+
+
 class ShapePriorCompletion:
     """A :class:`~model.dcog.occlusion.BackGuess`: the fitted shape's back where one explains the
     view, else ``fallback``'s (None: the rim sphere). It remembers its last view's fit, so the
     depths and the spread of one view fit it once."""
 
-    def __init__(self, fallback: BackGuess | None = None):
+    def __init__(self, fallback: BackGuess | None = None, surface: bool = False):
         self.fallback = fallback
+        #: The back is the fitted shape's unseen surface (:meth:`unseen_surface`), not the rays' exits.
+        self.surface = surface
         self._last: tuple[bytes, PrimitiveFit] | None = None
 
     def fit(self, q: np.ndarray, unit_m: float = 1.0) -> PrimitiveFit:
@@ -61,6 +91,34 @@ class ShapePriorCompletion:
         if self.fit(q, unit_m).shape is not None or spread is None:
             return np.zeros(len(q))
         return spread(q, unit_m)
+
+    def unseen_surface(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray | None:
+        """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> (M, 3) the
+        fitted shape's surface where it faces away from the camera (unseen: the shapes are
+        convex), as densely sampled as the seen points are on the side facing it, at most 2N
+        (caller frame and units, a fixed seed); None where no shape fits or the back is the
+        rays' exits (``surface`` False)."""
+        if not self.surface:
+            return None
+        c = np.asarray(camera, dtype=np.float64)
+        rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
+        shape = self.fit(q, unit_m).shape
+        if shape is None:
+            return None
+        x, normal = shape.sample_surface(UNSEEN_DRAWS * len(q), np.random.default_rng(0))
+        facing = np.einsum("ij,ij->i", normal, -x) > 0
+        away = x[~facing]
+        m = min(int(round(len(q) * len(away) / max(int(facing.sum()), 1))), 2 * len(q), len(away))
+        return (away[:m] / unit_m) @ rot + c
+
+    def solid(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> Primitive | None:
+        """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units, ``unit_m``
+        metres each) -> the fitted shape in the caller's axes but metres (E_scene keeps the hand
+        out of all of it, :mod:`model.dcog.solid`), or None where none fits."""
+        c = np.asarray(camera, dtype=np.float64)
+        rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
+        shape = self.fit(q, unit_m).shape
+        return None if shape is None else shape.placed(rot, c * unit_m)
 
     def describe(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> str:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> a note

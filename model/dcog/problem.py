@@ -181,13 +181,7 @@ def _free_start(place, directions: int, rest: np.ndarray, scene: SceneTerms) -> 
     is the usual spread, so where the scene blocks nothing the usual placements are kept.
     place(n) -> n placements; rest: (V, 3) the pregrasp hand's vertices."""
     many = place(SCENE_OVERDRAW * directions)
-    like = (
-        scene.plane[0]
-        if scene.plane is not None
-        else scene.avoid[0]
-        if scene.avoid is not None
-        else scene.occlusion.depth
-    )
+    like = scene.like
     v = np.einsum("bij,vj->bvi", many.R0, rest - many.pivot) + many.T0[:, None]
     cost = scene.energy(torch.as_tensor(v, dtype=like.dtype, device=like.device)).cpu().numpy()
     blocked = cost > 1e-9

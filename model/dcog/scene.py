@@ -20,9 +20,11 @@ from torch import Tensor
 from ..contact.regions import AVOID_CLEARANCE_M, vector3
 from ..errors import InputError
 from ..geometry.farthest import farthest_point_ids
+from ..geometry.primitive_fit import Primitive
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
 from .occlusion import BackGuess, OcclusionGrid, back_spread, camera_frame, occluded_depth, ray_completion
+from .solid import SolidTerm
 
 #: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
 #: an object point 1 mm inside the hand does.
@@ -83,7 +85,8 @@ class Scene:
     back_spread: (M,) how far the guess of each back point's depth spreads over turned reads of
     the view (caller units), or None where the guess cannot say;
     avoid: (K, 3) points no hand vertex may come within AVOID_CLEARANCE_M of (an avoid region),
-    or None."""
+    or None; solid: a shape fitted to what the camera saw that the hand keeps out of
+    (:mod:`model.dcog.solid`), in the caller's axes but metres, or None."""
 
     support_plane: SupportPlane | None = None
     camera: np.ndarray | None = None
@@ -91,6 +94,7 @@ class Scene:
     back: np.ndarray | None = None
     avoid: np.ndarray | None = None
     back_spread: np.ndarray | None = None
+    solid: Primitive | None = None
 
     @classmethod
     def of(cls, support_plane: SupportPlane | None = None, camera=None) -> Scene:
@@ -114,18 +118,29 @@ class Scene:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
         the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
-        the rim sphere; those under a support plane left out), this scene knowing which points
-        were seen; with ``with_spread``, also how unsure the guess is of each back point, where it can
-        say). Without a camera: (points, self)."""
+        the rim sphere), or the unseen surface of a shape the guess fitted (a guess with
+        ``unseen_surface(points, camera, unit_m)`` that answers one); those under a support
+        plane left out; this scene knowing which points
+        were seen, and the solid the guess fitted to them where it fits one (a guess with
+        ``solid(points, camera, unit_m)``, :class:`model.completion.shape_prior.ShapePriorCompletion`);
+        with ``with_spread``, also how unsure the guess is of each back point, where it can say).
+        Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
-        back = ray_completion(p, self.camera, unit_m, guess)
-        spread = back_spread(p, self.camera, unit_m, guess) if with_spread else None
+        surface = getattr(guess, "unseen_surface", None)
+        back = None if surface is None else surface(p, self.camera, unit_m)
+        if back is None:
+            back = ray_completion(p, self.camera, unit_m, guess)
+            spread = back_spread(p, self.camera, unit_m, guess) if with_spread else None
+        else:  # a fitted shape's own unseen surface: no ray's spread to read
+            spread = None
         if self.support_plane is not None:  # nothing of the object lies under its table
             kept = self.support_plane.clearance(back) >= 0
             back, spread = back[kept], None if spread is None else spread[kept]
-        return np.concatenate([p, back]), replace(self, seen=p, back=back, back_spread=spread)
+        fitted = getattr(guess, "solid", None)
+        solid = None if fitted is None else fitted(p, self.camera, unit_m)
+        return np.concatenate([p, back]), replace(self, seen=p, back=back, back_spread=spread, solid=solid)
 
     def check(self, points: np.ndarray, units: str) -> None:
         """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
@@ -143,6 +158,7 @@ class Scene:
             None if p is None else SupportPlane(p.normal * m, p.point * m),
             *(None if a is None else np.asarray(a) * m for a in (self.camera, self.seen, self.back, self.avoid)),
             back_spread=self.back_spread,
+            solid=None if self.solid is None else self.solid.placed(np.diag(m), np.zeros(3)),
         )
 
     def to_json(self) -> dict:
@@ -173,7 +189,7 @@ class Scene:
         and further by back_spread_k times each back point's spread where the scene has one.
         Raises InputError for a plane the object is mostly below, or a camera that cannot see the
         cloud."""
-        plane = occ = avoid = None
+        plane = occ = avoid = solid = None
         if self.support_plane is not None:
             n = self.support_plane.normal
             d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
@@ -190,7 +206,9 @@ class Scene:
             occ = OcclusionGrid.build(seen, c, dtype, device, back, margin)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
-        return SceneTerms(plane, occ, avoid)
+        if self.solid is not None:
+            solid = SolidTerm.of(self.solid.placed(np.eye(3), -frame.centroid_m), dtype, device)
+        return SceneTerms(plane, occ, avoid, solid)
 
 
 def _avoid_terms(points_m: np.ndarray, dtype, device) -> tuple[Tensor, float]:
@@ -208,18 +226,21 @@ def _avoid_terms(points_m: np.ndarray, dtype, device) -> tuple[Tensor, float]:
 class SceneTerms:
     """plane: (unit normal (3,), offset d) with the free side n·x > d, metres; occlusion: the
     camera's occupied slab; avoid: (points (K, 3), clearance) the hand keeps that far from those
-    points, metres; any may be None."""
+    points, metres; solid: a fitted shape the hand keeps out of; any may be None."""
 
     plane: tuple[Tensor, float] | None
     occlusion: OcclusionGrid | None
     avoid: tuple[Tensor, float] | None = None
+    solid: SolidTerm | None = None
 
     @property
     def like(self) -> Tensor:
         """A tensor of the terms' dtype and device."""
         if self.plane is not None:
             return self.plane[0]
-        return self.avoid[0] if self.avoid is not None else self.occlusion.depth
+        if self.avoid is not None:
+            return self.avoid[0]
+        return self.occlusion.depth if self.occlusion is not None else self.solid.centre
 
     def clearance(self, v: Tensor) -> Tensor:
         """v: (B, V, 3) -> (B, V) height above the plane, metres (the plane must exist)."""
@@ -227,14 +248,17 @@ class SceneTerms:
         return v @ n - d
 
     def energy(self, v: Tensor) -> Tensor:
-        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i² + max(0, c − a_i)²) over the vertices
-        v (B, V, 3): h the height above the plane, o the depth inside the occupied slab, a the
-        distance to the nearest avoid point and c the clearance kept from them."""
+        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i² + s_i² + max(0, c − a_i)²) over the
+        vertices v (B, V, 3): h the height above the plane, o the depth inside the occupied slab, s
+        the depth inside the fitted solid, a the distance to the nearest avoid point and c the
+        clearance kept from them."""
         e = v.new_zeros(v.shape[0])
         if self.plane is not None:
             e = e + (torch.relu(-self.clearance(v)) ** 2).sum(1)
         if self.occlusion is not None:
             e = e + (occluded_depth(v, self.occlusion) ** 2).sum(1)
+        if self.solid is not None:
+            e = e + (self.solid.depth(v) ** 2).sum(1)
         if self.avoid is not None:
             pts, clearance = self.avoid
             a = torch.cdist(v, pts.expand(v.shape[0], -1, -1)).min(-1).values

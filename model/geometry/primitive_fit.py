@@ -67,6 +67,16 @@ class Sphere:
         disc = b**2 - (self.centre @ self.centre - self.radius**2)
         return np.where(disc >= 0, b + np.sqrt(np.maximum(disc, 0)), np.nan)
 
+    def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Sphere:
+        """The same sphere where x' = x @ rotation + shift (rotation orthogonal; a mirror too)."""
+        return Sphere(self.centre @ rotation + shift, self.radius)
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """-> ((n, 3) points uniform over the surface, (n, 3) their outward normals)."""
+        normal = rng.normal(size=(n, 3))
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        return self.centre + self.radius * normal, normal
+
 
 @dataclass(frozen=True)
 class Cylinder:
@@ -115,6 +125,20 @@ class Cylinder:
         t_in, t_out = np.maximum(slab_in, bar_in), np.minimum(slab_out, bar_out)
         return np.where(t_in <= t_out, t_out, np.nan)
 
+    def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Cylinder:
+        return Cylinder(self.centre @ rotation + shift, self.axis @ rotation, self.radius, self.half_length)
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        r, L = self.radius, self.half_length
+        side, lid = 4 * np.pi * r * L, np.pi * r**2
+        where = rng.choice(3, size=n, p=np.array([side, lid, lid]) / (side + 2 * lid))
+        theta = rng.uniform(0, 2 * np.pi, n)
+        around = np.cos(theta)[:, None] * _basis(self.axis)[0] + np.sin(theta)[:, None] * _basis(self.axis)[1]
+        h = np.where(where == 0, rng.uniform(-L, L, n), np.where(where == 1, L, -L))
+        rho = np.where(where == 0, r, r * np.sqrt(rng.uniform(0, 1, n)))
+        normal = np.where((where == 0)[:, None], around, np.where((where == 1)[:, None], 1.0, -1.0) * self.axis)
+        return self.centre + h[:, None] * self.axis + rho[:, None] * around, normal
+
 
 @dataclass(frozen=True)
 class Box:
@@ -141,6 +165,20 @@ class Box:
         lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(1)
         hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(1)
         return np.where(lo <= hi, hi, np.nan)
+
+    def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Box:
+        return Box(self.centre @ rotation + shift, self.rotation @ rotation, self.half)
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        h = self.half
+        area = np.array([h[1] * h[2], h[0] * h[2], h[0] * h[1]])
+        axis = rng.choice(3, size=n, p=area / area.sum())
+        sign = rng.choice([-1.0, 1.0], size=n)
+        local = rng.uniform(-1, 1, size=(n, 3)) * h
+        local[np.arange(n), axis] = sign * h[axis]
+        normal = np.zeros((n, 3))
+        normal[np.arange(n), axis] = sign
+        return self.centre + local @ self.rotation, normal @ self.rotation
 
 
 Primitive = Sphere | Cylinder | Box

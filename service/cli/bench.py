@@ -74,8 +74,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument(
         "--shape-prior",
-        action="store_true",
-        help="with a camera, a sphere, cylinder or box fitted to the view guesses its back where one explains it",
+        nargs="?",
+        const="rays",
+        default="off",
+        choices=("off", "rays", "surface"),
+        help="with a camera, a sphere, cylinder or box fitted to the view stands in for its back where one explains "
+        "it: the rays' exits from it ('rays', the default of a bare flag) or its unseen surface ('surface')",
     )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)

@@ -247,10 +247,13 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
     np.testing.assert_allclose(g.run.cloud[600:], ray_completion(view.points, view.camera, guess=pipe.completion))
     fitted = [n for n in g.notes if n.startswith("the view fits a cylinder ")]
     assert len(fitted) == 1 and abs(float(fitted[0].split()[5]) - 60.0) < 0.5, g.notes
-    wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior=True)
+    wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior="rays")
     assert isinstance(wrapped.completion, ShapePriorCompletion)
     assert isinstance(wrapped.completion.fallback, LearnedCompletion)
     assert not isinstance(GraspPipeline.from_weights(asset, None, None).completion, ShapePriorCompletion)
+    with pytest.raises(InputError, match="shape_prior must be one of") as e:
+        GraspPipeline.from_weights(asset, None, None, shape_prior="cone")
+    assert e.value.field == "shape_prior"
 
 
 def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):

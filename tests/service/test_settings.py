@@ -53,3 +53,16 @@ def test_a_left_hand_file_is_the_services_left_hand(tmp_path):
         Settings().mano_left_model == ""
         and load_pipeline(Settings(cvae_weights="none")).left_asset.hash == mirror_asset(right).hash
     )
+
+
+def test_the_shape_prior_setting_wraps_the_services_completion(monkeypatch):
+    from model.completion.shape_prior import ShapePriorCompletion
+    from model.completion.weights import LearnedCompletion
+    from service.learned import load_pipeline
+
+    monkeypatch.setenv("GRAINGRASP_SHAPE_PRIOR", "surface")
+    pipe = load_pipeline(Settings(cvae_weights="none", classifier_weights="none"))
+    assert isinstance(pipe.completion, ShapePriorCompletion)
+    assert isinstance(pipe.completion.fallback, LearnedCompletion) and pipe.completion.surface
+    plain = load_pipeline(Settings(cvae_weights="none", classifier_weights="none", shape_prior="off"))
+    assert isinstance(plain.completion, LearnedCompletion)

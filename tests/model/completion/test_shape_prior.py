@@ -52,3 +52,32 @@ def test_every_back_is_at_least_the_thinnest_behind_its_point():
     v, q = _view(trimesh.creation.icosphere(4, 0.03))
     depth = ShapePriorCompletion().back_depths(q)
     assert (depth >= np.linalg.norm(q, axis=1) + MIN_THICKNESS_M - 1e-12).all()
+
+
+def test_the_unseen_surface_of_a_fitted_can_completes_it_as_densely_as_it_was_seen():
+    from scipy.spatial import cKDTree
+
+    from model.dcog.scene import Scene
+
+    can = trimesh.creation.cylinder(0.033, 0.12, sections=96)
+    v, q = _view(can)
+    surface = ShapePriorCompletion(surface=True)
+    back = surface.unseen_surface(v.points, v.camera)
+    assert ShapePriorCompletion().unseen_surface(v.points, v.camera) is None  # the rays' exits instead
+    # every point faces away from the camera, on the can
+    assert np.median(surface.solid(v.points, v.camera).distance(back)) < 1e-4
+    facing = np.einsum("ij,ij->i", can.face_normals[can.nearest.on_surface(back)[2]], v.camera - back)
+    assert (facing < 0).mean() > 0.98
+    # seen and unseen together cover the whole can at about the seen points' spacing
+    whole = np.concatenate([v.points, back])
+    dense = can.sample(5000)
+    gaps = cKDTree(whole).query(dense)[0]
+    spacing = np.median(cKDTree(v.points).query(v.points, k=2)[0][:, 1])
+    assert np.percentile(gaps, 95) < 3 * spacing
+    assert 0.5 * len(v.points) < len(back) <= 2 * len(v.points)
+    cloud, scene = Scene.of(camera=v.camera).completed(v.points, guess=surface, with_spread=True)
+    np.testing.assert_array_equal(scene.back, back)
+    assert scene.back_spread is None and scene.solid is not None and len(cloud) == len(v.points) + len(back)
+    # where nothing fits, the rays' exits are the back as before
+    t, tq = _view(trimesh.creation.torus(0.05, 0.018))
+    assert surface.unseen_surface(t.points, t.camera) is None

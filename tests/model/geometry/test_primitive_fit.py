@@ -98,3 +98,26 @@ def test_one_flat_face_says_nothing_of_its_depth():
     # a box seen square on: one face, so no box; a plane fits no sphere or bar small enough to be it
     q, v, rot = _seen(trimesh.creation.box([0.08, 0.08, 0.03]), [0.0, 0.0, 0.3])
     assert fit_primitive(q).shape is None
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        Sphere(np.array([0.0, 0.1, 0.4]), 0.04),
+        Cylinder(np.array([0.0, 0.0, 0.4]), np.array([0.0, 0.6, 0.8]), 0.03, 0.06),
+        Box(
+            np.array([0.01, 0.0, 0.4]),
+            np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0],
+            np.array([0.05, 0.02, 0.01]),
+        ),
+    ],
+    ids=lambda s: s.kind,
+)
+def test_surface_samples_lie_on_the_shape_with_outward_normals(shape):
+    x, n = shape.sample_surface(3000, np.random.default_rng(0))
+    np.testing.assert_allclose(shape.distance(x), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
+    np.testing.assert_allclose(shape.distance(x + 0.001 * n), 0.001, atol=1e-9)  # outward, not in
+    if isinstance(shape, Box):  # uniform over the area: faces get their share
+        on_big = np.abs(n @ shape.rotation[2]) > 0.5
+        assert on_big.mean() == pytest.approx(0.05 * 0.02 / (0.05 * 0.02 + 0.05 * 0.01 + 0.02 * 0.01), abs=0.03)
