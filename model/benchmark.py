@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .completion.shape_prior import SHAPE_PRIORS, shape_prior_words
+from .completion.shape_prior import DEFAULT_SHAPE_PRIOR, SHAPE_PRIORS, shape_prior_words
 from .dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from .dcog.grasp import GraspResult
 from .errors import InputError
@@ -134,7 +134,7 @@ class BenchmarkConfig:
     view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
     completion_weights: str | None = "shipped"
-    shape_prior: str = "off"
+    shape_prior: str = DEFAULT_SHAPE_PRIOR
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]

@@ -23,7 +23,7 @@ import torch
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
-from .completion.shape_prior import with_shape_prior
+from .completion.shape_prior import DEFAULT_SHAPE_PRIOR, with_shape_prior
 from .completion.weights import LearnedCompletion
 from .contact.annotate import scaled_k
 from .contact.proposer import PATCH_PER_3000, propose_contacts
@@ -223,7 +223,7 @@ class GraspPipeline:
         view_cvae: str | Path | None = "shipped",
         view_classifier: str | Path | None = "shipped",
         completion: str | Path | None = "shipped",
-        shape_prior: str = "off",
+        shape_prior: str = DEFAULT_SHAPE_PRIOR,
     ) -> GraspPipeline:
         """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
         or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's

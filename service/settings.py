@@ -14,6 +14,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from typing_extensions import Annotated
 
+from model.completion.shape_prior import DEFAULT_SHAPE_PRIOR
 from model.compute import DCOG_THREADS
 from model.dcog.inputs import MAX_POINTS, MIN_POINTS
 
@@ -49,7 +50,7 @@ class Settings(BaseSettings):
     #: With a camera, a sphere, cylinder or box fitted to the view stands in for its back where one
     #: explains it ("rays": the rays' exits from it; "surface": its unseen surface), the completion
     #: elsewhere (model.completion.shape_prior); "off": the completion alone.
-    shape_prior: Literal["off", "rays", "surface"] = "off"
+    shape_prior: Literal["off", "rays", "surface"] = DEFAULT_SHAPE_PRIOR
 
     # --- network ---
     host: str = "127.0.0.1"

@@ -33,6 +33,10 @@ def shape_words(shape: Sphere | Cylinder | Box) -> str:
 #: leaves it; "surface", its own surface where the camera could not see it, sampled as densely as
 #: the seen points; "off": no shape is fitted.
 SHAPE_PRIORS = ("off", "rays", "surface")
+#: What the pipeline, the service and the benchmark use unless told otherwise: the rays' exits and
+#: the solid, which changed no grasp measure for the worse on the validation and shape-development
+#: views (bench/results/shape_prior_v1).
+DEFAULT_SHAPE_PRIOR = "rays"
 #: The unseen surface is drawn from this many samples of the whole shape per seen point.
 UNSEEN_DRAWS = 8
 

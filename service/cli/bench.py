@@ -76,10 +76,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--shape-prior",
         nargs="?",
         const="rays",
-        default="off",
+        default=None,
         choices=("off", "rays", "surface"),
         help="with a camera, a sphere, cylinder or box fitted to the view stands in for its back where one explains "
-        "it: the rays' exits from it ('rays', the default of a bare flag) or its unseen surface ('surface')",
+        "it: the rays' exits from it ('rays', the default of a bare flag) or its unseen surface ('surface'); "
+        "'off': the completion alone (default: the pipeline's)",
     )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
@@ -192,7 +193,7 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         view_cvae_weights=weights(args.view_cvae),
         view_classifier_weights=weights(args.view_classifier),
         completion_weights=weights(args.completion),
-        shape_prior=args.shape_prior,
+        **({} if args.shape_prior is None else {"shape_prior": args.shape_prior}),
         pictures=args.pictures,
     )
     notes: list[str] = []

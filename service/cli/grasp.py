@@ -368,7 +368,9 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
         else:
             points, _ = load_cloud_file(args.input, n=args.points, seed=args.seed)
         right, left = pipeline_hands(args, settings)
-        pipe = GraspPipeline.from_weights(right, args.cvae, None, device=settings.device, left=left)
+        pipe = GraspPipeline.from_weights(
+            right, args.cvae, None, device=settings.device, left=left, shape_prior=settings.shape_prior
+        )
         scene_from(camera).check(points, args.units)
         maps = pipe.contact_maps(
             points,

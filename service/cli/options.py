@@ -123,7 +123,9 @@ def local_pipeline(args, settings: Settings, labels=None):
 
     right, left = pipeline_hands(args, settings)
     cvae = args.cvae if args.maps == "cvae" and labels is None else None
-    return GraspPipeline.from_weights(right, cvae, args.classifier, device=settings.device, left=left)
+    return GraspPipeline.from_weights(
+        right, cvae, args.classifier, device=settings.device, left=left, shape_prior=settings.shape_prior
+    )
 
 
 def client(args):

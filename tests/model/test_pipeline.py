@@ -165,6 +165,8 @@ def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
 
 
 def test_from_weights_is_the_one_constructor(asset, tmp_path):
+    from model.completion.shape_prior import ShapePriorCompletion
+
     shipped = GraspPipeline.from_weights(asset)
     assert shipped.cvae is not None and shipped.classifier is not None
     assert [w.part for w in shipped.weights] == ["cvae", "classifier", "completion", "classifier_view"]
@@ -174,8 +176,13 @@ def test_from_weights_is_the_one_constructor(asset, tmp_path):
     geometric = GraspPipeline.from_weights(asset, None, "none")
     assert geometric.cvae is None and geometric.classifier is None and geometric.completion is not None
     assert [w.part for w in geometric.weights] == ["completion"]
-    bare = GraspPipeline.from_weights(asset, None, "none", completion="none")
+    bare = GraspPipeline.from_weights(asset, None, "none", completion="none", shape_prior="off")
     assert bare.completion is None and bare.weights == []
+    # by default a fitted shape stands in for the back where one fits, the completion elsewhere
+    assert isinstance(shipped.completion, ShapePriorCompletion) and not shipped.completion.surface
+    assert isinstance(shipped.completion.fallback, LearnedCompletion)
+    rim = GraspPipeline.from_weights(asset, None, "none", completion="none")
+    assert isinstance(rim.completion, ShapePriorCompletion) and rim.completion.fallback is None
     bad = tmp_path / "cvae.pt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(InputError):
@@ -250,7 +257,8 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
     wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior="rays")
     assert isinstance(wrapped.completion, ShapePriorCompletion)
     assert isinstance(wrapped.completion.fallback, LearnedCompletion)
-    assert not isinstance(GraspPipeline.from_weights(asset, None, None).completion, ShapePriorCompletion)
+    off = GraspPipeline.from_weights(asset, None, None, shape_prior="off").completion
+    assert isinstance(off, LearnedCompletion)
     with pytest.raises(InputError, match="shape_prior must be one of") as e:
         GraspPipeline.from_weights(asset, None, None, shape_prior="cone")
     assert e.value.field == "shape_prior"

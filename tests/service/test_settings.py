@@ -64,5 +64,7 @@ def test_the_shape_prior_setting_wraps_the_services_completion(monkeypatch):
     pipe = load_pipeline(Settings(cvae_weights="none", classifier_weights="none"))
     assert isinstance(pipe.completion, ShapePriorCompletion)
     assert isinstance(pipe.completion.fallback, LearnedCompletion) and pipe.completion.surface
+    monkeypatch.delenv("GRAINGRASP_SHAPE_PRIOR")
+    assert Settings().shape_prior == "rays"  # the default: the rays' exits from a fitted shape
     plain = load_pipeline(Settings(cvae_weights="none", classifier_weights="none", shape_prior="off"))
     assert isinstance(plain.completion, LearnedCompletion)
