@@ -5,8 +5,9 @@ A can seen from the side shows its radius and axis; two faces of a box show all 
 extents. For such views a fitted primitive (:func:`model.geometry.primitive_fit.fit_primitive`)
 knows the back far better than a learned guess: on views of training-split objects the learned
 network's median error along the rays was 4.3 mm on cylinders, 5.4 on boxes, 1.1 on spheres, and
-with the fitted shapes 0.07, 1.0 and 0.06 (bench/results/shape_prior_v1). Where no shape explains the view (a mug, a blob, a torus) the
-guess falls back to ``fallback``, the learned network or the rim sphere. A fitted shape also
+with the fitted shapes 0.07, 1.0 and 0.06 (bench/results/shape_prior_v1). Where no shape explains
+the view (a mug, a blob, a torus) the guess falls back to ``fallback``, the learned network or the
+rim sphere. A fitted shape also
 says where the object is beyond the seen silhouette, where fingers that wrap round it sink in
 unnoticed (:mod:`model.dcog.solid`).
 """

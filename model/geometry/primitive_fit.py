@@ -253,6 +253,19 @@ def _bar_residuals(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.linalg.norm(r - (r @ a)[:, None] * a, axis=1) - x[6]
 
 
+def _bar_jacobian(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(N, 7) d :func:`_bar_residuals` / d x. With w a point's offset from the axis and u = w/|w|,
+    moving the axis point by dp moves the distance by -u.dp, turning the axis (a = x/|x|) by dx
+    moves it by -h u.dx/|x| (h the point's height along the axis), and the radius counts -1."""
+    length = np.linalg.norm(x[3:6])
+    a = x[3:6] / length
+    r = s - x[:3]
+    h = r @ a
+    w = r - h[:, None] * a
+    u = w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), 1e-15)
+    return np.concatenate([-u, -(h / length)[:, None] * u, -np.ones((len(s), 1))], axis=1)
+
+
 def fit_cylinder(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: float) -> Cylinder | None:
     """The cylinder round ``axis`` (a first guess, refined) whose side explains the points whose
     normals are perpendicular to it; its caps where the points end along it. None with too few
@@ -266,7 +279,15 @@ def fit_cylinder(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: fl
         centre2, r0 = _circle(s @ b.T)
         c0 = centre2 @ b
 
-        x = least_squares(_bar_residuals, np.r_[c0, axis, r0], loss="soft_l1", f_scale=scale, max_nfev=60, args=(s,)).x
+        x = least_squares(
+            _bar_residuals,
+            np.r_[c0, axis, r0],
+            jac=_bar_jacobian,
+            loss="soft_l1",
+            f_scale=scale,
+            max_nfev=60,
+            args=(s,),
+        ).x
         axis = x[3:6] / np.linalg.norm(x[3:6])
         point, radius = x[:3], abs(float(x[6]))
     h = (p - point) @ axis

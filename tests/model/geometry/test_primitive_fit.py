@@ -121,3 +121,16 @@ def test_surface_samples_lie_on_the_shape_with_outward_normals(shape):
     if isinstance(shape, Box):  # uniform over the area: faces get their share
         on_big = np.abs(n @ shape.rotation[2]) > 0.5
         assert on_big.mean() == pytest.approx(0.05 * 0.02 / (0.05 * 0.02 + 0.05 * 0.01 + 0.02 * 0.01), abs=0.03)
+
+
+def test_the_bar_jacobian_is_the_residuals_derivative():
+    from model.geometry.primitive_fit import _bar_jacobian, _bar_residuals
+
+    rng = np.random.default_rng(6)
+    s = rng.normal(size=(50, 3)) * 0.05
+    x = np.r_[0.01, -0.02, 0.03, 0.3, 1.2, -0.4, 0.04]
+    step = 1e-7
+    numeric = np.stack(
+        [(_bar_residuals(x + step * e, s) - _bar_residuals(x - step * e, s)) / (2 * step) for e in np.eye(7)], axis=1
+    )
+    np.testing.assert_allclose(_bar_jacobian(x, s), numeric, atol=1e-6)
