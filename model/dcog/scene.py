@@ -120,11 +120,11 @@ class Scene:
         the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
         the rim sphere), or the unseen surface of a shape the guess fitted (a guess with
         ``unseen_surface(points, camera, unit_m)`` that answers one); those under a support
-        plane left out; this scene knowing which points
-        were seen, and the solid the guess fitted to them where it fits one (a guess with
-        ``solid(points, camera, unit_m)``, :class:`model.completion.shape_prior.ShapePriorCompletion`);
-        with ``with_spread``, also how unsure the guess is of each back point, where it can say).
-        Without a camera: (points, self)."""
+        plane left out; this scene knowing which points were seen, and the solid the guess
+        fitted to them where it fits one (a guess with ``solid(points, camera, unit_m)``,
+        :class:`model.completion.shape_prior.ShapePriorCompletion`); with ``with_spread``, also
+        how unsure the guess is of each back point, where it can say). Without a camera:
+        (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
