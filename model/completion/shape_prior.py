@@ -97,6 +97,13 @@ class ShapePriorCompletion:
             return np.zeros(len(q))
         return spread(q, unit_m)
 
+    def _seen_fit(self, points, camera, unit_m: float) -> tuple[np.ndarray, np.ndarray, PrimitiveFit]:
+        """points: (N, 3), camera: (3,), caller frame and units -> (the camera frame's rotation,
+        the camera, the fit of the points in that frame)."""
+        c = np.asarray(camera, dtype=np.float64)
+        rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
+        return rot, c, self.fit(q, unit_m)
+
     def unseen_surface(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray | None:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> (M, 3) the
         fitted shape's surface where it faces away from the camera (unseen: the shapes are
@@ -105,32 +112,27 @@ class ShapePriorCompletion:
         rays' exits (``surface`` False)."""
         if not self.surface:
             return None
-        c = np.asarray(camera, dtype=np.float64)
-        rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
-        shape = self.fit(q, unit_m).shape
-        if shape is None:
+        rot, c, fit = self._seen_fit(points, camera, unit_m)
+        if fit.shape is None:
             return None
-        x, normal = shape.sample_surface(UNSEEN_DRAWS * len(q), np.random.default_rng(0))
+        n = len(points)
+        x, normal = fit.shape.sample_surface(UNSEEN_DRAWS * n, np.random.default_rng(0))
         facing = np.einsum("ij,ij->i", normal, -x) > 0
         away = x[~facing]
-        m = min(int(round(len(q) * len(away) / max(int(facing.sum()), 1))), 2 * len(q), len(away))
+        m = min(int(round(n * len(away) / max(int(facing.sum()), 1))), 2 * n, len(away))
         return (away[:m] / unit_m) @ rot + c
 
     def solid(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> Primitive | None:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units, ``unit_m``
         metres each) -> the fitted shape in the caller's axes but metres (E_scene keeps the hand
         out of all of it, :mod:`model.dcog.solid`), or None where none fits."""
-        c = np.asarray(camera, dtype=np.float64)
-        rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
-        shape = self.fit(q, unit_m).shape
-        return None if shape is None else shape.placed(rot, c * unit_m)
+        rot, c, fit = self._seen_fit(points, camera, unit_m)
+        return None if fit.shape is None else fit.shape.placed(rot, c * unit_m)
 
     def describe(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> str:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> a note
         saying what stands in for the view's back."""
-        fit = self.fit(
-            camera_frame(np.asarray(points, dtype=np.float64), np.asarray(camera, dtype=np.float64))[1], unit_m
-        )
+        fit = self._seen_fit(points, camera, unit_m)[2]
         if fit.shape is not None:
             return (
                 f"the view fits {shape_words(fit.shape)} ({1000 * fit.residual_m:.1f} mm median off it): its back "

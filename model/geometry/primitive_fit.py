@@ -133,7 +133,8 @@ class Cylinder:
         side, lid = 4 * np.pi * r * L, np.pi * r**2
         where = rng.choice(3, size=n, p=np.array([side, lid, lid]) / (side + 2 * lid))
         theta = rng.uniform(0, 2 * np.pi, n)
-        around = np.cos(theta)[:, None] * _basis(self.axis)[0] + np.sin(theta)[:, None] * _basis(self.axis)[1]
+        u, v = _basis(self.axis)
+        around = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * v
         h = np.where(where == 0, rng.uniform(-L, L, n), np.where(where == 1, L, -L))
         rho = np.where(where == 0, r, r * np.sqrt(rng.uniform(0, 1, n)))
         normal = np.where((where == 0)[:, None], around, np.where((where == 1)[:, None], 1.0, -1.0) * self.axis)
