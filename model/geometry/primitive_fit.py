@@ -308,9 +308,46 @@ def _dominant(normals: np.ndarray, cos_tol: float, rng: np.random.Generator) -> 
     return vec[:, -1], near
 
 
-def fit_box(p: np.ndarray, normals: np.ndarray) -> Box | None:
-    """The box whose axes are the directions of the two largest flat faces seen, its extents
-    where the points end along them; None unless two faces are each seen by BOX_FACE_SHARE."""
+def _rotated(omega: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """rot: (3, 3) rows axes, turned by the rotation vector omega (3,)."""
+    angle = float(np.linalg.norm(omega))
+    if angle < 1e-15:
+        return rot
+    k = omega / angle
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    turn = np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+    return rot @ turn.T
+
+
+def _refined_axes(p: np.ndarray, normals: np.ndarray, rot: np.ndarray, cos_tol: float, scale: float) -> np.ndarray:
+    """rot: (3, 3) a box's first-guess axes (rows) -> the axes turned so that each seen face's
+    points lie on one plane (robust least squares over the turn and each face's offset). Axes
+    read off clusters of normals are a few degrees out, which on a large face is a millimetre
+    at its edges."""
+    faces = []
+    for k in range(3):
+        along = normals @ rot[k]
+        for sign in (1.0, -1.0):
+            on = sign * along > cos_tol
+            if on.sum() >= 20:
+                faces.append((k, on))
+    if len(faces) < 2:
+        return rot
+
+    def res(x):
+        r = _rotated(x[:3], rot)
+        return np.concatenate([p[on] @ r[k] - x[3 + i] for i, (k, on) in enumerate(faces)])
+
+    start = np.r_[np.zeros(3), [float(np.median(p[on] @ rot[k])) for k, on in faces]]
+    x = least_squares(res, start, loss="soft_l1", f_scale=scale, max_nfev=40).x
+    return _rotated(x[:3], rot)
+
+
+def fit_box(p: np.ndarray, normals: np.ndarray, scale: float = 1e-3) -> Box | None:
+    """The box whose axes are the directions of the two largest flat faces seen (refined so that
+    each face's points lie on a plane; ``scale``: the noise size the robust loss allows, metres),
+    its extents where the points end along them; None unless two faces are each seen by
+    BOX_FACE_SHARE."""
     rng = np.random.default_rng(0)
     cos_tol = np.cos(np.radians(FACE_ANGLE_DEG))
     e1, near1 = _dominant(normals, cos_tol, rng)
@@ -322,7 +359,7 @@ def fit_box(p: np.ndarray, normals: np.ndarray) -> Box | None:
         return None
     e2 = e2 - (e2 @ e1) * e1
     e2 /= np.linalg.norm(e2)
-    rot = np.stack([e1, e2, np.cross(e1, e2)])
+    rot = _refined_axes(p, normals, np.stack([e1, e2, np.cross(e1, e2)]), cos_tol, scale)
     u = p @ rot.T
     lo, hi = np.percentile(u, EXTENT_PERCENTILES, axis=0)
     return Box(((lo + hi) / 2) @ rot, rot, (hi - lo) / 2)
@@ -357,7 +394,7 @@ def fit_primitive(p: np.ndarray) -> PrimitiveFit:
         cyl = fit_cylinder(p, normals, axis, scale)
         if cyl is not None and _taper(cyl, p, normals) <= 2 * allowance:
             shapes.append(cyl)
-    box = fit_box(p, normals)
+    box = fit_box(p, normals, scale)
     if box is not None:
         shapes.append(box)
     dist_p = np.linalg.norm(p, axis=1)
