@@ -1,8 +1,9 @@
-"""How often a fitted sphere, cylinder or box explains a camera view, and how well its back beats
-the learned guess's, on objects the benchmark never uses: every primitive and named object outside
-the test split, and every ``--blob-every``-th random blob, each seen once clean and once with the
-benchmark's sensor noise and strays (strays removed as the pipeline removes them). These views set
-the fit's thresholds (:mod:`model.geometry.primitive_fit`); the test split plays no part.
+"""How often a fitted sphere, cylinder, box or solid of revolution explains a camera view, and how
+well its back beats the learned guess's, on objects the benchmark never uses: every primitive and
+named object outside the test split, and every ``--blob-every``-th random blob, each seen once
+clean and once with the benchmark's sensor noise and strays (strays removed as the pipeline removes
+them). These views set the fit's thresholds (:mod:`model.geometry.primitive_fit`); the test split
+plays no part.
 
     python bench/shape_prior_fit.py --out DIR [--blob-every 8] [--workers 2]
 

@@ -52,7 +52,8 @@ def main() -> None:
     ap.add_argument(
         "--shape-prior",
         action="store_true",
-        help="also measure a fitted sphere, cylinder or box where one explains the view, the learned guess elsewhere",
+        help="also measure a fitted sphere, cylinder, box or solid of revolution where one explains the view, "
+        "the learned guess elsewhere",
     )
     args = ap.parse_args()
     learned = None

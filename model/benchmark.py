@@ -116,7 +116,7 @@ class BenchmarkConfig:
     the classifier of views with a camera (None, or 'shipped' where none is shipped:
     cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
     back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays' or 'surface', a
-    fitted sphere, cylinder or box stands in for it where one explains the view, 'off' none
+    fitted sphere, cylinder, box or solid of revolution stands in for it where one explains the view, 'off' none
     (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20

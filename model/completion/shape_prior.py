@@ -18,15 +18,20 @@ import numpy as np
 
 from ..dcog.occlusion import MIN_THICKNESS_M, BackGuess, back_depths, camera_frame
 from ..errors import InputError
-from ..geometry.primitive_fit import Box, Cylinder, Primitive, PrimitiveFit, Sphere, fit_primitive
+from ..geometry.primitive_fit import Cylinder, Primitive, PrimitiveFit, Revolution, Sphere, fit_primitive
 
 
-def shape_words(shape: Sphere | Cylinder | Box) -> str:
+def shape_words(shape: Primitive) -> str:
     """'a cylinder 52.0 mm across and 150.0 mm long', and so on."""
     if isinstance(shape, Sphere):
         return f"a sphere {2000 * shape.radius:.1f} mm across"
     if isinstance(shape, Cylinder):
         return f"a cylinder {2000 * shape.radius:.1f} mm across and {2000 * shape.half_length:.1f} mm long"
+    if isinstance(shape, Revolution):
+        return (
+            f"a solid of revolution up to {2000 * shape.radii.max():.1f} mm across and "
+            f"{1000 * (shape.heights[-1] - shape.heights[0]):.1f} mm long"
+        )
     return "a box of " + " x ".join(f"{2000 * h:.1f}" for h in sorted(shape.half, reverse=True)) + " mm"
 
 
@@ -47,7 +52,7 @@ def shape_prior_words(mode: str) -> str:
     if mode == "off":
         return ""
     where = "the rays' exits from" if mode == "rays" else "the unseen surface of"
-    return f", or {where} a fitted sphere, cylinder or box where one explains the view"
+    return f", or {where} a fitted sphere, cylinder, box or solid of revolution where one explains the view"
 
 
 def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
@@ -106,10 +111,10 @@ class ShapePriorCompletion:
 
     def unseen_surface(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray | None:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> (M, 3) the
-        fitted shape's surface where it faces away from the camera (unseen: the shapes are
-        convex), as densely sampled as the seen points are on the side facing it, at most 2N
-        (caller frame and units, a fixed seed); None where no shape fits or the back is the
-        rays' exits (``surface`` False)."""
+        fitted shape's surface where it faces away from the camera (unseen; a bottle's waist
+        also hides some of the side facing it, which is left out), as densely sampled as the
+        seen points are on the side facing it, at most 2N (caller frame and units, a fixed
+        seed); None where no shape fits or the back is the rays' exits (``surface`` False)."""
         if not self.surface:
             return None
         rot, c, fit = self._seen_fit(points, camera, unit_m)
@@ -139,4 +144,4 @@ class ShapePriorCompletion:
                 "is that shape's"
             )
         other = "the rim sphere" if self.fallback is None else "the learned completion"
-        return f"no sphere, cylinder or box fits the view: {other} guesses its back"
+        return f"no sphere, cylinder, box or solid of revolution fits the view: {other} guesses its back"
