@@ -8,7 +8,7 @@ mesh, over a committed case list's views (the benchmark's own cameras, no noise)
 With ``--completion``, the learned guess (:class:`model.completion.weights.LearnedCompletion`) is
 measured beside the rim sphere's, on the same rays, with their paired difference per view. With
 ``--shape-prior`` too, the guess of :mod:`model.completion.shape_prior` (a fitted sphere,
-cylinder or box where one explains the view, the learned guess elsewhere) is measured as
+cylinder, box or solid of revolution where one explains the view, the learned guess elsewhere) is measured as
 ``prior_``, and each view says which shape, if any, was fitted.
 
 The errors are also given by where the ray lies in its view: the third of the view's points
@@ -117,7 +117,8 @@ def main() -> None:
         summary["views_learned_better"] = int(sum(better))
     if prior_errors:
         fitted = [c for c in per_case if c["prior_shape"] is not None]
-        summary["views_fitted"] = {k: sum(c["prior_shape"] == k for c in fitted) for k in ("sphere", "cylinder", "box")}
+        kinds = ("sphere", "cylinder", "box", "revolution")
+        summary["views_fitted"] = {k: sum(c["prior_shape"] == k for c in fitted) for k in kinds}
         if learned_errors and fitted:
             summary["fitted_views_prior_better"] = int(
                 sum(c["prior_abs_median_mm"] < c["learned_abs_median_mm"] for c in fitted)
