@@ -47,10 +47,11 @@ class Settings(BaseSettings):
     #: The guess of a camera view's unseen back: "shipped" (if the package has it), a path, or
     #: "none" (the rim-sphere guess).
     completion_weights: str = "shipped"
-    #: With a camera, a sphere, cylinder, box or solid of revolution fitted to the view stands in
-    #: for its back where one explains it ("rays": the rays' exits from it; "surface": its unseen
-    #: surface), the completion elsewhere (model.completion.shape_prior); "off": the completion alone.
-    shape_prior: Literal["off", "rays", "surface"] = DEFAULT_SHAPE_PRIOR
+    #: With a camera, a sphere, cylinder or box fitted to the view stands in for its back where one
+    #: explains it ("rays": the rays' exits from it; "revolution": the same, solids of revolution
+    #: fitted too; "surface": its unseen surface), the completion elsewhere
+    #: (model.completion.shape_prior); "off": the completion alone.
+    shape_prior: Literal["off", "rays", "revolution", "surface"] = DEFAULT_SHAPE_PRIOR
 
     # --- network ---
     host: str = "127.0.0.1"

@@ -36,9 +36,10 @@ def shape_words(shape: Primitive) -> str:
 
 
 #: How a fitted shape stands in for a view's unseen back: "rays", where each seen point's ray
-#: leaves it; "surface", its own surface where the camera could not see it, sampled as densely as
-#: the seen points; "off": no shape is fitted.
-SHAPE_PRIORS = ("off", "rays", "surface")
+#: leaves a sphere, cylinder or box; "revolution", the same with solids of revolution (bottles,
+#: cones) fitted too; "surface", a sphere's, cylinder's or box's own surface where the camera could
+#: not see it, sampled as densely as the seen points; "off": no shape is fitted.
+SHAPE_PRIORS = ("off", "rays", "revolution", "surface")
 #: What the pipeline, the service and the benchmark use unless told otherwise: the rays' exits and
 #: the solid, which changed no grasp measure for the worse on the validation and shape-development
 #: views (bench/results/shape_prior_v1).
@@ -51,8 +52,9 @@ def shape_prior_words(mode: str) -> str:
     """The benchmark report's words for a shape-prior mode."""
     if mode == "off":
         return ""
-    where = "the rays' exits from" if mode == "rays" else "the unseen surface of"
-    return f", or {where} a fitted sphere, cylinder, box or solid of revolution where one explains the view"
+    where = "the unseen surface of" if mode == "surface" else "the rays' exits from"
+    shapes = "sphere, cylinder, box or solid of revolution" if mode == "revolution" else "sphere, cylinder or box"
+    return f", or {where} a fitted {shapes} where one explains the view"
 
 
 def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
@@ -60,7 +62,9 @@ def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
     InputError for another mode."""
     if mode not in SHAPE_PRIORS:
         raise InputError(f"shape_prior must be one of {SHAPE_PRIORS}, got {mode!r}", "shape_prior")
-    return guess if mode == "off" else ShapePriorCompletion(guess, surface=mode == "surface")
+    if mode == "off":
+        return guess
+    return ShapePriorCompletion(guess, surface=mode == "surface", revolution=mode == "revolution")
 
 
 class ShapePriorCompletion:
@@ -68,10 +72,12 @@ class ShapePriorCompletion:
     view, else ``fallback``'s (None: the rim sphere). It remembers its last view's fit, so the
     depths and the spread of one view fit it once."""
 
-    def __init__(self, fallback: BackGuess | None = None, surface: bool = False):
+    def __init__(self, fallback: BackGuess | None = None, surface: bool = False, revolution: bool = False):
         self.fallback = fallback
         #: The back is the fitted shape's unseen surface (:meth:`unseen_surface`), not the rays' exits.
         self.surface = surface
+        #: Solids of revolution are fitted too (:func:`~model.geometry.primitive_fit.fit_primitive`).
+        self.revolution = revolution
         self._last: tuple[bytes, PrimitiveFit] | None = None
 
     def fit(self, q: np.ndarray, unit_m: float = 1.0) -> PrimitiveFit:
@@ -79,7 +85,7 @@ class ShapePriorCompletion:
         shape fitted to them, metres, camera frame (its shape is None where none explains them)."""
         key = np.ascontiguousarray(q, dtype=np.float64).tobytes() + np.float64(unit_m).tobytes()
         if self._last is None or self._last[0] != key:
-            self._last = (key, fit_primitive(np.asarray(q, dtype=np.float64) * unit_m))
+            self._last = (key, fit_primitive(np.asarray(q, dtype=np.float64) * unit_m, self.revolution))
         return self._last[1]
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
@@ -144,4 +150,5 @@ class ShapePriorCompletion:
                 "is that shape's"
             )
         other = "the rim sphere" if self.fallback is None else "the learned completion"
-        return f"no sphere, cylinder, box or solid of revolution fits the view: {other} guesses its back"
+        shapes = "sphere, cylinder, box or solid of revolution" if self.revolution else "sphere, cylinder or box"
+        return f"no {shapes} fits the view: {other} guesses its back"

@@ -644,12 +644,12 @@ def _taper(cyl: Cylinder, p: np.ndarray, normals: np.ndarray) -> float:
     return abs(float(slope)) * 2 * cyl.half_length
 
 
-def fit_primitive(p: np.ndarray) -> PrimitiveFit:
+def fit_primitive(p: np.ndarray, revolution: bool = False) -> PrimitiveFit:
     """p: (N, 3) one view of an object (strays already removed), camera frame, metres -> the best
     of a sphere, cylinders about three first-guess axes and a box that explains the points
-    (:data:`FIT_NOISE_FACTOR` and the constants after it), or the best solid of revolution about
-    the same axes that does where none does or it is much closer (:data:`REVOLUTION_GAIN`); or a
-    fit whose shape is None."""
+    (:data:`FIT_NOISE_FACTOR` and the constants after it); with ``revolution``, the best solid of
+    revolution about the same axes that does instead where none of those does or it is much closer
+    (:data:`REVOLUTION_GAIN`); or a fit whose shape is None."""
     p = np.asarray(p, dtype=np.float64)
     normals, rough = local_planes(p)
     rough_m = float(np.median(rough))
@@ -684,8 +684,9 @@ def fit_primitive(p: np.ndarray) -> PrimitiveFit:
     if box is not None:
         shapes.append(box)
     best, best_res = best_of(shapes)
-    turned = [fit_revolution(p, normals, axis, scale) for axis in vec.T]
-    rev, rev_res = best_of([r for r in turned if r is not None])
-    if rev is not None and (best is None or rev_res < REVOLUTION_GAIN * best_res):
-        best, best_res = rev, rev_res
+    if revolution:
+        turned = [fit_revolution(p, normals, axis, scale) for axis in vec.T]
+        rev, rev_res = best_of([r for r in turned if r is not None])
+        if rev is not None and (best is None or rev_res < REVOLUTION_GAIN * best_res):
+            best, best_res = rev, rev_res
     return PrimitiveFit(best, float(best_res) if best is not None else float("nan"), allowance, rough_m, tried)

@@ -81,3 +81,23 @@ def test_the_unseen_surface_of_a_fitted_can_completes_it_as_densely_as_it_was_se
     # where nothing fits, the rays' exits are the back as before
     t, tq = _view(trimesh.creation.torus(0.05, 0.018))
     assert surface.unseen_surface(t.points, t.camera) is None
+
+
+def test_a_bottles_back_is_its_fitted_profiles_only_where_solids_of_revolution_are_asked_for(learned):
+    from model.completion.shape_prior import with_shape_prior
+
+    profile = np.array([[0.0, 0.0], [0.035, 0.0], [0.035, 0.14], [0.012, 0.19], [0.012, 0.22], [0.0, 0.22]])
+    bottle = trimesh.creation.revolve(profile, sections=64)
+    v, q = _view(bottle, camera=(0.3, 0.05, 0.15))
+    truth = exit_distances(bottle, v.camera, v.points)
+    ok = np.isfinite(truth)
+    turned, plain = with_shape_prior(learned, "revolution"), with_shape_prior(learned, "rays")
+
+    def err(depth):
+        return float(np.median(np.abs(depth - truth)[ok])) * 1000
+
+    assert err(turned.back_depths(q)) < 0.5 < err(learned.back_depths(q)) / 3
+    np.testing.assert_array_equal(plain.back_depths(q), learned.back_depths(q))
+    assert turned.describe(v.points, v.camera).startswith("the view fits a solid of revolution up to 70.")
+    assert plain.describe(v.points, v.camera).startswith("no sphere, cylinder or box fits the view")
+    assert turned.solid(v.points, v.camera).kind == "revolution"

@@ -114,7 +114,7 @@ def _bottle():
 @pytest.mark.parametrize("noise", [(0.0, 0.0), (0.0015, 0.0015)])
 def test_a_round_object_that_is_no_can_or_ball_fits_a_solid_of_revolution(mesh, noisy_kinds, noise):
     q, v, rot = _seen(mesh, [0.25, 0.15, 0.18], noise)
-    fit = fit_primitive(q)
+    fit = fit_primitive(q, revolution=True)
     kinds = noisy_kinds if noise[0] else ("revolution",)
     assert fit.shape is not None and fit.shape.kind in kinds, fit.tried
     assert _exit_error_mm(fit.shape, mesh, v, q, rot) < (0.5 if noise[0] == 0 else 1.5)
@@ -123,7 +123,8 @@ def test_a_round_object_that_is_no_can_or_ball_fits_a_solid_of_revolution(mesh, 
 def test_a_bottles_profile_comes_out_of_one_side():
     mesh = _bottle()
     q, v, rot = _seen(mesh, [0.3, 0.0, 0.12])
-    b = fit_primitive(q).shape
+    assert fit_primitive(q).shape is None  # no sphere, cylinder or box is a bottle
+    b = fit_primitive(q, revolution=True).shape
     assert b.kind == "revolution"
     b = b.placed(rot, v.camera)  # back in the mesh's frame, whose z is the bottle's axis
     assert abs(b.axis[2]) > 0.995
@@ -146,7 +147,7 @@ def test_a_ball_seen_along_a_profiles_axis_is_no_solid_of_revolution_ending_at_i
     normals, rough = local_planes(q)
     along = fit_revolution(q, normals, q.mean(0) / np.linalg.norm(q.mean(0)), max(float(np.median(rough)), 1e-4))
     assert along is None
-    assert fit_primitive(q).shape.kind == "sphere"
+    assert fit_primitive(q, revolution=True).shape.kind == "sphere"
 
 
 @pytest.mark.parametrize(
@@ -156,10 +157,16 @@ def test_a_ball_seen_along_a_profiles_axis_is_no_solid_of_revolution_ending_at_i
         trimesh.creation.capsule(0.02, 0.05) + trimesh.creation.box([0.05, 0.05, 0.05]),
     ],
 )
-def test_shapes_that_are_no_primitive_are_not_fitted(mesh):
+@pytest.mark.parametrize("revolution", [False, True])
+def test_shapes_that_are_no_primitive_are_not_fitted(mesh, revolution):
     q, v, rot = _seen(mesh, [0.25, 0.15, 0.18])
-    fit = fit_primitive(q)
+    fit = fit_primitive(q, revolution)
     assert fit.shape is None, (fit.shape, fit.tried, fit.allowance_m)
+
+
+def test_a_cone_is_no_cylinder():
+    q, v, rot = _seen(trimesh.creation.cone(0.03, 0.09, sections=64), [0.25, 0.15, 0.18])
+    assert fit_primitive(q).shape is None
 
 
 def test_one_flat_face_says_nothing_of_its_depth():
