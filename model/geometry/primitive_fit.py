@@ -408,6 +408,13 @@ def _bar_jacobian(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.concatenate([-u, -(h / length)[:, None] * u, -np.ones((len(s), 1))], axis=1)
 
 
+def _round_extent(p: np.ndarray, point: np.ndarray, axis: np.ndarray) -> tuple[float, float, float]:
+    """-> (where the points begin and end along the axis through ``point``, heights from it (less
+    strays: EXTENT_PERCENTILES); their widest extent across it), metres."""
+    lo, hi = np.percentile((p - point) @ axis, EXTENT_PERCENTILES)
+    return float(lo), float(hi), float(np.ptp(p @ _basis(axis).T, axis=0).max())
+
+
 def fit_cylinder(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: float) -> Cylinder | None:
     """The cylinder round ``axis`` (a first guess, refined) whose side explains the points whose
     normals are perpendicular to it; its caps where the points end along it. None with too few
@@ -432,9 +439,7 @@ def fit_cylinder(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: fl
         ).x
         axis = x[3:6] / np.linalg.norm(x[3:6])
         point, radius = x[:3], abs(float(x[6]))
-    h = (p - point) @ axis
-    lo, hi = np.percentile(h, EXTENT_PERCENTILES)
-    across = float(np.ptp(p @ _basis(axis).T, axis=0).max())
+    lo, hi, across = _round_extent(p, point, axis)
     if radius > MAX_RADIUS_SHARE * across or hi - lo <= 0 or not _arc_seen(s, point, axis, radius):
         return None
     return Cylinder(point + (lo + hi) / 2 * axis, axis, radius, float(hi - lo) / 2)
@@ -597,9 +602,7 @@ def fit_revolution(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: 
     ).x
     axis = x[3:6] / np.linalg.norm(x[3:6])
     point, radii = x[:3], np.maximum(x[6:], 0.0)
-    hall = (p - point) @ axis
-    lo, hi = np.percentile(hall, EXTENT_PERCENTILES)
-    across = float(np.ptp(p @ _basis(axis).T, axis=0).max())
+    lo, hi, across = _round_extent(p, point, axis)
     if radii.max() > MAX_RADIUS_SHARE * across or hi - lo <= 0:
         return None
     t = ((s - point) @ axis - span[0]) / (span[1] - span[0])
