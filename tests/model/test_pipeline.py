@@ -257,6 +257,8 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
     wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior="rays")
     assert isinstance(wrapped.completion, ShapePriorCompletion)
     assert isinstance(wrapped.completion.fallback, LearnedCompletion)
+    assert not wrapped.completion.revolution  # solids of revolution only where asked for
+    assert GraspPipeline.from_weights(asset, None, None, shape_prior="revolution").completion.revolution
     off = GraspPipeline.from_weights(asset, None, None, shape_prior="off").completion
     assert isinstance(off, LearnedCompletion)
     with pytest.raises(InputError, match="shape_prior must be one of") as e:
