@@ -82,6 +82,13 @@ ARC_SHARE = 0.6
 EXTENT_PERCENTILES = (0.5, 99.5)
 
 
+def _axial(p: np.ndarray, point: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p: (N, 3) -> ((N,) heights along the unit ``axis`` from ``point``, (N,) distances from it)."""
+    r = p - point
+    h = r @ axis
+    return h, np.linalg.norm(r - h[:, None] * axis, axis=1)
+
+
 @dataclass(frozen=True)
 class Sphere:
     centre: np.ndarray
@@ -123,9 +130,7 @@ class Cylinder:
     kind = "cylinder"
 
     def _local(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r = p - self.centre
-        h = r @ self.axis
-        return h, np.linalg.norm(r - h[:, None] * self.axis, axis=1)
+        return _axial(p, self.centre, self.axis)
 
     def distance(self, p: np.ndarray) -> np.ndarray:
         h, rho = self._local(p)
@@ -239,9 +244,7 @@ class Revolution:
     kind = "revolution"
 
     def _local(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r = p - self.centre
-        h = r @ self.axis
-        return h, np.linalg.norm(r - h[:, None] * self.axis, axis=1)
+        return _axial(p, self.centre, self.axis)
 
     def outline(self) -> np.ndarray:
         """(M + 2, 2) the surface as a polyline of (height, radius): up the first cap, along the
