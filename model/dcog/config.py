@@ -72,10 +72,7 @@ class DCoGConfig:
     (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
     ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
     0 by default: k = 2 on the validation views at three seeds raised success 3.4 points (−3 to
-    +10) and cost force closure 8.5 (bench/results/back_spread_v1);
-    rim_band_m: with a camera, the slab also reaches this far (metres, across the rays) past the
-    seen outline: a sensor misses surface it sees at a grazing angle, and there a thin band of the
-    image hides a deep chord of the object (a can's side 1 mm inside its silhouette is 7 mm deep).
+    +10) and cost force closure 8.5 (bench/results/back_spread_v1).
     """
 
     iterations: int = 300
@@ -94,7 +91,6 @@ class DCoGConfig:
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
     back_margin_m: float = 0.0
     back_spread_k: float = 0.0
-    rim_band_m: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -136,8 +132,6 @@ class DCoGConfig:
             )
         if not 0.0 <= self.back_spread_k <= 10.0:
             raise InputError(f"back_spread_k must be in [0, 10], got {self.back_spread_k}", field="back_spread_k")
-        if not 0.0 <= self.rim_band_m <= 0.02:
-            raise InputError(f"rim_band_m must be in [0, 0.02] metres, got {self.rim_band_m}", field="rim_band_m")
 
     def with_(self, **changes) -> DCoGConfig:
         return replace(self, **changes)

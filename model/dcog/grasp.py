@@ -161,7 +161,7 @@ def generate_grasp(
     terms = (
         None
         if scene is None or scene.empty
-        else scene.terms(pts, frame, dtype, device, config.back_margin_m, config.back_spread_k, config.rim_band_m)
+        else scene.terms(pts, frame, dtype, device, config.back_margin_m, config.back_spread_k)
     )
     run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress, scene=terms)
     root = layer.root_joint(batch_size=1)

@@ -12,7 +12,7 @@ taken to be as deep as the face is narrow. :func:`ray_completion` turns the dept
 a guessed back that gives DCoG a far side.
 
 Between the visible surface and the guessed back lies object. :class:`OcclusionGrid` is a depth
-image of the view (a pinhole looking at the cloud's centroid, cells two point spacings wide, small
+image of the view (a pinhole looking at the cloud's centroid, one cell per point spacing, small
 gaps closed) with that occupied slab behind each cell, and :func:`occluded_depth` measures how
 deep a point lies inside it; E_scene (:mod:`model.dcog.scene`) pushes hand vertices out, so the
 hand never closes through the unseen object. Outside the silhouette nothing is known to be
@@ -44,12 +44,6 @@ SILHOUETTE_CELL_SPACINGS = 3.0
 #: The rim's sphere is refitted without points further from it than this many median residuals.
 RIM_TRIM = 3.0
 MAX_CELLS = 256
-#: The depth image's cells are this many point spacings wide (:func:`silhouette_cell`). Points
-#: seen at random lie closer to their nearest neighbour than their mean spacing: on cells 1.5 of
-#: the nearest-neighbour distances wide, a 3,000-point view left about three in five cells of its
-#: silhouette empty, and the slab covered about 40 % of the object behind the seen surface (the
-#: 16 first validation views); on these it covers about 73 %, 13 % of it outside the object.
-DEPTH_CELL_SPACINGS = 2.0
 NEIGHBOURS = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
 #: A view whose points spread less than this across their plane (third over second principal
 #: extent) is one flat face.
@@ -74,7 +68,8 @@ class DepthImage:
         c = np.asarray(camera, dtype=np.float64)
         rot, q = camera_frame(points, c)
         ab = q[:, :2] / q[:, 2:]
-        cell = max(silhouette_cell(ab, DEPTH_CELL_SPACINGS), float(np.ptp(ab, axis=0).max()) / (MAX_CELLS - 4), 1e-9)
+        spacing = float(np.median(cKDTree(ab).query(ab, k=2)[0][:, 1]))
+        cell = max(1.5 * spacing, float(np.ptp(ab, axis=0).max()) / (MAX_CELLS - 4), 1e-9)
         origin = ab.min(0) - 2 * cell
         shape = tuple(np.floor((ab.max(0) + 2 * cell - origin) / cell).astype(int) + 1)
         depth = np.full(shape, np.inf)
@@ -143,41 +138,19 @@ def _spread_back(back: np.ndarray, seen: np.ndarray, passes: int = 4) -> np.ndar
     return b
 
 
-def _grow_outline(depth: np.ndarray, back: np.ndarray, passes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Widen the occupied slab by ``passes`` cells past the seen outline: each new cell takes the
-    nearest front and the deepest back of the filled cells around it."""
-    d, b = depth.copy(), back.copy()
-    H, W = d.shape
-    for _ in range(passes):
-        pd = np.pad(d, 1, constant_values=np.inf)
-        pb = np.pad(np.where(np.isfinite(d), b, -np.inf), 1, constant_values=-np.inf)
-        near = np.stack([pd[1 + i : 1 + i + H, 1 + j : 1 + j + W] for i, j in NEIGHBOURS]).min(0)
-        deep = np.stack([pb[1 + i : 1 + i + H, 1 + j : 1 + j + W] for i, j in NEIGHBOURS]).max(0)
-        fill = ~np.isfinite(d) & np.isfinite(near)
-        d[fill], b[fill] = near[fill], deep[fill]
-    return d, b
-
-
-def silhouette_cell(ab: np.ndarray, spacings: float = SILHOUETTE_CELL_SPACINGS) -> float:
-    """ab: (N, 2) seen points in the image plane -> the side of a cell ``spacings`` point spacings
-    wide (the median distance to a point's three nearest neighbours), at most MAX_CELLS across:
-    on such cells a silhouette of points drawn at random has almost no empty cell inside it."""
+def rim_points(q: np.ndarray) -> np.ndarray:
+    """q: (N, 3) seen points, camera frame -> (R,) indices of the rim of the silhouette: in each
+    cell of its outline (holes inside it filled), the deepest point, the one nearest where the
+    camera's rays graze a convex surface."""
+    ab = q[:, :2] / q[:, 2:]
     extent = max(float(np.ptp(ab, axis=0).max()), 1e-12)
     # Points on one ray (a noisy sensor's repeated returns) lie 0 apart in the image: the spacing
     # is read between distinct image positions.
     distinct = np.unique(np.round(ab / (1e-6 * extent)), axis=0) * (1e-6 * extent)
     gaps = cKDTree(distinct).query(distinct, k=min(4, len(distinct)))[0][:, 1:].ravel()
     gaps = gaps[gaps > 0]
-    cell = spacings * float(np.median(gaps)) if len(gaps) else extent
-    return max(cell, extent / MAX_CELLS)
-
-
-def rim_points(q: np.ndarray) -> np.ndarray:
-    """q: (N, 3) seen points, camera frame -> (R,) indices of the rim of the silhouette: in each
-    cell of its outline (holes inside it filled), the deepest point, the one nearest where the
-    camera's rays graze a convex surface."""
-    ab = q[:, :2] / q[:, 2:]
-    cell = silhouette_cell(ab)
+    cell = SILHOUETTE_CELL_SPACINGS * float(np.median(gaps)) if len(gaps) else extent
+    cell = max(cell, extent / MAX_CELLS)
     ij = np.floor((ab - ab.min(0)) / cell).astype(int) + 1
     occupied = np.zeros(tuple(ij.max(0) + 2), dtype=bool)
     occupied[ij[:, 0], ij[:, 1]] = True
@@ -281,15 +254,12 @@ class OcclusionGrid:
         device="cpu",
         back: np.ndarray | None = None,
         margin_m: float | np.ndarray = 0.0,
-        band_m: float = 0.0,
     ) -> OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
         guessed back when already made (:func:`ray_completion`; else it is made here), all in
         the internal frame, metres; margin_m: the slab reaches this far past the guessed back
         along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_margin_m`):
-        one margin, or (M,) one per back point; band_m: the slab reaches this far (metres, across
-        the rays at the seen surface's median depth, whole cells) past the seen outline, because a
-        sensor misses the surface it sees at a grazing angle (:attr:`model.dcog.config.DCoGConfig.rim_band_m`).
+        one margin, or (M,) one per back point.
         Raises InputError when the camera sits inside the cloud or behind part of it."""
         image, q = DepthImage.of(points, camera)
         r = _backs(q) if back is None else (back - image.camera) @ image.rotation.T
@@ -298,15 +268,11 @@ class OcclusionGrid:
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])
         back = np.maximum(_spread_back(back, np.isfinite(image.depth)), image.depth + MIN_THICKNESS_M)
-        depth = image.depth
-        if band_m > 0:
-            passes = int(np.ceil(band_m / (image.cell * float(np.median(q[:, 2]))) - 1e-9))
-            depth, back = _grow_outline(depth, back, passes)
 
         def t(a):
             return torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
 
-        return cls(t(image.camera), t(image.rotation), t(image.origin), image.cell, t(depth), t(back))
+        return cls(t(image.camera), t(image.rotation), t(image.origin), image.cell, t(image.depth), t(back))
 
 
 def occluded_depth(v: Tensor, grid: OcclusionGrid) -> Tensor:

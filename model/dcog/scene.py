@@ -183,12 +183,10 @@ class Scene:
         device="cpu",
         back_margin_m: float = 0.0,
         back_spread_k: float = 0.0,
-        rim_band_m: float = 0.0,
     ) -> SceneTerms:
         """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred);
         back_margin_m: how far past the guessed back the camera's occupied slab reaches (metres),
-        and further by back_spread_k times each back point's spread where the scene has one;
-        rim_band_m: how far past the seen outline the slab reaches (metres).
+        and further by back_spread_k times each back point's spread where the scene has one.
         Raises InputError for a plane the object is mostly below, or a camera that cannot see the
         cloud."""
         plane = occ = avoid = solid = None
@@ -205,7 +203,7 @@ class Scene:
             margin = back_margin_m
             if back_spread_k > 0 and self.back_spread is not None and back is not None:
                 margin = back_margin_m + back_spread_k * self.back_spread * frame.scale
-            occ = OcclusionGrid.build(seen, c, dtype, device, back, margin, rim_band_m)
+            occ = OcclusionGrid.build(seen, c, dtype, device, back, margin)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
         if self.solid is not None:

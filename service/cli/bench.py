@@ -73,12 +73,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "turned reads (default: DCoG's)",
     )
     g.add_argument(
-        "--rim-band-m",
-        type=float,
-        default=None,
-        help="with a camera, how far past the seen outline the hand is kept out, metres (default: DCoG's)",
-    )
-    g.add_argument(
         "--shape-prior",
         nargs="?",
         const="rays",
@@ -185,8 +179,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog = dcog.with_(back_margin_m=args.back_margin_m)
     if args.back_spread_k is not None:
         dcog = dcog.with_(back_spread_k=args.back_spread_k)
-    if args.rim_band_m is not None:
-        dcog = dcog.with_(rim_band_m=args.rim_band_m)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,

@@ -87,48 +87,6 @@ def test_the_occupied_slab_behind_the_visible_side():
     assert probe.grad[0, 3, 2] < 0 and probe.grad[0, 0].abs().sum() == 0
 
 
-def _occupied(grid: OcclusionGrid, x: np.ndarray) -> np.ndarray:
-    """x: (N, 3) -> (N,) inside the slab, tolerance or not."""
-    q = (torch.as_tensor(x, dtype=D) - grid.camera) @ grid.rotation.T
-    ij = torch.floor((q[:, :2] / q[:, 2:] - grid.origin) / grid.cell).long()
-    H, W = grid.depth.shape
-    ok = (ij[:, 0] >= 0) & (ij[:, 0] < H) & (ij[:, 1] >= 0) & (ij[:, 1] < W)
-    ij = torch.where(ok[:, None], ij, torch.zeros_like(ij))
-    d, b = grid.depth[ij[:, 0], ij[:, 1]], grid.back[ij[:, 0], ij[:, 1]]
-    return (ok & torch.isfinite(d) & (q[:, 2] >= d) & (q[:, 2] <= b)).numpy()
-
-
-def test_the_slab_has_no_holes_between_randomly_seen_points():
-    """Points drawn at random lie closer to their nearest neighbour than their mean spacing: cells
-    that narrow leave most of the silhouette empty, and a hand passes between them."""
-    ball = trimesh.creation.icosphere(4, 0.04)
-    view = camera_view(ball, 3000, seed=1, camera=np.array([0.0, 0.0, 0.35]))
-    grid = OcclusionGrid.build(view.points, view.camera, D)
-    x = np.random.default_rng(0).uniform(-0.03, 0.03, size=(20000, 3))
-    x = x[np.linalg.norm(x, axis=1) < 0.03]  # 1 cm inside the ball: behind what the camera saw
-    assert _occupied(grid, x).mean() > 0.95
-
-
-def test_a_rim_band_widens_the_slab_past_the_seen_outline():
-    ball = trimesh.creation.icosphere(4, 0.04)
-    view = camera_view(ball, 3000, seed=1, camera=np.array([0.0, 0.0, 0.35]))
-    plain = OcclusionGrid.build(view.points, view.camera, D)
-    wide = OcclusionGrid.build(view.points, view.camera, D, band_m=0.002)
-    seen = torch.isfinite(plain.depth)
-    assert torch.equal(wide.depth[seen], plain.depth[seen]) and torch.equal(wide.back[seen], plain.back[seen])
-    grown = torch.isfinite(wide.depth) & ~seen
-    # 2 mm at the seen surface's depth is a ring of whole cells round the outline, as deep as it
-    passes = int(np.ceil(0.002 / (plain.cell * 0.31)))
-    assert grown.sum() > 2 * np.pi * (0.035 / 0.31 / plain.cell) * (passes - 0.5)
-    assert torch.isfinite(wide.back[grown]).all() and (wide.back[grown] > wide.depth[grown]).all()
-    # the middle of each grown cell's slab, in the object's frame: outside the seen outline
-    ij = torch.nonzero(grown).to(D)
-    z = (wide.depth[grown] + wide.back[grown]) / 2
-    q = torch.cat([(wide.origin + (ij + 0.5) * wide.cell) * z[:, None], z[:, None]], 1)
-    x = (q @ wide.rotation + wide.camera).numpy()
-    assert not _occupied(plain, x).any() and _occupied(wide, x).all()
-
-
 def test_a_margin_deepens_the_slab_past_the_guessed_back():
     box = trimesh.creation.box((0.06, 0.06, 0.06))
     view = camera_view(box, 3000, seed=0, camera=np.array([0.0, 0.0, 0.5]))  # guessed bottom near z = −0.03

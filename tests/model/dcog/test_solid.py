@@ -71,12 +71,11 @@ def test_a_cans_view_keeps_the_hand_out_of_the_can_beyond_the_seen_outline():
     internal, frame = validate_cloud(cloud)
     terms = scene.terms(internal, frame, torch.float64)
     inside = can.sample(4000, return_index=False) * 0.8  # points well inside the can
-    ring = np.random.default_rng(4).uniform(-1, 1, size=(40000, 3)) * [0.03, 0.03, 0.05]
-    r = np.linalg.norm(ring[:, :2], axis=1)
-    ring = ring[(r > 0.0265) & (r < 0.0295)]  # just inside its side, where grazing rays leave no points
+    ring = np.random.default_rng(4).uniform(-1, 1, size=(20000, 3)) * [0.03, 0.03, 0.05]
+    ring = ring[np.linalg.norm(ring[:, :2], axis=1) < 0.026]  # 4 mm inside its side, any height
     v = torch.as_tensor(np.concatenate([inside, ring]) - frame.centroid_m)[None]
     slab, solid = occluded_depth(v, terms.occlusion)[0], terms.solid.depth(v)[0]
     missed = (slab == 0) & (solid > 0)
-    assert missed.sum() > 20  # inside the can, but not behind anything the camera saw
+    assert missed.sum() > 100  # inside the can, but not behind anything the camera saw
     assert terms.energy(v[:, missed]).item() > 0
     assert dataclasses.replace(terms, solid=None).energy(v[:, missed]).item() == 0.0
