@@ -8,7 +8,9 @@ than 2 mm inside the whole mesh are sorted
 - by place, in the depth image DCoG builds (:class:`model.dcog.occlusion.OcclusionGrid`, with
   the benchmark's guess of the back, the shipped learned one by default): ``front`` of the seen
   surface, inside the occupied ``slab`` (within its 3 mm tolerance), ``behind the back`` the slab
-  guesses, or ``outside the outline`` of what was seen.
+  guesses, ``outside the outline`` of what was seen, or in a ``gap between seen points``: an
+  empty cell inside the silhouette (the filled cells closed by two cells, holes filled), where
+  the slab holds nothing (bench/results/occlusion_grid_v1).
 
 For vertices outside the outline, the camera's ray through the vertex is cast on the mesh: how
 far its first hit lies from the nearest seen point says whether the object there was in view but
@@ -35,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 #: A vertex this far inside the mesh counts as penetrating (the protocol's voxels are 5 mm).
 INSIDE_M = 0.002
 ROW = "partial view + camera"
-PLACES = ("front", "slab", "behind the back", "outside the outline")
+PLACES = ("front", "slab", "behind the back", "outside the outline", "gap between seen points")
 #: MANO's joint order after the wrist: index, middle, pinky, ring, thumb, three joints each.
 JOINT_FINGERS = ("index", "middle", "pinky", "ring", "thumb")
 SEGMENTS = ("base", "middle", "tip")
@@ -64,7 +66,12 @@ def places(v: np.ndarray, seen: np.ndarray, camera: np.ndarray, back: np.ndarray
     back = np.where(inside, grid.back.numpy()[ij[:, 0], ij[:, 1]], -np.inf)
     z = q[:, 2]
     out = np.where(z < front, PLACES[0], np.where(z <= back + SURFACE_TOLERANCE_M, PLACES[1], PLACES[2]))
-    return np.where(np.isfinite(front), out, PLACES[3]).astype(object)
+    from scipy import ndimage
+
+    filled = np.isfinite(grid.depth.numpy())
+    silhouette = ndimage.binary_fill_holes(ndimage.binary_closing(np.pad(filled, 3), iterations=2))[3:-3, 3:-3]
+    empty = np.where(inside & silhouette[ij[:, 0], ij[:, 1]], PLACES[4], PLACES[3])
+    return np.where(np.isfinite(front), out, empty).astype(object)
 
 
 def main() -> None:

@@ -12,11 +12,12 @@ taken to be as deep as the face is narrow. :func:`ray_completion` turns the dept
 a guessed back that gives DCoG a far side.
 
 Between the visible surface and the guessed back lies object. :class:`OcclusionGrid` is a depth
-image of the view (a pinhole looking at the cloud's centroid, one cell per point spacing, small
-gaps closed) with that occupied slab behind each cell, and :func:`occluded_depth` measures how
-deep a point lies inside it; E_scene (:mod:`model.dcog.scene`) pushes hand vertices out, so the
-hand never closes through the unseen object. Outside the silhouette nothing is known to be
-occupied: fingers may wrap round the sides.
+image of the view (a pinhole looking at the cloud's centroid, cells about a point's
+nearest-neighbour distance wide, small gaps closed, larger ones left open) with that occupied
+slab behind each cell, and :func:`occluded_depth` measures how deep a point lies inside it;
+E_scene (:mod:`model.dcog.scene`) pushes hand vertices out of it, and E_pen keeps them out of
+the completed cloud, so the hand does not close through the unseen object. Outside the
+silhouette nothing is known to be occupied: fingers may wrap round the sides.
 
 Frames and units: metres, DCoG's internal frame (centred at the cloud's centroid), unless a
 function says otherwise.
@@ -69,6 +70,11 @@ class DepthImage:
         rot, q = camera_frame(points, c)
         ab = q[:, :2] / q[:, 2:]
         spacing = float(np.median(cKDTree(ab).query(ab, k=2)[0][:, 1]))
+        # Points seen at random lie closer to their nearest neighbour than their mean spacing, so
+        # these cells leave most of a silhouette empty and the slab covers about 40 % of the
+        # object behind what was seen. Cells wide enough to cover 73 % cost strict success and
+        # force closure 7.7 points each on the validation views, for no more success: the guessed
+        # back is not sure enough to be kept out of everywhere (bench/results/occlusion_grid_v1).
         cell = max(1.5 * spacing, float(np.ptp(ab, axis=0).max()) / (MAX_CELLS - 4), 1e-9)
         origin = ab.min(0) - 2 * cell
         shape = tuple(np.floor((ab.max(0) + 2 * cell - origin) / cell).astype(int) + 1)
