@@ -83,7 +83,7 @@ for ep in range(1, epochs + 1):
         img, uv, g, t = batch(exs)
         p = net(img, uv, g)
         ok = torch.isfinite(t)
-        loss = F_l1 = torch.nn.functional.smooth_l1_loss(p[ok], t[ok], beta=0.05)
+        loss = torch.nn.functional.smooth_l1_loss(p[ok], t[ok], beta=0.05)
         opt.zero_grad()
         loss.backward()
         opt.step()
