@@ -72,7 +72,13 @@ class DCoGConfig:
     (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
     ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
     0 by default: k = 2 on the validation views at three seeds raised success 3.4 points (−3 to
-    +10) and cost force closure 8.5 (bench/results/back_spread_v1).
+    +10) and cost force closure 8.5 (bench/results/back_spread_v1);
+    release: once the optimisation ends, every candidate's finger joints give back this share of
+    their bend (the pose scaled by 1 − release, toward the flat hand), before the final energies
+    and the support plane's lift: a hand closed onto a guess of the surface presses a little into
+    the real one. 0 by default: on the 78 validation views at two seeds 0.01 raised success 3.2
+    points (−1 to +7) and cost force closure 3.2 (−6 to −0), and on whole clouds it only cost
+    force closure (bench/results/release_v1).
     """
 
     iterations: int = 300
@@ -91,6 +97,7 @@ class DCoGConfig:
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
     back_margin_m: float = 0.0
     back_spread_k: float = 0.0
+    release: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -130,6 +137,8 @@ class DCoGConfig:
             raise InputError(
                 f"back_margin_m must be in [0, 0.1] metres, got {self.back_margin_m}", field="back_margin_m"
             )
+        if not 0.0 <= self.release <= 0.5:
+            raise InputError(f"release must be in [0, 0.5], got {self.release}", field="release")
         if not 0.0 <= self.back_spread_k <= 10.0:
             raise InputError(f"back_spread_k must be in [0, 10], got {self.back_spread_k}", field="back_spread_k")
 

@@ -60,6 +60,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument(
+        "--release",
+        type=float,
+        default=None,
+        help="the share of each finger joint's bend given back once DCoG ends (default: DCoG's)",
+    )
+    g.add_argument(
         "--back-margin-m",
         type=float,
         default=None,
@@ -179,6 +185,8 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog = dcog.with_(back_margin_m=args.back_margin_m)
     if args.back_spread_k is not None:
         dcog = dcog.with_(back_spread_k=args.back_spread_k)
+    if args.release is not None:
+        dcog = dcog.with_(release=args.release)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,
