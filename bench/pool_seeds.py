@@ -6,13 +6,18 @@ the reference is paired with the same seed's run of the change, case by case, an
 rates are compared with Newcombe's paired interval (as ``bench/compare.py`` does for one seed).
 
     python bench/pool_seeds.py --variant "partial view + camera" \
-        --reference REF_S0 REF_S1 REF_S2 --change NEW_S0 NEW_S1 NEW_S2 [--change-variant NAME] [--out F]
+        --reference REF_S0 REF_S1 REF_S2 --change NEW_S0 NEW_S1 NEW_S2 [--change-variant NAME] [--out F] \
+        [--cases REGEX] [--not-cases REGEX]
+
+--cases / --not-cases keep the case keys that match / do not match a regular expression (from the
+key's start), e.g. ``--cases pb/random_`` for the random blobs alone.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 from model.evaluation.summary import paired_difference, wilson_interval
@@ -47,6 +52,8 @@ def main() -> None:
     ap.add_argument("--reference", nargs="+", required=True, help="run folders, one per seed")
     ap.add_argument("--change", nargs="+", required=True, help="run folders, the same seeds in the same order")
     ap.add_argument("--out", default=None, help="write the table (markdown) here as well")
+    ap.add_argument("--cases", default=None, help="only the case keys matching this regular expression")
+    ap.add_argument("--not-cases", default=None, help="leave out the case keys matching this regular expression")
     args = ap.parse_args()
     if len(args.reference) != len(args.change):
         raise SystemExit("give one change run per reference run (the same seeds)")
@@ -54,6 +61,10 @@ def main() -> None:
     for a, b in zip(args.reference, args.change, strict=True):
         ra, rb = outcomes(a, args.variant), outcomes(b, args.change_variant or args.variant)
         for case, o in ra.items():
+            if args.cases and not re.match(args.cases, case):
+                continue
+            if args.not_cases and re.match(args.not_cases, case):
+                continue
             ref.append(o)
             new.append(rb.get(case, (False,) * len(MEASURES)))  # a case with no grasp is a failure
     n = len(ref)

@@ -37,6 +37,17 @@ def obj():
 CFG = DCoGConfig(iterations=40, directions=3, seed=7)
 
 
+def _mano_vertices(layer, m) -> np.ndarray:
+    """(V, 3) the layer's hand for one candidate's MANO parameters, metres."""
+    out = layer(
+        global_orient=torch.as_tensor(m.global_orient)[None],
+        hand_pose=torch.as_tensor(m.hand_pose)[None],
+        betas=torch.as_tensor(m.betas)[None],
+        transl=torch.as_tensor(m.transl)[None],
+    )
+    return out.vertices[0].numpy()
+
+
 def test_frames_equivariant(hand, obj):
     layer, regions = hand
     pts, lab = obj
@@ -56,14 +67,7 @@ def test_mano_output_reproduces_vertices(hand, obj):
     pts, lab = obj
     res = generate_grasp(layer, regions, pts * 1000, lab, config=CFG, units="mm")
     for c in res.candidates:
-        m = c.mano
-        out = layer(
-            global_orient=torch.as_tensor(m.global_orient)[None],
-            hand_pose=torch.as_tensor(m.hand_pose)[None],
-            betas=torch.as_tensor(m.betas)[None],
-            transl=torch.as_tensor(m.transl)[None],
-        )
-        np.testing.assert_allclose(out.vertices[0].numpy() * 1000, c.vertices, atol=1e-6)
+        np.testing.assert_allclose(_mano_vertices(layer, c.mano) * 1000, c.vertices, atol=1e-6)
     assert res.hand_model == {"name": "builtin", "hash": layer.hash, "side": "right"}
     assert set(res.timings) == {"total_s", "optimize_s"}
 
@@ -197,14 +201,7 @@ def test_release_opens_every_candidate_by_its_share_after_the_same_run(hand, obj
         h = by_dir[c.direction]
         np.testing.assert_allclose(c.mano.hand_pose, 0.75 * h.mano.hand_pose, atol=1e-12)
         np.testing.assert_allclose(c.mano.global_orient, h.mano.global_orient, atol=1e-9)
-        m = c.mano
-        out = layer(
-            global_orient=torch.as_tensor(m.global_orient)[None],
-            hand_pose=torch.as_tensor(m.hand_pose)[None],
-            betas=torch.as_tensor(m.betas)[None],
-            transl=torch.as_tensor(m.transl)[None],
-        )
-        np.testing.assert_allclose(out.vertices[0].numpy(), c.vertices, atol=1e-9)
+        np.testing.assert_allclose(_mano_vertices(layer, c.mano), c.vertices, atol=1e-9)
         # An opened hand reaches less far around the object: its fingertips end farther from it.
         assert np.mean(list(c.tip_distance_mm.values())) > np.mean(list(h.tip_distance_mm.values()))
     with pytest.raises(Exception, match="release"):
