@@ -51,6 +51,7 @@ def draw(path: Path, panels: list[dict], title: str) -> Path:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from model.geometry.mesh import face_normals
+    from model.hand.render import frame_axes
 
     fig = plt.figure(figsize=(5.2 * len(panels), 5.2))
     for i, p in enumerate(panels):
@@ -67,14 +68,7 @@ def draw(path: Path, panels: list[dict], title: str) -> Path:
             ax.add_collection3d(coll)
             everything.append(v)
         ax.scatter(*p["points"].T, s=1.5, c=p["colors"], depthshade=False)
-        allp = np.concatenate(everything)
-        lo, hi = allp.min(0), allp.max(0)
-        ctr, half = (lo + hi) / 2, (hi - lo).max() / 2
-        for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
-            setter(ctr[k] - half, ctr[k] + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev, azim)
-        ax.set_axis_off()
+        frame_axes(ax, np.concatenate(everything), elev, azim)
         ax.set_title(p["label"], fontsize=10)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()

@@ -13,10 +13,11 @@ map annotated from the geometric proposer's DCoG grasp on the same case, whateve
 exactly as the data engine annotates its grasps (the paper annotates ObMan's grasps, which pass its
 protocol 52 % of the time). Variants pick the map source (the CVAE, that
 held-out map, or the geometric proposer) and switch energy terms off, as the paper's ablation
-does, plus the joint-limit term that we add. Per case, 3,000 surface points are sampled (seeded),
-each source makes one map (seeded), a finger the map leaves out gets weight 0, DCoG runs, and the
-chosen hand is evaluated against the mesh with gravity along +y of the object's frame, and beside
-that with the six-direction hold test and force closure (ε, μ = 0.5).
+does, plus the anatomy term that we add (joint limits and hand collision). Per case, 3,000
+surface points are sampled (seeded), each source makes one map (seeded), a finger the map leaves
+out gets weight 0, DCoG runs, and the chosen hand is evaluated against the mesh with gravity along
++y of the object's frame, and beside that with the six-direction hold test, force closure (ε,
+μ = 0.5) and naturalness (:mod:`model.evaluation.naturalness`).
 """
 
 from __future__ import annotations
@@ -83,6 +84,7 @@ VARIANTS: dict[str, Variant] = {
     "w/o E_dc": Variant("cvae", {"dc": 0.0}),
     "with E_net": Variant("cvae", {"net": PAPER_NET_WEIGHT}),
     "w/o joint limits": Variant("cvae", {"limit": 0.0}),
+    "w/o hand collision": Variant("cvae", {"collision": 0.0}),
     "complete best-of-4": Variant("cvae", samples=4, rank=DEFAULT_RULE, of="complete"),
     "complete best-of-4 by success": Variant("cvae", samples=4, rank="classifier", of="complete"),
     "complete best-of-4 by E_pen": Variant("cvae", samples=4, rank="dcog", of="complete"),
@@ -182,6 +184,10 @@ class GraspRecord:
     #: What the grasp was made from (:data:`VIEWS`), and for a view what it showed and held.
     view: str = "full"
     view_facts: dict = field(default_factory=dict)
+    #: The chosen hand's MANO parameters in the case's object frame, metres (:meth:`ManoParams.to_dict`).
+    mano: dict = field(default_factory=dict)
+    #: The chosen hand's naturalness (:meth:`model.evaluation.naturalness.Naturalness.as_dict`).
+    naturalness: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -313,6 +319,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     from .contact.proposer import propose_contacts
     from .data.engine import ANNOTATION_MAX_DISTANCE_M
     from .evaluation.grasp import evaluate_grasp
+    from .evaluation.naturalness import naturalness_from_mano
     from .pipeline import fingers_present, weights_for_map
 
     case, cfg = args
@@ -404,6 +411,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
         pooled = pipe.pool([r[0] for r in done], pts, v.rank, cfg.dcog.pen_threshold, cfg.seed)
         res, fw, _, labels, used = done[pooled.best.sample]
         m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
+        natural = naturalness_from_mano(res.best.mano, _STATE["asset"], mesh.vertices, mesh.faces, regions=pipe.regions)
         out.append(
             GraspRecord(
                 object_id=case.object_id,
@@ -423,6 +431,8 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 hand_vertices=res.best.vertices.astype(np.float32),
                 view=v.view,
                 view_facts=dict(facts, plane_clearance_m=res.best.plane_clearance),
+                mano=res.best.mano.to_dict(),
+                naturalness=natural.as_dict(),
             )
         )
     return out
@@ -468,6 +478,28 @@ def _metrics_objects(records: Sequence[GraspRecord]) -> list[GraspMetrics]:
         d = dict(r.metrics)
         d["object_cleaning"] = CleaningReport(**d["object_cleaning"])
         out.append(GraspMetrics(**d))
+    return out
+
+
+#: Naturalness shares a report gives: (name, what of a record's naturalness counts).
+NATURAL_SHARES = {
+    "natural_rate": lambda n: bool(n["natural"]),
+    "flat_hand_rate": lambda n: bool(n["flat_hand"]),
+    "self_penetration_rate": lambda n: n["self_penetration_mm"] > n["config"]["self_penetration_max_mm"],
+}
+
+
+def naturalness_shares(records: Sequence[GraspRecord], n: int) -> dict | None:
+    """Shares of n cases (a case without a grasp counts as not natural and not flat) with Wilson
+    intervals, and the largest self-penetration in mm; None when no record has naturalness."""
+    nat = [r.naturalness for r in records if r.naturalness]
+    if not nat:
+        return None
+    out: dict = {}
+    for key, test in NATURAL_SHARES.items():
+        k = sum(test(x) for x in nat)
+        out[key], out[key + "_ci95"] = k / n, wilson_interval(k, n)
+    out["max_self_penetration_mm"] = max(x["self_penetration_mm"] for x in nat)
     return out
 
 
@@ -517,6 +549,7 @@ def summarize_records(
             "used_net": bool(rs[0].used_net),
             "successful": None if s.successful is None else asdict(s.successful),
             "all": asdict(s.all),
+            "naturalness": naturalness_shares(rs, n),
             "median_optimize_s": float(np.median([r.optimize_s for r in rs])),
             "median_total_s": float(np.median([r.total_s for r in rs])),
         }
@@ -538,6 +571,44 @@ def paired_against(records: Sequence[GraspRecord], name: str, reference: str) ->
         b = [bool(by_case[(reference, c)].metrics.get(key)) for c in cases]
         d, (lo, hi) = paired_difference(a, b)
         out[key] = [d, lo, hi]
+    if cases and all(by_case[(v, c)].naturalness for v in (name, reference) for c in cases):
+        a = [bool(by_case[(name, c)].naturalness["natural"]) for c in cases]
+        b = [bool(by_case[(reference, c)].naturalness["natural"]) for c in cases]
+        d, (lo, hi) = paired_difference(a, b)
+        out["natural"] = [d, lo, hi]
+    return out
+
+
+def group_tables(
+    records: Sequence[GraspRecord], groups: dict[str, dict] | None = None, reference: str = REFERENCE_VARIANT
+) -> dict[str, dict[str, dict]]:
+    """Title -> :func:`summarize_records` table for each group of cases present (:data:`GROUPS`
+    order: real objects, their large-or-thin subset, built-in shapes, blobs), then all cases.
+
+    groups: object_id -> {"group", "large_or_thin"} (default: the committed case list's); a group's
+    case count is the cases any variant ran in it."""
+    from .benchmark_cases import GROUPS, case_groups, group_of_case
+
+    groups = case_groups() if groups is None else groups
+
+    def info(r: GraspRecord) -> dict:
+        return groups.get(r.object_id) or {"group": group_of_case(r.object_id), "large_or_thin": None}
+
+    words = {"real": "real household objects", "shapes": "named objects and primitives", "blobs": "random blobs"}
+    subsets: list[tuple[str, list[GraspRecord]]] = []
+    for g in GROUPS:
+        rs = [r for r in records if info(r)["group"] == g]
+        if rs:
+            subsets.append((words[g], rs))
+        if g == "real":
+            big = [r for r in rs if info(r)["large_or_thin"]]
+            if big:
+                subsets.append(("real objects over 15 cm or under 2 cm", big))
+    subsets.append(("all cases", list(records)))
+    out = {}
+    for title, rs in subsets:
+        n = len({r.case for r in rs})
+        out[f"{title} ({n} cases)"] = summarize_records(rs, n, reference)
     return out
 
 
@@ -557,7 +628,54 @@ def _pct(rate: float, ci: Sequence[float]) -> str:
     return f"{rate * 100:.1f} ({ci[0] * 100:.0f}-{ci[1] * 100:.0f})"
 
 
-def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, notes: Sequence[str] = ()) -> str:
+def rate_tables(table: dict[str, dict]) -> list[str]:
+    """Markdown lines of one group's rate table and its paired differences from the reference row."""
+    lines = [
+        "| variant | map | cases | success % | strict % | force closure % | natural % | flat hand % "
+        "| self-pen. > 3 mm % | mean ε | mean holding directions | no map | five-finger maps % | median s/case |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, row in table.items():
+        strict = _pct(row["strict_success_rate"], row["strict_success_ci95"]) if row["hold_test"] else "-"
+        nat = row.get("naturalness") or {}
+        share = {k: _pct(nat[k], nat[k + "_ci95"]) if k in nat else "-" for k in NATURAL_SHARES}
+        five = "-" if row.get("five_finger_rate") is None else f"{row['five_finger_rate'] * 100:.0f}"
+        lines.append(
+            f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {row['cases']} "
+            f"| {_pct(row['success_rate'], row['success_ci95'])} | {strict} "
+            f"| {_pct(row['force_closure_rate'], row['force_closure_ci95'])} | {share['natural_rate']} "
+            f"| {share['flat_hand_rate']} | {share['self_penetration_rate']} | {row['mean_epsilon']:.3f} "
+            f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {five} | {row['median_total_s']:.2f} |"
+        )
+    paired = {name: row["vs_reference"] for name, row in table.items() if "vs_reference" in row}
+    if paired:
+        ref = next(iter(paired.values()))["reference"]
+        lines += [
+            "",
+            f"Each row minus '{ref}' on the same cases, in points, with Newcombe's 95 % interval for paired rates:",
+            "",
+            "| variant | cases | success | strict | force closure | natural |",
+            "|---|---|---|---|---|---|",
+        ]
+        for name, p in paired.items():
+            cells = [
+                "-" if k not in p else f"{p[k][0] * 100:+.1f} ({p[k][1] * 100:+.0f} to {p[k][2] * 100:+.0f})"
+                for k in ("success", "strict_success", "force_closure", "natural")
+            ]
+            lines.append(f"| {name} | {p['cases']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def report_markdown(
+    table: dict[str, dict],
+    cfg: BenchmarkConfig,
+    n_cases: int,
+    notes: Sequence[str] = (),
+    groups: dict[str, dict[str, dict]] | None = None,
+) -> str:
+    """The report: one set of rate tables per group of cases (``groups``: title -> table; default
+    the whole ``table``), then the protocol's means over all cases."""
+    groups = groups or {f"all cases ({n_cases})": table}
     d = cfg.dcog
     net = any(row["used_net"] for row in table.values())
     lines = [
@@ -585,38 +703,12 @@ def report_markdown(table: dict[str, dict], cfg: BenchmarkConfig, n_cases: int, 
         "",
         "Rates over every case with 95 % Wilson intervals; strict = volume < 5 cm³ and the object moves < 2 cm under "
         "gravity along each of ±x, ±y, ±z (a grasp, not a palm it rests on); force closure = Ferrari–Canny ε > 0 "
-        "with μ = 0.5 (mean ε over every case, 0 without a grasp):",
-        "",
-        "| variant | map | success % | strict % | force closure % | mean ε | mean holding directions | no map "
-        "| five-finger maps % | median s/case |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "with μ = 0.5 (mean ε over every case, 0 without a grasp); natural = the verdict of "
+        "model.evaluation.naturalness. Each group of cases has its tables: real household objects first (the "
+        "headline), then the built-in named objects and primitives, then random blobs, then all together.",
     ]
-    for name, row in table.items():
-        strict = _pct(row["strict_success_rate"], row["strict_success_ci95"]) if row["hold_test"] else "-"
-        five = "-" if row.get("five_finger_rate") is None else f"{row['five_finger_rate'] * 100:.0f}"
-        lines.append(
-            f"| {name} | {_SOURCE_WORDS[row['map_source']]} | {_pct(row['success_rate'], row['success_ci95'])} "
-            f"| {strict} | {_pct(row['force_closure_rate'], row['force_closure_ci95'])} | {row['mean_epsilon']:.3f} "
-            f"| {row['mean_hold_directions']:.2f} | {row['no_map']} | {five} | {row['median_total_s']:.2f} |"
-        )
-    paired = {name: row["vs_reference"] for name, row in table.items() if "vs_reference" in row}
-    if paired:
-        ref = next(iter(paired.values()))["reference"]
-        lines += [
-            "",
-            f"Each row minus '{ref}' on the same cases, in points, with Newcombe's 95 % interval for paired rates "
-            "(rows share their cases' luck, so this is far tighter than comparing the intervals above; an interval "
-            "that excludes 0 is a difference):",
-            "",
-            "| variant | cases | success | strict | force closure |",
-            "|---|---|---|---|---|",
-        ]
-        for name, p in paired.items():
-            cells = [
-                f"{p[k][0] * 100:+.1f} ({p[k][1] * 100:+.0f} to {p[k][2] * 100:+.0f})"
-                for k in ("success", "strict_success", "force_closure")
-            ]
-            lines.append(f"| {name} | {p['cases']} | " + " | ".join(cells) + " |")
+    for title, rows in groups.items():
+        lines += ["", f"## {title}", ""] + rate_tables(rows)
     lines += [
         "",
         "Means over successful grasps (the paper's convention) | and over all grasps:",
@@ -723,7 +815,13 @@ def write_outputs(
         "records": [r.to_json() for r in records],
     }
     (out_dir / "results.json").write_text(json.dumps(payload, indent=1, default=float))
-    (out_dir / "report.md").write_text(report_markdown(table, cfg, n_cases, notes))
+    groups = group_tables(records)
+    payload["groups"] = groups
+    (out_dir / "results.json").write_text(json.dumps(payload, indent=1, default=float))
+    (out_dir / "report.md").write_text(report_markdown(table, cfg, n_cases, notes, groups))
     plot_summary(records, out_dir / "summary.png")
     render_grasps(records, cfg, out_dir)
+    from .benchmark_sheet import record_sheet
+
+    record_sheet(records, cfg.variants[0], out_dir / "contact_sheet.png", cfg.hand_model, cfg.seed)
     return table

@@ -1,15 +1,25 @@
-"""The benchmark's fixed case set: a named, stratified subset of the test split, each object with
-one fixed random scale and pose.
+"""The benchmark's fixed case set: real household objects first, then the built-in shapes, each
+object with one fixed pose (and for built-in shapes one random scale).
 
-No method's outcome decides which objects are in. The list is built from the split and the
-objects' sizes only: every named object and primitive of the test split (few, and each a different
-shape), then random blobs stratified by size (sorted by their largest extent, taken at evenly
-spaced ranks so small and large ones are both in). Each case's seed is a hash of the list's name
-and the object id; from it the data engine's :func:`~model.data.engine.posed_object` draws the
-scale (0.8-1.2x, log-uniform) and the pose, so a case is the same on every machine.
+No method's outcome decides which objects are in. The list is built from the splits and the
+objects' sizes only, in three groups that every report keeps apart (:data:`GROUPS`):
+
+* ``real``: one object per family of the real-object test split (:mod:`model.objects.real_source`;
+  a family is one shape in several colours or prints), at its real size: the headline;
+* ``shapes``: every named object and primitive of the built-in test split (few, each a different
+  shape);
+* ``blobs``: :data:`DEFAULT_BLOBS` random blobs of the built-in test split at evenly spaced ranks of
+  their largest extent, a minority row.
+
+Each case's seed is a hash of the list's name and the object id; from it the data engine's
+:func:`~model.data.engine.posed_object` draws the pose (and a built-in shape's scale, 0.8-1.2x
+log-uniform), so a case is the same on every machine. A case is ``large_or_thin`` when, at its
+benchmark size, its largest extent is over :data:`LARGE_M` or its smallest under :data:`THIN_M`:
+the books, boxes, plates and pans a hand cannot close around, reported as a row of their own.
 
 The list is committed (``model/benchmark_cases.json``) and ``graingrasp bench grasp`` uses it by
-default; ``graingrasp bench cases`` regenerates it (about a minute: it loads every test object).
+default; ``graingrasp bench cases`` regenerates it (it loads every test object, the real ones from
+their folder).
 """
 
 from __future__ import annotations
@@ -24,8 +34,12 @@ import numpy as np
 from .errors import InputError
 
 CASES_PATH = Path(__file__).with_name("benchmark_cases.json")
-CASE_SET = "unbiased-v1"
-DEFAULT_BLOBS = 45
+CASE_SET = "unbiased-v2"
+DEFAULT_BLOBS = 12
+#: The groups of cases, in report order.
+GROUPS = ("real", "shapes", "blobs")
+LARGE_M = 0.15
+THIN_M = 0.02
 
 
 def case_seed(case_set: str, object_id: str) -> int:
@@ -35,7 +49,7 @@ def case_seed(case_set: str, object_id: str) -> int:
 
 
 def stratified_objects(ids: Sequence[str], extent_m: Callable[[str], float], blobs: int) -> list[str]:
-    """Every non-blob id, then ``blobs`` random blobs at evenly spaced ranks of their size.
+    """Every non-blob built-in id, then ``blobs`` random blobs at evenly spaced ranks of their size.
 
     ids: test-split object ids; extent_m: an object's largest bounding-box extent, metres.
     """
@@ -47,21 +61,73 @@ def stratified_objects(ids: Sequence[str], extent_m: Callable[[str], float], blo
     return named + [pool[r] for r in ranks]
 
 
+def group_of_case(object_id: str) -> str:
+    """The report group of an object id (:data:`GROUPS`)."""
+    if object_id.startswith("real/"):
+        return "real"
+    return "blobs" if object_id.startswith("pb/random_") else "shapes"
+
+
+def one_per_family(ids: Sequence[str]) -> list[str]:
+    """The first real object id of each family, in the given order."""
+    from .objects.real_source import real_objects
+
+    table, seen, out = real_objects(), set(), []
+    for i in ids:
+        if table[i].family not in seen:
+            seen.add(table[i].family)
+            out.append(i)
+    return out
+
+
 def build_case_list(blobs: int = DEFAULT_BLOBS, case_set: str = CASE_SET) -> dict:
-    """The case list as committed: {"name", "rule", "cases": [{"object_id", "seed", "extent_m"}]}."""
+    """The case list as committed: {"name", "rule", "cases": [{"object_id", "group", "seed",
+    "extent_m", "smallest_m", "large_or_thin"}]}; extents are at the case's benchmark size."""
+    from .data.engine import posed_object
     from .objects import load_object, object_ids
 
-    ids = object_ids("test")
-    extents = {i: float(np.max(load_object(i).extents)) for i in ids}
-    chosen = stratified_objects(ids, extents.__getitem__, blobs)
+    real = one_per_family(object_ids("test", "real"))
+    builtin = object_ids("test")
+    largest = {i: float(np.max(load_object(i).extents)) for i in builtin}
+    chosen = real + stratified_objects(builtin, largest.__getitem__, blobs)
+    cases = []
+    for i in chosen:
+        seed = case_seed(case_set, i)
+        e = np.sort(load_object(i).extents) * posed_object(i, seed, 1)[3]
+        cases.append(
+            {
+                "object_id": i,
+                "group": group_of_case(i),
+                "seed": seed,
+                "extent_m": round(float(e[2]), 5),
+                "smallest_m": round(float(e[0]), 5),
+                "large_or_thin": bool(e[2] > LARGE_M or e[0] < THIN_M),
+            }
+        )
     return {
         "name": case_set,
         "rule": (
-            "every named object and primitive of the test split, then random blobs at evenly spaced ranks of "
-            "their largest extent; seed = sha256(name:object_id); scale and pose from the data engine's "
-            "posed_object(object_id, seed)"
+            "real: the first object of each family of the real-object test split, at real size; shapes: every "
+            "named object and primitive of the built-in test split; blobs: random blobs of that split at evenly "
+            "spaced ranks of their largest extent; seed = sha256(name:object_id); pose (and a built-in shape's "
+            f"scale) from the data engine's posed_object(object_id, seed); large_or_thin: largest extent > "
+            f"{LARGE_M} m or smallest < {THIN_M} m at that size"
         ),
-        "cases": [{"object_id": i, "seed": case_seed(case_set, i), "extent_m": round(extents[i], 5)} for i in chosen],
+        "cases": cases,
+    }
+
+
+def case_groups(path: Path | str = CASES_PATH) -> dict[str, dict]:
+    """object_id -> {"group", "large_or_thin"} of a committed list (objects not in it: by their id)."""
+    p = Path(path)
+    if not p.is_file():
+        return {}
+    return {
+        c["object_id"]: {
+            "group": c.get("group", group_of_case(c["object_id"])),
+            "large_or_thin": c.get("large_or_thin"),
+        }
+        for c in json.loads(p.read_text())["cases"]
     }
 
 

@@ -45,6 +45,7 @@ from .hand.layer import HandLayer
 from .hand.mirror import SIDES, mirror_asset, mirror_points
 from .hand.regions import hand_regions
 from .hand.topology import FINGERS
+from .map_choice import resolve_source
 from .ranking import (
     DEFAULT_ANSWER,
     DEFAULT_RULE,
@@ -417,7 +418,7 @@ class GraspPipeline:
         units: str = "m",
         config: DCoGConfig | None = None,
         contact_map: np.ndarray | None = None,
-        source: str = "cvae",
+        source: str = "auto",
         use_net: bool = True,
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
@@ -427,7 +428,8 @@ class GraspPipeline:
         avoid_region: PointRegion | None = None,
         back_contacts: bool = True,
     ) -> GraspResult:
-        """One DCoG run of the right hand: the given map, or one sampled from ``source`` with
+        """One DCoG run of the right hand: the given map, or one sampled from ``source`` ('cvae',
+        'geometric', or 'auto': the default for the kind of input, :mod:`model.map_choice`) with
         ``config.seed`` that gives every finger with a non-zero weight its points; E_net when a
         classifier for this hand is loaded and ``use_net``; the answer among DCoG's candidates
         chosen by ``answer`` (:func:`model.ranking.choose_answer`: "hold", the classifier's hold
@@ -460,6 +462,8 @@ class GraspPipeline:
         if avoid is not None:
             scene = replace(scene, avoid=pts[avoid])
         if contact_map is None:
+            source, chosen = resolve_source(source, scene.camera is not None, scene.support_plane is not None)
+            notes += chosen
             allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
             seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
@@ -522,7 +526,7 @@ class GraspPipeline:
         config: DCoGConfig | None = None,
         n_samples: int = 1,
         contact_map: np.ndarray | None = None,
-        source: str = "cvae",
+        source: str = "auto",
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
         rank: str = DEFAULT_RULE,

@@ -332,13 +332,18 @@ def save_grasp(
 def posed_object(object_id: str, seed: int, points: int):
     """The attempt's object: scaled and posed at random, and its surface cloud, all from ``seed``.
 
+    Real objects (``real/...``) keep their real size: the scale is drawn, to keep the streams of
+    every source alike, and is 1.
+
     Returns (mesh (trimesh, metres, posed), points (N, 3) float64 metres, pose, scale).
     """
-    from ..objects import load_object, random_pose, random_scale, sample_surface
+    from ..objects import get_spec, load_object, random_pose, random_scale, sample_surface
 
     rng = np.random.default_rng(seed)
     mesh = load_object(object_id).copy()
     scale = random_scale(rng)
+    if get_spec(object_id).source == "real":
+        scale = 1.0
     pose = random_pose(rng)
     mesh.apply_scale(scale)
     mesh.apply_transform(np.vstack([np.c_[pose.rotation, pose.translation], [0, 0, 0, 1]]))

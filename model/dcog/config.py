@@ -17,6 +17,10 @@ class EnergyWeights:
 
     E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
         + scene·E_scene
+    E_limit is the anatomy prior: joint angles outside their range of motion
+    plus ``collision`` times the overlap of one part of the hand with another
+    (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With ``limit`` > 0
+    every step also projects the joints into their range, so a limit is never exceeded.
     Setting a weight to 0 removes that term (the ablations of Table 2). E_scene (ours) keeps the
     hand above a support plane and out of the space behind a camera's visible surface
     (:mod:`model.dcog.scene`); it is 0 for a cloud given without either.
@@ -35,6 +39,7 @@ class EnergyWeights:
     net: float = 0.0
     pen: float = 10.0
     limit: float = 10.0
+    collision: float = 1.0
     scene: float = 10.0
 
 

@@ -17,7 +17,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from ..hand.collision import capsule_overlap, end_points
 from ..hand.layer import HandLayer
+from ..hand.limits import clamp_to_limits
 from ..hand.regions import HandRegions
 from ..hand.topology import FINGERS
 from .adam import RowAdam
@@ -27,6 +29,10 @@ from .objective import POSE, SHIFT, drop_samples, energies, posed
 from .problem import DCoGProblem, HandView, build_problem
 from .proximity import PenetrationCandidates, nearest_object_points
 from .scene import PLANE_TOLERANCE_M, SceneTerms
+
+#: E_limit's collision part, per squared metre of overlap: E_pen's scale, so 1 mm of one finger
+#: inside another costs what an object point 1 mm inside the hand does.
+COLLISION_SCALE = 1e4
 
 ENERGY_NAMES = TERMS
 Progress = Callable[[int, int], None]
@@ -163,6 +169,10 @@ class DCoGStep:
             drop_p,
             u,
         )
+        if pb.capsules is not None:
+            ids, w, radii, pairs = pb.capsules
+            overlap = capsule_overlap(end_points(v, ids, w), radii, pairs)
+            e = e._replace(limit=e.limit + self.config.weights.collision * COLLISION_SCALE * (overlap**2).sum(1))
         return e, v, R, T
 
 
@@ -210,6 +220,10 @@ def run_dcog(
         hist[i - 1, rows.cpu()] = torch.stack([total.detach(), e.pen.detach(), e.dis.detach()], 1).cpu()
         opt.step(x, x.grad)
         with torch.no_grad():
+            if config.weights.limit > 0:
+                # Joint limits are hard, not only an energy: a soft penalty let E_dis twist and spread
+                # joints 20-60 degrees past their range, and kept fingers crossing (docs/naturalness.md).
+                x[:, POSE] = clamp_to_limits(x[:, POSE], problem.frames, problem.limits)
             x_all[rows] = x
         if i in prune:
             keep = torch.argsort(total.detach())[: prune[i]].sort().values

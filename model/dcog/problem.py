@@ -23,6 +23,7 @@ import torch
 from torch import Tensor
 
 from ..geometry.farthest import farthest_point_ids
+from ..hand.collision import hand_capsules
 from ..hand.layer import HandLayer, SubsetSkinning
 from ..hand.limits import angle_frames, joint_limits_deg
 from ..hand.poses import pregrasp_pose
@@ -113,6 +114,10 @@ class DCoGProblem:
     pivot: Tensor
     neighbours: Tensor
     scene: SceneTerms | None = None
+    #: The hand's capsules for E_limit's collision part (:mod:`model.hand.collision`): (2C, K)
+    #: end-point vertex ids and (2C, K) weights, (C,) radii, (P, 2) colliding pairs; None when the
+    #: collision weight is 0.
+    capsules: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
 
     @property
     def directions(self) -> int:
@@ -172,6 +177,19 @@ def build_problem(
         pivot=t(init.pivot),
         neighbours=per_hand.neighbours,
         scene=scene,
+        capsules=_capsules(layer) if config.weights.collision > 0 else None,
+    )
+
+
+def _capsules(layer: HandLayer) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    c = hand_capsules(layer.asset)
+    ids, w = c.sparse_ends()
+    dtype, device = layer.v_template.dtype, layer.v_template.device
+    return (
+        torch.as_tensor(ids, device=device),
+        torch.as_tensor(w, dtype=dtype, device=device),
+        torch.as_tensor(c.radii, dtype=dtype, device=device),
+        torch.as_tensor(c.pairs, device=device),
     )
 
 

@@ -30,6 +30,18 @@ def region_vertex_colors(num_vertices: int, tips: dict, fingers: dict, light: fl
     return col
 
 
+def frame_axes(ax, points: np.ndarray, elev: float, azim: float) -> None:
+    """Fit a 3D axes to (N, 3) points with equal scales on all three axes, look from (elev, azim)
+    degrees, and hide the axes."""
+    lo, hi = points.min(0), points.max(0)
+    ctr, half = (lo + hi) / 2, (hi - lo).max() / 2
+    for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+        setter(ctr[k] - half, ctr[k] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev, azim)
+    ax.set_axis_off()
+
+
 def render_mesh(
     path: str | Path,
     vertices: np.ndarray,
@@ -57,8 +69,6 @@ def render_mesh(
     tri = v[f]
     fn = face_normals(v, f)
     base = vertex_colors[f].mean(1)
-    lo, hi = v.min(0), v.max(0)
-    ctr, half = (lo + hi) / 2, (hi - lo).max() / 2
     fig = plt.figure(figsize=(5 * len(views), 5))
     for i, (elev, azim, label) in enumerate(views):
         ax = fig.add_subplot(1, len(views), i + 1, projection="3d")
@@ -69,11 +79,7 @@ def render_mesh(
         ax.add_collection3d(coll)
         if points is not None:
             ax.scatter(*np.asarray(points).T, s=2, c="0.3")
-        for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
-            setter(ctr[k] - half, ctr[k] + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev, azim)
-        ax.set_axis_off()
+        frame_axes(ax, v, elev, azim)
         ax.set_title(label)
     if title:
         fig.suptitle(title)

@@ -1,8 +1,10 @@
 """The catalogue: every graspable object by id, as an :class:`ObjectSpec` saying how to build it.
 
 Ids name their source: ``pb/random_NNN`` (pybullet's random blobs), ``pb/<name>`` (named
-pybullet_data objects) and ``prim/<kind>_<size>mm`` (trimesh primitives). Building the catalogue
-reads no file; :func:`model.objects.load.load_object` does.
+pybullet_data objects), ``prim/<kind>_<size>mm`` (trimesh primitives) and ``real/<collection>/<name>``
+(real household meshes read from a folder, :mod:`model.objects.real_source`). :func:`catalogue`
+holds the built-in sources, :func:`real_catalogue` the real ones. Building either reads no mesh;
+:func:`model.objects.load.load_object` does.
 """
 
 from __future__ import annotations
@@ -15,8 +17,12 @@ from model.errors import InputError
 
 from .primitives import Primitive, primitive_family
 from .pybullet_source import EXCLUDED_RANDOM, NAMED, RANDOM_COUNT
+from .real_source import real_objects
 
-SOURCES = ("pybullet_random", "pybullet_named", "primitive")
+SOURCES = ("pybullet_random", "pybullet_named", "primitive", "real")
+#: Which sources a listing draws from: "builtin" (no file outside the installed packages), "real"
+#: (the household meshes of :mod:`model.objects.real_source`, read from a folder) or "everything".
+GROUPS = ("builtin", "real", "everything")
 
 
 @dataclass(frozen=True)
@@ -96,15 +102,44 @@ def catalogue() -> dict[str, ObjectSpec]:
     return {s.object_id: s for s in specs}
 
 
+@cache
+def real_catalogue() -> dict[str, ObjectSpec]:
+    """The real household objects by id, in their table's order; ``mesh_path`` is relative to the
+    real-objects folder, at real size (scale 1), open unless the scan is watertight."""
+    return {
+        r.object_id: ObjectSpec(
+            r.object_id,
+            "real",
+            mesh_path=r.file,
+            scale=1.0,
+            watertight=r.watertight,
+            closed=r.watertight,
+            note=f"real {r.kind}: {r.what}",
+        )  # fmt: skip
+        for r in real_objects().values()
+    }
+
+
+def specs_of(group: str = "everything") -> dict[str, ObjectSpec]:
+    """The specs of one of :data:`GROUPS`."""
+    if group not in GROUPS:
+        raise InputError(f"group must be one of {GROUPS}, got {group!r}", "group")
+    if group == "builtin":
+        return catalogue()
+    if group == "real":
+        return real_catalogue()
+    return {**catalogue(), **real_catalogue()}
+
+
 def get_spec(object_id: str) -> ObjectSpec:
     """The spec of an object id; InputError naming the id (and near misses) when it is unknown."""
-    specs = catalogue()
+    specs = specs_of("everything")
     if not isinstance(object_id, str) or object_id not in specs:
         near = difflib.get_close_matches(str(object_id), list(specs), n=3)
         hint = f" (did you mean {', '.join(near)}?)" if near else ""
         raise InputError(
             f"unknown object id {object_id!r}{hint}; list the ids with "
-            "model.objects.object_ids('all' | 'train' | 'test')",
+            "model.objects.object_ids('all' | 'train' | 'test', group)",
             "object_id",
         )
     return specs[object_id]

@@ -11,6 +11,7 @@ from .catalogue import ObjectSpec, get_spec
 from .clean import centre_bbox, largest_body, orient_outwards, refine, weld
 from .convex_union import union_surface
 from .pybullet_source import data_root, obj_objects, urdf_mesh
+from .real_source import object_path
 
 
 def load_object(object_id: str):
@@ -21,7 +22,8 @@ def load_object(object_id: str):
     free of the rest (the largest body is kept). ``spec.watertight`` and ``spec.closed`` say which
     inside tests it supports. Each call returns a fresh copy (built
     meshes are cached, a random blob takes 0.1-3 s the first time). Raises InputError for an
-    unknown id, ImportError when a pybullet object is asked for and pybullet is not installed.
+    unknown id or a real object whose folder is missing (:mod:`.real_source`), ImportError when a
+    pybullet object is asked for and pybullet is not installed.
     """
     get_spec(object_id)  # the InputError for an unknown id, before the cache sees it
     return _build(object_id).copy()
@@ -45,6 +47,9 @@ def raw_mesh(spec: ObjectSpec):
     if spec.primitive is not None:
         mesh = spec.primitive.mesh()
         return weld(mesh.vertices, mesh.faces)
+    if spec.source == "real":
+        loaded = trimesh.load(object_path(spec.object_id), force="mesh", process=False)
+        return weld(np.asarray(loaded.vertices), np.asarray(loaded.faces))
     loaded = trimesh.load(data_root() / spec.mesh_path, force="mesh", process=False)
     return weld(np.asarray(loaded.vertices) * file_scale(spec), np.asarray(loaded.faces))
 

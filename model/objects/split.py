@@ -19,7 +19,8 @@ from pathlib import Path
 
 from model.errors import InputError
 
-from .catalogue import ObjectSpec, catalogue
+from .catalogue import ObjectSpec, catalogue, real_catalogue
+from .real_source import real_objects
 
 SPLIT_PATH = Path(__file__).with_name("split.json")
 SPLIT_SALT = "graingrasp-objects-v1"
@@ -58,12 +59,21 @@ def held_out_ids(path: Path = SPLIT_PATH) -> tuple[str, ...]:
     return tuple(json.loads(Path(path).read_text())["test"])
 
 
-def object_ids(split: str = "all") -> list[str]:
-    """Object ids of a split, in catalogue order: "train" (all but test), "test" or "all"."""
+def object_ids(split: str = "all", group: str = "builtin") -> list[str]:
+    """Object ids of a split, in catalogue order: "train" (all but test), "test" or "all".
+
+    group: "builtin" (the catalogue, no file outside the installed packages), "real" (the real
+    household objects, split by their own committed table) or "everything" (builtin, then real).
+    """
     if split not in SPLITS:
         raise InputError(f"split must be one of {SPLITS}, got {split!r}", "split")
-    ids = list(catalogue())
-    if split == "all":
-        return ids
-    held_out = set(held_out_ids())
-    return [i for i in ids if (i in held_out) == (split == "test")]
+    if group not in ("builtin", "real", "everything"):
+        raise InputError(f"group must be one of ('builtin', 'real', 'everything'), got {group!r}", "group")
+    ids: list[str] = []
+    if group != "real":
+        held_out = set(held_out_ids())
+        ids += [i for i in catalogue() if split == "all" or (i in held_out) == (split == "test")]
+    if group != "builtin":
+        real = real_objects()
+        ids += [i for i in real_catalogue() if split == "all" or real[i].split == split]
+    return ids

@@ -92,8 +92,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.set_defaults(func=cmd_bench_grasp)
     c = bsub.add_parser("cases", help="regenerate the committed benchmark case list (about a minute)")
     c.add_argument("--out", default=None, help="where to write it (default: model/benchmark_cases.json)")
-    c.add_argument("--blobs", type=int, default=None, help="random blobs, stratified by size (default 45)")
+    c.add_argument("--blobs", type=int, default=None, help="random blobs, stratified by size (default 12)")
     c.set_defaults(func=cmd_bench_cases)
+    sh = bsub.add_parser(
+        "sheet",
+        help="the contact sheet of a written run: 24 grasps drawn at random, two views each, with their verdicts",
+    )
+    sh.add_argument("results", help="a run's results.json")
+    sh.add_argument("--variant", default="complete", help="which row's grasps (default: complete)")
+    sh.add_argument("--out", required=True, help="PNG path")
+    sh.add_argument("--seed", type=int, default=0, help="which grasps are drawn (default 0)")
+    sh.set_defaults(func=cmd_bench_sheet)
     m = bsub.add_parser("maps", help="CVAE contact maps against annotated maps of held-out grasps: Dice and IoU")
     m.add_argument("--data", required=True, help="a data run: a test-split run, or a training run (see --which)")
     m.add_argument(
@@ -119,6 +128,15 @@ def cmd_bench_cases(args: argparse.Namespace) -> int:
     d = build_case_list(args.blobs if args.blobs is not None else DEFAULT_BLOBS)
     out.write_text(json.dumps(d, indent=1) + "\n")
     print(f"{len(d['cases'])} cases ({d['name']}) -> {out}")
+    return 0
+
+
+def cmd_bench_sheet(args: argparse.Namespace) -> int:
+    from model.benchmark_sheet import sheet_from_results
+
+    out, nats = sheet_from_results(args.results, args.variant, args.out, args.seed)
+    natural = sum(bool(n["natural"]) for n in nats)
+    print(f"{out}: {natural} of {len(nats)} '{args.variant}' grasps natural")
     return 0
 
 
@@ -217,10 +235,11 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         listed = load_case_list(args.cases or CASES_PATH)
         cases = [BenchmarkCase(oid, seed) for oid, seed in listed][: args.limit]
         notes.append(
-            f"Cases: {len(cases)} of the {len(listed)} in {Path(args.cases or CASES_PATH).name}, a fixed stratified "
-            "subset of the test split (every named object and primitive, blobs at evenly spaced size ranks), each "
-            "scaled and posed once from its own seed; no method's success chose them. 'only opt.' uses the map "
-            "annotated from the geometric row's grasp on the same cloud, whatever that grasp's outcome."
+            f"Cases: {len(cases)} of the {len(listed)} in {Path(args.cases or CASES_PATH).name}, a fixed list of "
+            "held-out objects (one of each family of the real-object test split at real size, every named object "
+            "and primitive, blobs at evenly spaced size ranks), each posed once (built-in shapes also scaled) from "
+            "its own seed; no method's success chose them. 'only opt.' uses the map annotated from the geometric "
+            "row's grasp on the same cloud, whatever that grasp's outcome."
         )
     t0 = time.perf_counter()
     with tqdm(total=len(cases), desc="cases", unit="case") as bar:

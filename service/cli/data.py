@@ -26,6 +26,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="PREFIX",
         help="only the split's objects whose id starts with this, e.g. prim/ (the primitives)",
     )
+    m.add_argument(
+        "--sources",
+        dest="group",
+        choices=["builtin", "real", "everything"],
+        default="builtin",
+        help="which sources: the built-in shapes (default), the real household meshes read from "
+        "$GRAINGRASP_REAL_OBJECTS (default ../shared/objects), or both",
+    )
     m.add_argument("--attempts-per-object", type=int, default=4)
     m.add_argument("--iterations", type=int, default=300)
     m.add_argument("--directions", type=int, default=6)
@@ -191,13 +199,14 @@ def cmd_make(args: argparse.Namespace) -> int:
         view=args.view,
     )
     if args.split == "train":
-        ids = [i for i in object_ids("train") if args.only is None or i.startswith(args.only)][: args.objects]
+        ids = [i for i in object_ids("train", args.group) if args.only is None or i.startswith(args.only)]
+        ids = ids[: args.objects]
         if not ids:
             raise InputError(f"no training object's id starts with {args.only!r} (ids look like prim/box_...)", "only")
     else:
         from model.benchmark import benchmark_objects
 
-        ids = benchmark_objects(object_ids("test"), args.objects)
+        ids = benchmark_objects(object_ids("test", args.group), args.objects)
     bars: list = []
 
     def progress(i: int, n: int) -> None:

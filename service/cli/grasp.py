@@ -42,9 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--contact-map", help=".npy of N labels (0 none, 1 thumb .. 5 pinky): optimization only")
     src.add_argument(
         "--maps",
-        choices=["cvae", "geometric"],
-        default="cvae",
-        help="where the contact map comes from: the CVAE (default; shipped weights) or the geometric proposer",
+        choices=["auto", "cvae", "geometric"],
+        default="auto",
+        help="where the contact map comes from: 'auto' (default: the source that measures better on real objects "
+        "for this kind of input, see model/map_choice.py), the CVAE (shipped weights) or the geometric proposer",
     )
     p.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped' or a path")
     p.add_argument("--classifier", default="shipped", help="classifier weights for E_net: 'shipped', a path, or 'none'")
@@ -273,7 +274,7 @@ def _remote(call):
 
 
 def _grasp_remote(args, fw, labels, update):
-    if args.maps != "cvae" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
+    if args.maps != "auto" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
     camera, plane = scene_options(args)
     contact, avoid = (None if r is None else r.to_json() for r in regions(args))

@@ -122,7 +122,7 @@ def local_pipeline(args, settings: Settings, labels=None):
     from model.pipeline import GraspPipeline
 
     right, left = pipeline_hands(args, settings)
-    cvae = args.cvae if args.maps == "cvae" and labels is None else None
+    cvae = args.cvae if args.maps in ("auto", "cvae") and labels is None else None
     return GraspPipeline.from_weights(
         right, cvae, args.classifier, device=settings.device, left=left, shape_prior=settings.shape_prior
     )

@@ -85,10 +85,11 @@ def run_grasp_job(
     pipeline: GraspPipeline,
     spec: GraspSpec,
     progress: ProgressFn | None = None,
-    source: str = "cvae",
+    source: str = "auto",
 ) -> dict:
     """The job's grasp (:meth:`model.pipeline.GraspPipeline.grasp` with the spec's options: the
-    given map or ``n_samples`` draws from ``source``, 'cvae' or 'geometric'), in its stored form."""
+    given map or ``n_samples`` draws from ``source``: 'auto' (the default for the kind of input,
+    :mod:`model.map_choice`), 'cvae' or 'geometric'), in its stored form."""
     g = pipeline.grasp(
         spec.points,
         spec.units,

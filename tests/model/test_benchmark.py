@@ -11,22 +11,37 @@ from model.benchmark import (
     VARIANTS,
     BenchmarkCase,
     BenchmarkConfig,
+    GraspRecord,
     benchmark_objects,
     case_object,
     cases_from_heldout,
+    group_tables,
     report_markdown,
     run_benchmark,
     summarize_records,
     variant_config,
     write_outputs,
 )
-from model.benchmark_cases import CASE_SET, CASES_PATH, case_seed, load_case_list, stratified_objects
+from model.benchmark_cases import (
+    CASE_SET,
+    CASES_PATH,
+    DEFAULT_BLOBS,
+    GROUPS,
+    LARGE_M,
+    THIN_M,
+    case_seed,
+    group_of_case,
+    load_case_list,
+    one_per_family,
+    stratified_objects,
+)
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.cvae.weights import save_weights
 from model.data.engine import EngineConfig, make_data
 from model.dcog.config import DCoGConfig
 from model.errors import InputError
 from model.objects import object_ids
+from model.objects.real_source import real_objects
 
 TINY = DCoGConfig(iterations=10, directions=2)
 
@@ -103,6 +118,11 @@ def test_benchmark_on_heldout_cases_with_every_map_source(tmp_path):
     assert "hand_vertices" not in data["records"][0] and data["cases"] == 1
     assert (tmp_path / "out" / "summary.png").stat().st_size > 10_000
     assert len(list((tmp_path / "out").glob("grasp_*.png"))) == 1
+    # Naturalness beside the protocol, the chosen hand's MANO parameters, and the contact sheet.
+    rec = data["records"][0]
+    assert set(rec["naturalness"]) >= {"natural", "flat_hand", "self_penetration_mm", "reasons"}
+    assert len(rec["mano"]["hand_pose"]) == 45
+    assert "| natural % |" in report and (tmp_path / "out" / "contact_sheet.png").stat().st_size > 10_000
 
 
 def test_catalogue_cases_and_only_opt_without_heldout_maps(tmp_path):
@@ -156,18 +176,29 @@ def test_catalogue_cases_and_only_opt_without_heldout_maps(tmp_path):
     assert "Each row minus 'geometric maps' on the same cases" in report and "| only opt. | 1 |" in report
 
 
-def test_the_committed_case_list_is_fixed_stratified_and_held_out():
+def test_the_committed_case_list_is_fixed_grouped_and_held_out():
     listed = load_case_list()
-    test, train = set(object_ids("test")), set(object_ids("train"))
+    test = set(object_ids("test", "everything"))
+    train = set(object_ids("train", "everything"))
     ids = [o for o, _ in listed]
-    assert len(ids) >= 60 and len(set(ids)) == len(ids) and set(ids) <= test and not set(ids) & train
-    assert {i for i in test if not i.startswith("pb/random_")} <= set(ids)  # every named object and primitive
+    assert len(set(ids)) == len(ids) and set(ids) <= test and not set(ids) & train
     assert all(seed == case_seed(CASE_SET, o) for o, seed in listed)
     data = json.loads(CASES_PATH.read_text())
-    blobs = [c["extent_m"] for c in data["cases"] if c["object_id"].startswith("pb/random_")]
-    assert blobs == sorted(blobs) and len(blobs) >= 40  # evenly spaced size ranks, small to large
-    all_blobs = [i for i in test if i.startswith("pb/random_")]
-    assert len(all_blobs) > len(blobs)
+    groups = [c["group"] for c in data["cases"]]
+    assert groups == sorted(groups, key=GROUPS.index)  # real objects first: the headline
+    assert all(c["group"] == group_of_case(c["object_id"]) for c in data["cases"])
+    real = [c["object_id"] for c in data["cases"] if c["group"] == "real"]
+    assert real == one_per_family(object_ids("test", "real")) and len(real) == 19
+    families = [real_objects()[i].family for i in real]
+    assert len(set(families)) == len(families)
+    assert {i for i in object_ids("test") if not i.startswith("pb/random_")} <= set(
+        ids
+    )  # every named object and primitive
+    blobs = [c["extent_m"] for c in data["cases"] if c["group"] == "blobs"]
+    assert len(blobs) == DEFAULT_BLOBS < len(real)  # a minority
+    for c in data["cases"]:
+        assert c["large_or_thin"] == (c["extent_m"] > LARGE_M or c["smallest_m"] < THIN_M)
+    assert sum(c["large_or_thin"] for c in data["cases"] if c["group"] == "real") == 11
 
 
 def test_stratified_objects_follow_size_ranks():
@@ -243,3 +274,71 @@ def test_a_cases_view_draws_from_a_stream_of_its_own():
         assert s != c and 0 <= s < 2**31
         assert not np.allclose(np.random.default_rng(s).normal(size=3), np.random.default_rng(c).normal(size=3))
     assert view_seed(BenchmarkConfig(seed=1), 7) == seeds[1, 7]  # a pure function of the two seeds
+
+
+def _record(object_id: str, variant: str, success: bool, natural: bool) -> GraspRecord:
+    cleaning = dict.fromkeys(
+        (
+            "merged_vertices",
+            "duplicate_faces",
+            "opposite_faces",
+            "degenerate_faces",
+            "unused_vertices",
+            "flipped_faces",
+        ),
+        0,
+    )
+    metrics = dict(
+        volume_cm3=1.0, depth_cm=0.2, displacement_cm=0.5 if success else 5.0, success=success, inside_voxels=1,
+        object_voxels=100, inside_hand_vertices=0, vhacd_hulls=1, vhacd_cache_hit=True, object_cleaning=cleaning,
+        epsilon=0.01, force_closure=success, strict_success=success, hold_directions=6 if success else 2,
+    )  # fmt: skip
+    nat = {
+        "natural": natural,
+        "flat_hand": not natural,
+        "self_penetration_mm": 0.0,
+        "config": {"self_penetration_max_mm": 3.0},
+    }
+    return GraspRecord(
+        object_id, f"{object_id}@1", 1, variant, "cvae" if variant == "complete" else "geometric", [1.0] * 5, False,
+        metrics, 1.0, 1.0, 0, {}, {}, naturalness=nat,
+    )  # fmt: skip
+
+
+def test_reports_keep_each_group_apart_with_its_own_paired_interval():
+    groups = {
+        "real/a": {"group": "real", "large_or_thin": True},
+        "real/b": {"group": "real", "large_or_thin": False},
+        "prim/c": {"group": "shapes", "large_or_thin": False},
+        "pb/random_d": {"group": "blobs", "large_or_thin": False},
+    }
+    recs = [
+        _record("real/a", "complete", True, True),
+        _record("real/a", "geometric maps", False, False),
+        _record("real/b", "complete", True, False),
+        _record("real/b", "geometric maps", True, False),
+        _record("prim/c", "complete", False, True),
+        _record("prim/c", "geometric maps", True, True),
+        _record("pb/random_d", "complete", True, True),
+        _record("pb/random_d", "geometric maps", True, True),
+    ]
+    tables = group_tables(recs, groups)
+    assert list(tables) == [
+        "real household objects (2 cases)",
+        "real objects over 15 cm or under 2 cm (1 cases)",
+        "named objects and primitives (1 cases)",
+        "random blobs (1 cases)",
+        "all cases (4 cases)",
+    ]
+    real = tables["real household objects (2 cases)"]
+    assert real["complete"]["success_rate"] == 1.0 and real["geometric maps"]["success_rate"] == 0.5
+    assert real["complete"]["naturalness"]["natural_rate"] == 0.5
+    assert (
+        real["complete"]["vs_reference"]["success"][0] == 0.5 and real["complete"]["vs_reference"]["natural"][0] == 0.5
+    )
+    assert tables["named objects and primitives (1 cases)"]["complete"]["vs_reference"]["success"][0] == -1.0
+    report = report_markdown(tables["all cases (4 cases)"], BenchmarkConfig(variants=()), 4, groups=tables)
+    assert (
+        report.index("## real household objects") < report.index("## named objects") < report.index("## random blobs")
+    )
+    assert "| complete | CVAE sample | 2 | 100.0" in report

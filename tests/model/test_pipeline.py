@@ -87,7 +87,7 @@ def test_grasp_from_a_predicted_map(asset, cloud):
     clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
     pipe = GraspPipeline(asset, _cvae(), clf)
     cfg = DCoGConfig(iterations=8, directions=2, seed=5, weights=EnergyWeights(net=PAPER_NET_WEIGHT))
-    res = pipe.run(cloud, config=cfg)
+    res = pipe.run(cloud, config=cfg, source="cvae")
     assert res.contact_source == "cvae" and res.contact_map.shape == (800,)
     np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(cloud, seed=5).labels[0])
     present = fingers_present(res.contact_map)

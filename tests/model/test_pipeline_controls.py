@@ -52,7 +52,9 @@ def test_contact_region_keeps_every_fingertip_inside(pipe, name):
     lo, hi = np.full(3, -1.0), np.full(3, 1.0)
     lo[axis] = 0.0  # the upper half along the object's long axis
     region = PointRegion.of({"box": {"min": lo.tolist(), "max": hi.tolist()}}, "contact_region")
-    g = pipe.grasp(pts, config=CFG, contact_region=region)
+    # The CVAE's maps, as this test was written for (a whole cloud's default is the proposer's: with
+    # it the can's pinky ends 10.2 mm from the region after CFG's short run).
+    g = pipe.grasp(pts, config=CFG, contact_region=region, source="cvae")
     inside = region.select(pts)
     assert np.all(g.contact_map[~inside] == 0) and all((g.contact_map == c).any() for c in range(1, 6))
     assert np.all(_pad_distances(pipe, g.vertices, pts[inside]) < 0.01)

@@ -107,7 +107,7 @@ def test_grasp_wait_returns_a_hand_that_its_mano_parameters_reproduce(svc, box_c
     layer = HandLayer(hand, dtype=torch.float64)
     out = layer(**{k: torch.tensor([m[k]], dtype=torch.float64) for k in m}, return_normals=False)
     np.testing.assert_allclose(out.vertices[0].numpy(), verts, atol=1e-6)
-    assert r["contact_map"]["source"] == "cvae" and len(r["contact_map"]["labels"]) == 500
+    assert r["contact_map"]["source"] == "geometric" and len(r["contact_map"]["labels"]) == 500  # a whole cloud
     assert set(r["timings"]) >= {"total_s", "optimize_s", "queued_s"}
 
     # The hand mesh in three formats, each the same vertices.
@@ -388,5 +388,7 @@ def test_evaluate_a_mesh_upload(svc, box_stl):
         box.faces,
         config=EvaluationConfig(hold_test=True),
     )
-    assert e["success"] == m.success and e["hold_directions"] == m.hold_directions
+    # The drop is chaotic (../shared/notes/evaluation-facts.md): the hand read back from the JSON's
+    # millimetres differs by ~1e-12 m, which can move a direction near the 2 cm bound.
+    assert e["success"] == m.success and abs(e["hold_directions"] - m.hold_directions) <= 1
     assert e["volume_cm3"] == pytest.approx(m.volume_cm3, abs=1e-6) and e["epsilon"] == pytest.approx(m.epsilon)

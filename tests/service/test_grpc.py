@@ -132,7 +132,7 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
     }
     out = layer(**mano, return_normals=False)
     np.testing.assert_allclose(out.vertices[0].numpy(), verts, atol=1e-6)
-    assert r.contact_map.source == "cvae" and len(r.contact_map.labels) == 500 and r.contact_map.sample == 0
+    assert r.contact_map.source == "geometric" and len(r.contact_map.labels) == 500 and r.contact_map.sample == 0
     assert len(r.contact_maps) == 0  # one sample: the used map is all there is
     assert set(r.timings) >= {"total_s", "optimize_s", "queued_s"}
     # A finger the predicted map gives no points drops out (weight 0); the others keep 1.

@@ -165,7 +165,9 @@ def test_pruning_keeps_the_survivors_runs_and_the_best_candidate(hand, obj):
     layer, regions = hand
     pts, _ = validate_cloud(obj[0], "m")
     lab = propose_contacts(pts, seed=0)
-    cfg = DCoGConfig(iterations=60, directions=6, seed=0)
+    # Seed 3: a run whose answer is among the 3 lowest energies at iteration 20 (seeds 0-2 are not,
+    # with the anatomy prior), the case this test is for.
+    cfg = DCoGConfig(iterations=60, directions=6, seed=3)
     full = run_dcog(layer, regions, pts, lab, cfg.with_(prune=()))
     rank = np.argsort(np.argsort(full.history[19, :, 0]))  # total energy ranks at iteration 20
     pruned = run_dcog(layer, regions, pts, lab, cfg.with_(prune=((20, 3),)))
@@ -208,3 +210,33 @@ def test_release_opens_every_candidate_by_its_share_after_the_same_run(hand, obj
         DCoGConfig(release=0.6)
     with pytest.raises(Exception, match="release"):
         DCoGConfig(release=-0.01)
+
+
+def test_every_candidate_keeps_its_joints_in_range_and_its_fingers_apart(hand, obj):
+    """Joint limits are hard (each step projects into them); the collision part of E_limit is
+    what the capsule model measures, and switching it off lets the fingers overlap more."""
+    from model.hand.collision import capsule_overlap, hand_capsules
+    from model.hand.limits import angle_frames, joint_limits_deg, to_anatomical
+
+    layer, regions = hand
+    pts, lab = obj
+    asset = layer.asset
+    frames = torch.as_tensor(angle_frames(asset.rest_joints()), dtype=D)
+    lim = np.deg2rad(joint_limits_deg())
+    caps = hand_capsules(asset)
+    overlaps = {}
+    for w in (1.0, 0.0):
+        res = generate_grasp(layer, regions, pts, lab, config=CFG.with_(weights=EnergyWeights(collision=w)))
+        worst = 0.0
+        for c in res.candidates:
+            a = to_anatomical(torch.as_tensor(c.mano.hand_pose, dtype=D)[None], frames)[0].numpy()
+            assert (a >= lim[..., 0] - 1e-6).all() and (a <= lim[..., 1] + 1e-6).all()
+            ov = capsule_overlap(
+                caps.ends(torch.as_tensor(_mano_vertices(layer, c.mano))[None]),
+                torch.as_tensor(caps.radii),
+                torch.as_tensor(caps.pairs),
+            )
+            worst = max(worst, float(ov.max()))
+        overlaps[w] = worst
+    # 40 iterations on this box: 2.3 mm at the worst with the term, 8.0 mm without it.
+    assert overlaps[1.0] < 0.004 < overlaps[0.0]

@@ -86,3 +86,10 @@ def test_data_audit_blobs_agrees_with_the_exclusion_list():
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.splitlines()[0].startswith("232: 2 separate bodies")
     assert "3 blobs audited; the separate-bodies exclusions agree" in r.stdout
+
+
+def test_data_make_on_real_objects_names_the_missing_folder(tmp_path):
+    env = {"GRAINGRASP_REAL_OBJECTS": str(tmp_path / "nowhere")}
+    out = tmp_path / "run"
+    r = run_cli("data", "make", "--out", str(out), "--sources", "real", "--objects", "1", "--iterations", "5", env=env)
+    assert r.returncode != 0 and "GRAINGRASP_REAL_OBJECTS" in r.stderr and "nowhere" in r.stderr

@@ -141,3 +141,75 @@ def test_hold_test_flag(files, tmp_path, capsys):
     assert h["strict_success"] is False and r["protocol"]["hold_test"] is True
     text = _run(capsys, *argv, "--hold-test")
     assert "hold test: " in text and "/6 hold" in text and "strict success False" in text
+
+
+@pytest.fixture(scope="module")
+def wrap_files(tmp_path_factory):
+    """The natural cylinder wrap of the naturalness tests: its MANO parameters (JSON), the cylinder
+    (.obj) and the same hand posed as a mesh (.ply)."""
+    from tests.model.evaluation.test_naturalness import ex_wrap
+
+    d = tmp_path_factory.mktemp("wrap")
+    asset = load_hand_asset("builtin")
+    ex = ex_wrap(asset)
+    mano = {"global_orient": [0.0] * 3, "hand_pose": ex.pose.tolist(), "betas": [0.0] * 10, "transl": [0.0] * 3}
+    (d / "mano.json").write_text(json.dumps(mano))
+    ex.mesh.export(d / "cylinder.obj")
+    hv = HandLayer(asset, dtype=torch.float64)(hand_pose=torch.as_tensor(ex.pose)[None]).vertices[0].numpy()
+    trimesh.Trimesh(hv, asset.faces, process=False).export(d / "hand.ply")
+    return d, mano
+
+
+def test_mano_input_reports_naturalness_beside_the_protocol(wrap_files, tmp_path, capsys):
+    d, _ = wrap_files
+    common = ["--object", str(d / "cylinder.obj"), "--cache-dir", str(tmp_path)]
+    r = json.loads(_run(capsys, *common, "--mano", str(d / "mano.json"), "--hand-model", "builtin", "--json"))
+    n = r["naturalness"]
+    assert n["natural"] is True and n["thumb_opposed"] is True and n["touching_fingers"] == 5
+    assert n["reasons"] == [] and n["config"]["self_penetration_max_mm"] == 3.0
+    # The same hand given as a mesh (PLY keeps float32, 1e-8 m off): the same volume and depth, and
+    # no naturalness (no joint angles). The displacement is chaotic in such changes, so not compared.
+    m = json.loads(_run(capsys, *common, "--hand", str(d / "hand.ply"), "--json"))
+    assert "naturalness" not in m and "displacement_cm" in r
+    for k in ("volume_cm3", "depth_cm"):
+        assert r[k] == pytest.approx(m[k], abs=1e-4)
+    text = _run(capsys, *common, "--mano", str(d / "mano.json"))
+    lines = dict(line.strip().split(": ", 1) for line in text.strip().splitlines())
+    assert lines["natural"] == "True" and "thumb touching" in lines["fingers"]
+    assert lines["self_contact"].startswith("0.0 mm")
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda m: m.pop("hand_pose"), "hand_pose"),
+        (lambda m: m.update(betas=[0.0] * 9), "betas"),
+        (lambda m: m.update(transl=[0.0, "a", 0.0]), "transl"),
+        (lambda m: m.update(global_orient=[0.0, float("nan"), 0.0]), "global_orient"),
+    ],
+)
+def test_bad_mano_file_names_the_field(wrap_files, tmp_path, change, field):
+    d, mano = wrap_files
+    bad = dict(mano)
+    change(bad)
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(bad))
+    args = _parser().parse_args(["evaluate", "--object", str(d / "cylinder.obj"), "--mano", str(f)])
+    with pytest.raises(InputError) as exc:
+        args.func(args)
+    assert exc.value.field == field and field in str(exc.value)
+
+
+def test_unreadable_mano_file_and_exclusive_hand_inputs(wrap_files, tmp_path):
+    d, _ = wrap_files
+    for content in (None, "not json", "[1, 2]"):
+        f = tmp_path / "m.json"
+        if content is not None:
+            f.write_text(content)
+        args = _parser().parse_args(["evaluate", "--object", str(d / "cylinder.obj"), "--mano", str(f)])
+        with pytest.raises(InputError) as exc:
+            args.func(args)
+        assert exc.value.field == "mano"
+    for argv in ([], ["--hand", str(d / "hand.ply"), "--mano", str(d / "mano.json")]):
+        with pytest.raises(SystemExit):
+            _parser().parse_args(["evaluate", "--object", str(d / "cylinder.obj"), *argv])

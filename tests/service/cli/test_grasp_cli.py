@@ -24,8 +24,9 @@ def test_grasp_mesh_writes_result_and_obj(tmp_path):
     asset = load_hand_asset("builtin")
     assert res["hand_model"] == {"name": "builtin", "hash": asset.hash, "side": "right"}
     assert res["units"] == "mm" and res["mano_units"] == "m"
-    # The default map is a CVAE sample (shipped weights); DCoG ran with the fingers it touches.
-    assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "cvae"
+    # A whole mesh's default map is the geometric proposer's (model/map_choice.py), and a note says so.
+    assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "geometric"
+    assert any(n.startswith("maps: the geometric proposer") for n in res["notes"])
     assert isinstance(res["notes"], list)
     assert len(res["candidates"]) == 2 and res["candidates"][0]["mano"] == res["mano"]
     assert {"total_s", "optimize_s"} <= set(res["timings"])
