@@ -7,8 +7,10 @@ six-direction hold, force closure and the naturalness verdict, plus the hold hea
 Its summary then compares ways of picking from the same candidates:
 
 - hold: the hold head's pick (the shipped rule);
-- natural, then hold: the most likely among the candidates the verdict calls natural, the hold
-  head's pick where none is;
+- natural, then hold: the most likely among the candidates the verdict calls natural on the
+  object's mesh, the hold head's pick where none is;
+- cloud-natural, then hold: the same with the verdict judged on the cloud alone, as a live run
+  can (:func:`model.ranking.natural_candidates`);
 - opposed, then hold; free, then hold: the same with only thumb opposition, or only
   self-penetration <= 3 mm, as the filter;
 - random: the mean over the candidates; any: whether some candidate would do.
@@ -24,13 +26,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-RULES = ("hold", "natural, then hold", "opposed, then hold", "free, then hold")
+RULES = ("hold", "natural, then hold", "cloud-natural, then hold", "opposed, then hold", "free, then hold")
 
 
 def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
@@ -40,7 +43,7 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
     from model.evaluation.grasp import evaluate_grasp
     from model.evaluation.naturalness import naturalness_from_mano
     from model.pipeline import weights_for_map
-    from model.ranking import candidate_probabilities
+    from model.ranking import candidate_probabilities, natural_candidates
 
     pipe, asset = _STATE["pipeline"], _STATE["asset"]
     mesh, pts, _, _ = case_view(BenchmarkCase(object_id, case_seed), cfg, "full")
@@ -48,9 +51,13 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
     fw, _ = weights_for_map(labels, cfg.dcog.finger_weights)
     res = pipe.run(pts, config=cfg.dcog.with_(finger_weights=fw), contact_map=labels, answer="dcog")
     alive = [c for c in res.candidates if c.pruned_at is None]
-    p = candidate_probabilities(pipe.classifier, pts, replace(res, candidates=alive), cfg.dcog.seed, "hold")
+    survivors = replace(res, candidates=alive)
+    p = candidate_probabilities(pipe.classifier, pts, survivors, cfg.dcog.seed, "hold")
+    t0 = time.perf_counter()
+    on_cloud = natural_candidates(survivors, asset, pipe.regions, pts)
+    cloud_s = (time.perf_counter() - t0) / len(alive)
     out = []
-    for c, prob in zip(alive, p):
+    for c, prob, cloud_natural in zip(alive, p, on_cloud, strict=True):
         m = evaluate_grasp(c.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation).as_dict()
         nat = naturalness_from_mano(c.mano, asset, mesh.vertices, mesh.faces, regions=pipe.regions)
         out.append(
@@ -61,6 +68,9 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
                 "strict": bool(m["strict_success"]),
                 "closure": bool(m["force_closure"]),
                 "natural": bool(nat.natural),
+                "cloud_natural": bool(cloud_natural),
+                "cloud_verdict_s": cloud_s,
+                "fold_mm": float(nat.fold_mm),
                 "opposed": bool(nat.thumb_opposed),
                 "self_pen_mm": float(nat.self_penetration_mm),
                 "reasons": list(nat.reasons),
@@ -75,6 +85,7 @@ def pick(cands: list[dict], rule: str) -> dict:
         return order[0]
     key = {
         "natural, then hold": lambda c: c["natural"],
+        "cloud-natural, then hold": lambda c: c["cloud_natural"],
         "opposed, then hold": lambda c: c["opposed"],
         "free, then hold": lambda c: c["self_pen_mm"] <= 3.0,
     }[rule]

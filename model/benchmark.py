@@ -632,7 +632,7 @@ def rate_tables(table: dict[str, dict]) -> list[str]:
     """Markdown lines of one group's rate table and its paired differences from the reference row."""
     lines = [
         "| variant | map | cases | success % | strict % | force closure % | natural % | flat hand % "
-        "| self-pen. > 3 mm % | mean ε | mean holding directions | no map | five-finger maps % | median s/case |",
+        "| crossing > 3 mm % | mean ε | mean holding directions | no map | five-finger maps % | median s/case |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in table.items():

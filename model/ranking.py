@@ -34,6 +34,10 @@ from .classifier.weights import TrainedClassifier
 from .dcog.grasp import GraspResult
 from .dcog.optimizer import rank_candidates
 from .errors import InputError
+from .evaluation.naturalness import NaturalnessConfig, naturalness
+from .geometry.mesh import vertex_normals
+from .hand.asset import HandAsset
+from .hand.regions import HandRegions
 
 RULES = ("classifier", "hold", "dcog")
 #: Two grasps are distinct when their fingertips lie this far apart on average (metres).
@@ -48,15 +52,44 @@ ANSWER_RULES = ("hold", "dcog")
 DEFAULT_ANSWER = "hold"
 
 
+def natural_candidates(result: GraspResult, asset: HandAsset, regions: HandRegions, points: np.ndarray) -> np.ndarray:
+    """(C,) bool: whether :func:`model.evaluation.naturalness.naturalness` calls each candidate
+    natural, judged on the cloud itself. points: (N, 3) the cloud in the result's frame and units;
+    ``asset`` is the right hand the run posed. With no mesh, the nearest cloud point stands for
+    the surface and there are no normals; a finger touches within the verdict's 5 mm or the
+    cloud's median spacing, whichever is larger, so that a sparse cloud of a large box still
+    reads a finger on its face as touching."""
+    from scipy.spatial import cKDTree
+
+    f = result.frame
+    cloud = np.asarray(points, dtype=np.float64) * f.scale
+    spacing_mm = float(np.median(cKDTree(cloud).query(cloud, k=2)[0][:, 1])) * 1e3
+    config = NaturalnessConfig(contact_mm=max(NaturalnessConfig.contact_mm, spacing_mm))
+    out = []
+    for c in result.candidates:
+        v = np.asarray(c.vertices, dtype=np.float64) * f.scale
+        verdict = naturalness(
+            v, vertex_normals(v, asset.faces), np.asarray(c.mano.hand_pose), asset, regions, cloud, None, config
+        )
+        out.append(verdict.natural)
+    return np.asarray(out, dtype=bool)
+
+
 def choose_answer(
-    result: GraspResult, rule: str, classifier: TrainedClassifier | None, points: np.ndarray, seed: int = 0
+    result: GraspResult,
+    rule: str,
+    classifier: TrainedClassifier | None,
+    points: np.ndarray,
+    seed: int = 0,
+    hand: tuple[HandAsset, HandRegions] | None = None,
 ) -> tuple[GraspResult, list[str]]:
     """The run with its candidates re-ranked by ``rule`` -> (result, notes).
 
-    "hold": the survivors (``pruned_at`` None) by the hold head's probability, best first, then the
-    pruned ones in DCoG's order; without a classifier with a hold head for this hand, DCoG's order
-    stays and a note says so. "dcog": the result as it is. points: (N, 3) the cloud in the
-    result's frame and units."""
+    "hold": the survivors (``pruned_at`` None), the natural ones first (:func:`natural_candidates`,
+    when ``hand``, the right hand the run posed and its regions, is given), each group by the hold
+    head's probability, best first, then the pruned ones in DCoG's order; without a classifier
+    with a hold head for this hand, DCoG's order stays and a note says so. "dcog": the result as
+    it is. points: (N, 3) the cloud in the result's frame and units."""
     if rule not in ANSWER_RULES:
         raise InputError(f"answer rule must be one of {ANSWER_RULES}, got {rule!r}", "answer")
     if rule == "dcog" or len(result.candidates) == 1:
@@ -69,7 +102,8 @@ def choose_answer(
         return replace(result, answer_rule="hold"), []
     survivors = replace(result, candidates=[result.candidates[i] for i in alive])
     p = candidate_probabilities(classifier, points, survivors, seed, "hold")
-    order = [alive[i] for i in np.argsort(-p, kind="stable")] + [
+    natural = np.zeros(len(alive), dtype=bool) if hand is None else natural_candidates(survivors, *hand, points)
+    order = [alive[i] for i in np.lexsort((-p, ~natural))] + [
         i for i, c in enumerate(result.candidates) if c.pruned_at is not None
     ]
     cands = [replace(result.candidates[i], rank=r) for r, i in enumerate(order)]

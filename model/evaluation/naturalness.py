@@ -95,7 +95,10 @@ class FingerState:
 class Naturalness:
     """One grasp's naturalness (see :func:`naturalness` for the verdict's rule).
 
-    self_penetration_mm: the deepest part of the hand inside another part, mm; joint_excess_deg:
+    self_penetration_mm: the deepest crossing, mm: skin inside a part of the hand that is not its
+    own segment or the next one across a joint (a finger through another finger or the palm);
+    fold_mm: the deepest fold, skin inside the next segment across a flexed joint, which
+    :func:`crossing_and_fold` tells apart and the verdict does not count; joint_excess_deg:
     the largest amount (degrees, >= 0) any joint angle lies outside its range, at joint
     ``joint_excess_joint`` (a MANO joint name, "" when none) along ``joint_excess_axis``
     (flexion, abduction or twist); fingers: thumb..pinky; palm_contact / palm_distance_mm: the
@@ -105,6 +108,7 @@ class Naturalness:
     """
 
     self_penetration_mm: float
+    fold_mm: float
     joint_excess_deg: float
     joint_excess_joint: str
     joint_excess_axis: str
@@ -191,14 +195,18 @@ def _two_ring(faces: np.ndarray, num_vertices: int):
     return (one @ one) > 0
 
 
-def _depths(vertices: np.ndarray, faces: np.ndarray, inside: np.ndarray, chunk: int = 128) -> np.ndarray:
-    """(K,) distance of each inside vertex (K,) to the nearest face outside its two-ring, as
-    :func:`model.hand.self_contact.self_penetration` measures it, with only the faces that can be
-    nearest: those with a corner within (nearest corner of a far face) + (their longest edge)."""
+def _depths(
+    vertices: np.ndarray, faces: np.ndarray, inside: np.ndarray, chunk: int = 128
+) -> tuple[np.ndarray, np.ndarray]:
+    """((K,) distance of each inside vertex (K,) to the nearest face outside its two-ring, (K,)
+    that face's index), as :func:`model.hand.self_contact.self_penetration` measures it, with
+    only the faces that can be nearest: those with a corner within (nearest corner of a far face)
+    + (their longest edge)."""
     rings = _two_ring(faces, len(vertices))
     tri = vertices[faces]
     edge = np.sqrt(((tri - np.roll(tri, 1, axis=1)) ** 2).sum(2)).max(1)  # (F,)
     out = np.full(len(inside), np.inf)
+    nearest = np.zeros(len(inside), dtype=np.int64)
     for s in range(0, len(inside), chunk):
         ids = inside[s : s + chunk]
         far = ~rings[ids].toarray()[:, faces].any(2)  # (k, F)
@@ -207,8 +215,12 @@ def _depths(vertices: np.ndarray, faces: np.ndarray, inside: np.ndarray, chunk: 
         bound = np.where(far, corner, np.inf).min(1)
         k, f = np.nonzero(far & (corner <= bound[:, None] + edge[None]))
         cp = closest_points_on_triangles(p[k], tri[f, 0], tri[f, 1], tri[f, 2])
-        np.minimum.at(out, s + k, np.sqrt(((cp - p[k]) ** 2).sum(1)))
-    return out
+        dist = np.sqrt(((cp - p[k]) ** 2).sum(1))
+        order = np.lexsort((dist, k))
+        first = order[np.r_[True, k[order][1:] != k[order][:-1]]]
+        out[s + k[first]] = dist[first]
+        nearest[s + k[first]] = f[first]
+    return out, nearest
 
 
 def fast_self_penetration(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> SelfPenetration:
@@ -220,8 +232,36 @@ def fast_self_penetration(vertices: np.ndarray, faces: np.ndarray, normals: np.n
     f = np.asarray(faces, dtype=np.int64)
     w = fast_winding_numbers(v + NUDGE_M * np.asarray(normals, dtype=np.float64), v, f)
     inside = np.flatnonzero(w > 0.5)
-    d = _depths(v, f, inside) if len(inside) else np.zeros(1)
+    d = _depths(v, f, inside)[0] if len(inside) else np.zeros(1)
     return SelfPenetration(len(inside), len(inside) / len(v), float(d.max()), float(d.mean()))
+
+
+def crossing_and_fold(
+    vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, part: np.ndarray, parents: np.ndarray
+) -> tuple[float, float]:
+    """Self-penetration split by what encloses the sunk skin -> (crossing, fold), metres.
+
+    vertices, normals: (V, 3) metres / unit; faces: (F, 3) closed, outward; part: (V,) the joint
+    that carries each vertex (0 the palm); parents: (J,) the joint tree. A vertex inside the
+    hand whose nearest far face (:func:`fast_self_penetration`'s depth) belongs to a part that is
+    not its own, its parent or its child is a crossing: a finger through another finger, a
+    fingertip into the palm. Otherwise it is a fold: the skin on the palmar side of a flexed
+    joint sinking into the next segment, which linear blend skinning without pose correctives
+    does at any deep flexion (a fist in range folds 7.5 mm, docs/hand-models.md)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    w = fast_winding_numbers(v + NUDGE_M * np.asarray(normals, dtype=np.float64), v, f)
+    inside = np.flatnonzero(w > 0.5)
+    if not len(inside):
+        return 0.0, 0.0
+    depth, face = _depths(v, f, inside)
+    corners = f[face]  # (K, 3): the enclosing part is that of the face's corner nearest the vertex
+    near = corners[np.arange(len(inside)), np.argmin(((v[corners] - v[inside, None]) ** 2).sum(2), 1)]
+    a, b = part[inside], part[near]
+    joined = (a == b) | (parents[a] == b) | (parents[b] == a)
+    crossing = float(depth[~joined].max()) if (~joined).any() else 0.0
+    fold = float(depth[joined].max()) if joined.any() else 0.0
+    return crossing, fold
 
 
 # --- the measures --------------------------------------------------------------------------------
@@ -371,7 +411,9 @@ def naturalness(
     ``config.contact_mm``); object_normals: (N, 3) their outward unit normals, or None (then a
     finger inside the object deeper than contact_mm does not touch it).
 
-    Per finger (its fingertip pad and palmar side): "touching" within contact_mm of the surface,
+    Self-penetration is a crossing (:func:`crossing_and_fold`): skin sunk into the next segment
+    across a flexed joint is the skinning's fold, reported as fold_mm but not held against the
+    grasp. Per finger (its fingertip pad and palmar side): "touching" within contact_mm of the surface,
     else "curled" when its flexions add up to more than curled_flexion_deg, else "out". The palm
     touches within contact_mm; flat_hand = palm touching and at most one finger touching with
     more than wrap_flexion_deg of flexion. The rule: natural when
@@ -394,7 +436,7 @@ def naturalness(
     if len(obj) == 0:
         raise InputError("object_points is empty", "object_points")
     obj_n = None if object_normals is None else _as_array(object_normals, (len(obj), 3), "object_normals")
-    self_pen = _hand_self_penetration_mm(v, n, asset)
+    self_pen, fold = _hand_self_penetration_mm(v, n, asset)
     angles, excess = joint_excess(pose, asset)
     j, k = np.unravel_index(int(np.argmax(excess)), excess.shape)
     worst = (float(excess[j, k]), JOINT_NAMES[j + 1] if excess[j, k] > 0 else "", AXES[k] if excess[j, k] > 0 else "")
@@ -408,6 +450,7 @@ def naturalness(
     reasons = _verdict(self_pen, worst, fingers, flat, opposed, config)
     return Naturalness(
         self_penetration_mm=self_pen,
+        fold_mm=fold,
         joint_excess_deg=worst[0],
         joint_excess_joint=worst[1],
         joint_excess_axis=worst[2],
@@ -446,17 +489,22 @@ def closed_hand(vertices: np.ndarray, asset: HandAsset) -> tuple[np.ndarray, np.
     return np.concatenate([vertices, *caps]), faces
 
 
-def _hand_self_penetration_mm(vertices: np.ndarray, normals: np.ndarray, asset: HandAsset) -> float:
-    """The deepest self-penetration (mm) of the posed hand, closed first (the caps' own vertices get
-    mesh normals)."""
+def _hand_self_penetration_mm(vertices: np.ndarray, normals: np.ndarray, asset: HandAsset) -> tuple[float, float]:
+    """(crossing, fold) of the posed hand, mm (:func:`crossing_and_fold`), closed first: the caps'
+    own vertices get mesh normals and the part of their loop. When closing had to merge
+    vertices, parts no longer line up and every self-penetration counts as a crossing."""
     cv, cf = closed_hand(vertices, asset)
-    if _closure(asset) is None:  # merged vertices: the given normals no longer line up
+    closure = _closure(asset)
+    if closure is None:
         cn = vertex_normals(cv, cf)
-    elif len(cv) > len(vertices):
-        cn = np.concatenate([normals, vertex_normals(cv, cf)[len(vertices) :]])
-    else:
-        cn = normals
-    return fast_self_penetration(cv, cf, cn).max_depth_m * 1e3
+        return fast_self_penetration(cv, cf, cn).max_depth_m * 1e3, 0.0
+    part = np.asarray(asset.weights).argmax(1)
+    loops = closure[1]
+    cn = np.concatenate([normals, vertex_normals(cv, cf)[len(vertices) :]]) if len(cv) > len(vertices) else normals
+    part = np.concatenate([part, [part[loop[0]] for loop in loops]]).astype(np.int64)
+    parents = np.where(np.asarray(asset.parents) < 0, 0, np.asarray(asset.parents)).astype(np.int64)
+    crossing, fold = crossing_and_fold(cv, cf, cn, part, parents)
+    return crossing * 1e3, fold * 1e3
 
 
 # --- one-line helpers ---------------------------------------------------------------------------

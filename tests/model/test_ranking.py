@@ -11,7 +11,13 @@ from model.dcog.config import DCoGConfig
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline
-from model.ranking import best_of, candidate_probabilities, choose_answer, classifier_probabilities
+from model.ranking import (
+    best_of,
+    candidate_probabilities,
+    choose_answer,
+    classifier_probabilities,
+    natural_candidates,
+)
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +132,8 @@ def test_the_hold_head_chooses_among_the_survivors_and_the_path_follows_it(runs)
         # The pipeline's default does the same.
         live_pipe = GraspPipeline(pipe.asset, None, held)
         live = live_pipe.run(pts_mm, units="mm", config=cfg.with_(seed=seed), source="geometric")
-        assert [c.direction for c in live.candidates] == [c.direction for c in chosen.candidates]
+        natural_first = choose_answer(raw, "hold", held, pts_mm, seed, (pipe.asset, pipe.regions))[0]
+        assert [c.direction for c in live.candidates] == [c.direction for c in natural_first.candidates]
     assert moved >= 1  # with these seeds the head overrules DCoG at least once, so the test sees a change
     same, notes = choose_answer(raw, "hold", clf, pts_mm)  # no hold head: DCoG's answer, and a note
     assert same is raw and "no hold head" in notes[0]
@@ -149,3 +156,42 @@ def test_distinct_grasps_take_the_answer_then_the_best_scored_far_enough_apart()
     assert distinct_grasps(tips, [None] * 5, finished, 3, 0.02) == [0, 2, 3]  # unscored: ranked order
     with pytest.raises(InputError):
         distinct_grasps(tips, scores, finished, 0, 0.02)
+
+
+def test_natural_survivors_come_first_whatever_the_hold_head_says(runs):
+    """A pinch of a 2 cm ball (natural by the verdict, judged on the cloud alone) and the same
+    hand 6 cm away from it (touching nothing): the pinch answers in either order of DCoG's."""
+    from dataclasses import replace
+
+    from model.dcog.grasp import ManoParams
+    from model.hand.layer import HandLayer
+    from tests.model.evaluation.test_naturalness import ex_pinch, posed
+
+    pipe, clf, _, _ = runs
+    torch.manual_seed(2)
+    held = TrainedClassifier(
+        GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True)),
+        clf.hand_ids,
+        clf.object_points,
+        clf.hand_model,
+    )
+    ex = ex_pinch(pipe.asset)
+    ball = np.asarray(trimesh.sample.sample_surface(ex.mesh, 1500, seed=0)[0])
+    raw = pipe.run(ball, config=DCoGConfig(iterations=3, directions=2, prune=()), source="geometric", answer="dcog")
+    v, _ = posed(HandLayer(pipe.asset, dtype=torch.float64), ex)
+    away = np.array([0.0, 0.0, 0.06])
+    hands = []
+    for shift in (np.zeros(3), away):
+        mano = ManoParams(np.zeros(3), ex.pose, np.zeros(10), shift)
+        hands.append((mano, v + shift))
+    for order in ((0, 1), (1, 0)):
+        cands = [replace(raw.candidates[k], mano=hands[i][0], vertices=hands[i][1]) for k, i in enumerate(order)]
+        run = replace(raw, candidates=cands)
+        flags = natural_candidates(run, pipe.asset, pipe.regions, ball)
+        assert flags.tolist() == [i == 0 for i in order]
+        chosen, notes = choose_answer(run, "hold", held, ball, 0, (pipe.asset, pipe.regions))
+        assert notes == [] and np.allclose(chosen.best.vertices, v)
+    # Without the hand the hold head alone orders them (its own pick, whichever it is).
+    p = candidate_probabilities(held, ball, run, 0, "hold")
+    alone = choose_answer(run, "hold", held, ball, 0)[0]
+    assert np.allclose(alone.best.vertices, run.candidates[int(np.argmax(p))].vertices)

@@ -235,6 +235,32 @@ def test_sideways_spread_crosses_the_fingers(results):
     assert any(why.startswith("self-penetration") for why in r.reasons)
 
 
+def test_a_fist_in_range_folds_but_nothing_crosses(asset, layer, regions):
+    """MCP 80, PIP 95, DIP 60 degrees: the skin of each flexed joint sinks into the next segment
+    (linear blend skinning), which is a fold, not a finger through anything."""
+    out = layer(hand_pose=torch.as_tensor(make_pose(asset, four(flexed(80, 95, 60))))[None])
+    v, n = out.vertices[0].numpy(), out.normals[0].numpy()
+    assert fast_self_penetration(v, asset.faces, n).max_depth_m * 1e3 > 7  # the whole measure: 7.6
+    r = naturalness(v, n, make_pose(asset, four(flexed(80, 95, 60))), asset, regions, *_far_surface())
+    assert r.self_penetration_mm < 0.5  # measured 0.0
+    assert r.fold_mm > 7  # measured 7.6
+    assert not any(why.startswith("self-penetration") for why in r.reasons)
+
+
+def test_fingertips_pressed_into_the_palm_cross(asset, layer, regions):
+    """Every joint at the top of its range (90, 100, 80): the fingertips sink into the palm."""
+    pose = make_pose(asset, four(flexed(90, 100, 80)))
+    out = layer(hand_pose=torch.as_tensor(pose)[None])
+    r = naturalness(out.vertices[0].numpy(), out.normals[0].numpy(), pose, asset, regions, *_far_surface())
+    assert r.self_penetration_mm > 3  # measured 4.8
+    assert any(why.startswith("self-penetration") for why in r.reasons)
+
+
+def _far_surface():
+    ball = _far_ball()
+    return np.asarray(ball.vertices), np.asarray(ball.vertex_normals)
+
+
 def test_twist_beyond_range(results):
     r = results["twist"]
     assert r.joint_excess_deg == pytest.approx(50.0, abs=1e-6)
