@@ -67,12 +67,6 @@ class DCoGConfig:
     they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
     60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
     3 lowest energies at iteration 60 in 11 (docs/dcog.md);
-    back_margin_m: with a camera, the space DCoG keeps the hand out of reaches this far (metres)
-    past the guessed unseen back along each ray (:class:`model.dcog.occlusion.OcclusionGrid`). 0
-    by default: a back guessed too shallow lets the hand sink into the real one, but a margin
-    leaves the fingers short of it where the guess was right; on the 78 validation views at three
-    seeds 6 and 8 mm raised success by 4-5 points and cost force closure 9-11
-    (bench/results/back_margin_v1);
     back_spread_k: with a camera and a learned back that can read a view several times turned
     (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
     ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
@@ -100,7 +94,6 @@ class DCoGConfig:
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
-    back_margin_m: float = 0.0
     back_spread_k: float = 0.0
     release: float = 0.0
 
@@ -138,10 +131,6 @@ class DCoGConfig:
             raise InputError(f"prune entries must be in iteration order, got {list(self.prune)}", field="prune")
         if self.trajectory_every < 0:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
-        if not 0.0 <= self.back_margin_m <= 0.1:
-            raise InputError(
-                f"back_margin_m must be in [0, 0.1] metres, got {self.back_margin_m}", field="back_margin_m"
-            )
         if not 0.0 <= self.release <= 0.5:
             raise InputError(f"release must be in [0, 0.5], got {self.release}", field="release")
         if not 0.0 <= self.back_spread_k <= 10.0:

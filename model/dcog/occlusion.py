@@ -264,7 +264,7 @@ class OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
         guessed back when already made (:func:`ray_completion`; else it is made here), all in
         the internal frame, metres; margin_m: the slab reaches this far past the guessed back
-        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_margin_m`):
+        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_spread_k`):
         one margin, or (M,) one per back point.
         Raises InputError when the camera sits inside the cloud or behind part of it."""
         image, q = DepthImage.of(points, camera)

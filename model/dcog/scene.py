@@ -181,12 +181,11 @@ class Scene:
         frame: ObjectFrame,
         dtype=torch.float32,
         device="cpu",
-        back_margin_m: float = 0.0,
         back_spread_k: float = 0.0,
     ) -> SceneTerms:
         """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred);
-        back_margin_m: how far past the guessed back the camera's occupied slab reaches (metres),
-        and further by back_spread_k times each back point's spread where the scene has one.
+        back_spread_k: the camera's occupied slab reaches this many times each back point's spread
+        past the guessed back, where the scene has one.
         Raises InputError for a plane the object is mostly below, or a camera that cannot see the
         cloud."""
         plane = occ = avoid = solid = None
@@ -200,9 +199,9 @@ class Scene:
             c = self.camera * frame.scale - frame.centroid_m
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
             back = None if self.back is None else self.back * frame.scale - frame.centroid_m
-            margin = back_margin_m
+            margin = 0.0
             if back_spread_k > 0 and self.back_spread is not None and back is not None:
-                margin = back_margin_m + back_spread_k * self.back_spread * frame.scale
+                margin = back_spread_k * self.back_spread * frame.scale
             occ = OcclusionGrid.build(seen, c, dtype, device, back, margin)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)

@@ -66,12 +66,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the share of each finger joint's bend given back once DCoG ends (default: DCoG's)",
     )
     g.add_argument(
-        "--back-margin-m",
-        type=float,
-        default=None,
-        help="with a camera, how far past the guessed back the hand is kept out, metres (default: DCoG's)",
-    )
-    g.add_argument(
         "--back-spread-k",
         type=float,
         default=None,
@@ -199,8 +193,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
-    if args.back_margin_m is not None:
-        dcog = dcog.with_(back_margin_m=args.back_margin_m)
     if args.back_spread_k is not None:
         dcog = dcog.with_(back_spread_k=args.back_spread_k)
     if args.release is not None:

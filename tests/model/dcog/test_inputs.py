@@ -90,9 +90,6 @@ def test_contact_map_errors():
         (dict(directions=0), "directions"),
         (dict(drop_p=1.0), "drop_p"),
         (dict(init_strategy="random"), "init_strategy"),
-        (dict(back_margin_m=-0.001), "back_margin_m"),
-        (dict(back_margin_m=float("nan")), "back_margin_m"),
-        (dict(back_margin_m=8.0), "back_margin_m"),  # millimetres given as metres
         (dict(back_spread_k=-1.0), "back_spread_k"),
         (dict(back_spread_k=float("nan")), "back_spread_k"),
     ],

@@ -103,9 +103,9 @@ def test_a_margin_deepens_the_slab_past_the_guessed_back():
 
 
 def test_an_unsure_back_deepens_the_slab_by_k_spreads():
-    """Scene.terms with back_spread_k: the slab reaches back_margin_m plus k times each back
-    point's spread past the guess; a guess that cannot say how unsure it is (the rim sphere) has
-    no spread, and the slab stays."""
+    """Scene.terms with back_spread_k: the slab reaches k times each back point's spread past the
+    guess; a guess that cannot say how unsure it is (the rim sphere) has no spread, and the slab
+    stays."""
     box = trimesh.creation.box((0.06, 0.06, 0.06))
     view = camera_view(box, 3000, seed=0, camera=np.array([0.0, 0.0, 0.5]))
     cloud, scene = Scene.of(camera=view.camera).completed(view.points, with_spread=True)
@@ -116,12 +116,9 @@ def test_an_unsure_back_deepens_the_slab_by_k_spreads():
     # A spread of 2 mm at every back point, k = 2: 4 mm deeper, as a 4 mm margin is.
     unsure = Scene(camera=scene.camera, seen=scene.seen, back=scene.back, back_spread=np.full(len(scene.back), 0.002))
     deep = unsure.terms(pts, frame, D, back_spread_k=2.0).occlusion
-    margin = scene.terms(pts, frame, D, back_margin_m=0.004).occlusion
-    torch.testing.assert_close(deep.back, margin.back)
-    both = unsure.terms(pts, frame, D, back_margin_m=0.004, back_spread_k=2.0).occlusion
     seen = torch.isfinite(plain.depth)
-    np.testing.assert_allclose((both.back - plain.back)[seen].median().item(), 0.008, atol=5e-4)
-    assert torch.equal(both.depth, plain.depth)
+    np.testing.assert_allclose((deep.back - plain.back)[seen].median().item(), 0.004, atol=5e-4)
+    assert torch.equal(deep.depth, plain.depth)
 
 
 def test_a_grasp_on_a_table_stays_above_it(hand):
