@@ -83,10 +83,12 @@ def risk_features(seen: np.ndarray, back: np.ndarray, camera: np.ndarray, hands:
 
     v = torch.as_tensor(hands, dtype=torch.float64)
     out: dict[str, np.ndarray] = {}
+    ray = back.astype(np.float64) - camera
+    ray_m = np.linalg.norm(ray, axis=1, keepdims=True)
     for mm in (0, 4, 8):
-        g = OcclusionGrid.build(
-            seen.astype(np.float64), camera, torch.float64, back=back.astype(np.float64), margin_m=mm / 1000
-        )
+        # the slab reaches mm past the guessed back along each ray
+        deeper = camera + ray * (1 + mm / 1000 / ray_m)
+        g = OcclusionGrid.build(seen.astype(np.float64), camera, torch.float64, back=deeper)
         o = occluded_depth(v, g).numpy()
         out[f"slab {mm} mm"], out[f"deep {mm} mm"] = (o**2).sum(1), (o > 0.002).sum(1).astype(np.float64)
         if mm == 0:

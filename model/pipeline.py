@@ -451,7 +451,7 @@ class GraspPipeline:
         p = np.asarray(points, dtype=np.float64)
         c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
         scene = scene or Scene()
-        pts, scene = scene.completed(p[kept], unit_scale(units), self.completion, config.back_spread_k > 0)
+        pts, scene = scene.completed(p[kept], unit_scale(units), self.completion)
         if scene.seen is not None:
             n = len(scene.back)
             notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")

@@ -70,7 +70,7 @@ def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
 class ShapePriorCompletion:
     """A :class:`~model.dcog.occlusion.BackGuess`: the fitted shape's back where one explains the
     view, else ``fallback``'s (None: the rim sphere). It remembers its last view's fit, so the
-    depths and the spread of one view fit it once."""
+    depths, the solid and the note of one view fit it once."""
 
     def __init__(self, fallback: BackGuess | None = None, surface: bool = False, revolution: bool = False):
         self.fallback = fallback
@@ -99,14 +99,6 @@ class ShapePriorCompletion:
         exit_m = shape.exit(q / dist[:, None])
         thinnest = dist + MIN_THICKNESS_M / unit_m
         return np.where(np.isfinite(exit_m), np.maximum(exit_m / unit_m, thinnest), thinnest)
-
-    def back_spread(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
-        """(N,) how unsure the guess of each ray's back is (caller units): 0 on a fitted shape,
-        the fallback's spread where it has one, else 0."""
-        spread = getattr(self.fallback, "back_spread", None)
-        if self.fit(q, unit_m).shape is not None or spread is None:
-            return np.zeros(len(q))
-        return spread(q, unit_m)
 
     def _seen_fit(self, points, camera, unit_m: float) -> tuple[np.ndarray, np.ndarray, PrimitiveFit]:
         """points: (N, 3), camera: (3,), caller frame and units -> (the camera frame's rotation,

@@ -21,8 +21,6 @@ from .network import BackDepthNet, CompletionConfig
 WEIGHTS_FORMAT = "graingrasp-completion-1"
 #: The view's shape is read from this many of its points (as in training), whatever its size.
 SHAPE_POINTS = 1024
-#: Turned reads of a view whose disagreement is the guess's spread.
-SPREAD_READS = 8
 
 
 def save_weights(path: str | Path, model: BackDepthNet, extra: dict | None = None) -> None:
@@ -92,15 +90,6 @@ class LearnedCompletion:
         ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
         with torch.no_grad():
             return self.model(x, x[:, torch.as_tensor(ids, device=self.device)]).cpu().numpy(), vf
-
-    def back_spread(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
-        """q: (N, 3) seen points in the camera frame (caller units) -> (N,) the standard deviation
-        of each ray's back depth over SPREAD_READS turned reads of the view (caller units): where
-        the reads disagree the guess is unsure. On the 78 validation views the rays in the top
-        fifth of spread were a median 9.0 mm off, those in the lower half 3.3 mm, but the spread
-        hardly says which way (bench/results/back_spread_v1)."""
-        t, vf = self._thickness(q, unit_m, SPREAD_READS)
-        return np.stack([depths_from_thickness(x, vf, unit_m) for x in t]).std(0)
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
         """q: (N, 3) seen points in the camera frame (caller units, ``unit_m`` metres each) -> (N,)

@@ -67,11 +67,6 @@ class DCoGConfig:
     they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
     60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
     3 lowest energies at iteration 60 in 11 (docs/dcog.md);
-    back_spread_k: with a camera and a learned back that can read a view several times turned
-    (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
-    ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
-    0 by default: k = 2 on the validation views at three seeds raised success 3.4 points (−3 to
-    +10) and cost force closure 8.5 (bench/results/back_spread_v1);
     release: once the optimisation ends, every candidate's finger joints give back this share of
     their bend (the pose scaled by 1 − release, toward the flat hand), before the final energies
     and the support plane's lift: a hand closed onto a guess of the surface presses a little into
@@ -94,7 +89,6 @@ class DCoGConfig:
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
-    back_spread_k: float = 0.0
     release: float = 0.0
 
     def __post_init__(self) -> None:
@@ -133,8 +127,6 @@ class DCoGConfig:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
         if not 0.0 <= self.release <= 0.5:
             raise InputError(f"release must be in [0, 0.5], got {self.release}", field="release")
-        if not 0.0 <= self.back_spread_k <= 10.0:
-            raise InputError(f"back_spread_k must be in [0, 10], got {self.back_spread_k}", field="back_spread_k")
 
     def with_(self, **changes) -> DCoGConfig:
         return replace(self, **changes)

@@ -199,23 +199,9 @@ def back_depths(q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
 
 class BackGuess(Protocol):
     """Anything that guesses a view's back as :func:`back_depths` does (a learned one:
-    :class:`model.completion.weights.LearnedCompletion`). One that can also say how unsure it is
-    has ``back_spread(q, unit_m) -> (N,)`` (:func:`back_spread` reads it where present)."""
+    :class:`model.completion.weights.LearnedCompletion`)."""
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray: ...
-
-
-def back_spread(
-    points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
-) -> np.ndarray | None:
-    """points: (N, 3) what one camera saw; camera: (3,) (same frame and units) -> (N,) how far
-    ``guess``'s depth of each point's back spreads over turned reads of the view (caller units),
-    or None for a guess that cannot say (the rim sphere)."""
-    spread = getattr(guess, "back_spread", None)
-    if spread is None:
-        return None
-    _, q = camera_frame(np.asarray(points, dtype=np.float64), np.asarray(camera, dtype=np.float64))
-    return spread(q, unit_m)
 
 
 def _backs(q: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None) -> np.ndarray:
@@ -241,8 +227,8 @@ def ray_completion(
 class OcclusionGrid:
     """The depth image as tensors, with the occupied slab behind each cell. camera: (3,);
     rotation: (3, 3); origin: (2,); cell; depth: (H, W) as :class:`DepthImage`; back: (H, W) the
-    depth where the slab ends: the deepest back point of the cell (the guessed back) plus the
-    build's margin, at least MIN_THICKNESS_M behind the seen surface."""
+    depth where the slab ends: the deepest back point of the cell (the guessed back), at least
+    MIN_THICKNESS_M behind the seen surface."""
 
     camera: Tensor
     rotation: Tensor
@@ -259,17 +245,13 @@ class OcclusionGrid:
         dtype=torch.float32,
         device="cpu",
         back: np.ndarray | None = None,
-        margin_m: float | np.ndarray = 0.0,
     ) -> OcclusionGrid:
         """points: (N, 3) the visible cloud; camera: (3,) where it was seen from; back: (M, 3) its
         guessed back when already made (:func:`ray_completion`; else it is made here), all in
-        the internal frame, metres; margin_m: the slab reaches this far past the guessed back
-        along each ray, because a guess is unsure (:attr:`model.dcog.config.DCoGConfig.back_spread_k`):
-        one margin, or (M,) one per back point.
-        Raises InputError when the camera sits inside the cloud or behind part of it."""
+        the internal frame, metres. Raises InputError when the camera sits inside the cloud or
+        behind part of it."""
         image, q = DepthImage.of(points, camera)
         r = _backs(q) if back is None else (back - image.camera) @ image.rotation.T
-        r = r * (1 + margin_m / np.linalg.norm(r, axis=1))[:, None]
         ij, inside = image.cells(r)
         back = np.full(image.depth.shape, -np.inf)
         np.maximum.at(back, (ij[inside, 0], ij[inside, 1]), r[inside, 2])

@@ -23,7 +23,7 @@ from ..geometry.farthest import farthest_point_ids
 from ..geometry.primitive_fit import Primitive
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
-from .occlusion import BackGuess, OcclusionGrid, back_spread, camera_frame, occluded_depth, ray_completion
+from .occlusion import BackGuess, OcclusionGrid, camera_frame, occluded_depth, ray_completion
 from .solid import SolidTerm
 
 #: E_scene's scale: E_pen's, so that a vertex 1 mm into the table or the unseen object costs what
@@ -82,8 +82,6 @@ class Scene:
     seen from (caller frame and units), or None for a cloud of the whole surface; seen: (N, 3) the
     points the camera saw, when the cloud DCoG gets also holds a guessed back
     (:meth:`completed`), and back: (M, 3) that back; None: the whole cloud is what it saw;
-    back_spread: (M,) how far the guess of each back point's depth spreads over turned reads of
-    the view (caller units), or None where the guess cannot say;
     avoid: (K, 3) points no hand vertex may come within AVOID_CLEARANCE_M of (an avoid region),
     or None; solid: a shape fitted to what the camera saw that the hand keeps out of
     (:mod:`model.dcog.solid`), in the caller's axes but metres, or None."""
@@ -93,7 +91,6 @@ class Scene:
     seen: np.ndarray | None = None
     back: np.ndarray | None = None
     avoid: np.ndarray | None = None
-    back_spread: np.ndarray | None = None
     solid: Primitive | None = None
 
     @classmethod
@@ -113,7 +110,7 @@ class Scene:
         return [float(tree.query(np.asarray(v, dtype=np.float64))[0].min()) for v in hands]
 
     def completed(
-        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None, with_spread: bool = False
+        self, points: np.ndarray, unit_m: float = 1.0, guess: BackGuess | None = None
     ) -> tuple[np.ndarray, Scene]:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
@@ -122,8 +119,7 @@ class Scene:
         ``unseen_surface(points, camera, unit_m)`` that answers one); those under a support
         plane left out; this scene knowing which points were seen, and the solid the guess
         fitted to them where it fits one (a guess with ``solid(points, camera, unit_m)``,
-        :class:`model.completion.shape_prior.ShapePriorCompletion`); with ``with_spread``, also
-        how unsure the guess is of each back point, where it can say). Without a camera:
+        :class:`model.completion.shape_prior.ShapePriorCompletion`). Without a camera:
         (points, self)."""
         if self.camera is None:
             return points, self
@@ -132,15 +128,11 @@ class Scene:
         back = None if surface is None else surface(p, self.camera, unit_m)
         if back is None:
             back = ray_completion(p, self.camera, unit_m, guess)
-            spread = back_spread(p, self.camera, unit_m, guess) if with_spread else None
-        else:  # a fitted shape's own unseen surface: no ray's spread to read
-            spread = None
         if self.support_plane is not None:  # nothing of the object lies under its table
-            kept = self.support_plane.clearance(back) >= 0
-            back, spread = back[kept], None if spread is None else spread[kept]
+            back = back[self.support_plane.clearance(back) >= 0]
         fitted = getattr(guess, "solid", None)
         solid = None if fitted is None else fitted(p, self.camera, unit_m)
-        return np.concatenate([p, back]), replace(self, seen=p, back=back, back_spread=spread, solid=solid)
+        return np.concatenate([p, back]), replace(self, seen=p, back=back, solid=solid)
 
     def check(self, points: np.ndarray, units: str) -> None:
         """Raise InputError where the scene contradicts the cloud (N, 3), caller frame and ``units``:
@@ -157,7 +149,6 @@ class Scene:
         return Scene(
             None if p is None else SupportPlane(p.normal * m, p.point * m),
             *(None if a is None else np.asarray(a) * m for a in (self.camera, self.seen, self.back, self.avoid)),
-            back_spread=self.back_spread,
             solid=None if self.solid is None else self.solid.placed(np.diag(m), np.zeros(3)),
         )
 
@@ -181,11 +172,8 @@ class Scene:
         frame: ObjectFrame,
         dtype=torch.float32,
         device="cpu",
-        back_spread_k: float = 0.0,
     ) -> SceneTerms:
-        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred);
-        back_spread_k: the camera's occupied slab reaches this many times each back point's spread
-        past the guessed back, where the scene has one.
+        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred).
         Raises InputError for a plane the object is mostly below, or a camera that cannot see the
         cloud."""
         plane = occ = avoid = solid = None
@@ -199,10 +187,7 @@ class Scene:
             c = self.camera * frame.scale - frame.centroid_m
             seen = points_m if self.seen is None else self.seen * frame.scale - frame.centroid_m
             back = None if self.back is None else self.back * frame.scale - frame.centroid_m
-            margin = 0.0
-            if back_spread_k > 0 and self.back_spread is not None and back is not None:
-                margin = back_spread_k * self.back_spread * frame.scale
-            occ = OcclusionGrid.build(seen, c, dtype, device, back, margin)
+            occ = OcclusionGrid.build(seen, c, dtype, device, back)
         if self.avoid is not None:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
         if self.solid is not None:

@@ -66,13 +66,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the share of each finger joint's bend given back once DCoG ends (default: DCoG's)",
     )
     g.add_argument(
-        "--back-spread-k",
-        type=float,
-        default=None,
-        help="with a camera and a learned back, the hand is kept out a further k times each ray's spread over "
-        "turned reads (default: DCoG's)",
-    )
-    g.add_argument(
         "--shape-prior",
         nargs="?",
         const="rays",
@@ -193,8 +186,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
-    if args.back_spread_k is not None:
-        dcog = dcog.with_(back_spread_k=args.back_spread_k)
     if args.release is not None:
         dcog = dcog.with_(release=args.release)
     cfg = BenchmarkConfig(

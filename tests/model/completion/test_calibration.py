@@ -91,28 +91,3 @@ def test_calibrating_takes_off_the_median_error_of_each_band(tmp_path):
 def test_calibrating_on_no_views_is_refused():
     with pytest.raises(InputError, match="no ray"):
         calibrate(LearnedCompletion(_model()), [])
-
-
-def test_the_spread_is_how_far_turned_reads_of_a_view_disagree():
-    from model.completion.features import depths_from_thickness, turned
-    from model.completion.weights import SHAPE_POINTS, SPREAD_READS
-
-    model = _model()
-    _, _, seen, camera = _views()[1]
-    _, q = camera_frame(seen, camera)
-    guess = LearnedCompletion(model)
-    spread = guess.back_spread(q)
-    assert spread.shape == (len(q),) and np.all(np.isfinite(spread)) and np.all(spread >= 0)
-    # By hand: the depths of the turned reads, their standard deviation per ray.
-    vf = view_features(q)
-    x = torch.as_tensor(vf.features)[None]
-    j = torch.arange(SPREAD_READS)
-    x = turned(x.expand(SPREAD_READS, -1, -1), 2 * np.pi * j / SPREAD_READS, j % 2 == 1)
-    ids = np.random.default_rng(0).choice(len(q), size=min(SHAPE_POINTS, len(q)), replace=False)
-    with torch.no_grad():
-        t = model(x, x[:, torch.as_tensor(ids)]).numpy()
-    want = np.stack([depths_from_thickness(r, vf) for r in t]).std(0)
-    np.testing.assert_allclose(spread, want, rtol=1e-6, atol=1e-9)
-    assert spread.max() > 0  # an untrained network is not blind to the turns
-    # The guess itself does not change: one read, as before.
-    np.testing.assert_allclose(guess.back_depths(q), depths_from_thickness(t[0], vf), rtol=1e-6)

@@ -33,8 +33,6 @@ def test_a_cans_back_is_the_fitted_cylinders_and_beats_both_other_guesses(learne
     assert fitted < 1.0 and fitted < rim / 3 and fitted < net / 3, (fitted, rim, net)
     # in millimetres the same depths come out in millimetres
     np.testing.assert_allclose(guess.back_depths(1000 * q, 0.001), 1000 * guess.back_depths(q), rtol=1e-6)
-    # a fitted shape is sure of its back
-    np.testing.assert_array_equal(guess.back_spread(q), np.zeros(len(q)))
     assert guess.describe(v.points, v.camera).startswith("the view fits a cylinder 66.")
 
 
@@ -42,7 +40,6 @@ def test_where_no_shape_fits_the_fallback_guesses(learned):
     v, q = _view(trimesh.creation.torus(0.05, 0.018))
     with_net, alone = ShapePriorCompletion(learned), ShapePriorCompletion()
     np.testing.assert_array_equal(with_net.back_depths(q), learned.back_depths(q))
-    np.testing.assert_array_equal(with_net.back_spread(q), learned.back_spread(q))
     np.testing.assert_array_equal(alone.back_depths(q), back_depths(q))
     assert "the learned completion guesses its back" in with_net.describe(v.points, v.camera)
     assert "the rim sphere guesses its back" in alone.describe(v.points, v.camera)
@@ -75,9 +72,9 @@ def test_the_unseen_surface_of_a_fitted_can_completes_it_as_densely_as_it_was_se
     spacing = np.median(cKDTree(v.points).query(v.points, k=2)[0][:, 1])
     assert np.percentile(gaps, 95) < 3 * spacing
     assert 0.5 * len(v.points) < len(back) <= 2 * len(v.points)
-    cloud, scene = Scene.of(camera=v.camera).completed(v.points, guess=surface, with_spread=True)
+    cloud, scene = Scene.of(camera=v.camera).completed(v.points, guess=surface)
     np.testing.assert_array_equal(scene.back, back)
-    assert scene.back_spread is None and scene.solid is not None and len(cloud) == len(v.points) + len(back)
+    assert scene.solid is not None and len(cloud) == len(v.points) + len(back)
     # where nothing fits, the rays' exits are the back as before
     t, tq = _view(trimesh.creation.torus(0.05, 0.018))
     assert surface.unseen_surface(t.points, t.camera) is None

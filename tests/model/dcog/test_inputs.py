@@ -90,8 +90,6 @@ def test_contact_map_errors():
         (dict(directions=0), "directions"),
         (dict(drop_p=1.0), "drop_p"),
         (dict(init_strategy="random"), "init_strategy"),
-        (dict(back_spread_k=-1.0), "back_spread_k"),
-        (dict(back_spread_k=float("nan")), "back_spread_k"),
     ],
 )
 def test_config_errors(kw, field):

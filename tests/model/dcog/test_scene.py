@@ -87,40 +87,6 @@ def test_the_occupied_slab_behind_the_visible_side():
     assert probe.grad[0, 3, 2] < 0 and probe.grad[0, 0].abs().sum() == 0
 
 
-def test_a_margin_deepens_the_slab_past_the_guessed_back():
-    box = trimesh.creation.box((0.06, 0.06, 0.06))
-    view = camera_view(box, 3000, seed=0, camera=np.array([0.0, 0.0, 0.5]))  # guessed bottom near z = −0.03
-    plain = OcclusionGrid.build(view.points, view.camera, D)
-    wide = OcclusionGrid.build(view.points, view.camera, D, margin_m=0.008)
-    seen = torch.isfinite(plain.depth)
-    # Along the axis the rays run almost straight down, so 8 mm along a ray is 8 mm in depth.
-    np.testing.assert_allclose((wide.back - plain.back)[seen].median().item(), 0.008, atol=5e-4)
-    assert torch.equal(wide.depth, plain.depth)  # the visible side does not move
-    probe = torch.tensor([[[0.0, 0.0, -0.033]]], dtype=D)  # 3 mm under the guessed bottom
-    assert occluded_depth(probe, plain)[0, 0].item() == 0.0
-    # inside the wide slab, 8 − 3 mm from its far face, less the touching tolerance
-    assert occluded_depth(probe, wide)[0, 0].item() == pytest.approx(0.005 - SURFACE_TOLERANCE_M, abs=1.5e-3)
-
-
-def test_an_unsure_back_deepens_the_slab_by_k_spreads():
-    """Scene.terms with back_spread_k: the slab reaches k times each back point's spread past the
-    guess; a guess that cannot say how unsure it is (the rim sphere) has no spread, and the slab
-    stays."""
-    box = trimesh.creation.box((0.06, 0.06, 0.06))
-    view = camera_view(box, 3000, seed=0, camera=np.array([0.0, 0.0, 0.5]))
-    cloud, scene = Scene.of(camera=view.camera).completed(view.points, with_spread=True)
-    assert scene.back_spread is None
-    pts, frame = validate_cloud(cloud, "m")
-    plain = scene.terms(pts, frame, D).occlusion
-    assert torch.equal(scene.terms(pts, frame, D, back_spread_k=3.0).occlusion.back, plain.back)
-    # A spread of 2 mm at every back point, k = 2: 4 mm deeper, as a 4 mm margin is.
-    unsure = Scene(camera=scene.camera, seen=scene.seen, back=scene.back, back_spread=np.full(len(scene.back), 0.002))
-    deep = unsure.terms(pts, frame, D, back_spread_k=2.0).occlusion
-    seen = torch.isfinite(plain.depth)
-    np.testing.assert_allclose((deep.back - plain.back)[seen].median().item(), 0.004, atol=5e-4)
-    assert torch.equal(deep.depth, plain.depth)
-
-
 def test_a_grasp_on_a_table_stays_above_it(hand):
     layer, regions = hand
     box = trimesh.creation.box((0.06, 0.05, 0.09))
