@@ -67,12 +67,6 @@ class DCoGConfig:
     they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
     60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
     3 lowest energies at iteration 60 in 11 (docs/dcog.md);
-    release: once the optimisation ends, every candidate's finger joints give back this share of
-    their bend (the pose scaled by 1 − release, toward the flat hand), before the final energies
-    and the support plane's lift: a hand closed onto a guess of the surface presses a little into
-    the real one. 0 by default: on the 78 validation views at two seeds 0.01 raised success 3.2
-    points (−1 to +7) and cost force closure 3.2 (−6 to −0), and on whole clouds it only cost
-    force closure (bench/results/release_v1).
     """
 
     iterations: int = 300
@@ -89,7 +83,6 @@ class DCoGConfig:
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
-    release: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -125,8 +118,6 @@ class DCoGConfig:
             raise InputError(f"prune entries must be in iteration order, got {list(self.prune)}", field="prune")
         if self.trajectory_every < 0:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
-        if not 0.0 <= self.release <= 0.5:
-            raise InputError(f"release must be in [0, 0.5], got {self.release}", field="release")
 
     def with_(self, **changes) -> DCoGConfig:
         return replace(self, **changes)

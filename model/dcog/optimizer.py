@@ -241,8 +241,6 @@ def run_dcog(
     optimize_s = time.perf_counter() - t0
 
     with torch.no_grad():
-        if config.release > 0:
-            x_all[:, POSE] *= 1.0 - config.release
         if problem.scene is not None and problem.scene.plane is not None:
             _lift_onto_plane(problem, x_all)
         e, v, R, T = DCoGStep(problem, problem.full, config, net_energy)(x_all, 0.0, None, True, True)

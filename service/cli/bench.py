@@ -60,12 +60,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument(
-        "--release",
-        type=float,
-        default=None,
-        help="the share of each finger joint's bend given back once DCoG ends (default: DCoG's)",
-    )
-    g.add_argument(
         "--shape-prior",
         nargs="?",
         const="rays",
@@ -186,8 +180,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
-    if args.release is not None:
-        dcog = dcog.with_(release=args.release)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,

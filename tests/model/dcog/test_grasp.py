@@ -190,28 +190,6 @@ def test_prune_options_are_checked():
     assert DCoGConfig(directions=2).prune == ((60, 3),)  # keeps more than there are: a no-op
 
 
-def test_release_opens_every_candidate_by_its_share_after_the_same_run(hand, obj):
-    """The release scales the optimised finger pose toward flat once the run is over: the same run
-    otherwise (the rigid placement unchanged), the returned vertices those of the scaled pose, and
-    the hand's energies measured on the opened hand."""
-    layer, regions = hand
-    pts, lab = obj
-    held = generate_grasp(layer, regions, pts, lab, config=CFG.with_(prune=()))
-    opened = generate_grasp(layer, regions, pts, lab, config=CFG.with_(prune=(), release=0.25))
-    by_dir = {c.direction: c for c in held.candidates}
-    for c in opened.candidates:
-        h = by_dir[c.direction]
-        np.testing.assert_allclose(c.mano.hand_pose, 0.75 * h.mano.hand_pose, atol=1e-12)
-        np.testing.assert_allclose(c.mano.global_orient, h.mano.global_orient, atol=1e-9)
-        np.testing.assert_allclose(_mano_vertices(layer, c.mano), c.vertices, atol=1e-9)
-        # An opened hand reaches less far around the object: its fingertips end farther from it.
-        assert np.mean(list(c.tip_distance_mm.values())) > np.mean(list(h.tip_distance_mm.values()))
-    with pytest.raises(Exception, match="release"):
-        DCoGConfig(release=0.6)
-    with pytest.raises(Exception, match="release"):
-        DCoGConfig(release=-0.01)
-
-
 def test_every_candidate_keeps_its_joints_in_range_and_its_fingers_apart(hand, obj):
     """Joint limits are hard (each step projects into them); the collision part of E_limit is
     what the capsule model measures, and switching it off lets the fingers overlap more."""
