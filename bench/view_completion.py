@@ -14,7 +14,7 @@ fitted.
 
 The errors are also given by where the ray lies in its view: the third of the view's points
 nearest the seen outline ("rim"), the middle third and the innermost ("centre")
-(:func:`model.completion.features.radial_bands`, the bands a calibrated network shifts).
+(:func:`model.completion.features.radial_bands`).
 
 Positive errors are a back guessed too deep (fingers put on it float), negative ones too shallow
 (fingers on it sink into the object). 300 rays per view, seeded; a ray that misses the mesh

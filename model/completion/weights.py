@@ -12,10 +12,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..dcog.occlusion import MIN_THICKNESS_M
 from ..errors import InputError
 from ..io.weights import check_format, load_state, read_blob, save_blob
-from .features import BANDS, depths_from_thickness, radial_bands, turned, view_features
+from .features import depths_from_thickness, turned, view_features
 from .network import BackDepthNet, CompletionConfig
 
 WEIGHTS_FORMAT = "graingrasp-completion-1"
@@ -30,32 +29,19 @@ def save_weights(path: str | Path, model: BackDepthNet, extra: dict | None = Non
 class LearnedCompletion:
     """A trained back-depth network, in eval mode on ``device``. turns: how many copies of a view,
     turned about the camera axis (every other one mirrored), it reads and averages; the network
-    is not exactly blind to such a turn, and the mean of its answers is steadier than one.
-    band_shift: added to its thickness (view RMS radii) in each of the view's radial bands
-    (:func:`~model.completion.features.radial_bands`: rim, middle, centre); a calibration that
-    takes off the network's median error there on views of objects it was not trained on
-    (:mod:`model.completion.calibration`)."""
+    is not exactly blind to such a turn, and the mean of its answers is steadier than one."""
 
     def __init__(
         self,
         model: BackDepthNet,
         device: str = "cpu",
         turns: int = 1,
-        band_shift: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ):
         if turns < 1:
             raise InputError(f"turns is {turns}: the network reads a view at least once", "turns")
-        shift = tuple(float(x) for x in band_shift)
-        if len(shift) != len(BANDS) or not all(abs(x) < 1.0 for x in shift):
-            raise InputError(
-                f"band_shift needs {len(BANDS)} finite values ({', '.join(BANDS)}) under 1 RMS radius, got "
-                f"{list(band_shift)}",
-                "band_shift",
-            )
         self.model = model.to(device).eval()
         self.device = device
         self.turns = turns
-        self.band_shift = shift
 
     @classmethod
     def load(
@@ -63,10 +49,8 @@ class LearnedCompletion:
         path: str | Path,
         device: str = "cpu",
         turns: int | None = None,
-        band_shift: tuple[float, float, float] | None = None,
     ) -> LearnedCompletion:
-        """turns, band_shift: None reads the file's own setting (what it was published with; 1
-        read, no shift, if none)."""
+        """turns: None reads the file's own setting (what it was published with; 1 read if none)."""
         blob = read_blob(path, "completion network", device)
         check_format(blob, WEIGHTS_FORMAT, path, "completion network")
         try:
@@ -75,8 +59,7 @@ class LearnedCompletion:
             raise InputError(f"{Path(path).name} has an unknown completion config: {exc}", "weights") from None
         load_state(model, blob["state_dict"], path, "completion network")
         turns = int(blob.get("turns", 1)) if turns is None else turns
-        band_shift = tuple(blob.get("band_shift", (0.0, 0.0, 0.0))) if band_shift is None else band_shift
-        return cls(model, device, turns, band_shift)
+        return cls(model, device, turns)
 
     def _thickness(self, q: np.ndarray, unit_m: float, reads: int):
         """q: (N, 3) camera frame -> ((reads, N) the network's thickness (view RMS radii) on each
@@ -96,8 +79,4 @@ class LearnedCompletion:
         how far from the camera each point's ray leaves the object, at least MIN_THICKNESS_M
         behind the point."""
         t, vf = self._thickness(q, unit_m, self.turns)
-        depth = depths_from_thickness(t.mean(0), vf, unit_m)
-        if any(self.band_shift):
-            shifted = depth + np.asarray(self.band_shift)[radial_bands(q)] * vf.scale
-            depth = np.maximum(shifted, vf.dist + MIN_THICKNESS_M / unit_m)
-        return depth
+        return depths_from_thickness(t.mean(0), vf, unit_m)

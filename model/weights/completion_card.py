@@ -110,50 +110,17 @@ def publish_completion(
     if turns < 1:
         raise InputError(f"turns is {turns}: a view is read at least once", "turns")
     card = completion_card(views, run, notes, turns)
-    _write_weights(run / "best.pt", dest, turns=turns)
+    _write_weights(run / "best.pt", dest, turns)
     (dest / CARD_FILE).write_text(card)
     return dest / CARD_FILE
 
 
-def _write_weights(src: Path, dest: Path, **settings) -> None:
-    """Copy the completion file ``src`` into ``dest`` as completion.pt, its reading settings
-    (turns, band_shift) updated by ``settings``."""
+def _write_weights(src: Path, dest: Path, turns: int) -> None:
+    """Copy the completion file ``src`` into ``dest`` as completion.pt, set to read a view
+    ``turns`` times."""
     blob = read_blob(src, "completion network")
     kept = {k: v for k, v in blob.items() if k not in ("format", "config", "state_dict")}
     dest.mkdir(parents=True, exist_ok=True)
-    save_blob(dest / SHIPPED["completion"], blob["format"], blob["config"], blob["state_dict"], {**kept, **settings})
-
-
-CALIBRATED = "Calibrated:"
-
-
-def publish_calibration(weights: Path, calibration, command: str, dest: Path = WEIGHTS_DIR) -> Path:
-    """Write ``weights`` (a completion file) into ``dest`` as completion.pt carrying
-    ``calibration.shift`` (:class:`model.completion.calibration.Calibration`), and give
-    COMPLETION_CARD.md there a section saying what was measured and by which ``command`` (it
-    replaces an earlier one)."""
-    shift = list(calibration.shift)
-    _write_weights(weights, dest, band_shift=shift)
-    card_path = dest / CARD_FILE
-    card = card_path.read_text() if card_path.is_file() else "# Model card: the back-depth network (`completion.pt`)\n"
-    card = card.split(f"\n{CALIBRATED}\n")[0].rstrip("\n") + "\n"
-    e = calibration.errors
-    card += "\n".join(
-        [
-            "",
-            CALIBRATED,
-            "",
-            f"- Its median error (guessed minus true exit depth, RMS radii) in each radial band of a view, on "
-            f"{calibration.views} clean views of validation objects made as the training views are: "
-            f"rim {e[0]:+.3f}, middle {e[1]:+.3f}, centre {e[2]:+.3f} "
-            f"({', '.join(f'{r:,}' for r in calibration.rays)} rays); the file adds "
-            f"{', '.join(f'{s:+.3f}' for s in shift)} to its answers there (model.completion.calibration).",
-            "",
-            "```sh",
-            command,
-            "```",
-            "",
-        ]
+    save_blob(
+        dest / SHIPPED["completion"], blob["format"], blob["config"], blob["state_dict"], {**kept, "turns": turns}
     )
-    card_path.write_text(card)
-    return card_path

@@ -158,15 +158,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     pc.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
     pc.add_argument("--turns", type=int, default=1, help="turned reads of a view the shipped guess averages")
     pc.set_defaults(func=cmd_publish_completion)
-    cc = tsub.add_parser(
-        "calibrate-completion",
-        help="take off a completion network's median error in each radial band of a view (validation objects)",
-    )
-    cc.add_argument("--weights", required=True, help="a completion weights file (completion.pt)")
-    cc.add_argument("--cases", required=True, help="a case list whose objects are validation objects")
-    cc.add_argument("--seed", type=int, default=0, help="the view seeds' (as `train completion-views --seed`)")
-    cc.add_argument("--dest", default=None, help="default: the package's model/weights/")
-    cc.set_defaults(func=cmd_calibrate_completion)
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
     pub.add_argument(
@@ -416,27 +407,4 @@ def cmd_publish_completion(args: argparse.Namespace) -> int:
         [Path(v) for v in args.views], Path(args.run), Path(args.dest or WEIGHTS_DIR), args.note, args.turns
     )
     print(card)
-    return 0
-
-
-def cmd_calibrate_completion(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
-
-    from tqdm import tqdm
-
-    from model.benchmark_cases import load_case_list
-    from model.completion.calibration import calibrate, validation_views
-    from model.completion.weights import LearnedCompletion
-    from model.weights import WEIGHTS_DIR
-    from model.weights.completion_card import publish_calibration
-
-    objects = list(dict.fromkeys(o for o, _ in load_case_list(args.cases)))
-    guess = LearnedCompletion.load(args.weights, band_shift=(0.0, 0.0, 0.0))
-    bar = tqdm(total=len(objects), desc="views", unit="object")
-    cal = calibrate(guess, validation_views(objects, args.seed), progress=lambda n: bar.update(n - bar.n))
-    bar.close()
-    command = f"graingrasp train calibrate-completion --weights WEIGHTS --cases {args.cases} --seed {args.seed}"
-    publish_calibration(Path(args.weights), cal, command, Path(args.dest or WEIGHTS_DIR))
-    print(json.dumps(cal.to_dict(), indent=1))
     return 0

@@ -6,7 +6,7 @@ import torch
 import trimesh
 
 from model.completion.dataset import CARD_NAME, ViewDataConfig, load_views, make_views, view_example
-from model.completion.features import depths_from_thickness, view_features
+from model.completion.features import depths_from_thickness, radial_bands, view_features
 from model.completion.network import BackDepthNet, CompletionConfig
 from model.completion.train import CompletionTrainConfig, _turn, train_completion
 from model.completion.weights import LearnedCompletion, save_weights
@@ -21,6 +21,17 @@ SMALL = ViewDataConfig(points=600, keep=128, views_per_object=2)
 def _view(mesh, camera, n=1500, seed=1):
     v = camera_view(mesh, n, seed=seed, camera=np.array(camera))
     return v, camera_frame(v.points, v.camera)[1]
+
+
+def test_radial_bands_split_a_view_into_thirds_from_its_outline_inwards():
+    v = camera_view(trimesh.creation.icosphere(3, 0.04), 3000, seed=0, camera=np.array([0.0, 0.0, 0.3]))
+    _, q = camera_frame(v.points, v.camera)
+    band = radial_bands(q)
+    np.testing.assert_allclose(np.bincount(band, minlength=3) / len(q), 1 / 3, atol=0.02)
+    # Seen square on, a sphere's centre is the middle of the image: the bands are rings about it.
+    r = np.linalg.norm(q[:, :2] / q[:, 2:], axis=1)
+    assert np.median(r[band == 0]) > np.median(r[band == 1]) > np.median(r[band == 2])
+    assert np.percentile(r[band == 0], 5) > np.percentile(r[band == 2], 95)
 
 
 def test_features_read_a_view_the_same_at_any_size_and_in_any_unit():

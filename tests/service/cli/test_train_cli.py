@@ -45,28 +45,3 @@ def test_completion_options_reach_its_configs_and_a_bad_one_is_refused(tmp_path)
         train.cmd_completion(_parse("completion", "--data", "v", "--out", str(tmp_path / "o"), "--local-k", "-1"))
     args = _parse("publish-completion", "--views", "v", "--run", "r", "--turns", "4")
     assert args.turns == 4
-
-
-def test_calibrate_completion_writes_the_shift_and_its_card_section(tmp_path):
-    import json
-
-    import torch
-
-    from model.completion.network import BackDepthNet, CompletionConfig
-    from model.completion.weights import LearnedCompletion, save_weights
-
-    cases = json.loads(open("bench/results/validation_all/cases.json").read())
-    (tmp_path / "cases.json").write_text(json.dumps({**cases, "cases": cases["cases"][:3]}))
-    torch.manual_seed(0)
-    save_weights(
-        tmp_path / "w.pt", BackDepthNet(CompletionConfig(point_dims=(8, 16), global_dims=(16,), head_dims=(16,)))
-    )
-    args = _parse(
-        "calibrate-completion",
-        *("--weights", str(tmp_path / "w.pt"), "--cases", str(tmp_path / "cases.json"), "--dest", str(tmp_path / "d")),
-    )
-    assert train.cmd_calibrate_completion(args) == 0
-    shift = LearnedCompletion.load(tmp_path / "d" / "completion.pt").band_shift
-    assert len(shift) == 3 and any(shift)
-    card = (tmp_path / "d" / "COMPLETION_CARD.md").read_text()
-    assert "Calibrated:" in card and "calibrate-completion --weights WEIGHTS" in card
