@@ -1,7 +1,7 @@
 """What a shape fit costs per camera request: :func:`model.geometry.primitive_fit.fit_primitive` on
 each view of a committed case list (the benchmark's own cameras, no noise), timed on one thread.
 
-    python bench/shape_fit_time.py --cases model/benchmark_cases.json [--repeats 3] [--revolution] [--out FILE]
+    python bench/shape_fit_time.py --cases model/benchmark_cases.json [--repeats 3] [--out FILE]
 
 Prints the median time per view (each view's best of ``--repeats``), over all views and by the
 shape kept, and writes them as JSON with ``--out``. Run it alone on the machine: it times a wall
@@ -35,7 +35,6 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path)
-    ap.add_argument("--revolution", action="store_true", help="fit solids of revolution too")
     args = ap.parse_args()
     torch.set_num_threads(1)
     cfg = BenchmarkConfig(seed=args.seed)
@@ -46,7 +45,7 @@ def main() -> None:
         best, kind = np.inf, None
         for _ in range(args.repeats):
             t = time.perf_counter()
-            fit = fit_primitive(q, args.revolution)
+            fit = fit_primitive(q)
             best = min(best, time.perf_counter() - t)
             kind = None if fit.shape is None else fit.shape.kind
         rows.append({"object_id": object_id, "points": len(q), "kind": kind, "seconds": best})

@@ -1,11 +1,11 @@
-"""How often a fitted sphere, cylinder, box or solid of revolution explains a camera view, and how
+"""How often a fitted sphere, cylinder or box explains a camera view, and how
 well its back beats the learned guess's, on objects the benchmark never uses: every primitive and
 named object outside the test split, and every ``--blob-every``-th random blob, each seen once
 clean and once with the benchmark's sensor noise and strays (strays removed as the pipeline removes
 them). These views set the fit's thresholds (:mod:`model.geometry.primitive_fit`); the test split
 plays no part.
 
-    python bench/shape_prior_fit.py --out DIR [--blob-every 8] [--workers 2] [--revolution]
+    python bench/shape_prior_fit.py --out DIR [--blob-every 8] [--workers 2]
 
 For each view: which shape was kept (or none), the median |guessed exit - the mesh's| along 300
 rays for the fitted shape and for the shipped learned completion (mm), per group (primitive kind,
@@ -51,7 +51,7 @@ def one_view(job: tuple[str, bool, bool]) -> dict:
     from model.objects.views import SENSOR_NOISE_M, SENSOR_STRAY_FRACTION, camera_view, exit_distances
     from model.weights import shipped_weights
 
-    object_id, noisy, revolution = job
+    object_id, noisy = job
     seed = _seed(object_id, noisy)
     mesh, _, _, _ = posed_object(object_id, seed, 3000)
     v = camera_view(
@@ -66,7 +66,7 @@ def one_view(job: tuple[str, bool, bool]) -> dict:
     if "net" not in _LEARNED:
         _LEARNED["net"] = LearnedCompletion.load(shipped_weights("completion"))
     learned = _LEARNED["net"]
-    prior = ShapePriorCompletion(learned, revolution=revolution)
+    prior = ShapePriorCompletion(learned)
     fit = prior.fit(q)
     pick = np.random.default_rng(0).choice(len(p), RAYS, replace=False)
     truth = exit_distances(mesh, v.camera, p[pick])
@@ -98,12 +98,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--blob-every", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--revolution", action="store_true", help="fit solids of revolution too")
     args = ap.parse_args()
     ids = object_ids("train")
     shapes = [i for i in ids if not i.startswith("pb/random")]
     blobs = [i for i in ids if i.startswith("pb/random")][:: args.blob_every]
-    jobs = [(i, noisy, args.revolution) for i in shapes + blobs for noisy in (False, True)]
+    jobs = [(i, noisy) for i in shapes + blobs for noisy in (False, True)]
     args.out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(tqdm(pool.map(one_view, jobs), total=len(jobs), desc="views", unit="view"))

@@ -8,9 +8,8 @@ mesh, over a committed case list's views (the benchmark's own cameras, no noise)
 With ``--completion``, the learned guess (:class:`model.completion.weights.LearnedCompletion`) is
 measured beside the rim sphere's, on the same rays, with their paired difference per view. With
 ``--shape-prior`` too, the guess of :mod:`model.completion.shape_prior` (a fitted sphere,
-cylinder or box, with ``--revolution`` a solid of revolution too, where one explains the view, the
-learned guess elsewhere) is measured as ``prior_``, and each view says which shape, if any, was
-fitted.
+cylinder or box where one explains the view, the learned guess elsewhere) is measured as
+``prior_``, and each view says which shape, if any, was fitted.
 
 The errors are also given by where the ray lies in its view: the third of the view's points
 nearest the seen outline ("rim"), the middle third and the innermost ("centre")
@@ -50,7 +49,6 @@ def main() -> None:
     ap.add_argument("--completion", default=None, help="weights of a learned completion to measure beside it")
     ap.add_argument("--seed", type=int, default=0, help="the benchmark seed whose views are measured")
     ap.add_argument("--turns", type=int, default=1, help="turned copies the learned guess averages")
-    ap.add_argument("--revolution", action="store_true", help="with --shape-prior, fit solids of revolution too")
     ap.add_argument(
         "--shape-prior",
         action="store_true",
@@ -66,7 +64,7 @@ def main() -> None:
     if args.shape_prior:
         from model.completion.shape_prior import ShapePriorCompletion
 
-        prior = ShapePriorCompletion(learned, revolution=args.revolution)
+        prior = ShapePriorCompletion(learned)
     cfg = BenchmarkConfig(seed=args.seed)
     per_case, errors, learned_errors, prior_errors, bands = [], [], [], [], []
     for object_id, seed in tqdm(load_case_list(args.cases), desc="views", unit="case"):
@@ -118,7 +116,7 @@ def main() -> None:
         summary["views_learned_better"] = int(sum(better))
     if prior_errors:
         fitted = [c for c in per_case if c["prior_shape"] is not None]
-        kinds = ("sphere", "cylinder", "box", "revolution")
+        kinds = ("sphere", "cylinder", "box")
         summary["views_fitted"] = {k: sum(c["prior_shape"] == k for c in fitted) for k in kinds}
         if learned_errors and fitted:
             summary["fitted_views_prior_better"] = int(

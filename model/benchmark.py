@@ -117,9 +117,9 @@ class BenchmarkConfig:
     classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
     the classifier of views with a camera (None, or 'shipped' where none is shipped:
     cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
-    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', 'revolution' or
-    'surface', a fitted sphere, cylinder or box (with 'revolution' a solid of revolution too) stands
-    in for it where one explains the view, 'off' none (:mod:`model.completion.shape_prior`)."""
+    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', a fitted sphere,
+    cylinder or box stands in for it where one explains the view, 'off' none
+    (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS

@@ -232,10 +232,9 @@ class GraspPipeline:
         known camera; None, or 'shipped' where none is shipped: the cvae's and the
         classifier's), completion (the guess of such a cloud's unseen back; None, or 'shipped'
         where none is shipped: the rim-sphere guess); left: a left hand of its own (a user's
-        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: 'rays', 'revolution' or 'surface',
-        a sphere, cylinder or box (with 'revolution' a solid of revolution too) fitted to such a
-        cloud stands in for its back where one explains it (the rays' exits from it, or its unseen
-        surface), the completion elsewhere, and the hand keeps out of all of it
+        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: 'rays', a sphere, cylinder or
+        box fitted to such a cloud stands in for its back where one explains it (the rays' exits
+        from it), the completion elsewhere, and the hand keeps out of all of it
         (:mod:`model.completion.shape_prior`); 'off': the completion alone. Raises
         the loaders' InputError for a missing or bad file or shape_prior."""
         loaded: dict[str, object] = {}

@@ -48,10 +48,9 @@ class Settings(BaseSettings):
     #: "none" (the rim-sphere guess).
     completion_weights: str = "shipped"
     #: With a camera, a sphere, cylinder or box fitted to the view stands in for its back where one
-    #: explains it ("rays": the rays' exits from it; "revolution": the same, solids of revolution
-    #: fitted too; "surface": its unseen surface), the completion elsewhere
+    #: explains it ("rays": the rays' exits from it), the completion elsewhere
     #: (model.completion.shape_prior); "off": the completion alone.
-    shape_prior: Literal["off", "rays", "revolution", "surface"] = DEFAULT_SHAPE_PRIOR
+    shape_prior: Literal["off", "rays"] = DEFAULT_SHAPE_PRIOR
 
     # --- network ---
     host: str = "127.0.0.1"

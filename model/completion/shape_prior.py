@@ -18,7 +18,7 @@ import numpy as np
 
 from ..dcog.occlusion import MIN_THICKNESS_M, BackGuess, back_depths, camera_frame
 from ..errors import InputError
-from ..geometry.primitive_fit import Cylinder, Primitive, PrimitiveFit, Revolution, Sphere, fit_primitive
+from ..geometry.primitive_fit import Cylinder, Primitive, PrimitiveFit, Sphere, fit_primitive
 
 
 def shape_words(shape: Primitive) -> str:
@@ -27,34 +27,24 @@ def shape_words(shape: Primitive) -> str:
         return f"a sphere {2000 * shape.radius:.1f} mm across"
     if isinstance(shape, Cylinder):
         return f"a cylinder {2000 * shape.radius:.1f} mm across and {2000 * shape.half_length:.1f} mm long"
-    if isinstance(shape, Revolution):
-        return (
-            f"a solid of revolution up to {2000 * shape.radii.max():.1f} mm across and "
-            f"{1000 * (shape.heights[-1] - shape.heights[0]):.1f} mm long"
-        )
     return "a box of " + " x ".join(f"{2000 * h:.1f}" for h in sorted(shape.half, reverse=True)) + " mm"
 
 
 #: How a fitted shape stands in for a view's unseen back: "rays", where each seen point's ray
-#: leaves a sphere, cylinder or box; "revolution", the same with solids of revolution (bottles,
-#: cones) fitted too; "surface", a sphere's, cylinder's or box's own surface where the camera could
-#: not see it, sampled as densely as the seen points; "off": no shape is fitted.
-SHAPE_PRIORS = ("off", "rays", "revolution", "surface")
+#: leaves a sphere, cylinder or box, and the hand keeps out of the whole shape; "off": no shape is
+#: fitted.
+SHAPE_PRIORS = ("off", "rays")
 #: What the pipeline, the service and the benchmark use unless told otherwise: the rays' exits and
 #: the solid, which changed no grasp measure for the worse on the validation and shape-development
 #: views (bench/results/shape_prior_v1).
 DEFAULT_SHAPE_PRIOR = "rays"
-#: The unseen surface is drawn from this many samples of the whole shape per seen point.
-UNSEEN_DRAWS = 8
 
 
 def shape_prior_words(mode: str) -> str:
     """The benchmark report's words for a shape-prior mode."""
     if mode == "off":
         return ""
-    where = "the unseen surface of" if mode == "surface" else "the rays' exits from"
-    shapes = "sphere, cylinder, box or solid of revolution" if mode == "revolution" else "sphere, cylinder or box"
-    return f", or {where} a fitted {shapes} where one explains the view"
+    return ", or the rays' exits from a fitted sphere, cylinder or box where one explains the view"
 
 
 def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
@@ -64,7 +54,7 @@ def with_shape_prior(guess: BackGuess | None, mode: str) -> BackGuess | None:
         raise InputError(f"shape_prior must be one of {SHAPE_PRIORS}, got {mode!r}", "shape_prior")
     if mode == "off":
         return guess
-    return ShapePriorCompletion(guess, surface=mode == "surface", revolution=mode == "revolution")
+    return ShapePriorCompletion(guess)
 
 
 class ShapePriorCompletion:
@@ -72,12 +62,8 @@ class ShapePriorCompletion:
     view, else ``fallback``'s (None: the rim sphere). It remembers its last view's fit, so the
     depths, the solid and the note of one view fit it once."""
 
-    def __init__(self, fallback: BackGuess | None = None, surface: bool = False, revolution: bool = False):
+    def __init__(self, fallback: BackGuess | None = None):
         self.fallback = fallback
-        #: The back is the fitted shape's unseen surface (:meth:`unseen_surface`), not the rays' exits.
-        self.surface = surface
-        #: Solids of revolution are fitted too (:func:`~model.geometry.primitive_fit.fit_primitive`).
-        self.revolution = revolution
         self._last: tuple[bytes, PrimitiveFit] | None = None
 
     def fit(self, q: np.ndarray, unit_m: float = 1.0) -> PrimitiveFit:
@@ -85,7 +71,7 @@ class ShapePriorCompletion:
         shape fitted to them, metres, camera frame (its shape is None where none explains them)."""
         key = np.ascontiguousarray(q, dtype=np.float64).tobytes() + np.float64(unit_m).tobytes()
         if self._last is None or self._last[0] != key:
-            self._last = (key, fit_primitive(np.asarray(q, dtype=np.float64) * unit_m, self.revolution))
+            self._last = (key, fit_primitive(np.asarray(q, dtype=np.float64) * unit_m))
         return self._last[1]
 
     def back_depths(self, q: np.ndarray, unit_m: float = 1.0) -> np.ndarray:
@@ -107,24 +93,6 @@ class ShapePriorCompletion:
         rot, q = camera_frame(np.asarray(points, dtype=np.float64), c)
         return rot, c, self.fit(q, unit_m)
 
-    def unseen_surface(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> np.ndarray | None:
-        """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units) -> (M, 3) the
-        fitted shape's surface where it faces away from the camera (unseen; a bottle's waist
-        also hides some of the side facing it, which is left out), as densely sampled as the
-        seen points are on the side facing it, at most 2N (caller frame and units, a fixed
-        seed); None where no shape fits or the back is the rays' exits (``surface`` False)."""
-        if not self.surface:
-            return None
-        rot, c, fit = self._seen_fit(points, camera, unit_m)
-        if fit.shape is None:
-            return None
-        n = len(points)
-        x, normal = fit.shape.sample_surface(UNSEEN_DRAWS * n, np.random.default_rng(0))
-        facing = np.einsum("ij,ij->i", normal, -x) > 0
-        away = x[~facing]
-        m = min(int(round(n * len(away) / max(int(facing.sum()), 1))), 2 * n, len(away))
-        return (away[:m] / unit_m) @ rot + c
-
     def solid(self, points: np.ndarray, camera: np.ndarray, unit_m: float = 1.0) -> Primitive | None:
         """points: (N, 3) what the camera saw; camera: (3,) (caller frame and units, ``unit_m``
         metres each) -> the fitted shape in the caller's axes but metres (E_scene keeps the hand
@@ -142,5 +110,4 @@ class ShapePriorCompletion:
                 "is that shape's"
             )
         other = "the rim sphere" if self.fallback is None else "the learned completion"
-        shapes = "sphere, cylinder, box or solid of revolution" if self.revolution else "sphere, cylinder or box"
-        return f"no {shapes} fits the view: {other} guesses its back"
+        return f"no sphere, cylinder or box fits the view: {other} guesses its back"

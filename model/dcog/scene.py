@@ -115,19 +115,14 @@ class Scene:
         """points: (N, 3) what the camera saw (caller frame and units, ``unit_m`` metres each) ->
         ((N + M, 3) those points then the guessed back, each point moved along its ray to where
         the ray leaves the object (:func:`model.dcog.occlusion.ray_completion`, by ``guess`` or
-        the rim sphere), or the unseen surface of a shape the guess fitted (a guess with
-        ``unseen_surface(points, camera, unit_m)`` that answers one); those under a support
-        plane left out; this scene knowing which points were seen, and the solid the guess
-        fitted to them where it fits one (a guess with ``solid(points, camera, unit_m)``,
-        :class:`model.completion.shape_prior.ShapePriorCompletion`). Without a camera:
-        (points, self)."""
+        the rim sphere); those under a support plane left out; this scene knowing which points
+        were seen, and the solid the guess fitted to them where it fits one (a guess with
+        ``solid(points, camera, unit_m)``, :class:`model.completion.shape_prior.ShapePriorCompletion`).
+        Without a camera: (points, self)."""
         if self.camera is None:
             return points, self
         p = np.asarray(points, dtype=np.float64)
-        surface = getattr(guess, "unseen_surface", None)
-        back = None if surface is None else surface(p, self.camera, unit_m)
-        if back is None:
-            back = ray_completion(p, self.camera, unit_m, guess)
+        back = ray_completion(p, self.camera, unit_m, guess)
         if self.support_plane is not None:  # nothing of the object lies under its table
             back = back[self.support_plane.clearance(back) >= 0]
         fitted = getattr(guess, "solid", None)

@@ -5,7 +5,7 @@ The occupied slab of :class:`model.dcog.occlusion.OcclusionGrid` covers only wha
 seen silhouette. Fingers that wrap round an object reach past it, where a sensor saw the surface at
 a grazing angle or not at all, and on the validation views most of the hand vertices that end up
 inside the real object lie there (bench/results/back_margin_v1/penetration). Where a sphere,
-cylinder, box or solid of revolution explains the view, the object's whole extent is known, silhouette or not: E_scene
+cylinder or box explains the view, the object's whole extent is known, silhouette or not: E_scene
 (:mod:`model.dcog.scene`) then also pushes out every vertex more than SURFACE_TOLERANCE_M inside it.
 
 Frames and units: DCoG's internal frame, metres.
@@ -15,21 +15,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import torch
 from torch import Tensor
 
-from ..geometry.primitive_fit import Box, Cylinder, Primitive, Revolution, Sphere
+from ..geometry.primitive_fit import Box, Cylinder, Primitive, Sphere
 from .occlusion import SURFACE_TOLERANCE_M
 
 
 @dataclass(frozen=True)
 class SolidTerm:
-    """kind: 'sphere', 'cylinder', 'box' or 'revolution'; centre: (3,); axes: (3, 3) the box's axes
-    as rows, or (1, 3) the cylinder's or the solid of revolution's axis, or (0, 3); size: (3,) the
-    box's half extents, (2,) the cylinder's radius and half length, (1,) the sphere's radius, or
-    (M, 2) the solid of revolution's profile, (height, radius) rows
-    (:class:`~model.geometry.primitive_fit.Revolution`)."""
+    """kind: 'sphere', 'cylinder' or 'box'; centre: (3,); axes: (3, 3) the box's axes as rows, or
+    (1, 3) the cylinder's axis, or (0, 3); size: (3,) the box's half extents, (2,) the cylinder's
+    radius and half length, or (1,) the sphere's radius."""
 
     kind: str
     centre: Tensor
@@ -47,8 +44,6 @@ class SolidTerm:
             return cls("cylinder", t(shape.centre), t(shape.axis[None]), t([shape.radius, shape.half_length]))
         if isinstance(shape, Box):
             return cls("box", t(shape.centre), t(shape.rotation), t(shape.half))
-        if isinstance(shape, Revolution):
-            return cls("revolution", t(shape.centre), t(shape.axis[None]), t(np.c_[shape.heights, shape.radii]))
         raise TypeError(f"not a fitted shape: {shape!r}")
 
     def signed_distance(self, v: Tensor) -> Tensor:
@@ -56,8 +51,6 @@ class SolidTerm:
         r = v - self.centre
         if self.kind == "sphere":
             return r.norm(dim=-1) - self.size[0]
-        if self.kind == "revolution":
-            return self._revolution_distance(r)
         if self.kind == "cylinder":
             h = r @ self.axes[0]
             rho = (r - h[..., None] * self.axes[0]).norm(dim=-1)
@@ -65,27 +58,6 @@ class SolidTerm:
         else:
             q = (r @ self.axes.T).abs() - self.size
         return q.clamp_min(0).norm(dim=-1) + q.max(-1).values.clamp_max(0)
-
-    def _revolution_distance(self, r: Tensor) -> Tensor:
-        """r: (B, V, 3) offsets from the centre -> (B, V) signed distance to the solid of
-        revolution: to the nearest piece of its outline in the plane through the axis."""
-        a, prof = self.axes[0], self.size
-        h = r @ a
-        rho = ((r - h[..., None] * a) ** 2).sum(-1).clamp_min(1e-18).sqrt()
-        zero = prof.new_zeros(1)
-        outline = torch.cat(
-            [torch.stack([prof[:1, 0], zero], 1), prof, torch.stack([prof[-1:, 0], zero], 1)]
-        )  # (M + 2, 2): up the first cap, along the profile, down the last cap
-        start, step = outline[:-1], outline[1:] - outline[:-1]
-        q = torch.stack([h, rho], -1)[..., None, :] - start  # (B, V, M + 1, 2)
-        t = ((q * step).sum(-1) / (step * step).sum(-1).clamp_min(1e-30)).clamp(0.0, 1.0)
-        dist = (q - t[..., None] * step).norm(dim=-1).min(-1).values
-        heights, radii = prof[:, 0].contiguous(), prof[:, 1]
-        j = torch.searchsorted(heights, h.contiguous()).clamp(1, len(heights) - 1)
-        h0, h1, r0, r1 = heights[j - 1], heights[j], radii[j - 1], radii[j]
-        radius = r0 + (h - h0) / (h1 - h0).clamp_min(1e-30) * (r1 - r0)
-        inside = (h >= heights[0]) & (h <= heights[-1]) & (rho <= radius)
-        return torch.where(inside, -dist, dist)
 
     def depth(self, v: Tensor) -> Tensor:
         """v: (B, V, 3) -> (B, V) how far each point lies inside the solid beyond

@@ -1,14 +1,11 @@
-"""A sphere, a cylinder, a box or a solid of revolution fitted to one side of an object, and where
-rays leave it.
+"""A sphere, a cylinder or a box fitted to one side of an object, and where rays leave it.
 
-Much of what people pick up is close to one of these (balls; cans; boxes and cartons; bottles,
-cups, cones and handles). One camera sees only the near side, but for these shapes the near side
-fixes the far one: a can's side shows its radius and axis, two faces of a box show all three of
-its extents, and each slice of a bottle across its axis is a circle whose seen arc gives its
-radius (every normal of such a surface meets the axis). :func:`fit_primitive` tries each shape on
-a view's points and keeps the one that explains them, judged against how rough the points are on
-their own (sensor noise), or None when none does; a shape's :meth:`exit` then says how far along
-each camera ray the object ends.
+Much of what people pick up is close to one of these (balls; cans; boxes and cartons). One camera
+sees only the near side, but for these shapes the near side fixes the far one: a can's side shows
+its radius and axis, two faces of a box show all three of its extents. :func:`fit_primitive`
+tries each shape on a view's points and keeps the one that explains them, judged against how
+rough the points are on their own (sensor noise), or None when none does; a shape's :meth:`exit`
+then says how far along each camera ray the object ends.
 
 Frames and units: the camera's frame (:func:`model.dcog.occlusion.camera_frame`: the camera at
 the origin, z towards the points), metres.
@@ -47,35 +44,10 @@ SIDE_SINE = 0.87
 #: A fitted round shape's radius is at most this share of the points' extent across it: a flat
 #: face fits a huge sphere or bar as well as a plane, and says nothing of what lies behind it.
 MAX_RADIUS_SHARE = 0.75
-#: A solid of revolution's profile: its radius at this many evenly spaced heights along the
-#: side points, straight between (a bottle's shoulder and neck, a cone, a capsule's ends).
-PROFILE_KNOTS = 6
-#: The side points of a solid of revolution have normals at least this far (sine) from its axis;
-#: the others lie on its caps.
-PROFILE_SIDE_SINE = 0.5
-#: A solid of revolution is only fitted where this share of the points lie on its side: a lid
-#: alone fits a disc round any axis along its normal.
-PROFILE_SIDE_SHARE = 0.4
-#: Side points a profile is fitted to, at most (drawn at random, a fixed seed).
-PROFILE_POINTS = 800
-#: How strongly the profile is kept straight (a bend at a knot costs as much as this many side
-#: points each as far off it): a profile free to bend follows the noise.
-PROFILE_STIFFNESS = 0.5
-#: An end of a solid of revolution wider than this share of its widest radius must be seen (its
-#: cap, or its side there facing the camera): else the object may go on past it (:func:`_end_seen`).
-OPEN_END_SHARE = 0.3
-#: The points within this share of the length of an end are read for it.
-END_BAND = 0.1
-#: The side at a seen end faces the camera: the median cosine between its normals and the rays.
-END_FACING = 0.3
-#: A solid of revolution bends to fit more than a sphere, a cylinder or a box: it stands in for
-#: one that explains the view only where its median distance to the points is below this share of
-#: that shape's (a cone's noisy view is close enough to a cylinder, but not as close).
-REVOLUTION_GAIN = 0.5
-#: A round side (a cylinder's, a solid of revolution's) is seen round to where it turns away from
-#: the camera on both sides: the 5th and 95th percentiles of its points' angles about the axis
-#: (from the camera's side) reach this share of that silhouette's angle. A gently curved face of
-#: something else fits a wide round side too, but is seen over a narrow, lopsided arc of it.
+#: A round side (a cylinder's) is seen round to where it turns away from the camera on both
+#: sides: the 5th and 95th percentiles of its points' angles about the axis (from the camera's
+#: side) reach this share of that silhouette's angle. A gently curved face of something else fits
+#: a wide round side too, but is seen over a narrow, lopsided arc of it.
 ARC_SHARE = 0.6
 #: The shape's extent along an axis is read between these percentiles of the points (strays that
 #: outlier removal left stretch it no further).
@@ -110,12 +82,6 @@ class Sphere:
     def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Sphere:
         """The same sphere where x' = x @ rotation + shift (rotation orthogonal; a mirror too)."""
         return Sphere(self.centre @ rotation + shift, self.radius)
-
-    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """-> ((n, 3) points uniform over the surface, (n, 3) their outward normals)."""
-        normal = rng.normal(size=(n, 3))
-        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-        return self.centre + self.radius * normal, normal
 
 
 @dataclass(frozen=True)
@@ -166,18 +132,6 @@ class Cylinder:
     def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Cylinder:
         return Cylinder(self.centre @ rotation + shift, self.axis @ rotation, self.radius, self.half_length)
 
-    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        r, L = self.radius, self.half_length
-        side, lid = 4 * np.pi * r * L, np.pi * r**2
-        where = rng.choice(3, size=n, p=np.array([side, lid, lid]) / (side + 2 * lid))
-        theta = rng.uniform(0, 2 * np.pi, n)
-        u, v = _basis(self.axis)
-        around = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * v
-        h = np.where(where == 0, rng.uniform(-L, L, n), np.where(where == 1, L, -L))
-        rho = np.where(where == 0, r, r * np.sqrt(rng.uniform(0, 1, n)))
-        normal = np.where((where == 0)[:, None], around, np.where((where == 1)[:, None], 1.0, -1.0) * self.axis)
-        return self.centre + h[:, None] * self.axis + rho[:, None] * around, normal
-
 
 @dataclass(frozen=True)
 class Box:
@@ -208,115 +162,8 @@ class Box:
     def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Box:
         return Box(self.centre @ rotation + shift, self.rotation @ rotation, self.half)
 
-    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        h = self.half
-        area = np.array([h[1] * h[2], h[0] * h[2], h[0] * h[1]])
-        axis = rng.choice(3, size=n, p=area / area.sum())
-        sign = rng.choice([-1.0, 1.0], size=n)
-        local = rng.uniform(-1, 1, size=(n, 3)) * h
-        local[np.arange(n), axis] = sign * h[axis]
-        normal = np.zeros((n, 3))
-        normal[np.arange(n), axis] = sign
-        return self.centre + local @ self.rotation, normal @ self.rotation
 
-
-def _outline_distance(hr: np.ndarray, outline: np.ndarray) -> np.ndarray:
-    """hr: (N, 2) points as (height, radius); outline: (K, 2) a polyline -> (N,) distance to it."""
-    a, ab = outline[:-1], np.diff(outline, axis=0)
-    rel = hr[:, None, :] - a[None]
-    t = np.clip((rel * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-30), 0.0, 1.0)
-    return np.linalg.norm(rel - t[..., None] * ab, axis=-1).min(1)
-
-
-@dataclass(frozen=True)
-class Revolution:
-    """A solid of revolution: a bottle, a cone, a capsule, a vase. centre: (3,) a point on the
-    axis; axis: (3,) unit; heights: (M,) increasing, along the axis from the centre; radii: (M,)
-    >= 0, the profile's radius at each height, straight between. The solid is every point whose
-    height lies within heights[0]..heights[-1] and whose distance from the axis is within the
-    profile there: flat caps at both ends (a point, where the radius there is 0)."""
-
-    centre: np.ndarray
-    axis: np.ndarray
-    heights: np.ndarray
-    radii: np.ndarray
-
-    kind = "revolution"
-
-    def _local(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return _axial(p, self.centre, self.axis)
-
-    def outline(self) -> np.ndarray:
-        """(M + 2, 2) the surface as a polyline of (height, radius): up the first cap, along the
-        profile, down the last cap (the axis itself is no surface)."""
-        h, r = self.heights, self.radii
-        return np.r_[[[h[0], 0.0]], np.c_[h, r], [[h[-1], 0.0]]]
-
-    def distance(self, p: np.ndarray) -> np.ndarray:
-        return _outline_distance(np.c_[self._local(p)], self.outline())
-
-    def _inside(self, p: np.ndarray) -> np.ndarray:
-        h, rho = self._local(p)
-        return (h >= self.heights[0]) & (h <= self.heights[-1]) & (rho <= np.interp(h, self.heights, self.radii))
-
-    def exit(self, d: np.ndarray, samples: int = 256, refine: int = 24) -> np.ndarray:
-        """Where each ray (from the origin) first leaves the solid after first entering it: a
-        bottle's neck can be left and entered again further on. Found by stepping through the
-        solid's bounding sphere in ``samples`` steps and halving the last one ``refine`` times; a
-        ray that steps over all of it (a graze thinner than a step) has no exit (NaN)."""
-        mid = (self.heights[0] + self.heights[-1]) / 2
-        ball = self.centre + mid * self.axis
-        reach = float(np.hypot((self.heights[-1] - self.heights[0]) / 2, self.radii.max()))
-        b = d @ ball
-        disc = b**2 - (ball @ ball - reach**2)
-        root = np.sqrt(np.maximum(disc, 0))
-        t0, t1 = b - root, b + root
-        t = t0[:, None] + (t1 - t0)[:, None] * (np.arange(samples) + 0.5) / samples
-        inside = self._inside((t[..., None] * d[:, None, :]).reshape(-1, 3)).reshape(len(d), samples)
-        inside &= (disc >= 0)[:, None]
-        entered = np.maximum.accumulate(inside, axis=1)
-        left = entered & ~inside
-        hit = inside.any(1)
-        last_in = np.where(left.any(1), left.argmax(1) - 1, samples - 1)
-        rows = np.arange(len(d))
-        lo = t[rows, np.maximum(last_in, 0)]
-        hi = np.where(last_in + 1 < samples, t[rows, np.minimum(last_in + 1, samples - 1)], t1)
-        for _ in range(refine):
-            half = (lo + hi) / 2
-            ins = self._inside(half[:, None] * d)
-            lo, hi = np.where(ins, half, lo), np.where(ins, hi, half)
-        return np.where(hit, (lo + hi) / 2, np.nan)
-
-    def placed(self, rotation: np.ndarray, shift: np.ndarray) -> Revolution:
-        return Revolution(self.centre @ rotation + shift, self.axis @ rotation, self.heights, self.radii)
-
-    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        o = self.outline()
-        a, b = o[:-1], o[1:]
-        length = np.linalg.norm(b - a, axis=1)
-        area = np.pi * (a[:, 1] + b[:, 1]) * length  # each piece sweeps a band of a cone, a disc or a tube
-        piece = rng.choice(len(area), size=n, p=area / area.sum())
-        ra, grow = a[piece, 1], b[piece, 1] - a[piece, 1]
-        u = rng.uniform(0, 1, n)
-        # the band's area grows with its radius: invert that share along the piece
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(
-                np.abs(grow) > 1e-12 * np.maximum(ra, 1e-12),
-                (-ra + np.sqrt(ra**2 + 2 * grow * u * (ra + grow / 2))) / grow,
-                u,
-            )
-        t = np.clip(np.nan_to_num(t, nan=0.5), 0.0, 1.0)
-        hr = a[piece] + t[:, None] * (b[piece] - a[piece])
-        step = (b - a)[piece] / np.maximum(length[piece], 1e-30)[:, None]
-        theta = rng.uniform(0, 2 * np.pi, n)
-        u_, v_ = _basis(self.axis)
-        around = np.cos(theta)[:, None] * u_ + np.sin(theta)[:, None] * v_
-        # the outline runs clockwise in the (height, radius) plane, so outward is the step turned left
-        normal = -step[:, 1:2] * self.axis + step[:, 0:1] * around
-        return self.centre + hr[:, 0:1] * self.axis + hr[:, 1:2] * around, normal
-
-
-Primitive = Sphere | Cylinder | Box | Revolution
+Primitive = Sphere | Cylinder | Box
 
 
 @dataclass(frozen=True)
@@ -530,115 +377,6 @@ def _arc_seen(s: np.ndarray, point: np.ndarray, axis: np.ndarray, radius: float)
     return bool(lo <= -limit and hi >= limit)
 
 
-def _hats(t: np.ndarray, knots: int) -> np.ndarray:
-    """t: (N,) in [0, 1] -> (N, knots) weights of the straight-piece profile's knots at t."""
-    x = np.clip(t, 0.0, 1.0) * (knots - 1)
-    return np.maximum(0.0, 1.0 - np.abs(x[:, None] - np.arange(knots)[None]))
-
-
-def _profile_residuals(x: np.ndarray, s: np.ndarray, span: tuple[float, float], knots: int, stiff: float) -> np.ndarray:
-    """x: a point on the axis (3), the axis (3, any length), the knots' radii -> each side point of
-    s (N, 3) off the profile radially, then the profile's bends at its inner knots (x stiff)."""
-    a = x[3:6] / np.linalg.norm(x[3:6])
-    r = s - x[:3]
-    h = r @ a
-    rho = np.linalg.norm(r - h[:, None] * a, axis=1)
-    c = x[6:]
-    t = (h - span[0]) / (span[1] - span[0])
-    return np.r_[rho - _hats(t, knots) @ c, stiff * (c[:-2] - 2 * c[1:-1] + c[2:])]
-
-
-def _profile_jacobian(x: np.ndarray, s: np.ndarray, span: tuple[float, float], knots: int, stiff: float) -> np.ndarray:
-    """d :func:`_profile_residuals` / d x: the radial part as :func:`_bar_jacobian`'s, less the
-    profile's slope R' times the height's own change (the height moves with the axis point by -a
-    and with the axis by w / |x|, w the point's offset from the axis); -1 per knot's weight."""
-    length = np.linalg.norm(x[3:6])
-    a = x[3:6] / length
-    r = s - x[:3]
-    h = r @ a
-    w = r - h[:, None] * a
-    u = w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), 1e-15)
-    c, width = x[6:], span[1] - span[0]
-    t = (h - span[0]) / width
-    piece = np.clip(np.floor(t * (knots - 1)), 0, knots - 2).astype(int)
-    slope = np.where((t >= 0) & (t <= 1), (c[piece + 1] - c[piece]) * (knots - 1), 0.0) / width
-    top = np.concatenate(
-        [-u + slope[:, None] * a, -(h / length)[:, None] * u - (slope / length)[:, None] * w, -_hats(t, knots)], axis=1
-    )
-    bend = np.zeros((knots - 2, len(x)))
-    for i in range(knots - 2):
-        bend[i, 6 + i : 9 + i] = stiff * np.array([1.0, -2.0, 1.0])
-    return np.concatenate([top, bend])
-
-
-def fit_revolution(p: np.ndarray, normals: np.ndarray, axis: np.ndarray, scale: float) -> Revolution | None:
-    """The solid of revolution round ``axis`` (a first guess, refined) whose profile explains the
-    side points, its caps where the points end along it. Every normal of such a surface meets the
-    axis, which places the axis; the profile is then fitted with it (robust least squares). None
-    where too few points lie on its side (PROFILE_SIDE_SHARE) or one too big to be the one seen
-    (MAX_RADIUS_SHARE)."""
-    side = np.linalg.norm(np.cross(normals, axis), axis=1) > PROFILE_SIDE_SINE
-    if side.mean() < PROFILE_SIDE_SHARE:
-        return None
-    s, ns = p[side], normals[side]
-    if len(s) > PROFILE_POINTS:  # the profile has a few knots: more points only cost time
-        pick = np.random.default_rng(0).choice(len(s), PROFILE_POINTS, replace=False)
-        s, ns = s[pick], ns[pick]
-    m = np.cross(axis, ns)  # a normal line meets the axis where (s - c) . (axis x n) = 0
-    c0 = np.linalg.lstsq(m, (s * m).sum(1), rcond=None)[0]
-    h = (s - c0) @ axis
-    span = tuple(float(v) for v in np.percentile(h, EXTENT_PERCENTILES))
-    if span[1] - span[0] <= 0:
-        return None
-    r0 = np.linalg.norm((s - c0) - h[:, None] * axis, axis=1)
-    t = (h - span[0]) / (span[1] - span[0])
-    radii0 = np.linalg.lstsq(_hats(t, PROFILE_KNOTS), r0, rcond=None)[0]
-    stiff = PROFILE_STIFFNESS * np.sqrt(len(s) / PROFILE_KNOTS)
-    x = least_squares(
-        _profile_residuals,
-        np.r_[c0, axis, radii0],
-        jac=_profile_jacobian,
-        loss="soft_l1",
-        f_scale=scale,
-        max_nfev=100,
-        args=(s, span, PROFILE_KNOTS, stiff),
-    ).x
-    axis = x[3:6] / np.linalg.norm(x[3:6])
-    point, radii = x[:3], np.maximum(x[6:], 0.0)
-    lo, hi, across = _round_extent(p, point, axis)
-    if radii.max() > MAX_RADIUS_SHARE * across or hi - lo <= 0:
-        return None
-    t = ((s - point) @ axis - span[0]) / (span[1] - span[0])
-    if not _arc_seen(s, point, axis, float(np.median(_hats(t, PROFILE_KNOTS) @ radii))):
-        return None
-    knots_h = span[0] + (span[1] - span[0]) * np.linspace(0, 1, PROFILE_KNOTS)
-    keep = (knots_h > lo) & (knots_h < hi)
-    heights = np.r_[lo, knots_h[keep], hi]
-    ends = np.interp([lo, hi], knots_h, radii)  # flat beyond the side points
-    for end, radius in zip((lo, hi), ends, strict=True):
-        if radius > OPEN_END_SHARE * radii.max() and not _end_seen(p, normals, point, axis, end, hi - lo):
-            return None
-    return Revolution(point, axis, heights, np.r_[ends[0], radii[keep], ends[1]])
-
-
-def _end_seen(
-    p: np.ndarray, normals: np.ndarray, point: np.ndarray, axis: np.ndarray, end: float, length: float
-) -> bool:
-    """Whether the view shows where a solid of revolution ends at height ``end``: its cap is seen,
-    or its side there faces the camera. Where the side points only run out at the silhouette (a
-    ball seen along the axis, the far half of a can seen end on), the object goes on unseen."""
-    h = (p - point) @ axis
-    near = np.abs(h - end) <= END_BAND * length
-    cap = near & (np.abs(normals @ axis) > np.sqrt(1 - PROFILE_SIDE_SINE**2))
-    if cap.sum() >= 20:
-        return True
-    side = near & ~cap
-    if side.sum() < 20:
-        return False
-    facing = np.abs(np.einsum("ij,ij->i", normals[side], p[side])) / np.linalg.norm(p[side], axis=1)
-    return float(np.median(facing)) >= END_FACING
-
-
 def _taper(cyl: Cylinder, p: np.ndarray, normals: np.ndarray) -> float:
     """How much the side points' distance from the axis changes from one cap to the other
     (metres): a cone or a bottle's shoulder, which noise can hide from the median residual."""
@@ -650,12 +388,10 @@ def _taper(cyl: Cylinder, p: np.ndarray, normals: np.ndarray) -> float:
     return abs(float(slope)) * 2 * cyl.half_length
 
 
-def fit_primitive(p: np.ndarray, revolution: bool = False) -> PrimitiveFit:
+def fit_primitive(p: np.ndarray) -> PrimitiveFit:
     """p: (N, 3) one view of an object (strays already removed), camera frame, metres -> the best
     of a sphere, cylinders about three first-guess axes and a box that explains the points
-    (:data:`FIT_NOISE_FACTOR` and the constants after it); with ``revolution``, the best solid of
-    revolution about the same axes that does instead where none of those does or it is much closer
-    (:data:`REVOLUTION_GAIN`); or a fit whose shape is None."""
+    (:data:`FIT_NOISE_FACTOR` and the constants after it), or a fit whose shape is None."""
     p = np.asarray(p, dtype=np.float64)
     normals, rough = local_planes(p)
     rough_m = float(np.median(rough))
@@ -690,9 +426,4 @@ def fit_primitive(p: np.ndarray, revolution: bool = False) -> PrimitiveFit:
     if box is not None:
         shapes.append(box)
     best, best_res = best_of(shapes)
-    if revolution:
-        turned = [fit_revolution(p, normals, axis, scale) for axis in vec.T]
-        rev, rev_res = best_of([r for r in turned if r is not None])
-        if rev is not None and (best is None or rev_res < REVOLUTION_GAIN * best_res):
-            best, best_res = rev, rev_res
     return PrimitiveFit(best, float(best_res) if best is not None else float("nan"), allowance, rough_m, tried)

@@ -64,10 +64,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs="?",
         const="rays",
         default=None,
-        choices=("off", "rays", "revolution", "surface"),
+        choices=("off", "rays"),
         help="with a camera, a sphere, cylinder or box fitted to the view stands in for its back where one explains "
-        "it: the rays' exits from it ('rays', the default of a bare flag; 'revolution': solids of revolution fitted "
-        "too) or its unseen surface ('surface'); 'off': the completion alone (default: the pipeline's)",
+        "it: the rays' exits from it ('rays', the default of a bare flag); 'off': the completion alone (default: "
+        "the pipeline's)",
     )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)

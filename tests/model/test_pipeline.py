@@ -179,7 +179,7 @@ def test_from_weights_is_the_one_constructor(asset, tmp_path):
     bare = GraspPipeline.from_weights(asset, None, "none", completion="none", shape_prior="off")
     assert bare.completion is None and bare.weights == []
     # by default a fitted shape stands in for the back where one fits, the completion elsewhere
-    assert isinstance(shipped.completion, ShapePriorCompletion) and not shipped.completion.surface
+    assert isinstance(shipped.completion, ShapePriorCompletion)
     assert isinstance(shipped.completion.fallback, LearnedCompletion)
     rim = GraspPipeline.from_weights(asset, None, "none", completion="none")
     assert isinstance(rim.completion, ShapePriorCompletion) and rim.completion.fallback is None
@@ -257,8 +257,6 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
     wrapped = GraspPipeline.from_weights(asset, None, None, shape_prior="rays")
     assert isinstance(wrapped.completion, ShapePriorCompletion)
     assert isinstance(wrapped.completion.fallback, LearnedCompletion)
-    assert not wrapped.completion.revolution  # solids of revolution only where asked for
-    assert GraspPipeline.from_weights(asset, None, None, shape_prior="revolution").completion.revolution
     off = GraspPipeline.from_weights(asset, None, None, shape_prior="off").completion
     assert isinstance(off, LearnedCompletion)
     with pytest.raises(InputError, match="shape_prior must be one of") as e:

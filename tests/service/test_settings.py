@@ -60,15 +60,10 @@ def test_the_shape_prior_setting_wraps_the_services_completion(monkeypatch):
     from model.completion.weights import LearnedCompletion
     from service.learned import load_pipeline
 
-    monkeypatch.setenv("GRAINGRASP_SHAPE_PRIOR", "surface")
+    assert Settings().shape_prior == "rays"  # the default: the rays' exits from a fitted shape
     pipe = load_pipeline(Settings(cvae_weights="none", classifier_weights="none"))
     assert isinstance(pipe.completion, ShapePriorCompletion)
-    assert isinstance(pipe.completion.fallback, LearnedCompletion) and pipe.completion.surface
-    assert not pipe.completion.revolution
-    monkeypatch.setenv("GRAINGRASP_SHAPE_PRIOR", "revolution")
-    turned = load_pipeline(Settings(cvae_weights="none", classifier_weights="none")).completion
-    assert turned.revolution and not turned.surface
-    monkeypatch.delenv("GRAINGRASP_SHAPE_PRIOR")
-    assert Settings().shape_prior == "rays"  # the default: the rays' exits from a fitted shape
-    plain = load_pipeline(Settings(cvae_weights="none", classifier_weights="none", shape_prior="off"))
+    assert isinstance(pipe.completion.fallback, LearnedCompletion)
+    monkeypatch.setenv("GRAINGRASP_SHAPE_PRIOR", "off")
+    plain = load_pipeline(Settings(cvae_weights="none", classifier_weights="none"))
     assert isinstance(plain.completion, LearnedCompletion)

@@ -10,7 +10,7 @@ from model.dcog.inputs import validate_cloud
 from model.dcog.occlusion import SURFACE_TOLERANCE_M, occluded_depth
 from model.dcog.scene import Scene
 from model.dcog.solid import SolidTerm
-from model.geometry.primitive_fit import Box, Cylinder, Revolution, Sphere
+from model.geometry.primitive_fit import Box, Cylinder, Sphere
 from model.objects.views import camera_view
 
 SHAPES = [
@@ -20,12 +20,6 @@ SHAPES = [
         np.array([0.02, 0.0, -0.01]),
         np.linalg.qr(np.random.default_rng(1).normal(size=(3, 3)))[0],
         np.array([0.05, 0.03, 0.01]),
-    ),
-    Revolution(  # a bottle: body, shoulder, neck
-        np.array([0.0, 0.01, -0.02]),
-        np.array([0.0, 0.6, 0.8]),
-        np.array([-0.06, 0.0, 0.03, 0.07]),
-        np.array([0.035, 0.035, 0.012, 0.012]),
     ),
 ]
 
@@ -40,8 +34,6 @@ def test_the_solids_signed_distance_is_the_shapes_distance_negative_inside(shape
     # inside means between the caps, within the radius, within the half extents
     if isinstance(shape, Box):
         np.testing.assert_array_equal(inside, (np.abs((p - shape.centre) @ shape.rotation.T) < shape.half).all(1))
-    if isinstance(shape, Revolution):
-        np.testing.assert_array_equal(inside, shape._inside(p))
     # the depth past the surface tolerance is what E_scene squares
     depth = SolidTerm.of(shape, torch.float64).depth(torch.as_tensor(p)[None])[0].numpy()
     np.testing.assert_allclose(depth, np.maximum(-sd - SURFACE_TOLERANCE_M, 0), atol=1e-12)

@@ -3,7 +3,7 @@ import pytest
 import trimesh
 
 from model.dcog.occlusion import camera_frame
-from model.geometry.primitive_fit import Box, Cylinder, Revolution, Sphere, fit_primitive, local_planes
+from model.geometry.primitive_fit import Box, Cylinder, Sphere, fit_primitive, local_planes
 from model.objects.views import camera_view, exit_distances
 
 
@@ -35,21 +35,6 @@ def test_rays_leave_each_shape_where_the_geometry_says():
     # a can standing along the view: the ray leaves through the far lid
     c = Cylinder(np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 1.0]), 0.03, 0.05)
     np.testing.assert_allclose(c.exit(d[:1]), [0.55])
-    # the same can as a solid of revolution
-    r = Revolution(np.array([0.0, 0.0, 0.5]), np.array([0.0, 1.0, 0.0]), np.array([-0.05, 0.05]), np.full(2, 0.03))
-    np.testing.assert_allclose(r.exit(d[:1]), [0.53], atol=1e-6)
-    assert np.isnan(r.exit(d[2:])).all()
-    # an hourglass along the view: the ray leaves it at its waist's end, though it enters again after
-    glass = Revolution(
-        np.array([0.0, 0.0, 0.5]),
-        np.array([0.0, 0.0, 1.0]),
-        np.array([-0.05, -0.01, 0.01, 0.05]),
-        np.array([0.03, 0.001, 0.001, 0.03]),
-    )
-    ray = np.array([[0.0, 0.004, 1.0]]) / np.hypot(0.004, 1.0)
-    # at depth z the ray is 0.004 z off the axis, the waist 0.03 - 0.725 (z - 0.45) wide
-    z = (0.03 + 0.725 * 0.45) / (0.725 + 0.004)
-    assert glass.exit(ray)[0] == pytest.approx(z * np.hypot(0.004, 1.0), abs=1e-6)
     b = Box(np.array([0.0, 0.0, 0.5]), np.eye(3), np.array([0.5, 0.5, 0.02]))
     np.testing.assert_allclose(b.exit(d[:2]), [0.52, 0.52 / 0.8])
     # points on each surface are at distance 0; the centre is as far as the nearest face
@@ -101,53 +86,9 @@ def _bottle():
     return trimesh.creation.revolve(profile, sections=64)
 
 
-@pytest.mark.parametrize(
-    "mesh, noisy_kinds",
-    [
-        (trimesh.creation.cone(0.03, 0.09, sections=64), ("revolution",)),
-        (_bottle(), ("revolution",)),
-        # a capsule's long side is a cylinder's, and with noise the cylinder may stand in for it
-        (trimesh.creation.capsule(0.06, 0.02), ("revolution", "cylinder")),
-    ],
-    ids=["cone", "bottle", "capsule"],
-)
-@pytest.mark.parametrize("noise", [(0.0, 0.0), (0.0015, 0.0015)])
-def test_a_round_object_that_is_no_can_or_ball_fits_a_solid_of_revolution(mesh, noisy_kinds, noise):
-    q, v, rot = _seen(mesh, [0.25, 0.15, 0.18], noise)
-    fit = fit_primitive(q, revolution=True)
-    kinds = noisy_kinds if noise[0] else ("revolution",)
-    assert fit.shape is not None and fit.shape.kind in kinds, fit.tried
-    assert _exit_error_mm(fit.shape, mesh, v, q, rot) < (0.5 if noise[0] == 0 else 1.5)
-
-
-def test_a_bottles_profile_comes_out_of_one_side():
-    mesh = _bottle()
-    q, v, rot = _seen(mesh, [0.3, 0.0, 0.12])
-    assert fit_primitive(q).shape is None  # no sphere, cylinder or box is a bottle
-    b = fit_primitive(q, revolution=True).shape
-    assert b.kind == "revolution"
-    b = b.placed(rot, v.camera)  # back in the mesh's frame, whose z is the bottle's axis
-    assert abs(b.axis[2]) > 0.995
-
-    def radius(z):
-        return np.interp((np.array([0.0, 0.0, z]) - b.centre) @ b.axis, b.heights, b.radii)
-
-    assert radius(0.07) == pytest.approx(0.035, abs=0.001)  # the body
-    assert radius(0.21) == pytest.approx(0.012, abs=0.002)  # the neck
-    # its length, where the points end along the axis (less the 0.5 % at each end kept off as strays)
-    assert b.heights[-1] - b.heights[0] == pytest.approx(0.22, abs=0.008)
-
-
-def test_a_ball_seen_along_a_profiles_axis_is_no_solid_of_revolution_ending_at_its_rim():
-    # round the axis towards the camera a ball's seen half is a perfect profile, but one that runs
-    # out at the silhouette, where the ball goes on: that end is not seen, so that fit is refused
-    from model.geometry.primitive_fit import fit_revolution
-
-    q, v, rot = _seen(trimesh.creation.icosphere(4, 0.04), [0.25, 0.12, 0.16])
-    normals, rough = local_planes(q)
-    along = fit_revolution(q, normals, q.mean(0) / np.linalg.norm(q.mean(0)), max(float(np.median(rough)), 1e-4))
-    assert along is None
-    assert fit_primitive(q, revolution=True).shape.kind == "sphere"
+def test_a_bottle_is_no_sphere_cylinder_or_box():
+    q, v, rot = _seen(_bottle(), [0.3, 0.0, 0.12])
+    assert fit_primitive(q).shape is None
 
 
 @pytest.mark.parametrize(
@@ -157,10 +98,9 @@ def test_a_ball_seen_along_a_profiles_axis_is_no_solid_of_revolution_ending_at_i
         trimesh.creation.capsule(0.02, 0.05) + trimesh.creation.box([0.05, 0.05, 0.05]),
     ],
 )
-@pytest.mark.parametrize("revolution", [False, True])
-def test_shapes_that_are_no_primitive_are_not_fitted(mesh, revolution):
+def test_shapes_that_are_no_primitive_are_not_fitted(mesh):
     q, v, rot = _seen(mesh, [0.25, 0.15, 0.18])
-    fit = fit_primitive(q, revolution)
+    fit = fit_primitive(q)
     assert fit.shape is None, (fit.shape, fit.tried, fit.allowance_m)
 
 
@@ -173,35 +113,6 @@ def test_one_flat_face_says_nothing_of_its_depth():
     # a box seen square on: one face, so no box; a plane fits no sphere or bar small enough to be it
     q, v, rot = _seen(trimesh.creation.box([0.08, 0.08, 0.03]), [0.0, 0.0, 0.3])
     assert fit_primitive(q).shape is None
-
-
-@pytest.mark.parametrize(
-    "shape",
-    [
-        Sphere(np.array([0.0, 0.1, 0.4]), 0.04),
-        Cylinder(np.array([0.0, 0.0, 0.4]), np.array([0.0, 0.6, 0.8]), 0.03, 0.06),
-        Box(
-            np.array([0.01, 0.0, 0.4]),
-            np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0],
-            np.array([0.05, 0.02, 0.01]),
-        ),
-        Revolution(  # a closed cone's tip, a bulge, a flat base: convex, so pushed out is away
-            np.array([0.0, 0.02, 0.4]),
-            np.array([0.0, 0.6, 0.8]),
-            np.array([-0.05, -0.02, 0.03, 0.06]),
-            np.array([0.02, 0.035, 0.03, 0.0]),
-        ),
-    ],
-    ids=lambda s: s.kind,
-)
-def test_surface_samples_lie_on_the_shape_with_outward_normals(shape):
-    x, n = shape.sample_surface(3000, np.random.default_rng(0))
-    np.testing.assert_allclose(shape.distance(x), 0.0, atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
-    np.testing.assert_allclose(shape.distance(x + 0.001 * n), 0.001, atol=1e-9)  # outward, not in
-    if isinstance(shape, Box):  # uniform over the area: faces get their share
-        on_big = np.abs(n @ shape.rotation[2]) > 0.5
-        assert on_big.mean() == pytest.approx(0.05 * 0.02 / (0.05 * 0.02 + 0.05 * 0.01 + 0.02 * 0.01), abs=0.03)
 
 
 def test_the_bar_jacobian_is_the_residuals_derivative():
