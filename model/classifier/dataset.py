@@ -72,11 +72,10 @@ def build_examples(
     seed: int = 0,
     progress: bool = False,
     holds: dict[str, int] | None = None,
-    hold_target: str = "strict",
 ) -> list[Example]:
     """Pose every grasp file's hand and make the perturbed negatives. files: grasp ``.npz`` paths
-    (kept or failed, told apart by their ``success``); holds: :func:`~model.data.engine.hold_labels` of their run
-    for ``hold_target``, for files that do not carry their own label of that target."""
+    (kept or failed, told apart by their ``success``); holds: :func:`~model.data.engine.hold_labels` of their run,
+    for files that do not carry their own hold label."""
     rng = np.random.default_rng(seed)
     out: list[Example] = []
     for f in tqdm(files, desc="posing hands", unit="grasp", disable=not progress):
@@ -90,7 +89,7 @@ def build_examples(
             pts = z["points"].astype(np.float64)
             mano = {k: z[k].astype(np.float32) for k in ("global_orient", "hand_pose", "betas", "transl")}
             ok, oid = bool(z["success"]), str(z["object_id"])
-            hold = grasp_hold_label(z, f, holds, hold_target)
+            hold = grasp_hold_label(z, f, holds)
             camera = "camera" in z.files
         c = pts.mean(0)
         poses = [mano["hand_pose"]]

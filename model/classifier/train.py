@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import DataLoader
 
-from ..data.engine import HOLD_TARGETS, hold_labels
+from ..data.engine import hold_labels
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
@@ -38,9 +38,8 @@ from .weights import save_weights
 class TrainConfig:
     """hand_points / object_points: how many of each the network reads (chosen by
     ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp;
-    data_dir: one data-engine run's folder or a list of several, pooled; hold_target: what the
-    hold head learns (:data:`~model.data.engine.HOLD_TARGETS`: "strict", six-direction strict
-    success, or "strict_closure", that and force closure)."""
+    data_dir: one data-engine run's folder or a list of several, pooled. The hold head learns
+    six-direction strict success (:func:`~model.data.engine.hold_labels`)."""
 
     data_dir: str | list[str]
     out_dir: str
@@ -58,7 +57,6 @@ class TrainConfig:
     rank_weight: float = 0.0
     hand_model: str = "builtin"
     network: ClassifierConfig = field(default_factory=lambda: ClassifierConfig(hold_head=True))
-    hold_target: str = "strict"
     #: Probability that an attempt's grasps are judged on a completed one-sided view of its object
     #: in an epoch (:func:`~model.classifier.dataset.group_views`), of ``partial_copies`` made per
     #: attempt (seeded, remade on resumption); with it, the validation grasps are also judged on
@@ -73,8 +71,6 @@ class TrainConfig:
             raise InputError(
                 f"partial_copies must be >= 1 with partial views, got {self.partial_copies}", "partial_copies"
             )
-        if self.hold_target not in HOLD_TARGETS:
-            raise InputError(f"hold_target must be one of {HOLD_TARGETS}, got {self.hold_target!r}", "hold_target")
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -204,7 +200,7 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
     asset = load_hand_asset(cfg.hand_model)
     layer = HandLayer(asset)
     hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
-    holds = hold_labels(cfg.data_dir, cfg.hold_target)
+    holds = hold_labels(cfg.data_dir)
     train_ex = build_examples(
         train_files,
         layer,
@@ -213,11 +209,8 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
         cfg.seed,
         progress=True,
         holds=holds,
-        hold_target=cfg.hold_target,
     )
-    val_ex = build_examples(
-        val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds, hold_target=cfg.hold_target
-    )
+    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds)
     if len({e.label for e in train_ex}) < 2:
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
@@ -304,7 +297,7 @@ def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], Non
                 hand_ids,
                 cfg.object_points,
                 hand_model,
-                {"epoch": epoch + 1, "val": metrics, "hold_target": cfg.hold_target},
+                {"epoch": epoch + 1, "val": metrics},
             )
         tmp = ckpt.with_suffix(".tmp")
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)

@@ -20,14 +20,12 @@ WEIGHTS_FORMAT = "graingrasp-classifier-1"
 @dataclass
 class TrainedClassifier:
     """A loaded classifier with what it reads: hand vertex ids (H,) and an object point count, for
-    the hand model named by ``hand_model`` (``{"name", "hash"}``); hold_target: what its hold head
-    predicts (:data:`~model.data.engine.HOLD_TARGETS`)."""
+    the hand model named by ``hand_model`` (``{"name", "hash"}``)."""
 
     model: GraspClassifier
     hand_ids: np.ndarray
     object_points: int
     hand_model: dict
-    hold_target: str = "strict"
 
     def energy(self, num_points: int, seed: int = 0):
         """E_net for DCoG over a cloud of ``num_points`` points (its subset fixed by ``seed``)."""
@@ -59,6 +57,4 @@ def load_weights(path: str | Path, device: str = "cpu") -> TrainedClassifier:
         raise InputError(f"{Path(path).name} lacks classifier metadata ({exc})", "weights") from None
     model = GraspClassifier(cfg)
     load_state(model, blob["state_dict"], path, "classifier")
-    # Weights saved before the target was recorded all learned strict success.
-    target = str(blob.get("hold_target", "strict"))
-    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model, target)
+    return TrainedClassifier(model.to(device).eval(), hand_ids, object_points, hand_model)

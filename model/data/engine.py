@@ -409,37 +409,25 @@ def read_log(out_dir: Path) -> list[dict]:
     return recs
 
 
-#: What a hold label says of a grasp: "strict", its six-direction strict success (penetration under
-#: the protocol's bound and all six directions hold); "strict_closure", that and force closure
-#: (Ferrari–Canny ε > 0 with μ = 0.5) as well.
-HOLD_TARGETS = ("strict", "strict_closure")
-
-
-def hold_labels(data_dir, target: str = "strict") -> dict[str, int]:
-    """Hold labels (``target``: one of :data:`HOLD_TARGETS`) of the grasp files of one data-engine
-    run or several (see :func:`~model.data.splits.data_dirs`), from their attempt logs: absolute
-    file path -> 1 / 0 (-1 where the run had no hold test, or for "strict_closure" no force
-    closure figure)."""
+def hold_labels(data_dir) -> dict[str, int]:
+    """Hold labels of the grasp files of one data-engine run or several (see
+    :func:`~model.data.splits.data_dirs`), from their attempt logs: a grasp's six-direction strict
+    success (penetration under the protocol's bound and all six directions hold), absolute file
+    path -> 1 / 0 (-1 where the run had no hold test)."""
     from .splits import data_dirs
-
-    if target not in HOLD_TARGETS:
-        raise InputError(f"hold target must be one of {HOLD_TARGETS}, got {target!r}", "hold_target")
 
     def label(c: dict) -> int:
         strict = c.get("strict_success")
-        if strict is None or (target == "strict_closure" and c.get("force_closure") is None):
-            return -1
-        return int(bool(strict) and (target == "strict" or bool(c["force_closure"])))
+        return -1 if strict is None else int(bool(strict))
 
     runs = [(d, c) for d in data_dirs(data_dir) for r in read_log(d) for c in r.get("candidates", [])]
     return {str((d / c["file"]).resolve()): label(c) for d, c in runs if "file" in c}
 
 
-def grasp_hold_label(z, path: Path, holds: dict[str, int] | None, target: str = "strict") -> int:
-    """A grasp file's hold label, 1 / 0 / -1 (unknown): for "strict", the open ``.npz`` ``z``'s
-    own where it carries one; otherwise (older files, or "strict_closure", which files do not
-    carry) ``holds``, the :func:`hold_labels` of its run for that target."""
-    if target == "strict" and "strict_success" in z.files:
+def grasp_hold_label(z, path: Path, holds: dict[str, int] | None) -> int:
+    """A grasp file's hold label, 1 / 0 / -1 (unknown): the open ``.npz`` ``z``'s own where it
+    carries one; otherwise (older files) ``holds``, the :func:`hold_labels` of its run."""
+    if "strict_success" in z.files:
         return int(z["strict_success"])
     return -1 if holds is None else holds.get(str(Path(path).resolve()), -1)
 

@@ -32,7 +32,6 @@ CLASSIFIER_FIELDS = (
     "threads",
     "hand_model",
     "rank_weight",
-    "hold_target",
     "partial_views",
 )
 
@@ -120,12 +119,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         dest="hold_head",
         action="store_false",
         help="leave out the six-direction hold head (data made without the hold test)",
-    )
-    k.add_argument(
-        "--hold-target",
-        choices=("strict", "strict_closure"),
-        default=SUPPRESS,
-        help="what the hold head learns: strict success (the default), or that and force closure",
     )
     k.add_argument(
         "--partial-views",
@@ -233,7 +226,6 @@ def reproduce_commands(
             f"{cfg['object_points']} --width {cfg['network']['point_dims'][0]} --seed {cfg['seed']}"
             + ("" if cfg["network"].get("hold_head") else " --no-hold-head")
             + (f" --rank-weight {cfg['rank_weight']}" if cfg.get("rank_weight") else "")
-            + (f" --hold-target {cfg['hold_target']}" if cfg.get("hold_target", "strict") != "strict" else "")
             + (f" --partial-views {cfg['partial_views']}" if cfg.get("partial_views") else "")
         )
 

@@ -1,7 +1,6 @@
 """Classifier data (kept, failed and perturbed grasps), a two-epoch training run, weights and E_net."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -220,28 +219,6 @@ def test_hold_labels_come_from_the_file_or_the_log(tmp_path, hand):
     assert {e.hold for e in ex} == {-1}
 
 
-def test_the_closure_target_reads_force_closure_from_the_log(tmp_path, hand):
-    """ "strict_closure" labels a grasp 1 only where it holds and is in force closure; files carry
-    only strict success, so even with it in the file the label comes from the log."""
-    from model.data.engine import hold_labels
-
-    asset, layer = hand
-    d = tmp_path / "run"
-    _write_holds(d, n_objects=2, in_file=True)
-    holds = hold_labels(d, "strict_closure")
-    by_name = {Path(k).name: v for k, v in holds.items()}
-    assert [by_name[f"o0_{k}.npz"] for k in range(5)] == [1, 0, 0, 0, -1]  # o0_2 holds but does not close
-    files = sorted((d / "grasps").glob("*.npz")) + sorted((d / "negatives").glob("*.npz"))
-    ex = build_examples(
-        files, layer, hand_point_ids(asset.v_template, 32), 0, holds=holds, hold_target="strict_closure"
-    )
-    assert [e.hold for e in ex] == [by_name[f.name] for f in files]
-    with pytest.raises(InputError, match="hold target must be"):
-        hold_labels(d, "closure")
-    with pytest.raises(InputError, match="hold_target must be"):
-        TrainConfig(data_dir=str(d), out_dir=str(tmp_path / "x"), hold_target="closure")
-
-
 def test_hold_loss_ignores_unknown_labels():
     from model.classifier.train import hold_loss
 
@@ -295,7 +272,6 @@ def test_weights_without_the_hold_head_still_load(tmp_path):
     save_blob(tmp_path / "old.pt", blob["format"], cfg, blob["state_dict"], meta)
     t = load_weights(tmp_path / "old.pt")
     assert not t.model.cfg.hold_head and t.model(torch.zeros(2, 8, 3), torch.zeros(16, 3)).shape == (2,)
-    assert t.hold_target == "strict"  # saved before the target was recorded: strict success
 
 
 def test_training_pools_several_runs(tmp_path):
@@ -319,10 +295,9 @@ def test_training_pools_several_runs(tmp_path):
         threads=1,
         network=net,
         val_fraction=0.3,
-        hold_target="strict_closure",
     )
     m = train_classifier(cfg)
-    assert load_weights(tmp_path / "run" / "classifier.pt").hold_target == "strict_closure"
+    assert load_weights(tmp_path / "run" / "classifier.pt").model.cfg.hold_head
     assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
     with pytest.raises(InputError, match="no grasps found under"):
         grasp_files([a, tmp_path / "missing"])

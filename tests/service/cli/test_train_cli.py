@@ -25,9 +25,9 @@ def test_given_options_reach_the_configs():
     cfg = CVAETrain(data_dir="d", out_dir="o", **train._given(args, train.CVAE_FIELDS))
     assert (cfg.epochs, cfg.holding_only, cfg.target) == (3, True, "proposal")
     assert cfg.batch_size == CVAETrain("d", "o").batch_size  # the rest as the config has them
-    args = _parse("classifier", "--data", "d", "--out", "o", "--model", "mano", "--hold-target", "strict_closure")
+    args = _parse("classifier", "--data", "d", "--out", "o", "--model", "mano", "--rank-weight", "0.5")
     cfg = ClassifierTrain(data_dir="d", out_dir="o", **train._given(args, train.CLASSIFIER_FIELDS))
-    assert (cfg.hand_model, cfg.hold_target, cfg.epochs) == ("mano", "strict_closure", ClassifierTrain("d", "o").epochs)
+    assert (cfg.hand_model, cfg.rank_weight, cfg.epochs) == ("mano", 0.5, ClassifierTrain("d", "o").epochs)
 
 
 def test_completion_options_reach_its_configs_and_a_bad_one_is_refused(tmp_path):
