@@ -51,8 +51,7 @@ class DCoGConfig:
     probability of Drop(·, p); lr: Adam's learning rate for pose (rad), rotation (rad) and
     translation (m); finger_weights: per-finger factors on E_dis (thumb, index, middle, ring,
     pinky), 0 removes a finger from E_dis (determinable generation); approach_offset_m: how far
-    beyond the object (along the approach axis) the middle finger region starts; init_strategy:
-    how the initial palm directions are spread (see :mod:`model.dcog.initialization`); pen_threshold:
+    beyond the object (along the approach axis) the middle finger region starts; pen_threshold:
     the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
     random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
     many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
@@ -76,7 +75,6 @@ class DCoGConfig:
     weights: EnergyWeights = field(default_factory=EnergyWeights)
     finger_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 1.0)
     approach_offset_m: float = 0.015
-    init_strategy: str = "opposition"
     pen_threshold: float = 0.0
     pen_refresh: int = 10
     net_every: int = 20
@@ -103,10 +101,6 @@ class DCoGConfig:
             raise InputError(f"finger_weights must be finite and non-negative, got {list(fw)}", field="finger_weights")
         if sum(fw) == 0:
             raise InputError("finger_weights are all zero: at least one finger must pull", field="finger_weights")
-        if self.init_strategy not in ("opposition", "rolls"):
-            raise InputError(
-                f"init_strategy must be 'opposition' or 'rolls', got {self.init_strategy!r}", field="init_strategy"
-            )
         if self.pen_refresh < 1:
             raise InputError("pen_refresh must be >= 1", field="pen_refresh")
         if self.net_every < 1:

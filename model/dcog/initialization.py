@@ -2,14 +2,12 @@
 directions, placed beyond the middle-finger contacts.
 
 Everything is derived from the object cloud and its contact map, so rotating the input rotates
-the initial hands with it. Two strategies:
-
-* ``opposition`` (default): the thumb contacts oppose the other fingers' contacts along
-  o = c_fingers − c_thumb. Candidate palms approach from directions a_k perpendicular to o, spread
-  evenly around it, starting from o × s (s: index → pinky contacts); a hand coming from any of
-  them can pinch across o. Needs thumb and at least one other finger in the map.
-* ``rolls``: one approach axis, from the centroid out through the middle finger's contacts, and
-  the candidates differ by their roll about it.
+the initial hands with it. The thumb contacts oppose the other fingers' contacts along
+o = c_fingers − c_thumb. Candidate palms approach from directions a_k perpendicular to o, spread
+evenly around it, starting from o × s (s: index → pinky contacts); a hand coming from any of them
+can pinch across o. A map without thumb and another finger (or with the two on top of each other)
+has no such axis: then there is one approach axis, from the centroid out through the middle
+finger's contacts, and the candidates differ by their roll about it.
 
 Each candidate's palm faces −a, rolled so the thumb points towards the thumb's contacts, and is
 translated so that its middle-finger region sits over the middle-finger contacts, ``offset``
@@ -23,8 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hand.limits import palmar_normal
-
-STRATEGIES = ("opposition", "rolls")
 
 
 @dataclass(frozen=True)
@@ -67,11 +63,11 @@ def _centroid(points: np.ndarray, labels: np.ndarray, classes) -> np.ndarray | N
     return points[sel].mean(0) if sel.any() else None
 
 
-def approach_axes(points: np.ndarray, labels: np.ndarray, directions: int, strategy: str) -> np.ndarray:
+def approach_axes(points: np.ndarray, labels: np.ndarray, directions: int) -> np.ndarray:
     """(directions, 3) unit approach axes (pointing from the object towards where the palm starts)."""
     thumb = _centroid(points, labels, [1])
     fingers = _centroid(points, labels, [2, 3, 4, 5])
-    if strategy == "opposition" and thumb is not None and fingers is not None:
+    if thumb is not None and fingers is not None:
         o = fingers - thumb
         if np.linalg.norm(o) > 1e-4:
             o = _unit(o)
@@ -84,7 +80,7 @@ def approach_axes(points: np.ndarray, labels: np.ndarray, directions: int, strat
                 s = next(v - (v @ o) * o for v in vt if np.linalg.norm(v - (v @ o) * o) > 0.3)
             a0 = _unit(np.cross(o, _unit(s)))
             return np.stack([_about(o, 2 * np.pi * k / directions) @ a0 for k in range(directions)])
-    # rolls (or the fallback): one axis through the middle finger's contacts
+    # no opposition axis: one axis through the middle finger's contacts, the candidates rolled about it
     scale = np.sqrt((points**2).sum(1).mean())
     a = None
     for classes in ([3], [1, 2, 3, 4, 5]):
@@ -107,14 +103,11 @@ def initial_hands(
     thumb_tip: int,
     directions: int,
     offset_m: float,
-    strategy: str = "opposition",
 ) -> InitialHands:
     """points: (N, 3) internal frame, metres; labels: (N,); rest_vertices: (V, 3) and rest_joints:
     (16, 3) of the articulated pregrasp hand in the model frame; middle_region: vertex ids of the
     middle finger region; thumb_tip: the thumb's tip vertex id."""
-    if strategy not in STRATEGIES:
-        raise ValueError(f"unknown initialisation strategy {strategy!r}; expected one of {STRATEGIES}")
-    axes = approach_axes(points, labels, directions, strategy)
+    axes = approach_axes(points, labels, directions)
     same_axis = bool(np.allclose(axes, axes[0]))
     n_palm = palmar_normal(rest_joints)
     pivot = rest_joints[[0, 1, 4, 7, 10]].mean(0)

@@ -154,7 +154,6 @@ def build_problem(
             int(asset.tip_vertex_ids[FINGERS.index("thumb")]),
             directions,
             config.approach_offset_m,
-            config.init_strategy,
         )
 
     init = place(config.directions) if scene is None else _free_start(place, config.directions, rest, scene)

@@ -89,7 +89,6 @@ def test_contact_map_errors():
         (dict(iterations=0), "iterations"),
         (dict(directions=0), "directions"),
         (dict(drop_p=1.0), "drop_p"),
-        (dict(init_strategy="random"), "init_strategy"),
     ],
 )
 def test_config_errors(kw, field):
