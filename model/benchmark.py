@@ -48,9 +48,7 @@ class Variant:
     chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
     variant whose runs are pooled (shared with that row when both run); by_default: whether a run
     without --variants includes it; view: what the grasp is made from (:data:`VIEWS`), always
-    scored against the whole mesh; seen_contacts: with a camera, the map is drawn on the seen
-    points alone and no finger goes to the guessed back (the service reads the cloud with its
-    back and may), a comparison row."""
+    scored against the whole mesh."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
@@ -60,7 +58,6 @@ class Variant:
     of: str | None = None
     by_default: bool = True
     view: str = "full"
-    seen_contacts: bool = False
 
 
 #: What a grasp can be made from: the whole surface; one random camera's view without telling
@@ -96,9 +93,6 @@ VARIANTS: dict[str, Variant] = {
     ),
     "partial view + camera (DCoG answer)": Variant(
         "cvae", view="partial camera", answer="dcog", of="partial view + camera", by_default=False
-    ),
-    "partial view + camera (contacts on the seen points only)": Variant(
-        "cvae", view="partial camera", by_default=False, seen_contacts=True
     ),
     "on a table (plane given)": Variant("cvae", view="table", by_default=False),
     "whole + 5 % strays": Variant("cvae", view="full strays", by_default=False),
@@ -346,8 +340,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
             if labels is None:
                 t0 = time.perf_counter()
-                back = not VARIANTS[name].seen_contacts
-                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene, back_contacts=back)
+                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
                 grasps[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
                 return grasps[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)

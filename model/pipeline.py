@@ -354,27 +354,18 @@ class GraspPipeline:
         temperature: float,
         allowed: np.ndarray | None,
         seen: int | None = None,
-        back_contacts: bool = True,
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
         labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
         seen: the cloud's first ``seen`` points are what a camera saw and the rest its guessed
         back, or None for a whole cloud. A view's maps come from the view CVAE, if loaded, and
-        read the back too unless ``back_contacts`` is False: then they are drawn on the seen
-        points alone and the back gets none. On the 78 validation cases
-        (bench/results/partial_views_v3) contacts on the back guessed along each ray gave 79.5 %
-        protocol success against 67.9 % on the seen points alone (+11.5, −2 to +25)."""
+        read the back too, so fingers may go to the guessed back: on the 78 validation cases
+        (bench/results/partial_views_v3) that gave 79.5 % protocol success against 67.9 % with
+        the maps drawn on the seen points alone (+11.5, −2 to +25)."""
         if seen is None:
             return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, self.cvae)
         net = self.view_cvae if self.view_cvae is not None else self.cvae
-        if back_contacts:
-            return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, net)
-        sub = None if allowed is None else allowed[:seen]
-        labels, used, notes = self._draw_on(
-            cloud[:seen], units, n_samples, seed, source, finger_weights, temperature, sub, net
-        )
-        back = np.zeros((len(labels), len(cloud) - seen), dtype=labels.dtype)
-        return np.concatenate([labels, back], axis=1), used, notes
+        return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, net)
 
     def _draw_on(
         self,
@@ -425,7 +416,6 @@ class GraspPipeline:
         remove_outliers: bool = True,
         contact_region: PointRegion | None = None,
         avoid_region: PointRegion | None = None,
-        back_contacts: bool = True,
     ) -> GraspResult:
         """One DCoG run of the right hand: the given map, or one sampled from ``source`` ('cvae',
         'geometric', or 'auto': the default for the kind of input, :mod:`model.map_choice`) with
@@ -439,10 +429,9 @@ class GraspPipeline:
         left out unless ``remove_outliers`` is False. contact_region: a drawn map gives fingers
         points inside it only; avoid_region: none inside it, and E_scene keeps every hand vertex
         :data:`~model.contact.regions.AVOID_CLEARANCE_M` from its points
-        (:mod:`model.contact.regions`); back_contacts: with a camera, a drawn map reads the cloud
-        with its guessed back and may put fingers on it (False: the seen points alone, by the
-        view CVAE if one is loaded). The map in the result keeps one label per input point (0
-        at outliers); ``result.cloud`` is what DCoG ran on when that is not the input."""
+        (:mod:`model.contact.regions`). With a camera, a drawn map reads the cloud with its
+        guessed back and may put fingers on it. The map in the result keeps one label per input
+        point (0 at outliers); ``result.cloud`` is what DCoG ran on when that is not the input."""
         config = config or DCoGConfig()
         notes = list(self.notes)
         kept, clean_notes = kept_points(points, units, remove_outliers)
@@ -466,9 +455,7 @@ class GraspPipeline:
             allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
             seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
-            draws, map_source, more = self._draw(
-                pts, units, 1, config.seed, source, fw, 1.0, allowed, seen, back_contacts
-            )
+            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, seen)
             labels = draws[0]
             notes += more
         else:
