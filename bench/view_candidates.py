@@ -187,7 +187,6 @@ def main() -> None:
         workers=args.workers,
         threads=1,
         seed=args.seed,
-        view_cvae_weights=None,
         dcog=DCoGConfig(seed=args.seed),
     )
     cases = [BenchmarkCase(o, s) for o, s in load_case_list(args.cases)]

@@ -91,7 +91,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
-    cfg = BenchmarkConfig(variants=(ROW,), workers=args.workers, threads=1, view_cvae_weights=None)
+    cfg = BenchmarkConfig(variants=(ROW,), workers=args.workers, threads=1)
     cases = [BenchmarkCase(o, s) for o, s in load_case_list(args.cases)]
     bar = tqdm(total=len(cases), desc="grasps", unit="case")
     records = run_benchmark(cases, cfg, progress=lambda done, total: bar.update(done - bar.n))

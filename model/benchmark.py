@@ -105,14 +105,13 @@ DEFAULT_VARIANTS = tuple(name for name, v in VARIANTS.items() if v.samples == 1 
 @dataclass(frozen=True)
 class BenchmarkConfig:
     """limit: how many cases; variants: names from VARIANTS; points: samples per object; seed:
-    sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads);
-    pictures: how many grasps of the first variant to draw; cvae_weights / classifier_weights:
-    'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
-    classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
-    the classifier of views with a camera (None, or 'shipped' where none is shipped:
-    cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
-    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', a fitted sphere,
-    cylinder or box stands in for it where one explains the view, 'off' none
+    sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads); pictures:
+    how many grasps of the first variant to draw; cvae_weights / classifier_weights: 'shipped' (the
+    package's), a path, or None (no CVAE: only geometric and held-out maps; no classifier: E_net off
+    in every row); view_classifier_weights: the classifier of views with a camera (None, or
+    'shipped' where none is shipped: classifier_weights'); completion_weights: the guess of a camera
+    view's unseen back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', a
+    fitted sphere, cylinder or box stands in for it where one explains the view, 'off' none
     (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20
@@ -127,7 +126,6 @@ class BenchmarkConfig:
     hand_model: str = "builtin"
     cvae_weights: str | None = "shipped"
     classifier_weights: str | None = "shipped"
-    view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
     completion_weights: str | None = "shipped"
     shape_prior: str = DEFAULT_SHAPE_PRIOR
@@ -244,7 +242,6 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
         asset,
         cfg.cvae_weights,
         cfg.classifier_weights,
-        view_cvae=cfg.view_cvae_weights,
         view_classifier=cfg.view_classifier_weights,
         completion=cfg.completion_weights,
         shape_prior=cfg.shape_prior,
@@ -676,8 +673,7 @@ def report_markdown(
         "",
         f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
-        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
-        f"(camera views: `{cfg.view_cvae_weights}`), "
+        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
         f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
         f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`"
         f"{shape_prior_words(cfg.shape_prior)}; "
@@ -793,7 +789,6 @@ def write_outputs(
             "threads": cfg.threads,
             "hand_model": cfg.hand_model,
             "cvae_weights": cfg.cvae_weights,
-            "view_cvae_weights": cfg.view_cvae_weights,
             "view_classifier_weights": cfg.view_classifier_weights,
             "completion_weights": cfg.completion_weights,
             "shape_prior": cfg.shape_prior,

@@ -163,7 +163,6 @@ class GraspPipeline:
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
-        view_cvae: ContactCVAE | None = None,
         view_classifier: TrainedClassifier | None = None,
         completion: BackGuess | None = None,
     ):
@@ -180,8 +179,6 @@ class GraspPipeline:
         self.layer = HandLayer(asset, dtype=dtype).to(device)
         self.regions = hand_regions(asset)
         self.cvae = None if cvae is None else cvae.to(device).eval()
-        #: The CVAE for one-sided clouds seen from a known camera, or None.
-        self.view_cvae = None if view_cvae is None else view_cvae.to(device).eval()
         self.notes: list[str] = []
         self.classifier = self._for_this_hand(classifier, device)
         #: The classifier for one-sided clouds seen from a known camera, or None (the classifier's).
@@ -221,22 +218,20 @@ class GraspPipeline:
         device: str = "cpu",
         dtype: torch.dtype = torch.float32,
         left: HandAsset | None = None,
-        view_cvae: str | Path | None = "shipped",
         view_classifier: str | Path | None = "shipped",
         completion: str | Path | None = "shipped",
         shape_prior: str = DEFAULT_SHAPE_PRIOR,
     ) -> GraspPipeline:
-        """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path,
-        or 'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's
-        answers), view_cvae and view_classifier (maps and scores of one-sided clouds seen from a
-        known camera; None, or 'shipped' where none is shipped: the cvae's and the
-        classifier's), completion (the guess of such a cloud's unseen back; None, or 'shipped'
-        where none is shipped: the rim-sphere guess); left: a left hand of its own (a user's
-        MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: 'rays', a sphere, cylinder or
-        box fitted to such a cloud stands in for its back where one explains it (the rays' exits
-        from it), the completion elsewhere, and the hand keeps out of all of it
-        (:mod:`model.completion.shape_prior`); 'off': the completion alone. Raises
-        the loaders' InputError for a missing or bad file or shape_prior."""
+        """The pipeline of a hand and its weights files, each 'shipped' (this package's), a path, or
+        'none' / None: cvae (None: geometric maps), classifier (None: no E_net, DCoG's answers),
+        view_classifier (scores of one-sided clouds seen from a known camera; None, or 'shipped'
+        where none is shipped: the classifier's), completion (the guess of such a cloud's unseen
+        back; None, or 'shipped' where none is shipped: the rim-sphere guess); left: a left hand of
+        its own (a user's MANO_LEFT.pkl), or None for ``hand`` mirrored; shape_prior: 'rays', a
+        sphere, cylinder or box fitted to such a cloud stands in for its back where one explains it
+        (the rays' exits from it), the completion elsewhere, and the hand keeps out of all of it
+        (:mod:`model.completion.shape_prior`); 'off': the completion alone. Raises the loaders'
+        InputError for a missing or bad file or shape_prior."""
         loaded: dict[str, object] = {}
         weights = []
         parts = (
@@ -244,8 +239,6 @@ class GraspPipeline:
             ("classifier", classifier, load_classifier),
             ("completion", completion, LearnedCompletion.load),
         )
-        if cvae is not None and cvae != "none":
-            parts += (("cvae_view", view_cvae, load_cvae),)
         if classifier is not None and classifier != "none":
             parts += (("classifier_view", view_classifier, load_classifier),)
         for part, spec, load in parts:
@@ -262,7 +255,6 @@ class GraspPipeline:
             device=device,
             dtype=dtype,
             left=left,
-            view_cvae=loaded.get("cvae_view"),
             view_classifier=loaded.get("classifier_view"),
             completion=with_shape_prior(loaded.get("completion"), shape_prior),
         )
@@ -285,7 +277,6 @@ class GraspPipeline:
                 self.classifier,
                 device=self.device,
                 dtype=self._dtype,
-                view_cvae=self.view_cvae,
                 view_classifier=self.view_classifier,
                 completion=self.completion,
             )
@@ -337,10 +328,7 @@ class GraspPipeline:
             cloud,
             unit_scale(units),
         )
-        seen = int(kept.sum()) if scene.camera is not None else None
-        labels, used, more = self._draw(
-            cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, seen
-        )
+        labels, used, more = self._draw(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed)
         return ContactMaps(_spread(labels[:, : int(kept.sum())], kept), used, seed, notes + more)
 
     def _draw(
@@ -353,33 +341,13 @@ class GraspPipeline:
         finger_weights: tuple[float, ...],
         temperature: float,
         allowed: np.ndarray | None,
-        seen: int | None = None,
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
-        labels, the source used, notes); allowed: (M,) the points fingers may get, or None;
-        seen: the cloud's first ``seen`` points are what a camera saw and the rest its guessed
-        back, or None for a whole cloud. A view's maps come from the view CVAE, if loaded, and
-        read the back too, so fingers may go to the guessed back: on the 78 validation cases
-        (bench/results/partial_views_v3) that gave 79.5 % protocol success against 67.9 % with
-        the maps drawn on the seen points alone (+11.5, −2 to +25)."""
-        if seen is None:
-            return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, self.cvae)
-        net = self.view_cvae if self.view_cvae is not None else self.cvae
-        return self._draw_on(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed, net)
-
-    def _draw_on(
-        self,
-        cloud: np.ndarray,
-        units: str,
-        n_samples: int,
-        seed: int,
-        source: str,
-        finger_weights: tuple[float, ...],
-        temperature: float,
-        allowed: np.ndarray | None,
-        net: ContactCVAE | None,
-    ) -> tuple[np.ndarray, str, list[str]]:
-        """_draw's maps on the whole of ``cloud``, from ``net`` (None: the geometric proposer)."""
+        labels, the source used, notes); allowed: (M,) the points fingers may get, or None. A
+        view's cloud holds its guessed back, and the map reads it, so fingers may go there: on the
+        78 validation cases (bench/results/partial_views_v3) that gave 79.5 % protocol success
+        against 67.9 % with the maps drawn on the seen points alone (+11.5, −2 to +25)."""
+        net = self.cvae
         pts, _ = validate_cloud(cloud, units)
         notes = size_notes(object_size(pts))
         if source == "geometric" or net is None:
@@ -453,9 +421,8 @@ class GraspPipeline:
             source, chosen = resolve_source(source, scene.camera is not None, scene.support_plane is not None)
             notes += chosen
             allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
-            seen = None if scene.seen is None else len(scene.seen)
             fw = config.finger_weights
-            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed, seen)
+            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed)
             labels = draws[0]
             notes += more
         else:

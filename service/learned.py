@@ -18,7 +18,6 @@ def load_pipeline(settings: Settings) -> GraspPipeline:
         settings.classifier_weights,
         device=settings.device,
         left=cached_hand_asset(settings.mano_left_model, "left") if settings.mano_left_model else None,
-        view_cvae=settings.view_cvae_weights,
         view_classifier=settings.view_classifier_weights,
         completion=settings.completion_weights,
         shape_prior=settings.shape_prior,

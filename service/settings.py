@@ -38,9 +38,6 @@ class Settings(BaseSettings):
     cvae_weights: str = "shipped"
     #: Grasp-classifier weights behind E_net: "shipped", a path, or "none" (E_net off).
     classifier_weights: str = "shipped"
-    #: CVAE weights for one-sided clouds with a camera: "shipped" (if the package has them), a path,
-    #: or "none" (the CVAE's maps).
-    view_cvae_weights: str = "shipped"
     #: Classifier weights for one-sided clouds with a camera: "shipped" (if the package has them),
     #: a path, or "none" (the classifier's).
     view_classifier_weights: str = "shipped"

@@ -135,9 +135,7 @@ def _init_worker(hand_model: str, threads: int, cvae_weights: str | None = None,
         from ..pipeline import GraspPipeline
 
         # The rim-sphere back, as completed_view makes it: the logged runs replay on that cloud.
-        pipe = GraspPipeline.from_weights(
-            asset, cvae_weights, "shipped", view_cvae=cvae_weights, completion=None, shape_prior="off"
-        )
+        pipe = GraspPipeline.from_weights(asset, cvae_weights, "shipped", completion=None, shape_prior="off")
         _STATE.update(pipeline=pipe)
     elif cvae_weights is not None:
         from ..cvae.weights import load_weights

@@ -10,18 +10,17 @@ from pathlib import Path
 from ..errors import InputError
 
 WEIGHTS_DIR = Path(__file__).parent
-#: cvae_view / classifier_view: the CVAE and the classifier for one-sided clouds seen from a known
-#: camera (completed along its rays), optional: without them those clouds get the whole-cloud ones.
+#: classifier_view: the classifier for one-sided clouds seen from a known camera (completed along
+#: its rays), optional: without it those clouds get the whole-cloud one.
 #: completion: the network that guesses such a cloud's unseen back, optional: without it the
 #: rim-sphere guess (model.dcog.occlusion.back_depths).
 SHIPPED = {
     "cvae": "cvae.pt",
     "classifier": "classifier.pt",
-    "cvae_view": "cvae_view.pt",
     "classifier_view": "classifier_view.pt",
     "completion": "completion.pt",
 }
-OPTIONAL = ("cvae_view", "classifier_view", "completion")
+OPTIONAL = ("classifier_view", "completion")
 
 
 @dataclass(frozen=True)

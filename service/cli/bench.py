@@ -43,11 +43,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
     g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
     g.add_argument(
-        "--view-cvae",
-        default="shipped",
-        help="CVAE weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' (the CVAE's)",
-    )
-    g.add_argument(
         "--view-classifier",
         default="shipped",
         help="classifier weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' "
@@ -191,7 +186,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog=dcog,
         cvae_weights=cvae,
         classifier_weights=weights(args.classifier),
-        view_cvae_weights=weights(args.view_cvae),
         view_classifier_weights=weights(args.view_classifier),
         completion_weights=weights(args.completion),
         **({} if args.shape_prior is None else {"shape_prior": args.shape_prior}),

@@ -250,7 +250,6 @@ def test_a_camera_row_counts_the_fingers_on_the_cloud_dcog_read(tmp_path):
         threads=1,
         cvae_weights=str(weights),
         classifier_weights=None,
-        view_cvae_weights=None,
         completion_weights=None,
     )
     (rec,) = run_benchmark([BenchmarkCase("prim/box_090x054x036mm", seed=5)], cfg)

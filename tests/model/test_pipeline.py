@@ -170,7 +170,7 @@ def test_from_weights_is_the_one_constructor(asset, tmp_path):
     shipped = GraspPipeline.from_weights(asset)
     assert shipped.cvae is not None and shipped.classifier is not None
     assert [w.part for w in shipped.weights] == ["cvae", "classifier", "completion", "classifier_view"]
-    assert shipped.view_classifier is not None and shipped.view_cvae is None and shipped.completion is not None
+    assert shipped.view_classifier is not None and shipped.completion is not None
     assert all(len(w.sha256) == 16 and w.parameters > 1000 and w.source == "shipped" for w in shipped.weights)
     # the learned back serves geometric maps too; each part is turned off on its own
     geometric = GraspPipeline.from_weights(asset, None, "none")
@@ -264,25 +264,17 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
     assert e.value.field == "shape_prior"
 
 
-def test_a_view_cvae_draws_the_maps_of_one_sided_clouds(asset, cloud):
-    """With a camera the maps come from the view CVAE (on the cloud with its guessed back), in
-    contact_maps and in a run alike; whole clouds keep the whole-cloud CVAE."""
-    whole, view = _cvae(0), _cvae(1)
-    pipe = GraspPipeline(asset, whole, view_cvae=view)
-    only_view = GraspPipeline(asset, view)
+def test_a_camera_views_maps_are_drawn_on_the_cloud_with_its_guessed_back(asset, cloud):
+    """With a camera the CVAE reads the seen points with their guessed back, in contact_maps and in
+    a run alike."""
+    from model.dcog.scene import Scene
+
+    pipe = GraspPipeline(asset, _cvae(1))
     seen = cloud[cloud[:, 1] < cloud[:, 1].mean()]
     camera = seen.mean(0) + [0.0, -0.4, 0.1]
     a = pipe.contact_maps(seen, n_samples=2, seed=4, camera=camera).labels
-    np.testing.assert_array_equal(a, only_view.contact_maps(seen, n_samples=2, seed=4, camera=camera).labels)
-    np.testing.assert_array_equal(
-        pipe.contact_maps(cloud, n_samples=2, seed=4).labels,
-        GraspPipeline(asset, whole).contact_maps(cloud, n_samples=2, seed=4).labels,
-    )
-    assert not np.array_equal(
-        a, GraspPipeline(asset, whole).contact_maps(seen, n_samples=2, seed=4, camera=camera).labels
-    )
-    from model.dcog.scene import Scene
-
+    assert a.shape == (2, len(seen))
+    assert not np.array_equal(a, pipe.contact_maps(seen, n_samples=2, seed=4).labels)  # the back is read too
     res = pipe.run(seen, config=DCoGConfig(iterations=2, directions=1, seed=4), scene=Scene.of(camera=camera))
     np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(seen, seed=4, camera=camera).labels[0])
 
