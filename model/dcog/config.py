@@ -12,24 +12,26 @@ PAPER_NET_WEIGHT = 0.6
 
 @dataclass(frozen=True)
 class EnergyWeights:
-    """The paper's λ values (Section IV-A) plus the joint-limit term, which the paper does not have,
-    except λ_net, 0 by default.
+    """The λ weights of DCoG's total energy (:func:`model.dcog.energies.total_energy`), each a
+    dimensionless factor on its term; 0 removes the term (the paper's Table 2 ablations):
 
-    E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
-        + scene·E_scene
-    E_limit is the anatomy prior: joint angles outside their range of motion
-    plus ``collision`` times the overlap of one part of the hand with another
-    (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With ``limit`` > 0
-    every step also projects the joints into their range, so a limit is never exceeded.
-    Setting a weight to 0 removes that term (the ablations of Table 2). E_scene (ours) keeps the
-    hand above a support plane and out of the space behind a camera's visible surface
-    (:mod:`model.dcog.scene`); it is 0 for a cloud given without either.
+        E = i·dis·E_dis + (i_s − i + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen
+            + limit·E_limit + scene·E_scene,  i = 1 … i_s
 
-    E_net is off by default because the benchmark says it does not pay: on the 78 validation cases
-    the shipped classifier as E_net cost the CVAE's grasps 12.8 points of six-direction strict
-    success (paired 95 % interval −24 to −2), and the classifier before it changed nothing
-    measurable, at about 7 % of a run's time. The classifier ranks best-of-n instead
+    dis (0.5), dct (0.8), dcf (0.6), dc (1.0), pen (10): the paper's λ (Section IV-A) for the
+    fingertips' distance to their contacts, the tips' and the finger regions' directions towards
+    the object, and the object points inside the hand.
+    net (0): λ_net on E_net, the grasp classifier's −log p. Off: as a pull during the run it
+    lowered strict success, so the classifier chooses among the finished hands instead
     (:mod:`model.ranking`); ``net=PAPER_NET_WEIGHT`` is the paper's setting.
+    limit (10): the anatomy prior E_limit (not in the paper): joint angles past their range of
+    motion (radians²) plus ``collision`` times the overlap of parts of the hand that may not touch
+    (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With limit > 0 every
+    step also projects the joints into their range, so no answer exceeds a limit.
+    collision (1): the self-overlap's factor inside E_limit.
+    scene (10): E_scene (ours): keeps the hand above a support plane, out of the space behind a
+    camera's visible surface and clear of avoid regions (:mod:`model.dcog.scene`); it is 0 for a
+    cloud given without any of them. Same weight as E_pen, whose scale it shares.
     """
 
     dis: float = 0.5
@@ -45,27 +47,35 @@ class EnergyWeights:
 
 @dataclass(frozen=True)
 class DCoGConfig:
-    """Options of one DCoG run.
+    """Options of one DCoG run (history and measurements of the defaults: docs/dcog.md).
 
-    iterations: i_s; directions: initial palm directions optimized as one batch; drop_p: the
-    probability of Drop(·, p); lr: Adam's learning rate for pose (rad), rotation (rad) and
-    translation (m); finger_weights: per-finger factors on E_dis (thumb, index, middle, ring,
-    pinky), 0 removes a finger from E_dis (determinable generation); approach_offset_m: how far
-    beyond the object (along the approach axis) the middle finger region starts; pen_threshold:
-    the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
-    random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
-    many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
-    classifier) is evaluated every this many iterations and replaced by its linearisation about
-    that point in between, so its gradient pulls every step (1: exact every step; one classifier
-    pass costs about as much as a whole iteration, see ``bench/dcog_speed.py``). The defaults, 10
-    and 20, are twice the spacing first used (5, 10), 13 % faster, and within that setting's
-    intervals on the unbiased benchmark (docs/dcog.md);
-    trajectory_every: keep hand vertices every k
-    iterations (0: none); prune: successive halving, (iteration, keep) pairs: after that iteration
-    only the ``keep`` directions with the lowest total energy go on (the others are returned as
-    they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
-    60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
-    3 lowest energies at iteration 60 in 11 (docs/dcog.md);
+    iterations (300): i_s, the Adam steps of the run (the paper's); 1 to 5000.
+    directions (6): initial palm directions, optimised together as one batch (spread by
+    :mod:`model.dcog.initialization`): more starts, more chances that one closes well; 1 to 64.
+    drop_p (0.2): the probability of Drop(·, p), the paper's random dropping of contact-term
+    elements (inverted dropout, :func:`model.dcog.energies.drop`); in [0, 1).
+    lr (0.01): Adam's learning rate, radians for the finger pose and the rotation, metres for the
+    translation.
+    weights (:class:`EnergyWeights`): the λ of each energy term.
+    finger_weights ((1, 1, 1, 1, 1)): dimensionless factors on E_dis per finger (thumb, index,
+    middle, ring, pinky); 0 takes a finger out of E_dis, so that a map can leave fingers free
+    (the paper's determinable generation). Finite, non-negative, not all 0.
+    approach_offset_m (0.015): metres beyond the object's extent, along each approach axis, where
+    the initial hand's middle-finger region starts, so that every start is clear of the object.
+    pen_threshold (0): DCoG's own answer is the candidate with the lowest E_pen above this value
+    (E_pen's units; the paper's rule, Fig. 2); 0 counts any penetration.
+    pen_refresh (10): iterations between E_pen's exact nearest-vertex searches, a walk over the
+    hand mesh in between; the search is E_pen's costliest part (1: exact every step).
+    net_every (20): iterations between evaluations of E_net, which in between is its
+    linearisation about the last one, so that its gradient pulls every step; one classifier pass
+    costs about a whole iteration (1: exact every step).
+    seed (0): seeds Drop and every random choice, so that a run is reproducible.
+    trajectory_every (0): keep every direction's hand vertices every this many iterations, for
+    viewing a run (0: none, nothing kept).
+    prune (((60, 3),)): successive halving, (iteration, keep) pairs in iteration order: after that
+    iteration only the ``keep`` directions with the lowest total energy go on, the others are
+    returned as they were, ranked last. Saves about a quarter of a run's time, and the full run's
+    answer is nearly always among the survivors. () runs every direction to the end.
     """
 
     iterations: int = 300
