@@ -48,9 +48,7 @@ class Variant:
     chosen among its candidates (:func:`model.ranking.choose_answer`); of: the single-sample
     variant whose runs are pooled (shared with that row when both run); by_default: whether a run
     without --variants includes it; view: what the grasp is made from (:data:`VIEWS`), always
-    scored against the whole mesh; seen_contacts: with a camera, the map is drawn on the seen
-    points alone and no finger goes to the guessed back (the service reads the cloud with its
-    back and may), a comparison row."""
+    scored against the whole mesh."""
 
     source: str
     weights: dict[str, float] = field(default_factory=dict)
@@ -60,7 +58,6 @@ class Variant:
     of: str | None = None
     by_default: bool = True
     view: str = "full"
-    seen_contacts: bool = False
 
 
 #: What a grasp can be made from: the whole surface; one random camera's view without telling
@@ -97,9 +94,6 @@ VARIANTS: dict[str, Variant] = {
     "partial view + camera (DCoG answer)": Variant(
         "cvae", view="partial camera", answer="dcog", of="partial view + camera", by_default=False
     ),
-    "partial view + camera (contacts on the seen points only)": Variant(
-        "cvae", view="partial camera", by_default=False, seen_contacts=True
-    ),
     "on a table (plane given)": Variant("cvae", view="table", by_default=False),
     "whole + 5 % strays": Variant("cvae", view="full strays", by_default=False),
 }
@@ -111,15 +105,14 @@ DEFAULT_VARIANTS = tuple(name for name, v in VARIANTS.items() if v.samples == 1 
 @dataclass(frozen=True)
 class BenchmarkConfig:
     """limit: how many cases; variants: names from VARIANTS; points: samples per object; seed:
-    sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads);
-    pictures: how many grasps of the first variant to draw; cvae_weights / classifier_weights:
-    'shipped' (the package's), a path, or None (no CVAE: only geometric and held-out maps; no
-    classifier: E_net off in every row); view_cvae_weights / view_classifier_weights: the CVAE and
-    the classifier of views with a camera (None, or 'shipped' where none is shipped:
-    cvae_weights' / classifier_weights'); completion_weights: the guess of a camera view's unseen
-    back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', 'revolution' or
-    'surface', a fitted sphere, cylinder or box (with 'revolution' a solid of revolution too) stands
-    in for it where one explains the view, 'off' none (:mod:`model.completion.shape_prior`)."""
+    sampling, map and DCoG seed; workers: processes (each with ``threads`` torch threads); pictures:
+    how many grasps of the first variant to draw; cvae_weights / classifier_weights: 'shipped' (the
+    package's), a path, or None (no CVAE: only geometric and held-out maps; no classifier: E_net off
+    in every row); view_classifier_weights: the classifier of views with a camera (None, or
+    'shipped' where none is shipped: classifier_weights'); completion_weights: the guess of a camera
+    view's unseen back ('shipped', a path, or None: the rim-sphere guess); shape_prior: 'rays', a
+    fitted sphere, cylinder or box stands in for it where one explains the view, 'off' none
+    (:mod:`model.completion.shape_prior`)."""
 
     limit: int = 20
     variants: tuple[str, ...] = DEFAULT_VARIANTS
@@ -133,7 +126,6 @@ class BenchmarkConfig:
     hand_model: str = "builtin"
     cvae_weights: str | None = "shipped"
     classifier_weights: str | None = "shipped"
-    view_cvae_weights: str | None = "shipped"
     view_classifier_weights: str | None = "shipped"
     completion_weights: str | None = "shipped"
     shape_prior: str = DEFAULT_SHAPE_PRIOR
@@ -250,7 +242,6 @@ def _init_worker(cfg: BenchmarkConfig) -> None:
         asset,
         cfg.cvae_weights,
         cfg.classifier_weights,
-        view_cvae=cfg.view_cvae_weights,
         view_classifier=cfg.view_classifier_weights,
         completion=cfg.completion_weights,
         shape_prior=cfg.shape_prior,
@@ -346,8 +337,7 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
             dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
             if labels is None:
                 t0 = time.perf_counter()
-                back = not VARIANTS[name].seen_contacts
-                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene, back_contacts=back)
+                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
                 grasps[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
                 return grasps[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
@@ -683,8 +673,7 @@ def report_markdown(
         "",
         f"{n_cases} held-out cases (test-split objects), {cfg.points} points each; "
         f"{d.directions} directions x {d.iterations} iterations; hand model `{cfg.hand_model}`; "
-        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}` "
-        f"(camera views: `{cfg.view_cvae_weights}`), "
+        f"{cfg.workers} worker(s) x {cfg.threads} torch thread(s); CVAE `{cfg.cvae_weights}`, "
         f"classifier `{cfg.classifier_weights}` (camera views: `{cfg.view_classifier_weights}`; "
         f"their unseen back guessed by `{cfg.completion_weights or 'the rim sphere'}`"
         f"{shape_prior_words(cfg.shape_prior)}; "
@@ -800,7 +789,6 @@ def write_outputs(
             "threads": cfg.threads,
             "hand_model": cfg.hand_model,
             "cvae_weights": cfg.cvae_weights,
-            "view_cvae_weights": cfg.view_cvae_weights,
             "view_classifier_weights": cfg.view_classifier_weights,
             "completion_weights": cfg.completion_weights,
             "shape_prior": cfg.shape_prior,

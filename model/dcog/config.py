@@ -12,24 +12,26 @@ PAPER_NET_WEIGHT = 0.6
 
 @dataclass(frozen=True)
 class EnergyWeights:
-    """The paper's λ values (Section IV-A) plus the joint-limit term, which the paper does not have,
-    except λ_net, 0 by default.
+    """The λ weights of DCoG's total energy (:func:`model.dcog.energies.total_energy`), each a
+    dimensionless factor on its term; 0 removes the term (the paper's Table 2 ablations):
 
-    E = i_c·dis·E_dis + (i_s − i_c + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen + limit·E_limit
-        + scene·E_scene
-    E_limit is the anatomy prior: joint angles outside their range of motion
-    plus ``collision`` times the overlap of one part of the hand with another
-    (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With ``limit`` > 0
-    every step also projects the joints into their range, so a limit is never exceeded.
-    Setting a weight to 0 removes that term (the ablations of Table 2). E_scene (ours) keeps the
-    hand above a support plane and out of the space behind a camera's visible surface
-    (:mod:`model.dcog.scene`); it is 0 for a cloud given without either.
+        E = i·dis·E_dis + (i_s − i + 1)·dc·(dct·E_dct + dcf·E_dcf) + net·E_net + pen·E_pen
+            + limit·E_limit + scene·E_scene,  i = 1 … i_s
 
-    E_net is off by default because the benchmark says it does not pay: on the 78 validation cases
-    the shipped classifier as E_net cost the CVAE's grasps 12.8 points of six-direction strict
-    success (paired 95 % interval −24 to −2), and the classifier before it changed nothing
-    measurable, at about 7 % of a run's time. The classifier ranks best-of-n instead
+    dis (0.5), dct (0.8), dcf (0.6), dc (1.0), pen (10): the paper's λ (Section IV-A) for the
+    fingertips' distance to their contacts, the tips' and the finger regions' directions towards
+    the object, and the object points inside the hand.
+    net (0): λ_net on E_net, the grasp classifier's −log p. Off: as a pull during the run it
+    lowered strict success, so the classifier chooses among the finished hands instead
     (:mod:`model.ranking`); ``net=PAPER_NET_WEIGHT`` is the paper's setting.
+    limit (10): the anatomy prior E_limit (not in the paper): joint angles past their range of
+    motion (radians²) plus ``collision`` times the overlap of parts of the hand that may not touch
+    (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With limit > 0 every
+    step also projects the joints into their range, so no answer exceeds a limit.
+    collision (1): the self-overlap's factor inside E_limit.
+    scene (10): E_scene (ours): keeps the hand above a support plane, out of the space behind a
+    camera's visible surface and clear of avoid regions (:mod:`model.dcog.scene`); it is 0 for a
+    cloud given without any of them. Same weight as E_pen, whose scale it shares.
     """
 
     dis: float = 0.5
@@ -45,45 +47,35 @@ class EnergyWeights:
 
 @dataclass(frozen=True)
 class DCoGConfig:
-    """Options of one DCoG run.
+    """Options of one DCoG run (history and measurements of the defaults: docs/dcog.md).
 
-    iterations: i_s; directions: initial palm directions optimized as one batch; drop_p: the
-    probability of Drop(·, p); lr: Adam's learning rate for pose (rad), rotation (rad) and
-    translation (m); finger_weights: per-finger factors on E_dis (thumb, index, middle, ring,
-    pinky), 0 removes a finger from E_dis (determinable generation); approach_offset_m: how far
-    beyond the object (along the approach axis) the middle finger region starts; init_strategy:
-    how the initial palm directions are spread (see :mod:`model.dcog.initialization`); pen_threshold:
-    the answer is the candidate with the lowest E_pen above this; seed: makes Drop and every
-    random choice reproducible; pen_refresh: E_pen's exact nearest-vertex search runs every this
-    many iterations, a walk over the mesh in between (1: exact every step); net_every: E_net (the
-    classifier) is evaluated every this many iterations and replaced by its linearisation about
-    that point in between, so its gradient pulls every step (1: exact every step; one classifier
-    pass costs about as much as a whole iteration, see ``bench/dcog_speed.py``). The defaults, 10
-    and 20, are twice the spacing first used (5, 10), 13 % faster, and within that setting's
-    intervals on the unbiased benchmark (docs/dcog.md);
-    trajectory_every: keep hand vertices every k
-    iterations (0: none); prune: successive halving, (iteration, keep) pairs: after that iteration
-    only the ``keep`` directions with the lowest total energy go on (the others are returned as
-    they were, ranked last); () runs every direction to the end. The default keeps 3 of 6 after
-    60 of 300 iterations: on 12 training-split runs the direction the full run chose was among the
-    3 lowest energies at iteration 60 in 11 (docs/dcog.md);
-    back_margin_m: with a camera, the space DCoG keeps the hand out of reaches this far (metres)
-    past the guessed unseen back along each ray (:class:`model.dcog.occlusion.OcclusionGrid`). 0
-    by default: a back guessed too shallow lets the hand sink into the real one, but a margin
-    leaves the fingers short of it where the guess was right; on the 78 validation views at three
-    seeds 6 and 8 mm raised success by 4-5 points and cost force closure 9-11
-    (bench/results/back_margin_v1);
-    back_spread_k: with a camera and a learned back that can read a view several times turned
-    (:meth:`model.completion.weights.LearnedCompletion.back_spread`), the slab reaches a further
-    ``back_spread_k`` times each ray's spread over those reads: deeper where the guess is unsure.
-    0 by default: k = 2 on the validation views at three seeds raised success 3.4 points (−3 to
-    +10) and cost force closure 8.5 (bench/results/back_spread_v1);
-    release: once the optimisation ends, every candidate's finger joints give back this share of
-    their bend (the pose scaled by 1 − release, toward the flat hand), before the final energies
-    and the support plane's lift: a hand closed onto a guess of the surface presses a little into
-    the real one. 0 by default: on the 78 validation views at two seeds 0.01 raised success 3.2
-    points (−1 to +7) and cost force closure 3.2 (−6 to −0), and on whole clouds it only cost
-    force closure (bench/results/release_v1).
+    iterations (300): i_s, the Adam steps of the run (the paper's); 1 to 5000.
+    directions (6): initial palm directions, optimised together as one batch (spread by
+    :mod:`model.dcog.initialization`): more starts, more chances that one closes well; 1 to 64.
+    drop_p (0.2): the probability of Drop(·, p), the paper's random dropping of contact-term
+    elements (inverted dropout, :func:`model.dcog.energies.drop`); in [0, 1).
+    lr (0.01): Adam's learning rate, radians for the finger pose and the rotation, metres for the
+    translation.
+    weights (:class:`EnergyWeights`): the λ of each energy term.
+    finger_weights ((1, 1, 1, 1, 1)): dimensionless factors on E_dis per finger (thumb, index,
+    middle, ring, pinky); 0 takes a finger out of E_dis, so that a map can leave fingers free
+    (the paper's determinable generation). Finite, non-negative, not all 0.
+    approach_offset_m (0.015): metres beyond the object's extent, along each approach axis, where
+    the initial hand's middle-finger region starts, so that every start is clear of the object.
+    pen_threshold (0): DCoG's own answer is the candidate with the lowest E_pen above this value
+    (E_pen's units; the paper's rule, Fig. 2); 0 counts any penetration.
+    pen_refresh (10): iterations between E_pen's exact nearest-vertex searches, a walk over the
+    hand mesh in between; the search is E_pen's costliest part (1: exact every step).
+    net_every (20): iterations between evaluations of E_net, which in between is its
+    linearisation about the last one, so that its gradient pulls every step; one classifier pass
+    costs about a whole iteration (1: exact every step).
+    seed (0): seeds Drop and every random choice, so that a run is reproducible.
+    trajectory_every (0): keep every direction's hand vertices every this many iterations, for
+    viewing a run (0: none, nothing kept).
+    prune (((60, 3),)): successive halving, (iteration, keep) pairs in iteration order: after that
+    iteration only the ``keep`` directions with the lowest total energy go on, the others are
+    returned as they were, ranked last. Saves about a quarter of a run's time, and the full run's
+    answer is nearly always among the survivors. () runs every direction to the end.
     """
 
     iterations: int = 300
@@ -93,16 +85,12 @@ class DCoGConfig:
     weights: EnergyWeights = field(default_factory=EnergyWeights)
     finger_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 1.0)
     approach_offset_m: float = 0.015
-    init_strategy: str = "opposition"
     pen_threshold: float = 0.0
     pen_refresh: int = 10
     net_every: int = 20
     seed: int = 0
     trajectory_every: int = 0
     prune: tuple[tuple[int, int], ...] = ((60, 3),)
-    back_margin_m: float = 0.0
-    back_spread_k: float = 0.0
-    release: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.iterations <= 5000:
@@ -123,10 +111,6 @@ class DCoGConfig:
             raise InputError(f"finger_weights must be finite and non-negative, got {list(fw)}", field="finger_weights")
         if sum(fw) == 0:
             raise InputError("finger_weights are all zero: at least one finger must pull", field="finger_weights")
-        if self.init_strategy not in ("opposition", "rolls"):
-            raise InputError(
-                f"init_strategy must be 'opposition' or 'rolls', got {self.init_strategy!r}", field="init_strategy"
-            )
         if self.pen_refresh < 1:
             raise InputError("pen_refresh must be >= 1", field="pen_refresh")
         if self.net_every < 1:
@@ -138,14 +122,6 @@ class DCoGConfig:
             raise InputError(f"prune entries must be in iteration order, got {list(self.prune)}", field="prune")
         if self.trajectory_every < 0:
             raise InputError("trajectory_every must be >= 0", field="trajectory_every")
-        if not 0.0 <= self.back_margin_m <= 0.1:
-            raise InputError(
-                f"back_margin_m must be in [0, 0.1] metres, got {self.back_margin_m}", field="back_margin_m"
-            )
-        if not 0.0 <= self.release <= 0.5:
-            raise InputError(f"release must be in [0, 0.5], got {self.release}", field="release")
-        if not 0.0 <= self.back_spread_k <= 10.0:
-            raise InputError(f"back_spread_k must be in [0, 10], got {self.back_spread_k}", field="back_spread_k")
 
     def with_(self, **changes) -> DCoGConfig:
         return replace(self, **changes)

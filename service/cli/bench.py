@@ -43,11 +43,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--cvae", default="shipped", help="CVAE weights: 'shipped', a path, or 'none'")
     g.add_argument("--classifier", default="shipped", help="classifier weights: 'shipped', a path, or 'none'")
     g.add_argument(
-        "--view-cvae",
-        default="shipped",
-        help="CVAE weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' (the CVAE's)",
-    )
-    g.add_argument(
         "--view-classifier",
         default="shipped",
         help="classifier weights for one-sided views with a camera: 'shipped' (if any), a path, or 'none' "
@@ -60,33 +55,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument("--net-every", type=int, default=None, help="E_net every k iterations (default: DCoG's)")
     g.add_argument(
-        "--release",
-        type=float,
-        default=None,
-        help="the share of each finger joint's bend given back once DCoG ends (default: DCoG's)",
-    )
-    g.add_argument(
-        "--back-margin-m",
-        type=float,
-        default=None,
-        help="with a camera, how far past the guessed back the hand is kept out, metres (default: DCoG's)",
-    )
-    g.add_argument(
-        "--back-spread-k",
-        type=float,
-        default=None,
-        help="with a camera and a learned back, the hand is kept out a further k times each ray's spread over "
-        "turned reads (default: DCoG's)",
-    )
-    g.add_argument(
         "--shape-prior",
         nargs="?",
         const="rays",
         default=None,
-        choices=("off", "rays", "revolution", "surface"),
+        choices=("off", "rays"),
         help="with a camera, a sphere, cylinder or box fitted to the view stands in for its back where one explains "
-        "it: the rays' exits from it ('rays', the default of a bare flag; 'revolution': solids of revolution fitted "
-        "too) or its unseen surface ('surface'); 'off': the completion alone (default: the pipeline's)",
+        "it: the rays' exits from it ('rays', the default of a bare flag); 'off': the completion alone (default: "
+        "the pipeline's)",
     )
     g.add_argument("--pictures", type=int, default=6)
     g.set_defaults(func=cmd_bench_grasp)
@@ -199,12 +175,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
     dcog = DCoGConfig(iterations=args.iterations, directions=args.directions, seed=args.seed)
     if args.net_every:
         dcog = dcog.with_(net_every=args.net_every)
-    if args.back_margin_m is not None:
-        dcog = dcog.with_(back_margin_m=args.back_margin_m)
-    if args.back_spread_k is not None:
-        dcog = dcog.with_(back_spread_k=args.back_spread_k)
-    if args.release is not None:
-        dcog = dcog.with_(release=args.release)
     cfg = BenchmarkConfig(
         limit=args.limit or 0,
         variants=variants,
@@ -216,7 +186,6 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         dcog=dcog,
         cvae_weights=cvae,
         classifier_weights=weights(args.classifier),
-        view_cvae_weights=weights(args.view_cvae),
         view_classifier_weights=weights(args.view_classifier),
         completion_weights=weights(args.completion),
         **({} if args.shape_prior is None else {"shape_prior": args.shape_prior}),
