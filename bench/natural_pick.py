@@ -10,7 +10,7 @@ Its summary then compares ways of picking from the same candidates:
 - natural, then hold: the most likely among the candidates the verdict calls natural on the
   object's mesh, the hold head's pick where none is;
 - cloud-natural, then hold: the same with the verdict judged on the cloud alone, as a live run
-  can (:func:`model.ranking.natural_candidates`);
+  can (:func:`model.ranking.first_natural`);
 - opposed, then hold; free, then hold: the same with only thumb opposition, or only
   self-penetration <= 3 mm, as the filter;
 - random: the mean over the candidates; any: whether some candidate would do.
@@ -43,7 +43,7 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
     from model.evaluation.grasp import evaluate_grasp
     from model.evaluation.naturalness import naturalness_from_mano
     from model.pipeline import weights_for_map
-    from model.ranking import candidate_probabilities, natural_candidates
+    from model.ranking import candidate_probabilities, first_natural
 
     pipe, asset = _STATE["pipeline"], _STATE["asset"]
     mesh, pts, _, _ = case_view(BenchmarkCase(object_id, case_seed), cfg, "full")
@@ -54,7 +54,7 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
     survivors = replace(res, candidates=alive)
     p = candidate_probabilities(pipe.classifier, pts, survivors, cfg.dcog.seed, "hold")
     t0 = time.perf_counter()
-    on_cloud = natural_candidates(survivors, asset, pipe.regions, pts)
+    on_cloud = [first_natural(survivors, [i], asset, pipe.regions, pts) is not None for i in range(len(alive))]
     cloud_s = (time.perf_counter() - t0) / len(alive)
     out = []
     for c, prob, cloud_natural in zip(alive, p, on_cloud, strict=True):

@@ -468,9 +468,10 @@ class GraspPipeline:
         """The run with its candidates in ``rule``'s order, with this pipeline's classifier
         (:func:`model.ranking.choose_answer`) -> (run, notes). points: (N, 3), the run's frame
         and units: the caller's cloud, read as the run's own (``run.cloud``) where DCoG ran on
-        it cleaned or completed; a camera view's run is scored by :meth:`judge`'s classifier."""
+        it cleaned or completed; a camera view's run is scored by :meth:`judge`'s classifier.
+        The most likely natural survivor answers (the run posed this pipeline's right hand)."""
         cloud = points if run.cloud is None else run.cloud
-        return choose_answer(run, rule, self.judge(run.seen is not None), cloud, seed)
+        return choose_answer(run, rule, self.judge(run.seen is not None), cloud, seed, (self.asset, self.regions))
 
     def grasp(
         self,

@@ -6,7 +6,10 @@ chooses instead, among the candidates that ran every iteration (successive halvi
 a hand pruned a fifth of the way through is not a finished grasp). On the data engine's validation
 attempts (149 attempts of 78 objects no classifier saw, ``bench/rerank_offline.py``) that pick held
 in all six directions 82.6 % of the time against 75.8 % for DCoG's rule (paired +6.7, 95 %
-interval +0 to +13), with force closure 79.9 % against 69.1 % (+10.7, +3 to +19).
+interval +0 to +13), with force closure 79.9 % against 69.1 % (+10.7, +3 to +19). The survivors
+that the naturalness verdict calls natural, judged on the cloud itself, go first: on one object
+of each family of the real-object train split, two seeds, that raised natural answers by 19 and
+17 points and changed no success rate by more than 3 (``bench/results/natural_pick_v1``).
 
 Among the n runs' answers (:func:`best_of`):
 
@@ -52,27 +55,32 @@ ANSWER_RULES = ("hold", "dcog")
 DEFAULT_ANSWER = "hold"
 
 
-def natural_candidates(result: GraspResult, asset: HandAsset, regions: HandRegions, points: np.ndarray) -> np.ndarray:
-    """(C,) bool: whether :func:`model.evaluation.naturalness.naturalness` calls each candidate
-    natural, judged on the cloud itself. points: (N, 3) the cloud in the result's frame and units;
-    ``asset`` is the right hand the run posed. With no mesh, the nearest cloud point stands for
-    the surface and there are no normals; a finger touches within the verdict's 5 mm or the
-    cloud's median spacing, whichever is larger, so that a sparse cloud of a large box still
-    reads a finger on its face as touching."""
+def first_natural(
+    result: GraspResult, order: Sequence[int], asset: HandAsset, regions: HandRegions, points: np.ndarray
+) -> int | None:
+    """The first of ``order`` (indices into result.candidates) that the naturalness verdict
+    (:func:`model.evaluation.naturalness.naturalness`) calls natural, judged on the cloud itself;
+    None when none is. Candidates are judged in that order and the search stops at the first
+    natural one (about 0.1 s each on one core). points: (N, 3) the cloud in the result's frame and
+    units; ``asset`` is the right hand the run posed. With no mesh, the nearest cloud point stands
+    for the surface and there are no normals; a finger touches within the verdict's 5 mm or the
+    cloud's median spacing, whichever is larger, so that a sparse cloud of a large box still reads
+    a finger on its face as touching."""
     from scipy.spatial import cKDTree
 
     f = result.frame
     cloud = np.asarray(points, dtype=np.float64) * f.scale
     spacing_mm = float(np.median(cKDTree(cloud).query(cloud, k=2)[0][:, 1])) * 1e3
     config = NaturalnessConfig(contact_mm=max(NaturalnessConfig.contact_mm, spacing_mm))
-    out = []
-    for c in result.candidates:
+    for i in order:
+        c = result.candidates[i]
         v = np.asarray(c.vertices, dtype=np.float64) * f.scale
         verdict = naturalness(
             v, vertex_normals(v, asset.faces), np.asarray(c.mano.hand_pose), asset, regions, cloud, None, config
         )
-        out.append(verdict.natural)
-    return np.asarray(out, dtype=bool)
+        if verdict.natural:
+            return int(i)
+    return None
 
 
 def choose_answer(
@@ -85,10 +93,10 @@ def choose_answer(
 ) -> tuple[GraspResult, list[str]]:
     """The run with its candidates re-ranked by ``rule`` -> (result, notes).
 
-    "hold": the survivors (``pruned_at`` None), the natural ones first (:func:`natural_candidates`,
-    when ``hand``, the right hand the run posed and its regions, is given), each group by the hold
-    head's probability, best first, then the pruned ones in DCoG's order; without a classifier
-    with a hold head for this hand, DCoG's order stays and a note says so. "dcog": the result as
+    "hold": the survivors (``pruned_at`` None) by the hold head's probability, best first, except
+    that the most likely natural one answers (:func:`first_natural`, when ``hand``, the right hand
+    the run posed and its regions, is given); then the pruned ones in DCoG's order. Without a
+    classifier with a hold head for this hand, DCoG's order stays and a note says so. "dcog": the result as
     it is. points: (N, 3) the cloud in the result's frame and units."""
     if rule not in ANSWER_RULES:
         raise InputError(f"answer rule must be one of {ANSWER_RULES}, got {rule!r}", "answer")
@@ -102,10 +110,11 @@ def choose_answer(
         return replace(result, answer_rule="hold"), []
     survivors = replace(result, candidates=[result.candidates[i] for i in alive])
     p = candidate_probabilities(classifier, points, survivors, seed, "hold")
-    natural = np.zeros(len(alive), dtype=bool) if hand is None else natural_candidates(survivors, *hand, points)
-    order = [alive[i] for i in np.lexsort((-p, ~natural))] + [
-        i for i, c in enumerate(result.candidates) if c.pruned_at is not None
-    ]
+    likely = [int(i) for i in np.argsort(-p, kind="stable")]
+    answer = None if hand is None else first_natural(survivors, likely, *hand, points)
+    if answer is not None:
+        likely = [answer] + [i for i in likely if i != answer]
+    order = [alive[i] for i in likely] + [i for i, c in enumerate(result.candidates) if c.pruned_at is not None]
     cands = [replace(result.candidates[i], rank=r) for r, i in enumerate(order)]
     return replace(result, candidates=cands, answer_rule="hold"), []
 

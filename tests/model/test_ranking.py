@@ -16,7 +16,7 @@ from model.ranking import (
     candidate_probabilities,
     choose_answer,
     classifier_probabilities,
-    natural_candidates,
+    first_natural,
 )
 
 
@@ -187,10 +187,13 @@ def test_natural_survivors_come_first_whatever_the_hold_head_says(runs):
     for order in ((0, 1), (1, 0)):
         cands = [replace(raw.candidates[k], mano=hands[i][0], vertices=hands[i][1]) for k, i in enumerate(order)]
         run = replace(raw, candidates=cands)
-        flags = natural_candidates(run, pipe.asset, pipe.regions, ball)
-        assert flags.tolist() == [i == 0 for i in order]
+        assert first_natural(run, [0, 1], pipe.asset, pipe.regions, ball) == order.index(0)
+        assert first_natural(run, [order.index(1)], pipe.asset, pipe.regions, ball) is None
         chosen, notes = choose_answer(run, "hold", held, ball, 0, (pipe.asset, pipe.regions))
         assert notes == [] and np.allclose(chosen.best.vertices, v)
+        # The pipeline's own answer step does the same.
+        live, _ = GraspPipeline(pipe.asset, None, held).answer(run, "hold", ball)
+        assert np.allclose(live.best.vertices, v)
     # Without the hand the hold head alone orders them (its own pick, whichever it is).
     p = candidate_probabilities(held, ball, run, 0, "hold")
     alone = choose_answer(run, "hold", held, ball, 0)[0]
