@@ -80,13 +80,15 @@ def main() -> None:
                 continue
             mesh = case_mesh(r["object_id"], r["seed"])
             now = naturalness_from_mano(_mano(r["mano"]), asset, mesh.vertices, mesh.faces, regions=regions)
-            old = r["naturalness"]
+            # The old measure is the deepest sunk skin of either kind; the old verdict also failed
+            # a grasp on it.
+            whole = max(now.self_penetration_mm, now.fold_mm)
             rows[r["variant"]].append(
                 {
                     "case": r["case"],
                     "mano": r["mano"],
-                    "old_natural": bool(old["natural"]),
-                    "old_self_penetration_mm": float(old["self_penetration_mm"]),
+                    "old_natural": bool(now.natural and whole <= now.config.self_penetration_max_mm),
+                    "old_self_penetration_mm": float(whole),
                     "natural": now.natural,
                     "crossing_mm": now.self_penetration_mm,
                     "fold_mm": now.fold_mm,
