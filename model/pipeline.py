@@ -32,14 +32,13 @@ from .cvae.network import ContactCVAE
 from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
 from .dcog.grasp import GraspResult, generate_grasp
-from .dcog.inputs import unit_scale, validate_cloud
+from .dcog.inputs import kept_points, unit_scale, validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .dcog.occlusion import BackGuess
 from .dcog.optimizer import Progress
 from .dcog.scene import Scene
 from .errors import InputError
 from .evaluation.diversity import cluster_diversity, tip_spread
-from .geometry.outliers import outlier_mask
 from .hand.asset import HandAsset
 from .hand.layer import HandLayer
 from .hand.mirror import SIDES, mirror_asset, mirror_points
@@ -73,19 +72,6 @@ class ContactMaps:
     source: str
     seed: int
     notes: list[str] = field(default_factory=list)
-
-
-def kept_points(points: np.ndarray, units: str, remove_outliers: bool = True) -> tuple[np.ndarray, list[str]]:
-    """(N,) bool, the points a cloud is grasped on (all but its statistical outliers, or all), and a
-    note when some are dropped. Raises the cloud checks' InputError first."""
-    validate_cloud(points, units)
-    p = np.asarray(points, dtype=np.float64)
-    if not remove_outliers:
-        return np.ones(len(p), dtype=bool), []
-    out = outlier_mask(p)
-    if not out.any():
-        return ~out, []
-    return ~out, [f"{int(out.sum())} of {len(p)} points were dropped as outliers (far from every other point)"]
 
 
 def _spread(labels: np.ndarray, kept: np.ndarray) -> np.ndarray:

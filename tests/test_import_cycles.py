@@ -129,3 +129,13 @@ def test_model_never_imports_the_service_and_the_sdk_imports_neither():
             assert not [d for d in deps if d.startswith(("service", "bench"))], module
         if module.startswith("graingrasp_client"):
             assert not [d for d in deps if d.startswith(("model", "service", "bench"))], module
+
+
+def test_the_parts_the_pipeline_is_made_of_never_import_it():
+    """The pipeline composes the learned parts, DCoG and the geometry; none of those reaches back
+    up into it (the data engine and the benchmark drive a pipeline, so they may)."""
+    graph = import_graph(project_modules())
+    parts = ("model.completion", "model.dcog", "model.contact", "model.cvae", "model.classifier", "model.hand")
+    for module, deps in graph.items():
+        if module.startswith(parts):
+            assert "model.pipeline" not in deps and "model.ranking" not in deps, module

@@ -50,9 +50,9 @@ def view_example(object_id: str, seed: int, cfg: ViewDataConfig) -> dict[str, np
     view's RMS radius (NaN: a stray or a ray missing the mesh), "noisy": () bool, "scale": () that
     radius, metres}."""
     from ..data.engine import attempt_view, posed_object
+    from ..dcog.inputs import kept_points
     from ..dcog.occlusion import camera_frame
     from ..objects.views import exit_distances
-    from ..pipeline import kept_points
     from .features import view_features
 
     mesh, _, _, _ = posed_object(object_id, seed, cfg.points)

@@ -163,8 +163,8 @@ def attempt_view(mesh, seed: int, points: int):
 def completed_view(points: np.ndarray, camera: np.ndarray) -> np.ndarray:
     """points: (N, 3) what a camera at camera (3,) saw, metres -> (M, 3) the cloud a camera view's
     run grasps: the points that are not statistical outliers, then their guessed back."""
+    from ..dcog.inputs import kept_points
     from ..dcog.scene import Scene
-    from ..pipeline import kept_points
 
     kept, _ = kept_points(points, "m")
     return Scene.of(camera=camera).completed(np.asarray(points, dtype=np.float64)[kept])[0]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.outliers import outlier_mask
 from ..hand.topology import FINGERS
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -111,3 +112,16 @@ def validate_contact_map(labels: np.ndarray, num_points: int, finger_weights: tu
             field="contact_map",
         )
     return lab
+
+
+def kept_points(points: np.ndarray, units: str, remove_outliers: bool = True) -> tuple[np.ndarray, list[str]]:
+    """(N,) bool, the points a cloud is grasped on (all but its statistical outliers, or all), and a
+    note when some are dropped. Raises the cloud checks' InputError first."""
+    validate_cloud(points, units)
+    p = np.asarray(points, dtype=np.float64)
+    if not remove_outliers:
+        return np.ones(len(p), dtype=bool), []
+    out = outlier_mask(p)
+    if not out.any():
+        return ~out, []
+    return ~out, [f"{int(out.sum())} of {len(p)} points were dropped as outliers (far from every other point)"]
