@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 from service_latency import _pcts, _post, serve, throughput
 
-from service.harness import CeleryWorker, RedisServer, ServiceProcess
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests.harness
+from tests.harness import CeleryWorker, RedisServer, ServiceProcess  # noqa: E402
 
 
 def sequential(svc: ServiceProcess, clouds, iterations: int, n: int) -> dict:

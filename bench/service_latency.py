@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from service.harness import ServiceProcess
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests.harness
+from tests.harness import ServiceProcess  # noqa: E402
 
 
 def _post(url: str, body: dict, timeout: float = 900) -> tuple[int, dict]:

@@ -40,7 +40,8 @@ from pathlib import Path
 import numpy as np
 from service_latency import direct_times, serve
 
-from service.harness import CeleryWorker, RedisServer, ServiceProcess
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: tests.harness
+from tests.harness import CeleryWorker, RedisServer, ServiceProcess  # noqa: E402
 
 JOB = {"iterations": 100, "directions": 6}
 

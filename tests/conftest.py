@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from service.harness import REPO, free_port, graingrasp_cmd
+from tests.harness import REPO, free_port, graingrasp_cmd
 
 
 def run_cli(*args: str, env: dict | None = None, timeout: float = 120) -> subprocess.CompletedProcess:

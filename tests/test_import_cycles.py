@@ -12,7 +12,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from service.harness import REPO
+from tests.harness import REPO
 
 ROOTS = {
     "model": REPO / "model",

@@ -34,7 +34,7 @@ from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
 from graingrasp_client.inputs import depth_input, options_body
 
-from service.harness import ServiceProcess, http_json
+from tests.harness import ServiceProcess, http_json
 
 SMALL = {"iterations": 30, "directions": 2}
 LONG = {"iterations": 2000, "directions": 6}

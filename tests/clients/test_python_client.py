@@ -29,7 +29,7 @@ from graingrasp_client import (
 )
 from graingrasp_client.inputs import options_body
 
-from service.harness import REPO, ServiceProcess
+from tests.harness import REPO, ServiceProcess
 
 SMALL = {"iterations": 30, "directions": 2}
 LONG = {"iterations": 2000, "directions": 6}

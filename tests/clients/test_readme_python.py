@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import trimesh
 
-from service.harness import REPO
+from tests.harness import REPO
 
 
 def _quickstart() -> str:

@@ -22,8 +22,8 @@ import pytest
 import yaml
 
 from model.weights import shipped_weights
-from service.harness import REPO, RedisServer, free_port, http_json
 from service.settings import Settings
+from tests.harness import REPO, RedisServer, free_port, http_json
 from tests.system_tools import require
 
 DOCKERFILE = (REPO / "Dockerfile").read_text()

@@ -1,4 +1,4 @@
-"""Real service processes for the tests (:mod:`service.harness`, shared with the benchmarks):
+"""Real service processes for the tests (:mod:`tests.harness`, shared with the benchmarks):
 `graingrasp serve` on free ports with its own job store, and for the Celery backend a redis-server
 and `graingrasp worker` of the test's own."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from service.harness import CeleryWorker, RedisServer, ServiceProcess
+from tests.harness import CeleryWorker, RedisServer, ServiceProcess
 from tests.system_tools import require
 
 

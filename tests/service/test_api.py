@@ -14,7 +14,7 @@ import trimesh
 
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
-from service.harness import ServiceProcess, http_json
+from tests.harness import ServiceProcess, http_json
 
 SMALL = {"iterations": 30, "directions": 2}
 

@@ -9,7 +9,7 @@ import pytest
 
 from model.hand.asset import load_hand_asset
 from model.weights import shipped_weights
-from service.harness import REPO, graingrasp_cmd
+from tests.harness import REPO, graingrasp_cmd
 
 NO_STATE = ["serve", "--grpc-port", "0", "--job-store", ":memory:"]
 

@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from service.harness import ServiceProcess, http_json
+from tests.harness import ServiceProcess, http_json
 from tests.service.test_api import multipart, npy_bytes
 
 MAX_POINTS = 2000

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from service.harness import CeleryWorker, RedisServer, http_json
+from tests.harness import CeleryWorker, RedisServer, http_json
 from tests.service.test_jobs import LONG, SHORT, job, running_with_progress, submit, until
 from tests.system_tools import require
 

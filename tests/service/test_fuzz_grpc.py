@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
-from service.harness import http_json
+from tests.harness import http_json
 from tests.service.conftest import service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))

@@ -19,7 +19,7 @@ from model.hand.topology import FINGERS
 from service.grpc import generate
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
-from service.harness import http_json
+from tests.harness import http_json
 
 SMALL = {"iterations": 30, "directions": 2}
 #: A job that would run for minutes: only ever cancelled.

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from service.harness import http_json
+from tests.harness import http_json
 
 #: Long enough to be caught running, and never finished by a test: four maps' runs of six directions,
 #: minutes on one core here and still over a minute on a host several times faster (one map's run

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import trimesh
 
-from service.harness import REPO
+from tests.harness import REPO
 
 README = (REPO / "README.md").read_text()
 

@@ -1,8 +1,8 @@
 """Settings: environment parsing, the thread share, and docs that list every setting."""
 
 from model.compute import DCOG_THREADS
-from service.harness import REPO
 from service.settings import Settings
+from tests.harness import REPO
 
 
 def test_environment_and_thread_share(monkeypatch):

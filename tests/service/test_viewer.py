@@ -21,7 +21,7 @@ import pytest
 from model.hand.asset import load_hand_asset
 from model.io.cloud import load_mesh, sample_mesh
 from service.api.viewer import EXAMPLES, plotly_js_path
-from service.harness import REPO, ServiceProcess, http_json
+from tests.harness import REPO, ServiceProcess, http_json
 from tests.service.test_api import multipart
 from tests.system_tools import require
 

@@ -13,8 +13,8 @@ import trimesh
 
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
-from service.harness import REPO, graingrasp_cmd
 from tests.conftest import run_cli
+from tests.harness import REPO, graingrasp_cmd
 
 FAST = ["--iterations", "40", "--directions", "2", "--workers", "1", "--threads", "1"]
 
