@@ -434,21 +434,24 @@ class GraspPipeline:
             progress=progress,
             scene=scene,
         )
-        res.seen = None if scene.seen is None else len(scene.seen)
+        res = replace(res, seen=None if scene.seen is None else len(scene.seen))
         res, answer_notes = self.answer(res, answer, pts, config.seed)
         notes += answer_notes
         if scene.avoid is not None:
             res, avoid_notes = _clear_of_avoid_first(res)
             notes += avoid_notes
-        res.contact_source = map_source
         if not kept.all() or len(pts) > len(kept):
-            res.cloud_map = res.contact_map
-            res.contact_map = _spread(res.contact_map[: int(kept.sum())], kept)
-            res.kept, res.cloud = kept, pts
+            res = replace(
+                res,
+                cloud_map=res.contact_map,
+                contact_map=_spread(res.contact_map[: int(kept.sum())], kept),
+                kept=kept,
+                cloud=pts,
+            )
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
-        res.notes = list(dict.fromkeys(notes + res.notes))  # the size notes come from both steps
-        return res
+        # The size notes come from both steps.
+        return replace(res, contact_source=map_source, notes=list(dict.fromkeys(notes + res.notes)))
 
     def answer(self, run: GraspResult, rule: str, points: np.ndarray, seed: int = 0) -> tuple[GraspResult, list[str]]:
         """The run with its candidates in ``rule``'s order, with this pipeline's classifier
@@ -492,25 +495,24 @@ class GraspPipeline:
             # A mask names points by their order, which mirroring keeps; boxes and spheres move.
             g = self._mirror_runner().grasp(
                 mirror_points(np.asarray(points, dtype=np.float64)),
-                units,
-                config,
-                n_samples,
-                contact_map,
-                source,
-                progress,
-                answer,
-                rank,
-                None if scene is None else scene.mirrored(),
-                remove_outliers,
-                None if contact_region is None else contact_region.mirrored(),
-                None if avoid_region is None else avoid_region.mirrored(),
+                units=units,
+                config=config,
+                n_samples=n_samples,
+                contact_map=contact_map,
+                source=source,
+                progress=progress,
+                answer=answer,
+                rank=rank,
+                scene=None if scene is None else scene.mirrored(),
+                remove_outliers=remove_outliers,
+                contact_region=None if contact_region is None else contact_region.mirrored(),
+                avoid_region=None if avoid_region is None else avoid_region.mirrored(),
                 n_grasps=n_grasps,
             )
             notes = ["left hand: the right hand's grasp of the cloud mirrored in x, mirrored back"]
             notes += list(self.left_asset.meta.get("notes", []))
             out = g.mirrored(self.left_asset.identity())
-            out.notes = notes + out.notes
-            return out
+            return replace(out, notes=notes + out.notes)
         config = config or DCoGConfig()
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")

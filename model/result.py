@@ -55,7 +55,7 @@ class RankedCandidate:
         return replace(self, candidate=self.candidate.mirrored())
 
 
-@dataclass
+@dataclass(frozen=True)
 class Grasp:
     """candidates: every sample's candidates, the samples in the ranking rule's order and each
     sample's candidates in its answer rule's order, so ``candidates[0]`` is the answer. runs: the

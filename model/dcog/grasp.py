@@ -26,7 +26,7 @@ from .optimizer import NetEnergy, Progress, run_dcog
 from .scene import Scene
 
 
-@dataclass
+@dataclass(frozen=True)
 class ManoParams:
     """global_orient (3,) axis-angle about the rest root joint; hand_pose (45,) absolute axis-angle
     (flat-hand convention); betas (10,); transl (3,) metres."""
@@ -52,7 +52,7 @@ class ManoParams:
         )
 
 
-@dataclass
+@dataclass(frozen=True)
 class GraspCandidate:
     rank: int
     direction: int
@@ -73,7 +73,7 @@ class GraspCandidate:
         return replace(self, mano=self.mano.mirrored(), vertices=mirror_points(self.vertices))
 
 
-@dataclass
+@dataclass(frozen=True)
 class GraspResult:
     """candidates[0] is the answer: chosen by ``answer_rule``, DCoG's own "dcog" (the lowest E_pen
     above the threshold, the paper's rule) unless the pipeline re-ranked them
