@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from ..hand.collision import capsule_overlap, end_points
+from ..hand.collision import capsule_energy
 from ..hand.layer import HandLayer
 from ..hand.limits import clamp_to_limits
 from ..hand.regions import HandRegions
@@ -171,8 +171,8 @@ class DCoGStep:
         )
         if pb.capsules is not None:
             ids, w, radii, pairs = pb.capsules
-            overlap = capsule_overlap(end_points(v, ids, w), radii, pairs)
-            e = e._replace(limit=e.limit + self.config.weights.collision * COLLISION_SCALE * (overlap**2).sum(1))
+            collision = capsule_energy(v, ids, w, radii, pairs)
+            e = e._replace(limit=e.limit + self.config.weights.collision * COLLISION_SCALE * collision)
         return e, v, R, T
 
 

@@ -127,6 +127,64 @@ def end_points(vertices: Tensor, ids: Tensor, weights: Tensor) -> Tensor:
 def segment_distance(p1: Tensor, q1: Tensor, p2: Tensor, q2: Tensor, eps: float = 1e-12) -> Tensor:
     """Shortest distance between segments p1-q1 and p2-q2, each (..., 3) -> (...)
     (Ericson, Real-Time Collision Detection, 5.1.9: the closest parameters clamped to [0, 1])."""
+    gap = _closest(p1, q1, p2, q2, eps)[2]
+    return (gap * gap).sum(-1).clamp_min(eps).sqrt()
+
+
+def capsule_overlap(ends: Tensor, radii: Tensor, pairs: Tensor) -> Tensor:
+    """ends: (B, C, 2, 3); radii: (C,); pairs: (P, 2) -> (B, P) how far each pair of capsules
+    overlaps, metres (0 apart)."""
+    a, b = ends[:, pairs[:, 0]], ends[:, pairs[:, 1]]
+    d = segment_distance(a[..., 0, :], a[..., 1, :], b[..., 0, :], b[..., 1, :])
+    return torch.relu(radii[pairs[:, 0]] + radii[pairs[:, 1]] - d)
+
+
+class _CapsuleEnergy(torch.autograd.Function):
+    """Σ over pairs of overlap², with its gradient computed in the forward pass (see
+    :func:`capsule_energy`)."""
+
+    @staticmethod
+    def forward(ctx, vertices: Tensor, ids: Tensor, weights: Tensor, radii: Tensor, pairs: Tensor) -> Tensor:
+        with torch.no_grad():
+            B, V, _ = vertices.shape
+            ends = end_points(vertices, ids, weights)  # (B, C, 2, 3)
+            a, b = ends[:, pairs[:, 0]], ends[:, pairs[:, 1]]
+            p1, q1, p2, q2 = a[..., 0, :], a[..., 1, :], b[..., 0, :], b[..., 1, :]
+            s, t, gap = _closest(p1, q1, p2, q2)
+            d = (gap * gap).sum(-1).clamp_min(1e-12).sqrt()
+            overlap = torch.relu(radii[pairs[:, 0]] + radii[pairs[:, 1]] - d)  # (B, P)
+            energy = (overlap * overlap).sum(1)
+            g = (-2.0 * overlap / d)[..., None] * gap  # ∂E/∂(closest point on the first segment)
+            s, t = s[..., None], t[..., None]
+            grad_ends = torch.zeros_like(ends)
+            grad_ends.index_add_(1, pairs[:, 0], torch.stack([(1 - s) * g, s * g], 2))
+            grad_ends.index_add_(1, pairs[:, 1], torch.stack([-(1 - t) * g, -t * g], 2))
+            flat = grad_ends.reshape(B, -1, 1, 3) * weights[None, ..., None]  # (B, 2C, K, 3)
+            grad_v = torch.zeros_like(vertices).index_add_(1, ids.reshape(-1), flat.reshape(B, -1, 3))
+        ctx.save_for_backward(grad_v)
+        return energy
+
+    @staticmethod
+    def backward(ctx, grad_energy: Tensor):
+        (grad_v,) = ctx.saved_tensors
+        return grad_v * grad_energy[:, None, None], None, None, None, None
+
+
+def capsule_energy(vertices: Tensor, ids: Tensor, weights: Tensor, radii: Tensor, pairs: Tensor) -> Tensor:
+    """vertices: (B, V, 3) metres; ids, weights: (2C, K) from :meth:`HandCapsules.sparse_ends`;
+    radii: (C,); pairs: (P, 2) -> (B,) the sum over pairs of :func:`capsule_overlap`², m².
+
+    The same value as the plain functions, as one autograd node whose gradient is computed
+    alongside (about 25 small ops a step, which the autograd engine would otherwise replay one
+    by one): the distance's gradient at the closest points (Danskin: the minimising segment
+    parameters move nothing to first order), spread onto the segments' ends and from them onto
+    the vertices that make each end."""
+    return _CapsuleEnergy.apply(vertices, ids, weights, radii, pairs)
+
+
+def _closest(p1: Tensor, q1: Tensor, p2: Tensor, q2: Tensor, eps: float = 1e-12) -> tuple[Tensor, Tensor, Tensor]:
+    """(s, t, gap): the parameters of the closest points on segments p1-q1 and p2-q2 and the
+    vector between those points, as :func:`segment_distance` finds them."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e, f = (d1 * d1).sum(-1), (d2 * d2).sum(-1), (d2 * r).sum(-1)
     b, c = (d1 * d2).sum(-1), (d1 * r).sum(-1)
@@ -137,13 +195,4 @@ def segment_distance(p1: Tensor, q1: Tensor, p2: Tensor, q2: Tensor, eps: float 
         t < 0, (-c / a.clamp_min(eps)).clamp(0, 1), torch.where(t > 1, ((b - c) / a.clamp_min(eps)).clamp(0, 1), s)
     )
     t = t.clamp(0, 1)
-    gap = (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)
-    return (gap * gap).sum(-1).clamp_min(eps).sqrt()
-
-
-def capsule_overlap(ends: Tensor, radii: Tensor, pairs: Tensor) -> Tensor:
-    """ends: (B, C, 2, 3); radii: (C,); pairs: (P, 2) -> (B, P) how far each pair of capsules
-    overlaps, metres (0 apart)."""
-    a, b = ends[:, pairs[:, 0]], ends[:, pairs[:, 1]]
-    d = segment_distance(a[..., 0, :], a[..., 1, :], b[..., 0, :], b[..., 1, :])
-    return torch.relu(radii[pairs[:, 0]] + radii[pairs[:, 1]] - d)
+    return s, t, (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)

@@ -61,3 +61,26 @@ def test_segment_distance_cases():
     assert float(segment_distance(t([0.0, 0, 0]), t([1.0, 0, 0]), t([2.0, 0, 0]), t([3.0, 0, 0]))) == pytest.approx(1.0)
     assert float(segment_distance(t([0.0, 0, 0]), t([0.0, 0, 0]), t([0.0, 3, 4]), t([0.0, 3, 4]))) == pytest.approx(5.0)
     assert np.isfinite(segment_distance(t([0.0, 0, 0]), t([1.0, 0, 0]), t([0.5, 0, 0]), t([0.7, 0, 0])).item())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_fused_energy_equals_the_plain_functions_and_their_gradient(hand, seed):
+    """capsule_energy's value and hand-written gradient against autograd through capsule_overlap,
+    on random poses whose fingers collide."""
+    from model.hand.collision import capsule_energy, end_points
+
+    asset, layer, caps = hand
+    torch.manual_seed(seed)
+    v0 = layer(hand_pose=torch.randn(4, 45, dtype=torch.float64) * 0.5).vertices.double()
+    ids, w = (torch.as_tensor(x) for x in caps.sparse_ends())
+    w = w.double()
+    radii, pairs = torch.as_tensor(caps.radii, dtype=torch.float64), torch.as_tensor(caps.pairs)
+    plain_v = v0.clone().requires_grad_(True)
+    plain = (capsule_overlap(end_points(plain_v, ids, w), radii, pairs) ** 2).sum(1)
+    (plain * torch.arange(1.0, 5.0, dtype=torch.float64)).sum().backward()
+    fused_v = v0.clone().requires_grad_(True)
+    fused = capsule_energy(fused_v, ids, w, radii, pairs)
+    (fused * torch.arange(1.0, 5.0, dtype=torch.float64)).sum().backward()
+    assert int((plain > 0).sum()) >= 2  # hands that collide: the gradient is tested
+    torch.testing.assert_close(fused, plain, rtol=1e-10, atol=1e-14)
+    torch.testing.assert_close(fused_v.grad, plain_v.grad, rtol=1e-7, atol=1e-10)
