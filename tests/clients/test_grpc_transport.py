@@ -32,7 +32,7 @@ from graingrasp_client import (
 )
 from graingrasp_client import grpc_transport as gt
 from graingrasp_client.grpc_client import AsyncGrpcGraspClient, GrpcGraspClient
-from graingrasp_client.inputs import depth_input, options_body
+from graingrasp_client.inputs import GraspOptions, depth_input
 
 from tests.harness import ServiceProcess, http_json
 
@@ -146,7 +146,7 @@ def test_a_camera_and_a_table_over_both_transports(svc, box_cloud):
             rpc.grasp(seen, support_plane=([0, 0, 0], [0, 0, 0]), **SMALL)
         assert e.value.field == "support_plane.normal"
     with pytest.raises(ValueError, match="camera needs 3 numbers"):
-        options_body(camera=[1.0, 2.0])
+        GraspOptions(camera=[1.0, 2.0]).body()
 
 
 def _same(x, y) -> bool:

@@ -27,7 +27,7 @@ from graingrasp_client import (
     RetryPolicy,
     Unauthorized,
 )
-from graingrasp_client.inputs import options_body
+from graingrasp_client.inputs import GraspOptions
 
 from tests.harness import REPO, ServiceProcess
 
@@ -215,4 +215,4 @@ def test_regions_hand_and_n_grasps(svc, box_cloud):
         far = np.linalg.norm(box_cloud - [0, 0, 0.04], axis=1) > 0.05
         assert maps.hand_model["side"] == "left" and np.all(maps.labels[:, far] == 0)
     with pytest.raises(ValueError):
-        options_body(contact_region=[0.1, 0.2])  # numbers are neither a mask nor a shape
+        GraspOptions(contact_region=[0.1, 0.2]).body()  # numbers are neither a mask nor a shape

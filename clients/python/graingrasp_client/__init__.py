@@ -19,6 +19,7 @@ from .errors import (
     Unavailable,
 )
 from .http_client import AsyncHttpGraspClient, HttpGraspClient
+from .inputs import GraspOptions, MapOptions
 from .results import Candidate, ContactMaps, GraspResult, Job
 
 __version__ = "0.1.0"
@@ -32,6 +33,7 @@ __all__ = [
     "ContactMaps",
     "GraspClient",
     "GraspClientError",
+    "GraspOptions",
     "GraspResult",
     "GraspTimeout",
     "HttpGraspClient",
@@ -39,6 +41,7 @@ __all__ = [
     "Job",
     "JobCancelled",
     "JobFailed",
+    "MapOptions",
     "NotFound",
     "ProblemError",
     "QueueFull",

@@ -93,7 +93,7 @@ class SyncClient(ClientBase):
 
     def grasp(self, cloud, *, timeout: float | None = None, progress: Progress | None = None, **options) -> GraspResult:
         """Submit and wait: one grasp for a cloud (N, 3), a .npy or mesh path, or a trimesh.Trimesh;
-        options as in :func:`graingrasp_client.inputs.options_body`."""
+        options as in :class:`graingrasp_client.inputs.GraspOptions`."""
         return self.result(self.submit(cloud, **options).id, timeout=timeout, progress=progress)
 
     def grasp_depth(self, depth, intrinsics, mask=None, depth_units: str | None = None, **options) -> GraspResult:

@@ -15,7 +15,7 @@ import time
 from . import grpc_transport as gt
 from ._base import AsyncClient, Progress, RetryPolicy, SyncClient, finished
 from .errors import GraspClientError, GraspTimeout
-from .inputs import maps_body, options_body
+from .inputs import GraspOptions, MapOptions
 from .results import ContactMaps, GraspResult, Job
 
 grpc = gt.grpc
@@ -154,26 +154,15 @@ class GrpcGraspClient(_Grpc, SyncClient):
         except grpc.RpcError:
             return False
 
-    def contact_maps(
-        self,
-        cloud,
-        n_samples: int = 1,
-        seed: int = 0,
-        units: str = "m",
-        camera=None,
-        remove_outliers=None,
-        contact_region=None,
-        avoid_region=None,
-        hand=None,
-    ) -> ContactMaps:
-        request = gt.contact_maps_request(
-            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
-        )
+    def contact_maps(self, cloud, **options) -> ContactMaps:
+        request = gt.contact_maps_request(cloud, MapOptions(**options).body())
         r = self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 
     def submit(self, cloud, **options) -> Job:
-        return Job.from_json(gt.job_json(self._call("SubmitGrasp", gt.grasp_request(cloud, options_body(**options)))))
+        return Job.from_json(
+            gt.job_json(self._call("SubmitGrasp", gt.grasp_request(cloud, GraspOptions(**options).body())))
+        )
 
     def job(self, job_id: str) -> Job:
         return Job.from_json(gt.job_json(self._call("GetJob", pb.JobRef(id=job_id))))
@@ -263,26 +252,13 @@ class AsyncGrpcGraspClient(_Grpc, AsyncClient):
         except grpc.RpcError:
             return False
 
-    async def contact_maps(
-        self,
-        cloud,
-        n_samples: int = 1,
-        seed: int = 0,
-        units: str = "m",
-        camera=None,
-        remove_outliers=None,
-        contact_region=None,
-        avoid_region=None,
-        hand=None,
-    ) -> ContactMaps:
-        request = gt.contact_maps_request(
-            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
-        )
+    async def contact_maps(self, cloud, **options) -> ContactMaps:
+        request = gt.contact_maps_request(cloud, MapOptions(**options).body())
         r = await self._call("ContactMaps", request)
         return ContactMaps.from_json(gt.contact_maps_json(r))
 
     async def submit(self, cloud, **options) -> Job:
-        request = gt.grasp_request(cloud, options_body(**options))
+        request = gt.grasp_request(cloud, GraspOptions(**options).body())
         return Job.from_json(gt.job_json(await self._call("SubmitGrasp", request)))
 
     async def job(self, job_id: str) -> Job:

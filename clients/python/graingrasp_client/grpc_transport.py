@@ -95,7 +95,7 @@ def _put(req, name: str, value) -> None:
 
 
 def contact_maps_request(cloud, body: dict) -> pb.ContactMapsRequest:
-    """The request for ``maps_body(...)``'s fields."""
+    """The request for ``MapOptions(...).body()``'s fields."""
     req = pb.ContactMapsRequest(cloud=cloud_message(cloud, body.get("units", "m")))
     for name in ("n_samples", "seed", "camera", "remove_outliers", "hand"):
         if name in body:
@@ -119,7 +119,7 @@ def _regions(req, body: dict) -> None:
 
 
 def grasp_request(cloud, body: dict) -> pb.GraspRequest:
-    """The request for ``options_body(...)``'s fields (the same options as over HTTP)."""
+    """The request for ``GraspOptions(...).body()``'s fields (the same options as over HTTP)."""
     req = pb.GraspRequest(cloud=cloud_message(cloud, body.get("units", "m")))
     for name in ("n_samples", "directions", "iterations", "seed", "contact_map"):
         if name in body:

@@ -14,7 +14,7 @@ import httpx
 
 from ._base import AsyncClient, Progress, RetryPolicy, SyncClient
 from .errors import problem_error
-from .inputs import maps_body, options_body, request_parts
+from .inputs import GraspOptions, MapOptions, request_parts
 from .results import ContactMaps, GraspResult, Job
 
 
@@ -84,29 +84,17 @@ class HttpGraspClient(SyncClient):
         except httpx.HTTPError:
             return False
 
-    def contact_maps(
-        self,
-        cloud,
-        n_samples: int = 1,
-        seed: int = 0,
-        units: str = "m",
-        camera=None,
-        remove_outliers=None,
-        contact_region=None,
-        avoid_region=None,
-        hand=None,
-    ) -> ContactMaps:
-        """Per-fingertip contact maps of a cloud (or mesh file): (n_samples, N) labels; camera:
-        where a one-sided cloud was seen from (its frame and units); contact_region /
-        avoid_region / hand as for grasp()."""
-        parts = request_parts(
-            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
-        )
+    def contact_maps(self, cloud, **options) -> ContactMaps:
+        """Per-fingertip contact maps of a cloud (or mesh file): (n_samples, N) labels; options
+        as in :class:`graingrasp_client.inputs.MapOptions`."""
+        parts = request_parts(cloud, MapOptions(**options).body())
         return ContactMaps.from_json(self._send("POST", "/contact_maps", **parts).json())
 
     def submit(self, cloud, **options) -> Job:
-        """Queue a grasp job; options as in :func:`graingrasp_client.inputs.options_body`."""
-        return Job.from_json(self._send("POST", "/grasp", **request_parts(cloud, options_body(**options))).json())
+        """Queue a grasp job; options as in :class:`graingrasp_client.inputs.GraspOptions`."""
+        return Job.from_json(
+            self._send("POST", "/grasp", **request_parts(cloud, GraspOptions(**options).body())).json()
+        )
 
     def job(self, job_id: str) -> Job:
         return Job.from_json(self._send("GET", f"/jobs/{job_id}").json())
@@ -184,25 +172,12 @@ class AsyncHttpGraspClient(AsyncClient):
         except httpx.HTTPError:
             return False
 
-    async def contact_maps(
-        self,
-        cloud,
-        n_samples: int = 1,
-        seed: int = 0,
-        units: str = "m",
-        camera=None,
-        remove_outliers=None,
-        contact_region=None,
-        avoid_region=None,
-        hand=None,
-    ) -> ContactMaps:
-        parts = request_parts(
-            cloud, maps_body(units, n_samples, seed, camera, remove_outliers, contact_region, avoid_region, hand)
-        )
+    async def contact_maps(self, cloud, **options) -> ContactMaps:
+        parts = request_parts(cloud, MapOptions(**options).body())
         return ContactMaps.from_json((await self._send("POST", "/contact_maps", **parts)).json())
 
     async def submit(self, cloud, **options) -> Job:
-        parts = request_parts(cloud, options_body(**options))
+        parts = request_parts(cloud, GraspOptions(**options).body())
         return Job.from_json((await self._send("POST", "/grasp", **parts)).json())
 
     async def job(self, job_id: str) -> Job:

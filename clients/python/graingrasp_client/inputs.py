@@ -15,77 +15,94 @@ MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb")
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
 
 
-def options_body(
-    units: str = "m",
-    contact_map=None,
-    n_samples: int | None = None,
-    finger_weights=None,
-    directions: int | None = None,
-    iterations: int | None = None,
-    seed: int | None = None,
-    vertices: bool = True,
-    faces: bool = True,
-    joints: bool = False,
-    trajectory: bool = False,
-    camera=None,
-    support_plane=None,
-    remove_outliers: bool | None = None,
-    contact_region=None,
-    avoid_region=None,
-    hand: str | None = None,
-    n_grasps: int | None = None,
-    evaluate: bool | None = None,
-) -> dict:
-    """The grasp options as the service's JSON fields (None: the server's default). camera:
-    (x, y, z) where a one-sided cloud was seen from; support_plane: {"normal", "point"} or a
-    (normal, point) pair, the table the object stands on; both in the cloud's frame and units.
-    contact_region / avoid_region: :func:`region` forms (a boolean mask per point, a box
-    {"min", "max"}, a sphere {"center", "radius"}, or the JSON form itself); hand: "right" or
+@dataclass(frozen=True)
+class GraspOptions:
+    """A grasp request's options (None: the server's default). units: the cloud's ("m", "cm",
+    "mm"); contact_map: (N,) labels 0..5 to grasp onto instead of drawing one; n_samples: maps
+    drawn and grasped, the best answering; finger_weights: five values thumb..pinky or a dict by
+    name; directions / iterations / seed: DCoG's; vertices / faces / joints / trajectory: what the
+    result carries; camera: (x, y, z) where a one-sided cloud was seen from; support_plane:
+    {"normal", "point"} or a (normal, point) pair, the table the object stands on (both in the
+    cloud's frame and units); remove_outliers: drop stray points (the server drops them by
+    default); contact_region / avoid_region: :func:`region` forms (a boolean mask per point, a
+    box {"min", "max"}, a sphere {"center", "radius"}, or the JSON form itself); hand: "right" or
     "left"; n_grasps: up to this many distinct grasps (``GraspResult.grasps``); evaluate: with a
     mesh, the paper's metrics, the six-direction hold test and force closure of each grasp."""
-    body: dict = {
-        "units": units,
-        "return": {"vertices": vertices, "faces": faces, "joints": joints, "trajectory": trajectory},
-    }
-    for k, v in (("n_samples", n_samples), ("directions", directions), ("iterations", iterations), ("seed", seed)):
-        if v is not None:
-            body[k] = int(v)
-    if finger_weights is not None:
-        if not isinstance(finger_weights, dict):
-            vals = list(finger_weights)
-            if len(vals) != 5:
-                raise ValueError(f"finger_weights needs 5 values (thumb..pinky) or a dict, got {len(vals)}")
-            finger_weights = dict(zip(FINGER_ORDER, vals))  # noqa: B905 (length checked; 3.9 has no strict=)
-        body["finger_weights"] = {k: float(v) for k, v in finger_weights.items()}
-    if contact_map is not None:
-        body["contact_map"] = np.asarray(contact_map).astype(int).tolist()
-    body.update(_scene(camera, support_plane, remove_outliers))
-    body.update(_controls(contact_region, avoid_region, hand))
-    if n_grasps is not None:
-        body["n_grasps"] = int(n_grasps)
-    if evaluate is not None:
-        body["evaluate"] = bool(evaluate)
-    return body
+
+    units: str = "m"
+    contact_map: object = None
+    n_samples: int | None = None
+    finger_weights: object = None
+    directions: int | None = None
+    iterations: int | None = None
+    seed: int | None = None
+    vertices: bool = True
+    faces: bool = True
+    joints: bool = False
+    trajectory: bool = False
+    camera: object = None
+    support_plane: object = None
+    remove_outliers: bool | None = None
+    contact_region: object = None
+    avoid_region: object = None
+    hand: str | None = None
+    n_grasps: int | None = None
+    evaluate: bool | None = None
+
+    def body(self) -> dict:
+        """The options as the service's JSON fields."""
+        body: dict = {
+            "units": self.units,
+            "return": {
+                "vertices": self.vertices,
+                "faces": self.faces,
+                "joints": self.joints,
+                "trajectory": self.trajectory,
+            },
+        }
+        for k in ("n_samples", "directions", "iterations", "seed", "n_grasps"):
+            if getattr(self, k) is not None:
+                body[k] = int(getattr(self, k))
+        if self.finger_weights is not None:
+            weights = self.finger_weights
+            if not isinstance(weights, dict):
+                vals = list(weights)
+                if len(vals) != 5:
+                    raise ValueError(f"finger_weights needs 5 values (thumb..pinky) or a dict, got {len(vals)}")
+                weights = dict(zip(FINGER_ORDER, vals))  # noqa: B905 (length checked; 3.9 has no strict=)
+            body["finger_weights"] = {k: float(v) for k, v in weights.items()}
+        if self.contact_map is not None:
+            body["contact_map"] = np.asarray(self.contact_map).astype(int).tolist()
+        body.update(_scene(self.camera, self.support_plane, self.remove_outliers))
+        body.update(_controls(self.contact_region, self.avoid_region, self.hand))
+        if self.evaluate is not None:
+            body["evaluate"] = bool(self.evaluate)
+        return body
 
 
-def maps_body(
-    units: str,
-    n_samples: int,
-    seed: int,
-    camera=None,
-    remove_outliers: bool | None = None,
-    contact_region=None,
-    avoid_region=None,
-    hand: str | None = None,
-) -> dict:
-    """The contact-map options as the service's JSON fields."""
-    return {
-        "units": units,
-        "n_samples": int(n_samples),
-        "seed": int(seed),
-        **_scene(camera, None, remove_outliers),
-        **_controls(contact_region, avoid_region, hand),
-    }
+@dataclass(frozen=True)
+class MapOptions:
+    """A contact-map request's options: units of the cloud; n_samples: CVAE draws, one map each;
+    seed; camera, remove_outliers, contact_region, avoid_region, hand as in :class:`GraspOptions`."""
+
+    units: str = "m"
+    n_samples: int = 1
+    seed: int = 0
+    camera: object = None
+    remove_outliers: bool | None = None
+    contact_region: object = None
+    avoid_region: object = None
+    hand: str | None = None
+
+    def body(self) -> dict:
+        """The options as the service's JSON fields."""
+        return {
+            "units": self.units,
+            "n_samples": int(self.n_samples),
+            "seed": int(self.seed),
+            **_scene(self.camera, None, self.remove_outliers),
+            **_controls(self.contact_region, self.avoid_region, self.hand),
+        }
 
 
 def region(value) -> dict:
