@@ -158,34 +158,13 @@ def _grasp_local(job: tuple[str, str, str]) -> tuple[str, str | None]:
 def _grasp_remote(args: argparse.Namespace, path: Path, name: str, out: Path) -> tuple[str, str | None]:
     from graingrasp_client import GraspClientError
 
-    from .options import client, parse_finger_weights, regions, scene_options
+    from .options import client, remote_options
 
-    contact, avoid = (None if r is None else r.to_json() for r in regions(args))
-    camera, plane = scene_options(args)
     t0 = time.perf_counter()
     try:
+        options = remote_options(args)
         with client(args) as gc:
-            res = gc.grasp(
-                path,
-                units=args.units,
-                n_samples=args.n_samples,
-                finger_weights=list(parse_finger_weights(args.finger_weights)),
-                directions=args.directions,
-                iterations=args.iterations,
-                seed=args.seed,
-                vertices=True,
-                faces=False,
-                joints=True,
-                remove_outliers=args.remove_outliers,
-                camera=camera,
-                support_plane=plane,
-                contact_region=contact,
-                avoid_region=avoid,
-                hand=args.hand,
-                n_grasps=args.n_grasps,
-                evaluate=args.evaluate or None,
-                timeout=args.timeout,
-            )
+            res = gc.grasp(path, **options, faces=False, timeout=args.timeout)
     except (GraspClientError, GrainGraspError) as exc:
         _failed(out, name, path, exc)
         return name, str(exc)

@@ -26,6 +26,7 @@ from .options import (
     parse_numbers,
     pipeline_hands,
     regions,
+    remote_options,
     scene_options,
 )
 
@@ -206,7 +207,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     update, close = _bar("DCoG")
     try:
         if args.server:
-            result, obj = _grasp_remote(args, fw, labels, update)
+            result, obj = _grasp_remote(args, labels, update)
         else:
             result, obj = _grasp_local(args, fw, labels, update)
     finally:
@@ -273,11 +274,10 @@ def _remote(call):
         raise RemoteError(f"could not talk to the server ({type(exc).__name__}: {exc})") from None
 
 
-def _grasp_remote(args, fw, labels, update):
+def _grasp_remote(args, labels, update):
     if args.maps != "auto" or args.cvae != "shipped" or args.classifier != "shipped" or args.model:
         raise InputError("--maps, --cvae, --classifier and --model are the server's settings with --server", "server")
-    camera, plane = scene_options(args)
-    contact, avoid = (None if r is None else r.to_json() for r in regions(args))
+    options = remote_options(args)
     gc = client(args)
     cloud = Path(args.input)
     if args.intrinsics:  # the server finds the object and its table
@@ -289,24 +289,9 @@ def _grasp_remote(args, fw, labels, update):
         res = _remote(
             lambda: gc.grasp(
                 cloud,
-                units=args.units,
+                **options,
                 contact_map=labels,
-                n_samples=args.n_samples,
-                finger_weights=list(fw),
-                directions=args.directions,
-                iterations=args.iterations,
-                seed=args.seed,
-                vertices=True,
                 faces=over_grpc(args),
-                joints=True,
-                camera=camera,
-                support_plane=plane,
-                remove_outliers=args.remove_outliers,
-                contact_region=contact,
-                avoid_region=avoid,
-                hand=args.hand,
-                n_grasps=args.n_grasps,
-                evaluate=args.evaluate or None,
                 timeout=args.timeout,
                 progress=lambda f, job: update(f),
             )

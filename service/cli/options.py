@@ -128,6 +128,32 @@ def local_pipeline(args, settings: Settings, labels=None):
     )
 
 
+def remote_options(args: argparse.Namespace) -> dict:
+    """The SDK's grasp options (:class:`graingrasp_client.GraspOptions`' fields) that the grasp
+    command's flags give, for a job sent to ``--server``: the hand's vertices and joints come back,
+    its faces only where the caller asks."""
+    camera, plane = scene_options(args)
+    contact, avoid = (None if r is None else r.to_json() for r in regions(args))
+    return {
+        "units": args.units,
+        "n_samples": args.n_samples,
+        "finger_weights": list(parse_finger_weights(args.finger_weights)),
+        "directions": args.directions,
+        "iterations": args.iterations,
+        "seed": args.seed,
+        "vertices": True,
+        "joints": True,
+        "camera": camera,
+        "support_plane": plane,
+        "remove_outliers": args.remove_outliers,
+        "contact_region": contact,
+        "avoid_region": avoid,
+        "hand": args.hand,
+        "n_grasps": args.n_grasps,
+        "evaluate": args.evaluate or None,
+    }
+
+
 def client(args):
     try:
         from graingrasp_client import GraspClient, GraspClientError
