@@ -14,7 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
-from model.benchmark import GraspRecord, summarize_records
+from model.benchmark import GraspRecord
+from model.benchmark_report import summarize_records
 
 
 def load_rows(spec: str) -> tuple[str, list[GraspRecord], int]:

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from model.benchmark import REFERENCE_VARIANT, BenchmarkConfig, GraspRecord, group_tables, report_markdown
+from model.benchmark import BenchmarkConfig, GraspRecord
+from model.benchmark_report import REFERENCE_VARIANT, group_tables, report_markdown
 
 
 def pooled_records(runs: list[str], variants: list[str] | None) -> list[GraspRecord]:

@@ -156,9 +156,9 @@ def cmd_bench_grasp(args: argparse.Namespace) -> int:
         BenchmarkConfig,
         cases_from_heldout,
         run_benchmark,
-        write_outputs,
     )
     from model.benchmark_cases import CASES_PATH, load_case_list
+    from model.benchmark_report import write_outputs
     from model.compute import DCOG_THREADS, free_threads
     from model.data.engine import read_log
     from model.dcog.config import DCoGConfig

@@ -15,12 +15,8 @@ from model.benchmark import (
     benchmark_objects,
     case_object,
     cases_from_heldout,
-    group_tables,
-    report_markdown,
     run_benchmark,
-    summarize_records,
     variant_config,
-    write_outputs,
 )
 from model.benchmark_cases import (
     CASE_SET,
@@ -35,6 +31,7 @@ from model.benchmark_cases import (
     one_per_family,
     stratified_objects,
 )
+from model.benchmark_report import group_tables, report_markdown, summarize_records, write_outputs
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.cvae.weights import save_weights
 from model.data.engine import EngineConfig, make_data
