@@ -14,6 +14,8 @@ internal frame), which keeps the run rotation-equivariant.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 from torch import Tensor
 
@@ -21,6 +23,7 @@ from ..hand.layer import SubsetSkinning
 from ..hand.limits import limit_penalty
 from .energies import Energies
 from .fused import contact_energies
+from .problem import DCoGProblem, HandView
 
 POSE, ROT, SHIFT = slice(0, 45), slice(45, 48), slice(48, 51)
 PARAMS = 51
@@ -43,55 +46,50 @@ def posed(
     return v + offset[:, None], n, R, T
 
 
-def energies(
-    v: Tensor,
-    n: Tensor,
-    pose: Tensor,
-    tip_idx: Tensor,
-    tip_mask: Tensor,
-    finger_idx: Tensor,
-    contacts: Tensor,
-    contact_mask: Tensor,
-    finger_weights: Tensor,
-    dcf_targets: Tensor,
-    pen_points: Tensor,
-    pen_nearest: Tensor,
-    pen_valid: Tensor,
-    frames: Tensor,
-    limits: Tensor,
-    net: Tensor,
-    scene: Tensor,
-    drop_p: float,
-    u: Tensor | None,
-) -> Energies:
+class StepInputs(NamedTuple):
+    """What one step's energies read besides the posed hands, all found without gradients.
+
+    dcf_targets: (B, M, 3) the nearest object point of each of E_dcf's vertices; pen_points /
+    pen_nearest / pen_valid: (B, M', 3) object points near each hand, (B, M') their nearest vertex
+    (positions in S), validity; net: (B,) E_net (or its linearisation, or zeros); scene: (B,)
+    E_scene (or zeros); drop_p: Drop's probability; u: (B, 10 T + M) uniform samples for Drop
+    (None: no Drop)."""
+
+    dcf_targets: Tensor
+    pen_points: Tensor
+    pen_nearest: Tensor
+    pen_valid: Tensor
+    net: Tensor
+    scene: Tensor
+    drop_p: float
+    u: Tensor | None
+
+
+def energies(v: Tensor, n: Tensor, pose: Tensor, problem: DCoGProblem, view: HandView, step: StepInputs) -> Energies:
     """Every term for B candidates.
 
-    v, n: (B, S, 3) posed vertices and unit normals; pose: (B, 45); tip_idx / tip_mask: (5, T);
-    finger_idx: (M,) positions in S of E_dcf's vertices; contacts / contact_mask: (5, K, 3) /
-    (5, K) the map's points per finger, padded; finger_weights: (5,); dcf_targets: (B, M, 3) the
-    nearest object point of each of those vertices; pen_points / pen_nearest / pen_valid: (B, M', 3)
-    object points near each hand, (B, M') their nearest vertex (positions in S), validity; frames
-    (15, 3, 3) / limits (15, 3, 2): the joint-limit term's; net: (B,) E_net (or its linearisation,
-    or zeros); scene: (B,) E_scene (or zeros); u: (B, 10 T + M) uniform samples for Drop (None: no Drop).
+    v, n: (B, S, 3) posed vertices and unit normals (metres); pose: (B, 45); problem: the run's
+    fixed parts (the map's points per finger, the finger weights, the joint-limit frames and
+    ranges); view: the hand's regions as this stage reads it; step: this step's targets.
     """
     c = contact_energies(
         v,
         n,
-        tip_idx,
-        tip_mask,
-        contacts,
-        contact_mask,
-        finger_weights,
-        finger_idx,
-        dcf_targets,
-        pen_points,
-        pen_nearest,
-        pen_valid,
-        drop_p,
-        u,
+        view.tip_idx,
+        view.tip_mask,
+        problem.obj.contacts,
+        problem.obj.contact_mask,
+        problem.finger_weights,
+        view.finger_idx,
+        step.dcf_targets,
+        step.pen_points,
+        step.pen_nearest,
+        step.pen_valid,
+        step.drop_p,
+        step.u,
     )
-    limit = limit_penalty(pose, frames, limits)
-    return Energies(c.dis, c.dct, c.dcf, net, c.pen, limit, scene, c.inside, c.tip_sq_dist)
+    limit = limit_penalty(pose, problem.frames, problem.limits)
+    return Energies(c.dis, c.dct, c.dcf, step.net, c.pen, limit, step.scene, c.inside, c.tip_sq_dist)
 
 
 def drop_samples(generator: torch.Generator, B: int, T: int, M: int, like: Tensor) -> Tensor:

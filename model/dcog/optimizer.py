@@ -25,7 +25,7 @@ from ..hand.topology import FINGERS
 from .adam import RowAdam
 from .config import DCoGConfig
 from .energies import TERMS, Energies, total_energy
-from .objective import POSE, SHIFT, drop_samples, energies, posed
+from .objective import POSE, SHIFT, StepInputs, drop_samples, energies, posed
 from .problem import DCoGProblem, HandView, build_problem
 from .proximity import PenetrationCandidates, nearest_object_points
 from .scene import PLANE_TOLERANCE_M, SceneTerms
@@ -148,27 +148,8 @@ class DCoGStep:
             p0, e0, g = self.net_at
             net = e0 + (g * (hp - p0)).sum((1, 2))
         scene = v.new_zeros(v.shape[0]) if pb.scene is None else pb.scene.energy(v)
-        e = energies(
-            v,
-            n,
-            x[:, POSE],
-            view.tip_idx,
-            view.tip_mask,
-            view.finger_idx,
-            pb.obj.contacts,
-            pb.obj.contact_mask,
-            pb.finger_weights,
-            dcf_targets,
-            self.pen.points,
-            pen_nearest,
-            self.pen.valid,
-            pb.frames,
-            pb.limits,
-            net,
-            scene,
-            drop_p,
-            u,
-        )
+        step = StepInputs(dcf_targets, self.pen.points, pen_nearest, self.pen.valid, net, scene, drop_p, u)
+        e = energies(v, n, x[:, POSE], pb, view, step)
         if pb.capsules is not None:
             ids, w, radii, pairs = pb.capsules
             collision = capsule_energy(v, ids, w, radii, pairs)
