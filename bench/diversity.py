@@ -38,13 +38,13 @@ from model.contact.proposer import propose_contacts, random_style
 from model.contact.render import render_contact_maps
 from model.data.engine import ANNOTATION_MAX_DISTANCE_M
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig
-from model.dcog.grasp import GraspResult
+from model.dcog.grasp import DCoGRun
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
 from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map
 
 
-def _result(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig) -> GraspResult | None:
+def _result(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGConfig) -> DCoGRun | None:
     fw, _ = weights_for_map(labels, cfg.finger_weights)
     if sum(fw) == 0:
         return None
@@ -56,7 +56,7 @@ def _grasp(pipe: GraspPipeline, pts: np.ndarray, labels: np.ndarray, cfg: DCoGCo
     return _describe(pipe, pts, _result(pipe, pts, labels, cfg))
 
 
-def _describe(pipe: GraspPipeline, pts: np.ndarray, res: GraspResult | None):
+def _describe(pipe: GraspPipeline, pts: np.ndarray, res: DCoGRun | None):
     if res is None:
         return None, None, None
     v = res.best.vertices

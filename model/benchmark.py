@@ -32,7 +32,7 @@ import numpy as np
 
 from .completion.shape_prior import DEFAULT_SHAPE_PRIOR, SHAPE_PRIORS
 from .dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
-from .dcog.grasp import GraspResult
+from .dcog.grasp import DCoGRun
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.grasp import GraspMetrics
@@ -326,9 +326,9 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
     maps: dict[tuple[str, str, int], tuple[np.ndarray, str]] = {}
     # per (variant, sample), run once: (result with DCoG's own answer, finger weights, seconds); each
     # row then chooses its answer among the candidates, so rows differing only in that share the run.
-    grasps: dict[tuple[str, int], tuple[GraspResult | None, tuple[float, ...], float]] = {}
+    grasps: dict[tuple[str, int], tuple[DCoGRun | None, tuple[float, ...], float]] = {}
 
-    def grasp(name: str, labels: np.ndarray | None, s: int = 0) -> tuple[GraspResult | None, tuple[float, ...], float]:
+    def grasp(name: str, labels: np.ndarray | None, s: int = 0) -> tuple[DCoGRun | None, tuple[float, ...], float]:
         """labels None: the run draws its own CVAE map, on the cloud with its guessed back, as the
         service does for a view with a camera."""
         if (name, s) not in grasps:

@@ -31,7 +31,7 @@ from .contact.regions import AVOID_CLEARANCE_M, PointRegion, allowed_points, avo
 from .cvae.network import ContactCVAE
 from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
-from .dcog.grasp import GraspResult, generate_grasp
+from .dcog.grasp import DCoGRun, generate_grasp
 from .dcog.inputs import kept_points, unit_scale, validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .dcog.occlusion import BackGuess
@@ -99,7 +99,7 @@ def _violates_avoid(c, scale: float) -> bool:
     return c.avoid_clearance is not None and c.avoid_clearance * scale < AVOID_CLEARANCE_M
 
 
-def _clear_of_avoid_first(res: GraspResult) -> tuple[GraspResult, list[str]]:
+def _clear_of_avoid_first(res: DCoGRun) -> tuple[DCoGRun, list[str]]:
     """The run with candidates that keep clear of the avoid region ahead of those that do not,
     each group in its order; a note when none keeps clear."""
     bad = [_violates_avoid(c, res.frame.scale) for c in res.candidates]
@@ -370,7 +370,7 @@ class GraspPipeline:
         remove_outliers: bool = True,
         contact_region: PointRegion | None = None,
         avoid_region: PointRegion | None = None,
-    ) -> GraspResult:
+    ) -> DCoGRun:
         """One DCoG run of the right hand: the given map, or one sampled from ``source`` ('cvae',
         'geometric', or 'auto': the default for the kind of input, :mod:`model.map_choice`) with
         ``config.seed`` that gives every finger with a non-zero weight its points; E_net when a
@@ -453,7 +453,7 @@ class GraspPipeline:
         # The size notes come from both steps.
         return replace(res, contact_source=map_source, notes=list(dict.fromkeys(notes + res.notes)))
 
-    def answer(self, run: GraspResult, rule: str, points: np.ndarray, seed: int = 0) -> tuple[GraspResult, list[str]]:
+    def answer(self, run: DCoGRun, rule: str, points: np.ndarray, seed: int = 0) -> tuple[DCoGRun, list[str]]:
         """The run with its candidates in ``rule``'s order, with this pipeline's classifier
         (:func:`model.ranking.choose_answer`) -> (run, notes). points: (N, 3), the run's frame
         and units: the caller's cloud, read as the run's own (``run.cloud``) where DCoG ran on
@@ -544,7 +544,7 @@ class GraspPipeline:
 
     def pool(
         self,
-        runs: Sequence[GraspResult],
+        runs: Sequence[DCoGRun],
         points: np.ndarray,
         rank: str = DEFAULT_RULE,
         pen_threshold: float = 0.0,
@@ -625,7 +625,7 @@ class GraspPipeline:
             )
         return out.keypoints[0].cpu().numpy().astype(np.float64)
 
-    def _probabilities(self, points: np.ndarray, run: GraspResult, head: str, seed: int) -> list[float | None]:
+    def _probabilities(self, points: np.ndarray, run: DCoGRun, head: str, seed: int) -> list[float | None]:
         clf = self.judge(run.seen is not None)
         if clf is None or (head == "hold" and not clf.model.cfg.hold_head):
             return [None] * len(run.candidates)

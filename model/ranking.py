@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from .classifier.weights import TrainedClassifier
-from .dcog.grasp import GraspResult
+from .dcog.grasp import DCoGRun
 from .dcog.optimizer import rank_candidates
 from .errors import InputError
 from .evaluation.naturalness import NaturalnessConfig, naturalness
@@ -56,7 +56,7 @@ DEFAULT_ANSWER = "hold"
 
 
 def first_natural(
-    result: GraspResult, order: Sequence[int], asset: HandAsset, regions: HandRegions, points: np.ndarray
+    result: DCoGRun, order: Sequence[int], asset: HandAsset, regions: HandRegions, points: np.ndarray
 ) -> int | None:
     """The first of ``order`` (indices into result.candidates) that the naturalness verdict
     (:func:`model.evaluation.naturalness.naturalness`) calls natural, judged on the cloud itself;
@@ -84,13 +84,13 @@ def first_natural(
 
 
 def choose_answer(
-    result: GraspResult,
+    result: DCoGRun,
     rule: str,
     classifier: TrainedClassifier | None,
     points: np.ndarray,
     seed: int = 0,
     hand: tuple[HandAsset, HandRegions] | None = None,
-) -> tuple[GraspResult, list[str]]:
+) -> tuple[DCoGRun, list[str]]:
     """The run with its candidates re-ranked by ``rule`` -> (result, notes).
 
     "hold": the survivors (``pruned_at`` None) by the hold head's probability, best first, except
@@ -122,7 +122,7 @@ def choose_answer(
 def classifier_probabilities(
     classifier: TrainedClassifier,
     points: np.ndarray,
-    results: Sequence[GraspResult],
+    results: Sequence[DCoGRun],
     seed: int = 0,
     head: str = "success",
 ) -> np.ndarray:
@@ -137,7 +137,7 @@ def classifier_probabilities(
 
 
 def candidate_probabilities(
-    classifier: TrainedClassifier, points: np.ndarray, result: GraspResult, seed: int = 0, head: str = "success"
+    classifier: TrainedClassifier, points: np.ndarray, result: DCoGRun, seed: int = 0, head: str = "success"
 ) -> np.ndarray:
     """points: (N, 3) the cloud in the result's frame and units -> (C,) p of each of the result's
     candidates (heads as in :func:`classifier_probabilities`), read at its final hand whether or
@@ -168,7 +168,7 @@ def _probabilities(
 
 
 def best_of(
-    results: Sequence[GraspResult],
+    results: Sequence[DCoGRun],
     rule: str = "classifier",
     classifier: TrainedClassifier | None = None,
     points: np.ndarray | None = None,

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .dcog.grasp import GraspCandidate, GraspResult, ManoParams
+from .dcog.grasp import DCoGRun, GraspCandidate, ManoParams
 from .hand.mirror import mirror_points
 
 #: The units of every MANO translation the pipeline returns, whatever the cloud's units.
@@ -70,7 +70,7 @@ class Grasp:
     hand_model: dict[str, str]
     units: str
     candidates: list[RankedCandidate]
-    runs: list[GraspResult]
+    runs: list[DCoGRun]
     joints: np.ndarray
     timings: dict[str, float]
     notes: list[str] = field(default_factory=list)
@@ -96,7 +96,7 @@ class Grasp:
         return self.best.vertices
 
     @property
-    def run(self) -> GraspResult:
+    def run(self) -> DCoGRun:
         """The DCoG run the answer came from."""
         return self.runs[self.best.sample]
 

@@ -35,7 +35,7 @@ from .weights import save_weights
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class ClassifierTrainConfig:
     """hand_points / object_points: how many of each the network reads (chosen by
     ``bench/classifier_cost.py``); perturbed_per_positive: perturbed negatives made per kept grasp;
     data_dir: one data-engine run's folder or a list of several, pooled. The hold head learns
@@ -186,7 +186,7 @@ def hold_loss(logit: torch.Tensor, hold: torch.Tensor, pos_weight: torch.Tensor)
     return F.binary_cross_entropy_with_logits(logit[known], hold[known], pos_weight=pos_weight)
 
 
-def train_classifier(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
+def train_classifier(cfg: ClassifierTrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
     """Train (or resume) and return the last epoch's metrics."""
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)

@@ -28,7 +28,7 @@ from .weights import save_weights
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class CVAETrainConfig:
     """data_dir: one data-engine run's folder or a list of several, pooled; val_limit: score at
     most this many validation grasps each epoch, evenly spaced over them in file order (None: all;
     scoring costs about half a training step per grasp, so tens of thousands of grasps need it);
@@ -92,7 +92,7 @@ def holding_files(files: list[Path], data_dir) -> list[Path]:
     return out
 
 
-def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
+def train_cvae(cfg: CVAETrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
     """Train (or resume) and return the last epoch's metrics."""
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -200,7 +200,7 @@ def train_cvae(cfg: TrainConfig, progress: Callable[[int, int, float], None] | N
 
 
 def _partial_views(
-    files: list[Path], key: str, cfg: TrainConfig, out: Path
+    files: list[Path], key: str, cfg: CVAETrainConfig, out: Path
 ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
     """``cfg.partial_copies`` completed one-sided views of each file's cloud, made once (seeded)
     and kept in ``out/partial_views.npz`` so that a resumed run reads them back."""

@@ -74,7 +74,7 @@ class GraspCandidate:
 
 
 @dataclass(frozen=True)
-class GraspResult:
+class DCoGRun:
     """candidates[0] is the answer: chosen by ``answer_rule``, DCoG's own "dcog" (the lowest E_pen
     above the threshold, the paper's rule) unless the pipeline re-ranked them
     (:func:`model.ranking.choose_answer`).
@@ -115,7 +115,7 @@ class GraspResult:
         """(T, V, 3) the answer's path, caller frame and units (None when not asked for)."""
         return None if self.trajectories is None else self.trajectories[:, self.best.direction]
 
-    def mirrored(self, hand_model: dict[str, str]) -> GraspResult:
+    def mirrored(self, hand_model: dict[str, str]) -> DCoGRun:
         """This run through x = 0 of the caller's frame, for the hand ``hand_model`` names (the
         other side's): what a run of that hand on the mirrored cloud gives."""
         return replace(
@@ -139,7 +139,7 @@ def generate_grasp(
     net_energy: NetEnergy | None = None,
     progress: Progress | None = None,
     scene: Scene | None = None,
-) -> GraspResult:
+) -> DCoGRun:
     """Validate, normalise, optimize and map back.
 
     points: (N, 3) in ``units``; contact_map: (N,) labels 0..5, or None for the geometric proposer
@@ -189,7 +189,7 @@ def generate_grasp(
             )
         )
     total = time.perf_counter() - t_start
-    return GraspResult(
+    return DCoGRun(
         hand_model=layer.identity(),
         units=units,
         contact_map=labels,

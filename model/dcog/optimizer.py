@@ -48,7 +48,7 @@ class NetEnergy(Protocol):
 
 
 @dataclass
-class Candidate:
+class OptimizedHand:
     """One optimized hand, internal frame (metres, centred at the cloud's centroid).
 
     R, t: the rigid motion of the articulated hand, v = R v_art + t; hand_pose: (45,) absolute
@@ -79,7 +79,7 @@ class DCoGRun:
     None), indexed by direction (a pruned direction stays where it stopped), so that whichever
     candidate is finally chosen has its path."""
 
-    candidates: list[Candidate]
+    candidates: list[OptimizedHand]
     chosen_direction: int
     optimize_s: float
     iterations: int
@@ -236,7 +236,7 @@ def run_dcog(
     has_plane = problem.scene is not None and problem.scene.plane is not None
     clear = problem.scene.clearance(v).min(1).values.cpu().numpy() if has_plane else None
     cands = [
-        Candidate(
+        OptimizedHand(
             direction=int(b),
             hand_pose=pn[b],
             R=Rn[b],

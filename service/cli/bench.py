@@ -122,7 +122,7 @@ def cmd_bench_maps(args: argparse.Namespace) -> int:
     import torch
 
     from model.cvae.evaluate import CONTACT, score_map_files
-    from model.cvae.train import TrainConfig
+    from model.cvae.train import CVAETrainConfig
     from model.cvae.weights import load_weights
     from model.data.splits import grasp_files, split_by_object
     from model.weights import resolve_weights
@@ -131,7 +131,7 @@ def cmd_bench_maps(args: argparse.Namespace) -> int:
     model = load_weights(resolve_weights(args.weights, "cvae"))
     files = grasp_files(args.data)
     if args.which == "validation":
-        files = split_by_object(files, TrainConfig.val_fraction)[1]
+        files = split_by_object(files, CVAETrainConfig.val_fraction)[1]
     scores = score_map_files(model, files, args.samples, args.seed)
     scores.update(data=str(args.data), which=args.which, weights=str(args.weights))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

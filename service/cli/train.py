@@ -8,7 +8,7 @@ import json
 from argparse import SUPPRESS
 
 DEFAULT = "default: the training config's"
-#: The options that map one to one onto TrainConfig fields (argparse's dest names).
+#: The options that map one to one onto the training configs' fields (argparse's dest names).
 CVAE_FIELDS = (
     "epochs",
     "batch_size",
@@ -37,7 +37,7 @@ CLASSIFIER_FIELDS = (
 
 
 def _given(args: argparse.Namespace, fields: tuple[str, ...]) -> dict:
-    """The options the user gave, as TrainConfig keyword arguments."""
+    """The options the user gave, as keyword arguments of a training config."""
     return {f: getattr(args, f) for f in fields if hasattr(args, f)}
 
 
@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c = tsub.add_parser("cvae", help="the per-fingertip contact-map CVAE")
     c.add_argument("--data", required=True, nargs="+", help="`graingrasp data make` output directories (pooled)")
     c.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    # Options left out keep model.cvae.train.TrainConfig's defaults (the one place they are set).
+    # Options left out keep model.cvae.train.CVAETrainConfig's defaults (the one place they are set).
     c.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
     c.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
     c.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
@@ -91,7 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)",
     )
     k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    # As for the CVAE: options left out keep model.classifier.train.TrainConfig's defaults.
+    # As for the CVAE: options left out keep model.classifier.train.ClassifierTrainConfig's defaults.
     k.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
     k.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
     k.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
@@ -300,7 +300,7 @@ def _epoch_bar(total: int):
 
 def cmd_classifier(args: argparse.Namespace) -> int:
     from model.classifier.network import ClassifierConfig
-    from model.classifier.train import TrainConfig, train_classifier
+    from model.classifier.train import ClassifierTrainConfig, train_classifier
 
     net = (
         ClassifierConfig(hold_head=args.hold_head)
@@ -311,7 +311,7 @@ def cmd_classifier(args: argparse.Namespace) -> int:
             hold_head=args.hold_head,
         )
     )
-    cfg = TrainConfig(data_dir=_data(args), out_dir=args.out, network=net, **_given(args, CLASSIFIER_FIELDS))
+    cfg = ClassifierTrainConfig(data_dir=_data(args), out_dir=args.out, network=net, **_given(args, CLASSIFIER_FIELDS))
     bar, progress = _epoch_bar(cfg.epochs)
     with bar:
         m = train_classifier(cfg, progress)
@@ -335,12 +335,12 @@ def cmd_classifier(args: argparse.Namespace) -> int:
 
 
 def cmd_cvae(args: argparse.Namespace) -> int:
-    from model.cvae.train import TrainConfig, train_cvae
+    from model.cvae.train import CVAETrainConfig, train_cvae
 
     given = _given(args, CVAE_FIELDS)
     if given.get("train_points") == 0:
         given["train_points"] = None  # 0 on the command line: every point
-    cfg = TrainConfig(data_dir=_data(args), out_dir=args.out, **given)
+    cfg = CVAETrainConfig(data_dir=_data(args), out_dir=args.out, **given)
     bar, progress = _epoch_bar(cfg.epochs)
     with bar:
         m = train_cvae(cfg, progress)

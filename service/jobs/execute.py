@@ -21,8 +21,9 @@ from model.result import MANO_UNITS, Grasp, RankedCandidate
 from .spec import GraspSpec
 
 
-class JobCancelled(Exception):
-    """Raised inside the optimizer's progress callback when the job was cancelled or timed out."""
+class StopJob(Exception):
+    """Raised inside the optimizer's progress callback to stop a job that was cancelled or timed out
+    (the SDK's JobCancelled is what its caller then sees)."""
 
     def __init__(self, reason: str = "cancelled"):
         super().__init__(reason)

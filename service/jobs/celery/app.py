@@ -179,7 +179,7 @@ def run_task(task, job_id: str) -> dict:
     import redis
 
     from ..base import JobState, cancelled_error, error_body, timeout_error, worker_lost_error
-    from ..execute import JobCancelled, run_grasp_job
+    from ..execute import StopJob, run_grasp_job
 
     k, s, r = _state.keys, _state.settings, _state.redis
     named = (r.hget(k.job(job_id), "worker") or b"").decode()
@@ -234,12 +234,12 @@ def run_task(task, job_id: str) -> dict:
             missed[0] += 1
             return
         if cancel:
-            raise JobCancelled("cancelled")
+            raise StopJob("cancelled")
 
     try:
         spec = GraspSpec.from_stored(rec["options"], rec["points"], rec.get("contact_map"))
         result = run_grasp_job(_state.pipeline, spec, progress)
-    except JobCancelled as c:
+    except StopJob as c:
         _finish(job_id, JobState.CANCELLED, "error", cancelled_error(c.reason))
         return {"state": "cancelled"}
     except SoftTimeLimitExceeded:

@@ -18,7 +18,7 @@ import traceback
 from model.errors import GrainGraspError
 
 from ..base import error_body
-from ..execute import JobCancelled, run_grasp_job
+from ..execute import StopJob, run_grasp_job
 from ..spec import GraspSpec
 
 PROGRESS_EVERY_S = 0.2
@@ -66,9 +66,9 @@ def _run(conn, pipeline, job_id: str, stored: tuple) -> str:
         while conn.poll():
             m = conn.recv()
             if m[0] == "cancel" and m[1] == job_id:
-                raise JobCancelled(m[2])
+                raise StopJob(m[2])
             if m[0] == "stop":
-                raise JobCancelled("shutdown")
+                raise StopJob("shutdown")
         t = time.monotonic()
         if t - last[0] >= PROGRESS_EVERY_S or done == total:
             last[0] = t
@@ -77,7 +77,7 @@ def _run(conn, pipeline, job_id: str, stored: tuple) -> str:
     try:
         spec = GraspSpec.from_stored(*stored)
         result = run_grasp_job(pipeline, spec, progress)
-    except JobCancelled as c:
+    except StopJob as c:
         if c.reason == "shutdown":
             return "shutdown"  # the parent is stopping and reads nothing more
         conn.send(("cancelled", job_id, c.reason))

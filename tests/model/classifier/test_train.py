@@ -9,7 +9,7 @@ import torch
 from model.classifier.dataset import build_examples
 from model.classifier.inputs import farthest_point_ids, hand_point_ids, object_point_ids
 from model.classifier.network import ClassifierConfig
-from model.classifier.train import TrainConfig, roc_auc, train_classifier
+from model.classifier.train import ClassifierTrainConfig, roc_auc, train_classifier
 from model.classifier.weights import load_weights
 from model.errors import InputError
 from model.hand.asset import load_hand_asset
@@ -103,7 +103,7 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     asset, _ = hand
     data, out = tmp_path / "data", tmp_path / "run"
     _write(data, n_objects=12)
-    cfg = TrainConfig(
+    cfg = ClassifierTrainConfig(
         data_dir=str(data),
         out_dir=str(out),
         epochs=2,
@@ -119,7 +119,7 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     assert [x["epoch"] for x in lines] == [1, 2] and m["epoch"] == 2
     assert 0 <= m["val_accuracy"] <= 1 and set(m["val_accuracy_by_kind"]) <= {"kept", "failed", "shift", "open"}
     # Resume: a third epoch continues the log instead of starting over.
-    train_classifier(TrainConfig(**{**cfg.__dict__, "epochs": 3}))
+    train_classifier(ClassifierTrainConfig(**{**cfg.__dict__, "epochs": 3}))
     assert [json.loads(x)["epoch"] for x in (out / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
     t = load_weights(out / "classifier.pt")
     assert len(t.hand_ids) == 48 and t.object_points == 64 and t.hand_model["hash"] == asset.hash
@@ -147,7 +147,7 @@ def test_one_class_data_is_refused(tmp_path):
     _write(data, n_objects=8)
     for f in (data / "negatives").glob("*.npz"):
         f.unlink()
-    cfg = TrainConfig(
+    cfg = ClassifierTrainConfig(
         data_dir=str(data),
         out_dir=str(tmp_path / "r"),
         epochs=1,
@@ -236,7 +236,7 @@ def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
     data, out = tmp_path / "data", tmp_path / "run"
     _write_holds(data, n_objects=16)
     net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = TrainConfig(
+    cfg = ClassifierTrainConfig(
         data_dir=str(data),
         out_dir=str(out),
         epochs=8,
@@ -256,7 +256,8 @@ def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
     bare = tmp_path / "bare"
     _write(bare, n_objects=12)
     with pytest.raises(InputError, match="hold test"):
-        train_classifier(TrainConfig(**{**cfg.__dict__, "data_dir": str(bare), "out_dir": str(tmp_path / "r2")}))
+        bare_cfg = {**cfg.__dict__, "data_dir": str(bare), "out_dir": str(tmp_path / "r2")}
+        train_classifier(ClassifierTrainConfig(**bare_cfg))
 
 
 def test_weights_without_the_hold_head_still_load(tmp_path):
@@ -285,7 +286,7 @@ def test_training_pools_several_runs(tmp_path):
     assert len(grasp_files([a, b])) == len(grasp_files(a)) + len(grasp_files(b)) == 6 * 4 + 6 * 2
     assert len(hold_labels([a, b])) == 30  # b has no log: its labels are unknown, not guessed
     net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = TrainConfig(
+    cfg = ClassifierTrainConfig(
         data_dir=[str(a), str(b)],
         out_dir=str(tmp_path / "run"),
         epochs=1,
@@ -320,9 +321,9 @@ def test_sibling_top1_and_the_ranking_loss():
     assert sibling_rank_loss(z, torch.tensor([1.0, 1.0, 0.0, 0.0]), torch.tensor([0, 0, 1, 1])).item() == 0.0
 
 
-def _one_epoch(data, **kw) -> TrainConfig:
+def _one_epoch(data, **kw) -> ClassifierTrainConfig:
     """One epoch of a tiny classifier with the hold head on the run in ``data`` (into data/run)."""
-    return TrainConfig(
+    return ClassifierTrainConfig(
         data_dir=str(data),
         out_dir=str(data / "run"),
         epochs=1,
@@ -396,4 +397,4 @@ def test_partial_views_judge_an_attempt_on_one_completed_view(tmp_path, hand):
     m = train_classifier(_one_epoch(tmp_path, val_fraction=0.34, partial_views=0.5))
     assert 0 <= m["view_val_accuracy"] <= 1 and "view_val_hold_auc" in m
     with pytest.raises(InputError, match="partial_views"):
-        TrainConfig(data_dir="d", out_dir="o", partial_views=1.5)
+        ClassifierTrainConfig(data_dir="d", out_dir="o", partial_views=1.5)

@@ -8,7 +8,7 @@ import torch
 
 from model.cvae.metrics import per_class_scores
 from model.cvae.network import CVAEConfig
-from model.cvae.train import TrainConfig, train_cvae
+from model.cvae.train import CVAETrainConfig, train_cvae
 from model.cvae.weights import load_weights
 from model.errors import InputError
 
@@ -32,7 +32,7 @@ def _write_grasps(d, n_objects=6, per_object=2, n=256):
 
 def test_two_epochs_then_resume(tmp_path):
     _write_grasps(tmp_path / "data")
-    cfg = TrainConfig(
+    cfg = CVAETrainConfig(
         data_dir=str(tmp_path / "data"),
         out_dir=str(tmp_path / "run"),
         epochs=2,
@@ -49,7 +49,7 @@ def test_two_epochs_then_resume(tmp_path):
     net = load_weights(tmp_path / "run" / "cvae.pt")
     assert net.sample(torch.zeros(100, 3) + torch.randn(100, 3) * 0.04, 2).shape == (2, 100)
     # Resume: asking for 3 epochs runs only the third.
-    train_cvae(TrainConfig(**{**cfg.__dict__, "epochs": 3}))
+    train_cvae(CVAETrainConfig(**{**cfg.__dict__, "epochs": 3}))
     lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
     assert [json.loads(x)["epoch"] for x in lines] == [1, 2, 3]
 
@@ -57,16 +57,16 @@ def test_two_epochs_then_resume(tmp_path):
 def test_val_limit_scores_that_many_validation_grasps(tmp_path):
     _write_grasps(tmp_path / "data")
     base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=4, threads=1, network=SMALL, val_fraction=0.3)
-    full = train_cvae(TrainConfig(out_dir=str(tmp_path / "a"), **base))
+    full = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "a"), **base))
     assert full["grasps"] > 3  # the split leaves more than the limit below
-    capped = train_cvae(TrainConfig(out_dir=str(tmp_path / "b"), val_limit=3, **base))
+    capped = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "b"), val_limit=3, **base))
     assert capped["grasps"] == 3
 
 
 def test_keep_every_writes_loadable_epoch_weights(tmp_path):
     _write_grasps(tmp_path / "data")
     train_cvae(
-        TrainConfig(
+        CVAETrainConfig(
             data_dir=str(tmp_path / "data"),
             out_dir=str(tmp_path / "run"),
             epochs=3,
@@ -96,7 +96,7 @@ def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
     kept = holding_files(files, tmp_path / "data")
     assert kept == [f for i, f in enumerate(files) if i % 4 == 0]
     m = train_cvae(
-        TrainConfig(
+        CVAETrainConfig(
             data_dir=str(tmp_path / "data"),
             out_dir=str(tmp_path / "run"),
             epochs=1,
@@ -134,11 +134,11 @@ def test_proposal_target_learns_the_answers_input_maps(tmp_path):
         assert torch.equal(ds[0][1], torch.from_numpy(z["proposal"].astype(np.int64)))
         assert not torch.equal(ds[0][1], torch.from_numpy(z["labels"].astype(np.int64)))
     base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=2, threads=1, network=SMALL, val_fraction=0.3)
-    every = train_cvae(TrainConfig(out_dir=str(tmp_path / "a"), **base))
-    prop = train_cvae(TrainConfig(out_dir=str(tmp_path / "b"), target="proposal", **base))
+    every = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "a"), **base))
+    prop = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "b"), target="proposal", **base))
     assert 0 < prop["grasps"] < every["grasps"]  # validation counts answers only
     with pytest.raises(InputError, match="target must be one of"):
-        train_cvae(TrainConfig(out_dir=str(tmp_path / "c"), target="grasp", **base))
+        train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "c"), target="grasp", **base))
     for f in answers:
         with np.load(f) as z:
             arrays = dict(z)
@@ -193,7 +193,7 @@ def test_two_epochs_on_a_tiny_engine_generated_dataset(tmp_path):
     assert card["kept"] >= 2
     run = tmp_path / "run"
     train_cvae(
-        TrainConfig(
+        CVAETrainConfig(
             data_dir=str(tmp_path / "data"),
             out_dir=str(run),
             epochs=2,

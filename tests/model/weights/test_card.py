@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from model.classifier.network import ClassifierConfig
-from model.classifier.train import TrainConfig as ClfConfig
+from model.classifier.train import ClassifierTrainConfig as ClfConfig
 from model.classifier.train import train_classifier
 from model.classifier.weights import load_weights as load_classifier
 from model.cvae.network import CVAEConfig
-from model.cvae.train import TrainConfig as CvaeConfig
+from model.cvae.train import CVAETrainConfig as CvaeConfig
 from model.cvae.train import train_cvae
 from model.cvae.weights import load_weights as load_cvae
 from model.data.engine import LOG_NAME, EngineConfig, write_card

@@ -2,8 +2,8 @@
 
 import argparse
 
-from model.classifier.train import TrainConfig as ClassifierTrain
-from model.cvae.train import TrainConfig as CVAETrain
+from model.classifier.train import ClassifierTrainConfig as ClassifierTrain
+from model.cvae.train import CVAETrainConfig as CVAETrain
 from service.cli import train
 
 
