@@ -24,30 +24,16 @@ from tqdm import tqdm
 
 def marked_skin(mano: dict, asset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(vertices (V, 3), crossing vertex ids, fold vertex ids) of one posed hand: the skin more
-    than 1 mm inside the hand, split as :func:`crossing_and_fold` splits it."""
+    than 1 mm inside the hand, split as the verdict splits it (:func:`sunk_skin`)."""
     import torch
 
-    from model.evaluation import naturalness as nat
+    from model.evaluation.naturalness import _layer, closed_hand_parts, sunk_skin
 
-    out = nat._layer(asset)(**{k: torch.tensor([v], dtype=torch.float64) for k, v in mano.items()})
+    out = _layer(asset)(**{k: torch.tensor([v], dtype=torch.float64) for k, v in mano.items()})
     v, n = out.vertices[0].numpy(), out.normals[0].numpy()
-    cv, cf = nat.closed_hand(v, asset)
-    loops = nat._closure(asset)[1]
-    cn = np.concatenate([n, nat.vertex_normals(cv, cf)[len(v) :]])
-    dom = np.asarray(asset.weights).argmax(1)
-    part = np.concatenate([dom, [dom[loop[0]] for loop in loops]]).astype(np.int64)
-    parents = np.where(np.asarray(asset.parents) < 0, 0, asset.parents).astype(np.int64)
-    w = nat.fast_winding_numbers(cv + nat.NUDGE_M * cn, cv, cf)
-    inside = np.flatnonzero(w > 0.5)
-    if not len(inside):
-        return v, inside, inside
-    depth, face = nat._depths(cv, cf, inside)
-    corners = cf[face]
-    near = corners[np.arange(len(inside)), np.argmin(((cv[corners] - cv[inside, None]) ** 2).sum(2), 1)]
-    a, b = part[inside], part[near]
-    joined = (a == b) | (parents[a] == b) | (parents[b] == a)
-    deep = (depth > 1e-3) & (inside < len(v))
-    return v, inside[deep & ~joined], inside[deep & joined]
+    ids, depth, fold = sunk_skin(*closed_hand_parts(v, n, asset))
+    deep = (depth > 1e-3) & (ids < len(v))
+    return v, ids[deep & ~fold], ids[deep & fold]
 
 
 def main() -> None:

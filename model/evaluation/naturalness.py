@@ -236,32 +236,41 @@ def fast_self_penetration(vertices: np.ndarray, faces: np.ndarray, normals: np.n
     return SelfPenetration(len(inside), len(inside) / len(v), float(d.max()), float(d.mean()))
 
 
-def crossing_and_fold(
+def sunk_skin(
     vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, part: np.ndarray, parents: np.ndarray
-) -> tuple[float, float]:
-    """Self-penetration split by what encloses the sunk skin -> (crossing, fold), metres.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hand's skin inside the hand, each vertex's depth and what encloses it -> ((K,) vertex
+    ids, (K,) depths in metres, (K,) True where it is a fold).
 
     vertices, normals: (V, 3) metres / unit; faces: (F, 3) closed, outward; part: (V,) the joint
     that carries each vertex (0 the palm); parents: (J,) the joint tree. A vertex inside the
-    hand whose nearest far face (:func:`fast_self_penetration`'s depth) belongs to a part that is
-    not its own, its parent or its child is a crossing: a finger through another finger, a
-    fingertip into the palm. Otherwise it is a fold: the skin on the palmar side of a flexed
+    hand (:func:`fast_self_penetration`'s test and depth) whose nearest far face belongs to a part
+    that is not its own, its parent or its child is a crossing: a finger through another finger,
+    a fingertip into the palm. Otherwise it is a fold: the skin on the palmar side of a flexed
     joint sinking into the next segment, which linear blend skinning without pose correctives
-    does at any deep flexion (a fist in range folds 7.5 mm, docs/hand-models.md)."""
+    does at any deep flexion (a fist in range folds 7.6 mm, docs/hand-models.md)."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     w = fast_winding_numbers(v + NUDGE_M * np.asarray(normals, dtype=np.float64), v, f)
     inside = np.flatnonzero(w > 0.5)
     if not len(inside):
-        return 0.0, 0.0
+        return inside, np.zeros(0), np.zeros(0, dtype=bool)
     depth, face = _depths(v, f, inside)
     corners = f[face]  # (K, 3): the enclosing part is that of the face's corner nearest the vertex
     near = corners[np.arange(len(inside)), np.argmin(((v[corners] - v[inside, None]) ** 2).sum(2), 1)]
     a, b = part[inside], part[near]
-    joined = (a == b) | (parents[a] == b) | (parents[b] == a)
-    crossing = float(depth[~joined].max()) if (~joined).any() else 0.0
-    fold = float(depth[joined].max()) if joined.any() else 0.0
-    return crossing, fold
+    return inside, depth, (a == b) | (parents[a] == b) | (parents[b] == a)
+
+
+def crossing_and_fold(
+    vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, part: np.ndarray, parents: np.ndarray
+) -> tuple[float, float]:
+    """(the deepest crossing, the deepest fold), metres, of :func:`sunk_skin` (0 where none)."""
+    _, depth, fold = sunk_skin(vertices, faces, normals, part, parents)
+    return (
+        float(depth[~fold].max()) if (~fold).any() else 0.0,
+        float(depth[fold].max()) if fold.any() else 0.0,
+    )
 
 
 # --- the measures --------------------------------------------------------------------------------
@@ -489,21 +498,32 @@ def closed_hand(vertices: np.ndarray, asset: HandAsset) -> tuple[np.ndarray, np.
     return np.concatenate([vertices, *caps]), faces
 
 
-def _hand_self_penetration_mm(vertices: np.ndarray, normals: np.ndarray, asset: HandAsset) -> tuple[float, float]:
-    """(crossing, fold) of the posed hand, mm (:func:`crossing_and_fold`), closed first: the caps'
-    own vertices get mesh normals and the part of their loop. When closing had to merge
-    vertices, parts no longer line up and every self-penetration counts as a crossing."""
-    cv, cf = closed_hand(vertices, asset)
+def closed_hand_parts(
+    vertices: np.ndarray, normals: np.ndarray, asset: HandAsset
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The posed hand (V, 3) closed for inside tests, with what :func:`sunk_skin` reads: (vertices
+    (V + L, 3), faces, normals (the caps' own from the mesh), part (V + L,): the joint carrying each
+    vertex, a cap's that of its loop, parents (J,): the joint tree, the root its own parent). None
+    when closing the mesh has to merge vertices, so that parts no longer line up."""
     closure = _closure(asset)
     if closure is None:
-        cn = vertex_normals(cv, cf)
-        return fast_self_penetration(cv, cf, cn).max_depth_m * 1e3, 0.0
-    part = np.asarray(asset.weights).argmax(1)
-    loops = closure[1]
+        return None
+    cv, cf = closed_hand(vertices, asset)
     cn = np.concatenate([normals, vertex_normals(cv, cf)[len(vertices) :]]) if len(cv) > len(vertices) else normals
-    part = np.concatenate([part, [part[loop[0]] for loop in loops]]).astype(np.int64)
+    part = np.asarray(asset.weights).argmax(1)
+    part = np.concatenate([part, [part[loop[0]] for loop in closure[1]]]).astype(np.int64)
     parents = np.where(np.asarray(asset.parents) < 0, 0, np.asarray(asset.parents)).astype(np.int64)
-    crossing, fold = crossing_and_fold(cv, cf, cn, part, parents)
+    return cv, cf, cn, part, parents
+
+
+def _hand_self_penetration_mm(vertices: np.ndarray, normals: np.ndarray, asset: HandAsset) -> tuple[float, float]:
+    """(crossing, fold) of the posed hand, mm (:func:`crossing_and_fold` of :func:`closed_hand_parts`);
+    where closing merged vertices, every self-penetration counts as a crossing."""
+    closed = closed_hand_parts(vertices, normals, asset)
+    if closed is None:
+        cv, cf = closed_hand(vertices, asset)
+        return fast_self_penetration(cv, cf, vertex_normals(cv, cf)).max_depth_m * 1e3, 0.0
+    crossing, fold = crossing_and_fold(*closed)
     return crossing * 1e3, fold * 1e3
 
 
