@@ -44,6 +44,14 @@ def _given(args: argparse.Namespace, fields: tuple[str, ...]) -> dict:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train the learned parts")
     tsub = p.add_subparsers(dest="train_command", required=True)
+    _register_cvae(tsub)
+    _register_classifier(tsub)
+    _register_completion(tsub)
+    _register_publish(tsub)
+
+
+def _register_cvae(tsub: argparse._SubParsersAction) -> None:
+    """``train cvae``: options left out keep CVAETrainConfig's defaults."""
     c = tsub.add_parser("cvae", help="the per-fingertip contact-map CVAE")
     c.add_argument("--data", required=True, nargs="+", help="`graingrasp data make` output directories (pooled)")
     c.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
@@ -83,6 +91,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="probability that an example is replaced by a completed one-sided view of it (default 0)",
     )
     c.set_defaults(func=cmd_cvae)
+
+
+def _register_classifier(tsub: argparse._SubParsersAction) -> None:
+    """``train classifier``: options left out keep ClassifierTrainConfig's defaults."""
     k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
     k.add_argument(
         "--data",
@@ -127,6 +139,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="probability that an attempt's grasps are judged on a completed one-sided view of its object (default 0)",
     )
     k.set_defaults(func=cmd_classifier)
+
+
+def _register_completion(tsub: argparse._SubParsersAction) -> None:
+    """``train completion-views``, ``train completion`` and ``train publish-completion``."""
     v = tsub.add_parser("completion-views", help="ray-cast views of the training objects for the back-depth network")
     v.add_argument("--out", required=True, help="output folder (resumes: views already there are kept)")
     v.add_argument("--views-per-object", type=int, default=3)
@@ -151,6 +167,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     pc.add_argument("--note", action="append", default=[], help="a line for the card's notes (repeatable)")
     pc.add_argument("--turns", type=int, default=1, help="turned reads of a view the shipped guess averages")
     pc.set_defaults(func=cmd_publish_completion)
+
+
+def _register_publish(tsub: argparse._SubParsersAction) -> None:
+    """``train publish``: the CVAE and classifier runs into the package, with the model card."""
     pub = tsub.add_parser("publish", help="copy trained weights into the package and write its model card")
     pub.add_argument("--data", required=True, nargs="+", help="the data runs both were trained on (pooled)")
     pub.add_argument(
