@@ -214,21 +214,31 @@ def model_card(
     # The epochs the runs kept (the weights files carry their epoch); the last line if absent.
     cbest = _kept_epoch(cvae_file(cvae_run, cvae_epoch), cm)
     kbest = _kept_epoch(classifier_run / "classifier.pt", km)
-    pooled = (
-        [
-            f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
-            f"{sum(d['seconds_total'] for d in datas) / 3600:.1f} worker-hours in all.",
-            "",
-        ]
-        if len(datas) > 1
-        else []
-    )
     lines = [
         "# Model card: the shipped CVAE and grasp classifier",
         "",
         "Both networks were trained by this project's own commands on synthetic grasps that this project's own",
         "pipeline made; no ObMan, ShapeNet or MANO data went into them. The hand is the built-in open hand.",
         "",
+        *_files_section(ccfg, kcfg, cvae_run, classifier_run, cvae_epoch, view_classifier_run),
+        *_data_section(dirs, datas, rounds),
+        *_cvae_section(ccfg, cm, dirs, cvae_epoch, cbest, n),
+        *_classifier_section(kcfg, km, dirs, kbest, view_classifier_run),
+        *(["## Notes on these runs", "", *[f"- {n}" for n in notes], ""] if notes else []),
+        "## Reproduce",
+        "",
+        "```",
+        *commands,
+        "```",
+        "",
+        *_limits_section(ccfg),
+    ]
+    return "\n".join(lines)
+
+
+def _files_section(ccfg, kcfg, cvae_run: Path, classifier_run: Path, cvae_epoch, view_classifier_run) -> list[str]:
+    """The card's "Files": each shipped network, its size and config."""
+    return [
         "## Files",
         "",
         f"- `cvae.pt`: the per-fingertip contact-map CVAE (`model.cvae.network.ContactCVAE`), "
@@ -250,6 +260,21 @@ def model_card(
         "(`model.completion`); `graingrasp train publish-completion` ships it with its own card, "
         "`COMPLETION_CARD.md`.",
         "",
+    ]
+
+
+def _data_section(dirs: list[Path], datas: list[dict], rounds: list[dict] | None) -> list[str]:
+    """The card's "Data": how the grasps were made, each data run, and the self-training rounds."""
+    pooled = (
+        [
+            f"Pooled: {sum(d['kept'] for d in datas)} kept of {sum(d['grasps_judged'] for d in datas)} judged grasps, "
+            f"{sum(d['seconds_total'] for d in datas) / 3600:.1f} worker-hours in all.",
+            "",
+        ]
+        if len(datas) > 1
+        else []
+    )
+    return [
         "## Data",
         "",
         "`graingrasp data make` on the training split of the object catalogue (pybullet_data objects and trimesh",
@@ -264,6 +289,12 @@ def model_card(
         "training; the test split is held out from both.",
         "",
         *(_ROUNDS_INTRO + rounds_table(rounds) + [""] if rounds else []),
+    ]
+
+
+def _cvae_section(ccfg: dict, cm: list[dict], dirs: list[Path], cvae_epoch, cbest: dict, n: int) -> list[str]:
+    """The card's "CVAE": its training and its scores on the validation objects."""
+    return [
         "## CVAE",
         "",
         *_trained_on_line(ccfg, dirs),
@@ -288,6 +319,12 @@ def model_card(
         f"Mean contact-class Dice: prior {cbest['prior_mean_contact_dice']:.3f}, best of {n} "
         f"{cbest[f'best_of_{n}_mean_contact_dice']:.3f}, reconstruction {cbest['recon_mean_contact_dice']:.3f}.",
         "",
+    ]
+
+
+def _classifier_section(kcfg: dict, km: list[dict], dirs: list[Path], kbest: dict, view_classifier_run) -> list[str]:
+    """The card's "Classifier": its training and validation, and the camera views' classifier."""
+    return [
         "## Classifier",
         "",
         *_trained_on_line(kcfg, dirs),
@@ -306,13 +343,12 @@ def model_card(
         "",
         *_hold_lines(kbest),
         *([] if view_classifier_run is None else _view_classifier_lines(view_classifier_run, dirs)),
-        *(["## Notes on these runs", "", *[f"- {n}" for n in notes], ""] if notes else []),
-        "## Reproduce",
-        "",
-        "```",
-        *commands,
-        "```",
-        "",
+    ]
+
+
+def _limits_section(ccfg: dict) -> list[str]:
+    """The card's "Limits": what the networks learned from, and how to read their scores."""
+    return [
         "## Limits",
         "",
         "- The grasps are DCoG's own, on simple catalogue shapes with the built-in hand: the CVAE learns "
@@ -326,7 +362,6 @@ def model_card(
         "  best-of-n and the grasp benchmark (bench/results/) are the fairer readings.",
         "",
     ]
-    return "\n".join(lines)
 
 
 def cvae_file(cvae_run: Path, epoch: int | None = None) -> Path:
