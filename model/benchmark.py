@@ -305,62 +305,73 @@ def case_object(case: BenchmarkCase, cfg: BenchmarkConfig):
 
 
 def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
-    from .contact.annotate import annotate_contacts
-    from .contact.proposer import propose_contacts
-    from .data.engine import ANNOTATION_MAX_DISTANCE_M
-    from .evaluation.grasp import evaluate_grasp
-    from .evaluation.naturalness import naturalness_from_mano
-    from .pipeline import fingers_present, weights_for_map
-
     case, cfg = args
-    pipe = _STATE["pipeline"]
-    views: dict[str, tuple] = {}  # per view: (mesh to score against, cloud, scene, facts)
+    return CaseRun(case, cfg, _STATE["pipeline"]).records()
 
-    def seen(view: str):
-        if view not in views:
-            views[view] = case_view(case, cfg, view)
-        return views[view]
 
-    # per (cloud, source, sample): (labels, where they came from); "partial camera" is "partial"'s
-    # cloud, but a CVAE row with a camera draws its map inside its run (on the completed cloud).
-    maps: dict[tuple[str, str, int], tuple[np.ndarray, str]] = {}
-    # per (variant, sample), run once: (result with DCoG's own answer, finger weights, seconds); each
-    # row then chooses its answer among the candidates, so rows differing only in that share the run.
-    grasps: dict[tuple[str, int], tuple[DCoGRun | None, tuple[float, ...], float]] = {}
+class CaseRun:
+    """Every variant of one case, sharing what they can: each view is made once, each map (per
+    cloud, source and sample) is drawn once, and each DCoG run (per variant it belongs to and
+    sample) is made once with DCoG's own answer; each row then chooses its answer among that run's
+    candidates, so rows differing only in that share the run."""
 
-    def grasp(name: str, labels: np.ndarray | None, s: int = 0) -> tuple[DCoGRun | None, tuple[float, ...], float]:
+    def __init__(self, case: BenchmarkCase, cfg: BenchmarkConfig, pipe) -> None:
+        self.case, self.cfg, self.pipe = case, cfg, pipe
+        #: per view: (mesh to score against, cloud, scene, facts)
+        self.views: dict[str, tuple] = {}
+        #: per (cloud, source, sample): (labels, where they came from); "partial camera" is
+        #: "partial"'s cloud, but a CVAE row with a camera draws its map inside its run.
+        self.maps: dict[tuple[str, str, int], tuple[np.ndarray, str]] = {}
+        #: per (variant, sample): (run with DCoG's own answer, finger weights, seconds)
+        self.runs: dict[tuple[str, int], tuple[DCoGRun | None, tuple[float, ...], float]] = {}
+
+    def seen(self, view: str):
+        if view not in self.views:
+            self.views[view] = case_view(self.case, self.cfg, view)
+        return self.views[view]
+
+    def grasp(
+        self, name: str, labels: np.ndarray | None, s: int = 0
+    ) -> tuple[DCoGRun | None, tuple[float, ...], float]:
         """labels None: the run draws its own CVAE map, on the cloud with its guessed back, as the
         service does for a view with a camera."""
-        if (name, s) not in grasps:
-            _, pts, scene, _ = seen(VARIANTS[name].view)
-            dcfg = variant_config(cfg.dcog, name).with_(seed=cfg.dcog.seed + s)
+        from .pipeline import weights_for_map
+
+        if (name, s) not in self.runs:
+            _, pts, scene, _ = self.seen(VARIANTS[name].view)
+            dcfg = variant_config(self.cfg.dcog, name).with_(seed=self.cfg.dcog.seed + s)
             if labels is None:
                 t0 = time.perf_counter()
-                res = pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
-                grasps[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
-                return grasps[name, s]
+                res = self.pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
+                self.runs[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
+                return self.runs[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
             if sum(fw) == 0:
-                grasps[name, s] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward: a failure
+                self.runs[name, s] = (None, fw, 0.0)  # a map touching no finger gives nothing to grasp toward
             else:
                 t0 = time.perf_counter()
                 cfg_fw = dcfg.with_(finger_weights=fw)
-                res = pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog", scene=scene)
-                grasps[name, s] = (res, fw, time.perf_counter() - t0)
-        return grasps[name, s]
+                res = self.pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog", scene=scene)
+                self.runs[name, s] = (res, fw, time.perf_counter() - t0)
+        return self.runs[name, s]
 
-    def source_map(source: str, view: str, s: int = 0) -> tuple[np.ndarray, str]:
+    def source_map(self, source: str, view: str, s: int = 0) -> tuple[np.ndarray, str]:
         key = (view.replace(" camera", ""), source, s)
-        if key not in maps:
-            maps[key] = _source_map(source, view, s)
-        return maps[key]
+        if key not in self.maps:
+            self.maps[key] = self._draw_map(source, view, s)
+        return self.maps[key]
 
-    def _source_map(source: str, view: str, s: int) -> tuple[np.ndarray, str]:
-        pts = seen(view)[1]
+    def _draw_map(self, source: str, view: str, s: int) -> tuple[np.ndarray, str]:
+        from .contact.annotate import annotate_contacts
+        from .contact.proposer import propose_contacts
+        from .data.engine import ANNOTATION_MAX_DISTANCE_M
+
+        case, pipe = self.case, self.pipe
+        pts = self.seen(view)[1]
         if source == "cvae":
-            return pipe.contact_maps(pts, seed=cfg.seed + s).labels[0], source
+            return pipe.contact_maps(pts, seed=self.cfg.seed + s).labels[0], source
         if source == "geometric":
-            return propose_contacts(pts - pts.mean(0), seed=cfg.seed + s), source
+            return propose_contacts(pts - pts.mean(0), seed=self.cfg.seed + s), source
         if s:
             raise InputError("held-out maps have one sample per case", "variants")
         if view != "full":
@@ -370,61 +381,81 @@ def _run_case(args: tuple[BenchmarkCase, BenchmarkConfig]) -> list[GraspRecord]:
                 raise InputError(f"case {case.key} has no held-out map for {len(pts)} points", "heldout")
             return case.heldout_labels, source
         # No held-out grasp: annotate the geometric proposer's grasp on this very cloud.
-        geo = grasp("geometric maps", source_map("geometric", "full")[0])[0]
+        geo = self.grasp("geometric maps", self.source_map("geometric", "full")[0])[0]
         if geo is None:
             return np.zeros(len(pts), dtype=np.int64), "annotated"
         labels = annotate_contacts(pts, geo.best.vertices, pipe.regions.tips, max_distance=ANNOTATION_MAX_DISTANCE_M)
         return labels, "annotated"
 
-    out = []
-    for name in cfg.variants:
-        v = VARIANTS[name]
-        mesh, pts, _, facts = seen(v.view)
-        runs = []  # per sample: (result, finger weights, seconds, labels, map source)
+    def records(self) -> list[GraspRecord]:
+        """One record per variant that made a grasp, in the config's order."""
+        out = []
+        for name in self.cfg.variants:
+            record = self.record(name)
+            if record is not None:
+                out.append(record)
+        return out
+
+    def _samples(self, name: str) -> list[tuple]:
+        """Per sample of the variant: (run with the row's answer or None, finger weights, seconds,
+        labels, map source)."""
+        v, pipe = VARIANTS[name], self.pipe
+        pts = self.seen(v.view)[1]
+        runs = []
         for s in range(v.samples):
-            camera = seen(v.view)[2] is not None and seen(v.view)[2].camera is not None
-            if v.source == "cvae" and camera:
-                res, fw, secs = grasp(v.of or name, None, s)
+            scene = self.seen(v.view)[2]
+            if v.source == "cvae" and scene is not None and scene.camera is not None:
+                res, fw, secs = self.grasp(v.of or name, None, s)
                 # The map on the cloud DCoG read: a view's fingers may sit on its guessed back only.
                 labels = res.contact_map if res.cloud_map is None else res.cloud_map
                 used = res.contact_source
             else:
-                labels, used = source_map(v.source, v.view, s)
-                res, fw, secs = grasp(v.of or name, labels, s)
+                labels, used = self.source_map(v.source, v.view, s)
+                res, fw, secs = self.grasp(v.of or name, labels, s)
             if res is not None:
-                res = pipe.answer(res, v.answer, pts, cfg.dcog.seed + s)[0]
+                res = pipe.answer(res, v.answer, pts, self.cfg.dcog.seed + s)[0]
             runs.append((res, fw, secs, labels, used))
+        return runs
+
+    def record(self, name: str) -> GraspRecord | None:
+        """The variant's answer judged by the protocol, the hold test, force closure and the
+        naturalness verdict (None when no sample made a grasp)."""
+        from .evaluation.grasp import evaluate_grasp
+        from .evaluation.naturalness import naturalness_from_mano
+        from .pipeline import fingers_present
+
+        v, pipe, cfg, case = VARIANTS[name], self.pipe, self.cfg, self.case
+        mesh, pts, _, facts = self.seen(v.view)
+        runs = self._samples(name)
         done = [r for r in runs if r[0] is not None]
         if not done:
-            continue
+            return None
         pooled = pipe.pool([r[0] for r in done], pts, v.rank, cfg.dcog.pen_threshold, cfg.seed)
         res, fw, _, labels, used = done[pooled.best.sample]
-        m = evaluate_grasp(res.best.vertices, _STATE["asset"].faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
-        natural = naturalness_from_mano(res.best.mano, _STATE["asset"], mesh.vertices, mesh.faces, regions=pipe.regions)
-        out.append(
-            GraspRecord(
-                object_id=case.object_id,
-                case=case.key,
-                seed=case.seed,
-                variant=name,
-                map_source=used,
-                finger_weights=list(fw),
-                used_net=pipe.classifier is not None and variant_config(cfg.dcog, name).weights.net > 0,
-                metrics=_metrics_dict(m),
-                optimize_s=sum(r[0].timings["optimize_s"] for r in done),
-                total_s=sum(r[2] for r in runs),
-                chosen_direction=res.best.direction,
-                tip_distance_mm=res.best.tip_distance_mm,
-                energies=res.best.energies,
-                map_fingers=list(fingers_present(labels)),
-                hand_vertices=res.best.vertices.astype(np.float32),
-                view=v.view,
-                view_facts=dict(facts, plane_clearance_m=res.best.plane_clearance),
-                mano=res.best.mano.to_dict(),
-                naturalness=natural.as_dict(),
-            )
+        asset = _STATE["asset"]
+        m = evaluate_grasp(res.best.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation)
+        natural = naturalness_from_mano(res.best.mano, asset, mesh.vertices, mesh.faces, regions=pipe.regions)
+        return GraspRecord(
+            object_id=case.object_id,
+            case=case.key,
+            seed=case.seed,
+            variant=name,
+            map_source=used,
+            finger_weights=list(fw),
+            used_net=pipe.classifier is not None and variant_config(cfg.dcog, name).weights.net > 0,
+            metrics=_metrics_dict(m),
+            optimize_s=sum(r[0].timings["optimize_s"] for r in done),
+            total_s=sum(r[2] for r in runs),
+            chosen_direction=res.best.direction,
+            tip_distance_mm=res.best.tip_distance_mm,
+            energies=res.best.energies,
+            map_fingers=list(fingers_present(labels)),
+            hand_vertices=res.best.vertices.astype(np.float32),
+            view=v.view,
+            view_facts=dict(facts, plane_clearance_m=res.best.plane_clearance),
+            mano=res.best.mano.to_dict(),
+            naturalness=natural.as_dict(),
         )
-    return out
 
 
 def _metrics_dict(m: GraspMetrics) -> dict:
