@@ -27,9 +27,10 @@ def marked_skin(mano: dict, asset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     than 1 mm inside the hand, split as the verdict splits it (:func:`sunk_skin`)."""
     import torch
 
-    from model.evaluation.naturalness import _layer, closed_hand_parts, sunk_skin
+    from model.evaluation.naturalness import closed_hand_parts, sunk_skin
+    from model.hand.layer import HandLayer
 
-    out = _layer(asset)(**{k: torch.tensor([v], dtype=torch.float64) for k, v in mano.items()})
+    out = HandLayer(asset, dtype=torch.float64)(**{k: torch.tensor([v], dtype=torch.float64) for k, v in mano.items()})
     v, n = out.vertices[0].numpy(), out.normals[0].numpy()
     ids, depth, fold = sunk_skin(*closed_hand_parts(v, n, asset))
     deep = (depth > 1e-3) & (ids < len(v))
