@@ -20,7 +20,7 @@ from model.classifier.inputs import hand_point_ids, object_point_ids
 from model.classifier.network import ClassifierConfig, GraspClassifier, net_energy
 from model.contact.proposer import propose_contacts
 from model.dcog.config import DCoGConfig
-from model.dcog.grasp import generate_grasp
+from model.dcog.generate import generate_grasp
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 from model.hand.regions import hand_regions

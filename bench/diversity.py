@@ -38,7 +38,7 @@ from model.contact.proposer import propose_contacts, random_style
 from model.contact.render import render_contact_maps
 from model.data.engine import ANNOTATION_MAX_DISTANCE_M
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig
-from model.dcog.grasp import DCoGRun
+from model.dcog.generate import DCoGRun
 from model.evaluation.diversity import cluster_diversity, map_disagreement, tip_spread
 from model.hand.render import SKIN, render_mesh
 from model.pipeline import GraspPipeline, weights_for_map

@@ -24,8 +24,8 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     from model.data.engine import EngineConfig, attempt_map, attempt_seed, posed_object
-    from model.dcog.grasp import generate_grasp
-    from model.evaluation.grasp import evaluate_grasp
+    from model.dcog.generate import generate_grasp
+    from model.evaluation.metrics import evaluate_grasp
     from model.hand.asset import load_hand_asset
     from model.hand.layer import HandLayer
     from model.hand.regions import hand_regions

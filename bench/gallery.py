@@ -24,7 +24,7 @@ from model.contact.proposer import propose_contacts
 from model.contact.render import render_contact_maps
 from model.dcog.config import DCoGConfig
 from model.evaluation.config import EvaluationConfig
-from model.evaluation.grasp import evaluate_grasp
+from model.evaluation.metrics import evaluate_grasp
 from model.geometry.mesh import face_normals
 from model.hand.render import SKIN
 

@@ -40,7 +40,7 @@ def judge_case(object_id: str, case_seed: int, cfg) -> list[dict]:
     """Every finished candidate of the default run on one case -> its figures."""
     from model.benchmark import _STATE, BenchmarkCase, case_view
     from model.contact.proposer import propose_contacts
-    from model.evaluation.grasp import evaluate_grasp
+    from model.evaluation.metrics import evaluate_grasp
     from model.evaluation.naturalness import naturalness_from_mano
     from model.pipeline import weights_for_map
     from model.ranking import candidate_probabilities, first_natural

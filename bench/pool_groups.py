@@ -31,7 +31,7 @@ from model.benchmark_report import REFERENCE_VARIANT, group_tables, report_markd
 def pooled_records(runs: list[str], variants: list[str] | None) -> list[GraspRecord]:
     """Every record of the runs (of ``variants`` when given), case keys suffixed with their run's seed."""
     from model.benchmark_sheet import case_mesh
-    from model.dcog.grasp import ManoParams
+    from model.dcog.generate import ManoParams
     from model.evaluation.naturalness import naturalness_from_mano
     from model.hand.asset import load_hand_asset
 

@@ -111,7 +111,7 @@ def main() -> None:
 
 
 def _mano(d: dict):
-    from model.dcog.grasp import ManoParams
+    from model.dcog.generate import ManoParams
 
     return ManoParams(*(np.asarray(d[k]) for k in ("global_orient", "hand_pose", "betas", "transl")))
 

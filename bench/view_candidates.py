@@ -33,7 +33,7 @@ VIEW = "partial camera"
 
 def _case(job):
     from model.benchmark import _STATE, case_view
-    from model.evaluation.grasp import evaluate_grasp
+    from model.evaluation.metrics import evaluate_grasp
     from model.ranking import candidate_probabilities
 
     case, cfg = job

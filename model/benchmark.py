@@ -32,10 +32,10 @@ import numpy as np
 
 from .completion.shape_prior import DEFAULT_SHAPE_PRIOR, SHAPE_PRIORS
 from .dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
-from .dcog.grasp import DCoGRun
+from .dcog.generate import DCoGRun
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
-from .evaluation.grasp import GraspMetrics
+from .evaluation.metrics import GraspMetrics
 from .ranking import DEFAULT_ANSWER, DEFAULT_RULE
 
 
@@ -420,7 +420,7 @@ class CaseRun:
     def record(self, name: str) -> GraspRecord | None:
         """The variant's answer judged by the protocol, the hold test, force closure and the
         naturalness verdict (None when no sample made a grasp)."""
-        from .evaluation.grasp import evaluate_grasp
+        from .evaluation.metrics import evaluate_grasp
         from .evaluation.naturalness import naturalness_from_mano
         from .pipeline import fingers_present
 

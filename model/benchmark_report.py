@@ -18,7 +18,7 @@ import numpy as np
 from .benchmark import BenchmarkCase, BenchmarkConfig, GraspRecord, case_object
 from .completion.shape_prior import shape_prior_words
 from .dcog.config import PAPER_NET_WEIGHT
-from .evaluation.grasp import GraspMetrics
+from .evaluation.metrics import GraspMetrics
 from .evaluation.summary import paired_difference, summarize, wilson_interval
 
 

@@ -78,7 +78,7 @@ def sheet_from_results(results: str | Path, variant: str, path: str | Path, seed
     naturalness (read from the file, or computed from its MANO parameters when absent)."""
     import torch
 
-    from .dcog.grasp import ManoParams
+    from .dcog.generate import ManoParams
     from .evaluation.naturalness import naturalness_from_mano
     from .hand.asset import load_hand_asset
     from .hand.layer import HandLayer

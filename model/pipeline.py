@@ -31,7 +31,7 @@ from .contact.regions import AVOID_CLEARANCE_M, PointRegion, allowed_points, avo
 from .cvae.network import ContactCVAE
 from .cvae.weights import load_weights as load_cvae
 from .dcog.config import DCoGConfig
-from .dcog.grasp import DCoGRun, generate_grasp
+from .dcog.generate import DCoGRun, generate_grasp
 from .dcog.inputs import kept_points, unit_scale, validate_cloud
 from .dcog.object_size import object_size, size_notes
 from .dcog.occlusion import BackGuess
@@ -613,7 +613,7 @@ class GraspPipeline:
         return {"tip_spread": tip_spread(tips), "cluster_entropy": entropy, "cluster_size": size}
 
     def joints(self, mano) -> np.ndarray:
-        """mano: :class:`~model.dcog.grasp.ManoParams` -> (21, 3) float64 metres: the 16 MANO
+        """mano: :class:`~model.dcog.generate.ManoParams` -> (21, 3) float64 metres: the 16 MANO
         joints then the 5 fingertips."""
         with torch.no_grad():
             out = self.layer(

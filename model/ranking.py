@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from .classifier.weights import TrainedClassifier
-from .dcog.grasp import DCoGRun
+from .dcog.generate import DCoGRun
 from .dcog.optimizer import rank_candidates
 from .errors import InputError
 from .evaluation.naturalness import NaturalnessConfig, naturalness

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .dcog.grasp import DCoGRun, GraspCandidate, ManoParams
+from .dcog.generate import DCoGRun, GraspCandidate, ManoParams
 from .hand.mirror import mirror_points
 
 #: The units of every MANO translation the pipeline returns, whatever the cloud's units.

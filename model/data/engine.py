@@ -200,8 +200,8 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     data (:mod:`model.data.compact`). Returns the record.
     """
     from ..contact.annotate import annotate_contacts
-    from ..dcog.grasp import generate_grasp
-    from ..evaluation.grasp import evaluate_grasp
+    from ..dcog.generate import generate_grasp
+    from ..evaluation.metrics import evaluate_grasp
 
     t0 = time.perf_counter()
     seed = attempt_seed(cfg.seed, object_id, k)

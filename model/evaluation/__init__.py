@@ -10,8 +10,8 @@ would hide the module (``import model.evaluation.naturalness as m`` would give t
 """
 
 from .config import EvaluationConfig, SimulationParams, VhacdParams, default_vhacd_cache_dir
-from .grasp import GraspMetrics, evaluate_grasp
 from .meshes import CleanedMesh, CleaningReport, ClosedHand, clean_object_mesh, prepare_hand_mesh
+from .metrics import GraspMetrics, evaluate_grasp
 from .naturalness import (
     FingerState,
     Naturalness,

@@ -35,7 +35,7 @@ from ..hand.topology import FINGER_JOINTS, FINGERS, JOINT_NAMES
 from .meshes import clean_object_mesh, prepare_hand_mesh
 
 if TYPE_CHECKING:
-    from ..dcog.grasp import ManoParams
+    from ..dcog.generate import ManoParams
 
 
 @dataclass(frozen=True)

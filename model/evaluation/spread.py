@@ -50,7 +50,7 @@ def displacement_spread(
 ) -> DisplacementSpread:
     """Rerun the drop test n times with the whole hand translated by jitter_m (random directions).
 
-    Inputs as for :func:`~model.evaluation.grasp.evaluate_grasp` (metres). The object is
+    Inputs as for :func:`~model.evaluation.metrics.evaluate_grasp` (metres). The object is
     decomposed once (cached per config.cache_dir). The unjittered protocol figure is not among the
     runs; it is :attr:`GraspMetrics.displacement_cm`.
     """

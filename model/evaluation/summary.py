@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .grasp import GraspMetrics
+from .metrics import GraspMetrics
 
 
 @dataclass(frozen=True)

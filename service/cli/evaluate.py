@@ -16,11 +16,11 @@ from model.evaluation import EvaluationConfig, default_vhacd_cache_dir, displace
 from model.evaluation.hold import HOLD_DIRECTIONS
 
 if TYPE_CHECKING:
-    from model.dcog.grasp import ManoParams
+    from model.dcog.generate import ManoParams
     from model.hand.asset import HandAsset
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-#: The keys of a --mano file and their lengths (:class:`model.dcog.grasp.ManoParams`).
+#: The keys of a --mano file and their lengths (:class:`model.dcog.generate.ManoParams`).
 MANO_FIELDS = {"global_orient": 3, "hand_pose": 45, "betas": 10, "transl": 3}
 
 
@@ -98,8 +98,8 @@ class PosedHand(NamedTuple):
 
 
 def load_mano(path: str) -> ManoParams:
-    """A --mano JSON file as :class:`model.dcog.grasp.ManoParams`; InputError naming the bad field."""
-    from model.dcog.grasp import ManoParams
+    """A --mano JSON file as :class:`model.dcog.generate.ManoParams`; InputError naming the bad field."""
+    from model.dcog.generate import ManoParams
 
     f = Path(path)
     if not f.is_file():

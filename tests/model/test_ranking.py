@@ -163,7 +163,7 @@ def test_natural_survivors_come_first_whatever_the_hold_head_says(runs):
     hand 6 cm away from it (touching nothing): the pinch answers in either order of DCoG's."""
     from dataclasses import replace
 
-    from model.dcog.grasp import ManoParams
+    from model.dcog.generate import ManoParams
     from model.hand.layer import HandLayer
     from tests.model.evaluation.test_naturalness import ex_pinch, posed
 

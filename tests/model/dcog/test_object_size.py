@@ -6,7 +6,7 @@ import torch
 import trimesh
 
 from model.dcog.config import DCoGConfig
-from model.dcog.grasp import generate_grasp
+from model.dcog.generate import generate_grasp
 from model.dcog.object_size import ObjectSize, object_size, size_notes
 from model.errors import InputError
 from model.hand.asset import load_hand_asset

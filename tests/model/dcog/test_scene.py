@@ -8,7 +8,7 @@ import trimesh
 
 from model.contact.proposer import propose_contacts
 from model.dcog.config import DCoGConfig
-from model.dcog.grasp import generate_grasp
+from model.dcog.generate import generate_grasp
 from model.dcog.inputs import validate_cloud
 from model.dcog.occlusion import SURFACE_TOLERANCE_M, OcclusionGrid, occluded_depth, ray_completion
 from model.dcog.scene import PLANE_TOLERANCE_M, Scene, SupportPlane

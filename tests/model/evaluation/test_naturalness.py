@@ -24,7 +24,7 @@ import pytest
 import torch
 import trimesh
 
-from model.dcog.grasp import ManoParams
+from model.dcog.generate import ManoParams
 from model.errors import InputError
 from model.evaluation import NaturalnessConfig, naturalness_from_mano, summarize_naturalness
 from model.evaluation.meshes import prepare_hand_mesh

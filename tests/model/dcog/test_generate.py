@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from model.contact.proposer import propose_contacts
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
-from model.dcog.grasp import generate_grasp
+from model.dcog.generate import generate_grasp
 from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 from model.hand.regions import hand_regions
