@@ -275,7 +275,7 @@ def case_view(case: BenchmarkCase, cfg: BenchmarkConfig, view: str):
         lo, hi = pts.min(0), pts.max(0)
         k = int(round(0.05 * len(pts)))
         noisy = pts.copy()
-        strays = stray_points(lo, hi, k, rng)  # drawn before the indices, as the committed figures were
+        strays = stray_points(lo, hi, k, rng)  # drawn before the indices: the order fixes the stream
         noisy[rng.choice(len(pts), k, replace=False)] = strays
         return mesh, noisy, None, {"outliers": k}
     if view == "table":

@@ -93,7 +93,7 @@ def summarize_records(
             "force_closure_rate": closure[0],
             "force_closure_ci95": closure[1],
             "mean_epsilon": float(sum(r.metrics.get("epsilon", 0.0) for r in rs) / n),
-            # Maps that give every finger points, over every case (records from before this was kept: None).
+            # Maps that give every finger points, over every case (None for records without map_fingers).
             "five_finger_rate": float(sum(all(r.map_fingers) for r in rs) / n)
             if all(r.map_fingers for r in rs)
             else None,

@@ -1,8 +1,8 @@
 """How many torch threads a process should use: no more than the cores nobody else is using.
 
-torch's intra-op pool spins on every core it was given; with one other busy process on a 2-core
-machine a 2-thread DCoG job ran about 20x slower than a 1-thread one (threads fighting for a core
-wait on each other at every op). So a process takes the cores it may run on, minus the ones other
+torch's intra-op pool spins on every core it was given; where another process already keeps a
+core busy, its threads fight for that core and wait on each other at every op, which slows a
+DCoG job many times over. So a process takes the cores it may run on, minus the ones other
 processes keep busy (the 1-minute load average, read before this process starts working), divided
 among its own workers; never less than one.
 """
@@ -28,9 +28,9 @@ def busy_cores() -> int:
         return 0
 
 
-#: Threads a DCoG job can use: the default job ran 1.1-1.3x slower on two threads than on one
-#: (``bench/dcog_speed.py``, December 2026; its ops are too small to split), so a job takes one and
-#: spare cores go to other jobs (the service's workers, the data engine's and benchmark's processes).
+#: Threads a DCoG job can use: its ops are too small to split across threads (a second thread
+#: makes a job slower, not faster), so a job takes one and spare cores go to other jobs (the
+#: service's workers, the data engine's and benchmark's processes).
 DCOG_THREADS = 1
 
 

@@ -1,15 +1,14 @@
 """Which contact maps a grasp uses when the caller does not say: per kind of input, the source
-that measures better on real household objects.
+that does better on real household objects.
 
-The paper's idea is that learned per-finger maps beat a hand-written rule. Until the shipped CVAE
-is ahead of the geometric proposer on the real-object test split for a kind of input, that kind's
-default is the proposer's maps, with the same DCoG and the same ranking; the result's
+The paper's idea is that learned per-finger maps beat a hand-written rule. Where the shipped CVAE
+is not ahead of the geometric proposer on the real-object test split for a kind of input, that
+kind's default is the proposer's maps, with the same DCoG and the same ranking; the result's
 ``contact_map.source`` and a note say which was used. ``/contact_maps`` always draws from the
-CVAE. Measured (bench/results/real_objects_v1, three benchmark seeds on the 19 real test
-objects): on whole clouds the proposer's maps are ahead. With a camera's one-sided view the two
-were level in issue 40's trial (57 % and 60 %), and the CVAE path carries the view's completion,
-so it stays. On an object standing on a table (a support plane) the proposer's maps were far
-ahead in issue 37's trial of one depth image each (60 % against 33 %); not re-measured here.
+CVAE. Whole clouds, and clouds on a table (a support plane) without a camera, default to the
+proposer. A camera's one-sided view, on a table or not, defaults to the CVAE: there the two
+sources are level, and the CVAE path carries the view's completion. The figures behind these
+defaults are in docs/results.md.
 """
 
 from __future__ import annotations

@@ -330,9 +330,8 @@ class GraspPipeline:
     ) -> tuple[np.ndarray, str, list[str]]:
         """Maps on the cloud as DCoG gets it (cleaned, completed; (M, 3) in ``units``) -> ((S, M)
         labels, the source used, notes); allowed: (M,) the points fingers may get, or None. A
-        view's cloud holds its guessed back, and the map reads it, so fingers may go there: on the
-        78 validation cases (bench/results/partial_views_v3) that gave 79.5 % protocol success
-        against 67.9 % with the maps drawn on the seen points alone (+11.5, −2 to +25)."""
+        view's cloud holds its guessed back, and the map reads it, so fingers may go there: a hand
+        that closes round an object needs contacts on its far side, which the camera did not see."""
         net = self.cvae
         pts, _ = validate_cloud(cloud, units)
         notes = size_notes(object_size(pts))

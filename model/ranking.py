@@ -3,13 +3,10 @@
 Within one run (:func:`choose_answer`), DCoG's own answer is the candidate with the lowest E_pen
 above the threshold (the paper's rule, ``"dcog"``). With ``"hold"`` the classifier's hold head
 chooses instead, among the candidates that ran every iteration (successive halving's survivors:
-a hand pruned a fifth of the way through is not a finished grasp). On the data engine's validation
-attempts (149 attempts of 78 objects no classifier saw, ``bench/rerank_offline.py``) that pick held
-in all six directions 82.6 % of the time against 75.8 % for DCoG's rule (paired +6.7, 95 %
-interval +0 to +13), with force closure 79.9 % against 69.1 % (+10.7, +3 to +19). The survivors
-that the naturalness verdict calls natural, judged on the cloud itself, go first: on one object
-of each family of the real-object train split, two seeds, that raised natural answers by 19 and
-17 points and changed no success rate by more than 3 (``bench/results/natural_pick_v1``).
+a hand pruned a fifth of the way through is not a finished grasp), because the hold head is
+trained to predict the six-direction hold test that DCoG's rule does not see. Among the
+survivors, those that the naturalness verdict calls natural, judged on the cloud itself, go
+first: a grasp that holds but no person would make is not the answer to give.
 
 Among the n runs' answers (:func:`best_of`):
 
@@ -46,9 +43,8 @@ RULES = ("classifier", "hold", "dcog")
 #: Two grasps are distinct when their fingertips lie this far apart on average (metres).
 MIN_DISTINCT_M = 0.02
 MAX_GRASPS = 16
-#: The rule the service's n_samples and the library use unless told otherwise: the hold head, whose
-#: pick of four CVAE draws lifted strict success on the 78 validation cases from 78.2 % (the first
-#: draw) to 89.7 % (bench/results/validation_all).
+#: The rule the service's n_samples and the library use unless told otherwise: the hold head, which
+#: picks the draw most likely to hold in all six directions (strict success).
 DEFAULT_RULE = "hold"
 ANSWER_RULES = ("hold", "dcog")
 #: How the library chooses one run's answer unless told otherwise (the module's docstring says why).

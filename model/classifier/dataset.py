@@ -29,8 +29,8 @@ from ..errors import InputError
 from ..hand.layer import HandLayer
 from ..objects import random_rotation
 
-#: "turn" (20-45 degrees about the object's centroid) was tried and dropped: on round objects a
-#: turned grasp is often as good as the original, so it taught the network noise (accuracy 3 %).
+#: The perturbations that make failures by construction. No turn of the hand about the object: on
+#: round objects a turned grasp is often as good as the original, so calling it a failure is noise.
 PERTURBATIONS = ("shift", "open")
 
 

@@ -8,10 +8,10 @@ penetration bound (its strict success). The second head shares every layer but t
 costs nothing extra at inference. Inputs are in metres, in a frame centred at the object's
 centroid. Besides its position, each point carries its distance to the nearest point of the other
 set: a plain PointNet sees the two sets only through the max-pool and, trained on a few thousand
-grasps, does not learn contact from positions alone (it stayed at chance); with the distance it
-does. Positions enter in units of 10 cm and distances in cm, clipped at 3 cm, so that both are of
-order one. Sized for use inside DCoG's loop on CPU: its width and the number of points are chosen by
-benchmark (``bench/``), not guessed.
+grasps, does not learn contact from positions alone; with the distance it does. Positions enter
+in units of 10 cm and distances in cm, clipped at 3 cm, so that both are of order one. Sized for
+use inside DCoG's loop on CPU: its width and the number of points are chosen by benchmark
+(``bench/``), not guessed.
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def cross_distances(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:
 
     The pairing is found without gradients and the distances recomputed from the gathered pairs:
     the same values and gradients as a min over ``cdist``, whose backward builds the whole
-    (B, H, O) gradient (three quarters of E_net's cost in DCoG).
+    (B, H, O) gradient (most of E_net's cost in DCoG).
     """
     with torch.no_grad():
         d = torch.cdist(a, b)

@@ -69,7 +69,7 @@ class BackDepthNet(nn.Module):
         if cfg.local_k:
             # The edge layer W [c, n - c], max-pooled over the neighbours n before its nonlinearity,
             # is (W_c - W_n) c + max_n W_n n: one pass over the points and a gather, not an MLP
-            # per edge (that took 3x as long per training step on two cores).
+            # per edge, which would cost several times as much per training step.
             d0 = cfg.local_dims[0]
             self.edge_centre = nn.Conv1d(N_FEATURES, d0, 1)
             self.edge_nb = nn.Conv1d(N_FEATURES, d0, 1, bias=False)

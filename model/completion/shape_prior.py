@@ -3,13 +3,11 @@ and that shape as a solid the hand keeps out of.
 
 A can seen from the side shows its radius and axis; two faces of a box show all three of its
 extents. For such views a fitted primitive (:func:`model.geometry.primitive_fit.fit_primitive`)
-knows the back far better than a learned guess: on views of training-split objects the learned
-network's median error along the rays was 4.3 mm on cylinders, 5.4 on boxes, 1.1 on spheres, and
-with the fitted shapes 0.07, 1.0 and 0.06 (bench/results/shape_prior_v1). Where no shape explains
-the view (a mug, a blob, a torus) the guess falls back to ``fallback``, the learned network or the
-rim sphere. A fitted shape also
-says where the object is beyond the seen silhouette, where fingers that wrap round it sink in
-unnoticed (:mod:`model.dcog.solid`).
+knows the back far better than a learned guess: for these shapes the near side fixes the far
+one. Where no shape explains the view (a mug, a blob, a torus) the guess falls back to
+``fallback``, the learned network or the rim sphere. A fitted shape also says where the object
+is beyond the seen silhouette, where fingers that wrap round it sink in unnoticed
+(:mod:`model.dcog.solid`).
 """
 
 from __future__ import annotations
@@ -35,8 +33,7 @@ def shape_words(shape: Primitive) -> str:
 #: fitted.
 SHAPE_PRIORS = ("off", "rays")
 #: What the pipeline, the service and the benchmark use unless told otherwise: the rays' exits and
-#: the solid, which changed no grasp measure for the worse on the validation and shape-development
-#: views (bench/results/shape_prior_v1).
+#: the solid; where no shape fits, the view's back is the fallback's as without a prior.
 DEFAULT_SHAPE_PRIOR = "rays"
 
 

@@ -1,7 +1,7 @@
 """From the CVAE's per-point class scores to a contact map in which every requested finger has points.
 
-A per-point argmax lets a rare class vanish: on the shipped CVAE about two draws in three gave some
-finger no point at all, and DCoG then had to drop that finger. Decoding here keeps the argmax where
+A per-point argmax lets a rare class vanish: a draw can give some finger no point at all, and DCoG
+then has to drop that finger. Decoding here keeps the argmax where
 it gives a finger enough points and otherwise tops the finger up with the points the network
 finds most likely for it:
 
@@ -15,17 +15,14 @@ finds most likely for it:
 
 Before any top-up, each finger keeps only its argmax points within ``patch_radius`` of its most
 likely point (:data:`PATCH_RADIUS_M`, 2 cm, in the library): the network smears a finger's class
-over a stripe or splits it into two blobs (the shipped CVAE's finger regions have a median radius
-of 2.1 cm, 90th percentile 3.1 cm, where the annotated training maps have 1.5 and 2.0 cm), and a
-fingertip can go to one place only. On the 40 validation cases of the grasp benchmark this alone
-took the shipped CVAE's "complete" row from 80.0 / 67.5 / 57.5 % (protocol success / six-direction
-strict success / force closure) to 92.5 / 90.0 / 72.5 % at 2 cm (90.0 / 70.0 / 80.0 % at 1.5 cm).
+over a stripe or splits it into two blobs, wider than the annotated training maps' regions, and a
+fingertip can go to one place only.
 
 ``k`` is the annotation's K (:func:`model.contact.annotate.scaled_k`, 50 per 3,000 points), the
 size of one tip vertex's neighbourhood in the training maps. A patch, not the k most likely points:
-on the shipped CVAE those were scattered (up to 5.8 cm from their centroid on a 9 cm object, where
-the geometric proposer's regions and the training maps lie within 1-2 cm), and a scattered region
-gives a fingertip no one place to go. Labels: 0 none, 1 thumb .. 5 pinky.
+those can lie scattered over the object, where the geometric proposer's regions and the training
+maps lie within 1-2 cm, and a scattered region gives a fingertip no one place to go. Labels:
+0 none, 1 thumb .. 5 pinky.
 """
 
 from __future__ import annotations
@@ -38,8 +35,8 @@ from torch import Tensor
 
 from ..errors import InputError
 
-#: A fingertip's contact region: the 90th percentile of the annotated training patches' radius
-#: (grasps of the synthetic_v3 run), metres.
+#: A fingertip's contact region: the 90th percentile of the annotated training patches' radius,
+#: metres.
 PATCH_RADIUS_M = 0.02
 
 

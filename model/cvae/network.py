@@ -89,7 +89,6 @@ def canonical_rotation(xyz: Tensor) -> Tensor:
 
     Why: a PointNet sees coordinates, and our few thousand grasps cannot teach it every orientation
     of every object; in the principal frame an object's pose no longer matters (its shape does).
-    Without this the CVAE reached a mean contact Dice of 0.06-0.10 after 20 epochs.
     """
     x = xyz - xyz.mean(dim=1, keepdim=True)
     _, _, vh = torch.linalg.svd(x.detach(), full_matrices=False)

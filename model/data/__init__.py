@@ -1,1 +1,1 @@
-"""Training data: the synthetic grasp engine (and, later, the ObMan loader)."""
+"""Training data: the synthetic grasp engine and the ObMan loader."""

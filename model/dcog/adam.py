@@ -2,9 +2,8 @@
 
 The arithmetic is ``torch.optim.Adam``'s (defaults, no weight decay), step for step, so a run is
 the same as with it; what differs is the cost. torch's optimizer pays a generic per-step overhead
-(parameter groups, hooks, state dictionaries) of about a quarter of a millisecond, a few percent
-of a whole DCoG iteration, for what is six in-place ops on a (B, 51) tensor; and keeping some rows
-only needs the moments indexed.
+(parameter groups, hooks, state dictionaries) for what is six in-place ops on a (B, 51) tensor;
+and keeping some rows only needs the moments indexed.
 """
 
 from __future__ import annotations

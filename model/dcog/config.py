@@ -22,7 +22,7 @@ class EnergyWeights:
     fingertips' distance to their contacts, the tips' and the finger regions' directions towards
     the object, and the object points inside the hand.
     net (0): λ_net on E_net, the grasp classifier's −log p. Off: as a pull during the run it
-    lowered strict success, so the classifier chooses among the finished hands instead
+    costs strict success, so the classifier chooses among the finished hands instead
     (:mod:`model.ranking`); ``net=PAPER_NET_WEIGHT`` is the paper's setting.
     limit (10): the anatomy prior E_limit (not in the paper): joint angles past their range of
     motion (radians²) plus ``collision`` times the overlap of parts of the hand that may not touch
@@ -47,7 +47,7 @@ class EnergyWeights:
 
 @dataclass(frozen=True)
 class DCoGConfig:
-    """Options of one DCoG run (history and measurements of the defaults: docs/dcog.md).
+    """Options of one DCoG run (how the defaults were chosen: docs/dcog.md).
 
     iterations (300): i_s, the Adam steps of the run (the paper's); 1 to 5000.
     directions (6): initial palm directions, optimised together as one batch (spread by
@@ -74,8 +74,8 @@ class DCoGConfig:
     viewing a run (0: none, nothing kept).
     prune (((60, 3),)): successive halving, (iteration, keep) pairs in iteration order: after that
     iteration only the ``keep`` directions with the lowest total energy go on, the others are
-    returned as they were, ranked last. Saves about a quarter of a run's time, and the full run's
-    answer is nearly always among the survivors. () runs every direction to the end.
+    returned as they were, ranked last. Saves time, and the full run's answer is nearly always
+    among the survivors. () runs every direction to the end.
     """
 
     iterations: int = 300

@@ -71,10 +71,10 @@ class DepthImage:
         ab = q[:, :2] / q[:, 2:]
         spacing = float(np.median(cKDTree(ab).query(ab, k=2)[0][:, 1]))
         # Points seen at random lie closer to their nearest neighbour than their mean spacing, so
-        # these cells leave most of a silhouette empty and the slab covers about 40 % of the
-        # object behind what was seen. Cells wide enough to cover 73 % cost strict success and
-        # force closure 7.7 points each on the validation views, for no more success: the guessed
-        # back is not sure enough to be kept out of everywhere (bench/results/occlusion_grid_v1).
+        # these cells leave much of a silhouette empty and the slab covers only part of the object
+        # behind what was seen. That is meant: the guessed back is not sure enough to keep the
+        # hand out of everywhere behind the view, and wider cells that fill the silhouette make
+        # worse grasps.
         cell = max(1.5 * spacing, float(np.ptp(ab, axis=0).max()) / (MAX_CELLS - 4), 1e-9)
         origin = ab.min(0) - 2 * cell
         shape = tuple(np.floor((ab.max(0) + 2 * cell - origin) / cell).astype(int) + 1)

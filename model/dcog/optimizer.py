@@ -202,8 +202,8 @@ def run_dcog(
         opt.step(x, x.grad)
         with torch.no_grad():
             if config.weights.limit > 0:
-                # Joint limits are hard, not only an energy: a soft penalty let E_dis twist and spread
-                # joints 20-60 degrees past their range, and kept fingers crossing (docs/naturalness.md).
+                # Joint limits are hard, not only an energy: a soft penalty alone lets E_dis twist and
+                # spread joints far past their range and keep fingers crossing (docs/naturalness.md).
                 x[:, POSE] = clamp_to_limits(x[:, POSE], problem.frames, problem.limits)
             x_all[rows] = x
         if i in prune:

@@ -3,11 +3,10 @@
 :func:`build_problem` indexes the object (its KD-tree, per-finger contact sets), places the initial
 hands and fixes the hand's shape, so each iteration skins the mesh without the shape blend and
 the joint regression. During the loop E_dcf reads each finger region at MANO's density (the
-research code's; a farthest-point subset of the denser built-in hand), which cuts its
-nearest-neighbour queries by 2.8x; the final energies and the ranking read every vertex. E_pen
-reads the whole mesh throughout: judged at MANO's density it pushed the hand off the object
-(tips 10 mm from their maps after 300 iterations instead of 6 mm on the test case), because object
-points between sparse vertices read as behind the nearest one.
+research code's; a farthest-point subset of the denser built-in hand), which makes its
+nearest-neighbour queries several times fewer; the final energies and the ranking read every
+vertex. E_pen reads the whole mesh throughout: at MANO's density object points between sparse
+vertices read as behind the nearest one, and E_pen would push the hand off the object.
 
 Frames and units: metres, DCoG's internal frame (centred at the cloud's centroid). A candidate's
 posed vertex is v = R (v_art − pivot) + T with R = R0 exp(r), T = T0 + R0 δ (see

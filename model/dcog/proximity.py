@@ -6,15 +6,12 @@ near a hand can be inside it: every few iterations each hand gets a KD-tree that
 inside its box query (with an upper bound, so points far from the hand cost little); in between,
 each point's nearest vertex is walked over the mesh as the hand moves.
 
-Measured and dropped: candidate lists for the finger queries (re-searched only when provably
-stale) did not pay, because DCoG's Adam steps move the fingers by about a millimetre an
-iteration, more than the gap between a query's nearest and 8th-nearest points on a 3,000-point
-cloud; and keeping each object point's 4 nearest vertices between E_pen's searches instead of the
-walk left the tips 17 mm from their maps after 120 iterations instead of 11 mm (12 seeds), because
-the hand slides along the object and the true nearest vertex leaves those 4. Walking the finger
-queries' nearest points over a 16-nearest-neighbour graph of the cloud, exact every 5th iteration,
-left 0.5-6.5 % of them on a point that was not the nearest and made a default job only about 2 %
-faster (within the noise of 15 interleaved jobs).
+The finger queries are exact every iteration: DCoG's Adam steps move the fingers by about a
+millimetre an iteration, more than the gap between a query's nearest and 8th-nearest points on a
+3,000-point cloud, so a candidate list kept between iterations goes stale at once, and an
+approximate walk over the cloud leaves queries on points that are not the nearest. E_pen walks
+the mesh rather than keeping a short list of nearest vertices per object point, because the hand
+slides along the object and the true nearest vertex soon leaves any fixed list.
 """
 
 from __future__ import annotations
@@ -30,8 +27,7 @@ from torch import Tensor
 #: radii are under 1 cm, and a point 1.2 cm deep in the palm is a failed grasp anyway.
 PEN_RADIUS_M = 0.012
 #: The object tree's leaf size: E_dcf's queries sit 1-2 cm off the surface, where scipy's default
-#: of 16 visits many leaves (870 queries on a 3,000-point cloud: 3.0 ms at 16, 1.95 ms at 64; 0.49
-#: and 0.55 ms for queries within 3 mm of it).
+#: of 16 visits many leaves; larger leaves answer such queries sooner and near ones about as fast.
 _LEAF = 64
 #: Padding coordinate for classes with fewer points: far from anything, so never a nearest point.
 _FAR = 1e3

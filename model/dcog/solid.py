@@ -3,10 +3,10 @@ keeps out of.
 
 The occupied slab of :class:`model.dcog.occlusion.OcclusionGrid` covers only what lies behind the
 seen silhouette. Fingers that wrap round an object reach past it, where a sensor saw the surface at
-a grazing angle or not at all, and on the validation views most of the hand vertices that end up
-inside the real object lie there (bench/results/back_margin_v1/penetration). Where a sphere,
-cylinder or box explains the view, the object's whole extent is known, silhouette or not: E_scene
-(:mod:`model.dcog.scene`) then also pushes out every vertex more than SURFACE_TOLERANCE_M inside it.
+a grazing angle or not at all, and that is where most of the hand vertices that end up inside
+the real object lie. Where a sphere, cylinder or box explains the view, the object's whole extent
+is known, silhouette or not: E_scene (:mod:`model.dcog.scene`) then also pushes out every vertex
+more than SURFACE_TOLERANCE_M inside it.
 
 Frames and units: DCoG's internal frame, metres.
 """

@@ -120,7 +120,7 @@ class EvaluationConfig:
     force-closure ε (GraspIt's Ferrari–Canny, reported beside the protocol); hold_test: also run the
     drop with gravity along each of ±x, ±y, ±z (5 more drops: +y is the protocol's own); hold_failures: run those
     drops on grasps that fail the protocol too (False: such a grasp's strict success is False without them, as
-    it must be, and its hold figures are None; the data engine saves a quarter of its simulation so);
+    it must be, and its hold figures are None; the data engine saves simulation so);
     cache_dir: where V-HACD decompositions are kept (None: decompose every time, keep nothing).
     """
 

@@ -25,8 +25,7 @@ NORMAL_NEIGHBOURS = 32
 #: points' own median roughness (sensor noise), plus FIT_SLACK of the view's size (a real can is
 #: not a perfect cylinder) and FIT_FLOOR_M; and its 90th-percentile distance within FIT_TAIL times
 #: the same allowance made of the roughness's 90th percentile (no part of the view is far off it:
-#: a bottle's neck, a mug's handle). Set on views of training-split objects, clean and noisy
-#: (bench/results/shape_prior_v1).
+#: a bottle's neck, a mug's handle). Set on views of training-split objects, clean and noisy.
 FIT_NOISE_FACTOR = 1.3
 FIT_SLACK = 0.004
 FIT_FLOOR_M = 0.0002

@@ -2,7 +2,7 @@
 
 The kinematic chain of a hand is tiny (B x 16 joints of 3x3 matrices), so autograd's version of
 Rodrigues' formula and the chain costs per-op dispatch, not arithmetic: about 120 small ops for a
-forward and backward, which were two thirds of DCoG's skinning time. Here the chain runs one
+forward and backward, a large share of DCoG's skinning time. Here the chain runs one
 batched step per tree level, in numpy (a few microseconds an op where torch's dispatch costs
 several times that), and its gradient is written out:
 
@@ -108,8 +108,8 @@ def _rodrigues(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 class _Chain(torch.autograd.Function):
     """The chain in numpy on the host whatever the device: (B, 16, 3, 3) matrices are far below
-    what a kernel launch or torch's per-op dispatch pays for (3.6x faster forward than torch ops
-    on one core), and the inputs and outputs cross to the device once per call."""
+    what a kernel launch or torch's per-op dispatch pays for, and the inputs and outputs cross to
+    the device once per call."""
 
     @staticmethod
     def forward(ctx, rotvecs: Tensor, root_pre: Tensor | None, joints: Tensor, parents: tuple[int, ...]):

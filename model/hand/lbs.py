@@ -130,7 +130,7 @@ def skinned_normals(transforms: Tensor, rest_normals: Tensor) -> Tensor:
 class _BlendApply(torch.autograd.Function):
     """Blended per-vertex transforms applied to points and to rest normals, with a hand-written
     backward: autograd's version of these dozen broadcast products allocates a full-size gradient
-    per slice and was half of DCoG's skinning time.
+    per slice, a large share of DCoG's skinning time.
 
     Layout is coordinates-major (structure of arrays), so every product runs over contiguous rows
     of S vertices: T (B, 4, 3, S) with T[:, k] the k-th column of each vertex's 3x4 transform;
@@ -176,10 +176,10 @@ def lbs_fixed_shape(
     the chain's joint transforms; local_rots: (B, J, 3, 3) the local joint rotations (read by the
     pose correctives); v_shaped: (3, S) the shaped rest vertices of the subset; posedirs: (P, 3*S)
     their pose correctives, x rows then y then z, or None for a model without any (the built-in
-    hand's are all zero, and at (6, 135) x (135, 3*2194) the product and its gradient were a sixth
-    of a DCoG iteration); weights_t: (J, S); rest_normals: (3, S). Returns (vertices (B, S, 3),
-    unit normals (B, S, 3)), as transposed views of (B, 3, S) arrays: the vertices :func:`lbs`
-    gives for those ids and the normals of :func:`skinned_normals`.
+    hand's are all zero, and at (6, 135) x (135, 3*2194) the product and its gradient would be a
+    sizeable part of a DCoG iteration spent on nothing); weights_t: (J, S); rest_normals: (3, S).
+    Returns (vertices (B, S, 3), unit normals (B, S, 3)), as transposed views of (B, 3, S) arrays:
+    the vertices :func:`lbs` gives for those ids and the normals of :func:`skinned_normals`.
     """
     B, J = transforms.shape[:2]
     S = v_shaped.shape[1]

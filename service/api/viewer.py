@@ -32,7 +32,7 @@ EXAMPLE_SEED = 0
 PLOTLY_CACHE = "public, max-age=31536000"
 
 #: name -> (catalogue object id, description), all from the held-out test split. The block shape is
-#: there for a non-convex object (the mug was left out: the shipped CVAE gives it no thumb).
+#: there for a non-convex object (not the mug: the shipped CVAE gives it no thumb).
 EXAMPLES: dict[str, tuple[str, str]] = {
     "box": ("prim/box_090x054x036mm", "a 9 x 5.4 x 3.6 cm box (held-out test split)"),
     "cylinder": ("prim/cylinder_d053_h150mm", "a cylinder 5.3 cm across, 15 cm tall (held-out test split)"),

@@ -36,7 +36,7 @@ def worker_main(conn, settings_dict: dict) -> None:
         from ...settings import Settings
 
         settings = Settings(**settings_dict)
-        # Before any torch op: workers x threads <= cores (oversubscription was measured ~20x slower).
+        # Before any torch op: workers x threads <= cores (oversubscribed threads wait on each other).
         torch.set_num_threads(settings.torch_threads)
         torch.set_num_interop_threads(1)
         pipeline = load_pipeline(settings)
