@@ -69,6 +69,7 @@ def run_case(job: tuple[str, int, int]) -> dict:
     from scipy.spatial import cKDTree
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
+    from model.cloud_options import CloudOptions
     from model.contact.regions import AVOID_CLEARANCE_M, PointRegion
     from model.dcog.config import DCoGConfig
     from model.hand.topology import FINGERS
@@ -83,12 +84,12 @@ def run_case(job: tuple[str, int, int]) -> dict:
     g = pipe.grasp(pts, config=cfg)
     out["rows"]["plain"] = _scores(pipe, g.vertices, mesh)
     region = PointRegion.of({"mask": top}, "contact_region")
-    g = pipe.grasp(pts, config=cfg, contact_region=region)
+    g = pipe.grasp(pts, config=cfg, cloud=CloudOptions(contact_region=region))
     tree = cKDTree(pts[top])
     pads = [tree.query(g.vertices[pipe.regions.tips[f]])[0].min() for f in FINGERS]
     out["rows"]["contact region"] = dict(_scores(pipe, g.vertices, mesh), in_region=bool(max(pads) <= 0.01))
     region = PointRegion.of({"mask": bottom}, "avoid_region")
-    g = pipe.grasp(pts, config=cfg, avoid_region=region)
+    g = pipe.grasp(pts, config=cfg, cloud=CloudOptions(avoid_region=region))
     clear = g.best.candidate.avoid_clearance
     out["rows"]["avoid region"] = dict(
         _scores(pipe, g.vertices, mesh), clear=bool(clear >= AVOID_CLEARANCE_M), clearance_mm=clear * 1e3

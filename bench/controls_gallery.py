@@ -89,6 +89,7 @@ def main() -> int:
 
     from model.benchmark import BenchmarkCase, BenchmarkConfig, case_object
     from model.benchmark_cases import load_case_list
+    from model.cloud_options import CloudOptions
     from model.contact.regions import PointRegion
     from model.dcog.config import DCoGConfig
     from model.hand.asset import load_hand_asset
@@ -108,7 +109,7 @@ def main() -> int:
     pts = np.asarray(trimesh.sample.sample_surface(mug(), 3000, seed=0)[0])
     handle = PointRegion.of({"box": {"min": [0.041, -0.05, -0.05], "max": [0.1, 0.05, 0.05]}}, "contact_region")
     free = pipe.grasp(pts, config=cfg)
-    held = pipe.grasp(pts, config=cfg, contact_region=handle)
+    held = pipe.grasp(pts, config=cfg, cloud=CloudOptions(contact_region=handle))
     m = handle.select(pts)
     draw(
         out / "controls_mug_handle.png",
@@ -125,7 +126,7 @@ def main() -> int:
     pts = np.asarray(trimesh.sample.sample_surface(knife(), 3000, seed=0)[0])
     blade = PointRegion.of({"box": {"min": [0.0, -1, -1], "max": [1, 1, 1]}}, "avoid_region")
     free = pipe.grasp(pts, config=cfg)
-    held = pipe.grasp(pts, config=cfg, avoid_region=blade)
+    held = pipe.grasp(pts, config=cfg, cloud=CloudOptions(avoid_region=blade))
     m = blade.select(pts)
     mm = held.best.candidate.avoid_clearance * 1e3
     draw(

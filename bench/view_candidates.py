@@ -33,13 +33,14 @@ VIEW = "partial camera"
 
 def _case(job):
     from model.benchmark import _STATE, case_view
+    from model.cloud_options import CloudOptions
     from model.evaluation.metrics import evaluate_grasp
     from model.ranking import candidate_probabilities
 
     case, cfg = job
     pipe = _STATE["pipeline"]
     mesh, pts, scene, _ = case_view(case, cfg, VIEW)
-    res = pipe.run(pts, config=cfg.dcog, source="cvae", answer="dcog", scene=scene)
+    res = pipe.run(pts, config=cfg.dcog, source="cvae", answer="dcog", cloud=CloudOptions(scene))
     cloud = pts if res.cloud is None else res.cloud
     judge = pipe.judge(True)
     p_hold = candidate_probabilities(judge, cloud, res, cfg.dcog.seed, "hold")

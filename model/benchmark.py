@@ -335,6 +335,7 @@ class CaseRun:
     ) -> tuple[DCoGRun | None, tuple[float, ...], float]:
         """labels None: the run draws its own CVAE map, on the cloud with its guessed back, as the
         service does for a view with a camera."""
+        from .cloud_options import CloudOptions
         from .pipeline import weights_for_map
 
         if (name, s) not in self.runs:
@@ -342,7 +343,7 @@ class CaseRun:
             dcfg = variant_config(self.cfg.dcog, name).with_(seed=self.cfg.dcog.seed + s)
             if labels is None:
                 t0 = time.perf_counter()
-                res = self.pipe.run(pts, config=dcfg, source="cvae", answer="dcog", scene=scene)
+                res = self.pipe.run(pts, config=dcfg, source="cvae", answer="dcog", cloud=CloudOptions(scene))
                 self.runs[name, s] = (res, res.finger_weights, time.perf_counter() - t0)
                 return self.runs[name, s]
             fw, _ = weights_for_map(labels, dcfg.finger_weights)
@@ -351,7 +352,7 @@ class CaseRun:
             else:
                 t0 = time.perf_counter()
                 cfg_fw = dcfg.with_(finger_weights=fw)
-                res = self.pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog", scene=scene)
+                res = self.pipe.run(pts, config=cfg_fw, contact_map=labels, answer="dcog", cloud=CloudOptions(scene))
                 self.runs[name, s] = (res, fw, time.perf_counter() - t0)
         return self.runs[name, s]
 

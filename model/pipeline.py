@@ -23,6 +23,7 @@ import torch
 
 from .classifier.weights import TrainedClassifier
 from .classifier.weights import load_weights as load_classifier
+from .cloud_options import CloudOptions
 from .completion.shape_prior import DEFAULT_SHAPE_PRIOR, with_shape_prior
 from .completion.weights import LearnedCompletion
 from .contact.annotate import scaled_k
@@ -93,6 +94,21 @@ def _on_cloud(region: PointRegion | None, inside: np.ndarray | None, kept: np.nd
     return region.select(cloud)
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """A cloud as maps and DCoG read it. kept: (N,) bool, the input points grasped on (outliers
+    out); points: (M, 3) the kept points, then a camera view's guessed back (caller units);
+    scene: the caller's scene, completed when it has a camera; contact / avoid: (M,) bool masks of
+    the regions on ``points``, or None; notes: what was done to the input."""
+
+    kept: np.ndarray
+    points: np.ndarray
+    scene: Scene
+    contact: np.ndarray | None
+    avoid: np.ndarray | None
+    notes: list[str]
+
+
 def _violates_avoid(c, scale: float) -> bool:
     """c: a GraspCandidate (caller units, ``scale`` metres each); True when it comes closer than
     AVOID_CLEARANCE_M to its avoid region."""
@@ -112,6 +128,15 @@ def _clear_of_avoid_first(res: DCoGRun) -> tuple[DCoGRun, list[str]]:
             f"no candidate kept {AVOID_CLEARANCE_M * 1e3:.0f} mm from avoid_region: the answer comes {mm:.1f} mm"
         )
     return replace(res, candidates=cands), notes
+
+
+def _given_map(contact_map, kept: np.ndarray, num_points: int) -> np.ndarray:
+    """A caller's map (N,) over the input -> (num_points,) over the cloud DCoG runs on: the kept
+    points' labels, then 0 on any guessed back. InputError when it has the wrong length."""
+    given = np.asarray(contact_map)
+    if given.ndim != 1 or len(given) != len(kept):
+        raise InputError(f"contact_map has {len(given)} labels but the cloud has {len(kept)} points", "contact_map")
+    return np.concatenate([given[kept], np.zeros(num_points - int(kept.sum()), dtype=given.dtype)])
 
 
 def _check_map_options(finger_weights: tuple[float, ...], temperature: float) -> None:
@@ -277,21 +302,17 @@ class GraspPipeline:
         source: str = "cvae",
         finger_weights: tuple[float, ...] = ALL_FINGERS,
         temperature: float = 1.0,
-        remove_outliers: bool = True,
-        camera=None,
-        contact_region: PointRegion | None = None,
-        avoid_region: PointRegion | None = None,
         hand: str = "right",
+        cloud: CloudOptions | None = None,
     ) -> ContactMaps:
         """Per-fingertip contact maps for a cloud (N, 3) in ``units``: ``n_samples`` draws of
         z ~ N(0, temperature² I). Every finger with a non-zero weight (thumb..pinky) gets points in
-        every map, the others none. Outliers (:mod:`model.geometry.outliers`) are left out unless
-        ``remove_outliers`` is False; they get label 0 and a note says how many. camera: (3,) where
-        a one-sided cloud was seen from (its frame and units): the maps are drawn on the cloud with
-        its guessed back (:meth:`model.dcog.scene.Scene.completed`) and returned for its points.
-        contact_region / avoid_region (:mod:`model.contact.regions`): fingers get points inside
-        the one and outside the other only. hand 'left': the maps of the mirrored cloud (the CVAE
-        learnt right hands), which are the left hand's point for point."""
+        every map, the others none. cloud (:class:`~model.cloud_options.CloudOptions`): outliers
+        are left out unless told otherwise, with label 0 and a note saying how many; with a camera
+        the maps are drawn on the cloud with its guessed back
+        (:meth:`model.dcog.scene.Scene.completed`) and returned for its points; fingers get points
+        inside the contact region and outside the avoid region only. hand 'left': the maps of the
+        mirrored cloud (the CVAE learnt right hands), which are the left hand's point for point."""
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if source not in MAP_SOURCES:
@@ -299,23 +320,34 @@ class GraspPipeline:
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
         _check_map_options(finger_weights, temperature)
-        kept, notes = kept_points(points, units, remove_outliers)
-        p = np.asarray(points, dtype=np.float64)
-        c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
-        scene = Scene.of(camera=camera)
+        p, cloud = np.asarray(points, dtype=np.float64), cloud or CloudOptions()
         if hand == "left":
-            p, scene = mirror_points(p), scene.mirrored()
-            contact_region = None if contact_region is None else contact_region.mirrored()
-            avoid_region = None if avoid_region is None else avoid_region.mirrored()
-        cloud, _ = scene.completed(p[kept], unit_scale(units), self.completion)
-        allowed = allowed_points(
-            _on_cloud(contact_region, c_in, kept, cloud),
-            _on_cloud(avoid_region, a_in, kept, cloud),
-            cloud,
-            unit_scale(units),
+            p, cloud = mirror_points(p), cloud.mirrored()
+        prep = self._prepare(p, units, cloud, announce=False)
+        allowed = allowed_points(prep.contact, prep.avoid, prep.points, unit_scale(units))
+        labels, used, more = self._draw(
+            prep.points, units, n_samples, seed, source, finger_weights, temperature, allowed
         )
-        labels, used, more = self._draw(cloud, units, n_samples, seed, source, finger_weights, temperature, allowed)
-        return ContactMaps(_spread(labels[:, : int(kept.sum())], kept), used, seed, notes + more)
+        return ContactMaps(_spread(labels[:, : int(prep.kept.sum())], prep.kept), used, seed, prep.notes + more)
+
+    def _prepare(self, points: np.ndarray, units: str, cloud: CloudOptions, announce: bool = True) -> _Prepared:
+        """The cloud (N, 3) in ``units`` as maps and DCoG read it: outliers out (unless
+        ``cloud.remove_outliers`` is False), a camera view's guessed back added, the regions
+        carried onto the result. announce: note the guessed back (a grasp's notes say it)."""
+        kept, notes = kept_points(points, units, cloud.remove_outliers)
+        p = np.asarray(points, dtype=np.float64)
+        c_in, a_in = contact_mask(cloud.contact_region, p, kept), avoid_mask(cloud.avoid_region, p, kept)
+        pts, scene = (cloud.scene or Scene()).completed(p[kept], unit_scale(units), self.completion)
+        if announce and scene.seen is not None:
+            notes.append(
+                f"the camera saw one side: {len(scene.back)} points on a guessed far side stand in for the unseen back"
+            )
+            describe = getattr(self.completion, "describe", None)
+            if describe is not None:
+                notes.append(describe(scene.seen, scene.camera, unit_scale(units)))
+        contact = _on_cloud(cloud.contact_region, c_in, kept, pts)
+        avoid = _on_cloud(cloud.avoid_region, a_in, kept, pts)
+        return _Prepared(kept, pts, scene, contact, avoid, notes)
 
     def _draw(
         self,
@@ -365,59 +397,37 @@ class GraspPipeline:
         use_net: bool = True,
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
-        scene: Scene | None = None,
-        remove_outliers: bool = True,
-        contact_region: PointRegion | None = None,
-        avoid_region: PointRegion | None = None,
+        cloud: CloudOptions | None = None,
     ) -> DCoGRun:
         """One DCoG run of the right hand: the given map, or one sampled from ``source`` ('cvae',
         'geometric', or 'auto': the default for the kind of input, :mod:`model.map_choice`) with
         ``config.seed`` that gives every finger with a non-zero weight its points; E_net when a
         classifier for this hand is loaded and ``use_net``; the answer among DCoG's candidates
         chosen by ``answer`` (:func:`model.ranking.choose_answer`: "hold", the classifier's hold
-        head, or "dcog"); scene: a support plane and camera in the points' frame and units
-        (E_scene), or None; with a camera the cloud is taken as what it saw, and each point moved
-        along its ray to where the ray is guessed to leave the object is added as the unseen back
-        (:meth:`model.dcog.scene.Scene.completed`) for the map and DCoG. Statistical outliers are
-        left out unless ``remove_outliers`` is False. contact_region: a drawn map gives fingers
-        points inside it only; avoid_region: none inside it, and E_scene keeps every hand vertex
-        :data:`~model.contact.regions.AVOID_CLEARANCE_M` from its points
-        (:mod:`model.contact.regions`). With a camera, a drawn map reads the cloud with its
-        guessed back and may put fingers on it. The map in the result keeps one label per input
-        point (0 at outliers); ``result.cloud`` is what DCoG ran on when that is not the input."""
+        head, or "dcog"). cloud (:class:`~model.cloud_options.CloudOptions`): with a camera the
+        cloud is taken as what it saw, and each point moved along its ray to where the ray is
+        guessed to leave the object is added as the unseen back
+        (:meth:`model.dcog.scene.Scene.completed`) for the map and DCoG, which may put fingers
+        on it; a support plane and an avoid region enter E_scene; a drawn map gives fingers points
+        inside the contact region only and none inside the avoid region. The map in the result
+        keeps one label per input point (0 at outliers); ``result.cloud`` is what DCoG ran on when
+        that is not the input."""
         config = config or DCoGConfig()
-        notes = list(self.notes)
-        kept, clean_notes = kept_points(points, units, remove_outliers)
-        notes += clean_notes
-        p = np.asarray(points, dtype=np.float64)
-        c_in, a_in = contact_mask(contact_region, p, kept), avoid_mask(avoid_region, p, kept)
-        scene = scene or Scene()
-        pts, scene = scene.completed(p[kept], unit_scale(units), self.completion)
-        if scene.seen is not None:
-            n = len(scene.back)
-            notes.append(f"the camera saw one side: {n} points on a guessed far side stand in for the unseen back")
-            describe = getattr(self.completion, "describe", None)
-            if describe is not None:
-                notes.append(describe(scene.seen, scene.camera, unit_scale(units)))
-        avoid = _on_cloud(avoid_region, a_in, kept, pts)
-        if avoid is not None:
-            scene = replace(scene, avoid=pts[avoid])
+        prep = self._prepare(points, units, cloud or CloudOptions())
+        notes = list(self.notes) + prep.notes
+        pts, scene, kept = prep.points, prep.scene, prep.kept
+        if prep.avoid is not None:
+            scene = replace(scene, avoid=pts[prep.avoid])
         if contact_map is None:
             source, chosen = resolve_source(source, scene.camera is not None, scene.support_plane is not None)
-            notes += chosen
-            allowed = allowed_points(_on_cloud(contact_region, c_in, kept, pts), avoid, pts, unit_scale(units))
-            fw = config.finger_weights
-            draws, map_source, more = self._draw(pts, units, 1, config.seed, source, fw, 1.0, allowed)
+            allowed = allowed_points(prep.contact, prep.avoid, pts, unit_scale(units))
+            draws, map_source, more = self._draw(
+                pts, units, 1, config.seed, source, config.finger_weights, 1.0, allowed
+            )
             labels = draws[0]
-            notes += more
+            notes += chosen + more
         else:
-            map_source = "given"
-            given = np.asarray(contact_map)
-            if given.ndim != 1 or len(given) != len(kept):
-                raise InputError(
-                    f"contact_map has {len(given)} labels but the cloud has {len(kept)} points", "contact_map"
-                )
-            labels = np.concatenate([given[kept], np.zeros(len(pts) - int(kept.sum()), dtype=given.dtype)])
+            map_source, labels = "given", _given_map(contact_map, kept, len(pts))
         net = None
         judge = self.judge(scene.seen is not None)
         if use_net and judge is not None and config.weights.net > 0:
@@ -440,13 +450,8 @@ class GraspPipeline:
             res, avoid_notes = _clear_of_avoid_first(res)
             notes += avoid_notes
         if not kept.all() or len(pts) > len(kept):
-            res = replace(
-                res,
-                cloud_map=res.contact_map,
-                contact_map=_spread(res.contact_map[: int(kept.sum())], kept),
-                kept=kept,
-                cloud=pts,
-            )
+            spread = _spread(res.contact_map[: int(kept.sum())], kept)
+            res = replace(res, cloud_map=res.contact_map, contact_map=spread, kept=kept, cloud=pts)
         if use_net and config.weights.net > 0 and net is None and self.classifier is None and not self.notes:
             notes.append("E_net is off: no classifier loaded")
         # The size notes come from both steps.
@@ -472,18 +477,15 @@ class GraspPipeline:
         progress: Progress | None = None,
         answer: str = DEFAULT_ANSWER,
         rank: str = DEFAULT_RULE,
-        scene: Scene | None = None,
-        remove_outliers: bool = True,
-        contact_region: PointRegion | None = None,
-        avoid_region: PointRegion | None = None,
         hand: str = "right",
         n_grasps: int = 1,
+        cloud: CloudOptions | None = None,
     ) -> Grasp:
         """Grasps of ``n_samples`` contact maps (the given one each time, or draws from ``source``,
         sample s with seed ``config.seed + s`` for its map and its DCoG run), pooled into one
         ranked :class:`~model.result.Grasp`; ``answer`` chooses within each run
-        (:meth:`run`), ``rank`` among the runs (:meth:`pool`); scene, remove_outliers and the
-        regions as in :meth:`run`. points: (N, 3) in ``units``. hand: 'right', or 'left' for
+        (:meth:`run`), ``rank`` among the runs (:meth:`pool`); ``cloud`` as in :meth:`run`.
+        points: (N, 3) in ``units``. hand: 'right', or 'left' for
         the right hand's grasps of the cloud mirrored through x = 0, mirrored back
         (:mod:`model.hand.mirror`): MANO parameters in the left hand's convention. n_grasps: how
         many distinct grasps ``selected`` names (:meth:`pool`).
@@ -491,7 +493,6 @@ class GraspPipeline:
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if hand == "left":
-            # A mask names points by their order, which mirroring keeps; boxes and spheres move.
             g = self._mirror_runner().grasp(
                 mirror_points(np.asarray(points, dtype=np.float64)),
                 units=units,
@@ -502,11 +503,8 @@ class GraspPipeline:
                 progress=progress,
                 answer=answer,
                 rank=rank,
-                scene=None if scene is None else scene.mirrored(),
-                remove_outliers=remove_outliers,
-                contact_region=None if contact_region is None else contact_region.mirrored(),
-                avoid_region=None if avoid_region is None else avoid_region.mirrored(),
                 n_grasps=n_grasps,
+                cloud=(cloud or CloudOptions()).mirrored(),
             )
             notes = ["left hand: the right hand's grasp of the cloud mirrored in x, mirrored back"]
             notes += list(self.left_asset.meta.get("notes", []))
@@ -533,10 +531,7 @@ class GraspPipeline:
                     source,
                     progress=step,
                     answer=answer,
-                    scene=scene,
-                    remove_outliers=remove_outliers,
-                    contact_region=contact_region,
-                    avoid_region=avoid_region,
+                    cloud=cloud,
                 )
             )
         return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0, n_grasps=n_grasps)

@@ -63,6 +63,7 @@ class Runtime:
     ) -> ContactMaps:
         """CVAE samples in this process (milliseconds), one request at a time, off the event loop.
         Regions and hand as :meth:`model.pipeline.GraspPipeline.contact_maps` takes them."""
+        from model.cloud_options import CloudOptions
         from model.errors import InputError
 
         if not 1 <= n_samples <= self.settings.max_samples:
@@ -71,17 +72,8 @@ class Runtime:
         def run() -> ContactMaps:
             pts = check_points(points, units, self.settings)
             scene_from(camera).check(pts, units)
-            return self.pipeline.contact_maps(
-                pts,
-                units,
-                n_samples,
-                seed,
-                remove_outliers=remove_outliers,
-                camera=camera,
-                contact_region=contact_region,
-                avoid_region=avoid_region,
-                hand=hand,
-            )
+            cloud = CloudOptions(scene_from(camera), contact_region, avoid_region, remove_outliers)
+            return self.pipeline.contact_maps(pts, units, n_samples, seed, hand=hand, cloud=cloud)
 
         async with self._maps_lock:
             return await asyncio.to_thread(run)

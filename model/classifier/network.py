@@ -102,7 +102,7 @@ def cross_distances(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:
 
 
 @dataclass(frozen=True)
-class NetEnergy:
+class ClassifierEnergy:
     """E_net = −log p_net for DCoG.
 
     hand_ids: (H,) int64 the hand vertices the classifier reads (fixed, so the same ids serve every
@@ -118,10 +118,10 @@ class NetEnergy:
         return F.softplus(-self.model(hand_points, obj_points[self.obj_idx]))  # -log sigmoid(logit)
 
 
-def net_energy(model: GraspClassifier, hand_idx: Tensor, obj_idx: Tensor) -> NetEnergy:
-    """E_net over fixed subsets of hand vertices and object points (see :class:`NetEnergy`); freezes
+def net_energy(model: GraspClassifier, hand_idx: Tensor, obj_idx: Tensor) -> ClassifierEnergy:
+    """E_net over fixed subsets of hand vertices and object points (see :class:`ClassifierEnergy`); freezes
     the model's parameters and puts it in eval mode."""
     for p in model.parameters():
         p.requires_grad_(False)
     model.eval()
-    return NetEnergy(model, hand_idx, obj_idx)
+    return ClassifierEnergy(model, hand_idx, obj_idx)

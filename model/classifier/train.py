@@ -28,6 +28,7 @@ from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
 from ..hand.asset import load_hand_asset
 from ..hand.layer import HandLayer
+from ..io.checkpoint import resume, save_checkpoint
 from .dataset import GraspDataset, GroupBatchSampler, build_examples, group_views
 from .inputs import hand_point_ids
 from .network import ClassifierConfig, GraspClassifier
@@ -186,6 +187,22 @@ def hold_loss(logit: torch.Tensor, hold: torch.Tensor, pos_weight: torch.Tensor)
     return F.binary_cross_entropy_with_logits(logit[known], hold[known], pos_weight=pos_weight)
 
 
+@dataclass(frozen=True)
+class _Data:
+    """What one training run reads: the examples, the training set, and the loaders of the
+    validation set, of it seen as partial views (or None) and of its grasps made on camera views
+    (or None); pos_weight / hold_pos_weight: negatives over positives, for each head's loss."""
+
+    train_ex: list
+    val_ex: list
+    train_set: GraspDataset
+    val_loader: DataLoader
+    view_loader: DataLoader | None
+    camera_loader: DataLoader | None
+    pos_weight: torch.Tensor
+    hold_pos_weight: torch.Tensor
+
+
 def train_classifier(cfg: ClassifierTrainConfig, progress: Callable[[int, int, float], None] | None = None) -> dict:
     """Train (or resume) and return the last epoch's metrics."""
     torch.set_num_threads(cfg.threads)
@@ -193,24 +210,50 @@ def train_classifier(cfg: ClassifierTrainConfig, progress: Callable[[int, int, f
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
+    asset = load_hand_asset(cfg.hand_model)
+    hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
+    data = _data(cfg, HandLayer(asset), hand_ids)
+    model = GraspClassifier(cfg.network)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    ckpt = out / "checkpoint.pt"
+    start, best = resume(ckpt, model, opt)
+    g = torch.Generator().manual_seed(cfg.seed)
+    metrics: dict = {}
+    for epoch in range(start, cfg.epochs):
+        t0 = time.perf_counter()
+        data.train_set.epoch = epoch
+        loss = _train_epoch(model, opt, data, cfg, g)
+        metrics = {
+            "epoch": epoch + 1,
+            "train_loss": loss,
+            "train_examples": len(data.train_ex),
+            "val_examples": len(data.val_ex),
+            **_validation(model, data),
+        }
+        metrics["seconds"] = time.perf_counter() - t0
+        with open(out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(metrics) + "\n")
+        if selection_score(metrics) > best:
+            best = selection_score(metrics)
+            extra = {"epoch": epoch + 1, "val": metrics}
+            save_weights(out / "classifier.pt", model, hand_ids, cfg.object_points, asset.identity(), extra)
+        save_checkpoint(ckpt, model, opt, epoch + 1, best)
+        if progress:
+            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
+    return metrics
+
+
+def _data(cfg: ClassifierTrainConfig, layer: HandLayer, hand_ids: np.ndarray) -> _Data:
+    """The kept and failed grasps (and their perturbations) split by object into a training set
+    and validation loaders; InputError when the data cannot train what ``cfg`` asks for."""
     files = grasp_files(cfg.data_dir) + grasp_files(cfg.data_dir, "negatives")
     train_files, val_files = split_by_object(files, cfg.val_fraction)
     if not train_files or not val_files:
         raise InputError(f"need grasps of several objects, got {len(train_files)}/{len(val_files)}", "data")
-    asset = load_hand_asset(cfg.hand_model)
-    layer = HandLayer(asset)
-    hand_ids = hand_point_ids(asset.v_template, cfg.hand_points)
     holds = hold_labels(cfg.data_dir)
-    train_ex = build_examples(
-        train_files,
-        layer,
-        hand_ids,
-        cfg.perturbed_per_positive,
-        cfg.seed,
-        progress=True,
-        holds=holds,
-    )
-    val_ex = build_examples(val_files, layer, hand_ids, cfg.perturbed_per_positive, cfg.seed + 1, holds=holds)
+    n = cfg.perturbed_per_positive
+    train_ex = build_examples(train_files, layer, hand_ids, n, cfg.seed, progress=True, holds=holds)
+    val_ex = build_examples(val_files, layer, hand_ids, n, cfg.seed + 1, holds=holds)
     if len({e.label for e in train_ex}) < 2:
         raise InputError("the training grasps hold only one class (need kept and failed grasps)", "data")
     train_set = GraspDataset(train_ex, cfg.object_points, augment=True, seed=cfg.seed)
@@ -228,80 +271,62 @@ def train_classifier(cfg: ClassifierTrainConfig, progress: Callable[[int, int, f
     if camera_val and len(camera_val) < len(val_ex):
         camera_loader = DataLoader(GraspDataset(camera_val, cfg.object_points, seed=cfg.seed), batch_size=64)
     n_pos = sum(e.label for e in train_ex)
-    pos_weight = torch.tensor((len(train_ex) - n_pos) / max(1, n_pos))
     known = [e.hold for e in train_ex if e.hold >= 0]
-    hold_pos_weight = torch.tensor((len(known) - sum(known)) / max(1, sum(known)))
     if cfg.network.hold_head and not known:
         raise InputError(
             "the hold head needs grasps judged by the six-direction hold test; this run has none "
             "(make the data with the hold test, or train with hold_head=False)",
             "data",
         )
-    model = GraspClassifier(cfg.network)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    start, best = 0, -1.0
-    ckpt = out / "checkpoint.pt"
-    if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        start, best = state["epoch"], state["best"]
-    g = torch.Generator().manual_seed(cfg.seed)
-    val_loader = DataLoader(val_set, batch_size=64)
-    hand_model = asset.identity()
-    metrics: dict = {}
-    for epoch in range(start, cfg.epochs):
-        t0 = time.perf_counter()
-        model.train()
-        train_set.epoch = epoch
+    return _Data(
+        train_ex,
+        val_ex,
+        train_set,
+        DataLoader(val_set, batch_size=64),
+        view_loader,
+        camera_loader,
+        torch.tensor((len(train_ex) - n_pos) / max(1, n_pos)),
+        torch.tensor((len(known) - sum(known)) / max(1, sum(known))),
+    )
+
+
+def _train_epoch(
+    model: GraspClassifier, opt: torch.optim.Optimizer, data: _Data, cfg: ClassifierTrainConfig, g: torch.Generator
+) -> float:
+    """One pass over the training set -> its mean loss: each head's weighted cross-entropy, plus
+    the sibling ranking loss when ``cfg.rank_weight`` > 0 (batches then hold whole groups)."""
+    model.train()
+    train_set = data.train_set
+    if cfg.rank_weight > 0:
+        loader = DataLoader(train_set, batch_sampler=GroupBatchSampler(train_set.groups, cfg.batch_size, g))
+    else:
+        loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
+    losses = []
+    for hand, obj, y, hold, group in loader:
+        z = model.logits(hand, obj)
+        loss = F.binary_cross_entropy_with_logits(z[:, 0], y, pos_weight=data.pos_weight)
+        if cfg.network.hold_head:
+            loss = loss + hold_loss(z[:, 1], hold, data.hold_pos_weight)
         if cfg.rank_weight > 0:
-            loader = DataLoader(train_set, batch_sampler=GroupBatchSampler(train_set.groups, cfg.batch_size, g))
-        else:
-            loader = DataLoader(train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=True)
-        losses = []
-        for hand, obj, y, hold, group in loader:
-            z = model.logits(hand, obj)
-            loss = F.binary_cross_entropy_with_logits(z[:, 0], y, pos_weight=pos_weight)
+            rank = sibling_rank_loss(z[:, 0], y, group)
             if cfg.network.hold_head:
-                loss = loss + hold_loss(z[:, 1], hold, hold_pos_weight)
-            if cfg.rank_weight > 0:
-                rank = sibling_rank_loss(z[:, 0], y, group)
-                if cfg.network.hold_head:
-                    rank = rank + sibling_rank_loss(z[:, 1], hold, group)
-                loss = loss + cfg.rank_weight * rank
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            losses.append(loss.item())
-        metrics = {
-            "epoch": epoch + 1,
-            "train_loss": float(np.mean(losses)),
-            "train_examples": len(train_ex),
-            "val_examples": len(val_ex),
-        }
-        metrics.update(_evaluate(model, val_loader, [e.kind for e in val_ex]))
-        if view_loader is not None:
-            judged = _evaluate(model, view_loader, [e.kind for e in val_ex])
-            metrics.update({f"view_{k}": v for k, v in judged.items()})
-        if camera_loader is not None:
-            judged = _evaluate(model, camera_loader, [e.kind for e in val_ex if e.camera])
-            metrics.update({f"camera_{k}": v for k, v in judged.items()})
-        metrics["seconds"] = time.perf_counter() - t0
-        with open(out / "metrics.jsonl", "a") as f:
-            f.write(json.dumps(metrics) + "\n")
-        if selection_score(metrics) > best:
-            best = selection_score(metrics)
-            save_weights(
-                out / "classifier.pt",
-                model,
-                hand_ids,
-                cfg.object_points,
-                hand_model,
-                {"epoch": epoch + 1, "val": metrics},
-            )
-        tmp = ckpt.with_suffix(".tmp")
-        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "best": best}, tmp)
-        tmp.replace(ckpt)
-        if progress:
-            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
+                rank = rank + sibling_rank_loss(z[:, 1], hold, group)
+            loss = loss + cfg.rank_weight * rank
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return float(np.mean(losses))
+
+
+def _validation(model: GraspClassifier, data: _Data) -> dict:
+    """The validation figures (:func:`_evaluate`) on the whole clouds, and with ``view_`` and
+    ``camera_`` prefixes on their partial views and on the grasps made on camera views."""
+    kinds = [e.kind for e in data.val_ex]
+    metrics = dict(_evaluate(model, data.val_loader, kinds))
+    if data.view_loader is not None:
+        metrics.update({f"view_{k}": v for k, v in _evaluate(model, data.view_loader, kinds).items()})
+    if data.camera_loader is not None:
+        judged = _evaluate(model, data.camera_loader, [e.kind for e in data.val_ex if e.camera])
+        metrics.update({f"camera_{k}": v for k, v in judged.items()})
     return metrics

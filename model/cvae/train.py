@@ -20,6 +20,7 @@ from torch.utils.data import DataLoader
 
 from ..data.splits import grasp_files, split_by_object
 from ..errors import InputError
+from ..io.checkpoint import resume, save_checkpoint
 from .dataset import ContactMapDataset
 from .evaluate import score_maps
 from .losses import class_weights, cvae_loss
@@ -99,6 +100,49 @@ def train_cvae(cfg: CVAETrainConfig, progress: Callable[[int, int, float], None]
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(asdict(cfg), indent=1))
+    train_set, val_set = _datasets(cfg, out)
+    weights = class_weights(torch.cat([train_set[i][1] for i in range(len(train_set))]))
+    model = ContactCVAE(cfg.network)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    # Halve the rate at 30, 60, 80 and 90 % of the epochs (GrainGrasp's released schedule).
+    sched = torch.optim.lr_scheduler.MultiStepLR(
+        opt, milestones=[max(1, round(cfg.epochs * x)) for x in (0.3, 0.6, 0.8, 0.9)], gamma=0.5
+    )
+    ckpt = out / "checkpoint.pt"
+    start, best = resume(ckpt, model, opt, sched)
+    g = torch.Generator().manual_seed(cfg.seed)
+    val_loader = DataLoader(val_set, batch_size=cfg.batch_size)
+    metrics: dict = {}
+    for epoch in range(start, cfg.epochs):
+        t0 = time.perf_counter()
+        train_set.epoch = epoch
+        loader = DataLoader(
+            train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=len(train_set) > cfg.batch_size
+        )
+        metrics = {"epoch": epoch + 1, **_train_epoch(model, loader, opt, weights, g)}
+        sched.step()
+        metrics["lr"] = sched.get_last_lr()[0]
+        metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
+        metrics["seconds"] = time.perf_counter() - t0
+        with open(out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(metrics) + "\n")
+        # Best of n, not one prior sample: a network that ignores z scores well on one sample and
+        # gives one map per object; best of n rewards maps that cover the grasps' modes.
+        score = metrics[f"best_of_{cfg.val_samples}_mean_contact_dice"]
+        if score > best:
+            best = score
+            save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
+        if cfg.keep_every and (epoch + 1) % cfg.keep_every == 0:
+            save_weights(out / f"epoch_{epoch + 1:03d}.pt", model, {"epoch": epoch + 1, "val": metrics})
+        save_checkpoint(ckpt, model, opt, epoch + 1, best, sched)
+        if progress:
+            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
+    return metrics
+
+
+def _datasets(cfg: CVAETrainConfig, out: Path) -> tuple[ContactMapDataset, ContactMapDataset]:
+    """The training set (augmented, with partial views when asked for) and the validation set,
+    split by object; InputError when the data does not hold several objects."""
     if cfg.target not in TARGETS:
         raise InputError(f"target must be one of {TARGETS}, got {cfg.target!r}", "target")
     files = grasp_files(cfg.data_dir)
@@ -125,78 +169,24 @@ def train_cvae(cfg: CVAETrainConfig, progress: Callable[[int, int, float], None]
     )
     if cfg.val_limit is not None and len(val_files) > cfg.val_limit:
         val_files = [val_files[i] for i in np.linspace(0, len(val_files) - 1, cfg.val_limit).round().astype(int)]
-    val_set = ContactMapDataset(val_files, key=key)
-    all_labels = torch.cat([train_set[i][1] for i in range(len(train_set))])
-    weights = class_weights(all_labels)
-    model = ContactCVAE(cfg.network)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    # Halve the rate at 30, 60, 80 and 90 % of the epochs (GrainGrasp's released schedule).
-    sched = torch.optim.lr_scheduler.MultiStepLR(
-        opt, milestones=[max(1, round(cfg.epochs * x)) for x in (0.3, 0.6, 0.8, 0.9)], gamma=0.5
-    )
-    start, best = 0, -1.0
-    ckpt = out / "checkpoint.pt"
-    if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        start, best = state["epoch"], state["best"]
-    g = torch.Generator().manual_seed(cfg.seed)
-    val_loader = DataLoader(val_set, batch_size=cfg.batch_size)
-    metrics: dict = {}
-    for epoch in range(start, cfg.epochs):
-        t0 = time.perf_counter()
-        model.train()
-        train_set.epoch = epoch
-        loader = DataLoader(
-            train_set, batch_size=cfg.batch_size, shuffle=True, generator=g, drop_last=len(train_set) > cfg.batch_size
-        )
-        terms = []
-        for xyz, lab in loader:
-            o = model(xyz, lab, g)
-            loss = cvae_loss(o.logits, lab, o.mu, o.logvar, weights)
-            opt.zero_grad(set_to_none=True)
-            loss.total.backward()
-            opt.step()
-            terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
-        sched.step()
-        tm = np.mean(terms, axis=0)
-        metrics = {
-            "epoch": epoch + 1,
-            "lr": sched.get_last_lr()[0],
-            "train_loss": float(tm[0]),
-            "cross": float(tm[1]),
-            "dice": float(tm[2]),
-            "kl": float(tm[3]),
-        }
-        metrics.update(score_maps(model, val_loader, cfg.val_samples, cfg.seed, weights))
-        metrics["seconds"] = time.perf_counter() - t0
-        with open(out / "metrics.jsonl", "a") as f:
-            f.write(json.dumps(metrics) + "\n")
-        # Best of n, not one prior sample: a network that ignores z scores well on one sample and
-        # gives one map per object; best of n rewards maps that cover the grasps' modes.
-        score = metrics[f"best_of_{cfg.val_samples}_mean_contact_dice"]
-        if score > best:
-            best = score
-            save_weights(out / "cvae.pt", model, {"epoch": epoch + 1, "val": metrics})
-        if cfg.keep_every and (epoch + 1) % cfg.keep_every == 0:
-            save_weights(out / f"epoch_{epoch + 1:03d}.pt", model, {"epoch": epoch + 1, "val": metrics})
-        tmp = ckpt.with_suffix(".tmp")
-        torch.save(
-            {
-                "model": model.state_dict(),
-                "optimizer": opt.state_dict(),
-                "scheduler": sched.state_dict(),
-                "epoch": epoch + 1,
-                "best": best,
-            },
-            tmp,
-        )
-        tmp.replace(ckpt)
-        if progress:
-            progress(epoch + 1, cfg.epochs, metrics["train_loss"])
-    return metrics
+    return train_set, ContactMapDataset(val_files, key=key)
+
+
+def _train_epoch(
+    model: ContactCVAE, loader: DataLoader, opt: torch.optim.Optimizer, weights: torch.Tensor, g: torch.Generator
+) -> dict[str, float]:
+    """One pass over the training set -> the mean of each loss term."""
+    model.train()
+    terms = []
+    for xyz, lab in loader:
+        o = model(xyz, lab, g)
+        loss = cvae_loss(o.logits, lab, o.mu, o.logvar, weights)
+        opt.zero_grad(set_to_none=True)
+        loss.total.backward()
+        opt.step()
+        terms.append([loss.total.item(), loss.cross.item(), loss.dice.item(), loss.kl.item()])
+    tm = np.mean(terms, axis=0)
+    return {"train_loss": float(tm[0]), "cross": float(tm[1]), "dice": float(tm[2]), "kl": float(tm[3])}
 
 
 def _partial_views(

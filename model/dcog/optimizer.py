@@ -72,7 +72,7 @@ class OptimizedHand:
 
 
 @dataclass
-class DCoGRun:
+class OptimizedHands:
     """candidates: ranked, the answer first (candidates that ran every iteration before pruned ones);
     chosen_direction: the answer's initial direction;
     trajectory: (T, B, V, 3) vertices of every direction every ``trajectory_every`` iterations (or
@@ -167,7 +167,7 @@ def run_dcog(
     net_energy: NetEnergy | None = None,
     progress: Progress | None = None,
     scene: SceneTerms | None = None,
-) -> DCoGRun:
+) -> OptimizedHands:
     """Optimize ``config.directions`` hands onto a contact map.
 
     points: (N, 3) float, metres, internal frame (centred); labels: (N,) int64 validated contact
@@ -221,6 +221,17 @@ def run_dcog(
             progress(i, iters)
     optimize_s = time.perf_counter() - t0
 
+    cands = _finished(problem, config, net_energy, x_all, pruned_at)
+    trajectory = np.stack(traj) if traj else None
+    return OptimizedHands(cands, cands[0].direction, optimize_s, iters, trajectory, history=hist.numpy())
+
+
+def _finished(
+    problem: DCoGProblem, config: DCoGConfig, net_energy: NetEnergy | None, x_all: Tensor, pruned_at: list[int | None]
+) -> list[OptimizedHand]:
+    """Every direction's final hand (x_all: (B, 51)), lifted onto a support plane where it dips
+    below, with its energies on the full hand: survivors first, each group in DCoG's order
+    (:func:`rank_candidates`)."""
     with torch.no_grad():
         if problem.scene is not None and problem.scene.plane is not None:
             _lift_onto_plane(problem, x_all)
@@ -235,7 +246,7 @@ def run_dcog(
     tip_mm = np.sqrt(e.tip_sq_dist.cpu().numpy()) * 1e3
     has_plane = problem.scene is not None and problem.scene.plane is not None
     clear = problem.scene.clearance(v).min(1).values.cpu().numpy() if has_plane else None
-    cands = [
+    return [
         OptimizedHand(
             direction=int(b),
             hand_pose=pn[b],
@@ -250,8 +261,6 @@ def run_dcog(
         )
         for b in order
     ]
-    trajectory = np.stack(traj) if traj else None
-    return DCoGRun(cands, int(order[0]), optimize_s, iters, trajectory, history=hist.numpy())
 
 
 def _lift_onto_plane(problem: DCoGProblem, x: Tensor) -> None:

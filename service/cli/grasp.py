@@ -341,6 +341,7 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
             "hand_model": maps.hand_model,
         }
     else:
+        from model.cloud_options import CloudOptions
         from model.hand.topology import FINGERS
         from model.io.cloud import load_cloud_file
         from model.pipeline import GraspPipeline
@@ -358,17 +359,8 @@ def cmd_contact_maps(args: argparse.Namespace) -> int:
             right, args.cvae, None, device=settings.device, left=left, shape_prior=settings.shape_prior
         )
         scene_from(camera).check(points, args.units)
-        maps = pipe.contact_maps(
-            points,
-            args.units,
-            args.n_samples,
-            args.seed,
-            remove_outliers=args.remove_outliers,
-            camera=camera,
-            contact_region=contact,
-            avoid_region=avoid,
-            hand=args.hand,
-        )
+        cloud = CloudOptions(scene_from(camera), contact, avoid, args.remove_outliers)
+        maps = pipe.contact_maps(points, args.units, args.n_samples, args.seed, hand=args.hand, cloud=cloud)
         hand = pipe.hand(args.hand).identity()
         out = {
             "labels": maps.labels.astype(int).tolist(),

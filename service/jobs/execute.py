@@ -99,11 +99,8 @@ def run_grasp_job(
         contact_map=spec.contact_map,
         source=source,
         progress=progress,
-        scene=None if spec.scene.empty else spec.scene,
-        remove_outliers=spec.remove_outliers,
-        contact_region=spec.contact_region,
-        avoid_region=spec.avoid_region,
         hand=spec.hand,
+        cloud=spec.cloud_options(),
         n_grasps=spec.n_grasps,
     )
     out = result_dict(g, spec.n_samples)

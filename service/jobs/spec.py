@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from model.cloud_options import CloudOptions
 from model.contact.regions import PointRegion, allowed_points, avoid_mask, contact_mask
 from model.dcog.config import DCoGConfig
 from model.dcog.inputs import unit_scale, validate_cloud, validate_contact_map
@@ -84,6 +85,11 @@ class GraspSpec:
     #: Score the grasps against ``mesh`` (vertices (V, 3) in ``units``, faces (F, 3)) in the worker.
     evaluate: bool = False
     mesh: tuple[np.ndarray, np.ndarray] | None = None
+
+    def cloud_options(self) -> CloudOptions:
+        """The scene, regions and outlier choice as the pipeline reads them."""
+        scene = None if self.scene.empty else self.scene
+        return CloudOptions(scene, self.contact_region, self.avoid_region, self.remove_outliers)
 
     def config(self) -> DCoGConfig:
         """DCoG's options; raises InputError for out-of-range values."""

@@ -8,6 +8,7 @@ import trimesh
 
 from model.classifier.network import ClassifierConfig, GraspClassifier
 from model.classifier.weights import TrainedClassifier
+from model.cloud_options import CloudOptions
 from model.completion.weights import LearnedCompletion
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
@@ -200,7 +201,7 @@ def test_outliers_are_dropped_and_the_map_keeps_every_input_point(asset, cloud):
     res = pipe.run(noisy, config=DCoGConfig(iterations=4, directions=1))
     assert len(res.contact_map) == 840 and res.kept is not None and res.kept[:800].all()
     assert (res.contact_map[~res.kept] == 0).all() and len(res.cloud) == res.kept.sum()
-    kept_all = pipe.contact_maps(noisy, n_samples=1, remove_outliers=False)
+    kept_all = pipe.contact_maps(noisy, n_samples=1, cloud=CloudOptions(remove_outliers=False))
     assert not any("outliers" in n for n in kept_all.notes)
     clean = pipe.run(cloud, config=DCoGConfig(iterations=4, directions=1))
     assert clean.kept is None and clean.cloud is None  # a clean cloud is grasped as given
@@ -212,7 +213,9 @@ def test_a_camera_adds_the_guessed_back_and_keeps_the_map_to_the_seen_points(ass
 
     view = camera_view(trimesh.creation.cylinder(0.03, 0.1), 600, seed=2, camera=np.array([0.3, 0.1, 0.05]))
     pipe = GraspPipeline(asset, _cvae())
-    g = pipe.grasp(view.points, config=DCoGConfig(iterations=6, directions=2), scene=Scene.of(camera=view.camera))
+    g = pipe.grasp(
+        view.points, config=DCoGConfig(iterations=6, directions=2), cloud=CloudOptions(Scene.of(camera=view.camera))
+    )
     run = g.run
     assert run.contact_map.shape == (600,) and run.cloud.shape == (1200, 3)
     assert any("points on a guessed far side stand in for the unseen back" in n for n in g.notes)
@@ -231,12 +234,12 @@ def test_a_learned_completion_guesses_the_back_a_camera_view_is_grasped_with(ass
     view = camera_view(trimesh.creation.cylinder(0.03, 0.1), 600, seed=2, camera=np.array([0.3, 0.1, 0.05]))
     pipe = GraspPipeline(asset, _cvae(), completion=guess)
     cfg = DCoGConfig(iterations=6, directions=2)
-    run = pipe.run(view.points, config=cfg, scene=Scene.of(camera=view.camera))
+    run = pipe.run(view.points, config=cfg, cloud=CloudOptions(Scene.of(camera=view.camera)))
     learned = ray_completion(view.points, view.camera, guess=guess)
     np.testing.assert_allclose(run.cloud[600:], learned, atol=1e-9)
     assert np.abs(learned - ray_completion(view.points, view.camera)).max() > 1e-3  # not the rim sphere's
     # the maps of /contact_maps read the same completed cloud
-    maps = pipe.contact_maps(view.points, camera=view.camera)
+    maps = pipe.contact_maps(view.points, cloud=CloudOptions(Scene.of(camera=view.camera)))
     assert maps.labels.shape == (1, 600)
 
 
@@ -250,7 +253,9 @@ def test_a_shape_prior_guesses_the_back_of_a_can_and_says_so(asset):
         trimesh.creation.cylinder(0.03, 0.1, sections=64), 600, seed=2, camera=np.array([0.3, 0.1, 0.05])
     )
     pipe = GraspPipeline(asset, _cvae(), completion=ShapePriorCompletion())
-    g = pipe.grasp(view.points, config=DCoGConfig(iterations=4, directions=1), scene=Scene.of(camera=view.camera))
+    g = pipe.grasp(
+        view.points, config=DCoGConfig(iterations=4, directions=1), cloud=CloudOptions(Scene.of(camera=view.camera))
+    )
     np.testing.assert_allclose(g.run.cloud[600:], ray_completion(view.points, view.camera, guess=pipe.completion))
     fitted = [n for n in g.notes if n.startswith("the view fits a cylinder ")]
     assert len(fitted) == 1 and abs(float(fitted[0].split()[5]) - 60.0) < 0.5, g.notes
@@ -272,11 +277,15 @@ def test_a_camera_views_maps_are_drawn_on_the_cloud_with_its_guessed_back(asset,
     pipe = GraspPipeline(asset, _cvae(1))
     seen = cloud[cloud[:, 1] < cloud[:, 1].mean()]
     camera = seen.mean(0) + [0.0, -0.4, 0.1]
-    a = pipe.contact_maps(seen, n_samples=2, seed=4, camera=camera).labels
+    a = pipe.contact_maps(seen, n_samples=2, seed=4, cloud=CloudOptions(Scene.of(camera=camera))).labels
     assert a.shape == (2, len(seen))
     assert not np.array_equal(a, pipe.contact_maps(seen, n_samples=2, seed=4).labels)  # the back is read too
-    res = pipe.run(seen, config=DCoGConfig(iterations=2, directions=1, seed=4), scene=Scene.of(camera=camera))
-    np.testing.assert_array_equal(res.contact_map, pipe.contact_maps(seen, seed=4, camera=camera).labels[0])
+    res = pipe.run(
+        seen, config=DCoGConfig(iterations=2, directions=1, seed=4), cloud=CloudOptions(Scene.of(camera=camera))
+    )
+    np.testing.assert_array_equal(
+        res.contact_map, pipe.contact_maps(seen, seed=4, cloud=CloudOptions(Scene.of(camera=camera))).labels[0]
+    )
 
 
 def test_a_view_classifier_scores_the_grasps_of_one_sided_clouds(asset, cloud):
@@ -298,7 +307,7 @@ def test_a_view_classifier_scores_the_grasps_of_one_sided_clouds(asset, cloud):
     seen = cloud[cloud[:, 1] < cloud[:, 1].mean()]
     camera = seen.mean(0) + [0.0, -0.4, 0.1]
     cfg = DCoGConfig(iterations=4, directions=3, seed=1)
-    g = pipe.grasp(seen, config=cfg, scene=Scene.of(camera=camera))
+    g = pipe.grasp(seen, config=cfg, cloud=CloudOptions(Scene.of(camera=camera)))
     run = g.runs[0]
     assert run.seen == len(seen) and len(run.cloud) == 2 * len(seen)
     p = candidate_probabilities(view, run.cloud, run, cfg.seed, "hold")

@@ -9,6 +9,7 @@ import torch
 import trimesh
 from scipy.spatial import cKDTree
 
+from model.cloud_options import CloudOptions
 from model.contact.regions import AVOID_CLEARANCE_M, PointRegion
 from model.dcog.config import DCoGConfig
 from model.errors import InputError
@@ -54,7 +55,7 @@ def test_contact_region_keeps_every_fingertip_inside(pipe, name):
     region = PointRegion.of({"box": {"min": lo.tolist(), "max": hi.tolist()}}, "contact_region")
     # The CVAE's maps, as this test was written for (a whole cloud's default is the proposer's: with
     # it the can's pinky ends 10.2 mm from the region after CFG's short run).
-    g = pipe.grasp(pts, config=CFG, contact_region=region, source="cvae")
+    g = pipe.grasp(pts, config=CFG, cloud=CloudOptions(contact_region=region), source="cvae")
     inside = region.select(pts)
     assert np.all(g.contact_map[~inside] == 0) and all((g.contact_map == c).any() for c in range(1, 6))
     assert np.all(_pad_distances(pipe, g.vertices, pts[inside]) < 0.01)
@@ -67,7 +68,7 @@ def test_avoid_region_is_kept_clear(pipe, name):
     lo, hi = np.full(3, -1.0), np.full(3, 1.0)
     hi[axis] = -0.01
     region = PointRegion.of({"box": {"min": lo.tolist(), "max": hi.tolist()}}, "avoid_region")
-    g = pipe.grasp(pts, config=CFG, avoid_region=region)
+    g = pipe.grasp(pts, config=CFG, cloud=CloudOptions(avoid_region=region))
     off = region.select(pts)
     assert np.all(g.contact_map[off] == 0)
     clearance = cKDTree(pts[off]).query(g.vertices)[0].min()
@@ -79,10 +80,12 @@ def test_bad_regions_in_a_grasp_name_their_field(pipe):
     pts = OBJECTS["can"]
     far = PointRegion.of({"sphere": {"center": [1, 1, 1], "radius": 0.01}}, "contact_region")
     with pytest.raises(InputError) as e:
-        pipe.grasp(pts, config=CFG, contact_region=far)
+        pipe.grasp(pts, config=CFG, cloud=CloudOptions(contact_region=far))
     assert e.value.field == "contact_region"
     with pytest.raises(InputError) as e:
-        pipe.contact_maps(pts, avoid_region=PointRegion.of({"mask": [True] * len(pts)}, "avoid_region"))
+        pipe.contact_maps(
+            pts, cloud=CloudOptions(avoid_region=PointRegion.of({"mask": [True] * len(pts)}, "avoid_region"))
+        )
     assert e.value.field == "avoid_region"
 
 
