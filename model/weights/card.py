@@ -359,7 +359,7 @@ def _limits_section(ccfg: dict) -> list[str]:
         ),
         "  not where people touch. Users with ObMan can retrain on it (`graingrasp data obman`, docs/obman.md).",
         "- A grasp is one of several good ones, so a prior sample's Dice against one annotated grasp is low by nature;",
-        "  best-of-n and the grasp benchmark (bench/results/) are the fairer readings.",
+        "  best-of-n and the grasp benchmark (docs/results.md) are the fairer readings.",
         "",
     ]
 
