@@ -156,7 +156,8 @@ def build_problem(
             config.approach_offset_m,
         )
 
-    init = place(config.directions) if scene is None else _free_start(place, config.directions, rest, scene)
+    free = scene is not None and scene.constrains_start
+    init = _free_start(place, config.directions, rest, scene) if free else place(config.directions)
 
     per_hand = _per_hand(layer)
 
