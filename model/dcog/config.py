@@ -29,10 +29,9 @@ class EnergyWeights:
     (:mod:`model.hand.collision`: fingers crossing, fingertips in the palm). With limit > 0 every
     step also projects the joints into their range, so no answer exceeds a limit.
     collision (1): the self-overlap's factor inside E_limit.
-    scene (10): E_scene (ours): keeps the hand out of the inside of a cloud of a closed surface
-    (:mod:`model.dcog.interior`), above a support plane, out of the space behind a camera's
-    visible surface and clear of avoid regions (:mod:`model.dcog.scene`). Same weight as E_pen,
-    whose scale it shares.
+    scene (10): E_scene (ours): keeps the hand above a support plane, out of the space behind a
+    camera's visible surface and clear of avoid regions (:mod:`model.dcog.scene`); it is 0 for a
+    cloud given without any of them. Same weight as E_pen, whose scale it shares.
     """
 
     dis: float = 0.5

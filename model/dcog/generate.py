@@ -158,7 +158,7 @@ def generate_grasp(
         source = "given"
     labels = validate_contact_map(contact_map, len(pts), config.finger_weights)
     dtype, device = layer.v_template.dtype, layer.v_template.device
-    terms = (scene or Scene()).terms(pts, frame, dtype, device)
+    terms = None if scene is None or scene.empty else scene.terms(pts, frame, dtype, device)
     run = run_dcog(layer, regions, pts, labels, config, net_energy=net_energy, progress=progress, scene=terms)
     root = layer.root_joint(batch_size=1)
     hands = [frame.to_caller(c.vertices) for c in run.candidates]

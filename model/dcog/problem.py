@@ -155,8 +155,7 @@ def build_problem(
             config.approach_offset_m,
         )
 
-    free = scene is not None and scene.constrains_start
-    init = _free_start(place, config.directions, rest, scene) if free else place(config.directions)
+    init = place(config.directions) if scene is None else _free_start(place, config.directions, rest, scene)
 
     per_hand = _per_hand(layer)
 

@@ -2,11 +2,10 @@
 part of it the hand must keep off.
 
 :class:`Scene` is the caller's description (their frame and units). DCoG turns it into
-:class:`SceneTerms` in its internal frame: E_scene keeps the hand out of the inside of a closed
-cloud (:mod:`model.dcog.interior`, with or without a scene), above the plane, out of the space
-behind the visible surface (:mod:`model.dcog.occlusion`) and AVOID_CLEARANCE_M from an avoid
-region's points (:mod:`model.contact.regions`); initial hands start where they are free, and a
-finished hand that still dips below the plane is lifted onto it.
+:class:`SceneTerms` in its internal frame: E_scene keeps the hand above the plane, out of the
+space behind the visible surface (:mod:`model.dcog.occlusion`) and AVOID_CLEARANCE_M from an
+avoid region's points (:mod:`model.contact.regions`); initial hands start where they are free,
+and a finished hand that still dips below the plane is lifted onto it.
 """
 
 from __future__ import annotations
@@ -24,7 +23,6 @@ from ..geometry.farthest import farthest_point_ids
 from ..geometry.primitive_fit import Primitive
 from .energies import PEN_SCALE
 from .inputs import UNIT_SCALE, ObjectFrame
-from .interior import InteriorGrid, interior_depth
 from .occlusion import BackGuess, OcclusionGrid, camera_frame, occluded_depth, ray_completion
 from .solid import SolidTerm
 
@@ -169,12 +167,11 @@ class Scene:
         frame: ObjectFrame,
         dtype=torch.float32,
         device="cpu",
-    ) -> SceneTerms | None:
-        """The scene in DCoG's frame, and the cloud's inside; points_m: (N, 3) the cloud there
-        (metres, centred). None when there is neither. Raises InputError for a plane the object is
-        mostly below, or a camera that cannot see the cloud."""
+    ) -> SceneTerms:
+        """The scene in DCoG's frame; points_m: (N, 3) the cloud there (metres, centred).
+        Raises InputError for a plane the object is mostly below, or a camera that cannot see the
+        cloud."""
         plane = occ = avoid = solid = None
-        interior = InteriorGrid.build(points_m, dtype, device)
         if self.support_plane is not None:
             n = self.support_plane.normal
             d = float((self.support_plane.point * frame.scale - frame.centroid_m) @ n)
@@ -190,9 +187,7 @@ class Scene:
             avoid = _avoid_terms(self.avoid * frame.scale - frame.centroid_m, dtype, device)
         if self.solid is not None:
             solid = SolidTerm.of(self.solid.placed(np.eye(3), -frame.centroid_m), dtype, device)
-        if self.empty and self.solid is None and interior is None:
-            return None
-        return SceneTerms(plane, occ, avoid, solid, interior)
+        return SceneTerms(plane, occ, avoid, solid)
 
 
 def _avoid_terms(points_m: np.ndarray, dtype, device) -> tuple[Tensor, float]:
@@ -216,14 +211,6 @@ class SceneTerms:
     occlusion: OcclusionGrid | None
     avoid: tuple[Tensor, float] | None = None
     solid: SolidTerm | None = None
-    interior: InteriorGrid | None = None
-
-    @property
-    def constrains_start(self) -> bool:
-        """Whether initial hands must be placed clear of the scene: a plane, a camera's slab, an
-        avoid region or a solid can hold the usual start; the cloud's inside cannot, since every
-        hand starts beyond the object's furthest point."""
-        return any(t is not None for t in (self.plane, self.occlusion, self.avoid, self.solid))
 
     @property
     def like(self) -> Tensor:
@@ -232,9 +219,7 @@ class SceneTerms:
             return self.plane[0]
         if self.avoid is not None:
             return self.avoid[0]
-        if self.occlusion is not None:
-            return self.occlusion.depth
-        return self.solid.centre if self.solid is not None else self.interior.offset_t
+        return self.occlusion.depth if self.occlusion is not None else self.solid.centre
 
     def clearance(self, v: Tensor) -> Tensor:
         """v: (B, V, 3) -> (B, V) height above the plane, metres (the plane must exist)."""
@@ -242,10 +227,10 @@ class SceneTerms:
         return v @ n - d
 
     def energy(self, v: Tensor) -> Tensor:
-        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i² + s_i² + n_i² + max(0, c − a_i)²)
-        over the vertices v (B, V, 3): h the height above the plane, o the depth inside the occupied
-        slab, s the depth inside the fitted solid, n the depth inside the closed cloud, a the
-        distance to the nearest avoid point and c the clearance kept from them."""
+        """E_scene (B,) = SCENE_SCALE Σ_i (max(0, −h_i)² + o_i² + s_i² + max(0, c − a_i)²) over the
+        vertices v (B, V, 3): h the height above the plane, o the depth inside the occupied slab, s
+        the depth inside the fitted solid, a the distance to the nearest avoid point and c the
+        clearance kept from them."""
         e = v.new_zeros(v.shape[0])
         if self.plane is not None:
             e = e + (torch.relu(-self.clearance(v)) ** 2).sum(1)
@@ -253,8 +238,6 @@ class SceneTerms:
             e = e + (occluded_depth(v, self.occlusion) ** 2).sum(1)
         if self.solid is not None:
             e = e + (self.solid.depth(v) ** 2).sum(1)
-        if self.interior is not None:
-            e = e + (interior_depth(v, self.interior) ** 2).sum(1)
         if self.avoid is not None:
             pts, clearance = self.avoid
             a = torch.cdist(v, pts.expand(v.shape[0], -1, -1)).min(-1).values

@@ -93,9 +93,7 @@ def test_ranked_by_penetration_and_all_candidates_returned(hand, obj):
     positive = [p for p in pens if p > 0]
     assert pens[: len(positive)] == sorted(positive)
     assert set(res.best.energies) == {"dis", "dct", "dcf", "net", "pen", "limit", "scene"}
-    assert res.best.plane_clearance is None  # no scene given
-    # E_scene here is the inside of the closed cloud alone: 0.01 a vertex 1 mm beyond its tolerance.
-    assert 0 <= res.best.energies["scene"] < 0.1
+    assert res.best.energies["scene"] == 0 and res.best.plane_clearance is None  # no scene given
 
 
 def test_optimization_pulls_tips_onto_contacts(hand, obj):

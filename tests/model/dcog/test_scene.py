@@ -1,8 +1,6 @@
 """What surrounds the object: the support plane and the camera's occupied slab, as inputs, as
 E_scene, and in a DCoG run."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 import torch
@@ -55,7 +53,6 @@ def test_bad_scenes_name_their_field():
 def test_the_plane_term_and_clearance_in_caller_units():
     pts, frame = validate_cloud(np.random.default_rng(0).random((200, 3)) * 60 + [0, 0, 1.0], "mm")
     terms = Scene.of(SupportPlane.of([0, 0, 2.0], [5.0, 5.0, 0.0])).terms(pts, frame, D)
-    terms = dataclasses.replace(terms, interior=None)  # the plane's term alone (the cloud fills a cube)
     z0 = -frame.centroid_m[2]  # the plane z = 0 in DCoG's frame
     v = torch.tensor([[[0.0, 0.0, z0 + 0.01], [0.0, 0.0, z0 - 0.002]], [[0.0, 0.0, z0 + 0.02], [1.0, 0, z0]]], dtype=D)
     np.testing.assert_allclose(terms.clearance(v).numpy(), [[0.01, -0.002], [0.02, 0.0]], atol=1e-12)
@@ -105,7 +102,7 @@ def test_a_grasp_on_a_table_stays_above_it(hand):
         assert c.vertices[:, 2].min() == pytest.approx(c.plane_clearance, abs=1e-9)
         assert c.energies["scene"] >= 0
     bare = generate_grasp(layer, regions, pts, labels, config=cfg)
-    assert all(c.plane_clearance is None for c in bare.candidates)
+    assert all(c.plane_clearance is None and c.energies["scene"] == 0 for c in bare.candidates)
 
 
 def test_the_unseen_back_of_symmetric_objects_is_guessed_along_each_ray():

@@ -70,4 +70,4 @@ def test_a_cans_view_keeps_the_hand_out_of_the_can_beyond_the_seen_outline():
     missed = (slab == 0) & (solid > 0)
     assert missed.sum() > 100  # inside the can, but not behind anything the camera saw
     assert terms.energy(v[:, missed]).item() > 0
-    assert dataclasses.replace(terms, solid=None, interior=None).energy(v[:, missed]).item() == 0.0
+    assert dataclasses.replace(terms, solid=None).energy(v[:, missed]).item() == 0.0
