@@ -5,8 +5,7 @@ four fingers across one principal axis of the cloud (the narrowest one a hand ca
 2 cm so that plates are held across their width, not their thickness); the fingers line up along
 the longest remaining axis at an adult's finger spacing, squeezed to fit the object; each contact
 is the outermost surface point in a thin tube through its target, and each finger gets the patch
-of points nearest its contact. A slab too wide for the fingers to reach its middle from an edge (a
-plate, a book) is pinched near one edge. A seed varies the axis when several fit, the side the thumb is on,
+of points nearest its contact. A seed varies the axis when several fit, the side the thumb is on,
 and the patch positions.
 
 That is one rule. For training data with more than one kind of grasp, a :class:`GraspStyle`
@@ -31,14 +30,6 @@ MAX_APERTURE_M = 0.095
 MIN_OPPOSITION_M = 0.02
 PATCH_PER_3000 = 60
 TUBE_RADIUS_M = 0.008
-#: Fingers reach about this far onto a face from the edge the palm is at; an object wider than
-#: twice this across the fingers' approach is pinched near an edge instead of in its middle.
-REACH_M = 0.05
-#: How far in from that edge the pinch grips (about two finger pads).
-RIM_DEPTH_M = 0.03
-#: ... when the object is at most this thick there: a slab thin enough to pinch (a thicker wide
-#: object is held round its body).
-SLAB_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -111,13 +102,6 @@ def propose_contacts(
     spacing = min(FINGER_SPACING_M, 0.85 * np.ptp(ps) / 3.0) * rng.uniform(0.9, 1.1)
     s_mid = 0.5 * (ps.max() + ps.min()) + rng.uniform(-0.1, 0.1) * np.ptp(ps)
     q_mid = 0.5 * (pq.max() + pq.min()) + rng.uniform(-0.15, 0.15) * np.ptp(pq)
-    # Where the fingers go along the finger line, the object may be a slab too wide for them to
-    # reach its middle from the edge a palm comes from (a plate, a book, a tray, not a hammer's
-    # handle): then pinch it RIM_DEPTH_M in from one edge, as people hold such things.
-    line = np.abs(ps - s_mid) <= 2 * spacing
-    if line.any() and np.ptp(po[line]) <= SLAB_M and 0.5 * np.ptp(pq[line]) > REACH_M:
-        edge = 1 if rng.random() < 0.5 else -1
-        q_mid = (pq[line].max() - RIM_DEPTH_M) if edge > 0 else (pq[line].min() + RIM_DEPTH_M)
     style = style or GraspStyle()
     spacing *= style.spacing_scale
     # Shift along the finger line by `reach` of the room the four fingers leave at that end.
