@@ -16,6 +16,16 @@ from model.hand.asset import load_hand_asset
 from model.hand.layer import HandLayer
 
 SMALL = ClassifierConfig(point_dims=(16, 32), head_dims=(16,))
+HOLDS = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
+
+
+def _config(data, out, **kw) -> ClassifierTrainConfig:
+    """A run small enough for a test (one epoch, 48 hand and 64 object points, the small network,
+    one thread), with ``kw`` changing any of it."""
+    base = dict(epochs=1, batch_size=8, hand_points=48, object_points=64, threads=1, network=SMALL, val_fraction=0.3)
+    return ClassifierTrainConfig(
+        data_dir=data if isinstance(data, list) else str(data), out_dir=str(out), **{**base, **kw}
+    )
 
 
 @pytest.fixture(scope="module")
@@ -103,17 +113,7 @@ def test_two_epoch_training_resume_weights_and_energy(tmp_path, hand):
     asset, _ = hand
     data, out = tmp_path / "data", tmp_path / "run"
     _write(data, n_objects=12)
-    cfg = ClassifierTrainConfig(
-        data_dir=str(data),
-        out_dir=str(out),
-        epochs=2,
-        batch_size=8,
-        hand_points=48,
-        object_points=64,
-        threads=1,
-        network=SMALL,
-        val_fraction=0.3,
-    )
+    cfg = _config(data, out, epochs=2)
     m = train_classifier(cfg)
     lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [x["epoch"] for x in lines] == [1, 2] and m["epoch"] == 2
@@ -147,15 +147,7 @@ def test_one_class_data_is_refused(tmp_path):
     _write(data, n_objects=8)
     for f in (data / "negatives").glob("*.npz"):
         f.unlink()
-    cfg = ClassifierTrainConfig(
-        data_dir=str(data),
-        out_dir=str(tmp_path / "r"),
-        epochs=1,
-        perturbed_per_positive=0,
-        network=SMALL,
-        threads=1,
-        val_fraction=0.3,
-    )
+    cfg = _config(data, tmp_path / "r", perturbed_per_positive=0)
     with pytest.raises(InputError, match="only one class"):
         train_classifier(cfg)
 
@@ -235,19 +227,7 @@ def test_the_hold_head_learns_what_the_success_head_cannot(tmp_path):
     head must separate them, the success label says nothing about it."""
     data, out = tmp_path / "data", tmp_path / "run"
     _write_holds(data, n_objects=16)
-    net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = ClassifierTrainConfig(
-        data_dir=str(data),
-        out_dir=str(out),
-        epochs=8,
-        batch_size=8,
-        hand_points=48,
-        object_points=64,
-        threads=1,
-        network=net,
-        val_fraction=0.3,
-        perturbed_per_positive=0,
-    )
+    cfg = _config(data, out, epochs=8, network=HOLDS, perturbed_per_positive=0)
     m = train_classifier(cfg)
     assert m["val_hold_examples"] > 0 and m["val_hold_auc_judged"] > 0.9, m
     t = load_weights(out / "classifier.pt")
@@ -285,18 +265,7 @@ def test_training_pools_several_runs(tmp_path):
     _write(b, n_objects=6)
     assert len(grasp_files([a, b])) == len(grasp_files(a)) + len(grasp_files(b)) == 6 * 4 + 6 * 2
     assert len(hold_labels([a, b])) == 30  # b has no log: its labels are unknown, not guessed
-    net = ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True)
-    cfg = ClassifierTrainConfig(
-        data_dir=[str(a), str(b)],
-        out_dir=str(tmp_path / "run"),
-        epochs=1,
-        batch_size=8,
-        hand_points=48,
-        object_points=64,
-        threads=1,
-        network=net,
-        val_fraction=0.3,
-    )
+    cfg = _config([str(a), str(b)], tmp_path / "run", network=HOLDS)
     m = train_classifier(cfg)
     assert load_weights(tmp_path / "run" / "classifier.pt").model.cfg.hold_head
     assert m["train_examples"] + m["val_examples"] == 6 * (4 * 3 + 1) + 6 * (2 * 3 + 1)  # judged + 2 copies per kept
@@ -323,17 +292,7 @@ def test_sibling_top1_and_the_ranking_loss():
 
 def _one_epoch(data, **kw) -> ClassifierTrainConfig:
     """One epoch of a tiny classifier with the hold head on the run in ``data`` (into data/run)."""
-    return ClassifierTrainConfig(
-        data_dir=str(data),
-        out_dir=str(data / "run"),
-        epochs=1,
-        batch_size=8,
-        hand_points=16,
-        object_points=32,
-        threads=1,
-        network=ClassifierConfig(point_dims=(16, 32), head_dims=(16,), hold_head=True),
-        **kw,
-    )
+    return _config(data, data / "run", hand_points=16, object_points=32, network=HOLDS, **{"val_fraction": 0.1, **kw})
 
 
 def test_ranking_batches_hold_whole_attempts(tmp_path, hand):

@@ -17,6 +17,13 @@ SMALL = CVAEConfig(
 )
 
 
+def _config(data, out, **kw) -> CVAETrainConfig:
+    """A run small enough for a test (one epoch of batches of 4, the small network, one thread),
+    with ``kw`` changing any of it."""
+    base = dict(epochs=1, batch_size=4, threads=1, network=SMALL, val_fraction=0.3)
+    return CVAETrainConfig(data_dir=str(data), out_dir=str(out), **{**base, **kw})
+
+
 def _write_grasps(d, n_objects=6, per_object=2, n=256):
     (d / "grasps").mkdir(parents=True)
     rng = np.random.default_rng(0)
@@ -32,15 +39,7 @@ def _write_grasps(d, n_objects=6, per_object=2, n=256):
 
 def test_two_epochs_then_resume(tmp_path):
     _write_grasps(tmp_path / "data")
-    cfg = CVAETrainConfig(
-        data_dir=str(tmp_path / "data"),
-        out_dir=str(tmp_path / "run"),
-        epochs=2,
-        batch_size=4,
-        threads=1,
-        network=SMALL,
-        val_fraction=0.3,
-    )
+    cfg = _config(tmp_path / "data", tmp_path / "run", epochs=2)
     m = train_cvae(cfg)
     assert m["epoch"] == 2 and np.isfinite(m["train_loss"])
     lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
@@ -56,27 +55,15 @@ def test_two_epochs_then_resume(tmp_path):
 
 def test_val_limit_scores_that_many_validation_grasps(tmp_path):
     _write_grasps(tmp_path / "data")
-    base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=4, threads=1, network=SMALL, val_fraction=0.3)
-    full = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "a"), **base))
+    full = train_cvae(_config(tmp_path / "data", tmp_path / "a"))
     assert full["grasps"] > 3  # the split leaves more than the limit below
-    capped = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "b"), val_limit=3, **base))
+    capped = train_cvae(_config(tmp_path / "data", tmp_path / "b", val_limit=3))
     assert capped["grasps"] == 3
 
 
 def test_keep_every_writes_loadable_epoch_weights(tmp_path):
     _write_grasps(tmp_path / "data")
-    train_cvae(
-        CVAETrainConfig(
-            data_dir=str(tmp_path / "data"),
-            out_dir=str(tmp_path / "run"),
-            epochs=3,
-            batch_size=4,
-            threads=1,
-            network=SMALL,
-            val_fraction=0.3,
-            keep_every=2,
-        )
-    )
+    train_cvae(_config(tmp_path / "data", tmp_path / "run", epochs=3, keep_every=2))
     kept = sorted(p.name for p in (tmp_path / "run").glob("epoch_*.pt"))
     assert kept == ["epoch_002.pt"]
     blob = torch.load(tmp_path / "run" / "epoch_002.pt", weights_only=True)
@@ -95,18 +82,7 @@ def test_holding_only_trains_on_the_grasps_that_hold_in_all_six(tmp_path):
             np.savez(f, **arrays, strict_success=np.int8(1 if i % 4 == 0 else 0))
     kept = holding_files(files, tmp_path / "data")
     assert kept == [f for i, f in enumerate(files) if i % 4 == 0]
-    m = train_cvae(
-        CVAETrainConfig(
-            data_dir=str(tmp_path / "data"),
-            out_dir=str(tmp_path / "run"),
-            epochs=1,
-            batch_size=2,
-            threads=1,
-            network=SMALL,
-            val_fraction=0.3,
-            holding_only=True,
-        )
-    )
+    m = train_cvae(_config(tmp_path / "data", tmp_path / "run", batch_size=2, holding_only=True))
     assert 0 < m["grasps"] < len(kept)
     for f in files:
         with np.load(f) as z:
@@ -133,12 +109,11 @@ def test_proposal_target_learns_the_answers_input_maps(tmp_path):
     with np.load(answers[0]) as z:
         assert torch.equal(ds[0][1], torch.from_numpy(z["proposal"].astype(np.int64)))
         assert not torch.equal(ds[0][1], torch.from_numpy(z["labels"].astype(np.int64)))
-    base = dict(data_dir=str(tmp_path / "data"), epochs=1, batch_size=2, threads=1, network=SMALL, val_fraction=0.3)
-    every = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "a"), **base))
-    prop = train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "b"), target="proposal", **base))
+    every = train_cvae(_config(tmp_path / "data", tmp_path / "a", batch_size=2))
+    prop = train_cvae(_config(tmp_path / "data", tmp_path / "b", batch_size=2, target="proposal"))
     assert 0 < prop["grasps"] < every["grasps"]  # validation counts answers only
     with pytest.raises(InputError, match="target must be one of"):
-        train_cvae(CVAETrainConfig(out_dir=str(tmp_path / "c"), target="grasp", **base))
+        train_cvae(_config(tmp_path / "data", tmp_path / "c", batch_size=2, target="grasp"))
     for f in answers:
         with np.load(f) as z:
             arrays = dict(z)
