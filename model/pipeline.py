@@ -320,6 +320,7 @@ class GraspPipeline:
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
         _check_map_options(finger_weights, temperature)
+        validate_cloud(points, units)  # before mirroring, so that a bad cloud is an InputError
         p, cloud = np.asarray(points, dtype=np.float64), cloud or CloudOptions()
         if hand == "left":
             p, cloud = mirror_points(p), cloud.mirrored()

@@ -62,7 +62,8 @@ class Runtime:
         hand: str = "right",
     ) -> ContactMaps:
         """CVAE samples in this process (milliseconds), one request at a time, off the event loop.
-        Regions and hand as :meth:`model.pipeline.GraspPipeline.contact_maps` takes them."""
+        The camera, regions, outlier choice and hand are what
+        :meth:`model.pipeline.GraspPipeline.contact_maps` reads (its ``cloud`` and ``hand``)."""
         from model.cloud_options import CloudOptions
         from model.errors import InputError
 

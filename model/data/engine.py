@@ -208,11 +208,13 @@ def run_attempt(object_id: str, k: int, cfg: EngineConfig, out_dir: Path) -> dic
     mesh, pts, pose, scale = posed_object(object_id, seed, cfg.points)
     view, camera = None, None
     if cfg.view == "camera":
+        from ..cloud_options import CloudOptions
         from ..dcog.scene import Scene
 
         v, noisy = attempt_view(mesh, seed, cfg.points)
+        seen = CloudOptions(Scene.of(camera=v.camera))
         res = _STATE["pipeline"].run(
-            v.points, config=cfg.dcog.with_(seed=seed), source="cvae", answer="dcog", scene=Scene.of(camera=v.camera)
+            v.points, config=cfg.dcog.with_(seed=seed), source="cvae", answer="dcog", cloud=seen
         )
         pts, proposal, style, camera = res.cloud, res.cloud_map, None, v.camera
         view = {

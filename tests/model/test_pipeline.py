@@ -72,6 +72,9 @@ def test_contact_maps_seeded_diverse_and_frame_free(asset, cloud):
             pipe.contact_maps(cloud, temperature=bad)
     fallback = GraspPipeline(asset).contact_maps(cloud)
     assert fallback.source == "geometric" and "no CVAE" in fallback.notes[0]
+    for bad in (cloud[:, :2], [["a", "b", "c"]] * 20):  # checked before the left hand's mirroring
+        with pytest.raises(InputError, match="points"):
+            pipe.contact_maps(bad, hand="left")
 
 
 def test_classifier_only_for_its_hand(asset):
