@@ -1,0 +1,125 @@
+"""Would a second contact map help where the first gives no natural grasp?
+
+The shipped whole-cloud default draws one geometric map, runs DCoG, and answers with the most likely
+survivor that the naturalness verdict, judged on the cloud, calls natural (:func:`model.ranking.
+first_natural`); where none is, the hold head's pick answers. This script measures a retry: where
+the first run has no natural survivor, draw the map of sample 1 (the seed that ``n_samples=2``
+would use), run DCoG on it, and answer with its natural survivor if it has one, else keep the first
+answer. Both answers are judged on the mesh: the protocol, the six-direction hold, force closure
+and the verdict. Paired differences use Newcombe's interval; the retry's cost is the share of
+cases that retry.
+
+Each case is written to ``OUT/cases/<n>.json`` as it finishes, so a stopped run goes on where it
+was.
+
+    python bench/natural_retry.py --cases bench/results/real_objects_v1/dev/dev_cases.json --out /tmp/nr
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+MEASURES = ("success", "strict", "closure", "natural")
+
+
+def _answer(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
+    """The default's answer on map ``sample`` -> its mesh figures, whether it is natural on the
+    cloud, and the run's seconds."""
+    from model.benchmark import _STATE
+    from model.contact.proposer import propose_contacts
+    from model.evaluation.metrics import evaluate_grasp
+    from model.evaluation.naturalness import naturalness_from_mano
+    from model.pipeline import weights_for_map
+    from model.ranking import first_natural
+
+    pipe, asset = _STATE["pipeline"], _STATE["asset"]
+    t0 = time.perf_counter()
+    labels = propose_contacts(pts - pts.mean(0), seed=cfg.seed + sample)
+    fw, _ = weights_for_map(labels, cfg.dcog.finger_weights)
+    dcfg = cfg.dcog.with_(seed=cfg.dcog.seed + sample, finger_weights=fw)
+    res = pipe.run(pts, config=dcfg, contact_map=labels, answer="hold")
+    seconds = time.perf_counter() - t0
+    best = res.best
+    cloud_natural = first_natural(replace(res, candidates=[best]), [0], asset, pipe.regions, pts) is not None
+    m = evaluate_grasp(best.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation).as_dict()
+    nat = naturalness_from_mano(best.mano, asset, mesh.vertices, mesh.faces, regions=pipe.regions)
+    return {
+        "success": bool(m["success"]),
+        "strict": bool(m["strict_success"]),
+        "closure": bool(m["force_closure"]),
+        "natural": bool(nat.natural),
+        "reasons": list(nat.reasons),
+        "depth_cm": float(m["depth_cm"]),
+        "cloud_natural": bool(cloud_natural),
+        "seconds": seconds,
+    }
+
+
+def judge_case(object_id: str, case_seed: int, cfg) -> dict:
+    from model.benchmark import BenchmarkCase, case_view
+
+    mesh, pts, _, _ = case_view(BenchmarkCase(object_id, case_seed), cfg, "full")
+    first = _answer(pts, mesh, cfg, 0)
+    second = None if first["cloud_natural"] else _answer(pts, mesh, cfg, 1)
+    retry = second if second is not None and second["cloud_natural"] else first
+    return {"first": first, "second": second, "retry": retry}
+
+
+def summarize(cases: list[dict]) -> dict:
+    from model.evaluation.summary import paired_difference, wilson_interval
+
+    out: dict = {"cases": len(cases), "retried": sum(c["second"] is not None for c in cases)}
+    out["switched"] = sum(c["second"] is not None and c["second"]["cloud_natural"] for c in cases)
+    for arm in ("first", "retry"):
+        row = {}
+        for k in MEASURES:
+            flags = [bool(c[arm][k]) for c in cases]
+            row[k] = (100 * float(np.mean(flags)), [100 * x for x in wilson_interval(sum(flags), len(flags))])
+        row["deeper_than_1cm"] = sum(c[arm]["depth_cm"] > 1.0 for c in cases)
+        out[arm] = row
+    out["retry_minus_first"] = {}
+    for k in MEASURES:
+        d, (lo, hi) = paired_difference([c["retry"][k] for c in cases], [c["first"][k] for c in cases])
+        out["retry_minus_first"][k] = (100 * d, [100 * lo, 100 * hi])
+    first_s = [c["first"]["seconds"] for c in cases]
+    total_s = [c["first"]["seconds"] + (c["second"]["seconds"] if c["second"] else 0.0) for c in cases]
+    out["median_s"] = {"first": float(np.median(first_s)), "retry": float(np.median(total_s))}
+    out["mean_s"] = {"first": float(np.mean(first_s)), "retry": float(np.mean(total_s))}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", required=True, help="a case list JSON (model/benchmark_cases.py's format)")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seed", type=int, default=0, help="benchmark seed: cloud sampling, maps and DCoG")
+    args = ap.parse_args()
+
+    from model.benchmark import BenchmarkConfig, _init_worker
+    from model.benchmark_cases import load_case_list
+    from model.dcog.config import DCoGConfig
+
+    cfg = BenchmarkConfig(seed=args.seed, threads=1, variants=(), dcog=DCoGConfig(seed=args.seed))
+    _init_worker(cfg)
+    out = Path(args.out)
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    listed = load_case_list(args.cases)
+    for i, (oid, seed) in enumerate(tqdm(listed, desc="cases", unit="case")):
+        path = out / "cases" / f"{i:03d}.json"
+        if not path.exists():
+            path.write_text(json.dumps({"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}))
+    done = [json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))]
+    summary = {"seed": args.seed, **summarize(done)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary, indent=1))
+
+
+if __name__ == "__main__":
+    main()
