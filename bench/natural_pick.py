@@ -24,14 +24,12 @@ with Newcombe's interval.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 RULES = ("hold", "natural, then hold", "cloud-natural, then hold", "opposed, then hold", "free, then hold")
 
@@ -114,30 +112,15 @@ def summarize(cases: list[list[dict]]) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--cases", required=True, help="a case list JSON (model/benchmark_cases.py's format)")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--seed", type=int, default=0, help="benchmark seed: cloud sampling, maps and DCoG")
-    args = ap.parse_args()
+    from case_runs import judged_cases
 
-    from model.benchmark import BenchmarkConfig, _init_worker
-    from model.benchmark_cases import load_case_list
-    from model.dcog.config import DCoGConfig
+    def record(oid: str, seed: int, cfg) -> dict:
+        return {"object_id": oid, "seed": seed, "candidates": judge_case(oid, seed, cfg)}
 
-    cfg = BenchmarkConfig(seed=args.seed, threads=1, variants=(), dcog=DCoGConfig(seed=args.seed))
-    _init_worker(cfg)
-    out = Path(args.out)
-    (out / "cases").mkdir(parents=True, exist_ok=True)
-    listed = load_case_list(args.cases)
-    for i, (oid, seed) in enumerate(tqdm(listed, desc="cases", unit="case")):
-        path = out / "cases" / f"{i:03d}.json"
-        if path.exists():
-            continue
-        path.write_text(json.dumps({"object_id": oid, "seed": seed, "candidates": judge_case(oid, seed, cfg)}))
-    done = [json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))]
+    args, done = judged_cases(__doc__.splitlines()[0], record)
     summary = summarize([d["candidates"] for d in done if d["candidates"]])
     summary["seed"] = args.seed
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
     for rule, row in summary["table"].items():
         print(rule.ljust(20), "  ".join(f"{k} {v[0]:5.1f}" for k, v in row.items() if v is not None and "_vs" not in k))
         print(

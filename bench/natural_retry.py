@@ -17,14 +17,12 @@ was.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 MEASURES = ("success", "strict", "closure", "natural")
 
@@ -96,28 +94,14 @@ def summarize(cases: list[dict]) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--cases", required=True, help="a case list JSON (model/benchmark_cases.py's format)")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--seed", type=int, default=0, help="benchmark seed: cloud sampling, maps and DCoG")
-    args = ap.parse_args()
+    from case_runs import judged_cases
 
-    from model.benchmark import BenchmarkConfig, _init_worker
-    from model.benchmark_cases import load_case_list
-    from model.dcog.config import DCoGConfig
+    def record(oid: str, seed: int, cfg) -> dict:
+        return {"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}
 
-    cfg = BenchmarkConfig(seed=args.seed, threads=1, variants=(), dcog=DCoGConfig(seed=args.seed))
-    _init_worker(cfg)
-    out = Path(args.out)
-    (out / "cases").mkdir(parents=True, exist_ok=True)
-    listed = load_case_list(args.cases)
-    for i, (oid, seed) in enumerate(tqdm(listed, desc="cases", unit="case")):
-        path = out / "cases" / f"{i:03d}.json"
-        if not path.exists():
-            path.write_text(json.dumps({"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}))
-    done = [json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))]
+    args, done = judged_cases(__doc__.splitlines()[0], record)
     summary = {"seed": args.seed, **summarize(done)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary, indent=1))
 
 
