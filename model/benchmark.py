@@ -36,7 +36,7 @@ from .dcog.generate import DCoGRun
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.metrics import GraspMetrics
-from .ranking import DEFAULT_ANSWER, DEFAULT_RULE
+from .ranking import DEFAULT_ANSWER, DEFAULT_RULE, second_map_order, wants_second_map
 
 
 @dataclass(frozen=True)
@@ -397,26 +397,36 @@ class CaseRun:
                 out.append(record)
         return out
 
-    def _samples(self, name: str) -> list[tuple]:
-        """Per sample of the variant: (run with the row's answer or None, finger weights, seconds,
-        labels, map source)."""
-        v, pipe = VARIANTS[name], self.pipe
-        pts = self.seen(v.view)[1]
-        runs = []
-        for s in range(v.samples):
-            scene = self.seen(v.view)[2]
-            if v.source == "cvae" and scene is not None and scene.camera is not None:
-                res, fw, secs = self.grasp(v.of or name, None, s)
-                # The map on the cloud DCoG read: a view's fingers may sit on its guessed back only.
-                labels = res.contact_map if res.cloud_map is None else res.cloud_map
-                used = res.contact_source
-            else:
-                labels, used = self.source_map(v.source, v.view, s)
-                res, fw, secs = self.grasp(v.of or name, labels, s)
-            if res is not None:
-                res = pipe.answer(res, v.answer, pts, self.cfg.dcog.seed + s)[0]
-            runs.append((res, fw, secs, labels, used))
-        return runs
+    def _sample(self, name: str, s: int) -> tuple:
+        """Sample ``s`` of the variant: (run with the row's answer or None, finger weights,
+        seconds, labels, map source)."""
+        v = VARIANTS[name]
+        pts, scene = self.seen(v.view)[1:3]
+        if v.source == "cvae" and scene is not None and scene.camera is not None:
+            res, fw, secs = self.grasp(v.of or name, None, s)
+            # The map on the cloud DCoG read: a view's fingers may sit on its guessed back only.
+            labels = res.contact_map if res.cloud_map is None else res.cloud_map
+            used = res.contact_source
+        else:
+            labels, used = self.source_map(v.source, v.view, s)
+            res, fw, secs = self.grasp(v.of or name, labels, s)
+        if res is not None:
+            res = self.pipe.answer(res, v.answer, pts, self.cfg.dcog.seed + s)[0]
+        return res, fw, secs, labels, used
+
+    def _samples(self, name: str) -> tuple[list[tuple], list[int] | None]:
+        """The variant's samples (:meth:`_sample`) and their order when it is given rather than
+        ranked: a single drawn map with no natural answer on a whole cloud draws a second, as
+        :meth:`model.pipeline.GraspPipeline.grasp` does."""
+        v = VARIANTS[name]
+        runs = [self._sample(name, s) for s in range(v.samples)]
+        first = runs[0][0]
+        if v.samples == 1 and v.source in ("cvae", "geometric") and first is not None and wants_second_map(first):
+            runs.append(self._sample(name, 1))
+            if runs[1][0] is not None:
+                return runs, second_map_order(first, runs[1][0])
+            return runs, [0]
+        return runs, None
 
     def record(self, name: str) -> GraspRecord | None:
         """The variant's answer judged by the protocol, the hold test, force closure and the
@@ -427,11 +437,11 @@ class CaseRun:
 
         v, pipe, cfg, case = VARIANTS[name], self.pipe, self.cfg, self.case
         mesh, pts, _, facts = self.seen(v.view)
-        runs = self._samples(name)
+        runs, order = self._samples(name)
         done = [r for r in runs if r[0] is not None]
         if not done:
             return None
-        pooled = pipe.pool([r[0] for r in done], pts, v.rank, cfg.dcog.pen_threshold, cfg.seed)
+        pooled = pipe.pool([r[0] for r in done], pts, v.rank, cfg.dcog.pen_threshold, cfg.seed, order=order)
         res, fw, _, labels, used = done[pooled.best.sample]
         asset = _STATE["asset"]
         m = evaluate_grasp(res.best.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation)

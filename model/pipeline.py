@@ -55,6 +55,8 @@ from .ranking import (
     candidate_probabilities,
     choose_answer,
     distinct_grasps,
+    second_map_order,
+    wants_second_map,
 )
 from .result import Grasp, RankedCandidate
 from .weights import WeightsInfo, describe_weights, resolve_weights
@@ -489,8 +491,11 @@ class GraspPipeline:
         points: (N, 3) in ``units``. hand: 'right', or 'left' for
         the right hand's grasps of the cloud mirrored through x = 0, mirrored back
         (:mod:`model.hand.mirror`): MANO parameters in the left hand's convention. n_grasps: how
-        many distinct grasps ``selected`` names (:meth:`pool`).
-        progress(done, total) counts DCoG iterations over all samples."""
+        many distinct grasps ``selected`` names (:meth:`pool`). With one drawn map whose grasps
+        have no natural answer on a whole cloud (:func:`model.ranking.wants_second_map`), the map
+        of sample 1 is drawn and grasped too, and its natural answer, if it has one, answers
+        (``runs`` then holds both, and a note says so).
+        progress(done, total) counts DCoG iterations over all samples (a second map doubles total)."""
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if hand == "left":
@@ -515,27 +520,26 @@ class GraspPipeline:
         if not 1 <= n_samples <= MAX_MAP_SAMPLES:
             raise InputError(f"n_samples must be in 1..{MAX_MAP_SAMPLES}, got {n_samples}", "n_samples")
         t0 = time.perf_counter()
-        runs = []
-        for s in range(n_samples):
 
-            def step(i: int, n: int, s: int = s) -> None:
+        def sample(s: int, of: int) -> DCoGRun:
+            def step(i: int, n: int) -> None:
                 if progress is not None:
-                    progress(s * n + i, n_samples * n)
+                    progress(s * n + i, of * n)
 
             cfg = config.with_(seed=config.seed + s)
-            runs.append(
-                self.run(
-                    points,
-                    units,
-                    cfg,
-                    contact_map,
-                    source,
-                    progress=step,
-                    answer=answer,
-                    cloud=cloud,
-                )
+            return self.run(points, units, cfg, contact_map, source, progress=step, answer=answer, cloud=cloud)
+
+        runs = [sample(s, n_samples) for s in range(n_samples)]
+        order, notes = None, []
+        if n_samples == 1 and contact_map is None and wants_second_map(runs[0]):
+            runs.append(sample(1, 2))
+            order = second_map_order(*runs)
+            notes.append(
+                "the first map's grasps had no natural answer, so a second map was drawn (seed + 1): "
+                + ("its natural grasp answers" if order[0] == 1 else "it had none either, and the first answer stands")
             )
-        return self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0, n_grasps=n_grasps)
+        g = self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0, n_grasps=n_grasps, order=order)
+        return replace(g, notes=notes + g.notes) if notes else g
 
     def pool(
         self,
@@ -546,6 +550,7 @@ class GraspPipeline:
         seed: int = 0,
         started: float | None = None,
         n_grasps: int = 1,
+        order: Sequence[int] | None = None,
     ) -> Grasp:
         """The runs' candidates in one list: the runs ranked by ``rank``
         (:func:`model.ranking.best_of`), then each run's candidates in its own order, with the
@@ -554,13 +559,17 @@ class GraspPipeline:
         began (for ``timings["total_s"]``; default: now); n_grasps: up to this many grasps whose
         fingertips lie MIN_DISTINCT_M apart on average are named in ``selected``, best first by
         the classifier's hold (else success) probability (:func:`model.ranking.distinct_grasps`),
-        with their diversity."""
+        with their diversity. order: the runs' order, given (a retried single-map request's,
+        :func:`model.ranking.second_map_order`) instead of ranked by ``rank``."""
         if not 1 <= n_grasps <= MAX_GRASPS:
             raise InputError(f"n_grasps must be in 1..{MAX_GRASPS}, got {n_grasps}", "n_grasps")
         t0 = time.perf_counter() if started is None else started
         if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
             points = runs[0].cloud
-        order, notes = best_of(runs, rank, self.judge(runs[0].seen is not None), points, pen_threshold, seed)
+        if order is None:
+            order, notes = best_of(runs, rank, self.judge(runs[0].seen is not None), points, pen_threshold, seed)
+        else:
+            notes = []
         # A run whose answer goes into the avoid region ranks after those whose answers keep clear.
         order = sorted(order, key=lambda s: _violates_avoid(runs[s].best, runs[s].frame.scale))
         probs = [self._probabilities(points, r, "success", seed) for r in runs]

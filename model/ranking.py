@@ -103,7 +103,8 @@ def choose_answer(
         return result, [f"{why}: the answer is DCoG's (the lowest E_pen)"]
     alive = [i for i, c in enumerate(result.candidates) if c.pruned_at is None]
     if len(alive) < 2:
-        return replace(result, answer_rule="hold"), []
+        natural = None if hand is None else first_natural(result, [0], *hand, points) is not None
+        return replace(result, answer_rule="hold", answer_natural=natural), []
     survivors = replace(result, candidates=[result.candidates[i] for i in alive])
     p = candidate_probabilities(classifier, points, survivors, seed, "hold")
     likely = [int(i) for i in np.argsort(-p, kind="stable")]
@@ -112,7 +113,22 @@ def choose_answer(
         likely = [answer] + [i for i in likely if i != answer]
     order = [alive[i] for i in likely] + [i for i, c in enumerate(result.candidates) if c.pruned_at is not None]
     cands = [replace(result.candidates[i], rank=r) for r, i in enumerate(order)]
-    return replace(result, candidates=cands, answer_rule="hold"), []
+    natural = None if hand is None else answer is not None
+    return replace(result, candidates=cands, answer_rule="hold", answer_natural=natural), []
+
+
+def wants_second_map(run: DCoGRun) -> bool:
+    """Whether a single-map request should draw a second map: the run's answer was judged on
+    the cloud and is not natural, and the cloud is of the whole surface (a camera view's verdict
+    reads a guessed back). Where the first map gives no natural grasp, most often a thumb
+    opposing no finger or four fingers without the thumb, another draw of the map usually does."""
+    return run.answer_natural is False and run.seen is None
+
+
+def second_map_order(first: DCoGRun, second: DCoGRun) -> list[int]:
+    """The two runs of a retried single-map request, the answering one first -> indices: the
+    second map's run answers when its answer is natural, else the first's stands."""
+    return [1, 0] if second.answer_natural else [0, 1]
 
 
 def classifier_probabilities(

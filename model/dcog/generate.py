@@ -105,6 +105,10 @@ class DCoGRun:
     #: With a camera: the cloud's first ``seen`` points are what it saw, the rest their guessed
     #: back (None: a cloud of the whole surface).
     seen: int | None = None
+    #: Whether the naturalness verdict, judged on the cloud, calls the answer natural
+    #: (:func:`model.ranking.choose_answer`); None: not judged (DCoG's answer rule, or no
+    #: classifier with a hold head for this hand).
+    answer_natural: bool | None = None
 
     @property
     def best(self) -> GraspCandidate:

@@ -168,6 +168,31 @@ def test_grasp_pools_n_maps_into_one_ranked_result(asset, cloud):
         pipe.grasp(cloud, config=cfg, n_samples=0)
 
 
+def test_one_map_with_no_natural_answer_draws_a_second(asset, cloud):
+    """Three iterations leave every hand short of the box, so no answer is natural: a
+    single-map request then grasps sample 1's map too, the run n_samples=2 would make second,
+    and keeps the first answer when the second has no natural one either."""
+    torch.manual_seed(0)
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
+    pipe = GraspPipeline(asset, None, clf)
+    cfg = DCoGConfig(iterations=3, directions=2, seed=3)
+    steps = []
+    g = pipe.grasp(cloud, config=cfg, progress=lambda d, n: steps.append((d, n)))
+    assert [r.answer_natural for r in g.runs] == [False, False]
+    two = pipe.grasp(cloud, config=cfg, n_samples=2)
+    np.testing.assert_array_equal(g.runs[1].contact_map, two.runs[1].contact_map)
+    np.testing.assert_allclose(g.runs[1].best.vertices, two.runs[1].best.vertices, atol=1e-9)
+    assert g.best.sample == 0 and [c.sample for c in g.candidates] == [0, 0, 1, 1]
+    assert "second map was drawn" in g.notes[0] and "first answer stands" in g.notes[0]
+    assert steps[-1] == (6, 6) and (3, 3) in steps
+    assert g.timings["optimize_s"] == pytest.approx(sum(r.timings["optimize_s"] for r in g.runs))
+    # A given map or DCoG's answer rule: one run, as asked.
+    assert len(pipe.grasp(cloud, config=cfg, contact_map=g.runs[0].contact_map).runs) == 1
+    dcog = pipe.grasp(cloud, config=cfg, answer="dcog")
+    assert len(dcog.runs) == 1 and dcog.runs[0].answer_natural is None
+
+
 def test_from_weights_is_the_one_constructor(asset, tmp_path):
     from model.completion.shape_prior import ShapePriorCompletion
 
@@ -324,4 +349,4 @@ def test_a_view_classifier_scores_the_grasps_of_one_sided_clouds(asset, cloud):
     plain = pipe.grasp(cloud, config=cfg)
     assert plain.runs[0].seen is None
     q = candidate_probabilities(whole, cloud, plain.runs[0], cfg.seed, "hold")
-    assert np.allclose([c.hold_probability for c in plain.candidates], q)
+    assert np.allclose([c.hold_probability for c in plain.candidates if c.sample == 0], q)

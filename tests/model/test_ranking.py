@@ -17,6 +17,8 @@ from model.ranking import (
     choose_answer,
     classifier_probabilities,
     first_natural,
+    second_map_order,
+    wants_second_map,
 )
 
 
@@ -190,11 +192,20 @@ def test_natural_survivors_come_first_whatever_the_hold_head_says(runs):
         assert first_natural(run, [0, 1], pipe.asset, pipe.regions, ball) == order.index(0)
         assert first_natural(run, [order.index(1)], pipe.asset, pipe.regions, ball) is None
         chosen, notes = choose_answer(run, "hold", held, ball, 0, (pipe.asset, pipe.regions))
-        assert notes == [] and np.allclose(chosen.best.vertices, v)
+        assert notes == [] and np.allclose(chosen.best.vertices, v) and chosen.answer_natural is True
         # The pipeline's own answer step does the same.
         live, _ = GraspPipeline(pipe.asset, None, held).answer(run, "hold", ball)
         assert np.allclose(live.best.vertices, v)
-    # Without the hand the hold head alone orders them (its own pick, whichever it is).
+    # Without the hand the hold head alone orders them (its own pick, whichever it is), unjudged.
     p = candidate_probabilities(held, ball, run, 0, "hold")
     alone = choose_answer(run, "hold", held, ball, 0)[0]
     assert np.allclose(alone.best.vertices, run.candidates[int(np.argmax(p))].vertices)
+    assert alone.answer_natural is None
+    # Only the hand that touches nothing: judged, and not natural, so a single map draws a second.
+    far = replace(run, candidates=[replace(c, mano=hands[1][0], vertices=hands[1][1]) for c in run.candidates])
+    judged = choose_answer(far, "hold", held, ball, 0, (pipe.asset, pipe.regions))[0]
+    assert judged.answer_natural is False and wants_second_map(judged)
+    assert not wants_second_map(chosen) and not wants_second_map(alone)
+    assert not wants_second_map(replace(judged, seen=100))  # a camera view's verdict reads a guessed back
+    # The second map's run answers only when its answer is natural.
+    assert second_map_order(judged, chosen) == [1, 0] and second_map_order(judged, judged) == [0, 1]
