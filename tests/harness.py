@@ -77,6 +77,19 @@ def celery_worker_pids(broker_url: str) -> list[int]:
     return pids
 
 
+#: Service limits small enough that generated jobs stay short and no ?wait= or Grasp call holds a
+#: request for long (the fuzz tests' services).
+SMALL_LIMITS = {
+    "GRAINGRASP_MAX_WAIT_S": "1",
+    "GRAINGRASP_MAX_ITERATIONS": "40",
+    "GRAINGRASP_MAX_DIRECTIONS": "2",
+    "GRAINGRASP_MAX_SAMPLES": "2",
+    "GRAINGRASP_QUEUE_DEPTH": "4",
+    "GRAINGRASP_MAX_POINTS": "4000",
+    "GRAINGRASP_MAX_BODY_BYTES": "2000000",
+}
+
+
 class ServiceProcess:
     """One ``graingrasp serve`` subprocess in ``tmp``: its SQLite job store (kept across restarts)
     and its logs. ``flags`` become command-line options (``queue_depth=4`` -> ``--queue-depth 4``);
@@ -165,6 +178,12 @@ class ServiceProcess:
             except OSError:  # it ended between pgrep and the read
                 pass
         return pids
+
+    def __enter__(self) -> ServiceProcess:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
     def stop(self, timeout: float = 60) -> None:
         """SIGTERM and wait (its workers finish or hand back their jobs); SIGKILL after ``timeout``."""

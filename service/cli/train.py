@@ -50,17 +50,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     _register_publish(tsub)
 
 
+def _run_parser(tsub: argparse._SubParsersAction, name: str, what: str, data: str) -> argparse.ArgumentParser:
+    """A training command's parser with what each one takes: its data, its run folder, and the
+    optimiser's options. Options left out keep the training config's defaults (the one place they
+    are set: model.cvae.train.CVAETrainConfig, model.classifier.train.ClassifierTrainConfig)."""
+    p = tsub.add_parser(name, help=what)
+    p.add_argument("--data", required=True, nargs="+", help=data)
+    p.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
+    for flag, kind in (("--epochs", int), ("--batch-size", int), ("--lr", float), ("--seed", int), ("--threads", int)):
+        p.add_argument(flag, type=kind, default=SUPPRESS, help=DEFAULT)
+    return p
+
+
 def _register_cvae(tsub: argparse._SubParsersAction) -> None:
     """``train cvae``: options left out keep CVAETrainConfig's defaults."""
-    c = tsub.add_parser("cvae", help="the per-fingertip contact-map CVAE")
-    c.add_argument("--data", required=True, nargs="+", help="`graingrasp data make` output directories (pooled)")
-    c.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    # Options left out keep model.cvae.train.CVAETrainConfig's defaults (the one place they are set).
-    c.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
-    c.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
-    c.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
-    c.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
-    c.add_argument("--threads", type=int, default=SUPPRESS, help=DEFAULT)
+    c = _run_parser(
+        tsub, "cvae", "the per-fingertip contact-map CVAE", "`graingrasp data make` output directories (pooled)"
+    )
     c.add_argument("--train-points", type=int, default=SUPPRESS, help="points per training example (0: all)")
     c.add_argument(
         "--val-limit", type=int, default=SUPPRESS, help="score at most this many validation grasps per epoch"
@@ -95,28 +101,20 @@ def _register_cvae(tsub: argparse._SubParsersAction) -> None:
 
 def _register_classifier(tsub: argparse._SubParsersAction) -> None:
     """``train classifier``: options left out keep ClassifierTrainConfig's defaults."""
-    k = tsub.add_parser("classifier", help="the grasp classifier behind E_net")
-    k.add_argument(
-        "--data",
-        required=True,
-        nargs="+",
-        help="`graingrasp data make` output directories (grasps/ and negatives/; pooled)",
+    k = _run_parser(
+        tsub,
+        "classifier",
+        "the grasp classifier behind E_net",
+        "`graingrasp data make` output directories (grasps/ and negatives/; pooled)",
     )
-    k.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
-    # As for the CVAE: options left out keep model.classifier.train.ClassifierTrainConfig's defaults.
-    k.add_argument("--epochs", type=int, default=SUPPRESS, help=DEFAULT)
-    k.add_argument("--batch-size", type=int, default=SUPPRESS, help=DEFAULT)
-    k.add_argument("--lr", type=float, default=SUPPRESS, help=DEFAULT)
     k.add_argument("--hand-points", type=int, default=SUPPRESS, help=DEFAULT)
     k.add_argument("--object-points", type=int, default=SUPPRESS, help=DEFAULT)
     k.add_argument(
         "--width",
         type=int,
         default=None,
-        help="point MLP widths w, 2w, 4w (bench/classifier_cost.py; default: ClassifierConfig's)",
+        help="point MLP widths w, 2w, 4w (default: ClassifierConfig's)",
     )
-    k.add_argument("--seed", type=int, default=SUPPRESS, help=DEFAULT)
-    k.add_argument("--threads", type=int, default=SUPPRESS, help=DEFAULT)
     k.add_argument(
         "--model", dest="hand_model", default=SUPPRESS, help="hand model the grasps were made with (default: builtin)"
     )

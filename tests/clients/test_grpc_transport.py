@@ -43,10 +43,8 @@ QUICK = RetryPolicy(attempts=3, backoff_s=0.05, max_backoff_s=0.2)
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(tmp_path_factory.mktemp("sdk_grpc"))
-    s.start()
-    yield s
-    s.stop()
+    with ServiceProcess(tmp_path_factory.mktemp("sdk_grpc")) as s:
+        yield s
 
 
 def grpc_calls(svc, method: str, code: str) -> float:

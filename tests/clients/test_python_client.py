@@ -38,10 +38,8 @@ CLIENT = REPO / "clients" / "python"
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(tmp_path_factory.mktemp("sdk"), grpc=False)
-    s.start()
-    yield s
-    s.stop()
+    with ServiceProcess(tmp_path_factory.mktemp("sdk"), grpc=False) as s:
+        yield s
 
 
 class Counting(httpx.HTTPTransport):

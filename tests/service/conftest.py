@@ -31,10 +31,8 @@ def start_service(tmp_path):
 @pytest.fixture(scope="module")
 def shared_service(tmp_path_factory):
     """One service (1 worker, gRPC on) for the tests of a module that don't disturb it."""
-    s = ServiceProcess(tmp_path_factory.mktemp("shared"))
-    s.start()
-    yield s
-    s.stop()
+    with ServiceProcess(tmp_path_factory.mktemp("shared")) as s:
+        yield s
 
 
 @contextlib.contextmanager

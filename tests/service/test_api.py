@@ -21,10 +21,8 @@ SMALL = {"iterations": 30, "directions": 2}
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(tmp_path_factory.mktemp("api"), grpc=False)
-    s.start()
-    yield s
-    s.stop()
+    with ServiceProcess(tmp_path_factory.mktemp("api"), grpc=False) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ MAX_BODY = 1_000_000
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(
+    with ServiceProcess(
         tmp_path_factory.mktemp("bad"),
         grpc=False,
         env={
@@ -28,10 +28,8 @@ def svc(tmp_path_factory):
             "GRAINGRASP_MAX_BODY_BYTES": str(MAX_BODY),
             "GRAINGRASP_MAX_ITERATIONS": "500",
         },
-    )
-    s.start()
-    yield s
-    s.stop()
+    ) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 
-from tests.harness import http_json
+from tests.harness import SMALL_LIMITS, http_json
 from tests.service.conftest import service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
@@ -26,17 +26,7 @@ SEEN: dict[int, int] = {}
 @pytest.fixture(scope="module", params=["local", "celery"])
 def fuzz_service(request, tmp_path_factory):
     """The service on the local pool, then on a Celery worker over a Redis of its own."""
-    # Small limits so generated jobs stay short and ?wait= can't hold a request for minutes.
-    env = {
-        "GRAINGRASP_MAX_WAIT_S": "1",
-        "GRAINGRASP_MAX_ITERATIONS": "40",
-        "GRAINGRASP_MAX_DIRECTIONS": "2",
-        "GRAINGRASP_MAX_SAMPLES": "2",
-        "GRAINGRASP_QUEUE_DEPTH": "4",
-        "GRAINGRASP_MAX_POINTS": "4000",
-        "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    }
-    with service_on(request.param, tmp_path_factory.mktemp(f"fuzz_{request.param}"), env, grpc=False) as s:
+    with service_on(request.param, tmp_path_factory.mktemp(f"fuzz_{request.param}"), SMALL_LIMITS, grpc=False) as s:
         yield s
 
 

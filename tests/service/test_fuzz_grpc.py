@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 from service.grpc import graingrasp_pb2 as pb
 from service.grpc import graingrasp_pb2_grpc as pb_grpc
-from tests.harness import http_json
+from tests.harness import SMALL_LIMITS, http_json
 from tests.service.conftest import service_on
 
 EXAMPLES = int(os.environ.get("GRAINGRASP_FUZZ_EXAMPLES", "25"))
@@ -55,17 +55,7 @@ def fuzz_service(request, tmp_path_factory):
     """The service on the local pool, then on a Celery worker (one process) over a Redis of its own:
     the servicer is shared, the job backend behind it differs."""
     tmp = tmp_path_factory.mktemp(f"fuzz_grpc_{request.param}")
-    # Small limits so generated jobs stay short and Grasp can't hold a call for long.
-    env = {
-        "GRAINGRASP_MAX_WAIT_S": "1",
-        "GRAINGRASP_MAX_ITERATIONS": "40",
-        "GRAINGRASP_MAX_DIRECTIONS": "2",
-        "GRAINGRASP_MAX_SAMPLES": "2",
-        "GRAINGRASP_QUEUE_DEPTH": "4",
-        "GRAINGRASP_MAX_POINTS": "4000",
-        "GRAINGRASP_MESH_SAMPLES": "500",
-        "GRAINGRASP_MAX_BODY_BYTES": "2000000",
-    }
+    env = {**SMALL_LIMITS, "GRAINGRASP_MESH_SAMPLES": "500"}
     with service_on(request.param, tmp, env) as s:
         yield s
 

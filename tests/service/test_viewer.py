@@ -32,10 +32,8 @@ CDN_URL = re.compile(rb"https?://")
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = ServiceProcess(tmp_path_factory.mktemp("viewer"), grpc=False)
-    s.start()
-    yield s
-    s.stop()
+    with ServiceProcess(tmp_path_factory.mktemp("viewer"), grpc=False) as s:
+        yield s
 
 
 def raw_get(svc: ServiceProcess, path: str) -> http.client.HTTPResponse:

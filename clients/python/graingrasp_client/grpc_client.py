@@ -47,7 +47,14 @@ class _Grpc:
 
     _channel = None
 
-    def _open(self, url: str, api_key: str | None) -> None:
+    def __init__(
+        self,
+        url: str = "127.0.0.1:50051",
+        api_key: str | None = None,
+        timeout: float = 60.0,
+        retry: RetryPolicy | None = None,
+    ):
+        super().__init__(url, api_key, timeout, retry)  # the sync or async client's own
         self.target = gt.target_of(url)
         self._metadata = gt.metadata(api_key)
 
@@ -115,16 +122,6 @@ class _Grpc:
 
 class GrpcGraspClient(_Grpc, SyncClient):
     """HttpGraspClient's methods over gRPC; ``url`` is the service's gRPC ``host:port`` (or ``grpc://host:port``)."""
-
-    def __init__(
-        self,
-        url: str = "127.0.0.1:50051",
-        api_key: str | None = None,
-        timeout: float = 60.0,
-        retry: RetryPolicy | None = None,
-    ):
-        super().__init__(url, api_key, timeout, retry)
-        self._open(url, api_key)
 
     def _make_channel(self):
         return grpc.insecure_channel(self.target, options=CHANNEL_OPTIONS)
@@ -204,16 +201,6 @@ class GrpcGraspClient(_Grpc, SyncClient):
 class AsyncGrpcGraspClient(_Grpc, AsyncClient):
     """GrpcGraspClient's methods as coroutines, over grpc.aio. Its channel is made on the first
     call, inside the event loop that uses it (an aio channel belongs to the loop it was made in)."""
-
-    def __init__(
-        self,
-        url: str = "127.0.0.1:50051",
-        api_key: str | None = None,
-        timeout: float = 60.0,
-        retry: RetryPolicy | None = None,
-    ):
-        super().__init__(url, api_key, timeout, retry)
-        self._open(url, api_key)
 
     _loop = None
 

@@ -35,10 +35,10 @@ def _check(r: httpx.Response):
     return r
 
 
-class HttpGraspClient(SyncClient):
-    """url: the service (``http://host:8000``); api_key: sent as X-API-Key; timeout: seconds per
-    request (a job's wait is split into long polls below it); transport: an httpx transport (tests,
-    proxies) or None for httpx's own."""
+class _Http:
+    """What the two HTTP clients share: one httpx client (sync or async) at the service's URL."""
+
+    _client = httpx.Client
 
     def __init__(
         self,
@@ -46,15 +46,16 @@ class HttpGraspClient(SyncClient):
         api_key: str | None = None,
         timeout: float = 60.0,
         retry: RetryPolicy | None = None,
-        transport: httpx.BaseTransport | None = None,
+        transport: httpx.BaseTransport | httpx.AsyncBaseTransport | None = None,
     ):
-        super().__init__(url, api_key, timeout, retry)
-        self._http = httpx.Client(
-            base_url=self.url,
-            headers=self._headers,
-            timeout=timeout,
-            transport=transport,
-        )
+        super().__init__(url, api_key, timeout, retry)  # the sync or async client's own
+        self._http = self._client(base_url=self.url, headers=self._headers, timeout=timeout, transport=transport)
+
+
+class HttpGraspClient(_Http, SyncClient):
+    """url: the service (``http://host:8000``); api_key: sent as X-API-Key; timeout: seconds per
+    request (a job's wait is split into long polls below it); transport: an httpx transport (tests,
+    proxies) or None for httpx's own."""
 
     def close(self) -> None:
         self._http.close()
@@ -126,24 +127,10 @@ class HttpGraspClient(SyncClient):
         return self._send("GET", f"/jobs/{job_id}/hand.{fmt}{query}").content
 
 
-class AsyncHttpGraspClient(AsyncClient):
-    """HttpGraspClient's methods as coroutines."""
+class AsyncHttpGraspClient(_Http, AsyncClient):
+    """HttpGraspClient's methods as coroutines (``transport``: an httpx async transport)."""
 
-    def __init__(
-        self,
-        url: str = "http://127.0.0.1:8000",
-        api_key: str | None = None,
-        timeout: float = 60.0,
-        retry: RetryPolicy | None = None,
-        transport: httpx.AsyncBaseTransport | None = None,
-    ):
-        super().__init__(url, api_key, timeout, retry)
-        self._http = httpx.AsyncClient(
-            base_url=self.url,
-            headers=self._headers,
-            timeout=timeout,
-            transport=transport,
-        )
+    _client = httpx.AsyncClient
 
     async def aclose(self) -> None:
         await self._http.aclose()

@@ -34,6 +34,21 @@ def hand():
     return asset, HandLayer(asset)
 
 
+def _save_grasp(path, pts, o: int, ok: bool, rng, **extra) -> None:
+    """One data-engine example: a kept grasp holds the hand 2 cm off the object, a failed one 12 cm."""
+    np.savez(
+        path,
+        points=pts.astype(np.float32),
+        global_orient=np.zeros(3, np.float32),
+        hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32),
+        betas=np.zeros(10, np.float32),
+        transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32),
+        object_id=np.array(f"obj{o}"),
+        success=np.array(ok),
+        **extra,
+    )
+
+
 def _write(d, n_objects=6, n=300):
     """Kept grasps hold the hand 2 cm off a small sphere; failed ones 12 cm off (a real difference)."""
     rng = np.random.default_rng(0)
@@ -44,16 +59,7 @@ def _write(d, n_objects=6, n=300):
             pts = rng.normal(size=(n, 3))
             pts = 0.03 * pts / np.linalg.norm(pts, axis=1, keepdims=True)
             sub = "grasps" if ok else "negatives"
-            np.savez(
-                d / sub / f"o{o}_{k}.npz",
-                points=pts.astype(np.float32),
-                global_orient=np.zeros(3, np.float32),
-                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32),
-                betas=np.zeros(10, np.float32),
-                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32),
-                object_id=np.array(f"obj{o}"),
-                success=np.array(ok),
-            )
+            _save_grasp(d / sub / f"o{o}_{k}.npz", pts, o, ok, rng)
 
 
 def test_point_subsets(hand):
@@ -171,17 +177,7 @@ def _write_holds(d, n_objects=12, n=300, in_file=True):
             sub = "grasps" if ok else "negatives"
             name = f"{sub}/o{o}_{k}.npz"
             extra = {"strict_success": np.int8(hold)} if in_file else {}
-            np.savez(
-                d / name,
-                points=pts.astype(np.float32),
-                global_orient=np.zeros(3, np.float32),
-                hand_pose=(0.1 * rng.normal(size=45)).astype(np.float32),
-                betas=np.zeros(10, np.float32),
-                transl=np.array([0.0, 0.0, 0.02 if ok else 0.12], np.float32),
-                object_id=np.array(f"obj{o}"),
-                success=np.array(ok),
-                **extra,
-            )
+            _save_grasp(d / name, pts, o, ok, rng, **extra)
             cands.append(
                 {"file": name, "success": ok, "strict_success": bool(hold), "force_closure": None if k == 4 else k < 2}
             )

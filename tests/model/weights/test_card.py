@@ -63,35 +63,35 @@ def _data_run(d, n_objects=10, n=200, cfg=None):
     write_card(d, cfg or EngineConfig(points=n))
 
 
-def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
-    data, cv, kl, dest = tmp_path / "data", tmp_path / "cvae", tmp_path / "clf", tmp_path / "weights"
-    _data_run(data)
-    ccfg = CvaeConfig(
-        data_dir=str(data),
-        out_dir=str(cv),
-        epochs=1,
-        batch_size=4,
-        threads=1,
-        val_fraction=0.3,
-        train_points=100,
-        val_samples=2,
-        network=CVAEConfig(
-            point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
-        ),
-    )
-    train_cvae(ccfg)
-    kcfg = ClfConfig(
-        data_dir=str(data),
-        out_dir=str(kl),
+def _cvae_run(data, out, **kw) -> CvaeConfig:
+    """One epoch of the small CVAE on ``data``, with ``kw`` changing any of it."""
+    net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
+    base = dict(epochs=1, batch_size=4, threads=1, val_fraction=0.3, train_points=100, val_samples=2, network=net)
+    return CvaeConfig(data_dir=str(data), out_dir=str(out), **{**base, **kw})
+
+
+def _classifier_run(data, out, hold_head: bool = False, **kw) -> ClfConfig:
+    """One epoch of the small classifier on ``data`` (a folder or a list of them), with ``kw``
+    adding to it."""
+    return ClfConfig(
+        data_dir=[str(d) for d in data] if isinstance(data, list) else str(data),
+        out_dir=str(out),
         epochs=1,
         batch_size=8,
         threads=1,
         val_fraction=0.3,
         hand_points=32,
         object_points=64,
-        network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True),
+        network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=hold_head),
+        **kw,
     )
-    train_classifier(kcfg)
+
+
+def test_publish_writes_weights_and_a_card_of_measured_figures(tmp_path):
+    data, cv, kl, dest = tmp_path / "data", tmp_path / "cvae", tmp_path / "clf", tmp_path / "weights"
+    _data_run(data)
+    train_cvae(_cvae_run(data, cv))
+    train_classifier(_classifier_run(data, kl, hold_head=True))
 
     def read(p):
         return json.loads(p.read_text())
@@ -129,37 +129,9 @@ def test_a_pooled_self_training_card_names_each_run_and_every_round(tmp_path):
     commands remake both and train on both, and the rounds table quotes each round's benchmark row."""
     geo, selft, cv, kl = tmp_path / "geo", tmp_path / "self", tmp_path / "cvae", tmp_path / "clf"
     _data_run(geo)
-    net = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
-    train_cvae(
-        CvaeConfig(
-            data_dir=str(geo),
-            out_dir=str(cv),
-            epochs=1,
-            batch_size=4,
-            threads=1,
-            val_fraction=0.3,
-            train_points=100,
-            val_samples=2,
-            network=net,
-            holding_only=True,
-            val_limit=2,
-            keep_every=1,
-        )
-    )
+    train_cvae(_cvae_run(geo, cv, holding_only=True, val_limit=2, keep_every=1))
     _data_run(selft, cfg=EngineConfig(points=200, proposer="cvae", cvae_weights=str(cv / "cvae.pt"), seed=1))
-    train_classifier(
-        ClfConfig(
-            data_dir=[str(geo), str(selft)],
-            out_dir=str(kl),
-            epochs=1,
-            batch_size=8,
-            threads=1,
-            val_fraction=0.3,
-            hand_points=32,
-            object_points=64,
-            network=ClassifierConfig(point_dims=(8, 16), head_dims=(8,)),
-        )
-    )
+    train_classifier(_classifier_run([geo, selft], kl))
     row = {
         "cases": 40,
         "success_rate": 0.925,
@@ -215,27 +187,9 @@ def test_publish_ships_a_classifier_for_camera_views_and_names_it(tmp_path):
     view classifier shipped before."""
     data, cv, kl, kv, dest = (tmp_path / n for n in ("data", "cvae", "clf", "clf_view", "weights"))
     _data_run(data)
-    tiny = CVAEConfig(
-        point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,)
-    )
-    train_cvae(
-        CvaeConfig(
-            data_dir=str(data), out_dir=str(cv), epochs=1, batch_size=4, threads=1, val_fraction=0.3,
-            train_points=100, val_samples=2, network=tiny,
-        )
-    )  # fmt: skip
-    small = {
-        "data_dir": str(data),
-        "epochs": 1,
-        "batch_size": 8,
-        "threads": 1,
-        "val_fraction": 0.3,
-        "hand_points": 32,
-        "object_points": 64,
-        "network": ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True),
-    }
-    train_classifier(ClfConfig(out_dir=str(kl), **small))
-    train_classifier(ClfConfig(out_dir=str(kv), partial_views=0.5, **small))
+    train_cvae(_cvae_run(data, cv))
+    train_classifier(_classifier_run(data, kl, hold_head=True))
+    train_classifier(_classifier_run(data, kv, hold_head=True, partial_views=0.5))
 
     def read(p):
         return json.loads(p.read_text())

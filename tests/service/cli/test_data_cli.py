@@ -13,20 +13,8 @@ def test_data_obman_writes_examples_and_refuses_a_non_mano_hand(tmp_path):
     fake = write_fake_obman(tmp_path / "src")
     mano = write_plain_pickle(tmp_path / "MANO_RIGHT.pkl", synthetic_mano_arrays())
     out = tmp_path / "out"
-    r = run_cli(
-        "data",
-        "obman",
-        "--obman",
-        str(fake.obman),
-        "--shapenet",
-        str(fake.shapenet),
-        "--out",
-        str(out),
-        "--model",
-        str(mano),
-        "--points",
-        "500",
-    )
+    obman = ["data", "obman", "--obman", str(fake.obman), "--shapenet", str(fake.shapenet), "--out", str(out)]
+    r = run_cli(*obman, "--model", str(mano), "--points", "500")
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout[r.stdout.index("{") :])
     assert report["total"] == 3 and report["written"] == 3
@@ -34,18 +22,7 @@ def test_data_obman_writes_examples_and_refuses_a_non_mano_hand(tmp_path):
     assert len(files) == 3
     z = np.load(files[0])
     assert z["points"].shape == (500, 3) and z["labels"].shape == (500,) and str(z["object_id"]).startswith("obman/")
-    bad = run_cli(
-        "data",
-        "obman",
-        "--obman",
-        str(fake.obman),
-        "--shapenet",
-        str(fake.shapenet),
-        "--out",
-        str(out),
-        "--model",
-        "builtin",
-    )
+    bad = run_cli(*obman, "--model", "builtin")
     assert bad.returncode != 0 and "778 vertices" in bad.stderr and "Traceback" not in bad.stderr
 
 
