@@ -201,7 +201,13 @@ class GraspOptions(_Controls, _DepthOptions):
     contact_map: list[int] | None = Field(
         default=None, description="N labels 0..5 supplied by the caller: optimization only (no CVAE)"
     )
-    n_samples: int = Field(default=1, ge=1, le=32, description="contact maps drawn from the CVAE, each optimized")
+    n_samples: int = Field(
+        default=1,
+        ge=1,
+        le=32,
+        description="contact maps drawn, each optimized (with 1 and a whole cloud, a second where the first "
+        "gives no natural grasp)",
+    )
     finger_weights: FingerWeights = Field(default_factory=FingerWeights)
     directions: int = Field(default=6, ge=1, le=64, description="initial palm directions")
     iterations: int = Field(default=300, ge=1, le=5000)

@@ -55,7 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--n-samples",
         type=int,
         default=None,
-        help="contact maps drawn from the CVAE, each optimized (default: --n-grasps, 1)",
+        help="contact maps drawn, each optimized (default: --n-grasps, 1; with 1 and a whole cloud, a second "
+        "where the first gives no natural grasp)",
     )
     p.add_argument(
         "--n-grasps",

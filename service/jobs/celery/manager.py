@@ -253,7 +253,8 @@ class CeleryBackend:
 def _view(job_id: str, rec: dict) -> JobView:
     returns = GraspSpec.returns_from(rec["options"])
     state = rec["state"]
-    progress = view_progress(state, rec.get("progress_done"), GraspSpec.total_iterations_from(rec["options"]))
+    planned = GraspSpec.total_iterations_from(rec["options"])
+    progress = view_progress(state, rec.get("progress_done"), planned, rec.get("progress_total"))
     return JobView(
         id=job_id,
         kind=rec.get("kind", "grasp"),
