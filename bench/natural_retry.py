@@ -1,13 +1,14 @@
-"""Would a second contact map help where the first gives no natural grasp?
+"""Does a second contact map help where the first gives no natural grasp?
 
-The shipped whole-cloud default draws one geometric map, runs DCoG, and answers with the most likely
-survivor that the naturalness verdict, judged on the cloud, calls natural (:func:`model.ranking.
-first_natural`); where none is, the hold head's pick answers. This script measures a retry: where
+Without the retry, the whole-cloud default draws one geometric map, runs DCoG, and answers with
+the most likely survivor that the naturalness verdict, judged on the cloud, calls natural
+(:func:`model.ranking.first_natural`); where none is, the hold head's pick answers. This script
+compares that ("first") with the retry that ships (:func:`model.ranking.wants_second_map`): where
 the first run has no natural survivor, draw the map of sample 1 (the seed that ``n_samples=2``
-would use), run DCoG on it, and answer with its natural survivor if it has one, else keep the first
-answer. Both answers are judged on the mesh: the protocol, the six-direction hold, force closure
-and the verdict. Paired differences use Newcombe's interval; the retry's cost is the share of
-cases that retry.
+would use), run DCoG on it, and answer with its natural survivor if it has one, else keep the
+first answer. Both answers are judged on the mesh: the protocol, the six-direction hold, force
+closure and the verdict. Paired differences use Newcombe's interval; the retry's cost is the
+share of cases that retry.
 
 Each case is written to ``OUT/cases/<n>.json`` as it finishes, so a stopped run goes on where it
 was.

@@ -495,7 +495,8 @@ class GraspPipeline:
         have no natural answer on a whole cloud (:func:`model.ranking.wants_second_map`), the map
         of sample 1 is drawn and grasped too, and its natural answer, if it has one, answers
         (``runs`` then holds both, and a note says so).
-        progress(done, total) counts DCoG iterations over all samples (a second map doubles total)."""
+        progress(done, total) counts DCoG iterations over all samples; where a second map may be
+        drawn, total counts it from the start, and the work may end at half of it."""
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if hand == "left":
@@ -529,9 +530,13 @@ class GraspPipeline:
             cfg = config.with_(seed=config.seed + s)
             return self.run(points, units, cfg, contact_map, source, progress=step, answer=answer, cloud=cloud)
 
-        runs = [sample(s, n_samples) for s in range(n_samples)]
+        # A drawn map of a whole cloud, answered by the hold rule, may need a second (the total
+        # counts it from the start, so that progress only rises).
+        camera = cloud is not None and cloud.scene is not None and cloud.scene.camera is not None
+        may_retry = n_samples == 1 and contact_map is None and answer == "hold" and not camera
+        runs = [sample(s, 2 if may_retry else n_samples) for s in range(n_samples)]
         order, notes = None, []
-        if n_samples == 1 and contact_map is None and wants_second_map(runs[0]):
+        if may_retry and wants_second_map(runs[0]):
             runs.append(sample(1, 2))
             order = second_map_order(*runs)
             notes.append(
@@ -566,6 +571,7 @@ class GraspPipeline:
         t0 = time.perf_counter() if started is None else started
         if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
             points = runs[0].cloud
+        retried = order is not None
         if order is None:
             order, notes = best_of(runs, rank, self.judge(runs[0].seen is not None), points, pen_threshold, seed)
         else:
@@ -576,8 +582,9 @@ class GraspPipeline:
         holds = [self._probabilities(points, r, "hold", seed) for r in runs]
         pooled = [(int(s), *x) for s in order for x in zip(runs[s].candidates, probs[s], holds[s], strict=True)]
         candidates = [RankedCandidate(rank, s, c, p, h) for rank, (s, c, p, h) in enumerate(pooled)]
-        for s, r in enumerate(runs):
-            notes += [f"sample {s}: {n}" if len(runs) > 1 else n for n in r.notes]
+        for s, r in enumerate(runs):  # a retried single-map request's notes are one request's
+            notes += [f"sample {s}: {n}" if len(runs) > 1 and not retried else n for n in r.notes]
+        notes = list(dict.fromkeys(notes))
         best = candidates[0]
         scale = runs[best.sample].frame.scale
         selected, diversity = [0], None

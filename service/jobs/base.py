@@ -71,8 +71,8 @@ def view_progress(
 ) -> tuple[int, int] | None:
     """(done, total) DCoG iterations as a view reports them: all of them once succeeded, the
     worker's last report while running (None before the first), otherwise None. total: the
-    iterations the request plans; reported_total: the worker's, which grows once where a
-    single-map request draws a second map (:meth:`model.pipeline.GraspPipeline.grasp`)."""
+    iterations the request plans; reported_total: the worker's, twice that for a single drawn
+    map that may draw a second (:meth:`model.pipeline.GraspPipeline.grasp`)."""
     total = max(total, reported_total or 0)
     if state == JobState.SUCCEEDED:
         return (total, total)

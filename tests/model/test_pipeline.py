@@ -185,12 +185,16 @@ def test_one_map_with_no_natural_answer_draws_a_second(asset, cloud):
     np.testing.assert_allclose(g.runs[1].best.vertices, two.runs[1].best.vertices, atol=1e-9)
     assert g.best.sample == 0 and [c.sample for c in g.candidates] == [0, 0, 1, 1]
     assert "second map was drawn" in g.notes[0] and "first answer stands" in g.notes[0]
-    assert steps[-1] == (6, 6) and (3, 3) in steps
+    # The total counts the second map from the start, so the fraction only rises.
+    assert steps[-1] == (6, 6) and (3, 6) in steps and steps == sorted(steps)
     assert g.timings["optimize_s"] == pytest.approx(sum(r.timings["optimize_s"] for r in g.runs))
     # A given map or DCoG's answer rule: one run, as asked.
     assert len(pipe.grasp(cloud, config=cfg, contact_map=g.runs[0].contact_map).runs) == 1
-    dcog = pipe.grasp(cloud, config=cfg, answer="dcog")
-    assert len(dcog.runs) == 1 and dcog.runs[0].answer_natural is None
+    steps.clear()
+    dcog = pipe.grasp(cloud, config=cfg, answer="dcog", progress=lambda d, n: steps.append((d, n)))
+    assert len(dcog.runs) == 1 and dcog.runs[0].answer_natural is None and steps[-1] == (3, 3)
+    # One request's notes, not two samples'.
+    assert not any(n.startswith("sample ") for n in g.notes)
 
 
 def test_from_weights_is_the_one_constructor(asset, tmp_path):

@@ -28,7 +28,9 @@ def test_grasp_mesh_writes_result_and_obj(tmp_path):
     assert len(res["contact_map"]["labels"]) == 3000 and res["contact_map"]["source"] == "geometric"
     assert any(n.startswith("maps: the geometric proposer") for n in res["notes"])
     assert isinstance(res["notes"], list)
-    assert len(res["candidates"]) == 2 and res["candidates"][0]["mano"] == res["mano"]
+    # Two directions a map; a second map where the first gave no natural grasp, and a note then.
+    maps = 2 if any("a second map was drawn" in n for n in res["notes"]) else 1
+    assert len(res["candidates"]) == 2 * maps and res["candidates"][0]["mano"] == res["mano"]
     assert {"total_s", "optimize_s"} <= set(res["timings"])
     assert len(res["mano"]["hand_pose"]) == 45 and len(res["mano"]["betas"]) == 10
     # The OBJ (millimetres) is what the MANO parameters (metres) give through the hand layer.
