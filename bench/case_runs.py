@@ -1,7 +1,7 @@
 """What the per-case bench scripts share: for diversity.py and gallery.py, their common options, a
 pipeline of the given or the shipped weights, and the first N committed benchmark cases (so no
-method's success chose them); for natural_pick.py and natural_retry.py, a resumable loop that
-judges every case of a list with the shipped pipeline."""
+method's success chose them); for natural_pick.py, natural_retry.py and hold_retry.py, a resumable
+loop that judges every case of a list with the shipped pipeline."""
 
 from __future__ import annotations
 
@@ -58,3 +58,17 @@ def judged_cases(description: str, judge: Callable[[str, int, object], dict]) ->
         if not path.exists():
             path.write_text(json.dumps(judge(oid, seed, cfg)))
     return args, [json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))]
+
+
+def study_main(doc: str, judge_case: Callable[[str, int, object], dict], summarize: Callable[[list], dict]) -> None:
+    """A per-case study's command: every listed case judged (:func:`judged_cases`; ``doc``'s first
+    line is its description), then the summary of them all written to ``OUT/summary.json`` and
+    printed."""
+
+    def record(oid: str, seed: int, cfg) -> dict:
+        return {"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}
+
+    args, done = judged_cases(doc.splitlines()[0], record)
+    summary = {"seed": args.seed, **summarize(done)}
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary, indent=1))

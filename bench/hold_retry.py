@@ -20,58 +20,20 @@ grasps afterwards:
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
 MEASURES = ("success", "strict", "closure", "natural")
-THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7)
-
-
-def _answer(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
-    """Map ``sample``'s answer as the shipped default gives it -> its figures on the mesh, its
-    verdict on the cloud, its hold-head probability and the run's seconds."""
-    import time
-
-    from model.benchmark import _STATE
-    from model.contact.proposer import propose_contacts
-    from model.evaluation.metrics import evaluate_grasp
-    from model.evaluation.naturalness import naturalness_from_mano
-    from model.pipeline import weights_for_map
-    from model.ranking import classifier_probabilities
-
-    pipe, asset = _STATE["pipeline"], _STATE["asset"]
-    t0 = time.perf_counter()
-    labels = propose_contacts(pts - pts.mean(0), seed=cfg.seed + sample)
-    fw, _ = weights_for_map(labels, cfg.dcog.finger_weights)
-    dcfg = cfg.dcog.with_(seed=cfg.dcog.seed + sample, finger_weights=fw)
-    res = pipe.run(pts, config=dcfg, contact_map=labels, answer="hold")
-    seconds = time.perf_counter() - t0
-    best = res.best
-    p_hold = float(classifier_probabilities(pipe.judge(False), pts, [res], cfg.seed, "hold")[0])
-    m = evaluate_grasp(best.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation).as_dict()
-    nat = naturalness_from_mano(best.mano, asset, mesh.vertices, mesh.faces, regions=pipe.regions)
-    return {
-        "success": bool(m["success"]),
-        "strict": bool(m["strict_success"]),
-        "closure": bool(m["force_closure"]),
-        "natural": bool(nat.natural),
-        "reasons": list(nat.reasons),
-        "depth_cm": float(m["depth_cm"]),
-        "cloud_natural": bool(res.answer_natural),
-        "p_hold": p_hold,
-        "penetrating_points": int(best.penetrating_points),
-        "e_pen": float(best.energies["pen"]),
-        "seconds": seconds,
-    }
+#: τ of the policies compared; above 1, a second map on every request (best-of-2).
+THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.9, 1.01)
 
 
 def judge_case(object_id: str, case_seed: int, cfg) -> dict:
+    from natural_retry import answer_of
+
     from model.benchmark import BenchmarkCase, case_view
 
     mesh, pts, _, _ = case_view(BenchmarkCase(object_id, case_seed), cfg, "full")
-    return {"first": _answer(pts, mesh, cfg, 0), "second": _answer(pts, mesh, cfg, 1)}
+    return {"first": answer_of(pts, mesh, cfg, 0), "second": answer_of(pts, mesh, cfg, 1)}
 
 
 def choose(case: dict, policy: str) -> tuple[dict, bool]:
@@ -114,15 +76,9 @@ def summarize(cases: list[dict]) -> dict:
 
 
 def main() -> None:
-    from case_runs import judged_cases
+    from case_runs import study_main
 
-    def record(oid: str, seed: int, cfg) -> dict:
-        return {"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}
-
-    args, done = judged_cases(__doc__.splitlines()[0], record)
-    summary = {"seed": args.seed, **summarize(done)}
-    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary, indent=1))
+    study_main(__doc__, judge_case, summarize)
 
 
 if __name__ == "__main__":

@@ -18,25 +18,23 @@ was.
 
 from __future__ import annotations
 
-import json
 import time
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 MEASURES = ("success", "strict", "closure", "natural")
 
 
-def _answer(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
-    """The default's answer on map ``sample`` -> its mesh figures, whether it is natural on the
-    cloud, and the run's seconds."""
+def answer_of(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
+    """The default's answer on map ``sample`` -> its figures on the mesh, its verdict on the
+    cloud, its hold-head probability (six-direction strict success, read on the cloud as the
+    pipeline reads it), its penetration as DCoG saw it, and the run's seconds."""
     from model.benchmark import _STATE
     from model.contact.proposer import propose_contacts
     from model.evaluation.metrics import evaluate_grasp
     from model.evaluation.naturalness import naturalness_from_mano
     from model.pipeline import weights_for_map
-    from model.ranking import first_natural
+    from model.ranking import classifier_probabilities
 
     pipe, asset = _STATE["pipeline"], _STATE["asset"]
     t0 = time.perf_counter()
@@ -46,7 +44,6 @@ def _answer(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
     res = pipe.run(pts, config=dcfg, contact_map=labels, answer="hold")
     seconds = time.perf_counter() - t0
     best = res.best
-    cloud_natural = first_natural(replace(res, candidates=[best]), [0], asset, pipe.regions, pts) is not None
     m = evaluate_grasp(best.vertices, asset.faces, mesh.vertices, mesh.faces, config=cfg.evaluation).as_dict()
     nat = naturalness_from_mano(best.mano, asset, mesh.vertices, mesh.faces, regions=pipe.regions)
     return {
@@ -56,7 +53,10 @@ def _answer(pts: np.ndarray, mesh, cfg, sample: int) -> dict:
         "natural": bool(nat.natural),
         "reasons": list(nat.reasons),
         "depth_cm": float(m["depth_cm"]),
-        "cloud_natural": bool(cloud_natural),
+        "cloud_natural": bool(res.answer_natural),
+        "p_hold": float(classifier_probabilities(pipe.judge(False), pts, [res], cfg.seed, "hold")[0]),
+        "penetrating_points": int(best.penetrating_points),
+        "e_pen": float(best.energies["pen"]),
         "seconds": seconds,
     }
 
@@ -65,8 +65,8 @@ def judge_case(object_id: str, case_seed: int, cfg) -> dict:
     from model.benchmark import BenchmarkCase, case_view
 
     mesh, pts, _, _ = case_view(BenchmarkCase(object_id, case_seed), cfg, "full")
-    first = _answer(pts, mesh, cfg, 0)
-    second = None if first["cloud_natural"] else _answer(pts, mesh, cfg, 1)
+    first = answer_of(pts, mesh, cfg, 0)
+    second = None if first["cloud_natural"] else answer_of(pts, mesh, cfg, 1)
     retry = second if second is not None and second["cloud_natural"] else first
     return {"first": first, "second": second, "retry": retry}
 
@@ -95,15 +95,9 @@ def summarize(cases: list[dict]) -> dict:
 
 
 def main() -> None:
-    from case_runs import judged_cases
+    from case_runs import study_main
 
-    def record(oid: str, seed: int, cfg) -> dict:
-        return {"object_id": oid, "seed": seed, **judge_case(oid, seed, cfg)}
-
-    args, done = judged_cases(__doc__.splitlines()[0], record)
-    summary = {"seed": args.seed, **summarize(done)}
-    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary, indent=1))
+    study_main(__doc__, judge_case, summarize)
 
 
 if __name__ == "__main__":

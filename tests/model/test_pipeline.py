@@ -13,15 +13,9 @@ from model.completion.weights import LearnedCompletion
 from model.cvae.network import ContactCVAE, CVAEConfig
 from model.dcog.config import PAPER_NET_WEIGHT, DCoGConfig, EnergyWeights
 from model.errors import InputError
-from model.hand.asset import load_hand_asset
 from model.pipeline import GraspPipeline, fingers_present, weights_for_map
 
 SMALL = CVAEConfig(point_dims=(8, 16), global_dims=(16,), emb_dim=4, encoder_dims=(16,), latent=4, decoder_dims=(16,))
-
-
-@pytest.fixture(scope="module")
-def asset():
-    return load_hand_asset("builtin")
 
 
 @pytest.fixture(scope="module")

@@ -167,19 +167,7 @@ def test_two_epochs_on_a_tiny_engine_generated_dataset(tmp_path):
     card = make_data(train_objs + val_objs, cfg, tmp_path / "data")
     assert card["kept"] >= 2
     run = tmp_path / "run"
-    train_cvae(
-        CVAETrainConfig(
-            data_dir=str(tmp_path / "data"),
-            out_dir=str(run),
-            epochs=2,
-            batch_size=4,
-            threads=2,
-            val_fraction=0.5,
-            train_points=200,
-            val_samples=2,
-            network=SMALL,
-        )
-    )
+    train_cvae(_config(tmp_path / "data", run, epochs=2, threads=2, val_fraction=0.5, train_points=200, val_samples=2))
     lines = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     assert [m["epoch"] for m in lines] == [1, 2] and all(np.isfinite(m["train_loss"]) for m in lines)
     model = load_weights(run / "cvae.pt")

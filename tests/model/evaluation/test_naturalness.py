@@ -54,16 +54,6 @@ TUCKED: tuple[Angles, Angles, Angles] = ((40, 0, 0), (50, 0, 0), (30, 0, 0))
 
 
 @pytest.fixture(scope="module")
-def asset():
-    return load_hand_asset("builtin")
-
-
-@pytest.fixture(scope="module")
-def layer(asset):
-    return HandLayer(asset, dtype=torch.float64)
-
-
-@pytest.fixture(scope="module")
 def regions(asset):
     return hand_regions(asset)
 

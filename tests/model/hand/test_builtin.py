@@ -10,8 +10,6 @@ import trimesh
 from model.errors import HandModelError
 from model.geometry.mesh import vertex_normals
 from model.hand import builtin_generator as gen
-from model.hand.asset import load_hand_asset
-from model.hand.layer import HandLayer
 from model.hand.limits import (
     anatomical_frames,
     angle_frames,
@@ -26,16 +24,6 @@ from model.hand.poses import fist_pose, pregrasp_pose
 from model.hand.regions import hand_regions
 from model.hand.self_contact import self_penetration
 from model.hand.topology import FINGER_JOINTS, FINGERS, MANO_PARENTS
-
-
-@pytest.fixture(scope="module")
-def asset():
-    return load_hand_asset("builtin")
-
-
-@pytest.fixture(scope="module")
-def layer(asset):
-    return HandLayer(asset, dtype=torch.float64)
 
 
 def test_mesh_is_closed_manifold_and_outward(asset):
