@@ -36,7 +36,7 @@ from .dcog.generate import DCoGRun
 from .errors import InputError
 from .evaluation.config import EvaluationConfig
 from .evaluation.metrics import GraspMetrics
-from .ranking import DEFAULT_ANSWER, DEFAULT_RULE, second_map_order, wants_second_map
+from .ranking import DEFAULT_ANSWER, DEFAULT_RULE, maps_at_most, second_map_order, wants_second_map
 
 
 @dataclass(frozen=True)
@@ -420,8 +420,14 @@ class CaseRun:
         :meth:`model.pipeline.GraspPipeline.grasp` does."""
         v = VARIANTS[name]
         runs = [self._sample(name, s) for s in range(v.samples)]
-        first = runs[0][0]
-        if v.samples == 1 and v.source in ("cvae", "geometric") and first is not None and wants_second_map(first):
+        first, scene = runs[0][0], self.seen(v.view)[2]
+        camera = scene is not None and scene.camera is not None
+        drawn = v.source in ("cvae", "geometric")  # held-out and annotated maps are given
+        if (
+            maps_at_most(v.samples, not drawn, camera, v.answer) > v.samples
+            and first is not None
+            and wants_second_map(first)
+        ):
             runs.append(self._sample(name, 1))
             if runs[1][0] is not None:
                 return runs, second_map_order(first, runs[1][0])

@@ -55,6 +55,7 @@ from .ranking import (
     candidate_probabilities,
     choose_answer,
     distinct_grasps,
+    maps_at_most,
     second_map_order,
     wants_second_map,
 )
@@ -491,12 +492,14 @@ class GraspPipeline:
         points: (N, 3) in ``units``. hand: 'right', or 'left' for
         the right hand's grasps of the cloud mirrored through x = 0, mirrored back
         (:mod:`model.hand.mirror`): MANO parameters in the left hand's convention. n_grasps: how
-        many distinct grasps ``selected`` names (:meth:`pool`). With one drawn map whose grasps
-        have no natural answer on a whole cloud (:func:`model.ranking.wants_second_map`), the map
-        of sample 1 is drawn and grasped too, and its natural answer, if it has one, answers
-        (``runs`` then holds both, and a note says so).
+        many distinct grasps ``selected`` names (:meth:`pool`). With one drawn map of a whole
+        cloud answered by the hold rule (a classifier with a hold head judging), where the answer
+        is not natural (:func:`model.ranking.wants_second_map`), the map of sample 1 is drawn and
+        grasped too, and its natural answer, if it has one, answers (``runs`` then holds both,
+        and a note says so).
         progress(done, total) counts DCoG iterations over all samples; where a second map may be
-        drawn, total counts it from the start, and the work may end at half of it."""
+        drawn (:func:`model.ranking.maps_at_most`), total counts it from the start, and the work
+        may end at half of it."""
         if hand not in SIDES:
             raise InputError(f"hand must be one of {SIDES}, got {hand!r}", "hand")
         if hand == "left":
@@ -530,21 +533,19 @@ class GraspPipeline:
             cfg = config.with_(seed=config.seed + s)
             return self.run(points, units, cfg, contact_map, source, progress=step, answer=answer, cloud=cloud)
 
-        # A drawn map of a whole cloud, answered by the hold rule, may need a second (the total
-        # counts it from the start, so that progress only rises).
         camera = cloud is not None and cloud.scene is not None and cloud.scene.camera is not None
-        may_retry = n_samples == 1 and contact_map is None and answer == "hold" and not camera
-        runs = [sample(s, 2 if may_retry else n_samples) for s in range(n_samples)]
-        order, notes = None, []
-        if may_retry and wants_second_map(runs[0]):
+        most = maps_at_most(n_samples, contact_map is not None, camera, answer)
+        runs = [sample(s, most) for s in range(n_samples)]  # the total counts a second map from the start
+        order = None
+        if most > n_samples and wants_second_map(runs[0]):
             runs.append(sample(1, 2))
             order = second_map_order(*runs)
-            notes.append(
-                "the first map's grasps had no natural answer, so a second map was drawn (seed + 1): "
-                + ("its natural grasp answers" if order[0] == 1 else "it had none either, and the first answer stands")
-            )
         g = self.pool(runs, points, rank, config.pen_threshold, config.seed, started=t0, n_grasps=n_grasps, order=order)
-        return replace(g, notes=notes + g.notes) if notes else g
+        if order is None:
+            return g
+        outcome = "its natural grasp answers" if g.best.sample == 1 else "the first answer stands"
+        note = f"the first map gave no natural grasp, so a second map was drawn (seed + 1): {outcome}"
+        return replace(g, notes=[note] + g.notes)
 
     def pool(
         self,

@@ -117,11 +117,19 @@ def choose_answer(
     return replace(result, candidates=cands, answer_rule="hold", answer_natural=natural), []
 
 
+def maps_at_most(n_samples: int, map_given: bool, camera: bool, answer: str = DEFAULT_ANSWER) -> int:
+    """How many maps a request may grasp: ``n_samples``, or 2 where one drawn map of a whole
+    cloud (no camera) is answered by the hold rule, which may draw a second
+    (:func:`wants_second_map`). Progress counts this many maps' iterations from the start."""
+    return 2 if n_samples == 1 and not map_given and not camera and answer == "hold" else n_samples
+
+
 def wants_second_map(run: DCoGRun) -> bool:
     """Whether a single-map request should draw a second map: the run's answer was judged on
-    the cloud and is not natural, and the cloud is of the whole surface (a camera view's verdict
-    reads a guessed back). Where the first map gives no natural grasp, most often a thumb
-    opposing no finger or four fingers without the thumb, another draw of the map usually does."""
+    the cloud (the hold rule, with a classifier that has a hold head) and is not natural, and
+    the cloud is of the whole surface (a camera view's verdict reads a guessed back). Where the
+    first map gives no natural grasp, most often a thumb opposing no finger or four fingers
+    without the thumb, another draw of the map usually does."""
     return run.answer_natural is False and run.seen is None
 
 

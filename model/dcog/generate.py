@@ -106,8 +106,8 @@ class DCoGRun:
     #: back (None: a cloud of the whole surface).
     seen: int | None = None
     #: Whether the naturalness verdict, judged on the cloud, calls the answer natural
-    #: (:func:`model.ranking.choose_answer`); None: not judged (DCoG's answer rule, or no
-    #: classifier with a hold head for this hand).
+    #: (:func:`model.ranking.choose_answer`); None: not judged (DCoG's answer rule, no
+    #: classifier with a hold head for this hand, no hand given, or a single candidate).
     answer_natural: bool | None = None
 
     @property

@@ -335,7 +335,9 @@ class GraspResultOut(BaseModel):
     chosen: dict[str, int]
     candidates: list[Candidate]
     contact_map: ContactMapUsed
-    contact_maps: list[list[int]] | None = Field(default=None, description="every sample's map (n_samples > 1)")
+    contact_maps: list[list[int]] | None = Field(
+        default=None, description="every grasped map (n_samples > 1, or a second map drawn for one)"
+    )
     finger_weights: dict[str, float]
     plane_clearance: float | None = Field(
         default=None, description="the answer's lowest vertex above the support plane, request units (null: none)"

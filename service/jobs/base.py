@@ -66,14 +66,9 @@ def worker_lost_error(detail: str) -> dict:
     return job_error("WorkerLost", detail)
 
 
-def view_progress(
-    state: str, done: int | None, total: int, reported_total: int | None = None
-) -> tuple[int, int] | None:
+def view_progress(state: str, done: int | None, total: int) -> tuple[int, int] | None:
     """(done, total) DCoG iterations as a view reports them: all of them once succeeded, the
-    worker's last report while running (None before the first), otherwise None. total: the
-    iterations the request plans; reported_total: the worker's, twice that for a single drawn
-    map that may draw a second (:meth:`model.pipeline.GraspPipeline.grasp`)."""
-    total = max(total, reported_total or 0)
+    worker's last report while running (None before the first), otherwise None."""
     if state == JobState.SUCCEEDED:
         return (total, total)
     if state == JobState.RUNNING and done is not None and total:

@@ -51,8 +51,9 @@ def _candidate(c: RankedCandidate) -> dict:
     }
 
 
-def result_dict(g: Grasp, n_samples: int) -> dict:
-    """The stored, JSON-ready form of a pipeline's grasp (``contact_maps`` only when n_samples > 1)."""
+def result_dict(g: Grasp) -> dict:
+    """The stored, JSON-ready form of a pipeline's grasp (``contact_maps`` only when more than one
+    map was grasped: n_samples > 1, or a second map drawn for one)."""
     return {
         "hand_model": dict(g.hand_model),
         "units": g.units,
@@ -65,7 +66,7 @@ def result_dict(g: Grasp, n_samples: int) -> dict:
             "source": g.contact_source,
             "sample": g.best.sample,
         },
-        "contact_maps": [r.contact_map.astype(int).tolist() for r in g.runs] if n_samples > 1 else None,
+        "contact_maps": [r.contact_map.astype(int).tolist() for r in g.runs] if len(g.runs) > 1 else None,
         "finger_weights": dict(zip(FINGERS, g.finger_weights, strict=True)),
         "plane_clearance": g.best.candidate.plane_clearance,
         "avoid_clearance": g.best.candidate.avoid_clearance,
@@ -103,7 +104,7 @@ def run_grasp_job(
         cloud=spec.cloud_options(),
         n_grasps=spec.n_grasps,
     )
-    out = result_dict(g, spec.n_samples)
+    out = result_dict(g)
     out["notes"] = list(spec.notes) + out["notes"]
     if spec.evaluate:
         faces = pipeline.hand(spec.hand).faces

@@ -23,7 +23,7 @@ from model.errors import InputError
 from model.evaluation.inputs import validate_mesh
 from model.hand.mirror import SIDES
 from model.hand.topology import FINGERS
-from model.ranking import MAX_GRASPS
+from model.ranking import MAX_GRASPS, maps_at_most
 
 from ..settings import Settings
 
@@ -113,6 +113,7 @@ class GraspSpec:
             region = getattr(self, name)
             opts[name] = None if region is None else region.to_json()
         opts["hand"], opts["n_grasps"], opts["evaluate"] = self.hand, self.n_grasps, self.evaluate
+        opts["max_maps"] = self.max_maps
         return json.dumps(opts)
 
     def arrays(self) -> tuple[bytes, bytes | None]:
@@ -126,9 +127,15 @@ class GraspSpec:
         return buf.getvalue(), cmap
 
     @property
+    def max_maps(self) -> int:
+        """The most maps the job may grasp: n_samples, or 2 for one drawn map of a whole cloud
+        (:func:`model.ranking.maps_at_most`)."""
+        return maps_at_most(self.n_samples, self.contact_map is not None, self.scene.camera is not None)
+
+    @property
     def total_iterations(self) -> int:
-        """The job's work as progress counts it: DCoG iterations over all samples."""
-        return self.n_samples * self.iterations
+        """The job's work as progress counts it: DCoG iterations over every map it may grasp."""
+        return self.max_maps * self.iterations
 
     @staticmethod
     def returns_from(options: str) -> ReturnOptions:
@@ -137,7 +144,7 @@ class GraspSpec:
     @staticmethod
     def total_iterations_from(options: str) -> int:
         o = json.loads(options)
-        return o["n_samples"] * o["iterations"]
+        return o.get("max_maps", o["n_samples"]) * o["iterations"]  # stored before max_maps: n_samples
 
     @classmethod
     def from_stored(cls, options: str, points: bytes, contact_map: bytes | None) -> GraspSpec:

@@ -191,6 +191,23 @@ def test_one_map_with_no_natural_answer_draws_a_second(asset, cloud):
     assert not any(n.startswith("sample ") for n in g.notes)
 
 
+def test_a_natural_second_map_answers_and_no_judge_means_no_second_map(asset, cloud, monkeypatch):
+    import model.pipeline as pipeline_module
+
+    torch.manual_seed(0)
+    net = GraspClassifier(ClassifierConfig(point_dims=(8, 16), head_dims=(8,), hold_head=True))
+    clf = TrainedClassifier(net, np.arange(0, 2000, 20), 128, {"name": "builtin", "hash": asset.hash, "side": "right"})
+    cfg = DCoGConfig(iterations=3, directions=2, seed=3)
+    # As if the second map's answer were natural and the first's not: the second answers.
+    monkeypatch.setattr(pipeline_module, "second_map_order", lambda first, second: [1, 0])
+    g = GraspPipeline(asset, None, clf).grasp(cloud, config=cfg)
+    assert g.best.sample == 1 and g.run is g.runs[1] and g.notes[0].endswith("its natural grasp answers")
+    # No classifier to judge the answer: one map, and its progress ends at half the total.
+    steps = []
+    alone = GraspPipeline(asset).grasp(cloud, config=cfg, progress=lambda d, n: steps.append((d, n)))
+    assert len(alone.runs) == 1 and alone.runs[0].answer_natural is None and steps[-1] == (3, 6)
+
+
 def test_from_weights_is_the_one_constructor(asset, tmp_path):
     from model.completion.shape_prior import ShapePriorCompletion
 

@@ -112,10 +112,12 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
     assert r.units == "m" and r.mano_units == "m"
     m = r.mano
     assert [len(m.global_orient), len(m.hand_pose), len(m.betas), len(m.transl)] == [3, 45, 10, 3]
+    # Two directions a map; one drawn map whose grasps hold no natural answer draws a second.
+    maps = 2 if any("a second map was drawn" in n for n in r.notes) else 1
     ranks = [c.rank for c in r.candidates]
-    assert ranks == [0, 1] and r.candidates[0].mano == m
+    assert ranks == list(range(2 * maps)) and r.candidates[0].mano == m
     assert (r.chosen.sample, r.chosen.direction) == (r.candidates[0].sample, r.candidates[0].direction)
-    holds = [c.hold_probability for c in r.candidates]
+    holds = [c.hold_probability for c in r.candidates if c.sample == r.chosen.sample]
     assert holds == sorted(holds, reverse=True)  # the hold head chose the answer
     for c in r.candidates:
         assert c.HasField("classifier_probability") and 0.0 < c.classifier_probability < 1.0
@@ -132,8 +134,9 @@ def test_grasp_waits_and_returns_a_hand_its_mano_parameters_reproduce(stub, box_
     }
     out = layer(**mano, return_normals=False)
     np.testing.assert_allclose(out.vertices[0].numpy(), verts, atol=1e-6)
-    assert r.contact_map.source == "geometric" and len(r.contact_map.labels) == 500 and r.contact_map.sample == 0
-    assert len(r.contact_maps) == 0  # one sample: the used map is all there is
+    assert r.contact_map.source == "geometric" and len(r.contact_map.labels) == 500
+    assert r.contact_map.sample == r.chosen.sample
+    assert len(r.contact_maps) == (0 if maps == 1 else 2)  # one map: the used map is all there is
     assert set(r.timings) >= {"total_s", "optimize_s", "queued_s"}
     # A finger the predicted map gives no points drops out (weight 0); the others keep 1.
     present = {f: float(c in r.contact_map.labels) for c, f in enumerate(FINGERS, start=1)}
@@ -172,7 +175,8 @@ def test_submit_then_poll_trims_the_result(stub, box_cloud):
     r = done.result
     # Nothing asked for: no vertices, faces, joints or trajectory.
     assert (len(r.vertices), len(r.faces), len(r.joints), r.HasField("trajectory")) == (0, 0, 0, False)
-    assert len(r.candidates) == 2 and len(r.mano.hand_pose) == 45
+    maps = 2 if any("a second map was drawn" in n for n in r.notes) else 1
+    assert len(r.candidates) == 2 * maps and len(r.mano.hand_pose) == 45
 
 
 def test_watch_streams_progress_until_the_job_ends(stub, box_cloud):
@@ -180,11 +184,14 @@ def test_watch_streams_progress_until_the_job_ends(stub, box_cloud):
     messages = list(stub.WatchJob(pb.JobRef(id=job.id), timeout=120))
     assert messages[0].id == job.id and all(m.id == job.id for m in messages)
     done = [m.progress.done for m in messages if m.HasField("progress")]
-    assert done and done == sorted(done) and done[-1] == 40 and len(set(done)) >= 2
-    assert all(m.progress.total == 40 for m in messages if m.HasField("progress"))
+    # One drawn map: the total counts the second map it may draw (40 iterations each).
+    assert done and done == sorted(done) and done[-1] == 80 and len(set(done)) >= 2
+    assert all(m.progress.total == 80 for m in messages if m.HasField("progress"))
     # Only the last message is the ended job, and it carries the result.
     assert [m.state for m in messages].count(State.STATE_SUCCEEDED) == 1
-    assert messages[-1].state == State.STATE_SUCCEEDED and len(messages[-1].result.candidates) == 3
+    r = messages[-1].result
+    maps = 2 if any("a second map was drawn" in n for n in r.notes) else 1
+    assert messages[-1].state == State.STATE_SUCCEEDED and len(r.candidates) == 3 * maps
     # Watching an ended job answers it once.
     again = list(stub.WatchJob(pb.JobRef(id=job.id), timeout=30))
     assert len(again) == 1 and again[0].state == State.STATE_SUCCEEDED

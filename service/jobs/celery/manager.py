@@ -253,8 +253,7 @@ class CeleryBackend:
 def _view(job_id: str, rec: dict) -> JobView:
     returns = GraspSpec.returns_from(rec["options"])
     state = rec["state"]
-    planned = GraspSpec.total_iterations_from(rec["options"])
-    progress = view_progress(state, rec.get("progress_done"), planned, rec.get("progress_total"))
+    progress = view_progress(state, rec.get("progress_done"), GraspSpec.total_iterations_from(rec["options"]))
     return JobView(
         id=job_id,
         kind=rec.get("kind", "grasp"),

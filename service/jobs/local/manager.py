@@ -292,8 +292,8 @@ class LocalBackend:
 
     def _view(self, job: StoredJob, live: _Live | None) -> JobView:
         returns = live.returns if live is not None else GraspSpec.returns_from(job.options)
-        done, reported = (None, None) if live is None or live.progress is None else live.progress
-        progress = view_progress(job.state, done, GraspSpec.total_iterations_from(job.options), reported)
+        done = None if live is None or live.progress is None else live.progress[0]
+        progress = view_progress(job.state, done, GraspSpec.total_iterations_from(job.options))
         return JobView(
             id=job.id,
             kind=job.kind,

@@ -48,10 +48,6 @@ def test_progress_rule_of_a_view():
     assert view_progress("succeeded", 120, 600) == (600, 600)  # done is all of it, whatever was reported
     assert view_progress("running", 120, 600) == (120, 600)
     assert view_progress("running", None, 600) is None  # started, nothing reported yet
-    # A single drawn map that may draw a second reports twice the iterations it planned.
-    assert view_progress("running", 700, 600, 1200) == (700, 1200)
-    assert view_progress("succeeded", 1200, 600, 1200) == (1200, 1200)
-    assert view_progress("running", 120, 600, 600) == (120, 600)
     assert view_progress("queued", 120, 600) is None and view_progress("failed", 300, 600) is None
 
 

@@ -29,6 +29,20 @@ def test_check_normalises_and_keeps_options(cloud):
     assert np.array_equal(back.points, spec.points) and back.config() == spec.config()
 
 
+def test_progress_counts_the_second_map_one_drawn_map_may_need(cloud):
+    from model.dcog.scene import Scene
+
+    one = GraspSpec(points=cloud, iterations=50)
+    assert one.max_maps == 2 and one.total_iterations == 100
+    assert GraspSpec.total_iterations_from(one.options_json()) == 100
+    assert GraspSpec(points=cloud, iterations=50, n_samples=3).total_iterations == 150
+    given = GraspSpec(points=cloud, iterations=50, contact_map=np.ones(len(cloud), dtype=np.int64))
+    seen = GraspSpec(points=cloud, iterations=50, scene=Scene.of(camera=np.array([0.0, -0.4, 0.1])))
+    assert given.total_iterations == 50 and seen.total_iterations == 50
+    # A job stored before the count was kept: its n_samples.
+    assert GraspSpec.total_iterations_from('{"n_samples": 1, "iterations": 50}') == 50
+
+
 def test_limits_come_from_the_settings(cloud):
     small = Settings(job_store=":memory:", max_points=100, max_iterations=40, max_samples=2, max_directions=6)
     assert _err(GraspSpec(points=cloud), small).field == "points"
