@@ -167,8 +167,8 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
     to the queue and finished by the next worker."""
     r, w, api = stack
     s = api()
-    # Two maps' runs: well beyond the 20 s the shutdown grants, however fast this host runs one.
-    j = submit(s, box_cloud, **{**LONG, "n_samples": 2})
+    # Two maps' runs: well beyond the 20 s the shutdown grants (about 45 s on one core here).
+    j = submit(s, box_cloud, **{**LONG, "iterations": 3000, "n_samples": 2})
     until(s, j, running_with_progress)
     t0 = time.time()
     w.stop()
