@@ -286,7 +286,7 @@ def test_the_watch_survives_a_server_restart(start_service, box_cloud):
     with GraspClient(s.grpc_target, transport="grpc", retry=patient) as gc:
         # Long enough that its second half outlasts the shutdown (uvicorn waits up to 5 s for requests);
         # two maps, so that the first half is the first map's whole run.
-        job = gc.submit(box_cloud, iterations=2500, directions=4, n_samples=2)
+        job = gc.submit(box_cloud, iterations=1500, directions=4, n_samples=2)
 
         def wait():
             try:

@@ -254,6 +254,8 @@ def test_bad_raw_bodies(svc, cloud, body, ctype, status, field):
     assert h["Content-Type"] == "application/problem+json" and p["field"] == field
 
 
+#: A valid 200-point cloud as an upload, for the cases whose fault is elsewhere.
+CLOUD_FILE = {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))}
 UPLOAD_CASES = [
     ("corrupt-stl", {"file": ("box.stl", b"solid nothing here")}, {}, "file"),
     ("corrupt-glb", {"file": ("box.glb", b"glTF\x02\x00\x00\x00garbage")}, {}, "file"),
@@ -265,30 +267,10 @@ UPLOAD_CASES = [
     ("npy-truncated", {"file": ("c.npy", npy_bytes(np.zeros((100, 3)))[:90])}, {}, "file"),
     ("npy-huge-header", {"file": ("c.npy", b"\x93NUMPY\x01\x00\xff\xff" + b" " * 200)}, {}, "file"),
     ("npy-text-dtype", {"file": ("c.npy", npy_bytes(np.array([["a", "b", "c"]] * 100)))}, {}, "file"),
-    (
-        "bad-options-json",
-        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-        {"options": "{not json"},
-        "options",
-    ),
-    (
-        "unknown-form-field",
-        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-        {"colour": "red"},
-        "colour",
-    ),
-    (
-        "cloud-in-options",
-        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-        {"points_b64": "AAAA"},
-        "points_b64",
-    ),
-    (
-        "contact-map-text",
-        {"file": ("c.npy", npy_bytes(np.random.default_rng(0).normal(size=(200, 3))))},
-        {"contact_map": "one two"},
-        "contact_map",
-    ),
+    ("bad-options-json", CLOUD_FILE, {"options": "{not json"}, "options"),
+    ("unknown-form-field", CLOUD_FILE, {"colour": "red"}, "colour"),
+    ("cloud-in-options", CLOUD_FILE, {"points_b64": "AAAA"}, "points_b64"),
+    ("contact-map-text", CLOUD_FILE, {"contact_map": "one two"}, "contact_map"),
 ]
 
 

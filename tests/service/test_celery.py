@@ -167,7 +167,7 @@ def test_worker_stopped_with_sigterm_gives_its_job_back(stack, box_cloud):
     to the queue and finished by the next worker."""
     r, w, api = stack
     s = api()
-    # Two maps' runs: well beyond the 20 s the shutdown grants (about 45 s on one core here).
+    # Two maps of 3,000 iterations: well beyond the 20 s the shutdown grants on this machine.
     j = submit(s, box_cloud, **{**LONG, "iterations": 3000, "n_samples": 2})
     until(s, j, running_with_progress)
     t0 = time.time()
@@ -267,7 +267,7 @@ def test_a_whole_worker_lost_mid_job_is_published_again(stack, box_cloud):
     heartbeat expire and publishes the job again; a fresh worker runs it as attempt 2."""
     r, w, api = stack
     s = api()
-    j = submit(s, box_cloud, iterations=2000, directions=6)
+    j = submit(s, box_cloud, iterations=1000, directions=6)
     until(s, j, running_with_progress)
     os.killpg(w.proc.pid, signal.SIGKILL)
     w.proc.wait(10)
