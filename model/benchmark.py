@@ -429,9 +429,8 @@ class CaseRun:
             and wants_second_map(first)
         ):
             runs.append(self._sample(name, 1))
-            if runs[1][0] is not None:
-                return runs, second_map_order(first, runs[1][0])
-            return runs, [0]
+            second = runs[1][0]  # None: its map touched no finger, and the first answer stands
+            return runs, None if second is None else second_map_order(first, second)
         return runs, None
 
     def record(self, name: str) -> GraspRecord | None:

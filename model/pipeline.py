@@ -572,11 +572,9 @@ class GraspPipeline:
         t0 = time.perf_counter() if started is None else started
         if runs[0].cloud is not None:  # the runs were grasped on the cloud cleaned or completed
             points = runs[0].cloud
-        retried = order is not None
+        retried, notes = order is not None, []
         if order is None:
             order, notes = best_of(runs, rank, self.judge(runs[0].seen is not None), points, pen_threshold, seed)
-        else:
-            notes = []
         # A run whose answer goes into the avoid region ranks after those whose answers keep clear.
         order = sorted(order, key=lambda s: _violates_avoid(runs[s].best, runs[s].frame.scale))
         probs = [self._probabilities(points, r, "success", seed) for r in runs]
